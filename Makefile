@@ -1,0 +1,48 @@
+# multicam_localization: out-of-tree catkin build in .ws/ (src/multicam_localization -> this repo).
+#   make demo    build everything and run the simulated lab end to end
+#   make test    build, run every gtest and rostest, summarize, check catkin_lint
+#   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
+#   make fuzz    build the libFuzzer targets in fuzz/ with clang (FUZZ_SECONDS=600 to run them)
+SHELL := /bin/bash
+# Debian's python3 must come first: a pyenv python breaks catkin (no catkin_pkg).
+export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
+ROOT := $(CURDIR)
+WS := $(ROOT)/.ws
+JOBS ?= 2
+BUILD_TYPE ?= Release
+CATKIN_MAKE := cd $(WS) && catkin_make -j$(JOBS) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCATKIN_ENABLE_TESTING=ON
+SETUP := source $(WS)/devel/setup.bash
+
+.PHONY: all build demo test bench fuzz lint clean workspace
+
+all: build
+
+workspace:
+	@mkdir -p $(WS)/src
+	@ln -sfn $(ROOT) $(WS)/src/multicam_localization
+
+build: workspace
+	@start=$$(date +%s) && $(CATKIN_MAKE) && echo "build: $$(( $$(date +%s) - start )) s"
+
+demo: build
+	@$(SETUP) && scripts/run-demo
+
+test: build
+	@rm -rf $(WS)/build/test_results
+	@$(CATKIN_MAKE) tests
+	@# run_tests exits 0 even when tests fail: the summary below decides.
+	@$(SETUP) && cd $(WS) && catkin_make -j1 run_tests > $(WS)/run_tests.log 2>&1 || true
+	@$(SETUP) && scripts/test-summary $(WS)/build/test_results $(WS)/run_tests.log
+	@$(MAKE) --no-print-directory lint
+
+lint:
+	@catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; status=$${PIPESTATUS[0]}; [ $$status -eq 0 ] && echo "catkin_lint: clean"; exit $$status
+
+bench: build
+	@$(SETUP) && scripts/run-benchmarks $(WS)/devel/lib/multicam_localization
+
+fuzz:
+	@scripts/build-fuzzers $(WS)/fuzz
+
+clean:
+	rm -rf $(WS)

@@ -1,0 +1,20 @@
+// Conversions between the ROS-free core types and ROS messages. Only nodes, nodelets and tests
+// include this (it is part of libmulticam_localization_ros, never of the core).
+#pragma once
+
+#include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/geometry/rigid_transform.hpp"
+
+#include <geometry_msgs/Transform.h>
+#include <sensor_msgs/CameraInfo.h>
+
+namespace mcl::ros_glue {
+
+sensor_msgs::CameraInfo to_camera_info_msg(const camera::CameraCalibration& calib);
+// Throws std::runtime_error with the reason when the message is not a usable calibration.
+camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& msg);
+
+geometry_msgs::Transform to_transform_msg(const geometry::Transform& T);
+geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg);
+
+}  // namespace mcl::ros_glue

@@ -1,0 +1,2 @@
+<library path="lib/libmulticam_localization_nodelets">
+</library>
