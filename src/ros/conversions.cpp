@@ -60,4 +60,59 @@ geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg) {
                                   Eigen::Vector3d(msg.translation.x, msg.translation.y, msg.translation.z));
 }
 
+multicam_localization::Observations to_observations_msg(const detect::ObservationSet& set) {
+  multicam_localization::Observations msg;
+  msg.header.stamp.fromSec(set.stamp_s);
+  msg.header.frame_id = set.frame_id;
+  msg.camera_name = set.camera_name;
+  msg.image_width = static_cast<uint32_t>(set.image_width);
+  msg.image_height = static_cast<uint32_t>(set.image_height);
+  msg.detector = set.detector;
+  msg.board_cols = static_cast<uint32_t>(set.board_cols);
+  msg.board_rows = static_cast<uint32_t>(set.board_rows);
+  msg.observations.reserve(set.observations.size());
+  for (const auto& o : set.observations) {
+    multicam_localization::Observation m;
+    m.label = o.label;
+    m.class_name = o.class_name;
+    m.x_px = o.pixel.x();
+    m.y_px = o.pixel.y();
+    m.covariance_px2 = {o.covariance_px2(0, 0), o.covariance_px2(0, 1), o.covariance_px2(1, 0), o.covariance_px2(1, 1)};
+    m.corners_px.reserve(2 * o.corners.size());
+    for (const auto& c : o.corners) {
+      m.corners_px.push_back(c.x());
+      m.corners_px.push_back(c.y());
+    }
+    m.score = o.score;
+    m.area_px2 = o.area_px2;
+    msg.observations.push_back(std::move(m));
+  }
+  return msg;
+}
+
+detect::ObservationSet from_observations_msg(const multicam_localization::Observations& msg) {
+  detect::ObservationSet set;
+  set.stamp_s = msg.header.stamp.toSec();
+  set.frame_id = msg.header.frame_id;
+  set.camera_name = msg.camera_name;
+  set.image_width = static_cast<int>(msg.image_width);
+  set.image_height = static_cast<int>(msg.image_height);
+  set.detector = msg.detector;
+  set.board_cols = static_cast<int>(msg.board_cols);
+  set.board_rows = static_cast<int>(msg.board_rows);
+  set.observations.reserve(msg.observations.size());
+  for (const auto& m : msg.observations) {
+    detect::Observation o;
+    o.label = m.label;
+    o.class_name = m.class_name;
+    o.pixel = {m.x_px, m.y_px};
+    o.covariance_px2 << m.covariance_px2[0], m.covariance_px2[1], m.covariance_px2[2], m.covariance_px2[3];
+    for (size_t i = 0; i + 1 < m.corners_px.size(); i += 2) o.corners.emplace_back(m.corners_px[i], m.corners_px[i + 1]);
+    o.score = m.score;
+    o.area_px2 = m.area_px2;
+    set.observations.push_back(std::move(o));
+  }
+  return set;
+}
+
 }  // namespace mcl::ros_glue

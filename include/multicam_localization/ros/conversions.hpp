@@ -2,7 +2,9 @@
 // include this (it is part of libmulticam_localization_ros, never of the core).
 #pragma once
 
+#include "multicam_localization/Observations.h"
 #include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/detect/observation.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
 
 #include <geometry_msgs/Transform.h>
@@ -16,5 +18,9 @@ camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& ms
 
 geometry_msgs::Transform to_transform_msg(const geometry::Transform& T);
 geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg);
+
+multicam_localization::Observations to_observations_msg(const detect::ObservationSet& set);
+// stamp_s is header.stamp in seconds.
+detect::ObservationSet from_observations_msg(const multicam_localization::Observations& msg);
 
 }  // namespace mcl::ros_glue
