@@ -1,0 +1,289 @@
+#include "multicam_localization/detect/blob_detector.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::detect {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Hue shifted so that the class's range is contiguous (its centre maps to 90), so mean and standard
+// deviation are meaningful for ranges that wrap through 0.
+int shifted_hue(int h, const ColourClass& c) {
+  const int width = c.hue_min <= c.hue_max ? c.hue_max - c.hue_min : c.hue_max + 180 - c.hue_min;
+  const int centre = (c.hue_min + width / 2) % 180;
+  return ((h - centre + 90) % 180 + 180) % 180;
+}
+
+cv::Mat rough_mask(const cv::Mat& hsv, const ColourClass& c) {
+  cv::Mat mask;
+  if (c.hue_min <= c.hue_max) {
+    cv::inRange(hsv, cv::Scalar(c.hue_min, c.sat_min, c.val_min), cv::Scalar(c.hue_max, c.sat_max, c.val_max), mask);
+  } else {
+    cv::Mat low, high;
+    cv::inRange(hsv, cv::Scalar(c.hue_min, c.sat_min, c.val_min), cv::Scalar(179, c.sat_max, c.val_max), high);
+    cv::inRange(hsv, cv::Scalar(0, c.sat_min, c.val_min), cv::Scalar(c.hue_max, c.sat_max, c.val_max), low);
+    cv::bitwise_or(low, high, mask);
+  }
+  return mask;
+}
+
+struct Blob {
+  int label;
+  Eigen::Vector2d centroid;  // working-image px
+  Eigen::Matrix2d cov;       // working-image px^2
+  double area;               // working-image px^2
+  double score;
+};
+
+// |mask & disc| / |mask | disc| for the disc of area `area` centred at c; mask is the blob's filled
+// mask in its bounding box whose top-left is `origin`.
+double circularity(const cv::Mat& mask, cv::Point origin, const Eigen::Vector2d& c, double area) {
+  const double r = std::sqrt(area / kPi);
+  const double r2 = r * r;
+  long inter = 0, blob = 0, disc = 0;
+  const int x0 = std::min(origin.x, static_cast<int>(std::floor(c.x() - r)) - 1);
+  const int y0 = std::min(origin.y, static_cast<int>(std::floor(c.y() - r)) - 1);
+  const int x1 = std::max(origin.x + mask.cols, static_cast<int>(std::ceil(c.x() + r)) + 2);
+  const int y1 = std::max(origin.y + mask.rows, static_cast<int>(std::ceil(c.y() + r)) + 2);
+  for (int y = y0; y < y1; ++y) {
+    const int my = y - origin.y;
+    const uchar* row = (my >= 0 && my < mask.rows) ? mask.ptr<uchar>(my) : nullptr;
+    const double dy = y - c.y();
+    for (int x = x0; x < x1; ++x) {
+      const int mx = x - origin.x;
+      const bool in_blob = row && mx >= 0 && mx < mask.cols && row[mx];
+      const double dx = x - c.x();
+      const bool in_disc = dx * dx + dy * dy <= r2;
+      inter += (in_blob && in_disc);
+      blob += in_blob;
+      disc += in_disc;
+    }
+  }
+  const long uni = blob + disc - inter;
+  return uni > 0 ? static_cast<double>(inter) / static_cast<double>(uni) : 0.0;
+}
+
+// Detects the blobs of one class in `hsv` (a working image, possibly a ROI of a reduced image).
+// Areas and sigmas are in working-image pixels.
+void detect_class(const cv::Mat& hsv, const ColourClass& cls, const BlobDetectorParams& p, double min_area,
+                  double max_area, double edge_sigma, cv::Point offset, std::vector<Blob>& out) {
+  const cv::Mat rough = rough_mask(hsv, cls);
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(rough, labels, stats, centroids, 8, CV_32S);
+  for (int k = 1; k < n; ++k) {
+    if (stats.at<int>(k, cv::CC_STAT_AREA) < min_area) continue;  // refinement only removes pixels
+    const cv::Rect box(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
+                       stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    const cv::Mat lab = labels(box);
+    const cv::Mat hsv_box = hsv(box);
+    cv::Mat refined = cv::Mat::zeros(box.size(), CV_8U);
+    // Statistics of the component's hue (shifted, see shifted_hue) and saturation.
+    double sum_h = 0, sum_s = 0, sum_hh = 0, sum_ss = 0;
+    long count = 0;
+    for (int y = 0; y < box.height; ++y) {
+      const int* l = lab.ptr<int>(y);
+      const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < box.width; ++x) {
+        if (l[x] != k) continue;
+        const double h = shifted_hue(px[x][0], cls), s = px[x][1];
+        sum_h += h, sum_s += s, sum_hh += h * h, sum_ss += s * s;
+        ++count;
+      }
+    }
+    const double mean_h = sum_h / count, mean_s = sum_s / count;
+    // A floor of one quantization level keeps a perfectly uniform blob from rejecting itself.
+    const double sd_h = std::max(1.0, std::sqrt(std::max(0.0, sum_hh / count - mean_h * mean_h)));
+    const double sd_s = std::max(1.0, std::sqrt(std::max(0.0, sum_ss / count - mean_s * mean_s)));
+    for (int y = 0; y < box.height; ++y) {
+      const int* l = lab.ptr<int>(y);
+      const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
+      uchar* r = refined.ptr<uchar>(y);
+      for (int x = 0; x < box.width; ++x) {
+        if (l[x] != k) continue;
+        const bool keep = p.z <= 0 || (std::abs(shifted_hue(px[x][0], cls) - mean_h) <= p.z * sd_h &&
+                                       std::abs(px[x][1] - mean_s) <= p.z * sd_s);
+        r[x] = keep ? 255 : 0;
+      }
+    }
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(refined, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    for (size_t c = 0; c < contours.size(); ++c) {
+      const cv::Rect cbox = cv::boundingRect(contours[c]);
+      // Filled contour: holes (a specular highlight the refinement removed) count as blob.
+      cv::Mat filled = cv::Mat::zeros(cbox.size(), CV_8U);
+      cv::drawContours(filled, contours, static_cast<int>(c), cv::Scalar(255), cv::FILLED, cv::LINE_8,
+                       cv::noArray(), 0, -cbox.tl());
+      const cv::Moments m = cv::moments(filled, true);
+      const double area = m.m00;
+      if (area < min_area || (max_area > 0 && area > max_area)) continue;
+      const Eigen::Vector2d centroid_box(m.m10 / m.m00, m.m01 / m.m00);
+      const Eigen::Vector2d centroid = centroid_box + Eigen::Vector2d(cbox.x, cbox.y);
+      const double score = circularity(filled, cv::Point(0, 0), centroid_box, area);
+      if (score < p.circularity_min) continue;
+      Blob b;
+      b.label = cls.label;
+      b.centroid = centroid + Eigen::Vector2d(box.x + offset.x, box.y + offset.y);
+      b.cov = centroid_covariance(contours[c], centroid, area, edge_sigma);
+      b.area = area;
+      b.score = score;
+      out.push_back(b);
+    }
+  }
+}
+
+// Replaces centroids of the same class closer than `distance` by their mean (greedy clusters).
+std::vector<Blob> merge_duplicates(std::vector<Blob> blobs, double distance) {
+  std::vector<Blob> merged;
+  std::vector<bool> used(blobs.size(), false);
+  for (size_t i = 0; i < blobs.size(); ++i) {
+    if (used[i]) continue;
+    std::vector<size_t> group{i};
+    used[i] = true;
+    for (size_t j = i + 1; j < blobs.size(); ++j) {
+      if (!used[j] && blobs[j].label == blobs[i].label &&
+          (blobs[j].centroid - blobs[i].centroid).norm() < distance) {
+        group.push_back(j);
+        used[j] = true;
+      }
+    }
+    Blob b = blobs[i];
+    if (group.size() > 1) {
+      b.centroid.setZero();
+      b.cov.setZero();
+      b.area = 0;
+      b.score = 0;
+      for (size_t g : group) {
+        b.centroid += blobs[g].centroid;
+        b.cov += blobs[g].cov;  // mean of the covariances: the pieces are not independent
+        b.area = std::max(b.area, blobs[g].area);
+        b.score = std::max(b.score, blobs[g].score);
+      }
+      b.centroid /= static_cast<double>(group.size());
+      b.cov /= static_cast<double>(group.size());
+    }
+    merged.push_back(b);
+  }
+  return merged;
+}
+
+}  // namespace
+
+void validate(const BlobDetectorParams& p) {
+  if (p.classes.empty()) throw std::invalid_argument("blob detector: no colour class given; add at least one");
+  for (const auto& c : p.classes) {
+    const std::string who = "blob detector: class '" + c.class_name + "': ";
+    if (c.class_name.empty()) throw std::invalid_argument("blob detector: every colour class needs a class_name");
+    if (c.hue_min < 0 || c.hue_min > 179 || c.hue_max < 0 || c.hue_max > 179)
+      throw std::invalid_argument(who + "hue bounds must lie in 0..179 (OpenCV 8-bit HSV, degrees / 2)");
+    if (c.sat_min < 0 || c.sat_max > 255 || c.sat_min > c.sat_max)
+      throw std::invalid_argument(who + "saturation bounds must satisfy 0 <= sat_min <= sat_max <= 255");
+    if (c.val_min < 0 || c.val_max > 255 || c.val_min > c.val_max)
+      throw std::invalid_argument(who + "value bounds must satisfy 0 <= val_min <= val_max <= 255");
+  }
+  if (!(p.min_area_px2 >= 1)) throw std::invalid_argument("blob detector: min_area_px2 must be >= 1");
+  if (p.max_area_px2 < 0 || (p.max_area_px2 > 0 && p.max_area_px2 < p.min_area_px2))
+    throw std::invalid_argument("blob detector: max_area_px2 must be 0 (no limit) or >= min_area_px2");
+  if (!(p.circularity_min >= 0 && p.circularity_min <= 1))
+    throw std::invalid_argument("blob detector: circularity_min (t) must lie in [0, 1]");
+  if (!(p.merge_distance_px >= 0)) throw std::invalid_argument("blob detector: merge_distance_px must be >= 0");
+  if (!(p.edge_sigma_px >= 0)) throw std::invalid_argument("blob detector: edge_sigma_px must be >= 0");
+  if (!std::isfinite(p.z)) throw std::invalid_argument("blob detector: z must be finite");
+  for (const auto& r : p.rois)
+    if (r.width <= 0 || r.height <= 0) throw std::invalid_argument("blob detector: every ROI needs a positive size");
+}
+
+BlobDetector::BlobDetector(BlobDetectorParams params) : params_(std::move(params)) { validate(params_); }
+
+ObservationSet BlobDetector::detect(const cv::Mat& bgr) const {
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw std::invalid_argument("blob detector: expected a non-empty 8-bit BGR image (CV_8UC3)");
+  if (!params_.half_resolution) return detect_reduced(bgr, 1, bgr.size());
+  // INTER_AREA with an exact factor 2 averages each 2x2 block: reduced pixel i is centred at
+  // full-resolution 2i + 0.5, which detect_reduced accounts for.
+  cv::Mat half;
+  cv::resize(bgr(cv::Rect(0, 0, bgr.cols & ~1, bgr.rows & ~1)), half, cv::Size(bgr.cols / 2, bgr.rows / 2), 0, 0,
+             cv::INTER_AREA);
+  return detect_reduced(half, 2, bgr.size());
+}
+
+ObservationSet BlobDetector::detect_reduced(const cv::Mat& reduced, int factor, cv::Size full_size) const {
+  if (reduced.empty() || reduced.type() != CV_8UC3)
+    throw std::invalid_argument("blob detector: expected a non-empty 8-bit BGR image (CV_8UC3)");
+  if (factor < 1) throw std::invalid_argument("blob detector: reduction factor must be >= 1");
+  const double f = factor, f2 = f * f;
+  cv::Mat hsv;
+  cv::cvtColor(reduced, hsv, cv::COLOR_BGR2HSV);
+
+  // Regions in working pixels.
+  const cv::Rect whole(0, 0, reduced.cols, reduced.rows);
+  std::vector<cv::Rect> regions;
+  if (params_.rois.empty()) {
+    regions.push_back(whole);
+  } else {
+    for (const auto& r : params_.rois) {
+      const int x0 = r.x / factor, y0 = r.y / factor;
+      const int x1 = (r.x + r.width + factor - 1) / factor, y1 = (r.y + r.height + factor - 1) / factor;
+      const cv::Rect w = cv::Rect(x0, y0, x1 - x0, y1 - y0) & whole;
+      if (w.area() > 0) regions.push_back(w);
+    }
+  }
+
+  std::vector<Blob> blobs;
+  for (const auto& region : regions) {
+    const cv::Mat hsv_region = hsv(region);
+    for (const auto& cls : params_.classes)
+      detect_class(hsv_region, cls, params_, params_.min_area_px2 / f2, params_.max_area_px2 / f2,
+                   params_.edge_sigma_px / f, region.tl(), blobs);
+  }
+  blobs = merge_duplicates(std::move(blobs), params_.merge_distance_px / f);
+
+  ObservationSet set;
+  set.detector = "blob";
+  set.image_width = full_size.width;
+  set.image_height = full_size.height;
+  for (const auto& b : blobs) {
+    Observation o;
+    o.label = b.label;
+    for (const auto& c : params_.classes)
+      if (c.label == b.label) o.class_name = c.class_name;
+    o.pixel = f * b.centroid + Eigen::Vector2d::Constant((f - 1) / 2);
+    o.covariance_px2 = f2 * b.cov;
+    o.score = b.score;
+    o.area_px2 = f2 * b.area;
+    set.observations.push_back(o);
+  }
+  std::sort(set.observations.begin(), set.observations.end(), [](const Observation& a, const Observation& b) {
+    if (a.label != b.label) return a.label < b.label;
+    if (a.pixel.y() != b.pixel.y()) return a.pixel.y() < b.pixel.y();
+    return a.pixel.x() < b.pixel.x();
+  });
+  return set;
+}
+
+Eigen::Matrix2d centroid_covariance(const std::vector<cv::Point>& contour, const Eigen::Vector2d& centroid,
+                                    double area_px2, double edge_sigma_px) {
+  Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
+  const size_t n = contour.size();
+  if (n == 0 || area_px2 <= 0) return S;
+  if (n == 1) {  // a single pixel: its four unit edges
+    const Eigen::Vector2d d(contour[0].x - centroid.x(), contour[0].y - centroid.y());
+    S = 4.0 * d * d.transpose() + Eigen::Matrix2d::Identity();
+  }
+  for (size_t i = 0; n > 1 && i < n; ++i) {
+    const cv::Point& a = contour[i];
+    const cv::Point& b = contour[(i + 1) % n];
+    const Eigen::Vector2d m(0.5 * (a.x + b.x) - centroid.x(), 0.5 * (a.y + b.y) - centroid.y());
+    const double len = std::hypot(b.x - a.x, b.y - a.y);
+    S += len * m * m.transpose();
+  }
+  const double v = 1.0 / 12.0 + edge_sigma_px * edge_sigma_px;
+  return v / (area_px2 * area_px2) * S;
+}
+
+}  // namespace mcl::detect

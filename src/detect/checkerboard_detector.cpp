@@ -1,0 +1,125 @@
+#include "multicam_localization/detect/checkerboard_detector.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+
+namespace mcl::detect {
+
+void validate(const CheckerboardParams& p) {
+  if (p.cols < 2 || p.rows < 2)
+    throw std::invalid_argument("checkerboard detector: cols and rows (inner corners) must both be >= 2");
+  if (p.detect_max_width_px < 0) throw std::invalid_argument("checkerboard detector: detect_max_width_px must be >= 0");
+  if (p.subpix_half_window_px < 0) throw std::invalid_argument("checkerboard detector: subpix_half_window_px must be >= 0");
+  if (!(p.corner_variance_px2 >= 0)) throw std::invalid_argument("checkerboard detector: corner_variance_px2 must be >= 0");
+}
+
+CheckerboardDetector::CheckerboardDetector(CheckerboardParams params) : params_(params) { validate(params_); }
+
+std::vector<cv::Point2f> canonical_corner_order(const std::vector<cv::Point2f>& corners, int cols, int rows) {
+  if (cols < 2 || rows < 2 || corners.size() != static_cast<size_t>(cols) * rows)
+    throw std::invalid_argument("canonical_corner_order: expected cols * rows corners in a grid of at least 2 x 2");
+  // Candidate orderings: index maps (r, c) of the output grid -> input index. For a square grid the
+  // transposed grids are candidates too.
+  struct Candidate {
+    int out_cols, out_rows;
+    std::function<int(int, int)> index;  // (row, col) in the output -> input index
+  };
+  std::vector<Candidate> candidates;
+  for (int flip = 0; flip < 4; ++flip) {
+    const bool flip_r = flip & 1, flip_c = flip & 2;
+    candidates.push_back({cols, rows, [=](int r, int c) {
+                            return (flip_r ? rows - 1 - r : r) * cols + (flip_c ? cols - 1 - c : c);
+                          }});
+    if (cols == rows)
+      candidates.push_back({cols, rows, [=](int r, int c) {
+                              return (flip_r ? rows - 1 - c : c) * cols + (flip_c ? cols - 1 - r : r);
+                            }});
+  }
+  const Candidate* best = nullptr;
+  double best_key = std::numeric_limits<double>::infinity();
+  for (const auto& cand : candidates) {
+    const cv::Point2f p0 = corners[cand.index(0, 0)];
+    const cv::Point2f row_dir = corners[cand.index(0, cand.out_cols - 1)] - p0;
+    const cv::Point2f col_dir = corners[cand.index(cand.out_rows - 1, 0)] - p0;
+    if (row_dir.x * col_dir.y - row_dir.y * col_dir.x <= 0) continue;
+    const double key = p0.x + p0.y;
+    if (key < best_key) best_key = key, best = &cand;
+  }
+  if (!best) return corners;  // degenerate (collinear) grid: keep OpenCV's order
+  std::vector<cv::Point2f> out;
+  out.reserve(corners.size());
+  for (int r = 0; r < best->out_rows; ++r)
+    for (int c = 0; c < best->out_cols; ++c) out.push_back(corners[best->index(r, c)]);
+  return out;
+}
+
+ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
+  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw std::invalid_argument("checkerboard detector: expected a non-empty 8-bit grey or BGR image");
+  cv::Mat grey;
+  if (image.channels() == 3)
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else
+    grey = image;
+
+  ObservationSet set;
+  set.detector = "checkerboard";
+  set.image_width = image.cols;
+  set.image_height = image.rows;
+  set.board_cols = params_.cols;
+  set.board_rows = params_.rows;
+  const cv::Size pattern(params_.cols, params_.rows);
+
+  std::vector<cv::Point2f> corners;
+  if (params_.use_sb) {
+    // The sector-based detector is already sub-pixel accurate; it has no fast-check mode.
+    if (!cv::findChessboardCornersSB(grey, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_ACCURACY))
+      return set;
+  } else {
+    const double scale = (params_.detect_max_width_px > 0 && grey.cols > params_.detect_max_width_px)
+                             ? static_cast<double>(params_.detect_max_width_px) / grey.cols
+                             : 1.0;
+    cv::Mat small;
+    if (scale < 1.0)
+      cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    else
+      small = grey;
+    int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+    if (params_.fast_check) flags |= cv::CALIB_CB_FAST_CHECK;
+    if (!cv::findChessboardCorners(small, pattern, corners, flags)) return set;
+    // Small-image pixel centre u maps to full-resolution (u + 0.5) / scale - 0.5.
+    const float sx = static_cast<float>(grey.cols) / small.cols, sy = static_cast<float>(grey.rows) / small.rows;
+    for (auto& c : corners) c = cv::Point2f((c.x + 0.5f) * sx - 0.5f, (c.y + 0.5f) * sy - 0.5f);
+    int half = params_.subpix_half_window_px;
+    if (half == 0) {
+      double spacing = std::numeric_limits<double>::infinity();
+      for (int r = 0; r < params_.rows; ++r)
+        for (int c = 0; c < params_.cols; ++c) {
+          const cv::Point2f p = corners[r * params_.cols + c];
+          if (c + 1 < params_.cols) spacing = std::min<double>(spacing, cv::norm(corners[r * params_.cols + c + 1] - p));
+          if (r + 1 < params_.rows) spacing = std::min<double>(spacing, cv::norm(corners[(r + 1) * params_.cols + c] - p));
+        }
+      half = std::clamp(static_cast<int>(0.3 * spacing), 2, 11);
+    }
+    cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 40, 0.001));
+  }
+  corners = canonical_corner_order(corners, params_.cols, params_.rows);
+  for (size_t i = 0; i < corners.size(); ++i) {
+    Observation o;
+    o.label = static_cast<int>(i);
+    o.class_name = "checkerboard";
+    o.pixel = Eigen::Vector2d(corners[i].x, corners[i].y);
+    o.covariance_px2 = params_.corner_variance_px2 * Eigen::Matrix2d::Identity();
+    set.observations.push_back(o);
+  }
+  return set;
+}
+
+}  // namespace mcl::detect
