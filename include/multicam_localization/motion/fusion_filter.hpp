@@ -1,0 +1,132 @@
+// EKF over (x, y, yaw, v, w) in the map frame, fusing wheel odometry with camera position fixes.
+//
+// Prediction: odometry samples (the odom -> base_link pose, cumulative) drive the state: the step
+// between the odometry pose at the state's time and the new sample is applied in the body frame
+// with the wheel noise model of RobotParams (the same one the wheel odometry publishes), and
+// v, w are re-estimated from the samples. Between or past odometry samples the filter
+// interpolates (late fixes) or extrapolates at constant (v, w) with a random-walk acceleration noise.
+//
+// Updates: marker position fixes (3D point in map with its 3x3 covariance, as the triangulator
+// publishes) constrain base_link through the static base_link -> marker offset; z carries no state
+// information (planar robot) but is part of the Mahalanobis gate. Optional yaw fixes.
+//
+// Late and out-of-order measurements (robot_localization's smooth_lagged_data): every measurement
+// is kept for history_length_s with the filter state after it; a measurement older than the
+// newest is inserted, the state before it is restored and everything after it is re-applied.
+// Time going backwards by more than time_jump_tolerance_s (a rosbag loop) resets the filter.
+#pragma once
+
+#include "multicam_localization/motion/diff_drive_odometry.hpp"
+#include "multicam_localization/motion/robot_params.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <deque>
+#include <optional>
+#include <string>
+
+namespace mcl::motion {
+
+using Vector5d = Eigen::Matrix<double, 5, 1>;
+using Matrix5d = Eigen::Matrix<double, 5, 5>;
+
+struct FusionConfig {
+  RobotParams robot;                      // wheel noise model, axle length, base_link -> marker offset
+  double history_length_s = 2.0;          // how late a measurement may arrive and still be used
+  double mahalanobis_threshold = 4.0;     // reject fixes with sqrt(r^T S^-1 r) above it (<= 0: no gate)
+  double time_jump_tolerance_s = 0.5;     // backwards jumps larger than this reset the filter
+  double accel_noise_mps2 = 0.5;          // std of the linear acceleration (extrapolation, v random walk)
+  double angular_accel_noise_radps2 = 1.0;
+  double min_step_variance_m2 = 1e-8;     // floor on the per-step odometry variance (numerics)
+  double initial_yaw_rad = 0.0;           // yaw used when the first fix initializes the filter
+  double initial_yaw_std_rad = 0.3;
+};
+
+struct FusionStats {
+  uint64_t odometry_samples = 0;
+  uint64_t fixes_received = 0;
+  uint64_t fixes_accepted = 0;
+  uint64_t fixes_rejected_outlier = 0;
+  uint64_t fixes_rejected_too_old = 0;
+  uint64_t fixes_rejected_invalid = 0;
+  uint64_t late_measurements = 0;        // inserted into the history and re-applied
+  uint64_t resets = 0;                    // time jumps backwards
+  double last_mahalanobis = 0.0;
+  std::string last_warning;
+};
+
+class FusionFilter {
+ public:
+  enum class FixResult { kAccepted, kInitialized, kRejectedOutlier, kRejectedTooOld, kRejectedInvalid };
+
+  explicit FusionFilter(const FusionConfig& config);
+
+  // (Re)initializes the base_link pose in map at time t (covariance of x, y, yaw); clears the history.
+  void set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance);
+  // Forgets everything (uninitialized).
+  void reset();
+
+  // odom -> base_link at time t (the wheel odometry's cumulative pose). Returns false when it was
+  // not used (older than the history, or caused a reset: see stats().last_warning).
+  bool add_odometry(double t, const Pose2D& odom_base);
+  // Marker position in map with its covariance. use_z: include the height residual in the gate.
+  FixResult add_position_fix(double t, const Eigen::Vector3d& p_map_marker, const Eigen::Matrix3d& covariance,
+                             bool use_z = true);
+  FixResult add_yaw_fix(double t, double yaw_rad, double variance_rad2);
+  // For the node: the clock read now_s. A jump backwards beyond the tolerance resets the filter.
+  // Returns true when it did.
+  bool check_clock(double now_s);
+
+  bool initialized() const { return !history_.empty(); }
+  // Time, state and covariance after the newest measurement.
+  double time() const;
+  const Vector5d& state() const;
+  const Matrix5d& covariance() const;
+  Pose2D map_base() const;
+  Eigen::Matrix3d pose_covariance() const;  // of (x, y, yaw)
+  // odom -> base_link at the state's time (interpolated from the odometry samples).
+  Pose2D odom_base() const;
+  // map -> odom = map -> base_link (+) (odom -> base_link)^-1, both at the state's time.
+  Pose2D map_odom() const;
+  const FusionStats& stats() const { return stats_; }
+  const FusionConfig& config() const { return config_; }
+
+ private:
+  enum class Kind { kOdometry, kPosition, kYaw, kSetPose };
+  struct Measurement {
+    Kind kind;
+    double t;
+    Pose2D odom;               // kOdometry; kSetPose: the pose
+    Eigen::Vector3d z;         // kPosition: point; kYaw: z[0]
+    Eigen::Matrix3d R;         // kPosition: 3x3; kYaw: R(0,0); kSetPose: 3x3
+    bool use_z = true;
+  };
+  struct Snapshot {
+    double t;
+    Vector5d x;
+    Matrix5d P;
+    Pose2D odom_ref;                     // odom -> base_link at time t
+    std::optional<Measurement> last_odom;  // newest odometry sample applied
+  };
+  struct Entry {
+    Measurement m;
+    Snapshot after;
+  };
+
+  FixResult apply(const Measurement& m, Snapshot& s, size_t next_index, double* mahalanobis = nullptr) const;
+  void predict_to(Snapshot& s, double t, size_t next_index) const;
+  void apply_step(Snapshot& s, const Pose2D& step, double dt) const;
+  FixResult insert(const Measurement& m);
+  void prune();
+  void initialize_from_fix(const Measurement& m, Snapshot& s) const;
+
+  FusionConfig config_;
+  std::deque<Entry> history_;  // sorted by time; front is the base state
+  FusionStats stats_;
+  std::optional<Measurement> pending_odom_;  // newest odometry before initialization
+  std::optional<double> last_clock_;
+  std::optional<double> newest_odom_t_;
+};
+
+}  // namespace mcl::motion

@@ -1,0 +1,42 @@
+// Parameters of the differential-drive robot (config/robot.yaml is the single source: the wheel
+// odometry node, the localizer, mcloc and the simulator all read it through read_robot_params_file).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <string>
+
+namespace mcl::motion {
+
+// Encoder noise / wheel slip model used for the odometry covariance (and by the fusion filter's
+// prediction). Per wheel and per step, the variance of the travelled distance d (metres) is
+//   var(d) = slip_variance_m2_per_m * |d| + quantization variance (one tick, uniform: step^2 / 12)
+// i.e. slip is a random walk in distance (it grows with the path, not with time), the classic
+// model of Chong & Kleeman / Siegwart ("k |d|").
+struct WheelNoise {
+  double slip_variance_m2_per_m = 1e-5;  // (3.2 mm)^2 per metre travelled per wheel
+  bool include_quantization = true;
+};
+
+struct RobotParams {
+  int ticks_per_rev = 22016;      // 512-pulse encoder x 43:1 gear (seed 001, section 5)
+  double wheel_radius_m = 0.035;
+  double axle_length_m = 0.235;   // distance between the two wheel contact points
+  bool invert_left = false;
+  bool invert_right = true;       // the lab robot's right encoder counts backwards going forward
+  // base_link -> marker (the coloured head the cameras see), in base_link.
+  Eigen::Vector3d marker_offset_m{0.0, 0.0, 1.65};
+  WheelNoise noise;
+
+  double metres_per_tick() const;
+  // Throws std::invalid_argument saying which value is wrong.
+  void validate() const;
+};
+
+// Reads robot.yaml: ticks_per_rev, wheel_radius_m, axle_length_m, invert_left, invert_right,
+// marker_height_m, optional marker_offset_x_m / marker_offset_y_m, optional
+// slip_variance_m2_per_m. Missing optional keys keep the defaults above; a missing required key or
+// an invalid value throws std::runtime_error naming the file and the key.
+RobotParams read_robot_params_file(const std::string& path);
+
+}  // namespace mcl::motion

@@ -1,0 +1,337 @@
+#include "multicam_localization/motion/fusion_filter.hpp"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::motion {
+
+namespace {
+
+Pose2D inverse(const Pose2D& p) { return relative(p, Pose2D{}); }
+
+// a (+) alpha * (a^-1 b), componentwise on the relative pose: fine for the short gaps between
+// odometry samples.
+Pose2D interpolate(const Pose2D& a, const Pose2D& b, double alpha) {
+  const Pose2D d = relative(a, b);
+  return compose(a, Pose2D{alpha * d.x, alpha * d.y, alpha * d.yaw});
+}
+
+bool finite_psd(const Eigen::Matrix2d& M) {
+  if (!M.allFinite() || (M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + M.cwiseAbs().maxCoeff())) return false;
+  Eigen::LLT<Eigen::Matrix2d> llt(M);
+  return llt.info() == Eigen::Success && M(0, 0) > 0.0 && M(1, 1) > 0.0;
+}
+
+}  // namespace
+
+FusionFilter::FusionFilter(const FusionConfig& config) : config_(config) {
+  config_.robot.validate();
+  if (!(config_.history_length_s >= 0.0)) throw std::invalid_argument("history_length_s must be >= 0");
+  if (!(config_.time_jump_tolerance_s >= 0.0)) throw std::invalid_argument("time_jump_tolerance_s must be >= 0");
+  if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
+    throw std::invalid_argument("acceleration noise must be >= 0");
+  if (!(config_.initial_yaw_std_rad > 0.0)) throw std::invalid_argument("initial_yaw_std_rad must be positive");
+}
+
+void FusionFilter::reset() {
+  history_.clear();
+  pending_odom_.reset();
+  newest_odom_t_.reset();
+}
+
+void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
+  if (!std::isfinite(t) || !std::isfinite(map_base.x) || !std::isfinite(map_base.y) || !std::isfinite(map_base.yaw))
+    throw std::invalid_argument("set_pose: time and pose must be finite");
+  if (!covariance.allFinite() || covariance(0, 0) <= 0.0 || covariance(1, 1) <= 0.0 || covariance(2, 2) <= 0.0)
+    throw std::invalid_argument("set_pose: the covariance needs positive variances of x, y and yaw");
+  const std::optional<Measurement> odom = [&]() -> std::optional<Measurement> {
+    if (!history_.empty() && history_.back().after.last_odom) return history_.back().after.last_odom;
+    return pending_odom_;
+  }();
+  history_.clear();
+  Snapshot s;
+  s.t = t;
+  s.x << map_base.x, map_base.y, wrap_angle(map_base.yaw), 0.0, 0.0;
+  s.P.setZero();
+  s.P.topLeftCorner<3, 3>() = 0.5 * (covariance + covariance.transpose());
+  s.P(3, 3) = 0.25;
+  s.P(4, 4) = 0.25;
+  s.last_odom = odom;
+  s.odom_ref = odom ? odom->odom : Pose2D{};
+  Measurement m{Kind::kSetPose, t, map_base, Eigen::Vector3d::Zero(), covariance, false};
+  history_.push_back({m, s});
+}
+
+bool FusionFilter::check_clock(double now_s) {
+  bool jumped = false;
+  if (last_clock_ && now_s < *last_clock_ - config_.time_jump_tolerance_s) {
+    reset();
+    ++stats_.resets;
+    stats_.last_warning = "clock jumped back by " + std::to_string(*last_clock_ - now_s) + " s: filter reset";
+    jumped = true;
+  }
+  last_clock_ = now_s;
+  return jumped;
+}
+
+bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
+  if (!std::isfinite(t) || !std::isfinite(odom_base.x) || !std::isfinite(odom_base.y) || !std::isfinite(odom_base.yaw))
+    return false;
+  ++stats_.odometry_samples;
+  bool used = true;
+  if (newest_odom_t_ && t < *newest_odom_t_ - config_.time_jump_tolerance_s) {
+    const double back = *newest_odom_t_ - t;
+    reset();
+    ++stats_.resets;
+    stats_.last_warning = "odometry time jumped back by " + std::to_string(back) + " s: filter reset";
+    used = false;
+  }
+  newest_odom_t_ = std::max(newest_odom_t_.value_or(t), t);
+  Measurement m{Kind::kOdometry, t, odom_base, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), false};
+  if (!initialized()) {
+    if (!pending_odom_ || t >= pending_odom_->t) pending_odom_ = m;
+    return used;
+  }
+  return insert(m) != FixResult::kRejectedTooOld && used;
+}
+
+FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Vector3d& p, const Eigen::Matrix3d& R,
+                                                        bool use_z) {
+  ++stats_.fixes_received;
+  if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) ||
+      (use_z && !(R(2, 2) > 0.0 && std::isfinite(R(2, 2))))) {
+    ++stats_.fixes_rejected_invalid;
+    stats_.last_warning = "position fix with a non-finite value or a covariance that is not positive definite: dropped";
+    return FixResult::kRejectedInvalid;
+  }
+  Measurement m{Kind::kPosition, t, Pose2D{}, p, 0.5 * (R + R.transpose()), use_z};
+  FixResult result;
+  if (!initialized()) {
+    Snapshot s;
+    initialize_from_fix(m, s);
+    history_.push_back({m, s});
+    result = FixResult::kInitialized;
+  } else {
+    result = insert(m);
+  }
+  switch (result) {
+    case FixResult::kAccepted:
+    case FixResult::kInitialized: ++stats_.fixes_accepted; break;
+    case FixResult::kRejectedOutlier: ++stats_.fixes_rejected_outlier; break;
+    case FixResult::kRejectedTooOld:
+      ++stats_.fixes_rejected_too_old;
+      stats_.last_warning = "position fix older than the history (history_length_s): dropped";
+      break;
+    case FixResult::kRejectedInvalid: ++stats_.fixes_rejected_invalid; break;
+  }
+  return result;
+}
+
+FusionFilter::FixResult FusionFilter::add_yaw_fix(double t, double yaw, double var) {
+  ++stats_.fixes_received;
+  if (!std::isfinite(t) || !std::isfinite(yaw) || !(var > 0.0) || !std::isfinite(var) || !initialized()) {
+    ++stats_.fixes_rejected_invalid;
+    stats_.last_warning = initialized() ? "yaw fix with a non-finite value or variance <= 0: dropped"
+                                        : "yaw fix before the filter is initialized (no position yet): dropped";
+    return FixResult::kRejectedInvalid;
+  }
+  Measurement m{Kind::kYaw, t, Pose2D{}, Eigen::Vector3d(yaw, 0, 0), Eigen::Matrix3d::Zero(), false};
+  m.R(0, 0) = var;
+  const FixResult result = insert(m);
+  if (result == FixResult::kAccepted) ++stats_.fixes_accepted;
+  if (result == FixResult::kRejectedOutlier) ++stats_.fixes_rejected_outlier;
+  if (result == FixResult::kRejectedTooOld) ++stats_.fixes_rejected_too_old;
+  return result;
+}
+
+void FusionFilter::initialize_from_fix(const Measurement& m, Snapshot& s) const {
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const double yaw = wrap_angle(config_.initial_yaw_rad);
+  const double c = std::cos(yaw), sn = std::sin(yaw);
+  s.t = m.t;
+  s.x << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
+  const Eigen::Vector2d J(sn * o.x() + c * o.y(), -c * o.x() + sn * o.y());  // d(base xy)/d(yaw)
+  const double var_yaw = config_.initial_yaw_std_rad * config_.initial_yaw_std_rad;
+  s.P.setZero();
+  s.P.topLeftCorner<2, 2>() = m.R.topLeftCorner<2, 2>() + var_yaw * J * J.transpose();
+  s.P.block<2, 1>(0, 2) = var_yaw * J;
+  s.P.block<1, 2>(2, 0) = var_yaw * J.transpose();
+  s.P(2, 2) = var_yaw;
+  s.P(3, 3) = 0.25;
+  s.P(4, 4) = 0.25;
+  s.last_odom = pending_odom_;
+  s.odom_ref = pending_odom_ ? pending_odom_->odom : Pose2D{};
+}
+
+FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {
+  // First entry with a time after m: m goes before it (equal times keep arrival order).
+  auto it = std::upper_bound(history_.begin(), history_.end(), m.t,
+                             [](double t, const Entry& e) { return t < e.m.t; });
+  if (it == history_.begin()) return FixResult::kRejectedTooOld;
+  const size_t index = static_cast<size_t>(it - history_.begin());
+  Snapshot s = history_[index - 1].after;
+  FixResult result;
+  if (index == history_.size()) {
+    result = apply(m, s, index, &stats_.last_mahalanobis);
+    history_.push_back({m, s});
+  } else {
+    ++stats_.late_measurements;
+    history_.insert(history_.begin() + static_cast<long>(index), Entry{m, s});
+    result = apply(m, s, index + 1, &stats_.last_mahalanobis);
+    history_[index].after = s;
+    for (size_t j = index + 1; j < history_.size(); ++j) {
+      apply(history_[j].m, s, j + 1);
+      history_[j].after = s;
+    }
+  }
+  prune();
+  return result;
+}
+
+void FusionFilter::prune() {
+  const double cutoff = history_.back().m.t - config_.history_length_s;
+  while (history_.size() > 1 && history_[1].m.t < cutoff) history_.pop_front();
+}
+
+void FusionFilter::apply_step(Snapshot& s, const Pose2D& step, double dt) const {
+  const double yaw = s.x[2];
+  const double c = std::cos(yaw), sn = std::sin(yaw);
+  Matrix5d F = Matrix5d::Identity();
+  F(0, 2) = -sn * step.x - c * step.y;
+  F(1, 2) = c * step.x - sn * step.y;
+  Matrix5d Q = Matrix5d::Zero();
+  if (dt > 0.0) {  // extrapolation at constant (v, w): the step depends on them
+    F(0, 3) = c * dt;
+    F(1, 3) = sn * dt;
+    F(2, 4) = dt;
+    Q(3, 3) = config_.accel_noise_mps2 * config_.accel_noise_mps2 * dt;
+    Q(4, 4) = config_.angular_accel_noise_radps2 * config_.angular_accel_noise_radps2 * dt;
+  }
+  // Wheel noise of the step, from the wheel travels that produce it.
+  const double L = config_.robot.axle_length_m;
+  const Eigen::Matrix3d Qs = step_covariance(config_.robot, step.x - 0.5 * L * step.yaw, step.x + 0.5 * L * step.yaw) +
+                             config_.min_step_variance_m2 * Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
+  G.topLeftCorner<2, 2>() << c, -sn, sn, c;
+  Q.topLeftCorner<3, 3>() += G * Qs * G.transpose();
+  s.P = F * s.P * F.transpose() + Q;
+  s.x[0] += c * step.x - sn * step.y;
+  s.x[1] += sn * step.x + c * step.y;
+  s.x[2] = wrap_angle(yaw + step.yaw);
+}
+
+void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
+  if (t <= s.t) return;
+  // A later odometry sample already in the history: interpolate the odometry at t.
+  const Measurement* next = nullptr;
+  for (size_t j = next_index; j < history_.size(); ++j) {
+    if (history_[j].m.kind == Kind::kOdometry) {
+      next = &history_[j].m;
+      break;
+    }
+  }
+  if (next && s.last_odom && next->t > s.last_odom->t) {
+    const double alpha = std::clamp((t - s.last_odom->t) / (next->t - s.last_odom->t), 0.0, 1.0);
+    const Pose2D odom_t = interpolate(s.last_odom->odom, next->odom, alpha);
+    apply_step(s, relative(s.odom_ref, odom_t), 0.0);
+    s.odom_ref = odom_t;
+  } else {
+    const double dt = t - s.t;
+    const Pose2D step = integrate_arc(Pose2D{}, s.x[3] * dt, s.x[4] * dt);
+    apply_step(s, step, dt);
+    s.odom_ref = compose(s.odom_ref, step);
+  }
+  s.t = t;
+}
+
+FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
+                                           double* mahalanobis) const {
+  if (m.kind == Kind::kOdometry) {
+    apply_step(s, relative(s.odom_ref, m.odom), 0.0);
+    if (s.last_odom && m.t > s.last_odom->t) {
+      const double dt = m.t - s.last_odom->t;
+      const Pose2D d = relative(s.last_odom->odom, m.odom);
+      const double L = config_.robot.axle_length_m;
+      const Eigen::Matrix3d Qd = step_covariance(config_.robot, d.x - 0.5 * L * d.yaw, d.x + 0.5 * L * d.yaw);
+      s.x[3] = d.x / dt;
+      s.x[4] = d.yaw / dt;
+      s.P.block<2, 5>(3, 0).setZero();
+      s.P.block<5, 2>(0, 3).setZero();
+      s.P(3, 3) = Qd(0, 0) / (dt * dt) + 1e-6;
+      s.P(4, 4) = Qd(2, 2) / (dt * dt) + 1e-6;
+    }
+    s.last_odom = m;
+    s.odom_ref = m.odom;
+    s.t = std::max(s.t, m.t);
+    return FixResult::kAccepted;
+  }
+  predict_to(s, m.t, next_index);
+  if (m.kind == Kind::kSetPose) {
+    s.x << m.odom.x, m.odom.y, wrap_angle(m.odom.yaw), s.x[3], s.x[4];
+    s.P.topLeftCorner<3, 3>() = m.R;
+    s.P.block<3, 2>(0, 3).setZero();
+    s.P.block<2, 3>(3, 0).setZero();
+    return FixResult::kAccepted;
+  }
+
+  const int n = m.kind == Kind::kYaw ? 1 : (m.use_z ? 3 : 2);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, 5);
+  Eigen::VectorXd r(n);
+  Eigen::MatrixXd R(n, n);
+  if (m.kind == Kind::kYaw) {
+    H(0, 2) = 1.0;
+    r[0] = wrap_angle(m.z[0] - s.x[2]);
+    R(0, 0) = m.R(0, 0);
+  } else {
+    const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+    const double c = std::cos(s.x[2]), sn = std::sin(s.x[2]);
+    const Eigen::Vector3d h(s.x[0] + c * o.x() - sn * o.y(), s.x[1] + sn * o.x() + c * o.y(), o.z());
+    H(0, 0) = 1.0;
+    H(1, 1) = 1.0;
+    H(0, 2) = -sn * o.x() - c * o.y();
+    H(1, 2) = c * o.x() - sn * o.y();
+    r = (m.z - h).head(n);
+    R = m.R.topLeftCorner(n, n);
+  }
+  const Eigen::MatrixXd S = H * s.P * H.transpose() + R;
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+  const double d2 = r.dot(ldlt.solve(r));
+  const double d = std::sqrt(std::max(0.0, d2));
+  if (mahalanobis) *mahalanobis = d;
+  if (config_.mahalanobis_threshold > 0.0 && !(d <= config_.mahalanobis_threshold)) return FixResult::kRejectedOutlier;
+  const Eigen::MatrixXd K = ldlt.solve(H * s.P).transpose();  // P H^T S^-1 (S, P symmetric)
+  s.x += K * r;
+  s.x[2] = wrap_angle(s.x[2]);
+  const Matrix5d IKH = Matrix5d::Identity() - K * H;
+  s.P = IKH * s.P * IKH.transpose() + K * R * K.transpose();  // Joseph form
+  s.P = 0.5 * (s.P + s.P.transpose());
+  return FixResult::kAccepted;
+}
+
+double FusionFilter::time() const {
+  if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
+  return history_.back().after.t;
+}
+const Vector5d& FusionFilter::state() const {
+  if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
+  return history_.back().after.x;
+}
+const Matrix5d& FusionFilter::covariance() const {
+  if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
+  return history_.back().after.P;
+}
+Pose2D FusionFilter::map_base() const {
+  const Vector5d& x = state();
+  return {x[0], x[1], x[2]};
+}
+Eigen::Matrix3d FusionFilter::pose_covariance() const { return covariance().topLeftCorner<3, 3>(); }
+Pose2D FusionFilter::odom_base() const {
+  if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
+  return history_.back().after.odom_ref;
+}
+Pose2D FusionFilter::map_odom() const { return compose(map_base(), inverse(odom_base())); }
+
+}  // namespace mcl::motion

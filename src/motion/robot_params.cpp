@@ -1,0 +1,59 @@
+#include "multicam_localization/motion/robot_params.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::motion {
+
+double RobotParams::metres_per_tick() const { return 2.0 * M_PI * wheel_radius_m / ticks_per_rev; }
+
+void RobotParams::validate() const {
+  if (ticks_per_rev <= 0)
+    throw std::invalid_argument("ticks_per_rev must be positive (22016 for 512 pulses x 43:1), got " +
+                                std::to_string(ticks_per_rev));
+  if (!(wheel_radius_m > 0.0) || !std::isfinite(wheel_radius_m))
+    throw std::invalid_argument("wheel_radius_m must be a positive number of metres, got " + std::to_string(wheel_radius_m));
+  if (!(axle_length_m > 0.0) || !std::isfinite(axle_length_m))
+    throw std::invalid_argument("axle_length_m must be a positive number of metres, got " + std::to_string(axle_length_m));
+  if (!marker_offset_m.allFinite()) throw std::invalid_argument("marker offset must be finite");
+  if (!(noise.slip_variance_m2_per_m >= 0.0) || !std::isfinite(noise.slip_variance_m2_per_m))
+    throw std::invalid_argument("slip_variance_m2_per_m must be >= 0, got " + std::to_string(noise.slip_variance_m2_per_m));
+}
+
+RobotParams read_robot_params_file(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot read robot parameters '" + path + "': " + e.what());
+  }
+  if (!root.IsMap()) throw std::runtime_error("robot parameters '" + path + "' must be a YAML map");
+  RobotParams p;
+  auto need = [&](const char* key) {
+    if (!root[key]) throw std::runtime_error("robot parameters '" + path + "' lack the key '" + key + "'");
+    return root[key];
+  };
+  try {
+    p.ticks_per_rev = need("ticks_per_rev").as<int>();
+    p.wheel_radius_m = need("wheel_radius_m").as<double>();
+    p.axle_length_m = need("axle_length_m").as<double>();
+    p.invert_left = root["invert_left"] ? root["invert_left"].as<bool>() : false;
+    p.invert_right = root["invert_right"] ? root["invert_right"].as<bool>() : false;
+    if (root["marker_height_m"]) p.marker_offset_m.z() = root["marker_height_m"].as<double>();
+    if (root["marker_offset_x_m"]) p.marker_offset_m.x() = root["marker_offset_x_m"].as<double>();
+    if (root["marker_offset_y_m"]) p.marker_offset_m.y() = root["marker_offset_y_m"].as<double>();
+    if (root["slip_variance_m2_per_m"]) p.noise.slip_variance_m2_per_m = root["slip_variance_m2_per_m"].as<double>();
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error("robot parameters '" + path + "': bad value: " + e.what());
+  }
+  try {
+    p.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::runtime_error("robot parameters '" + path + "': " + e.what());
+  }
+  return p;
+}
+
+}  // namespace mcl::motion

@@ -1,0 +1,285 @@
+// The fusion EKF against the synthetic run's ground truth: consistency (NEES in the 95 % band),
+// late fixes give the same estimate as fixes delivered on time, outliers are gated, time jumps
+// backwards reset the filter.
+#include "multicam_localization/motion/fusion_filter.hpp"
+#include "synthetic_run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <iostream>
+#include <random>
+
+using namespace mcl::motion;
+namespace syn = mcl::motion::synthetic;
+
+namespace {
+
+struct RunResult {
+  double nees_mean = 0.0;
+  int nees_count = 0;
+  double fused_rms_m = 0.0, vision_rms_m = 0.0, odometry_rms_m = 0.0;
+  FusionStats stats;
+};
+
+Eigen::Vector3d error(const Pose2D& truth, const Pose2D& est) {
+  return {truth.x - est.x, truth.y - est.y, wrap_angle(truth.yaw - est.yaw)};
+}
+
+// Plays the run in arrival order through DiffDriveOdometry and FusionFilter.
+RunResult play(const RobotParams& robot, const syn::Run& run, FusionConfig cfg, unsigned seed,
+               const std::function<void(FusionFilter&, size_t)>& after_tick = {}) {
+  cfg.robot = robot;
+  FusionFilter filter(cfg);
+  DiffDriveOdometry odom(robot);
+  // Start from a pose drawn from the initial covariance around the truth (so NEES is fair).
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01;
+  const Eigen::Matrix3d P0 = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.1 * 0.1).asDiagonal();
+  const Eigen::Vector3d e0 = P0.llt().matrixL() * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+  const Pose2D start = run.truth[0];
+  filter.set_pose(0.0, {start.x + e0.x(), start.y + e0.y(), start.yaw + e0.z()}, P0);
+
+  RunResult res;
+  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0;
+  int fused_n = 0, vision_n = 0;
+  size_t next_fix = 0;
+  for (size_t i = 0; i < run.ticks.size(); ++i) {
+    const double t = run.ticks[i].t;
+    // Fixes that arrived up to now (they are stamped at capture, latency_s earlier).
+    while (next_fix < run.fixes.size() && run.fixes[next_fix].arrival_t <= t) {
+      const auto& f = run.fixes[next_fix++];
+      filter.add_position_fix(f.t, f.p, f.cov);
+      if (!f.outlier) {
+        const size_t k = static_cast<size_t>(std::lround(f.t * 50.0));
+        const Pose2D& tr = run.truth[k];
+        const Eigen::Vector3d& o = robot.marker_offset_m;
+        const Eigen::Vector2d truth_marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
+                                           tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
+        vision2 += (f.p.head<2>() - truth_marker).squaredNorm();
+        ++vision_n;
+      }
+    }
+    odom.update(t, run.ticks[i].left, run.ticks[i].right);
+    filter.add_odometry(t, odom.pose());
+    if (after_tick) after_tick(filter, i);
+    // Odometry alone, anchored at the true start.
+    const Pose2D odom_in_map = compose(start, odom.pose());
+    odom2 += std::pow(odom_in_map.x - run.truth[i].x, 2) + std::pow(odom_in_map.y - run.truth[i].y, 2);
+    const Eigen::Vector3d e = error(run.truth[i], filter.map_base());
+    fused2 += e.head<2>().squaredNorm();
+    ++fused_n;
+    if (i % 5 == 0 && t > 1.0) {
+      res.nees_mean += e.dot(filter.pose_covariance().ldlt().solve(e));
+      ++res.nees_count;
+    }
+  }
+  res.nees_mean /= std::max(1, res.nees_count);
+  res.fused_rms_m = std::sqrt(fused2 / fused_n);
+  res.odometry_rms_m = std::sqrt(odom2 / fused_n);
+  res.vision_rms_m = std::sqrt(vision2 / std::max(1, vision_n));
+  res.stats = filter.stats();
+  return res;
+}
+
+}  // namespace
+
+// Monte Carlo: the average NEES over runs and time must sit in the 95 % chi-square band. Samples
+// 0.1 s apart within a run are correlated, so the band counts one independent sample per run and
+// second (conservative: wider than for 10 samples per second).
+TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-5;  // a slippery floor, so the fixes matter
+  FusionConfig cfg;
+  double sum = 0.0;
+  int runs = 12;
+  double seconds = 0.0;
+  for (int r = 0; r < runs; ++r) {
+    syn::RunConfig rc;
+    rc.duration_s = 30.0;
+    rc.seed = 100 + r;
+    const auto run = syn::simulate(robot, rc);
+    const RunResult res = play(robot, run, cfg, 200 + r);
+    sum += res.nees_mean;
+    seconds += rc.duration_s - 1.0;
+    EXPECT_LT(res.fused_rms_m, res.vision_rms_m) << "run " << r;
+    EXPECT_LT(res.fused_rms_m, res.odometry_rms_m) << "run " << r;
+  }
+  const double mean = sum / runs;
+  std::cout << "NEES mean over " << runs << " runs: " << mean << std::endl;
+  const double n = 3.0;                       // (x, y, yaw)
+  const double N = seconds;                   // independent samples
+  const double half_band = 1.96 * std::sqrt(2.0 * n / N);
+  EXPECT_GT(mean, n - half_band) << "NEES mean " << mean;
+  EXPECT_LT(mean, n + half_band) << "NEES mean " << mean;
+}
+
+TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
+  RobotParams robot;
+  robot.marker_offset_m = Eigen::Vector3d(0.12, -0.05, 1.65);
+  syn::RunConfig rc;
+  rc.duration_s = 40.0;
+  const auto run = syn::simulate(robot, rc);
+  const RunResult res = play(robot, run, FusionConfig{}, 5);
+  std::cout << "offset run: fused " << res.fused_rms_m << " m, vision " << res.vision_rms_m << " m, odometry "
+            << res.odometry_rms_m << " m, NEES " << res.nees_mean << std::endl;
+  EXPECT_LT(res.fused_rms_m, 0.7 * res.vision_rms_m);
+  EXPECT_GT(res.nees_mean, 1.5);
+  EXPECT_LT(res.nees_mean, 4.5);
+  // Ignoring the offset in the filter (marker assumed above base_link) is measurably worse.
+  RobotParams wrong = robot;
+  wrong.marker_offset_m = Eigen::Vector3d(0.0, 0.0, 1.65);
+  FusionConfig cfg;
+  cfg.robot = wrong;
+  FusionFilter filter(cfg);
+  DiffDriveOdometry odom(robot);
+  filter.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-3).asDiagonal());
+  double err2 = 0.0;
+  size_t next_fix = 0;
+  for (size_t i = 0; i < run.ticks.size(); ++i) {
+    while (next_fix < run.fixes.size() && run.fixes[next_fix].arrival_t <= run.ticks[i].t) {
+      filter.add_position_fix(run.fixes[next_fix].t, run.fixes[next_fix].p, run.fixes[next_fix].cov);
+      ++next_fix;
+    }
+    odom.update(run.ticks[i].t, run.ticks[i].left, run.ticks[i].right);
+    filter.add_odometry(run.ticks[i].t, odom.pose());
+    err2 += error(run.truth[i], filter.map_base()).head<2>().squaredNorm();
+  }
+  EXPECT_GT(std::sqrt(err2 / run.ticks.size()), 1.5 * res.fused_rms_m);
+}
+
+// A fix delivered late (after newer odometry) must give the same estimate as the same fix
+// delivered on time, and must improve a drifted estimate.
+TEST(FusionFilter, LateFixEqualsOnTimeFixAndImprovesTheEstimate) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-4;  // strong drift
+  syn::RunConfig rc;
+  rc.duration_s = 8.0;
+  rc.seed = 3;
+  const auto run = syn::simulate(robot, rc);
+  auto make = [&]() {
+    FusionConfig cfg;
+    cfg.robot = robot;
+    FusionFilter f(cfg);
+    f.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal());
+    return f;
+  };
+  FusionFilter on_time = make(), late = make(), without = make();
+  DiffDriveOdometry odom(robot);
+  // Only one fix, at t = 6.0 (tick 300), delivered at once to one filter and 0.4 s late to the other.
+  const auto& fix = run.fixes[60];
+  ASSERT_NEAR(fix.t, 6.0, 1e-12);
+  for (size_t i = 0; i < run.ticks.size(); ++i) {
+    const double t = run.ticks[i].t;
+    odom.update(t, run.ticks[i].left, run.ticks[i].right);
+    on_time.add_odometry(t, odom.pose());
+    late.add_odometry(t, odom.pose());
+    without.add_odometry(t, odom.pose());
+    if (i == 300) {
+      EXPECT_EQ(on_time.add_position_fix(fix.t, fix.p, fix.cov), FusionFilter::FixResult::kAccepted);
+    }
+    if (i == 320) {
+      EXPECT_EQ(late.add_position_fix(fix.t, fix.p, fix.cov), FusionFilter::FixResult::kAccepted);
+    }
+  }
+  EXPECT_EQ(late.stats().late_measurements, 1u);
+  EXPECT_LT((late.state() - on_time.state()).norm(), 1e-9);
+  EXPECT_LT((late.covariance() - on_time.covariance()).norm(), 1e-12);
+  const Pose2D truth = run.truth.back();
+  const double err_late = error(truth, late.map_base()).head<2>().norm();
+  const double err_without = error(truth, without.map_base()).head<2>().norm();
+  EXPECT_LT(err_late, err_without);
+  // Applying the same fix naively at arrival time (as if captured then) is worse: the robot moved.
+  FusionFilter naive = make();
+  DiffDriveOdometry odom2(robot);
+  for (size_t i = 0; i < run.ticks.size(); ++i) {
+    odom2.update(run.ticks[i].t, run.ticks[i].left, run.ticks[i].right);
+    naive.add_odometry(run.ticks[i].t, odom2.pose());
+    if (i == 320) naive.add_position_fix(run.ticks[i].t, fix.p, fix.cov);
+  }
+  EXPECT_LT(err_late, error(truth, naive.map_base()).head<2>().norm());
+}
+
+TEST(FusionFilter, OutlierFixesAreRejected) {
+  RobotParams robot;
+  syn::RunConfig rc;
+  rc.duration_s = 40.0;
+  rc.outlier_fraction = 0.1;
+  rc.seed = 11;
+  const auto run = syn::simulate(robot, rc);
+  const size_t outliers = std::count_if(run.fixes.begin(), run.fixes.end(), [](const syn::Fix& f) { return f.outlier; });
+  ASSERT_GT(outliers, 20u);
+  const RunResult res = play(robot, run, FusionConfig{}, 9);
+  // Every outlier (1-3 m off, sigma 3 cm) is gated; at threshold 4 almost no good fix is.
+  EXPECT_GE(res.stats.fixes_rejected_outlier, outliers);
+  EXPECT_LE(res.stats.fixes_rejected_outlier, outliers + 3);
+  EXPECT_LT(res.fused_rms_m, 0.7 * res.vision_rms_m);
+
+  // A single wrong fix leaves the state as it would be without it.
+  FusionConfig cfg;
+  cfg.robot = robot;
+  FusionFilter a(cfg), b(cfg);
+  for (auto* f : {&a, &b}) {
+    f->set_pose(0.0, Pose2D{1, 1, 0}, Eigen::Vector3d(1e-3, 1e-3, 1e-3).asDiagonal());
+    f->add_odometry(0.0, Pose2D{});
+    f->add_odometry(0.1, Pose2D{0.02, 0, 0});
+  }
+  EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(3.0, 1.0, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
+            FusionFilter::FixResult::kRejectedOutlier);
+  b.add_odometry(0.1, Pose2D{0.02, 0, 0});  // b: same time reached without the fix
+  EXPECT_GT(a.stats().last_mahalanobis, 4.0);
+  EXPECT_NEAR(a.map_base().x, 1.02, 1e-9);
+  EXPECT_EQ(a.stats().fixes_rejected_outlier, 1u);
+  // Malformed covariances are refused, not fused.
+  EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(1.02, 1.0, 1.65), -Eigen::Matrix3d::Identity()),
+            FusionFilter::FixResult::kRejectedInvalid);
+  EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(NAN, 1.0, 1.65), Eigen::Matrix3d::Identity()),
+            FusionFilter::FixResult::kRejectedInvalid);
+}
+
+TEST(FusionFilter, BackwardsTimeJumpResets) {
+  FusionFilter f{FusionConfig{}};
+  f.add_odometry(10.0, Pose2D{});
+  EXPECT_EQ(f.add_position_fix(10.0, Eigen::Vector3d(1, 2, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
+            FusionFilter::FixResult::kInitialized);
+  f.add_odometry(10.1, Pose2D{0.03, 0, 0});
+  ASSERT_TRUE(f.initialized());
+  EXPECT_NEAR(f.map_base().x, 1.03, 1e-6);
+  // A rosbag loops: odometry time goes back 10 s.
+  EXPECT_FALSE(f.add_odometry(0.1, Pose2D{}));
+  EXPECT_FALSE(f.initialized());
+  EXPECT_EQ(f.stats().resets, 1u);
+  EXPECT_NE(f.stats().last_warning.find("back"), std::string::npos);
+  EXPECT_EQ(f.add_position_fix(0.2, Eigen::Vector3d(4, 5, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
+            FusionFilter::FixResult::kInitialized);
+  EXPECT_NEAR(f.map_base().y, 5.0, 1e-9);
+  // The node's clock check does the same.
+  EXPECT_FALSE(f.check_clock(5.0));
+  EXPECT_TRUE(f.check_clock(1.0));
+  EXPECT_FALSE(f.initialized());
+  EXPECT_EQ(f.stats().resets, 2u);
+}
+
+TEST(FusionFilter, TooOldFixesAndYawFixes) {
+  FusionConfig cfg;
+  cfg.history_length_s = 1.0;
+  FusionFilter f(cfg);
+  f.set_pose(0.0, Pose2D{0, 0, 0.5}, Eigen::Vector3d(1e-2, 1e-2, 0.1).asDiagonal());
+  for (int i = 0; i <= 150; ++i) f.add_odometry(0.02 * i, Pose2D{0.01 * i, 0, 0});
+  EXPECT_EQ(f.add_position_fix(0.5, Eigen::Vector3d(0, 0, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
+            FusionFilter::FixResult::kRejectedTooOld);
+  EXPECT_EQ(f.stats().fixes_rejected_too_old, 1u);
+  const double var_before = f.pose_covariance()(2, 2);
+  EXPECT_EQ(f.add_yaw_fix(2.9, 0.6, 0.01 * 0.01), FusionFilter::FixResult::kAccepted);
+  EXPECT_LT(f.pose_covariance()(2, 2), 0.1 * var_before);
+  EXPECT_NEAR(f.map_base().yaw, 0.6, 0.01);
+  // map -> odom (+) odom -> base_link = map -> base_link.
+  const Pose2D recomposed = compose(f.map_odom(), f.odom_base());
+  EXPECT_NEAR(recomposed.x, f.map_base().x, 1e-12);
+  EXPECT_NEAR(recomposed.y, f.map_base().y, 1e-12);
+  EXPECT_NEAR(recomposed.yaw, f.map_base().yaw, 1e-12);
+}
