@@ -28,6 +28,12 @@ Eigen::Matrix3d rotation_y(double angle_rad);
 Eigen::Matrix3d rotation_z(double angle_rad);
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 
+// Pose T_map_optical of a camera at `eye` looking at `target` (optical frame: z forward, x right,
+// y down; `up` is the world's up, the image's -y). Throws std::invalid_argument when eye == target or
+// the view direction is parallel to up.
+Transform look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target,
+                  const Eigen::Vector3d& up = Eigen::Vector3d::UnitZ());
+
 // Angle of the rotation R_a^T R_b, in radians (geodesic distance on SO(3)).
 double rotation_angle_between(const Eigen::Matrix3d& R_a, const Eigen::Matrix3d& R_b);
 // Nearest rotation matrix (SVD projection), for matrices that drifted from orthonormality.

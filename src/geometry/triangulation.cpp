@@ -1,0 +1,540 @@
+#include "multicam_localization/geometry/triangulation.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace mcl::geometry {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct CameraFrame {
+  Eigen::Matrix3d R_cam_map;
+  Eigen::Vector3d t_cam_map;
+};
+
+CameraFrame camera_frame(const CameraView& view) {
+  const Eigen::Matrix3d R = view.T_map_camera.linear();
+  return {R.transpose(), -R.transpose() * view.T_map_camera.translation()};
+}
+
+bool valid_index(const std::vector<CameraView>& views, const PixelObservation& o) {
+  return o.camera >= 0 && o.camera < static_cast<int>(views.size());
+}
+
+// Two DLT rows (x P3 - P1, y P3 - P2) of one observation, each scaled to unit norm so that every
+// camera counts alike whatever its distance (Hartley-Zisserman's advice for the linear method).
+bool dlt_rows(const CameraView& view, const PixelObservation& o, Eigen::Matrix<double, 2, 4>& rows) {
+  const auto xy = view.camera.undistort_pixel(o.pixel);
+  if (!xy) return false;
+  const CameraFrame f = camera_frame(view);
+  Eigen::Matrix<double, 3, 4> P;
+  P << f.R_cam_map, f.t_cam_map;
+  rows.row(0) = xy->x() * P.row(2) - P.row(0);
+  rows.row(1) = xy->y() * P.row(2) - P.row(1);
+  for (int r = 0; r < 2; ++r) {
+    const double n = rows.row(r).norm();
+    if (!(n > 0)) return false;
+    rows.row(r) /= n;
+  }
+  return true;
+}
+
+// Pixel residual and its Jacobian d(pixel)/d(point_map); false when the point is not in front.
+bool residual_and_jacobian(const CameraView& view, const PixelObservation& o, const Eigen::Vector3d& X,
+                           Eigen::Vector2d& r, Eigen::Matrix<double, 2, 3>& J) {
+  const CameraFrame f = camera_frame(view);
+  const Eigen::Vector3d p = f.R_cam_map * X + f.t_cam_map;
+  if (!(p.z() > 1e-9)) return false;
+  const auto uv = view.camera.project(p);
+  if (!uv) return false;
+  r = o.pixel - *uv;
+  J = view.camera.project_jacobian(p) * f.R_cam_map;
+  return true;
+}
+
+int unknowns(const TriangulationOptions& options) { return options.fixed_height_m ? 2 : 3; }
+
+std::optional<Eigen::Matrix2d> safe_inverse2(const Eigen::Matrix2d& S) {
+  const double det = S.determinant();
+  if (!(det > 0) || !std::isfinite(det)) return std::nullopt;
+  return S.inverse();
+}
+
+// Inverse of the information restricted to the free unknowns, embedded in 3x3.
+std::optional<Eigen::Matrix3d> invert_information(const Eigen::Matrix3d& H, const TriangulationOptions& options) {
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  if (options.fixed_height_m) {
+    const Eigen::Matrix2d H2 = H.topLeftCorner<2, 2>();
+    // Relative test: information singular to working precision means a direction is unobservable.
+    if (!(H2.determinant() > 1e-12 * H2.squaredNorm())) return std::nullopt;
+    C.topLeftCorner<2, 2>() = H2.inverse();
+  } else {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(H);
+    if (es.info() != Eigen::Success) return std::nullopt;
+    const Eigen::Vector3d ev = es.eigenvalues();
+    if (!(ev.minCoeff() > 1e-9 * ev.maxCoeff()) || !(ev.maxCoeff() > 0)) return std::nullopt;
+    C = es.eigenvectors() * ev.cwiseInverse().asDiagonal() * es.eigenvectors().transpose();
+  }
+  return C;
+}
+
+TriangulationResult failure(std::string reason) {
+  TriangulationResult r;
+  r.ok = false;
+  r.error = std::move(reason);
+  return r;
+}
+
+std::optional<Eigen::Vector3d> linear_estimate(const std::vector<CameraView>& views,
+                                               const std::vector<PixelObservation>& obs,
+                                               const TriangulationOptions& options) {
+  return options.fixed_height_m ? triangulate_dlt_fixed_height(views, obs, *options.fixed_height_m)
+                                : triangulate_dlt(views, obs);
+}
+
+// Whitened squared residual of one observation against a point estimate with covariance C:
+// r^T (S + J C J^T)^-1 r, the innovation test used when the estimate did not use this observation.
+double innovation_chi2(const CameraView& view, const PixelObservation& o, const Eigen::Vector3d& X,
+                       const Eigen::Matrix3d& C, const TriangulationOptions& options) {
+  Eigen::Vector2d r;
+  Eigen::Matrix<double, 2, 3> J;
+  if (!residual_and_jacobian(view, o, X, r, J)) return kInf;
+  const Eigen::Matrix2d S = effective_covariance_px2(view, o, X, options) + J * C * J.transpose();
+  const auto W = safe_inverse2(S);
+  if (!W) return kInf;
+  return r.dot(*W * r);
+}
+
+std::vector<PixelObservation> select(const std::vector<PixelObservation>& obs, const std::vector<int>& idx) {
+  std::vector<PixelObservation> out;
+  out.reserve(idx.size());
+  for (int i : idx) out.push_back(obs[i]);
+  return out;
+}
+
+TriangulationResult fit(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                        const TriangulationOptions& options) {
+  const auto X0 = linear_estimate(views, obs, options);
+  if (!X0) return failure("the linear triangulation is degenerate (rays parallel or points not undistortable)");
+  return refine_point(views, obs, *X0, options);
+}
+
+}  // namespace
+
+std::optional<Eigen::Vector3d> triangulate_dlt(const std::vector<CameraView>& views,
+                                               const std::vector<PixelObservation>& observations) {
+  Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
+  int used = 0;
+  for (const auto& o : observations) {
+    if (!valid_index(views, o)) continue;
+    Eigen::Matrix<double, 2, 4> rows;
+    if (!dlt_rows(views[o.camera], o, rows)) continue;
+    AtA.noalias() += rows.transpose() * rows;
+    ++used;
+  }
+  if (used < 2) return std::nullopt;
+  // Null vector of A = eigenvector of A^T A with the smallest eigenvalue (same as the SVD's last
+  // right singular vector; the 4x4 eigen-solve is cheaper than an SVD of the 2N x 4 matrix).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> es(AtA);
+  if (es.info() != Eigen::Success) return std::nullopt;
+  const Eigen::Vector4d v = es.eigenvectors().col(0);
+  if (!(std::abs(v(3)) > 1e-12)) return std::nullopt;  // point at infinity: parallel rays
+  const Eigen::Vector3d X = v.head<3>() / v(3);
+  if (!X.allFinite()) return std::nullopt;
+  return X;
+}
+
+std::optional<Eigen::Vector3d> triangulate_dlt_fixed_height(const std::vector<CameraView>& views,
+                                                            const std::vector<PixelObservation>& observations,
+                                                            double height_m) {
+  Eigen::Matrix2d AtA = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d Atb = Eigen::Vector2d::Zero();
+  int used = 0;
+  for (const auto& o : observations) {
+    if (!valid_index(views, o)) continue;
+    Eigen::Matrix<double, 2, 4> rows;
+    if (!dlt_rows(views[o.camera], o, rows)) continue;
+    // a1 x + a2 y = -(a3 z + a4)
+    const Eigen::Matrix2d A = rows.leftCols<2>();
+    const Eigen::Vector2d b = -(rows.col(2) * height_m + rows.col(3));
+    AtA.noalias() += A.transpose() * A;
+    Atb.noalias() += A.transpose() * b;
+    ++used;
+  }
+  if (used < 1) return std::nullopt;
+  if (!(AtA.determinant() > 1e-12 * AtA.squaredNorm())) return std::nullopt;
+  const Eigen::Vector2d xy = AtA.inverse() * Atb;
+  if (!xy.allFinite()) return std::nullopt;
+  return Eigen::Vector3d(xy.x(), xy.y(), height_m);
+}
+
+Eigen::Matrix2d effective_covariance_px2(const CameraView& view, const PixelObservation& o,
+                                         const Eigen::Vector3d& X, const TriangulationOptions& options) {
+  Eigen::Matrix2d S = o.covariance_px2;
+  if (S.isZero(0.0) || !S.allFinite()) {
+    S = Eigen::Matrix2d::Identity() * options.default_pixel_sigma_px * options.default_pixel_sigma_px;
+  }
+  if (options.use_pose_covariance && !view.pose_covariance.isZero(0.0)) {
+    const CameraFrame f = camera_frame(view);
+    const Eigen::Vector3d p = f.R_cam_map * X + f.t_cam_map;
+    if (p.z() > 1e-9) {
+      // p_cam = R'^T (X - c') with c' = c + dc, R' = Exp(dtheta) R:
+      // d p_cam / d dc = -R^T, d p_cam / d dtheta = R^T [X - c]_x.
+      const Eigen::Vector3d c = view.T_map_camera.translation();
+      Eigen::Matrix<double, 3, 6> Jpose;
+      Jpose.leftCols<3>() = -f.R_cam_map;
+      Jpose.rightCols<3>() = f.R_cam_map * skew(X - c);
+      const Eigen::Matrix<double, 2, 6> Jpix = view.camera.project_jacobian(p) * Jpose;
+      S += Jpix * view.pose_covariance * Jpix.transpose();
+    }
+  }
+  return S;
+}
+
+Eigen::Matrix3d fisher_information(const std::vector<CameraView>& views,
+                                   const std::vector<PixelObservation>& observations, const Eigen::Vector3d& X,
+                                   const TriangulationOptions& options) {
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (const auto& o : observations) {
+    if (!valid_index(views, o)) continue;
+    const CameraFrame f = camera_frame(views[o.camera]);
+    const Eigen::Vector3d p = f.R_cam_map * X + f.t_cam_map;
+    if (!(p.z() > 1e-9)) continue;
+    const Eigen::Matrix<double, 2, 3> J = views[o.camera].camera.project_jacobian(p) * f.R_cam_map;
+    const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, X, options));
+    if (!W) continue;
+    H.noalias() += J.transpose() * *W * J;
+  }
+  if (options.fixed_height_m) {
+    H.row(2).setZero();
+    H.col(2).setZero();
+  }
+  return H;
+}
+
+std::optional<Eigen::Matrix3d> predicted_covariance(const std::vector<CameraView>& views,
+                                                    const std::vector<PixelObservation>& observations,
+                                                    const Eigen::Vector3d& X, const TriangulationOptions& options) {
+  return invert_information(fisher_information(views, observations, X, options), options);
+}
+
+std::optional<Eigen::Matrix3d> cramer_rao_bound(const std::vector<CameraView>& views, const Eigen::Vector3d& X,
+                                                double sigma_px, const TriangulationOptions& options) {
+  std::vector<PixelObservation> seen;
+  for (size_t i = 0; i < views.size(); ++i) {
+    const CameraFrame f = camera_frame(views[i]);
+    const Eigen::Vector3d p = f.R_cam_map * X + f.t_cam_map;
+    if (!(p.z() > 1e-9)) continue;
+    const auto uv = views[i].camera.project(p);
+    if (!uv || !views[i].camera.in_image(*uv)) continue;
+    PixelObservation o;
+    o.camera = static_cast<int>(i);
+    o.pixel = *uv;
+    o.covariance_px2 = Eigen::Matrix2d::Identity() * sigma_px * sigma_px;
+    seen.push_back(o);
+  }
+  if (seen.size() < 2) return std::nullopt;
+  return predicted_covariance(views, seen, X, options);
+}
+
+TriangulationResult refine_point(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                                 const Eigen::Vector3d& initial, const TriangulationOptions& options) {
+  const int n = unknowns(options);
+  Eigen::Vector3d X = initial;
+  if (options.fixed_height_m) X.z() = *options.fixed_height_m;
+
+  // Weights at the initial point: the pose term varies slowly with X, and fixing W keeps the
+  // cost a plain weighted least-squares problem that LM decreases monotonically.
+  std::vector<Eigen::Matrix2d> W(obs.size());
+  for (size_t i = 0; i < obs.size(); ++i) {
+    if (!valid_index(views, obs[i])) return failure("observation refers to camera " + std::to_string(obs[i].camera) +
+                                                    " but only " + std::to_string(views.size()) + " are configured");
+    const auto w = safe_inverse2(effective_covariance_px2(views[obs[i].camera], obs[i], X, options));
+    if (!w) return failure("observation covariance of camera " + std::to_string(obs[i].camera) + " is not positive definite");
+    W[i] = *w;
+  }
+
+  auto evaluate = [&](const Eigen::Vector3d& P, Eigen::Matrix3d* H, Eigen::Vector3d* g) {
+    double cost = 0;
+    if (H) H->setZero();
+    if (g) g->setZero();
+    for (size_t i = 0; i < obs.size(); ++i) {
+      Eigen::Vector2d r;
+      Eigen::Matrix<double, 2, 3> J;
+      if (!residual_and_jacobian(views[obs[i].camera], obs[i], P, r, J)) return kInf;
+      cost += r.dot(W[i] * r);
+      if (H) H->noalias() += J.transpose() * W[i] * J;
+      if (g) g->noalias() += J.transpose() * W[i] * r;
+    }
+    return cost;
+  };
+
+  Eigen::Matrix3d H;
+  Eigen::Vector3d g;
+  double cost = evaluate(X, &H, &g);
+  if (!std::isfinite(cost)) return failure("the initial estimate is behind a camera that sees the target");
+  double lambda = 1e-4;
+  int iterations = 0;
+  bool converged = false;
+  while (!converged && iterations < options.max_iterations) {
+    ++iterations;
+    bool improved = false;
+    for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
+      Eigen::Vector3d step = Eigen::Vector3d::Zero();
+      Eigen::Matrix3d A = H;
+      A.diagonal() *= (1.0 + lambda);
+      if (n == 2) {
+        const Eigen::Matrix2d A2 = A.topLeftCorner<2, 2>();
+        if (!(A2.determinant() > 0)) break;
+        step.head<2>() = A2.inverse() * g.head<2>();
+      } else {
+        Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+        if (ldlt.info() != Eigen::Success) break;
+        step = ldlt.solve(g);
+      }
+      const Eigen::Vector3d X_new = X + step;
+      Eigen::Matrix3d H_new;
+      Eigen::Vector3d g_new;
+      const double cost_new = evaluate(X_new, &H_new, &g_new);
+      if (cost_new <= cost) {
+        converged = step.norm() < 1e-10 || cost - cost_new < 1e-12 * (1.0 + cost);
+        X = X_new;
+        H = H_new;
+        g = g_new;
+        cost = cost_new;
+        lambda = std::max(lambda * 0.1, 1e-9);
+        improved = true;
+      } else {
+        lambda *= 10.0;
+      }
+    }
+    if (!improved) break;
+  }
+
+  TriangulationResult res;
+  const auto C = predicted_covariance(views, obs, X, options);
+  if (!C) return failure("the cameras used do not determine the point (rays nearly parallel or too few cameras)");
+  res.ok = true;
+  res.position_map = X;
+  res.covariance_m2 = *C;
+  res.iterations = iterations;
+  res.chi2 = 0;
+  for (size_t i = 0; i < obs.size(); ++i) {
+    Eigen::Vector2d r;
+    Eigen::Matrix<double, 2, 3> J;
+    residual_and_jacobian(views[obs[i].camera], obs[i], X, r, J);
+    res.used_cameras.push_back(obs[i].camera);
+    res.residuals_px.push_back(r.norm());
+    res.chi2 += r.dot(W[i] * r);
+  }
+  return res;
+}
+
+TriangulationResult triangulate(const std::vector<CameraView>& views, const std::vector<PixelObservation>& observations,
+                                const TriangulationOptions& options) {
+  const int min_cameras = std::max(2, options.min_cameras);
+  std::vector<PixelObservation> obs;
+  std::vector<int> rejected;
+  std::vector<bool> seen(views.size(), false);
+  for (const auto& o : observations) {
+    if (!valid_index(views, o))
+      return failure("observation refers to camera " + std::to_string(o.camera) + " but only " +
+                     std::to_string(views.size()) + " cameras are configured");
+    if (seen[o.camera])
+      return failure("camera " + std::to_string(o.camera) +
+                     " has several observations of the target: resolve them with associate() first");
+    seen[o.camera] = true;
+    if (!o.pixel.allFinite() || !views[o.camera].camera.undistort_pixel(o.pixel)) {
+      rejected.push_back(o.camera);
+      continue;
+    }
+    obs.push_back(o);
+  }
+  auto too_few = [&](const std::string& what) {
+    auto r = failure(what + ": " + std::to_string(obs.size()) + " camera(s) usable, at least " +
+                     std::to_string(min_cameras) + " needed (check that the target is visible and the cameras are publishing)");
+    r.rejected_cameras = rejected;
+    return r;
+  };
+  if (static_cast<int>(obs.size()) < min_cameras) return too_few("not enough cameras see the target");
+
+  std::vector<int> inliers(obs.size());
+  std::iota(inliers.begin(), inliers.end(), 0);
+
+  // RANSAC over camera pairs (exhaustive: at most 28 pairs for 8 cameras). A pair's estimate
+  // predicts every other camera's pixel with covariance S + J C J^T; consistent cameras are inliers.
+  if (options.ransac && static_cast<int>(obs.size()) >= std::max(3, options.ransac_min_cameras)) {
+    TriangulationOptions pair_options = options;
+    pair_options.max_iterations = 5;
+    std::vector<int> best;
+    double best_chi2 = kInf;
+    for (size_t a = 0; a < obs.size(); ++a) {
+      for (size_t b = a + 1; b < obs.size(); ++b) {
+        const std::vector<PixelObservation> pair{obs[a], obs[b]};
+        const TriangulationResult est = fit(views, pair, pair_options);
+        if (!est.ok || est.chi2 > options.gate_chi2) continue;
+        std::vector<int> support;
+        double chi2 = est.chi2;
+        for (size_t k = 0; k < obs.size(); ++k) {
+          if (k == a || k == b) {
+            support.push_back(static_cast<int>(k));
+            continue;
+          }
+          const double c = innovation_chi2(views[obs[k].camera], obs[k], est.position_map, est.covariance_m2, options);
+          if (c <= options.gate_chi2) {
+            support.push_back(static_cast<int>(k));
+            chi2 += c;
+          }
+        }
+        if (support.size() > best.size() || (support.size() == best.size() && chi2 < best_chi2)) {
+          best = support;
+          best_chi2 = chi2;
+        }
+      }
+    }
+    if (best.size() >= 2) inliers = best;
+  }
+
+  // Refine on the inliers; while an observation fails the gate, drop the one whose removal best
+  // restores consistency (an outlier drags the estimate toward itself, so its own residual is not
+  // always the largest).
+  TriangulationResult res = fit(views, select(obs, inliers), options);
+  while (true) {
+    if (!res.ok) break;
+    bool bad = false;
+    for (size_t i = 0; i < inliers.size(); ++i) {
+      const auto& o = obs[inliers[i]];
+      Eigen::Vector2d r;
+      Eigen::Matrix<double, 2, 3> J;
+      residual_and_jacobian(views[o.camera], o, res.position_map, r, J);
+      const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, res.position_map, options));
+      if (!W || r.dot(*W * r) > options.gate_chi2 || r.norm() > options.max_reprojection_error_px) bad = true;
+    }
+    if (!bad) break;
+    if (static_cast<int>(inliers.size()) <= min_cameras) {
+      auto r = failure("the cameras disagree: reprojection residuals fail the chi-square gate (chi2 " +
+                       std::to_string(res.chi2) + ") and no consistent subset of " + std::to_string(min_cameras) +
+                       " cameras remains; check the extrinsic calibration");
+      for (int i : inliers) rejected.push_back(obs[i].camera);
+      r.rejected_cameras = rejected;
+      return r;
+    }
+    double best_chi2 = kInf;
+    size_t drop = 0;
+    TriangulationResult best_fit;
+    for (size_t i = 0; i < inliers.size(); ++i) {
+      std::vector<int> rest = inliers;
+      rest.erase(rest.begin() + static_cast<long>(i));
+      TriangulationResult f = fit(views, select(obs, rest), options);
+      if (f.ok && f.chi2 < best_chi2) {
+        best_chi2 = f.chi2;
+        drop = i;
+        best_fit = f;
+      }
+    }
+    if (!std::isfinite(best_chi2)) {
+      res = failure("no subset of the cameras gives a determined point");
+      break;
+    }
+    inliers.erase(inliers.begin() + static_cast<long>(drop));
+    res = best_fit;
+  }
+  for (size_t k = 0; k < obs.size(); ++k) {
+    if (std::find(inliers.begin(), inliers.end(), static_cast<int>(k)) == inliers.end()) rejected.push_back(obs[k].camera);
+  }
+  if (!res.ok) {
+    res.rejected_cameras = rejected;
+    return res;
+  }
+
+  if (options.subset != SubsetPolicy::AllWeighted && inliers.size() > 2) {
+    // Fisher information is additive: precompute each inlier's at the estimate, then search.
+    std::vector<Eigen::Matrix3d> info(inliers.size());
+    for (size_t i = 0; i < inliers.size(); ++i)
+      info[i] = fisher_information(views, {obs[inliers[i]]}, res.position_map, options);
+    const size_t m = inliers.size();
+    const size_t limit = options.subset == SubsetPolicy::BestPredictedPair
+                             ? 2
+                             : (options.max_cameras > 0 ? static_cast<size_t>(options.max_cameras) : m);
+    double best_trace = kInf;
+    unsigned best_mask = 0;
+    for (unsigned mask = 0; mask < (1u << m); ++mask) {
+      const size_t count = static_cast<size_t>(__builtin_popcount(mask));
+      if (count < 2 || count > limit || count < static_cast<size_t>(min_cameras)) continue;
+      if (options.subset == SubsetPolicy::BestPredictedPair && count != 2) continue;
+      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+      for (size_t i = 0; i < m; ++i)
+        if (mask & (1u << i)) H += info[i];
+      const auto C = invert_information(H, options);
+      if (C && C->trace() < best_trace) {
+        best_trace = C->trace();
+        best_mask = mask;
+      }
+    }
+    if (best_mask != 0) {
+      std::vector<int> chosen;
+      for (size_t i = 0; i < m; ++i)
+        if (best_mask & (1u << i)) chosen.push_back(inliers[i]);
+      TriangulationResult sub = fit(views, select(obs, chosen), options);
+      if (sub.ok) res = sub;
+    }
+  }
+  res.rejected_cameras = rejected;
+  return res;
+}
+
+std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
+                                        const std::vector<std::vector<PixelObservation>>& candidates,
+                                        const TriangulationOptions& options) {
+  TriangulationOptions pair_options = options;
+  pair_options.max_iterations = 5;
+  std::vector<PixelObservation> best;
+  double best_chi2 = kInf;
+  const size_t n = candidates.size();
+  for (size_t a = 0; a < n; ++a) {
+    for (size_t b = a + 1; b < n; ++b) {
+      for (const auto& oa : candidates[a]) {
+        for (const auto& ob : candidates[b]) {
+          if (!valid_index(views, oa) || !valid_index(views, ob)) continue;
+          // Epipolar consistency: the two rays must meet within the pixel noise.
+          const TriangulationResult est = fit(views, {oa, ob}, pair_options);
+          if (!est.ok || est.chi2 > options.gate_chi2) continue;
+          std::vector<PixelObservation> chosen{oa, ob};
+          double chi2 = est.chi2;
+          for (size_t k = 0; k < n; ++k) {
+            if (k == a || k == b) continue;
+            double best_k = kInf;
+            const PixelObservation* pick = nullptr;
+            for (const auto& ok : candidates[k]) {
+              if (!valid_index(views, ok)) continue;
+              const double c = innovation_chi2(views[ok.camera], ok, est.position_map, est.covariance_m2, options);
+              if (c < best_k) {
+                best_k = c;
+                pick = &ok;
+              }
+            }
+            if (pick && best_k <= options.gate_chi2) {
+              chosen.push_back(*pick);
+              chi2 += best_k;
+            }
+          }
+          if (chosen.size() > best.size() || (chosen.size() == best.size() && chi2 < best_chi2)) {
+            best = chosen;
+            best_chi2 = chi2;
+          }
+        }
+      }
+    }
+  }
+  std::sort(best.begin(), best.end(), [](const auto& x, const auto& y) { return x.camera < y.camera; });
+  return best;
+}
+
+}  // namespace mcl::geometry
