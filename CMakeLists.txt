@@ -36,6 +36,8 @@ find_package(nlohmann_json REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+# Debian ships cpp-httplib as a compiled library; its .pc adds the feature defines the ABI needs.
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
 # ---------------------------------------------------------------- messages, services, reconfigure
@@ -81,6 +83,8 @@ target_include_directories(multicam_localization_core PUBLIC
 target_link_libraries(multicam_localization_core PUBLIC
   ${OpenCV_LIBS} Eigen3::Eigen Ceres::ceres apriltag::apriltag CURL::libcurl PkgConfig::TURBOJPEG
   nlohmann_json::nlohmann_json yaml-cpp Threads::Threads)
+# Only src/ingest/mjpeg_server.cpp includes httplib.h; no public header exposes it.
+target_link_libraries(multicam_localization_core PRIVATE PkgConfig::CPPHTTPLIB)
 # The core must stay ROS-free: it gets neither catkin's include directories nor its libraries, and
 # test/tools/test_core_is_ros_free.cpp scans its sources for ROS includes.
 target_compile_definitions(multicam_localization_core PUBLIC
