@@ -1,0 +1,58 @@
+// Camera pose from known 3D-2D correspondences (seed 001 section 3.3): a closed-form start (SQPnP,
+// EPnP, or IPPE for planar targets), Levenberg-Marquardt refinement, an optional RANSAC, the
+// reprojection RMS and the 6x6 pose covariance from the Jacobian, and the camera centre (eq. 12).
+#pragma once
+
+#include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/geometry/rigid_transform.hpp"
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+namespace mcl::calib {
+
+enum class PnpMethod { Auto, Sqpnp, Epnp, Ippe, Iterative };
+// "auto", "sqpnp", "epnp", "ippe", "iterative". Throws std::invalid_argument otherwise.
+PnpMethod pnp_method_from_name(const std::string& name);
+
+struct PnpOptions {
+  PnpMethod method = PnpMethod::Auto;  // Auto: IPPE when the points are coplanar, else SQPnP
+  bool refine_lm = true;               // cv::solvePnPRefineLM on the (inlier) points
+  bool ransac = false;                 // cv::solvePnPRansac (EPnP minimal sets) before the start
+  double ransac_threshold_px = 4.0;
+  double ransac_confidence = 0.999;
+  int ransac_iterations = 500;
+};
+
+struct PnpResult {
+  geometry::Transform T_cam_map = geometry::Transform::Identity();  // p_cam = T_cam_map * p_map
+  double rms_px = 0.0;                     // over the inliers
+  std::vector<double> residuals_px;        // every input point
+  std::vector<int> inliers;                // indices of the points used in the final fit
+  // Covariance of [rvec (Rodrigues, rad), tvec (m)] of T_cam_map: sigma^2 (J^T J)^-1 with
+  // sigma^2 = SSR / (2N - 6) (the residuals' own scale).
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
+  // Covariance of the camera centre in map (m^2), propagated from `covariance`.
+  Eigen::Matrix3d centre_covariance = Eigen::Matrix3d::Zero();
+  std::string method;  // what produced the start ("sqpnp", "ippe", ...)
+
+  geometry::Transform T_map_cam() const { return geometry::invert(T_cam_map); }
+  // Seed 001 eq. 12: C = -R^T t.
+  Eigen::Vector3d camera_centre() const;
+};
+
+// Needs >= 4 finite points not all collinear. Throws std::invalid_argument for bad input (with
+// what to do) and std::runtime_error when no pose is found. `calib` must be pinhole
+// (plumb_bob / rational_polynomial / none).
+PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::vector<Eigen::Vector2d>& pixels,
+                    const camera::CameraCalibration& calib, const PnpOptions& options = {});
+
+// Reprojection residual norms (px) of the points under a pose; NaN for points behind the camera.
+std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
+                                        const std::vector<Eigen::Vector2d>& pixels,
+                                        const camera::CameraCalibration& calib,
+                                        const geometry::Transform& T_cam_map);
+
+}  // namespace mcl::calib

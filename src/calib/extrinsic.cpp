@@ -1,0 +1,209 @@
+#include "multicam_localization/calib/extrinsic.hpp"
+
+#include <Eigen/SVD>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+namespace mcl::calib {
+
+PnpMethod pnp_method_from_name(const std::string& name) {
+  if (name == "auto" || name.empty()) return PnpMethod::Auto;
+  if (name == "sqpnp") return PnpMethod::Sqpnp;
+  if (name == "epnp") return PnpMethod::Epnp;
+  if (name == "ippe") return PnpMethod::Ippe;
+  if (name == "iterative") return PnpMethod::Iterative;
+  throw std::invalid_argument("unknown PnP method '" + name + "': use auto, sqpnp, epnp, ippe or iterative");
+}
+
+Eigen::Vector3d PnpResult::camera_centre() const {
+  return -T_cam_map.linear().transpose() * T_cam_map.translation();
+}
+
+namespace {
+
+struct CvCamera {
+  cv::Mat K, D;
+};
+
+CvCamera to_cv(const camera::CameraCalibration& calib) {
+  if (calib.distortion_model != "plumb_bob" && calib.distortion_model != "rational_polynomial" &&
+      calib.distortion_model != "none" && !calib.distortion_model.empty()) {
+    throw std::invalid_argument("extrinsic calibration needs a pinhole camera (plumb_bob or rational_polynomial), not '" +
+                                calib.distortion_model + "'");
+  }
+  CvCamera c;
+  cv::eigen2cv(calib.K, c.K);
+  c.D = cv::Mat(calib.D, true).reshape(1, 1);
+  if (c.D.empty()) c.D = cv::Mat::zeros(1, 5, CV_64F);
+  return c;
+}
+
+// 0 = collinear / coincident, 1 = coplanar, 2 = general 3D.
+int point_rank(const std::vector<Eigen::Vector3d>& p) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& q : p) mean += q;
+  mean /= static_cast<double>(p.size());
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (const auto& q : p) S += (q - mean) * (q - mean).transpose();
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::Matrix3d>(S).singularValues();  // descending
+  if (sv[0] <= 0 || sv[1] / sv[0] < 1e-8) return 0;
+  if (sv[2] / sv[0] < 1e-10) return 1;
+  return 2;
+}
+
+}  // namespace
+
+std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
+                                        const std::vector<Eigen::Vector2d>& pixels,
+                                        const camera::CameraCalibration& calib, const geometry::Transform& T_cam_map) {
+  const auto cam = calib.pinhole();
+  std::vector<double> errors;
+  for (size_t i = 0; i < points_map.size(); ++i) {
+    const auto uv = cam.project(T_cam_map * points_map[i]);
+    errors.push_back(uv ? (*uv - pixels[i]).norm() : std::numeric_limits<double>::quiet_NaN());
+  }
+  return errors;
+}
+
+PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::vector<Eigen::Vector2d>& pixels,
+                    const camera::CameraCalibration& calib, const PnpOptions& options) {
+  if (points_map.size() != pixels.size()) {
+    throw std::invalid_argument("PnP: " + std::to_string(points_map.size()) + " 3D points but " +
+                                std::to_string(pixels.size()) + " image points");
+  }
+  if (points_map.size() < 4) {
+    throw std::invalid_argument("PnP needs at least 4 reference points, got " + std::to_string(points_map.size()) +
+                                ": make more reference points visible to this camera");
+  }
+  for (size_t i = 0; i < points_map.size(); ++i) {
+    if (!points_map[i].allFinite() || !pixels[i].allFinite()) {
+      throw std::invalid_argument("PnP: point " + std::to_string(i) + " is not finite (NaN/inf): fix the input");
+    }
+  }
+  if (const std::string problem = calib.validate(); !problem.empty()) {
+    throw std::invalid_argument("PnP: invalid camera calibration: " + problem);
+  }
+  const int rank = point_rank(points_map);
+  if (rank == 0) {
+    throw std::invalid_argument("PnP: the reference points are collinear (degenerate geometry): use points that span"
+                                " a plane, not a line");
+  }
+  const CvCamera cam = to_cv(calib);
+  std::vector<cv::Point3d> obj;
+  std::vector<cv::Point2d> img;
+  for (size_t i = 0; i < points_map.size(); ++i) {
+    obj.emplace_back(points_map[i].x(), points_map[i].y(), points_map[i].z());
+    img.emplace_back(pixels[i].x(), pixels[i].y());
+  }
+
+  PnpResult result;
+  std::vector<int> inliers(obj.size());
+  std::iota(inliers.begin(), inliers.end(), 0);
+  cv::Mat rvec, tvec;
+  try {
+    if (options.ransac) {
+      std::vector<int> ransac_inliers;
+      if (!cv::solvePnPRansac(obj, img, cam.K, cam.D, rvec, tvec, false, options.ransac_iterations,
+                              static_cast<float>(options.ransac_threshold_px), options.ransac_confidence,
+                              ransac_inliers, cv::SOLVEPNP_EPNP) ||
+          ransac_inliers.size() < 4) {
+        throw std::runtime_error("PnP RANSAC found no consensus of 4 or more points within " +
+                                 std::to_string(options.ransac_threshold_px) +
+                                 " px: check the point numbering and the camera intrinsics");
+      }
+      inliers = ransac_inliers;
+    }
+    std::vector<cv::Point3d> obj_in;
+    std::vector<cv::Point2d> img_in;
+    for (int i : inliers) {
+      obj_in.push_back(obj[i]);
+      img_in.push_back(img[i]);
+    }
+    PnpMethod method = options.method;
+    if (method == PnpMethod::Auto) method = rank == 1 ? PnpMethod::Ippe : PnpMethod::Sqpnp;
+    if (method == PnpMethod::Ippe && rank != 1) {
+      throw std::invalid_argument("PnP: IPPE needs coplanar points; these are not (use sqpnp or auto)");
+    }
+    int flag = cv::SOLVEPNP_SQPNP;
+    switch (method) {
+      case PnpMethod::Epnp: flag = cv::SOLVEPNP_EPNP; result.method = "epnp"; break;
+      case PnpMethod::Ippe: flag = cv::SOLVEPNP_IPPE; result.method = "ippe"; break;
+      case PnpMethod::Iterative: flag = cv::SOLVEPNP_ITERATIVE; result.method = "iterative"; break;
+      default: flag = cv::SOLVEPNP_SQPNP; result.method = "sqpnp"; break;
+    }
+    if (options.ransac) result.method = "ransac+" + result.method;
+    // solvePnPGeneric returns every candidate (IPPE gives two for planar targets): keep the best.
+    std::vector<cv::Mat> rvecs, tvecs;
+    cv::Mat errs;
+    const int n = cv::solvePnPGeneric(obj_in, img_in, cam.K, cam.D, rvecs, tvecs, false,
+                                      static_cast<cv::SolvePnPMethod>(flag), cv::noArray(), cv::noArray(), errs);
+    if (n <= 0) throw std::runtime_error("PnP found no pose: check the point numbering and intrinsics");
+    int best = 0;
+    for (int k = 1; k < n; ++k) {
+      if (errs.at<double>(k) < errs.at<double>(best)) best = k;
+    }
+    rvec = rvecs[best];
+    tvec = tvecs[best];
+    if (options.refine_lm) {
+      cv::solvePnPRefineLM(obj_in, img_in, cam.K, cam.D, rvec, tvec,
+                           cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-12));
+    }
+    rvec.convertTo(rvec, CV_64F);
+    tvec.convertTo(tvec, CV_64F);
+
+    // Jacobian of the projection w.r.t. [rvec, tvec] at the solution.
+    std::vector<cv::Point2d> projected;
+    cv::Mat J;
+    cv::projectPoints(obj_in, rvec, tvec, cam.K, cam.D, projected, J);
+    Eigen::MatrixXd Je(J.rows, 6);
+    for (int r = 0; r < J.rows; ++r)
+      for (int c = 0; c < 6; ++c) Je(r, c) = J.at<double>(r, c);
+    double ssr = 0;
+    for (size_t i = 0; i < projected.size(); ++i) { const cv::Point2d d = projected[i] - img_in[i]; ssr += d.dot(d); }
+    result.rms_px = std::sqrt(ssr / projected.size());
+    const double dof = 2.0 * projected.size() - 6.0;
+    const Eigen::Matrix<double, 6, 6> JtJ = Je.transpose() * Je;
+    Eigen::JacobiSVD<Eigen::Matrix<double, 6, 6>> svd(JtJ, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    if (svd.singularValues()(5) <= svd.singularValues()(0) * 1e-14) {
+      throw std::invalid_argument("PnP: the pose is not determined by these points (degenerate geometry): spread the"
+                                  " reference points over the field of view");
+    }
+    const double sigma2 = dof > 0 ? ssr / dof : 0.0;
+    result.covariance = sigma2 * JtJ.inverse();
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(std::string("PnP failed in OpenCV: ") + e.what());
+  }
+
+  Eigen::Vector3d r, t;
+  for (int i = 0; i < 3; ++i) {
+    r[i] = rvec.at<double>(i);
+    t[i] = tvec.at<double>(i);
+  }
+  if (!r.allFinite() || !t.allFinite()) throw std::runtime_error("PnP returned a non-finite pose");
+  result.T_cam_map = geometry::make_transform(geometry::rotation_from_rodrigues(r), t);
+  result.inliers = inliers;
+  result.residuals_px = reprojection_errors(points_map, pixels, calib, result.T_cam_map);
+
+  // C(r, t) = -R(r)^T t: propagate the covariance with a numerical Jacobian.
+  Eigen::Matrix<double, 3, 6> Jc;
+  const auto centre = [](const Eigen::Matrix<double, 6, 1>& x) -> Eigen::Vector3d {
+    return -geometry::rotation_from_rodrigues(x.head<3>()).transpose() * x.tail<3>();
+  };
+  Eigen::Matrix<double, 6, 1> x;
+  x << r, t;
+  for (int k = 0; k < 6; ++k) {
+    Eigen::Matrix<double, 6, 1> xp = x, xm = x;
+    const double h = 1e-7;
+    xp[k] += h;
+    xm[k] -= h;
+    Jc.col(k) = (centre(xp) - centre(xm)) / (2 * h);
+  }
+  result.centre_covariance = Jc * result.covariance * Jc.transpose();
+  return result;
+}
+
+}  // namespace mcl::calib

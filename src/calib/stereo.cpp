@@ -1,0 +1,75 @@
+#include "multicam_localization/calib/stereo.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+
+#include <stdexcept>
+
+namespace mcl::calib {
+
+StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_views,
+                              const std::vector<std::vector<cv::Point2f>>& right_views, cv::Size image_size,
+                              const BoardSpec& board, const StereoOptions& options, const std::string& left_name,
+                              const std::string& right_name) {
+  if (left_views.size() != right_views.size()) {
+    throw std::invalid_argument("stereo calibration: " + std::to_string(left_views.size()) + " left views but " +
+                                std::to_string(right_views.size()) + " right views: give them in pairs");
+  }
+  if (options.intrinsics.fisheye) throw std::invalid_argument("stereo calibration supports the pinhole model only");
+  std::vector<std::vector<cv::Point2f>> l, r;
+  for (size_t i = 0; i < left_views.size(); ++i) {
+    if (left_views[i].empty() || right_views[i].empty()) continue;
+    l.push_back(left_views[i]);
+    r.push_back(right_views[i]);
+  }
+  IntrinsicOptions mono = options.intrinsics;
+  mono.outlier_factor = 0;  // keep the pairs aligned
+  const auto left = calibrate_intrinsics(l, image_size, board, mono, left_name);
+  const auto right = calibrate_intrinsics(r, image_size, board, mono, right_name);
+
+  cv::Mat K1, D1, K2, D2;
+  cv::eigen2cv(left.calibration.K, K1);
+  cv::eigen2cv(right.calibration.K, K2);
+  D1 = cv::Mat(left.calibration.D, true);
+  D2 = cv::Mat(right.calibration.D, true);
+  const std::vector<std::vector<cv::Point3f>> object(l.size(), board_object_points(board));
+  cv::Mat R, T, E, F, per_view;
+  int flags = options.refine_intrinsics ? cv::CALIB_USE_INTRINSIC_GUESS : cv::CALIB_FIX_INTRINSIC;
+  flags |= mono.opencv_flags() & (cv::CALIB_RATIONAL_MODEL | cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3 |
+                                  cv::CALIB_FIX_ASPECT_RATIO);
+  StereoResult out;
+  cv::Mat R1, R2, P1, P2, Q;
+  try {
+    out.rms_px = cv::stereoCalibrate(object, l, r, K1, D1, K2, D2, image_size, R, T, E, F, per_view, flags,
+                                     cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-6));
+    cv::stereoRectify(K1, D1, K2, D2, image_size, R, T, R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, options.alpha);
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(std::string("stereo calibration failed in OpenCV: ") + e.what());
+  }
+  if (!cv::checkRange(R) || !cv::checkRange(T) || !cv::checkRange(P2)) {
+    throw std::runtime_error("stereo calibration returned non-finite values: check that the pairs are synchronized");
+  }
+  out.left_rms_px = left.rms_px;
+  out.right_rms_px = right.rms_px;
+  out.pairs_used = static_cast<int>(l.size());
+  for (int i = 0; i < per_view.rows; ++i) {
+    out.per_view_rms_px.push_back(0.5 * (per_view.at<double>(i, 0) + per_view.at<double>(i, 1)));
+  }
+  cv::cv2eigen(R, out.R);
+  cv::cv2eigen(T, out.T);
+  cv::cv2eigen(Q, out.Q);
+  out.baseline_m = out.T.norm();
+  out.left = left.calibration;
+  out.right = right.calibration;
+  cv::cv2eigen(K1, out.left.K);
+  cv::cv2eigen(K2, out.right.K);
+  out.left.D.assign(D1.begin<double>(), D1.end<double>());
+  out.right.D.assign(D2.begin<double>(), D2.end<double>());
+  cv::cv2eigen(R1, out.left.R);
+  cv::cv2eigen(R2, out.right.R);
+  cv::cv2eigen(P1, out.left.P);
+  cv::cv2eigen(P2, out.right.P);
+  return out;
+}
+
+}  // namespace mcl::calib
