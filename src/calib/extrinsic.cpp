@@ -139,8 +139,11 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
     // solvePnPGeneric returns every candidate (IPPE gives two for planar targets): keep the best.
     std::vector<cv::Mat> rvecs, tvecs;
     cv::Mat errs;
+    // ITERATIVE alone starts from a DLT that needs many points: start it from EPnP (the seed's
+    // ITERATIVE + LM is then the refinement).
+    const int start_flag = flag == cv::SOLVEPNP_ITERATIVE ? cv::SOLVEPNP_EPNP : flag;
     const int n = cv::solvePnPGeneric(obj_in, img_in, cam.K, cam.D, rvecs, tvecs, false,
-                                      static_cast<cv::SolvePnPMethod>(flag), cv::noArray(), cv::noArray(), errs);
+                                      static_cast<cv::SolvePnPMethod>(start_flag), cv::noArray(), cv::noArray(), errs);
     if (n <= 0) throw std::runtime_error("PnP found no pose: check the point numbering and intrinsics");
     int best = 0;
     for (int k = 1; k < n; ++k) {
@@ -148,6 +151,7 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
     }
     rvec = rvecs[best];
     tvec = tvecs[best];
+    if (flag == cv::SOLVEPNP_ITERATIVE) cv::solvePnP(obj_in, img_in, cam.K, cam.D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
     if (options.refine_lm) {
       cv::solvePnPRefineLM(obj_in, img_in, cam.K, cam.D, rvec, tvec,
                            cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-12));
