@@ -1,0 +1,95 @@
+// Incremental multipart/x-mixed-replace parser: bytes in (any chunking, down to one byte at a
+// time), complete frames out with their part headers. Pure (no I/O), bounded memory, and tolerant
+// of what real cameras send: boundaries declared with or without the leading "--", quoted
+// boundaries, CRLF or bare LF, parts with or without Content-Length, a wrong Content-Length,
+// missing/extra blank lines and garbage between parts. An oversize or malformed part is skipped and
+// counted; the stream goes on. Fuzzed by fuzz/fuzz_mjpeg_parser.cpp.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace mcl::ingest {
+
+struct MjpegFrame {
+  std::vector<uint8_t> data;  // the part's body (the JPEG), bytes unchanged
+  std::string content_type;   // "" when the part had none
+  std::optional<size_t> content_length;  // as announced by the part (may have been wrong)
+  // X-Timestamp (wall clock, s) and X-Timestamp-Monotonic (s), as mjpg-streamer/ustreamer send.
+  std::optional<double> timestamp_s;
+  std::optional<double> timestamp_monotonic_s;
+  std::vector<std::pair<std::string, std::string>> headers;  // every part header, in order
+};
+
+struct MjpegParserOptions {
+  size_t max_frame_bytes = 8u << 20;  // larger parts are skipped (oversize_parts)
+  size_t max_header_bytes = 16u << 10;  // a part whose headers run longer is malformed
+  // Drop (and count as malformed) parts whose body does not start with the JPEG SOI marker.
+  bool require_jpeg = true;
+};
+
+struct MjpegParserStats {
+  uint64_t bytes_in = 0;
+  uint64_t frames = 0;
+  uint64_t oversize_parts = 0;
+  uint64_t malformed_parts = 0;            // bad/endless headers, empty or non-JPEG bodies
+  uint64_t content_length_mismatches = 0;  // Content-Length wrong; the frame was recovered from the boundary
+  uint64_t garbage_bytes = 0;              // non-whitespace bytes outside any part
+};
+
+class MjpegParser {
+ public:
+  using FrameCallback = std::function<void(MjpegFrame&&)>;
+
+  // `boundary` as declared in the response's Content-Type (quotes and a leading "--" allowed);
+  // empty: learn it from the first line that starts with "--".
+  explicit MjpegParser(std::string boundary = "", MjpegParserOptions options = {});
+
+  // The boundary parameter of a Content-Type header value, unquoted ("" if absent).
+  // Throws std::invalid_argument when the type is not multipart/*.
+  static std::string boundary_from_content_type(const std::string& content_type);
+
+  void feed(const uint8_t* data, size_t size, const FrameCallback& on_frame);
+  std::vector<MjpegFrame> feed(const uint8_t* data, size_t size);
+
+  // Forget any partial part (after a reconnect); statistics are kept.
+  void reset();
+
+  const MjpegParserStats& stats() const { return stats_; }
+  // The delimiter searched for ("--" + boundary without its own leading "--"); "" until learnt.
+  const std::string& delimiter() const { return delimiter_; }
+  size_t buffered_bytes() const { return buffer_.size() - pos_; }
+
+ private:
+  enum class State { seek_boundary, boundary_line, headers, body, learn_boundary };
+  void run(const FrameCallback& on_frame);
+  bool step_seek();
+  bool step_learn();
+  bool step_boundary_line();
+  bool step_headers();
+  bool step_body(const FrameCallback& on_frame);
+  size_t find_delimiter(size_t from) const;
+  void skip_to(size_t new_pos, bool count_garbage);
+  void finish_part(size_t begin, size_t end, bool trim_whitespace, const FrameCallback& on_frame);
+  void compact();
+
+  std::string delimiter_;
+  MjpegParserOptions options_;
+  MjpegParserStats stats_;
+  State state_;
+  std::vector<uint8_t> buffer_;
+  size_t pos_ = 0;         // first unconsumed byte
+  size_t body_begin_ = 0;  // start of the current part's body
+  size_t scan_ = 0;        // where the next delimiter search resumes
+  size_t header_bytes_ = 0;
+  bool discarding_ = false;
+  bool in_long_line_ = false;  // learning the boundary inside a line longer than a delimiter line  // skipping an oversize part: its bytes are not garbage
+  MjpegFrame part_;
+};
+
+}  // namespace mcl::ingest
