@@ -1,0 +1,129 @@
+#include "multicam_localization/sim/lab_config.hpp"
+
+#include <cmath>
+#include <set>
+#include <sstream>
+
+namespace mcl::sim {
+
+LabConfig LabConfig::default_lab() {
+  LabConfig lab;
+  // Room: 6 m x 6 m; the map origin is reference point 1, so the room centre sits at (0.8, 0.65).
+  lab.floor_min_m = {-2.2, -2.35};
+  lab.floor_size_m = {6.0, 6.0};
+  const Eigen::Vector2d c = lab.floor_centre();
+
+  // Six numbered points around the board, irregular so the numbering is unambiguous.
+  const std::vector<Eigen::Vector2d> around = {{-0.8, -0.65}, {0.8, -0.65}, {0.95, 0.15},
+                                               {0.5, 0.75},   {-0.55, 0.7}, {-0.95, 0.05}};
+  for (size_t i = 0; i < around.size(); ++i) {
+    const Eigen::Vector2d p = c + around[i];
+    lab.reference_points.push_back({static_cast<int>(i + 1), Eigen::Vector3d(p.x(), p.y(), 0.0)});
+  }
+
+  // 9x6 inner corners, 10 cm squares (1.0 m x 0.7 m of squares), centred in the room.
+  lab.board.cols = 9;
+  lab.board.rows = 6;
+  lab.board.square_size_m = 0.10;
+  lab.board.origin_m = c - Eigen::Vector2d(0.4, 0.25);
+  lab.board.yaw_rad = 0.0;
+
+  lab.tags = {{0, c + Eigen::Vector2d(0.0, -0.62), 0.0, 0.16},
+              {1, c + Eigen::Vector2d(0.0, 0.62), 0.0, 0.16},
+              {2, c + Eigen::Vector2d(1.2, -0.3), M_PI / 2.0, 0.16},
+              {3, c + Eigen::Vector2d(-1.2, 0.35), -M_PI / 2.0, 0.16}};
+
+  // Boxes near the walls, outside the robot's loop and out of the calibration area; the first stands
+  // ahead of the robot on its first straight (for the stereo pair).
+  lab.obstacles = {{c + Eigen::Vector2d(2.35, -1.1), 0.2, {0.45, 0.45, 0.55}, {60.0, 110.0, 160.0}},
+                   {c + Eigen::Vector2d(-1.0, 2.4), 0.0, {0.8, 0.35, 0.75}, {140.0, 100.0, 70.0}},
+                   {c + Eigen::Vector2d(-2.4, -1.5), -0.3, {0.4, 0.6, 0.45}, {105.0, 125.0, 105.0}}};
+
+  // Four cameras in the room corners, about 2 m high, looking at the centre; each a bit different
+  // (intrinsics, distortion, height, aim, roll), as real mounts are.
+  struct Mount {
+    double sx, sy, height, fx, fy, cx, cy, k1, k2, p1, p2, k3, aim_dx, aim_dy, roll_deg;
+  };
+  const Mount mounts[4] = {
+      {-1, -1, 2.00, 1255.0, 1253.2, 641.3, 358.2, -0.112, 0.085, 0.0006, -0.0004, -0.010, 0.05, -0.03, 1.2},
+      {+1, -1, 2.05, 1249.6, 1251.0, 637.8, 362.4, -0.124, 0.102, -0.0003, 0.0005, -0.020, -0.04, 0.02, -0.8},
+      {+1, +1, 1.95, 1261.9, 1259.7, 643.0, 356.9, -0.105, 0.071, 0.0004, 0.0002, 0.000, 0.03, 0.05, 0.5},
+      {-1, +1, 2.10, 1252.4, 1250.8, 635.6, 361.1, -0.118, 0.093, -0.0005, -0.0003, -0.015, -0.02, -0.04, -1.5}};
+  const double inset = 0.15;
+  for (int i = 0; i < 4; ++i) {
+    const Mount& m = mounts[i];
+    CameraConfig cam;
+    cam.name = "cam" + std::to_string(i + 1);
+    cam.width = 1280;
+    cam.height = 720;
+    cam.fx = m.fx;
+    cam.fy = m.fy;
+    cam.cx = m.cx;
+    cam.cy = m.cy;
+    cam.D = {m.k1, m.k2, m.p1, m.p2, m.k3};
+    cam.position_m = {c.x() + m.sx * (lab.floor_size_m.x() / 2.0 - inset), c.y() + m.sy * (lab.floor_size_m.y() / 2.0 - inset),
+                      m.height};
+    cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, 0.6};
+    cam.roll_rad = m.roll_deg * M_PI / 180.0;
+    lab.cameras.push_back(cam);
+  }
+
+  // Robot: a rounded-square loop of half-width 1.25 m around the centre (outside the reference
+  // points), ~60 s per lap, starting mid-way along the bottom side heading +x.
+  lab.robot.path = rounded_square_path(1.25, 0.6, 0.16, 0.13);
+  lab.robot.start = {c.x(), c.y() - 1.25, 0.0};
+  return lab;
+}
+
+std::string LabConfig::validate() const {
+  std::ostringstream err;
+  if (!(floor_size_m.x() > 0.0 && floor_size_m.y() > 0.0)) err << "floor_size_m must be positive; ";
+  if (!(wall_height_m > 0.0)) err << "wall_height_m must be positive; ";
+  if (!(reference_point_radius_m > 0.0)) err << "reference_point_radius_m must be positive; ";
+  std::set<int> ids;
+  for (const auto& p : reference_points) {
+    if (!ids.insert(p.id).second) err << "reference point id " << p.id << " is used twice; ";
+  }
+  if (board.enabled && (board.cols < 2 || board.rows < 2 || !(board.square_size_m > 0.0) || board.margin_m < 0.0)) {
+    err << "board needs cols, rows >= 2, square_size_m > 0 and margin_m >= 0; ";
+  }
+  std::set<int> tag_ids;
+  for (const auto& t : tags) {
+    if (t.id < 0 || t.id >= 587) err << "tag id " << t.id << " is not a tag36h11 id (0..586); ";
+    if (!(t.size_m > 0.0)) err << "tag " << t.id << " needs size_m > 0; ";
+    if (!tag_ids.insert(t.id).second) err << "tag id " << t.id << " is used twice; ";
+  }
+  for (const auto& b : obstacles) {
+    if (!(b.size_m.minCoeff() > 0.0)) err << "obstacle sizes must be positive; ";
+  }
+  if (cameras.empty()) err << "no cameras: give at least one; ";
+  std::set<std::string> names;
+  for (const auto& c : cameras) {
+    if (c.name.empty() || !names.insert(c.name).second) err << "camera names must be unique and non-empty ('" << c.name << "'); ";
+    if (c.width < 16 || c.height < 16 || !(c.fx > 0.0) || !(c.fy > 0.0)) err << "camera " << c.name << " needs size >= 16 px and fx, fy > 0; ";
+    if (c.D.size() != 5 && !c.D.empty()) err << "camera " << c.name << ": D must hold 5 plumb_bob coefficients (or none); ";
+    if ((c.look_at_m - c.position_m).norm() < 1e-6) err << "camera " << c.name << ": look_at_m equals position_m; ";
+    const Eigen::Vector2d xy = c.position_m.head<2>() - floor_min_m;
+    if (xy.x() <= 0.0 || xy.y() <= 0.0 || xy.x() >= floor_size_m.x() || xy.y() >= floor_size_m.y() || c.position_m.z() <= 0.0 ||
+        c.position_m.z() >= wall_height_m) {
+      err << "camera " << c.name << " must be inside the room (above the floor rectangle, below wall_height_m); ";
+    }
+  }
+  if (render.supersampling < 1 || render.supersampling > 8) err << "render.supersampling must be 1..8; ";
+  if (render.robot_supersampling < 1 || render.robot_supersampling > 8) err << "render.robot_supersampling must be 1..8; ";
+  if (render.noise_sigma < 0.0 || render.vignetting < 0.0 || render.vignetting >= 1.0) err << "render.noise_sigma must be >= 0 and vignetting in [0, 1); ";
+  if (render.exposure_s < 0.0 || render.motion_blur_samples < 1) err << "render.exposure_s must be >= 0 and motion_blur_samples >= 1; ";
+  if (render.jpeg_quality < 1 || render.jpeg_quality > 100) err << "render.jpeg_quality must be 1..100; ";
+  if (!(render.floor_texel_m > 0.0) || floor_size_m.maxCoeff() / render.floor_texel_m > 16000.0) {
+    err << "render.floor_texel_m must be > 0 and give at most 16000 texels per side; ";
+  }
+  if (render.light_dir_map.norm() < 1e-9) err << "render.light_dir_map must be non-zero; ";
+  if (stereo.enabled && (stereo.width < 16 || stereo.height < 16 || !(stereo.fx > 0.0) || !(stereo.baseline_m > 0.0))) {
+    err << "stereo needs size >= 16 px, fx > 0 and baseline_m > 0; ";
+  }
+  std::string s = err.str();
+  if (s.size() >= 2) s.resize(s.size() - 2);
+  return s;
+}
+
+}  // namespace mcl::sim

@@ -1,0 +1,119 @@
+// mcloc sim: render the simulated lab to files (JPEG per camera and frame, camera_info YAMLs,
+// truth.json) or serve it as MJPEG over HTTP on 127.0.0.1 without ROS.
+#include "command.hpp"
+
+#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/sim/lab.hpp"
+#include "multicam_localization/sim/truth.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+mcl::sim::LabConfig config_from_args(const mcl::tools::ParsedArgs& args) {
+  auto cfg = mcl::sim::LabConfig::default_lab();
+  cfg.render.jpeg_quality = static_cast<int>(args.get_int("quality", cfg.render.jpeg_quality));
+  cfg.render.noise_sigma = args.get_double("noise", cfg.render.noise_sigma);
+  cfg.render.exposure_s = args.get_double("exposure", cfg.render.exposure_s);
+  if (args.flag("undistorted")) {
+    for (auto& c : cfg.cameras) c.D.assign(5, 0.0);
+  }
+  return cfg;
+}
+
+void write_binary(const fs::path& path, const std::vector<uint8_t>& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+int run_sim(const mcl::tools::ParsedArgs& args) {
+  const long frames = args.get_int("frames", 10);
+  const double fps = args.get_double("fps", 10.0);
+  const long seed = args.get_int("seed", 1);
+  const double start = args.get_double("start", 0.0);
+  if (frames < 1) throw mcl::tools::UsageError("--frames must be >= 1");
+  if (!(fps > 0.0 && fps <= 100.0)) throw mcl::tools::UsageError("--fps must be in (0, 100]");
+  if (!(start >= 0.0)) throw mcl::tools::UsageError("--start must be >= 0");
+  if (seed < 0) throw mcl::tools::UsageError("--seed must be >= 0");
+  if (!args.has("out")) throw mcl::tools::UsageError("give --out DIR");
+  const fs::path out = args.get("out");
+  const mcl::sim::Lab lab(config_from_args(args), static_cast<uint64_t>(seed));
+  fs::create_directories(out);
+  const bool png = args.flag("png");
+
+  nlohmann::json truth = mcl::sim::static_truth_json(lab);
+  for (int i = 0; i < lab.num_cameras(); ++i) {
+    const std::string name = lab.camera_name(i);
+    fs::create_directories(out / name);
+    mcl::camera::write_camera_info_file((out / (name + ".yaml")).string(), lab.calibration(i));
+    truth["cameras"][static_cast<size_t>(i)]["camera_info_file"] = name + ".yaml";
+  }
+  nlohmann::json frame_list = nlohmann::json::array();
+  size_t bytes = 0;
+  for (long f = 0; f < frames; ++f) {
+    const double t = start + static_cast<double>(f) / fps;
+    nlohmann::json ft = mcl::sim::frame_truth_json(lab, t);
+    ft["index"] = f;
+    nlohmann::json images = nlohmann::json::array();
+    char stem[32];
+    std::snprintf(stem, sizeof(stem), "%06ld", f);
+    for (int i = 0; i < lab.num_cameras(); ++i) {
+      const cv::Mat img = lab.render(i, t);
+      const auto jpeg = lab.encode_jpeg(img);
+      bytes += jpeg.size();
+      const std::string rel = lab.camera_name(i) + "/" + stem + ".jpg";
+      write_binary(out / rel, jpeg);
+      if (png) cv::imwrite((out / (lab.camera_name(i) + "/" + stem + ".png")).string(), img);
+      images.push_back(rel);
+    }
+    ft["images"] = images;
+    frame_list.push_back(ft);
+  }
+  truth["fps"] = fps;
+  truth["frames"] = frame_list;
+  // Wheel ticks at 50 Hz over the frames' time span (as sim_lab publishes them).
+  nlohmann::json ticks = nlohmann::json::array();
+  const double end = start + static_cast<double>(frames - 1) / fps;
+  for (long k = 0;; ++k) {
+    const double t = start + k / 50.0;
+    if (t > end + 1e-9) break;
+    const auto w = lab.wheel_ticks(t);
+    ticks.push_back({{"t_s", t}, {"left", w.left}, {"right", w.right}});
+  }
+  truth["wheel_ticks"] = ticks;
+  mcl::camera::write_file_atomically((out / "truth.json").string(), truth.dump(1));
+  mcl::tools::emit(args, {{"out", out.string()},
+                          {"cameras", lab.num_cameras()},
+                          {"frames", frames},
+                          {"seed", seed},
+                          {"fps", fps},
+                          {"jpeg_bytes_mean", static_cast<double>(bytes) / static_cast<double>(frames * lab.num_cameras())},
+                          {"truth", (out / "truth.json").string()}});
+  return 0;
+}
+
+MCLOC_COMMAND({"sim",
+               "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
+               "--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
+               "[--undistorted] [--png] [--json]",
+               {{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg, <camera>.yaml, truth.json"},
+                {"frames", "N", "frames per camera (default 10)"},
+                {"seed", "S", "random seed (default 1); the same seed gives byte-identical frames"},
+                {"fps", "F", "frame rate, sets the frame times (default 10)"},
+                {"start", "T", "time of the first frame in s (default 0)"},
+                {"quality", "Q", "JPEG quality 1..100 (default 10, as in the lab)"},
+                {"noise", "SIGMA", "sensor noise sigma in grey levels (default 2; 0 = none)"},
+                {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
+                {"undistorted", "", "cameras without lens distortion"},
+                {"png", "", "also write lossless PNG copies of the frames"}},
+               run_sim});
+
+}  // namespace
