@@ -1,0 +1,52 @@
+// Time bookkeeping for an ingested stream, shared by the mjpeg_camera node and mcloc ingest:
+// which stamp a frame gets, the optional rate limit, and windowed fps / bytes-per-second meters.
+#pragma once
+
+#include <cstddef>
+#include <deque>
+#include <optional>
+#include <utility>
+
+namespace mcl::ingest {
+
+struct FrameStamp {
+  double stamp_s = 0;
+  bool from_server = false;  // the server's timestamp header was used
+};
+
+// The server's timestamp (X-Timestamp) when present and sane, i.e. within
+// [receipt_s - max_age_s, receipt_s + max_ahead_s] of our clock; otherwise receipt_s - latency_s.
+// A camera with an unsynchronized clock thus falls back to receipt time instead of stamping frames
+// minutes off.
+FrameStamp choose_stamp(std::optional<double> server_stamp_s, double receipt_s, double latency_s,
+                        double max_age_s = 2.0, double max_ahead_s = 0.5);
+
+// Lets frames through at most at rate_hz (0: all). Keeps phase: a 30 fps stream limited to 10 Hz
+// passes every third frame instead of drifting.
+class RateLimiter {
+ public:
+  explicit RateLimiter(double rate_hz = 0) : rate_hz_(rate_hz) {}
+  void set_rate(double rate_hz) { rate_hz_ = rate_hz; }
+  bool accept(double now_s);
+
+ private:
+  double rate_hz_;
+  double next_s_ = -1;
+};
+
+// Events (with a size) in the last window_s seconds: rate() in events/s, size_rate() in units/s.
+class RateMeter {
+ public:
+  explicit RateMeter(double window_s = 2.0) : window_s_(window_s) {}
+  void add(double now_s, double size = 0);
+  double rate(double now_s);
+  double size_rate(double now_s);
+
+ private:
+  void expire(double now_s);
+  double window_s_;
+  std::deque<std::pair<double, double>> events_;
+  double size_sum_ = 0;
+};
+
+}  // namespace mcl::ingest
