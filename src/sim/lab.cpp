@@ -1,11 +1,11 @@
 #include "multicam_localization/sim/lab.hpp"
 
+#include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "sim_random.hpp"
 
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
 #include <opencv2/imgproc.hpp>
-#include <turbojpeg.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -274,30 +274,11 @@ void paint_region(cv::Mat& tex, double texel, const Eigen::Vector2d& fmin, doubl
 
 // ------------------------------------------------------------------------------------------ encode
 std::vector<uint8_t> encode_jpeg_bgr(const cv::Mat& bgr, int quality) {
-  if (bgr.empty() || bgr.type() != CV_8UC3) throw std::runtime_error("encode_jpeg_bgr: expected a non-empty BGR8 image");
-  if (quality < 1 || quality > 100) throw std::runtime_error("encode_jpeg_bgr: quality must be 1..100");
-  // One compressor per thread: TurboJPEG handles are not thread-safe, and creating one per frame
-  // costs more than the encode of a small frame.
-  struct Handle {
-    tjhandle h = tjInitCompress();
-    ~Handle() {
-      if (h) tjDestroy(h);
-    }
-  };
-  thread_local Handle handle;
-  if (!handle.h) throw std::runtime_error("encode_jpeg_bgr: tjInitCompress failed");
-  unsigned char* buf = nullptr;
-  unsigned long size = 0;
-  const cv::Mat img = bgr.isContinuous() ? bgr : bgr.clone();
-  if (tjCompress2(handle.h, img.data, img.cols, static_cast<int>(img.step), img.rows, TJPF_BGR, &buf, &size, TJSAMP_420, quality,
-                  0) != 0) {
-    const std::string msg = tjGetErrorStr2(handle.h);
-    if (buf) tjFree(buf);
-    throw std::runtime_error("encode_jpeg_bgr: TurboJPEG failed: " + msg);
-  }
-  std::vector<uint8_t> out(buf, buf + size);
-  tjFree(buf);
-  return out;
+  if (bgr.empty() || bgr.type() != CV_8UC3) throw std::invalid_argument("encode_jpeg_bgr: expected a non-empty BGR8 image");
+  // One encoder per thread: a TurboJPEG handle is not thread-safe, and creating one per frame costs
+  // more than encoding a small frame.
+  thread_local ingest::JpegEncoder encoder;
+  return encoder.encode(bgr, quality);
 }
 
 // ------------------------------------------------------------------------------------------ lab

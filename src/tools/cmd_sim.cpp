@@ -4,12 +4,19 @@
 
 #include "multicam_localization/camera/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/sim/lab.hpp"
 #include "multicam_localization/sim/truth.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <atomic>
+#include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <iostream>
+#include <memory>
+#include <thread>
 #include <filesystem>
 #include <fstream>
 
@@ -34,6 +41,43 @@ void write_binary(const fs::path& path, const std::vector<uint8_t>& bytes) {
   if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 
+std::atomic<bool> g_stop{false};
+void on_signal(int) { g_stop = true; }
+
+// Serves every camera as MJPEG on 127.0.0.1 in real time until SIGINT/SIGTERM or --duration.
+int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double fps) {
+  const long base_port = args.get_int("port", 0);
+  const double duration = args.get_double("duration", 0.0);
+  if (base_port < 0 || base_port > 65535 - lab.num_cameras()) throw mcl::tools::UsageError("--port must be 0 (free ports) or a port number");
+  std::vector<std::unique_ptr<mcl::ingest::MjpegServer>> servers;
+  nlohmann::json streams = nlohmann::json::array();
+  for (int i = 0; i < lab.num_cameras(); ++i) {
+    mcl::ingest::MjpegServerOptions opt;
+    opt.port = base_port > 0 ? static_cast<int>(base_port) + i : 0;
+    servers.push_back(std::make_unique<mcl::ingest::MjpegServer>(opt));
+    streams.push_back({{"camera", lab.camera_name(i)},
+                       {"port", servers.back()->port()},
+                       {"stream_url", servers.back()->stream_url()},
+                       {"snapshot_url", servers.back()->snapshot_url()}});
+  }
+  mcl::tools::emit(args, {{"serving", streams}, {"fps", fps}, {"seed", lab.seed()}});
+  std::cout.flush();
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const auto start = std::chrono::steady_clock::now();
+  const auto period = std::chrono::duration<double>(1.0 / fps);
+  for (long frame = 0; !g_stop; ++frame) {
+    const double t = frame / fps;
+    if (duration > 0.0 && t > duration) break;
+    const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * static_cast<double>(frame));
+    std::this_thread::sleep_until(due);
+    // The stamp is the frame's time since the start (the truth for that frame is frame_truth_json(t)).
+    for (int i = 0; i < lab.num_cameras(); ++i) servers[static_cast<size_t>(i)]->publish(lab.render_jpeg(i, t), t);
+  }
+  for (auto& s : servers) s->stop();
+  return 0;
+}
+
 int run_sim(const mcl::tools::ParsedArgs& args) {
   const long frames = args.get_int("frames", 10);
   const double fps = args.get_double("fps", 10.0);
@@ -43,7 +87,12 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   if (!(fps > 0.0 && fps <= 100.0)) throw mcl::tools::UsageError("--fps must be in (0, 100]");
   if (!(start >= 0.0)) throw mcl::tools::UsageError("--start must be >= 0");
   if (seed < 0) throw mcl::tools::UsageError("--seed must be >= 0");
-  if (!args.has("out")) throw mcl::tools::UsageError("give --out DIR");
+  if (args.flag("serve")) {
+    if (!(fps <= 30.0)) throw mcl::tools::UsageError("--serve: --fps must be at most 30");
+    const mcl::sim::Lab lab(config_from_args(args), static_cast<uint64_t>(seed));
+    return serve(args, lab, fps);
+  }
+  if (!args.has("out")) throw mcl::tools::UsageError("give --out DIR (or --serve)");
   const fs::path out = args.get("out");
   const mcl::sim::Lab lab(config_from_args(args), static_cast<uint64_t>(seed));
   fs::create_directories(out);
@@ -103,7 +152,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
 MCLOC_COMMAND({"sim",
                "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
                "--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
-               "[--undistorted] [--png] [--json]",
+               "[--undistorted] [--png] [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S]",
                {{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg, <camera>.yaml, truth.json"},
                 {"frames", "N", "frames per camera (default 10)"},
                 {"seed", "S", "random seed (default 1); the same seed gives byte-identical frames"},
@@ -113,7 +162,10 @@ MCLOC_COMMAND({"sim",
                 {"noise", "SIGMA", "sensor noise sigma in grey levels (default 2; 0 = none)"},
                 {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
                 {"undistorted", "", "cameras without lens distortion"},
-                {"png", "", "also write lossless PNG copies of the frames"}},
+                {"png", "", "also write lossless PNG copies of the frames"},
+                {"serve", "", "serve the cameras as MJPEG on 127.0.0.1 in real time (prints the URLs) instead of writing files"},
+                {"port", "P", "--serve: first port (camera i on P + i); default 0 = free ports"},
+                {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}},
                run_sim});
 
 }  // namespace

@@ -7,7 +7,7 @@
 // copies that image, ray-casts the robot (base box, mast, marker sphere, so the sphere appears as
 // its true projected conic, shaded Lambertian) with depth test against the static scene, adds
 // sensor noise and optional motion blur. JPEG encoding uses TurboJPEG (libjpeg-turbo, 4:2:0,
-// accurate DCT). The same config and seed give byte-identical frames.
+// accurate DCT) through mcl::ingest::JpegEncoder. The same config and seed give byte-identical frames.
 #pragma once
 
 #include "multicam_localization/camera/camera_info.hpp"
@@ -47,7 +47,8 @@ struct StereoFrame {
   geometry::Transform T_base_left_optical;
 };
 
-// Encodes a BGR8 image with TurboJPEG (4:2:0, accurate DCT). Throws std::runtime_error on failure.
+// Encodes a BGR8 image with TurboJPEG (4:2:0, accurate DCT; one mcl::ingest::JpegEncoder per thread).
+// Throws std::invalid_argument for another image type or a quality outside 1..100.
 std::vector<uint8_t> encode_jpeg_bgr(const cv::Mat& bgr, int quality);
 
 class Lab {

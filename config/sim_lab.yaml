@@ -1,0 +1,14 @@
+# sim_lab: the simulated lab (mcl::sim default lab). Loaded into the node's private namespace.
+seed: 1                 # same seed -> byte-identical frames
+fps: 10.0               # MJPEG frame rate per camera (1..30), as in the lab
+jpeg_quality: 10        # as in the lab (seed 001)
+noise_sigma: 2.0        # sensor noise, grey levels
+exposure_s: 0.0         # motion blur exposure (0: none)
+undistorted: false      # true: cameras without lens distortion
+base_port: 0            # 0: free ports chosen by the kernel; N: cam i on N + i (127.0.0.1 only)
+tick_rate_hz: 50.0      # wheel_ticks and ground_truth rate
+cmd_vel_timeout_s: 0.5  # after cmd_vel stops for this long the robot stops (the script is not resumed)
+camera_info_dir: ""     # write the true <camera>.yaml files here ("" = do not write)
+truth_prefix: "truth/"  # tf frames of the true camera poses: <prefix><camera>_optical
+map_frame: map
+base_frame: base_link

@@ -1,0 +1,119 @@
+// mcloc sim: the files it writes agree with the core's truth, and --serve answers over real HTTP.
+#include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/sim/lab.hpp"
+
+#include <curl/curl.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdio>
+#include <unistd.h>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kMcloc = std::string(MCL_BIN_DIR) + "/mcloc";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
+  const fs::path dir = fs::temp_directory_path() / ("mcl_sim_tool_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 3 --seed 9 --fps 5 --json > " + (dir.string() + ".json");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
+  ASSERT_EQ(truth.at("frames").size(), 3u);
+  ASSERT_EQ(truth.at("cameras").size(), 4u);
+  EXPECT_EQ(truth.at("seed").get<int>(), 9);
+  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 9);
+  for (int i = 0; i < 4; ++i) {
+    const auto& cam = truth["cameras"][static_cast<size_t>(i)];
+    const auto calib = mcl::camera::read_camera_info_file((dir / cam.at("camera_info_file").get<std::string>()).string());
+    EXPECT_TRUE(calib.K.isApprox(lab.calibration(i).K));
+    EXPECT_EQ(calib.D, lab.calibration(i).D);
+    const auto& t = cam.at("T_map_camera").at("translation");
+    EXPECT_NEAR(t[2].get<double>(), lab.T_map_camera(i).translation().z(), 1e-12);
+  }
+  for (size_t f = 0; f < 3; ++f) {
+    const auto& fr = truth["frames"][f];
+    const double t = fr.at("t_s").get<double>();
+    EXPECT_NEAR(t, f / 5.0, 1e-12);
+    EXPECT_NEAR(fr["marker_m"][0].get<double>(), lab.marker_position(t).x(), 1e-12);
+    EXPECT_EQ(fr["wheel_ticks"]["left"].get<int32_t>(), lab.wheel_ticks(t).left);
+    // The written JPEG is byte-identical to the core's render of that camera and time.
+    const std::string jpeg = slurp(dir / fr["images"][1].get<std::string>());
+    const auto expected = lab.render_jpeg(1, t);
+    EXPECT_EQ(std::vector<uint8_t>(jpeg.begin(), jpeg.end()), expected);
+  }
+  // Ticks at 50 Hz over the 0.4 s the frames span: 21 samples.
+  EXPECT_EQ(truth.at("wheel_ticks").size(), 21u);
+  fs::remove_all(dir);
+  fs::remove(dir.string() + ".json");
+}
+
+size_t on_data(char* data, size_t size, size_t n, void* user) {
+  static_cast<std::string*>(user)->append(data, size * n);
+  return size * n;
+}
+
+TEST(SimTool, ServeAnswersSnapshotsOverHttp) {
+  const std::string cmd = kMcloc + " sim --serve --duration 6 --fps 5 --json";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  // The URLs come first, as one JSON object.
+  std::string text;
+  char buf[512];
+  int depth = 0;
+  bool started = false;
+  while (fgets(buf, sizeof(buf), pipe)) {
+    text += buf;
+    for (const char* p = buf; *p; ++p) {
+      if (*p == '{') {
+        ++depth;
+        started = true;
+      }
+      if (*p == '}') --depth;
+    }
+    if (started && depth == 0) break;
+  }
+  const auto info = nlohmann::json::parse(text);
+  ASSERT_EQ(info.at("serving").size(), 4u);
+  const std::string url = info["serving"][2]["snapshot_url"].get<std::string>();
+  EXPECT_EQ(url.rfind("http://127.0.0.1:", 0), 0u);
+  std::string body;
+  long status = 0;
+  for (int attempt = 0; attempt < 50 && body.size() < 1000; ++attempt) {  // the first frame may still be rendering
+    body.clear();
+    CURL* curl = curl_easy_init();
+    curl_easy_setopt(curl, CURLOPT_URL, url.c_str());
+    curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, on_data);
+    curl_easy_setopt(curl, CURLOPT_WRITEDATA, &body);
+    curl_easy_setopt(curl, CURLOPT_TIMEOUT_MS, 5000L);
+    curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
+    curl_easy_perform(curl);
+    curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &status);
+    curl_easy_cleanup(curl);
+    if (body.size() < 1000) usleep(200000);
+  }
+  const cv::Mat img = cv::imdecode(std::vector<uint8_t>(body.begin(), body.end()), cv::IMREAD_COLOR);
+  EXPECT_EQ(status, 200);
+  ASSERT_FALSE(img.empty());
+  EXPECT_EQ(img.cols, 1280);
+  EXPECT_EQ(img.rows, 720);
+  // --duration ends the server by itself; pclose waits for it and returns its exit status.
+  std::string rest;
+  while (fgets(buf, sizeof(buf), pipe)) rest += buf;
+  EXPECT_EQ(pclose(pipe), 0);
+}
+
+}  // namespace
