@@ -537,4 +537,22 @@ std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
   return best;
 }
 
+Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& c, double radius_m) {
+  const double d = c.norm();
+  if (!(d > radius_m) || !(c.z() > 0)) return Eigen::Vector2d::Zero();
+  const double lateral = c.head<2>().norm();
+  const double theta = std::atan2(lateral, c.z());
+  const double alpha = std::asin(radius_m / d);
+  if (theta + alpha >= M_PI / 2 - 1e-6) return Eigen::Vector2d::Zero();
+  const auto centre_px = camera.project(c);
+  if (!centre_px) return Eigen::Vector2d::Zero();
+  // The tangent cone meets the plane z = 1 in an ellipse whose major axis is radial, with ends at
+  // tan(theta - alpha) and tan(theta + alpha) from the principal point.
+  const double rho = 0.5 * (std::tan(theta + alpha) + std::tan(theta - alpha));
+  const Eigen::Vector2d u = lateral > 1e-12 ? Eigen::Vector2d(c.head<2>() / lateral) : Eigen::Vector2d::Zero();
+  const auto ellipse_px = camera.project(Eigen::Vector3d(rho * u.x(), rho * u.y(), 1.0));
+  if (!ellipse_px) return Eigen::Vector2d::Zero();
+  return *ellipse_px - *centre_px;
+}
+
 }  // namespace mcl::geometry

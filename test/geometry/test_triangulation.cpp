@@ -378,3 +378,42 @@ TEST(Triangulation, AssociationPicksConsistentBlobs) {
   // Nothing consistent: a single camera with candidates.
   EXPECT_TRUE(associate(views, {{a[0], b[0]}, {}, {}, {}}).empty());
 }
+
+// The sphere's silhouette, traced independently: the rays tangent to the sphere form a cone of
+// half-angle asin(r / d) about the centre's direction; their image (no distortion) is a polygon
+// whose area centroid must be where sphere_centroid_offset_px puts the blob.
+TEST(SphereCentroid, OffsetMatchesTracedSilhouetteCentroid) {
+  const PinholeCamera cam = lab_camera(false);
+  for (const Eigen::Vector3d& c : {Eigen::Vector3d(1.5, 0.8, 4.0), Eigen::Vector3d(-1.2, 0.1, 3.0),
+                                   Eigen::Vector3d(0, 0, 4.0), Eigen::Vector3d(2.0, -1.0, 2.5)}) {
+    const double r = 0.06;
+    const double alpha = std::asin(r / c.norm());
+    const Eigen::Vector3d axis = c.normalized();
+    const Eigen::Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+    std::vector<Eigen::Vector2d> poly;
+    const int m = 20000;
+    for (int i = 0; i < m; ++i) {
+      const double phi = 2 * M_PI * i / m;
+      const Eigen::Vector3d ray = std::cos(alpha) * axis + std::sin(alpha) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+      poly.push_back(*cam.project(ray));
+    }
+    double A = 0;
+    Eigen::Vector2d C = Eigen::Vector2d::Zero();
+    for (int i = 0; i < m; ++i) {
+      const auto& p = poly[i];
+      const auto& q = poly[(i + 1) % m];
+      const double cross = p.x() * q.y() - q.x() * p.y();
+      A += cross / 2;
+      C += (p + q) * cross / 6;
+    }
+    C /= A;
+    const Eigen::Vector2d expected = C - *cam.project(c);
+    const Eigen::Vector2d offset = sphere_centroid_offset_px(cam, c, r);
+    EXPECT_LT((offset - expected).norm(), 1e-4) << c.transpose() << ": " << offset.transpose() << " vs " << expected.transpose();
+    if (c.head<2>().norm() > 0) {
+      EXPECT_GT(offset.dot(c.head<2>()), 0) << "pushed outwards";
+    } else {
+      EXPECT_LT(offset.norm(), 1e-12);  // on the axis: a circle centred on the projection
+    }
+  }
+}

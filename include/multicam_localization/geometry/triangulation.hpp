@@ -125,4 +125,12 @@ std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
                                         const std::vector<std::vector<PixelObservation>>& candidates,
                                         const TriangulationOptions& options = {});
 
+// A sphere's image is (up to lens distortion) an ellipse whose centre is not the projection of the
+// sphere's centre: off the optical axis it is pushed outwards. Returns pixel(ellipse centre) -
+// pixel(projected centre) for a sphere of radius_m centred at centre_cam (camera frame); subtract
+// it from a blob centroid to get the centre's projection. Zero when undefined (camera inside the
+// sphere, or the sphere touching the plane z = 0).
+Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& centre_cam,
+                                          double radius_m);
+
 }  // namespace mcl::geometry
