@@ -370,7 +370,23 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
 
   // RANSAC over camera pairs (exhaustive: at most 28 pairs for 8 cameras). A pair's estimate
   // predicts every other camera's pixel with covariance S + J C J^T; consistent cameras are inliers.
-  if (options.ransac && static_cast<int>(obs.size()) >= std::max(3, options.ransac_min_cameras)) {
+  // First the fit on every camera: when all of them pass the gate it is already the largest
+  // consensus, and RANSAC (the costly part) is only run when something is inconsistent.
+  auto passes_gate = [&](const TriangulationResult& r, const std::vector<int>& idx) {
+    if (!r.ok) return false;
+    for (int i : idx) {
+      const auto& o = obs[i];
+      Eigen::Vector2d res;
+      Eigen::Matrix<double, 2, 3> J;
+      if (!residual_and_jacobian(views[o.camera], o, r.position_map, res, J)) return false;
+      const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, r.position_map, options));
+      if (!W || res.dot(*W * res) > options.gate_chi2 || res.norm() > options.max_reprojection_error_px) return false;
+    }
+    return true;
+  };
+  TriangulationResult res = fit(views, obs, options);
+  const bool consistent = passes_gate(res, inliers);
+  if (!consistent && options.ransac && static_cast<int>(obs.size()) >= std::max(3, options.ransac_min_cameras)) {
     TriangulationOptions pair_options = options;
     pair_options.max_iterations = 5;
     std::vector<int> best;
@@ -405,19 +421,10 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
   // Refine on the inliers; while an observation fails the gate, drop the one whose removal best
   // restores consistency (an outlier drags the estimate toward itself, so its own residual is not
   // always the largest).
-  TriangulationResult res = fit(views, select(obs, inliers), options);
+  if (!consistent && inliers.size() != obs.size()) res = fit(views, select(obs, inliers), options);
   while (true) {
     if (!res.ok) break;
-    bool bad = false;
-    for (size_t i = 0; i < inliers.size(); ++i) {
-      const auto& o = obs[inliers[i]];
-      Eigen::Vector2d r;
-      Eigen::Matrix<double, 2, 3> J;
-      residual_and_jacobian(views[o.camera], o, res.position_map, r, J);
-      const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, res.position_map, options));
-      if (!W || r.dot(*W * r) > options.gate_chi2 || r.norm() > options.max_reprojection_error_px) bad = true;
-    }
-    if (!bad) break;
+    if (passes_gate(res, inliers)) break;
     if (static_cast<int>(inliers.size()) <= min_cameras) {
       auto r = failure("the cameras disagree: reprojection residuals fail the chi-square gate (chi2 " +
                        std::to_string(res.chi2) + ") and no consistent subset of " + std::to_string(min_cameras) +

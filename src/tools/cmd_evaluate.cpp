@@ -1,0 +1,56 @@
+// mcloc evaluate: the localization on the simulated default lab, offline (render -> JPEG -> decode
+// -> blob detection -> triangulation with the true calibration), summarized against the truth and
+// the Cramer-Rao bound.
+#include "command.hpp"
+
+#include "multicam_localization/geometry/camera_rig.hpp"
+#include "multicam_localization/sim/evaluation.hpp"
+
+namespace {
+
+int run_evaluate(const mcl::tools::ParsedArgs& args) {
+  mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  const long quality = args.get_int("jpeg-quality", config.render.jpeg_quality);
+  if (quality < 1 || quality > 100) throw mcl::tools::UsageError("--jpeg-quality must be 1..100");
+  config.render.jpeg_quality = static_cast<int>(quality);
+  mcl::sim::EvaluationOptions options;
+  options.frames = static_cast<int>(args.get_int("frames", 100));
+  if (options.frames <= 0) throw mcl::tools::UsageError("--frames must be > 0");
+  options.frame_period_s = args.get_double("period-s", options.frame_period_s);
+  options.start_s = args.get_double("start-s", 0.0);
+  options.sphere_correction = !args.flag("no-sphere-correction");
+  const mcl::sim::Lab lab(config, static_cast<uint64_t>(args.get_int("seed", 1)));
+  if (args.has("write-cameras")) {
+    std::vector<mcl::geometry::RigCamera> rig;
+    for (int c = 0; c < lab.num_cameras(); ++c) {
+      mcl::geometry::RigCamera rc;
+      rc.calibration = lab.calibration(c);
+      rc.view.name = lab.camera_name(c);
+      rc.view.camera = rc.calibration.pinhole();
+      rc.view.T_map_camera = lab.T_map_camera(c);
+      rc.frame_id = rc.view.name + "_optical";
+      rig.push_back(rc);
+    }
+    mcl::geometry::write_camera_rig_file(args.get("write-cameras"), rig);
+  }
+  const auto frames = mcl::sim::run_evaluation(lab, options);
+  nlohmann::json summary = mcl::sim::summarize_evaluation(lab, frames, options);
+  const bool ok = summary.at("ok").get<bool>();
+  if (!ok) summary["error"] = "no frame gave a fix: check that at least 2 cameras see the marker";
+  mcl::tools::emit(args, summary);
+  return ok ? 0 : 1;
+}
+
+MCLOC_COMMAND({"evaluate",
+               "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
+               "[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] [--json]",
+               {{"frames", "N", "frames to evaluate (default 100, 10 per simulated second)"},
+                {"seed", "S", "simulation seed (sensor noise; default 1)"},
+                {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
+                {"period-s", "S", "time between frames (default 0.1)"},
+                {"start-s", "S", "simulated time of the first frame (default 0)"},
+                {"no-sphere-correction", "", "use raw blob centroids (the sphere's ellipse centre is biased)"},
+                {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"}},
+               run_evaluate});
+
+}  // namespace

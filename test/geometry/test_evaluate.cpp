@@ -1,0 +1,34 @@
+// mcloc evaluate on the simulated default lab (render -> JPEG q10 -> decode -> blob -> triangulate):
+// the keys users script against, and errors that hold against the simulator's ground truth.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdio>
+#include <memory>
+
+TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
+  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc evaluate --frames 6 --seed 3 --json 2>/dev/null";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe.release());
+  ASSERT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j.at("frames"), 6);
+  EXPECT_EQ(j.at("fixes"), 6);  // the default loop keeps the marker in >= 2 cameras
+  const double rms = j.at("rms_m"), crlb = j.at("crlb_rms_m"), ratio = j.at("ratio");
+  EXPECT_LT(rms, 0.005);  // issue 7: <= 5 mm at ~4 m range
+  EXPECT_GT(crlb, 1e-4);
+  EXPECT_GE(ratio, 0.7);  // no estimator beats the bound by much (6 frames: sampling slack)
+  EXPECT_LT(ratio, 2.5);
+  EXPECT_NEAR(ratio, rms / crlb, 1e-9);
+  EXPECT_LE(j.at("max_m").get<double>(), 0.01);
+  EXPECT_GT(j.at("us_per_fix").get<double>(), 0);
+  for (const char* key : {"all_cameras_dlt_rms_m", "best_predicted_pair_rms_m", "subset_choice_rms_m"})
+    EXPECT_LT(j.at("comparison").at(key).get<double>(), 0.01) << key;
+  EXPECT_EQ(j.at("comparison").at("pairs_dlt").size(), 6u);  // 4 cameras
+  EXPECT_GT(j.at("sphere_correction").at("offset_rms_px").get<double>(), 0.0);
+}
