@@ -1,0 +1,177 @@
+#include "multicam_localization/ros/mjpeg_camera.hpp"
+
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include <chrono>
+
+namespace mcl::ros_glue {
+
+namespace {
+double steady_now_s() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), updater_(nh, pnh) {
+  ingest::StreamClientOptions options;
+  pnh_.param<std::string>("url", options.url, "");
+  pnh_.param<std::string>("camera_name", camera_name_, "camera");
+  pnh_.param<std::string>("frame_id", frame_id_, camera_name_ + "_optical");
+  std::string camera_info_url;
+  pnh_.param<std::string>("camera_info_url", camera_info_url, "");
+  int max_frame_bytes = 8 << 20;
+  pnh_.param("max_frame_bytes", max_frame_bytes, max_frame_bytes);
+  pnh_.param("connect_timeout_s", options.connect_timeout_s, 3.0);
+  pnh_.param("stall_timeout_s", options.stall_timeout_s, 2.0);
+  pnh_.param("reconnect_max_s", options.reconnect_max_s, 1.0);
+  pnh_.param("snapshot_rate_hz", options.snapshot_rate_hz, 10.0);
+  pnh_.param("latency_s", latency_s_, 0.0);
+  double rate_limit_hz = 0;
+  pnh_.param("rate_limit_hz", rate_limit_hz, 0.0);
+  pnh_.param<std::string>("username", options.username, "");
+  pnh_.param<std::string>("password", options.password, "");
+  options.parser.max_frame_bytes = max_frame_bytes > 0 ? static_cast<size_t>(max_frame_bytes) : 0;
+  stall_timeout_s_ = options.stall_timeout_s;
+  limiter_.set_rate(rate_limit_hz);
+
+  // CompressedImage published directly under the name image_transport's "compressed" plugin uses
+  // (the plugins are not packaged on Debian): subscribers with image_transport compressed, rqt and
+  // rosbag see the usual topic, and the camera's bytes are never decoded or re-encoded.
+  compressed_pub_ = nh_.advertise<sensor_msgs::CompressedImage>("image_raw/compressed", 2);
+  image_pub_ = nh_.advertise<sensor_msgs::Image>("image_raw", 2);
+  info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("camera_info", 2);
+  info_manager_ = std::make_unique<camera_info_manager::CameraInfoManager>(nh_, camera_name_);
+  if (!camera_info_url.empty()) {
+    if (!info_manager_->validateURL(camera_info_url) || !info_manager_->loadCameraInfo(camera_info_url)) {
+      ROS_ERROR("%s: cannot load camera_info_url '%s'; publishing an uncalibrated camera_info",
+                camera_name_.c_str(), camera_info_url.c_str());
+    }
+  }
+
+  updater_.setHardwareID(camera_name_);
+  updater_.add(camera_name_ + " stream", this, &MjpegCamera::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
+
+  try {
+    client_ = std::make_unique<ingest::MjpegStreamClient>(
+        options, [this](ingest::MjpegFrame&& f, const ingest::FrameTiming& t) { on_frame(std::move(f), t); },
+        [this](const std::string& m, bool e) { on_status(m, e); });
+  } catch (const std::invalid_argument& e) {
+    config_error_ = std::string("bad parameters: ") + e.what() + " (set ~url to the camera's MJPEG URL)";
+    ROS_ERROR("%s: %s", camera_name_.c_str(), config_error_.c_str());
+    return;
+  }
+  ROS_INFO("%s: streaming %s as frame '%s'", camera_name_.c_str(),
+           ingest::MjpegStreamClient::redact_url(options.url).c_str(), frame_id_.c_str());
+  client_->start();
+}
+
+MjpegCamera::~MjpegCamera() {
+  if (client_) client_->stop();
+}
+
+void MjpegCamera::on_status(const std::string& message, bool is_error) {
+  if (is_error) {
+    ROS_WARN_THROTTLE(5.0, "%s: %s; retrying", camera_name_.c_str(), message.c_str());
+  } else {
+    ROS_INFO("%s: %s", camera_name_.c_str(), message.c_str());
+  }
+}
+
+void MjpegCamera::on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming& timing) {
+  const ros::Time receipt = ros::Time::now();
+  std::lock_guard<std::mutex> lock(mutex_);
+  fps_meter_.add(timing.receipt_steady_s);
+  bytes_meter_.add(timing.receipt_steady_s, static_cast<double>(frame.data.size()));
+  if (!limiter_.accept(timing.receipt_steady_s)) {
+    ++rate_limited_;
+    return;
+  }
+  const ingest::FrameStamp stamp = ingest::choose_stamp(frame.timestamp_s, receipt.toSec(), latency_s_);
+  server_stamps_ += stamp.from_server ? 1 : 0;
+  std_msgs::Header header;
+  header.stamp.fromSec(stamp.stamp_s);
+  header.frame_id = frame_id_;
+
+  sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
+  sensor_msgs::ImagePtr image;
+  if (image_pub_.getNumSubscribers() > 0) {
+    try {
+      const ingest::JpegHeader jpeg = decoder_.read_header(frame.data.data(), frame.data.size());
+      image.reset(new sensor_msgs::Image);
+      image->header = header;
+      image->width = static_cast<uint32_t>(jpeg.width);
+      image->height = static_cast<uint32_t>(jpeg.height);
+      image->encoding = sensor_msgs::image_encodings::BGR8;
+      image->step = image->width * 3;
+      image->data.resize(static_cast<size_t>(image->step) * image->height);
+      cv::Mat target(jpeg.height, jpeg.width, CV_8UC3, image->data.data(), image->step);
+      decoder_.decode_into(frame.data.data(), frame.data.size(), target);  // straight into the message
+    } catch (const std::exception& e) {
+      ++decode_failures_;
+      last_decode_error_ = e.what();
+      image.reset();
+      ROS_WARN_THROTTLE(5.0, "%s: dropped an undecodable frame: %s", camera_name_.c_str(), e.what());
+    }
+  }
+  if (info->width == 0 && image) {  // uncalibrated: still tell consumers the image size
+    info->width = image->width;
+    info->height = image->height;
+  } else if (image && (info->width != image->width || info->height != image->height) && !size_mismatch_warned_) {
+    size_mismatch_warned_ = true;
+    ROS_WARN("%s: camera_info is for %ux%u but the camera sends %ux%u; recalibrate or fix camera_info_url",
+             camera_name_.c_str(), info->width, info->height, image->width, image->height);
+  }
+  info->header = header;
+
+  sensor_msgs::CompressedImagePtr compressed(new sensor_msgs::CompressedImage);
+  compressed->header = header;
+  compressed->format = "jpeg";
+  compressed->data = std::move(frame.data);
+  compressed_pub_.publish(compressed);
+  if (image) image_pub_.publish(image);
+  info_pub_.publish(info);
+  ++published_;
+}
+
+void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  if (!client_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, config_error_);
+    return;
+  }
+  const ingest::StreamClientStats s = client_->stats();
+  const double now = steady_now_s();
+  std::lock_guard<std::mutex> lock(mutex_);
+  const double since_last = s.last_frame_steady_s > 0 ? now - s.last_frame_steady_s : -1;
+  if (s.last_frame_steady_s == 0) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR,
+                   "no frame yet" + (s.last_error.empty() ? std::string() : ": " + s.last_error));
+  } else if (since_last > stall_timeout_s_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
+  } else if (decode_failures_ > 0 || s.parser.malformed_parts > 0 || s.parser.oversize_parts > 0) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, with dropped parts");
+  } else {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "streaming");
+  }
+  status.add("fps (received)", fps_meter_.rate(now));
+  status.add("bytes/s", bytes_meter_.size_rate(now));
+  status.add("frames received", s.frames);
+  status.add("frames published", published_);
+  status.add("dropped by rate_limit_hz", rate_limited_);
+  status.add("malformed parts", s.parser.malformed_parts);
+  status.add("oversize parts", s.parser.oversize_parts);
+  status.add("content-length mismatches", s.parser.content_length_mismatches);
+  status.add("undecodable frames", decode_failures_);
+  status.add("stamps from server header", server_stamps_);
+  status.add("reconnects", s.reconnects);
+  status.add("stalls", s.stalls);
+  status.add("connected", s.connected);
+  status.add("last HTTP status", s.last_http_status);
+  status.add("time since last frame (s)", since_last);
+  status.add("last error", s.last_error.empty() ? last_decode_error_ : s.last_error);
+}
+
+}  // namespace mcl::ros_glue
