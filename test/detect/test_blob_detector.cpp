@@ -313,3 +313,31 @@ TEST(BlobDetector, CentroidCovarianceOfADiscIsVOverPiR) {
   EXPECT_NEAR(cov(1, 1), expected, 0.1 * expected);
   EXPECT_NEAR(cov(0, 1), 0.0, 0.01 * expected);
 }
+
+#include "multicam_localization/ingest/jpeg_codec.hpp"
+
+TEST(BlobDetector, HalfScaledJpegDecodeKeepsFullResolutionCoordinates) {
+  // The node's image_raw/compressed path: TurboJPEG's 1/2 decode (inside the IDCT) averages 2x2
+  // blocks like INTER_AREA, so detect_reduced(factor 2) must land on the truth.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  mcl::ingest::JpegEncoder enc;
+  mcl::ingest::JpegDecoder dec;
+  mcl::ingest::DecodeOptions half;
+  half.scale_denominator = 2;
+  const BlobDetector detector(params({orange()}));
+  Eigen::Vector2d mean_err = Eigen::Vector2d::Zero();
+  const int n = 16;
+  for (int k = 0; k < n; ++k) {
+    cv::Mat img = background({1280, 720});
+    const Eigen::Vector2d truth(300 + 600 * u(rng), 150 + 400 * u(rng));
+    render::paint_disc(img, truth.x(), truth.y(), 14, kOrange);
+    const cv::Mat reduced = dec.decode(enc.encode(img, 95), half);
+    ASSERT_EQ(reduced.cols, 640);
+    const auto set = detector.detect_reduced(reduced, 2, img.size());
+    ASSERT_EQ(set.observations.size(), 1u);
+    EXPECT_LT((set.observations[0].pixel - truth).norm(), 0.5);
+    mean_err += (set.observations[0].pixel - truth) / n;
+  }
+  EXPECT_LT(mean_err.norm(), 0.12);  // the half-pixel offset forgotten: 0.71
+}

@@ -1,0 +1,167 @@
+// Detector timings per 1280x720 frame, each against a peer measured in the same run:
+//   blob detector: full resolution vs half resolution (cv::resize) vs half from a 1/2 JPEG decode;
+//   checkerboard: frames without a board, ours (FAST_CHECK on a 640-wide copy) vs plain
+//     cv::findChessboardCorners at full resolution without FAST_CHECK (what a naive node does);
+//     and a frame with a board;
+//   AprilTags: our wrapper vs libapriltag called directly on the same grey image (overhead).
+// Plain main() printing a table; medians of interleaved repetitions, in CPU time of the calling
+// thread (every detector here runs single-threaded), so other jobs on the machine do not skew
+// the ratios; wall time is printed too.
+#include "../test/detect/render.hpp"
+#include "multicam_localization/detect/apriltag_detector.hpp"
+#include "multicam_localization/detect/blob_detector.hpp"
+#include "multicam_localization/detect/checkerboard_detector.hpp"
+#include "multicam_localization/ingest/jpeg_codec.hpp"
+
+extern "C" {
+#include <apriltag/apriltag.h>
+#include <apriltag/tag36h11.h>
+}
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <vector>
+
+namespace {
+
+namespace render = mcl::detect::test;
+
+double now_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// Runs the functions interleaved `reps` times; returns the median ms of each.
+std::vector<double> race(const std::vector<std::function<void()>>& fns, int reps) {
+  std::vector<std::vector<double>> t(fns.size());
+  for (int r = 0; r < reps; ++r)
+    for (size_t i = 0; i < fns.size(); ++i) {
+      const double t0 = now_ms();
+      fns[i]();
+      t[i].push_back(now_ms() - t0);
+    }
+  std::vector<double> med;
+  for (auto& v : t) {
+    std::sort(v.begin(), v.end());
+    med.push_back(v[v.size() / 2]);
+  }
+  return med;
+}
+
+cv::Mat lab_like_frame() {
+  // A textured floor with 6 orange reference discs and a green head, 1280x720.
+  cv::Mat img(720, 1280, CV_8UC3);
+  cv::randu(img, 90, 150);
+  cv::GaussianBlur(img, img, cv::Size(9, 9), 3);
+  const double pts[6][2] = {{200, 150}, {640, 120}, {1080, 160}, {180, 600}, {660, 620}, {1100, 590}};
+  for (const auto& p : pts) render::paint_disc(img, p[0] + 0.3, p[1] + 0.6, 9, cv::Vec3b(0, 110, 255));
+  render::paint_disc(img, 700.4, 380.2, 14, cv::Vec3b(40, 200, 40));
+  return img;
+}
+
+}  // namespace
+
+int main() {
+  const std::string opencv_data = "/usr/share/doc/opencv-doc/examples/data";
+  const std::string visp = "/usr/share/visp-images-data/ViSP-images/AprilTag";
+  std::printf("%-62s %10s %10s %8s\n", "case (1280x720), median CPU ms per frame", "ours ms", "peer ms", "ratio");
+
+  // ---------------------------------------------------------------- blobs
+  {
+    mcl::detect::BlobDetectorParams p;
+    p.classes = {{0, "orange", 3, 22, 120, 255, 60, 255}, {1, "head", 45, 75, 100, 255, 40, 255}};
+    const mcl::detect::BlobDetector full(p);
+    p.half_resolution = true;
+    const mcl::detect::BlobDetector half(p);
+    const cv::Mat img = lab_like_frame();
+    mcl::ingest::JpegEncoder enc;
+    mcl::ingest::JpegDecoder dec;
+    const auto jpeg = enc.encode(img, 10);
+    mcl::ingest::DecodeOptions full_opt, half_opt;
+    half_opt.scale_denominator = 2;
+    size_t n_full = 0, n_half = 0;
+    const auto t = race({[&] { n_full = full.detect(img).observations.size(); },
+                         [&] { n_half = half.detect(img).observations.size(); },
+                         [&] { full.detect(dec.decode(jpeg, full_opt)); },
+                         [&] { half.detect_reduced(dec.decode(jpeg, half_opt), 2, img.size()); }},
+                        30);
+    std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: half res (resize) vs full res", t[1], t[0], t[1] / t[0]);
+    std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: JPEG q10 1/2 decode + detect vs full decode + detect", t[3], t[2],
+                t[3] / t[2]);
+    std::printf("  (blobs found: full %zu, half %zu, of 7)\n", n_full, n_half);
+  }
+
+  // ---------------------------------------------------------------- checkerboard
+  {
+    const mcl::detect::CheckerboardDetector ours{mcl::detect::CheckerboardParams{}};
+    cv::Mat no_board = cv::imread(opencv_data + "/aloeL.jpg", cv::IMREAD_GRAYSCALE);
+    cv::resize(no_board, no_board, cv::Size(1280, 720));
+    cv::Mat board = cv::imread(opencv_data + "/left01.jpg", cv::IMREAD_GRAYSCALE);
+    cv::resize(board, board, cv::Size(1280, 720), 0, 0, cv::INTER_CUBIC);
+    std::vector<cv::Point2f> corners;
+    bool peer_found = true;
+    const auto t = race({[&] { ours.detect(no_board); },
+                         [&] {
+                           peer_found = cv::findChessboardCorners(no_board, cv::Size(9, 6), corners,
+                                                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+                         }},
+                        5);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: no-board frame vs full-res no FAST_CHECK", t[0], t[1],
+                t[0] / t[1]);
+    size_t found = 0;
+    const auto tb = race({[&] { found = ours.detect(board).observations.size(); },
+                          [&] {
+                            cv::findChessboardCorners(board, cv::Size(9, 6), corners,
+                                                      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+                            cv::Mat g = board;
+                            cv::cornerSubPix(g, corners, cv::Size(11, 11), cv::Size(-1, -1),
+                                             cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
+                          }},
+                         5);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: board frame (left01 upscaled) vs full-res + subpix", tb[0],
+                tb[1], tb[0] / tb[1]);
+    std::printf("  (board corners found: %zu of 54; peer false positive on no-board frame: %s)\n", found,
+                peer_found ? "yes" : "no");
+  }
+
+  // ---------------------------------------------------------------- AprilTags
+  {
+    cv::Mat tags = cv::imread(visp + "/benchmark/1920x1080/tag36_11_1920x1080.png", cv::IMREAD_GRAYSCALE);
+    cv::resize(tags, tags, cv::Size(1280, 720), 0, 0, cv::INTER_AREA);
+    mcl::detect::AprilTagParams p;  // decimate 2, 1 thread, refine_edges, sharpening 0.25, 2 bits
+    const mcl::detect::AprilTagDetector ours(p);
+    apriltag_family_t* family = tag36h11_create();
+    apriltag_detector_t* td = apriltag_detector_create();
+    apriltag_detector_add_family_bits(td, family, p.max_bits_corrected);
+    td->quad_decimate = static_cast<float>(p.decimate);
+    td->quad_sigma = static_cast<float>(p.blur_sigma);
+    td->nthreads = p.threads;
+    td->refine_edges = p.refine_edges;
+    td->decode_sharpening = p.decode_sharpening;
+    int n_direct = 0;
+    size_t n_ours = 0;
+    const auto t = race({[&] { n_ours = ours.detect(tags).observations.size(); },
+                         [&] {
+                           image_u8_t im{tags.cols, tags.rows, static_cast<int32_t>(tags.step[0]), tags.data};
+                           zarray_t* d = apriltag_detector_detect(td, &im);
+                           n_direct = zarray_size(d);
+                           apriltag_detections_destroy(d);
+                         }},
+                        40);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "apriltag: our wrapper vs libapriltag direct (overhead)", t[0], t[1],
+                t[0] / t[1]);
+    std::printf("  (tags: ours %zu, direct %d)\n", n_ours, n_direct);
+    apriltag_detector_destroy(td);
+    tag36h11_destroy(family);
+  }
+  return 0;
+}

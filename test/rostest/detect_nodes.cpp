@@ -1,0 +1,140 @@
+// The detector nodes as a user wires them: images published on <cam>/image_raw (raw) and
+// <cam>/image_raw/compressed (JPEG), Observations checked for content, stamp, frame, camera name.
+#include "../detect/render.hpp"
+#include "multicam_localization/Observations.h"
+#include "multicam_localization/ingest/jpeg_codec.hpp"
+
+#include <cv_bridge/cv_bridge.h>
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <ros/ros.h>
+#include <sensor_msgs/CompressedImage.h>
+#include <sensor_msgs/Image.h>
+
+#include <map>
+#include <mutex>
+
+namespace render = mcl::detect::test;
+
+namespace {
+
+struct Inbox {
+  std::mutex m;
+  std::vector<multicam_localization::Observations> msgs;
+  void cb(const multicam_localization::Observations::ConstPtr& msg) {
+    std::lock_guard<std::mutex> l(m);
+    msgs.push_back(*msg);
+  }
+  size_t size() {
+    std::lock_guard<std::mutex> l(m);
+    return msgs.size();
+  }
+};
+
+const double kDiscX = 500.3, kDiscY = 90.7, kDiscR = 14;
+
+cv::Mat scene() {
+  // A 9x6 board (squares of 40 px, inner corner (i, j) at (60 + 40 i, 160 + 40 j)) and an orange
+  // disc above it on grey.
+  const cv::Matx33d H(40, 0, 20, 0, 40, 120, 0, 0, 1);
+  cv::Mat img = render::render_checkerboard(cv::Size(640, 480), 9, 6, H, 2);
+  render::paint_disc(img, kDiscX, kDiscY, kDiscR, cv::Vec3b(0, 110, 255));
+  return img;
+}
+
+}  // namespace
+
+TEST(DetectNodes, ObservationsArriveWithTheImageStampFrameAndContent) {
+  ros::NodeHandle nh;
+  Inbox blobs1, corners1, blobs2, tags3, blobs4;
+  auto s1 = nh.subscribe("/cam1/blobs", 10, &Inbox::cb, &blobs1);
+  auto s2 = nh.subscribe("/cam1/corners", 10, &Inbox::cb, &corners1);
+  auto s3 = nh.subscribe("/cam2/blobs", 10, &Inbox::cb, &blobs2);
+  auto s4 = nh.subscribe("/cam3/tags", 10, &Inbox::cb, &tags3);
+  auto s5 = nh.subscribe("/cam4/blobs", 10, &Inbox::cb, &blobs4);
+  auto raw1 = nh.advertise<sensor_msgs::Image>("/cam1/image_raw", 2);
+  auto jpeg2 = nh.advertise<sensor_msgs::CompressedImage>("/cam2/image_raw/compressed", 2);
+  auto raw3 = nh.advertise<sensor_msgs::Image>("/cam3/image_raw", 2);
+  auto raw4 = nh.advertise<sensor_msgs::Image>("/cam4/image_raw", 2);
+
+  const cv::Mat img = scene();
+  const cv::Mat tags = cv::imread(std::string(MCL_VISP_DATA_DIR) + "/ViSP-images/AprilTag/AprilTag.pgm");
+  ASSERT_FALSE(tags.empty());
+  mcl::ingest::JpegEncoder encoder;
+  const std::vector<uint8_t> jpeg = encoder.encode(img, 90);
+
+  std::map<std::string, std::set<uint64_t>> sent;  // frame -> stamps sent (ns)
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(40.0);
+  int k = 0;
+  while (ros::ok() && ros::WallTime::now() < deadline &&
+         (blobs1.size() < 3 || corners1.size() < 3 || blobs2.size() < 3 || tags3.size() < 3 || blobs4.size() < 3)) {
+    std_msgs::Header h;
+    h.stamp = ros::Time(1700000000, 123456789 + k++);  // odd nanoseconds: must come back exactly
+    for (const char* cam : {"cam1", "cam2", "cam3", "cam4"}) {
+      h.frame_id = std::string(cam) + "_optical";
+      sent[h.frame_id].insert(h.stamp.toNSec());
+    }
+    h.frame_id = "cam1_optical";
+    raw1.publish(cv_bridge::CvImage(h, "bgr8", img).toImageMsg());
+    h.frame_id = "cam3_optical";
+    raw3.publish(cv_bridge::CvImage(h, "bgr8", tags).toImageMsg());
+    h.frame_id = "cam4_optical";
+    raw4.publish(cv_bridge::CvImage(h, "bgr8", img).toImageMsg());
+    sensor_msgs::CompressedImage c;
+    c.header = h;
+    c.header.frame_id = "cam2_optical";
+    c.format = "jpeg";
+    c.data = jpeg;
+    jpeg2.publish(c);
+    ros::Duration(0.1).sleep();
+  }
+  auto check_common = [&](Inbox& box, const std::string& cam, const std::string& detector) {
+    std::lock_guard<std::mutex> l(box.m);
+    ASSERT_GE(box.msgs.size(), 3u) << cam << " " << detector;
+    for (const auto& m : box.msgs) {
+      EXPECT_EQ(m.header.frame_id, cam + "_optical");
+      EXPECT_TRUE(sent[cam + "_optical"].count(m.header.stamp.toNSec())) << "stamp not one of the images'";
+      EXPECT_EQ(m.camera_name, cam);
+      EXPECT_EQ(m.detector, detector);
+    }
+  };
+  check_common(blobs1, "cam1", "blob");
+  check_common(corners1, "cam1", "checkerboard");
+  check_common(blobs2, "cam2", "blob");
+  check_common(tags3, "cam3", "apriltag");
+  check_common(blobs4, "cam4", "blob");
+
+  for (Inbox* box : {&blobs1, &blobs2, &blobs4}) {
+    std::lock_guard<std::mutex> l(box->m);
+    const auto& m = box->msgs.back();
+    ASSERT_EQ(m.observations.size(), 1u);
+    EXPECT_EQ(m.observations[0].class_name, "orange");
+    EXPECT_NEAR(m.observations[0].x_px, kDiscX, 0.3);  // cam2: JPEG q90 decoded at 1/2
+    EXPECT_NEAR(m.observations[0].y_px, kDiscY, 0.3);
+    EXPECT_GT(m.observations[0].covariance_px2[0], 0);
+    EXPECT_EQ(m.image_width, 640u);
+  }
+  {
+    std::lock_guard<std::mutex> l(corners1.m);
+    const auto& m = corners1.msgs.back();
+    ASSERT_EQ(m.observations.size(), 54u);
+    EXPECT_EQ(m.board_cols, 9u);
+    EXPECT_NEAR(m.observations[0].x_px, 60, 0.2);
+    EXPECT_NEAR(m.observations[0].y_px, 160, 0.2);
+    EXPECT_NEAR(m.observations[53].x_px, 60 + 8 * 40, 0.2);
+    EXPECT_NEAR(m.observations[53].y_px, 160 + 5 * 40, 0.2);
+  }
+  {
+    std::lock_guard<std::mutex> l(tags3.m);
+    EXPECT_EQ(tags3.msgs.back().observations.size(), 12u);
+    EXPECT_EQ(tags3.msgs.back().observations[0].corners_px.size(), 8u);
+  }
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "detect_nodes_test");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
