@@ -198,6 +198,10 @@ install(TARGETS ${MCL_INSTALL_TARGETS}
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# dynamic_reconfigure generators are executable, so catkin_lint wants them installed as programs;
+# list each .cfg here by name (catkin_lint does not see through the glob).
+install(PROGRAMS cfg/AprilTagDetector.cfg cfg/BlobDetector.cfg cfg/CheckerboardDetector.cfg
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
 install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo
   scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
