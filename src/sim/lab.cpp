@@ -71,6 +71,19 @@ struct Hit {
   Eigen::Vector3d bgr = Eigen::Vector3d::Zero();
 };
 
+// Smooth value noise in [-1, 1] on a lattice of `cell` metres (bilinear between hashed lattice
+// values): the fine texture of walls and boxes that a stereo matcher needs.
+double value_noise(uint64_t seed, double a, double b, double cell) {
+  const double x = a / cell, y = b / cell;
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int64_t ix = static_cast<int64_t>(fx), iy = static_cast<int64_t>(fy);
+  auto at = [&](int64_t i, int64_t j) {
+    return 2.0 * detail::uniform01(detail::hash(seed, 0x77u, static_cast<uint64_t>(i), static_cast<uint64_t>(j))) - 1.0;
+  };
+  const double tx = x - fx, ty = y - fy;
+  return (1 - ty) * ((1 - tx) * at(ix, iy) + tx * at(ix + 1, iy)) + ty * ((1 - tx) * at(ix, iy + 1) + tx * at(ix + 1, iy + 1));
+}
+
 cv::Vec3b to_bgr8(const Eigen::Vector3d& c) {
   return {cv::saturate_cast<uint8_t>(c[0]), cv::saturate_cast<uint8_t>(c[1]), cv::saturate_cast<uint8_t>(c[2])};
 }
@@ -90,6 +103,7 @@ struct Lab::Scene {
   std::vector<Box> boxes;
   Eigen::Vector3d light;
   double ambient = 0.45, diffuse = 0.65;
+  uint64_t seed = 0;
   cv::Mat noise_pos, noise_neg;  // CV_8UC3 noise field, added / subtracted with a per-frame offset
 
   Eigen::Vector3d floor_colour(double x, double y) const {
@@ -120,7 +134,9 @@ struct Lab::Scene {
         Eigen::Vector3d n_box = Eigen::Vector3d::Zero();
         n_box[axis] = sign;
         const Eigen::Vector3d n = b.T_box_map.linear().transpose() * n_box;
-        bgr = b.bgr * (ambient + diffuse * std::max(0.0, n.dot(light)));
+        const Eigen::Vector3d p = ob + sh * db;  // texture coordinates on the face: the two other axes
+        const double grain = value_noise(seed, p[(axis + 1) % 3], p[(axis + 2) % 3], 0.008);
+        bgr = b.bgr * (ambient + diffuse * std::max(0.0, n.dot(light))) * (1.0 + 0.12 * grain);
       }
     }
     if (d.z() < 0.0) {
@@ -165,6 +181,7 @@ struct Lab::Scene {
         const double along = (wall < 2) ? o.y() + sw * d.y() : o.x() + sw * d.x();
         if (std::abs(z - 1.0) < 0.02) bgr *= 0.85;                       // a rail at 1 m
         if (std::fmod(std::abs(along) + 10.0, 1.5) < 0.02) bgr *= 0.92;  // panel seams
+        bgr *= 1.0 + 0.05 * value_noise(seed, along, z, 0.01);          // paint texture
       }
     }
   }
@@ -299,6 +316,7 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   sc.light = rc.light_dir_map.normalized();
   sc.ambient = rc.ambient;
   sc.diffuse = rc.diffuse;
+  sc.seed = seed;
   const int tw = static_cast<int>(std::ceil(config_.floor_size_m.x() / sc.texel));
   const int th = static_cast<int>(std::ceil(config_.floor_size_m.y() / sc.texel));
   cv::RNG rng(seed ^ 0x5eedf100ull);
@@ -310,6 +328,12 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
     cv::resize(low, mottle, cv::Size(tw, th), 0, 0, cv::INTER_CUBIC);
     cv::cvtColor(mottle, mottle3, cv::COLOR_GRAY2BGR);
     cv::add(mottle3, cv::Scalar(150 - 128, 156 - 128, 158 - 128), sc.texture);
+    // Fine grain (grey, so colour thresholds are unaffected): what a real floor offers a stereo matcher.
+    cv::Mat grain(th, tw, CV_8U), grain3;
+    rng.fill(grain, cv::RNG::NORMAL, 128.0, 7.0);
+    cv::cvtColor(grain, grain3, cv::COLOR_GRAY2BGR);
+    cv::subtract(sc.texture, cv::Scalar::all(128), sc.texture);  // (the floor is > 128 everywhere here: no clipping)
+    cv::add(sc.texture, grain3, sc.texture);
     const double tile = 0.6;
     const int joint_px = std::max(1, static_cast<int>(std::lround(0.004 / sc.texel)));
     for (double x = std::ceil(sc.fmin.x() / tile) * tile; x < sc.fmax.x(); x += tile) {
