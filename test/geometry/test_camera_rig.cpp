@@ -2,16 +2,14 @@
 // `mcloc triangulate` run as a user runs it.
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
+#include "run_mcloc.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <memory>
 
 using namespace mcl::geometry;
 namespace fs = std::filesystem;
@@ -59,22 +57,6 @@ mcl::detect::ObservationSet observe(const RigCamera& rc, const Eigen::Vector3d& 
   o.covariance_px2 = Eigen::Matrix2d::Identity() * 0.25;
   s.observations.push_back(o);
   return s;
-}
-
-struct Run {
-  int exit_code;
-  std::string out;
-};
-
-Run mcloc(const std::string& args) {
-  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc " + args + " 2>/dev/null";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe.release());
-  return {WEXITSTATUS(status), out};
 }
 
 fs::path temp_dir(const std::string& name) {
@@ -210,7 +192,7 @@ TEST(McLocTriangulate, FixesMatchTheTruthAndReportTooFewCameras) {
   sets.push_back(observe(rig[0], truth[0], 0.5));  // a lone camera: no fix
   std::ofstream(dir / "obs.json") << sets.dump();
 
-  const auto r = mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --json " + (dir / "obs.json").string());
+  const auto r = run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --json " + (dir / "obs.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j.at("fixes").size(), 4u);
@@ -227,18 +209,18 @@ TEST(McLocTriangulate, FixesMatchTheTruthAndReportTooFewCameras) {
   EXPECT_NE(j["fixes"][3].at("error").get<std::string>().find("at least 2"), std::string::npos);
 
   // Fixed height: z is the given value.
-  const auto h = mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --observations " +
+  const auto h = run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --observations " +
                        (dir / "obs.json").string() + " --fixed-height 0.3 --json");
   ASSERT_EQ(h.exit_code, 0);
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(h.out)["fixes"][0]["position_m"][2].get<double>(), 0.3);
 
   // Bad rig file: exit 1 with a JSON error naming the problem.
   std::ofstream(dir / "bad.yaml") << "cameras: 3\n";
-  const auto bad = mcloc("triangulate --cameras " + (dir / "bad.yaml").string() + " --json " + (dir / "obs.json").string());
+  const auto bad = run_mcloc("triangulate --cameras " + (dir / "bad.yaml").string() + " --json " + (dir / "obs.json").string());
   EXPECT_EQ(bad.exit_code, 1);
   const auto bj = nlohmann::json::parse(bad.out);
   EXPECT_FALSE(bj.at("ok").get<bool>());
   EXPECT_NE(bj.at("error").get<std::string>().find("cameras"), std::string::npos);
-  EXPECT_EQ(mcloc("triangulate --cameras " + (dir / "cams.yaml").string()).exit_code, 2);
+  EXPECT_EQ(run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string()).exit_code, 2);
   fs::remove_all(dir);
 }

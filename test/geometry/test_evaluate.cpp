@@ -3,19 +3,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <array>
-#include <cstdio>
-#include <memory>
+#include "run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
-  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc evaluate --frames 6 --seed 3 --json 2>/dev/null";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe.release());
-  ASSERT_EQ(WEXITSTATUS(status), 0) << out;
+  const auto [exit_code, out] = run_mcloc("evaluate --frames 6 --seed 3 --json");
+  ASSERT_EQ(exit_code, 0) << out;
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j.at("frames"), 6);
   EXPECT_EQ(j.at("fixes"), 6);  // the default loop keeps the marker in >= 2 cameras
