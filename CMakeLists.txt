@@ -53,6 +53,8 @@ file(GLOB MCL_CFG_FILES RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJE
 list(SORT MCL_CFG_FILES)
 if(MCL_CFG_FILES)
   generate_dynamic_reconfigure_options(${MCL_CFG_FILES})
+  # catkin_lint wants every executable file installed by name (it cannot expand the glob).
+  install(PROGRAMS cfg/MjpegCamera.cfg DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
 catkin_package(

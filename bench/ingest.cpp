@@ -123,7 +123,7 @@ struct Result {
 
 // Our path: one client per URL; every client counts `frames` frames after a warm-up frame.
 Result read_ours(const std::vector<std::string>& urls, long frames, int decode_scale /* 0: passthrough */,
-                 double max_seconds = 60) {
+                 double max_seconds = 60, bool fast = false) {
   std::mutex mutex;
   std::condition_variable done;
   std::vector<long> counts(urls.size(), 0);
@@ -145,6 +145,7 @@ Result read_ours(const std::vector<std::string>& urls, long frames, int decode_s
       if (decode_scale > 0) {
         DecodeOptions d;
         d.scale_denominator = decode_scale;
+        d.fast_dct = d.fast_upsample = fast;
         decoders[i]->decode_into(f.data.data(), f.data.size(), images[i], d);
       }
       std::lock_guard<std::mutex> lock(mutex);
@@ -215,6 +216,7 @@ int main(int argc, char** argv) {
   const std::string url = url_of(fast.ports[0]);
   const Result pass = read_ours({url}, frames, 0);
   const Result decoded = read_ours({url}, frames, 1);
+  const Result fast_full = read_ours({url}, frames, 1, 60, true);
   const Result half = read_ours({url}, frames, 2);
   const Result vc = read_videocapture(url, frames);
   kill_child(fast);
@@ -225,6 +227,7 @@ int main(int argc, char** argv) {
   };
   row("ours: curl+parser, passthrough (compressed)", pass);
   row("ours: curl+parser+TurboJPEG bgr8 (image_raw)", decoded);
+  row("ours: ... bgr8, fast IDCT+upsample (fast_decode)", fast_full);
   row("ours: curl+parser+TurboJPEG 1/2 scale", half);
   row("cv::VideoCapture CAP_FFMPEG (bgr8)", vc);
 

@@ -85,6 +85,7 @@ void JpegDecoder::decode_into(const uint8_t* data, size_t size, cv::Mat& out, co
   out.create(out_size, type);  // no-op when size and type already match
   int flags = TJFLAG_LIMITSCANS;  // refuse progressive "scan bombs" (CPU exhaustion on hostile input)
   if (options.fast_dct) flags |= TJFLAG_FASTDCT;
+  if (options.fast_upsample) flags |= TJFLAG_FASTUPSAMPLE;
   if (options.strict) flags |= TJFLAG_STOPONWARNING;
   last_warning_.clear();
   const int rc = tjDecompress2(static_cast<tjhandle>(handle_), data, static_cast<unsigned long>(size), out.data,

@@ -5,6 +5,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <algorithm>
 #include <chrono>
 
 namespace mcl::ros_glue {
@@ -36,6 +37,15 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   options.parser.max_frame_bytes = max_frame_bytes > 0 ? static_cast<size_t>(max_frame_bytes) : 0;
   stall_timeout_s_ = options.stall_timeout_s;
   limiter_.set_rate(rate_limit_hz);
+  // rate_limit_hz, latency_s, fast_decode may change while streaming (cfg/MjpegCamera.cfg); the
+  // server starts from the ~ parameters read above.
+  reconfigure_ = std::make_unique<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>>(pnh_);
+  reconfigure_->setCallback([this](multicam_localization::MjpegCameraConfig& config, uint32_t) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    limiter_.set_rate(config.rate_limit_hz);
+    latency_s_ = config.latency_s;
+    decode_options_.fast_dct = decode_options_.fast_upsample = config.fast_decode;
+  });
 
   // CompressedImage published directly under the name image_transport's "compressed" plugin uses
   // (the plugins are not packaged on Debian): subscribers with image_transport compressed, rqt and
@@ -93,7 +103,7 @@ void MjpegCamera::on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming
   const ingest::FrameStamp stamp = ingest::choose_stamp(frame.timestamp_s, receipt.toSec(), latency_s_);
   server_stamps_ += stamp.from_server ? 1 : 0;
   std_msgs::Header header;
-  header.stamp.fromSec(stamp.stamp_s);
+  header.stamp.fromSec(std::max(0.0, stamp.stamp_s));  // sim time before the first /clock is 0
   header.frame_id = frame_id_;
 
   sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
@@ -109,7 +119,7 @@ void MjpegCamera::on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming
       image->step = image->width * 3;
       image->data.resize(static_cast<size_t>(image->step) * image->height);
       cv::Mat target(jpeg.height, jpeg.width, CV_8UC3, image->data.data(), image->step);
-      decoder_.decode_into(frame.data.data(), frame.data.size(), target);  // straight into the message
+      decoder_.decode_into(frame.data.data(), frame.data.size(), target, decode_options_);  // into the message
     } catch (const std::exception& e) {
       ++decode_failures_;
       last_decode_error_ = e.what();

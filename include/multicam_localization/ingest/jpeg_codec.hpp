@@ -31,6 +31,7 @@ struct DecodeOptions {
   PixelFormat format = PixelFormat::bgr8;
   int scale_denominator = 1;  // 1, 2, 4 or 8: output is ceil(width / d) x ceil(height / d)
   bool fast_dct = false;      // faster, slightly less accurate IDCT
+  bool fast_upsample = false;  // nearest-neighbour chroma upsampling instead of fancy upsampling
   // Corrupt-but-decodable data (e.g. a truncated frame) is a warning by default: the decoder
   // returns what it could decode and last_warning() says why. true: warnings throw JpegError.
   bool strict = false;

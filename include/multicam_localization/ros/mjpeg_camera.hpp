@@ -8,8 +8,11 @@
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/ingest/stream_client.hpp"
 
+#include "multicam_localization/MjpegCameraConfig.h"
+
 #include <camera_info_manager/camera_info_manager.h>
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
 
 #include <memory>
@@ -38,6 +41,7 @@ class MjpegCamera {
   std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
   diagnostic_updater::Updater updater_;
   ros::Timer diagnostics_timer_;
+  std::unique_ptr<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>> reconfigure_;
   std::unique_ptr<ingest::MjpegStreamClient> client_;
   std::string config_error_;
 
@@ -45,6 +49,7 @@ class MjpegCamera {
   std::mutex mutex_;
   ingest::JpegDecoder decoder_;
   ingest::RateLimiter limiter_;
+  ingest::DecodeOptions decode_options_;
   ingest::RateMeter fps_meter_, bytes_meter_;
   uint64_t published_ = 0, rate_limited_ = 0, decode_failures_ = 0, server_stamps_ = 0;
   std::string last_decode_error_;
