@@ -10,7 +10,8 @@ std_msgs/Header header
 float32[9] occupancy
 # valid_fraction[i]: share (0..1) of the cell's pixels with a valid disparity.
 float32[9] valid_fraction
-# Nearest valid depth in each cell in metres (+inf when the cell has no valid pixel).
+# Nearest depth in each cell in metres, robust to a few mismatched pixels: only 1 % (the
+# nearest_percentile parameter) of the cell's valid pixels are nearer. +inf when no valid pixel.
 float32[9] nearest_m
 # The escape cell: the least occupied one (with hysteresis against flicker).
 uint8 chosen_cell

@@ -1,0 +1,122 @@
+#include "multicam_localization/stereo/avoidance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace mcl::stereo {
+
+std::string AvoidanceParams::validate() const {
+  if (!(threat_distance_m > 0)) return "threat_distance_m must be positive";
+  if (!(occupancy_threshold >= 0 && occupancy_threshold <= 1)) return "occupancy_threshold must be in [0, 1]";
+  if (!(min_valid_fraction >= 0 && min_valid_fraction <= 1)) return "min_valid_fraction must be in [0, 1]";
+  if (!(switch_margin >= 0 && switch_margin <= 1)) return "switch_margin must be in [0, 1]";
+  if (!(nearest_percentile >= 0 && nearest_percentile < 1)) return "nearest_percentile must be in [0, 1)";
+  return "";
+}
+
+cv::Rect grid_cell(const cv::Rect& area, int index) {
+  if (index < 0 || index > 8) throw std::invalid_argument("grid_cell: index must be 0..8");
+  const int col = index % 3, row = index / 3;
+  const int x0 = area.x + area.width * col / 3, x1 = area.x + area.width * (col + 1) / 3;
+  const int y0 = area.y + area.height * row / 3, y1 = area.y + area.height * (row + 1) / 3;
+  return cv::Rect(x0, y0, x1 - x0, y1 - y0);
+}
+
+double yaw_to_pixel(const RectifiedGeometry& g, double u) { return std::atan((u - g.cx) / g.fx); }
+double pitch_to_pixel(const RectifiedGeometry& g, double v) { return std::atan((v - g.cy) / g.fy); }
+
+AvoidanceGrid::AvoidanceGrid(const RectifiedGeometry& geometry, const AvoidanceParams& params) : geometry_(geometry) {
+  if (!(geometry.fx > 0) || !(geometry.baseline_m > 0)) {
+    throw std::invalid_argument("avoidance grid: the rectified geometry needs fx > 0 and a positive baseline");
+  }
+  set_params(params);
+}
+
+void AvoidanceGrid::set_params(const AvoidanceParams& params) {
+  const std::string why = params.validate();
+  if (!why.empty()) throw std::invalid_argument("avoidance grid: " + why);
+  params_ = params;
+}
+
+AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
+  if (disparity.type() != CV_32F) throw std::invalid_argument("avoidance grid: disparity must be CV_32F pixels");
+  const cv::Rect image(0, 0, disparity.cols, disparity.rows);
+  if (area.area() == 0) area = image;
+  area &= image;
+  if (area.width < 3 || area.height < 3) throw std::invalid_argument("avoidance grid: the grid area is smaller than 3x3 pixels");
+
+  AvoidanceResult r;
+  r.threat_distance_m = params_.threat_distance_m;
+  // Compare in disparity space: no division per pixel.
+  const double offset = geometry_.disparity_offset_px();
+  const float threat_disparity = static_cast<float>(geometry_.disparity_px(params_.threat_distance_m));
+  for (int i = 0; i < 9; ++i) {
+    const cv::Rect cell = grid_cell(area, i);
+    r.cells[i] = cell;
+    long valid = 0, near = 0;
+    // Disparities in 1/16 px bins (SGBM's own resolution) up to kMaxBin; larger ones share the last bin.
+    constexpr int kMaxBin = 16 * 512;
+    histogram_.assign(kMaxBin + 1, 0);
+    for (int y = cell.y; y < cell.y + cell.height; ++y) {
+      const float* d = disparity.ptr<float>(y);
+      for (int x = cell.x; x < cell.x + cell.width; ++x) {
+        const float v = d[x];
+        if (!std::isfinite(v)) continue;  // NaN / inf: no measurement
+        ++valid;
+        near += v > threat_disparity;
+        const int bin = v <= 0 ? 0 : std::min(kMaxBin, static_cast<int>(v * 16.0f));
+        ++histogram_[bin];
+      }
+    }
+    float max_d = -std::numeric_limits<float>::infinity();
+    if (valid) {
+      // Walk down from the largest disparity until the allowed share of near outliers is used up.
+      const long allowed = static_cast<long>(params_.nearest_percentile * valid);
+      long seen = 0;
+      for (int bin = kMaxBin; bin >= 0; --bin) {
+        seen += histogram_[bin];
+        if (seen > allowed) {
+          max_d = bin / 16.0f;
+          break;
+        }
+      }
+    }
+    const long total = static_cast<long>(cell.area());
+    r.valid_fraction[i] = static_cast<float>(valid) / static_cast<float>(total);
+    r.occupancy[i] = valid ? static_cast<float>(near) / static_cast<float>(valid) : 0.0f;
+    r.nearest_m[i] = valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d))
+                                             : std::numeric_limits<float>::infinity();
+    if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold) r.threat = true;
+  }
+
+  // Least occupied known cell; ties go to the cell nearest the centre (the smallest manoeuvre).
+  auto known = [&](int i) { return r.valid_fraction[i] >= params_.min_valid_fraction; };
+  auto centre_distance = [](int i) { return std::abs(i % 3 - 1) + std::abs(i / 3 - 1); };
+  int best = -1;
+  for (int i : {4, 1, 3, 5, 7, 0, 2, 6, 8}) {  // centre first, then by distance from it
+    if (!known(i)) continue;
+    if (best < 0 || r.occupancy[i] < r.occupancy[best] ||
+        (r.occupancy[i] == r.occupancy[best] && centre_distance(i) < centre_distance(best))) {
+      best = i;
+    }
+  }
+  if (best < 0) {
+    // Nothing known (blind): keep going straight, and say it is a threat.
+    best = 4;
+    r.threat = true;
+  } else if (previous_cell_ >= 0 && known(previous_cell_) &&
+             r.occupancy[previous_cell_] - r.occupancy[best] < params_.switch_margin) {
+    best = previous_cell_;
+  }
+  previous_cell_ = best;
+  r.chosen_cell = best;
+  const cv::Rect c = r.cells[best];
+  // Centre of the pixel rectangle [x0, x1) in pixel-centre coordinates.
+  r.yaw_rad = yaw_to_pixel(geometry_, c.x + (c.width - 1) / 2.0);
+  r.pitch_rad = pitch_to_pixel(geometry_, c.y + (c.height - 1) / 2.0);
+  return r;
+}
+
+}  // namespace mcl::stereo
