@@ -1,6 +1,9 @@
 #include "multicam_localization/stereo/avoidance.hpp"
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -117,6 +120,32 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
   r.yaw_rad = yaw_to_pixel(geometry_, c.x + (c.width - 1) / 2.0);
   r.pitch_rad = pitch_to_pixel(geometry_, c.y + (c.height - 1) / 2.0);
   return r;
+}
+
+cv::Mat draw_avoidance(const cv::Mat& disparity, const AvoidanceResult& result, float max_disparity_px) {
+  if (disparity.type() != CV_32F) throw std::invalid_argument("draw_avoidance: disparity must be CV_32F");
+  cv::Mat grey(disparity.size(), CV_8U), valid;
+  const float scale = max_disparity_px > 0 ? 255.0f / max_disparity_px : 1.0f;
+  for (int y = 0; y < disparity.rows; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    uchar* g = grey.ptr<uchar>(y);
+    for (int x = 0; x < disparity.cols; ++x) g[x] = std::isfinite(d[x]) ? cv::saturate_cast<uchar>(d[x] * scale) : 0;
+  }
+  cv::Mat out;
+  cv::applyColorMap(grey, out, cv::COLORMAP_JET);
+  out.setTo(cv::Scalar::all(0), disparity != disparity);  // NaN -> black
+  for (int i = 0; i < 9; ++i) {
+    const cv::Rect& c = result.cells[i];
+    if (c.area() == 0) continue;
+    cv::rectangle(out, c, cv::Scalar(255, 255, 255), 1);
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.0f%%", 100.0 * result.occupancy[i]);
+    cv::putText(out, text, c.tl() + cv::Point(4, 16), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(255, 255, 255), 1);
+  }
+  const cv::Rect& chosen = result.cells[result.chosen_cell];
+  cv::rectangle(out, chosen, result.threat ? cv::Scalar(0, 0, 255) : cv::Scalar(0, 255, 0), 3);
+  cv::circle(out, (chosen.tl() + chosen.br()) / 2, 5, cv::Scalar(255, 255, 255), -1);
+  return out;
 }
 
 }  // namespace mcl::stereo

@@ -142,6 +142,25 @@ StereoCalibration rectified_pair_calibration(int width, int height, double f_px,
   return calib;
 }
 
+StereoCalibration scale_calibration(const StereoCalibration& calib, double scale) {
+  if (!(scale > 0)) throw std::invalid_argument("scale_calibration: scale must be positive");
+  StereoCalibration out = calib;
+  for (auto* v : {&out.left, &out.right}) {
+    v->width = static_cast<int>(std::lround(v->width * scale));
+    v->height = static_cast<int>(std::lround(v->height * scale));
+    // Pixel centres: u' + 0.5 = s (u + 0.5).
+    v->K.row(0) *= scale;
+    v->K.row(1) *= scale;
+    v->K(0, 2) += 0.5 * scale - 0.5;
+    v->K(1, 2) += 0.5 * scale - 0.5;
+    v->P.row(0) *= scale;
+    v->P.row(1) *= scale;
+    v->P(0, 2) += 0.5 * scale - 0.5;
+    v->P(1, 2) += 0.5 * scale - 0.5;
+  }
+  return out;
+}
+
 Rectifier::Rectifier(const StereoCalibration& calib) : calib_(calib), geometry_(rectified_geometry(calib)) {
   const cv::Size size(geometry_.width, geometry_.height);
   auto is_plain = [](const camera::CameraCalibration& c) {

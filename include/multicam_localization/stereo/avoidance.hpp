@@ -47,6 +47,10 @@ cv::Rect grid_cell(const cv::Rect& area, int index);
 double yaw_to_pixel(const RectifiedGeometry& geometry, double u);
 double pitch_to_pixel(const RectifiedGeometry& geometry, double v);
 
+// Debug view: the disparity colour-mapped (near = warm, invalid = black) with the grid, each cell's
+// occupancy, and the chosen cell outlined. max_disparity_px scales the colours.
+cv::Mat draw_avoidance(const cv::Mat& disparity, const AvoidanceResult& result, float max_disparity_px);
+
 class AvoidanceGrid {
  public:
   // Throws std::invalid_argument when params are invalid (see validate).

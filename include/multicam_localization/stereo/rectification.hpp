@@ -50,6 +50,9 @@ StereoCalibration parse_stereo_calibration_yaml(const std::string& yaml_text, co
 StereoCalibration rectified_pair_calibration(int width, int height, double f_px, double cx, double cy,
                                              double baseline_m, double cx_right);
 
+// The calibration of the same cameras at images resized by `scale` (K, P rows 0-1, size).
+StereoCalibration scale_calibration(const StereoCalibration& calib, double scale);
+
 // Rectification maps, computed once from the calibration (fixed-point CV_16SC2 + CV_16UC1, which
 // cv::remap processes about twice as fast as float maps), applied per frame.
 class Rectifier {

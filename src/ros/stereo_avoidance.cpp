@@ -1,0 +1,207 @@
+#include "multicam_localization/ros/stereo_avoidance.hpp"
+
+#include "multicam_localization/ros/conversions.hpp"
+#include "multicam_localization/ros/stereo_conversions.hpp"
+
+#include <cv_bridge/cv_bridge.h>
+#include <sensor_msgs/image_encodings.h>
+
+#include <chrono>
+#include <cmath>
+
+namespace mcl::ros_glue {
+namespace {
+
+bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::CameraInfo& b) {
+  return a.width == b.width && a.height == b.height && a.K == b.K && a.D == b.D && a.R == b.R && a.P == b.P &&
+         a.distortion_model == b.distortion_model;
+}
+
+}  // namespace
+
+StereoAvoidance::StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : nh_(nh), pnh_(pnh), it_(nh), reconfigure_(pnh), diagnostics_(nh, pnh) {
+  const int queue_size = pnh_.param("queue_size", 5);
+  slop_s_ = pnh_.param("approximate_sync_slop_s", 0.01);
+  min_depth_m_ = pnh_.param("min_depth_m", 0.0);
+  expected_rate_min_hz_ = pnh_.param("expected_rate_min_hz", 1.0);
+  expected_rate_max_hz_ = pnh_.param("expected_rate_max_hz", 100.0);
+  if (slop_s_ <= 0) {
+    ROS_WARN("~approximate_sync_slop_s must be positive, using 0.01 s");
+    slop_s_ = 0.01;
+  }
+  disparity_pub_ = nh_.advertise<stereo_msgs::DisparityImage>("disparity", 2);
+  avoidance_pub_ = nh_.advertise<multicam_localization::Avoidance>("avoidance", 5);
+  debug_pub_ = it_.advertise("debug_image", 1);
+
+  reconfigure_.setCallback([this](auto& config, uint32_t level) { on_reconfigure(config, level); });
+
+  diagnostics_.setHardwareID("stereo_avoidance");
+  rate_ = std::make_unique<diagnostic_updater::HeaderlessTopicDiagnostic>(
+      "disparity", diagnostics_, diagnostic_updater::FrequencyStatusParam(&expected_rate_min_hz_, &expected_rate_max_hz_, 0.1, 10));
+  diagnostics_.add("stereo", this, &StereoAvoidance::diagnose);
+
+  const image_transport::TransportHints hints(pnh_.param<std::string>("image_transport", "raw"), ros::TransportHints(), pnh_);
+  left_sub_.subscribe(it_, "left/image_raw", 2, hints);
+  right_sub_.subscribe(it_, "right/image_raw", 2, hints);
+  left_info_sub_.subscribe(nh_, "left/camera_info", 2);
+  right_info_sub_.subscribe(nh_, "right/camera_info", 2);
+  left_sub_.registerCallback([this](const sensor_msgs::ImageConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++left_seen_;
+    last_left_stamp_ = m->header.stamp;
+  });
+  right_sub_.registerCallback([this](const sensor_msgs::ImageConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++right_seen_;
+    last_right_stamp_ = m->header.stamp;
+  });
+  sync_ = std::make_unique<message_filters::Synchronizer<Policy>>(Policy(queue_size), left_sub_, left_info_sub_, right_sub_,
+                                                                  right_info_sub_);
+  sync_->setMaxIntervalDuration(ros::Duration(slop_s_));
+  sync_->registerCallback(&StereoAvoidance::on_frames, this);
+  sync_timer_ = nh_.createWallTimer(ros::WallDuration(5.0), &StereoAvoidance::check_sync, this);
+  ROS_INFO("stereo_avoidance: waiting for %s and %s (+ camera_info), approximate sync slop %.3f s",
+           left_sub_.getTopic().c_str(), right_sub_.getTopic().c_str(), slop_s_);
+}
+
+void StereoAvoidance::check_sync(const ros::WallTimerEvent&) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const bool images_flowing = left_seen_ > left_at_last_check_ && right_seen_ > 0;
+  if (images_flowing && synced_ == synced_at_last_check_) {
+    const double gap_s = std::abs((last_left_stamp_ - last_right_stamp_).toSec());
+    ROS_WARN_THROTTLE(10.0,
+                      "stereo_avoidance: left and right images arrive (%ld / %ld) but none pair up: the latest ones "
+                      "are %.1f ms apart, more than ~approximate_sync_slop_s = %.1f ms (or camera_info is missing). "
+                      "Synchronize the cameras or raise the slop.",
+                      left_seen_, right_seen_, 1e3 * gap_s, 1e3 * slop_s_);
+  }
+  synced_at_last_check_ = synced_;
+  left_at_last_check_ = left_seen_;
+}
+
+void StereoAvoidance::on_reconfigure(multicam_localization::StereoAvoidanceConfig& c, uint32_t) {
+  // Snap to what the matchers accept, so the GUI shows the values in use.
+  c.num_disparities = ((c.num_disparities + 15) / 16) * 16;
+  if (c.block_size % 2 == 0) ++c.block_size;
+  if (c.method == 0 && c.block_size < 5) c.block_size = 5;
+  stereo::MatcherParams p;
+  p.method = static_cast<stereo::MatchMethod>(c.method);
+  p.scale = c.scale == 0 ? stereo::MatchScale::Full : c.scale == 1 ? stereo::MatchScale::HalfRight : stereo::MatchScale::Half;
+  p.min_disparity = c.min_disparity;
+  p.num_disparities = c.num_disparities;
+  p.block_size = c.block_size;
+  p.prefilter_cap = c.prefilter_cap;
+  p.p1 = c.p1;
+  p.p2 = c.p2;
+  p.uniqueness_ratio = c.uniqueness_ratio;
+  p.speckle_window_size = c.speckle_window_size;
+  p.speckle_range = c.speckle_range;
+  p.disp12_max_diff = c.disp12_max_diff;
+  p.bm_texture_threshold = c.bm_texture_threshold;
+  p.wls = c.wls;
+  p.wls_lambda = c.wls_lambda;
+  p.wls_sigma = c.wls_sigma;
+  p.wls_lrc_threshold = c.wls_lrc_threshold;
+  p.parallel_views = c.parallel_views;
+  stereo::AvoidanceParams a;
+  a.threat_distance_m = c.threat_distance_m;
+  a.occupancy_threshold = c.occupancy_threshold;
+  a.min_valid_fraction = c.min_valid_fraction;
+  a.switch_margin = c.switch_margin;
+  std::lock_guard<std::mutex> lock(mutex_);
+  try {
+    auto matcher = std::make_unique<stereo::DisparityMatcher>(p);
+    if (grid_) grid_->set_params(a);
+    const std::string why = a.validate();
+    if (!why.empty()) throw std::invalid_argument(why);
+    matcher_ = std::move(matcher);
+    matcher_params_ = p;
+    avoidance_params_ = a;
+  } catch (const std::exception& e) {
+    last_error_ = std::string("reconfigure rejected: ") + e.what();
+    ROS_ERROR("stereo_avoidance: %s (keeping the previous parameters)", last_error_.c_str());
+  }
+}
+
+void StereoAvoidance::update_calibration(const sensor_msgs::CameraInfo& left, const sensor_msgs::CameraInfo& right) {
+  if (rectifier_ && same_calibration(left, left_info_) && same_calibration(right, right_info_)) return;
+  stereo::StereoCalibration calib{from_camera_info_msg(left), from_camera_info_msg(right)};
+  stereo::Rectifier rectifier(calib);  // throws with the reason; the old one stays
+  rectifier_.emplace(std::move(rectifier));
+  grid_.emplace(rectifier_->geometry(), avoidance_params_);
+  grid_->reset();
+  left_info_ = left;
+  right_info_ = right;
+  const auto& g = rectifier_->geometry();
+  if (min_depth_m_ > 0) {
+    auto p = matcher_params_;
+    p.num_disparities = stereo::num_disparities_for_depth(g, min_depth_m_, p.min_disparity);
+    matcher_ = std::make_unique<stereo::DisparityMatcher>(p);
+    matcher_params_ = p;
+  }
+  ROS_INFO("stereo_avoidance: calibration %dx%d, f %.1f px, baseline %.4f m, %s; disparities %d..%d",
+           g.width, g.height, g.fx, g.baseline_m, rectifier_->is_identity() ? "already rectified" : "rectifying",
+           matcher_params_.min_disparity, matcher_params_.min_disparity + matcher_params_.num_disparities - 1);
+}
+
+void StereoAvoidance::on_frames(const sensor_msgs::ImageConstPtr& left, const sensor_msgs::CameraInfoConstPtr& left_info,
+                                const sensor_msgs::ImageConstPtr& right, const sensor_msgs::CameraInfoConstPtr& right_info) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++synced_;
+  try {
+    update_calibration(*left_info, *right_info);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto l = cv_bridge::toCvShare(left);
+    const auto r = cv_bridge::toCvShare(right);
+    cv::Mat lm = l->image, rm = r->image;
+    // RGB input: the grey conversion weights differ from BGR's only slightly; swap for correctness.
+    if (left->encoding == sensor_msgs::image_encodings::RGB8) cv::cvtColor(lm, lm, cv::COLOR_RGB2BGR);
+    if (right->encoding == sensor_msgs::image_encodings::RGB8) cv::cvtColor(rm, rm, cv::COLOR_RGB2BGR);
+    rectifier_->rectify(lm, rm, left_rect_, right_rect_);
+    last_rectify_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const auto& result = matcher_->compute(left_rect_, right_rect_);
+    last_times_ = result.times;
+    const auto avoid = grid_->update(result.disparity, result.valid_roi);
+    std_msgs::Header header = left->header;
+    disparity_pub_.publish(to_disparity_image_msg(header, result, rectifier_->geometry(), matcher_params_));
+    avoidance_pub_.publish(to_avoidance_msg(header, avoid));
+    if (debug_pub_.getNumSubscribers() > 0) {
+      const float max_d = static_cast<float>(matcher_params_.min_disparity + matcher_params_.num_disparities);
+      debug_pub_.publish(cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8,
+                                            stereo::draw_avoidance(result.disparity, avoid, max_d)).toImageMsg());
+    }
+    rate_->tick();
+    ++processed_;
+  } catch (const std::exception& e) {
+    ++dropped_;
+    last_error_ = e.what();
+    ROS_WARN_THROTTLE(5.0, "stereo_avoidance: dropped a frame: %s", e.what());
+  }
+}
+
+void StereoAvoidance::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!rectifier_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no synchronized stereo frame yet");
+  } else if (!last_error_.empty() && dropped_ > 0) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "frames dropped: " + last_error_);
+  } else {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  }
+  status.add("frames processed", processed_);
+  status.add("frames dropped", dropped_);
+  status.add("left images", left_seen_);
+  status.add("right images", right_seen_);
+  status.add("synchronized sets", synced_);
+  status.add("last error", last_error_);
+  status.add("method", stereo::to_string(matcher_params_.method) + " " + stereo::to_string(matcher_params_.scale) +
+                           (matcher_params_.wls ? " + WLS" : ""));
+  status.add("rectify ms", last_rectify_ms_);
+  status.add("match left ms", last_times_.left_ms);
+  status.add("match right ms", last_times_.right_ms);
+  status.add("wls ms", last_times_.wls_ms);
+  status.add("disparity total ms", last_times_.total_ms);
+}
+
+}  // namespace mcl::ros_glue

@@ -1,0 +1,128 @@
+// mcloc disparity: disparity of a stereo pair (rectified through --calib if given) as a PFM file,
+// with the time it took and the avoidance grid's answer.
+#include "command.hpp"
+
+#include "multicam_localization/stereo/avoidance.hpp"
+#include "multicam_localization/stereo/disparity.hpp"
+#include "multicam_localization/stereo/pfm.hpp"
+#include "multicam_localization/stereo/rectification.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <chrono>
+#include <cmath>
+
+namespace {
+
+nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+int run_disparity(const mcl::tools::ParsedArgs& args) {
+  const auto& pos = args.positional();
+  if (pos.size() != 2) throw mcl::tools::UsageError("expects two images: LEFT RIGHT");
+  const std::string out_path = args.require("out");
+  mcl::stereo::MatcherParams p;
+  const std::string method = args.get("method", "sgbm3way");
+  p.wls = args.flag("wls");
+  try {
+    p.method = mcl::stereo::match_method_from_string(method);
+    // Plain matching defaults to full resolution; with --wls, to the library's default (half).
+    p.scale = mcl::stereo::match_scale_from_string(args.get("scale", p.wls ? mcl::stereo::to_string(p.scale) : "full"));
+  } catch (const std::invalid_argument& e) {
+    throw mcl::tools::UsageError(e.what());
+  }
+  p.num_disparities = static_cast<int>(args.get_int("num-disparities", p.num_disparities));
+  p.min_disparity = static_cast<int>(args.get_int("min-disparity", p.min_disparity));
+  p.block_size = static_cast<int>(args.get_int("block-size", p.method == mcl::stereo::MatchMethod::BM ? 7 : p.block_size));
+  p.wls_lambda = args.get_double("lambda", p.wls_lambda);
+  p.wls_sigma = args.get_double("sigma", p.wls_sigma);
+  if (const std::string why = p.validate(); !why.empty()) throw mcl::tools::UsageError(why);
+
+  const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED), right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
+  if (left_raw.empty()) throw std::runtime_error("cannot read left image '" + pos[0] + "'");
+  if (right_raw.empty()) throw std::runtime_error("cannot read right image '" + pos[1] + "'");
+  if (left_raw.size() != right_raw.size()) throw std::runtime_error("left and right images differ in size");
+  // Without a calibration the pair is taken as rectified, with a nominal geometry for the grid.
+  mcl::stereo::StereoCalibration calib =
+      args.has("calib") ? mcl::stereo::read_stereo_calibration_file(args.get("calib"))
+                        : mcl::stereo::rectified_pair_calibration(left_raw.cols, left_raw.rows, 1.0, (left_raw.cols - 1) / 2.0,
+                                                                  (left_raw.rows - 1) / 2.0, 1.0, (left_raw.cols - 1) / 2.0);
+  mcl::stereo::Rectifier rectifier(calib);
+  mcl::stereo::DisparityMatcher matcher(p);
+  cv::Mat left, right;
+  const auto t0 = std::chrono::steady_clock::now();
+  rectifier.rectify(left_raw, right_raw, left, right);
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto& result = matcher.compute(left, right);
+  const double rectify_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  mcl::stereo::write_pfm(out_path, result.disparity);
+
+  nlohmann::json out = {{"out", out_path},
+                        {"width", left.cols},
+                        {"height", left.rows},
+                        {"method", mcl::stereo::to_string(p.method)},
+                        {"scale", mcl::stereo::to_string(p.scale)},
+                        {"wls", p.wls},
+                        {"min_disparity", p.min_disparity},
+                        {"num_disparities", p.num_disparities},
+                        {"block_size", p.block_size},
+                        {"rectified", !rectifier.is_identity()},
+                        {"time_ms", {{"rectify", rectify_ms},
+                                     {"left", result.times.left_ms},
+                                     {"right", result.times.right_ms},
+                                     {"wls", result.times.wls_ms},
+                                     {"disparity_total", result.times.total_ms},
+                                     {"total", rectify_ms + result.times.total_ms}}}};
+  long valid = 0;
+  for (int y = 0; y < result.disparity.rows; ++y)
+    for (int x = 0; x < result.disparity.cols; ++x) valid += std::isfinite(result.disparity.at<float>(y, x));
+  out["valid_fraction"] = static_cast<double>(valid) / result.disparity.total();
+  if (args.has("ground-truth")) {
+    const auto s = mcl::stereo::bad_pixel_stats(
+        result.disparity, mcl::stereo::read_ground_truth_disparity(args.get("ground-truth")),
+        cv::Rect(p.min_disparity + p.num_disparities, 0, left.cols - p.min_disparity - p.num_disparities, left.rows));
+    out["ground_truth"] = {{"bad1", s.bad1}, {"bad2", s.bad2}, {"density", s.density}, {"mean_abs_error_px", s.mean_abs_error_px},
+                           {"evaluated", s.evaluated}};
+  }
+  if (args.has("calib")) {
+    mcl::stereo::AvoidanceParams ap;
+    ap.threat_distance_m = args.get_double("threat-distance", ap.threat_distance_m);
+    if (const std::string why = ap.validate(); !why.empty()) throw mcl::tools::UsageError(why);
+    mcl::stereo::AvoidanceGrid grid(rectifier.geometry(), ap);
+    const auto a = grid.update(result.disparity, result.valid_roi);
+    nlohmann::json nearest = nlohmann::json::array();
+    for (float v : a.nearest_m) nearest.push_back(finite_or_null(v));
+    out["avoidance"] = {{"threat", a.threat},
+                        {"threat_distance_m", a.threat_distance_m},
+                        {"chosen_cell", a.chosen_cell},
+                        {"yaw_rad", a.yaw_rad},
+                        {"pitch_rad", a.pitch_rad},
+                        {"occupancy", a.occupancy},
+                        {"valid_fraction", a.valid_fraction},
+                        {"nearest_m", nearest}};
+  } else {
+    out["avoidance"] = nullptr;
+    out["avoidance_note"] = "needs --calib (depths come from the rectified focal length and baseline)";
+  }
+  mcl::tools::emit(args, out);
+  return 0;
+}
+
+MCLOC_COMMAND({"disparity",
+               "disparity of a stereo pair as PFM (pixels, invalid = +inf), its time and the avoidance grid",
+               "--method bm|sgbm|sgbm3way|hh|hh4 [--wls] [--scale full|half_right|half] [--num-disparities N] "
+               "[--block-size B] [--calib stereo.yaml] [--ground-truth gt.png] --out disp.pfm [--json] LEFT RIGHT",
+               {{"method", "name", "matcher: bm, sgbm, sgbm3way (default), hh, hh4"},
+                {"wls", "", "WLS filter with left-right confidence (ximgproc)"},
+                {"scale", "name", "matching resolution: full (default without --wls), half_right, half (default with --wls)"},
+                {"num-disparities", "N", "search range in px, multiple of 16 (default 64)"},
+                {"min-disparity", "N", "smallest disparity searched (default 0)"},
+                {"block-size", "B", "odd block side (default 3; 7 for bm)"},
+                {"lambda", "L", "WLS lambda (default 1000)"},
+                {"sigma", "S", "WLS sigma colour (default 0.6)"},
+                {"calib", "stereo.yaml", "left/right camera_info (paths or inline): rectify and enable the grid"},
+                {"threat-distance", "m", "avoidance: obstacles nearer than this (default 1.5 m)"},
+                {"ground-truth", "gt.png", "disparity ground truth in px (PNG, 0 = unknown, or PFM): bad-pixel rates"},
+                {"out", "disp.pfm", "output disparity (Middlebury PFM)"}},
+               run_disparity});
+
+}  // namespace
