@@ -153,9 +153,9 @@ int main(int argc, char** argv) {
     };
     const std::vector<Variant> variants = {
         {"ours default (3WAY half, WLS full)", [](MatcherParams&) {}},
-        {"ours half, right view sequential", [](MatcherParams& p) { p.parallel_views = !p.parallel_views; }},
+        {"ours half, right view in parallel", [](MatcherParams& p) { p.parallel_views = true; }},
         {"ours half_right (left full-res)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; }},
-        {"ours half_right, right sequential", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; p.parallel_views = false; }},
+        {"ours half_right, right in parallel", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; p.parallel_views = true; }},
         {"ours full (tuned WLS)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::Full; }},
         {"ours half, WLS 8000/1.5 (source's)", [](MatcherParams& p) { p.wls_lambda = 8000; p.wls_sigma = 1.5; }},
         {"ours half, BM 5x5", [](MatcherParams& p) { p.method = mcl::stereo::MatchMethod::BM; p.block_size = 5; }},
@@ -177,7 +177,7 @@ int main(int argc, char** argv) {
           w.push_back(s.wls_ms);
           c.push_back(s.convert_ms);
         }
-        std::printf("%-14s   stages (median ms): downscale %.1f, left %.1f, right %.1f (parallel), wls %.1f, to-float+confidence %.1f\n",
+        std::printf("%-14s   stages (median ms): downscale %.1f, left %.1f, right %.1f, wls %.1f, to-float+confidence %.1f\n",
                     "", median(ds), median(l), median(r), median(w), median(c));
       }
     }

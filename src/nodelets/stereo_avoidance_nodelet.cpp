@@ -2,7 +2,7 @@
 #include "multicam_localization/ros/stereo_avoidance.hpp"
 
 #include <nodelet/nodelet.h>
-#include <pluginlib/class_list_macros.h>
+#include <pluginlib/class_list_macros.hpp>
 
 #include <memory>
 

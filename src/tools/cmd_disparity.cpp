@@ -65,7 +65,7 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
                         {"min_disparity", p.min_disparity},
                         {"num_disparities", p.num_disparities},
                         {"block_size", p.block_size},
-                        {"rectified", !rectifier.is_identity()},
+                        {"remapped", !rectifier.is_identity()},
                         {"time_ms", {{"rectify", rectify_ms},
                                      {"left", result.times.left_ms},
                                      {"right", result.times.right_ms},

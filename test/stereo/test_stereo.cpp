@@ -16,6 +16,9 @@
 #include <cstdio>
 #include <fstream>
 #include <unistd.h>
+#include <sys/wait.h>
+#include <iterator>
+#include <sstream>
 
 namespace ms = mcl::stereo;
 
@@ -423,4 +426,29 @@ TEST(StereoPfm, RoundTripWithInfForInvalid) {
   EXPECT_FLOAT_EQ(back.at<float>(2, 3), 5.5f);
   std::ofstream(dir + "/bad.pfm") << "P6\n1 1\n255\n";
   EXPECT_THROW(ms::read_pfm(dir + "/bad.pfm"), std::runtime_error);
+}
+
+TEST(StereoMcloc, DisparityCommandWritesPfmAndReportsTheGrid) {
+  const auto g = small_geometry();
+  const auto pair = ms::render_synthetic_pair(g, {{3.0}, {1.0, 0.05, 0.4, 0.05, 0.3}});
+  const std::string dir = temp_dir();
+  cv::imwrite(dir + "/l.png", pair.left);
+  cv::imwrite(dir + "/r.png", pair.right);
+  const auto calib = ms::rectified_pair_calibration(g.width, g.height, g.fx, g.cx, g.cy, g.baseline_m, g.cx_right);
+  mcl::camera::write_camera_info_file(dir + "/left.yaml", calib.left);
+  mcl::camera::write_camera_info_file(dir + "/right.yaml", calib.right);
+  std::ofstream(dir + "/stereo.yaml") << "left: left.yaml\nright: right.yaml\n";
+  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc disparity --method sgbm3way --wls --num-disparities 48 --calib " +
+                          dir + "/stereo.yaml --out " + dir + "/d.pfm --json " + dir + "/l.png " + dir + "/r.png > " + dir + "/out.json";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  std::ifstream in(dir + "/out.json");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("\"chosen_cell\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"threat\": true"), std::string::npos) << text;  // the box at 1 m < 1.5 m
+  const cv::Mat d = ms::read_pfm(dir + "/d.pfm");
+  ASSERT_EQ(d.size(), pair.left.size());
+  EXPECT_TRUE(std::isinf(d.at<float>(100, 5)));  // left border: invalid = +inf
+  EXPECT_LT(median_error(d, pair.disparity, cv::Rect(70, 20, 200, 50)), 0.25);
+  // Usage errors exit 2.
+  EXPECT_EQ(WEXITSTATUS(std::system((std::string(MCL_BIN_DIR) + "/mcloc disparity --method census --out x.pfm a b > /dev/null 2>&1").c_str())), 2);
 }

@@ -51,12 +51,14 @@ struct MatcherParams {
   double wls_lambda = 1000.0;
   double wls_sigma = 0.6;
   int wls_lrc_threshold = 24;   // left-right consistency threshold of the confidence, in 1/16 px
-  // bench_stereo: half matches 640x480 ~4x faster than OpenCV's full-resolution SGBM_3WAY+WLS with
-  // bad-2 no worse than plain SGBM (bad-1 is worse); half_right keeps bad-1 and bad-2 well below plain
-  // SGBM at ~1.8x the peer's speed.
+  // bench_stereo (aloe 640x480): half runs ~5x faster than OpenCV's full-resolution SGBM_3WAY+WLS
+  // with bad-2 below plain SGBM's (bad-1 is worse); half_right keeps bad-1 and bad-2 well below plain
+  // SGBM at ~2.3x the peer's speed.
   MatchScale scale = MatchScale::Half;
-  // Run the right-view matcher on a second thread while the left one runs.
-  bool parallel_views = true;
+  // Run the right-view matcher on a second thread while the left one runs. Off by default:
+  // StereoSGBM 3WAY and the WLS filter already use both cores, and bench_stereo measures the extra
+  // thread as no faster (aloe 640x480) to 15 % slower (full size).
+  bool parallel_views = false;
 
   // Empty when usable, otherwise what is wrong.
   std::string validate() const;
