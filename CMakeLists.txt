@@ -200,6 +200,10 @@ install(TARGETS ${MCL_INSTALL_TARGETS}
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# dynamic_reconfigure definitions are executable generators; ship them for reference.
+if(MCL_CFG_FILES)
+  install(DIRECTORY cfg/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/cfg USE_SOURCE_PERMISSIONS)
+endif()
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
 install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo
   scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
