@@ -112,13 +112,7 @@ int main(int argc, char** argv) {
     set.push_back({"aloe 1282x1110", l, r, gt_full, 224});
   }
   {
-    mcl::stereo::RectifiedGeometry g;
-    g.width = 640;
-    g.height = 480;
-    g.fx = g.fy = 500;
-    g.cx = g.cx_right = 319.5;
-    g.cy = 239.5;
-    g.baseline_m = 0.12;
+    const auto g = mcl::stereo::rectified_geometry(mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
     // Background at 4 m (15 px), a box at 1.2 m (50 px) in the lower left: the range needs 64.
     auto pair = mcl::stereo::render_synthetic_pair(g, {{4.0}, {1.2, -0.6, -0.1, 0.0, 0.5}});
     set.push_back({"synthetic 640", pair.left, pair.right, pair.disparity, 64});
@@ -207,8 +201,7 @@ int main(int argc, char** argv) {
     p.num_disparities = 64;
     mcl::stereo::DisparityMatcher matcher(p);
     const auto& d = matcher.compute(set[2].left, set[2].right);
-    mcl::stereo::RectifiedGeometry g;
-    g.width = 640; g.height = 480; g.fx = g.fy = 500; g.cx = g.cx_right = 319.5; g.cy = 239.5; g.baseline_m = 0.12;
+    const auto g = mcl::stereo::rectified_geometry(mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
     mcl::stereo::AvoidanceGrid grid(g);
     const double ms = time_ms(frames * 3, [&] { (void)grid.update(d.disparity, d.valid_roi); });
     std::printf("avoidance grid 640x480: %.2f ms\n", ms);
