@@ -53,6 +53,8 @@ file(GLOB MCL_CFG_FILES RELATIVE ${PROJECT_SOURCE_DIR} CONFIGURE_DEPENDS ${PROJE
 list(SORT MCL_CFG_FILES)
 if(MCL_CFG_FILES)
   generate_dynamic_reconfigure_options(${MCL_CFG_FILES})
+  # catkin_lint wants every executable file installed by name (it cannot expand the glob).
+  install(PROGRAMS cfg/MjpegCamera.cfg DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
 
 catkin_package(
@@ -198,10 +200,10 @@ install(TARGETS ${MCL_INSTALL_TARGETS}
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-# dynamic_reconfigure generators are executable, so catkin_lint wants them installed as programs;
-# list each .cfg here by name (catkin_lint does not see through the glob).
-install(PROGRAMS cfg/AprilTagDetector.cfg cfg/BlobDetector.cfg cfg/CheckerboardDetector.cfg
-  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# dynamic_reconfigure definitions are executable generators; ship them for reference.
+if(MCL_CFG_FILES)
+  install(DIRECTORY cfg/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/cfg USE_SOURCE_PERMISSIONS)
+endif()
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
 install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo
   scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -11,4 +11,7 @@
   <class name="multicam_localization/AprilTagDetector" type="mcl::nodelets::AprilTagDetectorNodelet" base_class_type="nodelet::Nodelet">
     <description>AprilTags (libapriltag): image_raw -> tags (multicam_localization/Observations), optional tf poses.</description>
   </class>
+  <class name="multicam_localization/StereoAvoidance" type="mcl::nodelets::StereoAvoidanceNodelet" base_class_type="nodelet::Nodelet">
+    <description>Disparity (BM/SGBM + WLS) and a 3x3 escape-direction grid from a stereo pair (see stereo_avoidance).</description>
+  </class>
 </library>
