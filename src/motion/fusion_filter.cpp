@@ -250,6 +250,13 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
 FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
                                            double* mahalanobis) const {
   if (m.kind == Kind::kOdometry) {
+    if (!s.last_odom) {
+      // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
+      s.last_odom = m;
+      s.odom_ref = m.odom;
+      s.t = std::max(s.t, m.t);
+      return FixResult::kAccepted;
+    }
     apply_step(s, relative(s.odom_ref, m.odom), 0.0);
     if (s.last_odom && m.t > s.last_odom->t) {
       const double dt = m.t - s.last_odom->t;

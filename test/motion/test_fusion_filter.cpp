@@ -262,6 +262,13 @@ TEST(FusionFilter, BackwardsTimeJumpResets) {
   EXPECT_TRUE(f.check_clock(1.0));
   EXPECT_FALSE(f.initialized());
   EXPECT_EQ(f.stats().resets, 2u);
+  // Initialized by a fix before any odometry: the first odometry sample is the reference, not a jump.
+  EXPECT_EQ(f.add_position_fix(1.0, Eigen::Vector3d(4, 5, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
+            FusionFilter::FixResult::kInitialized);
+  f.add_odometry(1.05, Pose2D{3.0, 1.0, 0.5});
+  EXPECT_NEAR(f.map_base().x, 4.0, 1e-9);
+  f.add_odometry(1.10, Pose2D{3.0 + 0.02 * std::cos(0.5), 1.0 + 0.02 * std::sin(0.5), 0.5});
+  EXPECT_NEAR(f.map_base().x, 4.02, 1e-9);
 }
 
 TEST(FusionFilter, TooOldFixesAndYawFixes) {

@@ -1,0 +1,48 @@
+// Conversions between the motion core (Pose2D, covariances) and ROS messages (nav_msgs/Odometry,
+// geometry_msgs/PoseWithCovarianceStamped, tf). Part of libmulticam_localization_ros.
+#pragma once
+
+#include "multicam_localization/motion/diff_drive_odometry.hpp"
+#include "multicam_localization/motion/fusion_filter.hpp"
+
+#include <geometry_msgs/Pose.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/time.h>
+
+#include <Eigen/Core>
+
+#include <string>
+
+namespace mcl::ros_glue {
+
+// Variance written for the pose components a planar estimator does not estimate (z, roll, pitch),
+// the usual "not measured" value for consumers such as robot_localization.
+constexpr double kUnestimatedVariance = 1e6;
+
+// Planar pose from a 3D pose: x, y and the yaw of the quaternion (ZYX).
+motion::Pose2D to_pose2d(const geometry_msgs::Pose& pose);
+geometry_msgs::Pose to_pose_msg(const motion::Pose2D& pose);
+// 3x3 (x, y, yaw) covariance <-> the 6x6 row-major (x, y, z, roll, pitch, yaw) of ROS.
+void to_covariance6(const Eigen::Matrix3d& cov, boost::array<double, 36>& out);
+Eigen::Matrix3d from_covariance6_xyyaw(const boost::array<double, 36>& in);
+
+nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& frame, const std::string& child,
+                                   const motion::Pose2D& pose, const Eigen::Matrix3d& pose_cov, double v_mps,
+                                   double w_radps, double var_v, double var_w);
+geometry_msgs::TransformStamped to_transform_stamped(const ros::Time& stamp, const std::string& parent,
+                                                     const std::string& child, const motion::Pose2D& pose);
+
+// A position fix from the triangulator: the point and the 3x3 block of its covariance.
+struct PositionFix {
+  Eigen::Vector3d p_m;
+  Eigen::Matrix3d cov_m2;
+  // Yaw and its variance when the message carries a usable orientation (variance > 0 and finite).
+  bool has_yaw = false;
+  double yaw_rad = 0.0;
+  double yaw_var_rad2 = 0.0;
+};
+PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& msg);
+
+}  // namespace mcl::ros_glue

@@ -1,0 +1,97 @@
+#include "multicam_localization/ros/motion_conversions.hpp"
+
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2/utils.h>
+
+#include <cmath>
+
+namespace mcl::ros_glue {
+
+motion::Pose2D to_pose2d(const geometry_msgs::Pose& pose) {
+  tf2::Quaternion q(pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w);
+  if (q.length2() < 1e-12) q = tf2::Quaternion::getIdentity();
+  q.normalize();
+  return {pose.position.x, pose.position.y, tf2::getYaw(q)};
+}
+
+geometry_msgs::Pose to_pose_msg(const motion::Pose2D& pose) {
+  geometry_msgs::Pose msg;
+  msg.position.x = pose.x;
+  msg.position.y = pose.y;
+  msg.position.z = 0.0;
+  msg.orientation.z = std::sin(0.5 * pose.yaw);
+  msg.orientation.w = std::cos(0.5 * pose.yaw);
+  return msg;
+}
+
+void to_covariance6(const Eigen::Matrix3d& cov, boost::array<double, 36>& out) {
+  out.fill(0.0);
+  const int idx[3] = {0, 1, 5};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out[idx[r] * 6 + idx[c]] = cov(r, c);
+  out[2 * 6 + 2] = kUnestimatedVariance;
+  out[3 * 6 + 3] = kUnestimatedVariance;
+  out[4 * 6 + 4] = kUnestimatedVariance;
+}
+
+Eigen::Matrix3d from_covariance6_xyyaw(const boost::array<double, 36>& in) {
+  const int idx[3] = {0, 1, 5};
+  Eigen::Matrix3d cov;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) cov(r, c) = in[idx[r] * 6 + idx[c]];
+  return cov;
+}
+
+nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& frame, const std::string& child,
+                                   const motion::Pose2D& pose, const Eigen::Matrix3d& pose_cov, double v_mps,
+                                   double w_radps, double var_v, double var_w) {
+  nav_msgs::Odometry msg;
+  msg.header.stamp = stamp;
+  msg.header.frame_id = frame;
+  msg.child_frame_id = child;
+  msg.pose.pose = to_pose_msg(pose);
+  to_covariance6(pose_cov, msg.pose.covariance);
+  // Twist in the child frame (REP-105): forward speed and yaw rate.
+  msg.twist.twist.linear.x = v_mps;
+  msg.twist.twist.angular.z = w_radps;
+  Eigen::Matrix3d tw = Eigen::Matrix3d::Zero();
+  tw(0, 0) = var_v;
+  tw(1, 1) = 1e-9;  // no sideways motion for a differential drive (non-holonomic)
+  tw(2, 2) = var_w;
+  to_covariance6(tw, msg.twist.covariance);
+  return msg;
+}
+
+geometry_msgs::TransformStamped to_transform_stamped(const ros::Time& stamp, const std::string& parent,
+                                                     const std::string& child, const motion::Pose2D& pose) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  const geometry_msgs::Pose p = to_pose_msg(pose);
+  t.transform.translation.x = p.position.x;
+  t.transform.translation.y = p.position.y;
+  t.transform.translation.z = 0.0;
+  t.transform.rotation = p.orientation;
+  return t;
+}
+
+PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& msg) {
+  PositionFix fix;
+  const auto& p = msg.pose.pose.position;
+  fix.p_m = Eigen::Vector3d(p.x, p.y, p.z);
+  const auto& c = msg.pose.covariance;
+  for (int r = 0; r < 3; ++r)
+    for (int k = 0; k < 3; ++k) fix.cov_m2(r, k) = c[r * 6 + k];
+  const double yaw_var = c[35];
+  const auto& q = msg.pose.pose.orientation;
+  if (yaw_var > 0.0 && std::isfinite(yaw_var) && yaw_var < kUnestimatedVariance &&
+      (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) > 1e-12) {
+    fix.has_yaw = true;
+    fix.yaw_rad = to_pose2d(msg.pose.pose).yaw;
+    fix.yaw_var_rad2 = yaw_var;
+  }
+  return fix;
+}
+
+}  // namespace mcl::ros_glue
