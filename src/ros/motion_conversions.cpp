@@ -85,7 +85,7 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
     for (int k = 0; k < 3; ++k) fix.cov_m2(r, k) = c[r * 6 + k];
   const double yaw_var = c[35];
   const auto& q = msg.pose.pose.orientation;
-  if (yaw_var > 0.0 && std::isfinite(yaw_var) && yaw_var < kUnestimatedVariance &&
+  if (yaw_var > 0.0 && yaw_var < kMaxUsableYawVariance &&
       (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) > 1e-12) {
     fix.has_yaw = true;
     fix.yaw_rad = to_pose2d(msg.pose.pose).yaw;

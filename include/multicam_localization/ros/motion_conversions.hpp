@@ -34,6 +34,10 @@ nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& fr
 geometry_msgs::TransformStamped to_transform_stamped(const ros::Time& stamp, const std::string& parent,
                                                      const std::string& child, const motion::Pose2D& pose);
 
+// Orientation variances at or above this (rad^2, about (3.2 rad)^2) mean "no heading" (the triangulator
+// publishes 1e6 for position-only fixes).
+constexpr double kMaxUsableYawVariance = 10.0;
+
 // A position fix from the triangulator: the point and the 3x3 block of its covariance.
 struct PositionFix {
   Eigen::Vector3d p_m;
