@@ -1,0 +1,81 @@
+// mcloc odometry as a user runs it: the real executable on a ticks file with wrapping counters.
+#include "synthetic_run.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc " + args + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 4096> buf{};
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
+  const int status = pclose(pipe.release());
+  return {WEXITSTATUS(status), out};
+}
+
+std::string temp_path(const std::string& name) { return testing::TempDir() + "mcl_motion_" + name; }
+
+}  // namespace
+
+TEST(McLocOdometry, ArcFromCsvMatchesTheClosedForm) {
+  const mcl::motion::RobotParams robot;  // = config/robot.yaml
+  // A circle of constant curvature, left 300 and right 500 ticks per step, counters wrapping.
+  const std::string csv = temp_path("ticks.csv");
+  {
+    std::ofstream f(csv);
+    f << "t,left,right\n";
+    int32_t l = 2147483647 - 5000, r = -2147483647 + 5000;
+    for (int i = 0; i <= 200; ++i) {
+      f << 0.02 * i << ',' << l << ',' << r << '\n';
+      l = static_cast<int32_t>(static_cast<uint32_t>(l) + 300u);
+      r = static_cast<int32_t>(static_cast<uint32_t>(r) - 500u);  // right encoder inverted
+    }
+  }
+  const std::string robot_yaml = std::string(MCL_SOURCE_DIR) + "/config/robot.yaml";
+  const auto res = run("odometry --json --ticks " + csv + " --robot " + robot_yaml + " --trajectory " + temp_path("traj.csv"));
+  ASSERT_EQ(res.exit_code, 0) << res.out;
+  const auto j = nlohmann::json::parse(res.out);
+  const double m = robot.metres_per_tick(), L = robot.axle_length_m;
+  const double R = 0.5 * L * 800.0 / 200.0, th = 200 * 200 * m / L;
+  EXPECT_NEAR(j.at("x_m").get<double>(), R * std::sin(th), 1e-9);
+  EXPECT_NEAR(j.at("y_m").get<double>(), R * (1 - std::cos(th)), 1e-9);
+  EXPECT_EQ(j.at("samples").get<int>(), 201);
+  EXPECT_EQ(j.at("glitches_dropped").get<int>(), 0);
+  EXPECT_GT(j.at("std_y_m").get<double>(), 0.0);
+  std::ifstream traj(temp_path("traj.csv"));
+  std::string header;
+  std::getline(traj, header);
+  EXPECT_EQ(header.rfind("t,x,y,yaw", 0), 0u);
+
+  // JSON input gives the same answer; a malformed file is a clear error, exit 1.
+  const std::string json_path = temp_path("ticks.json");
+  {
+    std::ofstream f(json_path);
+    f << R"({"ticks": [{"t": 0, "left": 0, "right": 0}, {"t": 0.1, "left": 22016, "right": -22016}]})";
+  }
+  const auto r2 = run("odometry --json --ticks " + json_path + " --robot " + robot_yaml);
+  ASSERT_EQ(r2.exit_code, 0) << r2.out;
+  EXPECT_NEAR(nlohmann::json::parse(r2.out).at("x_m").get<double>(), 2 * M_PI * robot.wheel_radius_m, 1e-12);
+  {
+    std::ofstream f(csv);
+    f << "time,a,b\n0,1,2\n";
+  }
+  const auto r3 = run("odometry --json --ticks " + csv + " --robot " + robot_yaml);
+  EXPECT_EQ(r3.exit_code, 1);
+  EXPECT_NE(r3.out.find("t, left, right"), std::string::npos) << r3.out;
+}
