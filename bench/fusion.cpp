@@ -8,6 +8,7 @@
 //             from the start (the late fix without a history).
 #include "../test/motion/synthetic_run.hpp"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
+#include "multicam_localization/motion/fusion_evaluation.hpp"
 #include "multicam_localization/motion/fusion_filter.hpp"
 
 #include <Eigen/Cholesky>
@@ -27,10 +28,6 @@ double us_since(Clock::time_point t0, double n) {
   return std::chrono::duration<double, std::micro>(Clock::now() - t0).count() / n;
 }
 
-struct Accuracy {
-  double fused, vision, odometry, nees, fused_max;
-};
-
 std::vector<Pose2D> odometry_poses(const RobotParams& robot, const syn::Run& run) {
   DiffDriveOdometry odom(robot);
   std::vector<Pose2D> out;
@@ -41,38 +38,9 @@ std::vector<Pose2D> odometry_poses(const RobotParams& robot, const syn::Run& run
   return out;
 }
 
-// Plays the run in arrival order; with `until` < size, stops after that tick (for the recompute peer).
-Accuracy play(const RobotParams& robot, const syn::Run& run, const std::vector<Pose2D>& odom, FusionFilter& f,
-              size_t until) {
-  f.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal());
-  Accuracy a{0, 0, 0, 0, 0};
-  size_t next_fix = 0;
-  int n = 0, nv = 0, nn = 0;
-  for (size_t i = 0; i < std::min(until, run.ticks.size()); ++i) {
-    while (next_fix < run.fixes.size() && run.fixes[next_fix].arrival_t <= run.ticks[i].t) {
-      const auto& fx = run.fixes[next_fix++];
-      f.add_position_fix(fx.t, fx.p, fx.cov);
-      const Pose2D& tr = run.truth[static_cast<size_t>(std::lround(fx.t * 50.0))];
-      a.vision += (fx.p.head<2>() - Eigen::Vector2d(tr.x, tr.y)).squaredNorm();  // marker offset is (0, 0, h)
-      ++nv;
-    }
-    f.add_odometry(run.ticks[i].t, odom[i]);
-    const Pose2D est = f.map_base(), od = compose(run.truth[0], odom[i]);
-    const Eigen::Vector3d e(run.truth[i].x - est.x, run.truth[i].y - est.y, wrap_angle(run.truth[i].yaw - est.yaw));
-    a.fused += e.head<2>().squaredNorm();
-    a.fused_max = std::max(a.fused_max, e.head<2>().norm());
-    a.odometry += std::pow(od.x - run.truth[i].x, 2) + std::pow(od.y - run.truth[i].y, 2);
-    ++n;
-    if (i % 5 == 0 && run.ticks[i].t > 1.0) {
-      a.nees += e.dot(f.pose_covariance().ldlt().solve(e));
-      ++nn;
-    }
-  }
-  a.fused = std::sqrt(a.fused / n);
-  a.odometry = std::sqrt(a.odometry / n);
-  a.vision = std::sqrt(a.vision / std::max(1, nv));
-  a.nees /= std::max(1, nn);
-  return a;
+FusionEvaluation evaluate(const FusionConfig& cfg, const syn::Run& run) {
+  const auto rec = syn::to_records(run);
+  return evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
 }
 
 }  // namespace
@@ -93,16 +61,13 @@ int main() {
   for (int s = 1; s <= seeds; ++s) {
     syn::RunConfig rc;
     rc.seed = s;
-    const auto run = syn::simulate(robot, rc);
-    const auto odom = odometry_poses(robot, run);
-    FusionFilter f(cfg);
-    const Accuracy a = play(robot, run, odom, f, run.ticks.size());
-    std::printf("%-6d %12.4f %13.4f %15.4f %8.2f %12.4f %.2f\n", s, a.fused, a.vision, a.odometry, a.nees,
-                a.fused_max, a.fused / a.vision);
-    sum_ratio += a.fused / a.vision;
+    const auto a = evaluate(cfg, syn::simulate(robot, rc));
+    std::printf("%-6d %12.4f %13.4f %15.4f %8.2f %12.4f %.2f\n", s, a.fused_rms_m, a.vision_rms_m, a.odometry_rms_m,
+                a.nees_mean, a.fused_max_m, a.fused_rms_m / a.vision_rms_m);
+    sum_ratio += a.fused_rms_m / a.vision_rms_m;
   }
   std::printf("mean fused/vision RMS ratio %.2f (target <= 0.70), NEES expected 3 (x, y, yaw)\n\n", sum_ratio / seeds);
-  // Same with a slippery floor (4x the slip): odometry alone drifts, the fused error stays bounded.
+  // Same with a slippery floor (16x the slip variance): odometry alone drifts, the fused error stays bounded.
   {
     RobotParams slippery = robot;
     slippery.noise.slip_variance_m2_per_m *= 16.0;
@@ -110,12 +75,10 @@ int main() {
     c2.robot = slippery;
     syn::RunConfig rc;
     rc.duration_s = 120.0;
-    const auto run = syn::simulate(slippery, rc);
-    const auto odom = odometry_poses(slippery, run);
-    FusionFilter f(c2);
-    const Accuracy a = play(slippery, run, odom, f, run.ticks.size());
-    std::printf("slippery floor (16x slip), 120 s: fused %.4f m (max %.4f), vision %.4f m, odometry-only %.4f m, NEES %.2f\n\n",
-                a.fused, a.fused_max, a.vision, a.odometry, a.nees);
+    const auto a = evaluate(c2, syn::simulate(slippery, rc));
+    std::printf("slippery floor (16x slip), 120 s: fused %.4f m (max %.4f), vision %.4f m, odometry-only %.4f m "
+                "(final %.3f m), NEES %.2f\n\n",
+                a.fused_rms_m, a.fused_max_m, a.vision_rms_m, a.odometry_rms_m, a.odometry_final_m, a.nees_mean);
   }
 
   // ---------------------------------------------------------------- cost
@@ -192,8 +155,9 @@ int main() {
         ++nlate;
         if (next_fix % 50 == 0) {  // the peer is O(run length): sample it
           const auto b = Clock::now();
-          FusionFilter fresh(cfg);
-          play(robot, run, odom, fresh, i + 1);
+          syn::Run prefix = run;  // the run up to now, recomputed from its start
+          prefix.ticks.resize(i + 1);
+          evaluate(cfg, prefix);
           t_peer += Clock::now() - b;
           ++nrecompute;
         }

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
+#include "multicam_localization/motion/fusion_evaluation.hpp"
 #include "multicam_localization/motion/robot_params.hpp"
 
 #include <Eigen/Cholesky>
@@ -108,6 +109,20 @@ inline Run simulate(const RobotParams& robot, const RunConfig& cfg) {
     pose = integrate_arc(pose, 0.5 * (dl + dr), (dr - dl) / L);
   }
   return run;
+}
+
+struct Records {
+  std::vector<TickRecord> ticks;
+  std::vector<FixRecord> fixes;
+  std::vector<TruthRecord> truth;
+};
+
+inline Records to_records(const Run& run) {
+  Records r;
+  for (const auto& t : run.ticks) r.ticks.push_back({t.t, t.left, t.right});
+  for (const auto& f : run.fixes) r.fixes.push_back({f.t, f.arrival_t, f.p, f.cov});
+  for (size_t i = 0; i < run.t.size(); ++i) r.truth.push_back({run.t[i], run.truth[i]});
+  return r;
 }
 
 }  // namespace mcl::motion::synthetic

@@ -1,6 +1,7 @@
 // The fusion EKF against the synthetic run's ground truth: consistency (NEES in the 95 % band),
 // late fixes give the same estimate as fixes delivered on time, outliers are gated, time jumps
 // backwards reset the filter.
+#include "multicam_localization/motion/fusion_evaluation.hpp"
 #include "multicam_localization/motion/fusion_filter.hpp"
 #include "synthetic_run.hpp"
 
@@ -19,78 +20,21 @@ namespace syn = mcl::motion::synthetic;
 
 namespace {
 
-struct RunResult {
-  double nees_mean = 0.0;
-  int nees_count = 0;
-  double fused_rms_m = 0.0, vision_rms_m = 0.0, odometry_rms_m = 0.0;
-  FusionStats stats;
-};
-
 Eigen::Vector3d error(const Pose2D& truth, const Pose2D& est) {
   return {truth.x - est.x, truth.y - est.y, wrap_angle(truth.yaw - est.yaw)};
 }
 
-// Plays the run in arrival order through DiffDriveOdometry and FusionFilter.
-RunResult play(const RobotParams& robot, const syn::Run& run, FusionConfig cfg, unsigned seed,
-               const std::function<void(FusionFilter&, size_t)>& after_tick = {}) {
+FusionEvaluation play(const RobotParams& robot, const syn::Run& run, FusionConfig cfg) {
   cfg.robot = robot;
-  FusionFilter filter(cfg);
-  DiffDriveOdometry odom(robot);
-  // Start from a pose drawn from the initial covariance around the truth (so NEES is fair).
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n01;
-  const Eigen::Matrix3d P0 = Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.1 * 0.1).asDiagonal();
-  const Eigen::Vector3d e0 = P0.llt().matrixL() * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
-  const Pose2D start = run.truth[0];
-  filter.set_pose(0.0, {start.x + e0.x(), start.y + e0.y(), start.yaw + e0.z()}, P0);
-
-  RunResult res;
-  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0;
-  int fused_n = 0, vision_n = 0;
-  size_t next_fix = 0;
-  for (size_t i = 0; i < run.ticks.size(); ++i) {
-    const double t = run.ticks[i].t;
-    // Fixes that arrived up to now (they are stamped at capture, latency_s earlier).
-    while (next_fix < run.fixes.size() && run.fixes[next_fix].arrival_t <= t) {
-      const auto& f = run.fixes[next_fix++];
-      filter.add_position_fix(f.t, f.p, f.cov);
-      if (!f.outlier) {
-        const size_t k = static_cast<size_t>(std::lround(f.t * 50.0));
-        const Pose2D& tr = run.truth[k];
-        const Eigen::Vector3d& o = robot.marker_offset_m;
-        const Eigen::Vector2d truth_marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
-                                           tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
-        vision2 += (f.p.head<2>() - truth_marker).squaredNorm();
-        ++vision_n;
-      }
-    }
-    odom.update(t, run.ticks[i].left, run.ticks[i].right);
-    filter.add_odometry(t, odom.pose());
-    if (after_tick) after_tick(filter, i);
-    // Odometry alone, anchored at the true start.
-    const Pose2D odom_in_map = compose(start, odom.pose());
-    odom2 += std::pow(odom_in_map.x - run.truth[i].x, 2) + std::pow(odom_in_map.y - run.truth[i].y, 2);
-    const Eigen::Vector3d e = error(run.truth[i], filter.map_base());
-    fused2 += e.head<2>().squaredNorm();
-    ++fused_n;
-    if (i % 5 == 0 && t > 1.0) {
-      res.nees_mean += e.dot(filter.pose_covariance().ldlt().solve(e));
-      ++res.nees_count;
-    }
-  }
-  res.nees_mean /= std::max(1, res.nees_count);
-  res.fused_rms_m = std::sqrt(fused2 / fused_n);
-  res.odometry_rms_m = std::sqrt(odom2 / fused_n);
-  res.vision_rms_m = std::sqrt(vision2 / std::max(1, vision_n));
-  res.stats = filter.stats();
-  return res;
+  const auto rec = syn::to_records(run);
+  return evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
 }
 
 }  // namespace
 
 // Monte Carlo: the average NEES over runs and time must sit in the 95 % chi-square band. Samples
-// 0.1 s apart within a run are correlated, so the band counts one independent sample per run and
-// second (conservative: wider than for 10 samples per second).
+// within a run are correlated, so the band counts one independent sample per run and second
+// (conservative: wider than for the 50 samples per second evaluated).
 TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
   RobotParams robot;
   robot.noise.slip_variance_m2_per_m = 4e-5;  // a slippery floor, so the fixes matter
@@ -103,7 +47,7 @@ TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
     rc.duration_s = 30.0;
     rc.seed = 100 + r;
     const auto run = syn::simulate(robot, rc);
-    const RunResult res = play(robot, run, cfg, 200 + r);
+    const FusionEvaluation res = play(robot, run, cfg);
     sum += res.nees_mean;
     seconds += rc.duration_s - 1.0;
     EXPECT_LT(res.fused_rms_m, res.vision_rms_m) << "run " << r;
@@ -124,7 +68,7 @@ TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
   syn::RunConfig rc;
   rc.duration_s = 40.0;
   const auto run = syn::simulate(robot, rc);
-  const RunResult res = play(robot, run, FusionConfig{}, 5);
+  const FusionEvaluation res = play(robot, run, FusionConfig{});
   std::cout << "offset run: fused " << res.fused_rms_m << " m, vision " << res.vision_rms_m << " m, odometry "
             << res.odometry_rms_m << " m, NEES " << res.nees_mean << std::endl;
   EXPECT_LT(res.fused_rms_m, 0.7 * res.vision_rms_m);
@@ -135,21 +79,9 @@ TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
   wrong.marker_offset_m = Eigen::Vector3d(0.0, 0.0, 1.65);
   FusionConfig cfg;
   cfg.robot = wrong;
-  FusionFilter filter(cfg);
-  DiffDriveOdometry odom(robot);
-  filter.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-3).asDiagonal());
-  double err2 = 0.0;
-  size_t next_fix = 0;
-  for (size_t i = 0; i < run.ticks.size(); ++i) {
-    while (next_fix < run.fixes.size() && run.fixes[next_fix].arrival_t <= run.ticks[i].t) {
-      filter.add_position_fix(run.fixes[next_fix].t, run.fixes[next_fix].p, run.fixes[next_fix].cov);
-      ++next_fix;
-    }
-    odom.update(run.ticks[i].t, run.ticks[i].left, run.ticks[i].right);
-    filter.add_odometry(run.ticks[i].t, odom.pose());
-    err2 += error(run.truth[i], filter.map_base()).head<2>().squaredNorm();
-  }
-  EXPECT_GT(std::sqrt(err2 / run.ticks.size()), 1.5 * res.fused_rms_m);
+  const auto rec = syn::to_records(run);
+  const FusionEvaluation ignoring = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
+  EXPECT_GT(ignoring.fused_rms_m, 1.5 * res.fused_rms_m);
 }
 
 // A fix delivered late (after newer odometry) must give the same estimate as the same fix
@@ -213,11 +145,11 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   const auto run = syn::simulate(robot, rc);
   const size_t outliers = std::count_if(run.fixes.begin(), run.fixes.end(), [](const syn::Fix& f) { return f.outlier; });
   ASSERT_GT(outliers, 20u);
-  const RunResult res = play(robot, run, FusionConfig{}, 9);
+  const FusionEvaluation res = play(robot, run, FusionConfig{});
   // Every outlier (1-3 m off, sigma 3 cm) is gated; at threshold 4 almost no good fix is.
   EXPECT_GE(res.stats.fixes_rejected_outlier, outliers);
   EXPECT_LE(res.stats.fixes_rejected_outlier, outliers + 3);
-  EXPECT_LT(res.fused_rms_m, 0.7 * res.vision_rms_m);
+  EXPECT_LT(res.fused_rms_m, 0.015);  // the fixes alone: sigma 3 cm per axis (vision RMS includes the outliers)
 
   // A single wrong fix leaves the state as it would be without it.
   FusionConfig cfg;

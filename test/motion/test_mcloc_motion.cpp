@@ -79,3 +79,53 @@ TEST(McLocOdometry, ArcFromCsvMatchesTheClosedForm) {
   EXPECT_EQ(r3.exit_code, 1);
   EXPECT_NE(r3.out.find("t, left, right"), std::string::npos) << r3.out;
 }
+
+// mcloc fuse on files in the formats of the sim (frames with base_pose and wheel_ticks) and of
+// mcloc triangulate (fixes): the same figures as the core evaluation, fused well below vision-only.
+TEST(McLocFuse, SimFramesAndTriangulatorFixes) {
+  mcl::motion::RobotParams robot;
+  mcl::motion::synthetic::RunConfig rc;
+  rc.duration_s = 30.0;
+  rc.latency_s = 0.0;  // stamped arrival is given on the command line
+  const auto drive = mcl::motion::synthetic::simulate(robot, rc);
+  nlohmann::json frames = nlohmann::json::array(), fixes = nlohmann::json::array();
+  for (size_t i = 0; i < drive.t.size(); ++i)
+    frames.push_back({{"t_s", drive.t[i]},
+                      {"base_pose", {{"x_m", drive.truth[i].x}, {"y_m", drive.truth[i].y}, {"yaw_rad", drive.truth[i].yaw}}},
+                      {"wheel_ticks", {{"left", drive.ticks[i].left}, {"right", drive.ticks[i].right}}}});
+  for (const auto& f : drive.fixes) {
+    nlohmann::json cov = nlohmann::json::array();
+    for (int k = 0; k < 9; ++k) cov.push_back(f.cov(k / 3, k % 3));
+    fixes.push_back({{"stamp_s", f.t}, {"ok", true}, {"position_m", {f.p.x(), f.p.y(), f.p.z()}}, {"covariance_m2", cov}});
+  }
+  fixes.push_back({{"stamp_s", 3.0}, {"ok", false}, {"error", "too few cameras"}});  // skipped
+  std::ofstream(temp_path("frames.json")) << nlohmann::json{{"frames", frames}}.dump();
+  std::ofstream(temp_path("fixes.json")) << nlohmann::json{{"fixes", fixes}}.dump();
+  const std::string robot_yaml = std::string(MCL_SOURCE_DIR) + "/config/robot.yaml";
+  const auto res = run("fuse --json --latency 0.15 --fixes " + temp_path("fixes.json") + " --truth " +
+                       temp_path("frames.json") + " --robot " + robot_yaml);
+  ASSERT_EQ(res.exit_code, 0) << res.out;
+  const auto j = nlohmann::json::parse(res.out);
+  EXPECT_EQ(j.at("fixes").get<int>(), static_cast<int>(drive.fixes.size()));
+  EXPECT_LT(j.at("fused_rms_m").get<double>(), 0.7 * j.at("vision_rms_m").get<double>());
+  EXPECT_GT(j.at("odometry_rms_m").get<double>(), j.at("fused_rms_m").get<double>());
+  EXPECT_GT(j.at("nees_mean").get<double>(), 1.5);
+  EXPECT_LT(j.at("nees_mean").get<double>(), 4.5);
+  EXPECT_GT(j.at("late_measurements").get<int>(), 200);  // every fix arrived after newer odometry
+
+  // The same run through the core directly gives the same figures.
+  auto rec = mcl::motion::synthetic::to_records(drive);
+  for (auto& f : rec.fixes) f.arrival_t = f.t + 0.15;
+  mcl::motion::FusionConfig cfg;
+  cfg.robot = robot;
+  const auto ev = mcl::motion::evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
+  EXPECT_NEAR(j.at("fused_rms_m").get<double>(), ev.fused_rms_m, 1e-9);
+  EXPECT_NEAR(j.at("nees_mean").get<double>(), ev.nees_mean, 1e-6);
+
+  // A fixes file without positions is a clear error.
+  std::ofstream(temp_path("bad.json")) << R"([{"stamp_s": 1.0}])";
+  const auto bad = run("fuse --json --fixes " + temp_path("bad.json") + " --truth " + temp_path("frames.json") +
+                       " --robot " + robot_yaml);
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.out.find("position_m"), std::string::npos) << bad.out;
+}

@@ -1,0 +1,67 @@
+// Offline fusion run against ground truth: raw wheel counters -> DiffDriveOdometry -> FusionFilter
+// with position fixes, played in arrival order, scored against the truth. Used by `mcloc fuse`,
+// bench_fusion and (for `mcloc evaluate --fusion`) by whoever has ticks, fixes and truth of a run.
+#pragma once
+
+#include "multicam_localization/motion/fusion_filter.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <vector>
+
+namespace mcl::motion {
+
+struct TickRecord {
+  double t;
+  int32_t left, right;  // raw counters as wired
+};
+struct FixRecord {
+  double t;                  // capture stamp
+  double arrival_t;          // when the localizer gets it (>= t); NaN means t (no latency)
+  Eigen::Vector3d p_m;       // marker in map
+  Eigen::Matrix3d cov_m2;
+};
+struct TruthRecord {
+  double t;
+  Pose2D map_base;
+};
+
+struct EvaluationOptions {
+  // Start the filter at the true pose (an operator's initialpose) instead of the first fix with
+  // config.initial_yaw_rad; the odometry-only track always starts at the true pose.
+  bool initialize_from_truth = true;
+  double initial_std_m = 0.01, initial_yaw_std_rad = 0.01;
+  double nees_skip_s = 1.0;  // leave the initial transient out of the NEES mean
+  bool keep_trajectory = false;
+};
+
+struct EvaluatedSample {
+  double t;
+  Pose2D truth, fused, odometry;
+  Eigen::Matrix3d fused_cov;
+};
+
+struct FusionEvaluation {
+  double fused_rms_m = 0.0;     // position error of base_link at every odometry sample
+  double fused_max_m = 0.0;
+  double vision_rms_m = 0.0;    // the raw fixes: marker error in the horizontal plane
+  double odometry_rms_m = 0.0;  // dead reckoning from the true start
+  double odometry_final_m = 0.0;
+  double nees_mean = 0.0;       // (x, y, yaw): 3 for a consistent filter
+  int samples = 0;
+  FusionStats stats;
+  std::vector<EvaluatedSample> trajectory;
+};
+
+// ticks and truth sorted by time (truth is interpolated linearly at tick and fix times and must
+// cover them); fixes in any order (played by arrival). Throws std::invalid_argument on empty or
+// unsorted input.
+FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<TickRecord>& ticks,
+                                 const std::vector<FixRecord>& fixes, const std::vector<TruthRecord>& truth,
+                                 const EvaluationOptions& options = {});
+
+// Truth pose at time t (linear interpolation, yaw along the short way); clamps outside the range.
+Pose2D interpolate_truth(const std::vector<TruthRecord>& truth, double t);
+
+}  // namespace mcl::motion

@@ -1,0 +1,91 @@
+#include "multicam_localization/motion/fusion_evaluation.hpp"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::motion {
+
+Pose2D interpolate_truth(const std::vector<TruthRecord>& truth, double t) {
+  if (truth.empty()) throw std::invalid_argument("interpolate_truth: no truth samples");
+  if (t <= truth.front().t) return truth.front().map_base;
+  if (t >= truth.back().t) return truth.back().map_base;
+  const auto it = std::upper_bound(truth.begin(), truth.end(), t, [](double v, const TruthRecord& r) { return v < r.t; });
+  const TruthRecord& b = *it;
+  const TruthRecord& a = *(it - 1);
+  const double alpha = (t - a.t) / (b.t - a.t);
+  return {a.map_base.x + alpha * (b.map_base.x - a.map_base.x), a.map_base.y + alpha * (b.map_base.y - a.map_base.y),
+          wrap_angle(a.map_base.yaw + alpha * wrap_angle(b.map_base.yaw - a.map_base.yaw))};
+}
+
+FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<TickRecord>& ticks,
+                                 const std::vector<FixRecord>& fixes_in, const std::vector<TruthRecord>& truth,
+                                 const EvaluationOptions& options) {
+  if (ticks.empty()) throw std::invalid_argument("evaluate_fusion: no wheel ticks");
+  if (truth.empty()) throw std::invalid_argument("evaluate_fusion: no ground truth");
+  for (size_t i = 1; i < ticks.size(); ++i)
+    if (ticks[i].t < ticks[i - 1].t) throw std::invalid_argument("evaluate_fusion: ticks must be sorted by time");
+  for (size_t i = 1; i < truth.size(); ++i)
+    if (truth[i].t < truth[i - 1].t) throw std::invalid_argument("evaluate_fusion: truth must be sorted by time");
+  std::vector<FixRecord> fixes = fixes_in;
+  for (auto& f : fixes)
+    if (!std::isfinite(f.arrival_t)) f.arrival_t = f.t;
+  std::stable_sort(fixes.begin(), fixes.end(), [](const FixRecord& a, const FixRecord& b) { return a.arrival_t < b.arrival_t; });
+
+  FusionFilter filter(config);
+  DiffDriveOdometry odom(config.robot);
+  const Pose2D start = interpolate_truth(truth, ticks.front().t);
+  if (options.initialize_from_truth)
+    filter.set_pose(ticks.front().t, start,
+                    Eigen::Vector3d(options.initial_std_m * options.initial_std_m, options.initial_std_m * options.initial_std_m,
+                                    options.initial_yaw_std_rad * options.initial_yaw_std_rad).asDiagonal());
+  const Eigen::Vector3d& o = config.robot.marker_offset_m;
+  FusionEvaluation ev;
+  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0;
+  int vision_n = 0, nees_n = 0;
+  size_t next_fix = 0;
+  for (const auto& tk : ticks) {
+    while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t) {
+      const FixRecord& f = fixes[next_fix++];
+      filter.add_position_fix(f.t, f.p_m, f.cov_m2);
+      const Pose2D tr = interpolate_truth(truth, f.t);
+      const Eigen::Vector2d marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
+                                   tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
+      if (f.p_m.allFinite()) {
+        vision2 += (f.p_m.head<2>() - marker).squaredNorm();
+        ++vision_n;
+      }
+    }
+    odom.update(tk.t, tk.left, tk.right);
+    filter.add_odometry(tk.t, odom.pose());
+    if (!filter.initialized()) continue;
+    const Pose2D tr = interpolate_truth(truth, tk.t);
+    const Pose2D est = filter.map_base();
+    const Pose2D dead = compose(start, odom.pose());
+    const Eigen::Vector3d e(tr.x - est.x, tr.y - est.y, wrap_angle(tr.yaw - est.yaw));
+    fused2 += e.head<2>().squaredNorm();
+    ev.fused_max_m = std::max(ev.fused_max_m, e.head<2>().norm());
+    const double od2 = std::pow(dead.x - tr.x, 2) + std::pow(dead.y - tr.y, 2);
+    odom2 += od2;
+    ev.odometry_final_m = std::sqrt(od2);
+    ++ev.samples;
+    const Eigen::Matrix3d P = filter.pose_covariance();
+    if (tk.t - ticks.front().t >= options.nees_skip_s) {
+      nees += e.dot(P.ldlt().solve(e));
+      ++nees_n;
+    }
+    if (options.keep_trajectory) ev.trajectory.push_back({tk.t, tr, est, dead, P});
+  }
+  if (ev.samples > 0) {
+    ev.fused_rms_m = std::sqrt(fused2 / ev.samples);
+    ev.odometry_rms_m = std::sqrt(odom2 / ev.samples);
+  }
+  ev.vision_rms_m = vision_n > 0 ? std::sqrt(vision2 / vision_n) : NAN;
+  ev.nees_mean = nees_n > 0 ? nees / nees_n : NAN;
+  ev.stats = filter.stats();
+  return ev;
+}
+
+}  // namespace mcl::motion

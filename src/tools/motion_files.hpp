@@ -1,0 +1,30 @@
+// Input files of mcloc's motion commands (odometry, fuse): wheel ticks, position fixes, ground truth.
+#pragma once
+
+#include "multicam_localization/motion/fusion_evaluation.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+#include <vector>
+
+namespace mcl::tools {
+
+// Ticks: CSV with a header naming t (or stamp, t_s), left, right; or JSON [{"t", "left", "right"}],
+// {"ticks": [...]}, or sim frames ({"t_s", "wheel_ticks": {"left", "right"}}). Counters may be
+// written signed (int32) or unsigned (uint32).
+std::vector<motion::TickRecord> read_ticks_file(const std::string& path);
+// Fixes: `mcloc triangulate --json` output ({"fixes": [{"stamp_s", "ok", "position_m", "covariance_m2"}]})
+// or an array of such entries; optional "arrival_s". Entries with "ok": false are skipped.
+std::vector<motion::FixRecord> read_fixes_file(const std::string& path);
+// Truth: sim frames ([{"t_s", "base_pose": {"x_m", "y_m", "yaw_rad"}}] or {"frames": [...]}) or
+// [{"t", "x", "y", "yaw"}]. Sorted by time on return.
+std::vector<motion::TruthRecord> read_truth_file(const std::string& path);
+// The metrics of an offline fusion run as mcloc prints them (fused_rms_m, vision_rms_m,
+// odometry_rms_m, nees_mean, ...): the block `mcloc evaluate --fusion` adds to its JSON.
+nlohmann::json fusion_evaluation_json(const motion::FusionEvaluation& ev);
+
+// The frames array of a JSON document: the document itself, or its "frames" / "ticks" / "truth" member.
+const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path);
+
+}  // namespace mcl::tools
