@@ -101,8 +101,8 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
 FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Vector3d& p, const Eigen::Matrix3d& R,
                                                         bool use_z) {
   ++stats_.fixes_received;
-  if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) ||
-      (use_z && !(R(2, 2) > 0.0 && std::isfinite(R(2, 2))))) {
+  use_z = use_z && R(2, 2) >= config_.min_height_variance_m2;
+  if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) || !R.allFinite()) {
     ++stats_.fixes_rejected_invalid;
     stats_.last_warning = "position fix with a non-finite value or a covariance that is not positive definite: dropped";
     return FixResult::kRejectedInvalid;

@@ -28,9 +28,6 @@ class LocalizerNode {
     pnh.param<std::string>("base_frame", base_frame_, "base_link");
     pnh.param("publish_tf", publish_tf_, true);
     pnh.param("use_fix_yaw", use_fix_yaw_, true);
-    // Fixed-height triangulation publishes z = the configured height with a token variance: such a
-    // z carries no information and must not take part in the gate.
-    pnh.param("min_height_variance_m2", min_height_variance_m2_, 1e-6);
     pose_pub_ = pnh.advertise<geometry_msgs::PoseWithCovarianceStamped>("pose", 10);
     odom_pub_ = pnh.advertise<nav_msgs::Odometry>("odometry", 10);
     odom_sub_ = nh.subscribe("odom", 100, &LocalizerNode::on_odom, this);
@@ -80,8 +77,7 @@ class LocalizerNode {
     }
     const double t = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
     const auto fix = mcl::ros_glue::from_pose_fix_msg(msg);
-    const bool use_z = fix.cov_m2(2, 2) >= min_height_variance_m2_;
-    const auto result = filter_.add_position_fix(t, fix.p_m, fix.cov_m2, use_z);
+    const auto result = filter_.add_position_fix(t, fix.p_m, fix.cov_m2);
     if (result == FusionFilter::FixResult::kAccepted || result == FusionFilter::FixResult::kInitialized) {
       fix_times_.push_back(ros::WallTime::now().toSec());
       if (use_fix_yaw_ && fix.has_yaw) filter_.add_yaw_fix(t, fix.yaw_rad, fix.yaw_var_rad2);
@@ -151,7 +147,6 @@ class LocalizerNode {
   FusionFilter filter_;
   std::string map_frame_, odom_frame_, base_frame_;
   bool publish_tf_ = true, use_fix_yaw_ = true;
-  double min_height_variance_m2_ = 1e-6;
   ros::Publisher pose_pub_, odom_pub_;
   ros::Subscriber odom_sub_, fix_sub_, initialpose_sub_;
   ros::ServiceServer set_pose_srv_;
@@ -183,6 +178,7 @@ int main(int argc, char** argv) {
     pnh.param("angular_accel_noise_radps2", config.angular_accel_noise_radps2, config.angular_accel_noise_radps2);
     pnh.param("initial_yaw_rad", config.initial_yaw_rad, config.initial_yaw_rad);
     pnh.param("initial_yaw_std_rad", config.initial_yaw_std_rad, config.initial_yaw_std_rad);
+    pnh.param("min_height_variance_m2", config.min_height_variance_m2, config.min_height_variance_m2);
     node = std::make_unique<LocalizerNode>(nh, pnh, config);
   } catch (const std::exception& e) {
     ROS_FATAL("localizer: %s", e.what());

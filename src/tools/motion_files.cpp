@@ -37,11 +37,14 @@ nlohmann::json parse(const std::string& text, const std::string& path) {
 
 }  // namespace
 
-const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path) {
+const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path,
+                                const std::vector<std::string>& keys) {
   if (doc.is_array()) return doc;
-  for (const char* key : {"frames", "ticks", "truth", "fixes"})
+  for (const auto& key : keys)
     if (doc.is_object() && doc.contains(key) && doc[key].is_array()) return doc[key];
-  throw std::runtime_error("'" + path + "' must hold a JSON array (or an object with frames / ticks / truth / fixes)");
+  std::string names;
+  for (const auto& k : keys) names += (names.empty() ? "" : " / ") + k;
+  throw std::runtime_error("'" + path + "' must hold a JSON array (or an object with " + names + ")");
 }
 
 std::vector<motion::TickRecord> read_ticks_file(const std::string& path) {
@@ -49,7 +52,8 @@ std::vector<motion::TickRecord> read_ticks_file(const std::string& path) {
   std::vector<motion::TickRecord> rows;
   if (looks_like_json(text)) {
     const nlohmann::json doc = parse(text, path);
-    const nlohmann::json& list = json_list(doc, path);
+    // mcloc sim's truth.json has 50 Hz wheel_ticks next to its 10 Hz frames: prefer them.
+    const nlohmann::json& list = json_list(doc, path, {"wheel_ticks", "ticks", "frames"});
     for (size_t i = 0; i < list.size(); ++i) {
       const auto& e = list[i];
       const nlohmann::json& w = e.contains("wheel_ticks") ? e["wheel_ticks"] : e;
@@ -100,7 +104,7 @@ std::vector<motion::TickRecord> read_ticks_file(const std::string& path) {
 
 std::vector<motion::FixRecord> read_fixes_file(const std::string& path) {
   const nlohmann::json doc = parse(read_text_file(path), path);
-  const nlohmann::json& list = json_list(doc, path);
+  const nlohmann::json& list = json_list(doc, path, {"fixes"});
   std::vector<motion::FixRecord> fixes;
   for (size_t i = 0; i < list.size(); ++i) {
     const auto& e = list[i];
@@ -121,7 +125,7 @@ std::vector<motion::FixRecord> read_fixes_file(const std::string& path) {
 
 std::vector<motion::TruthRecord> read_truth_file(const std::string& path) {
   const nlohmann::json doc = parse(read_text_file(path), path);
-  const nlohmann::json& list = json_list(doc, path);
+  const nlohmann::json& list = json_list(doc, path, {"frames", "truth"});
   std::vector<motion::TruthRecord> truth;
   for (size_t i = 0; i < list.size(); ++i) {
     const auto& e = list[i];

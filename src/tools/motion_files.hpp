@@ -11,7 +11,8 @@
 namespace mcl::tools {
 
 // Ticks: CSV with a header naming t (or stamp, t_s), left, right; or JSON [{"t", "left", "right"}],
-// {"ticks": [...]}, or sim frames ({"t_s", "wheel_ticks": {"left", "right"}}). Counters may be
+// {"ticks": [...]}, mcloc sim's truth.json ("wheel_ticks": [{"t_s", "left", "right"}], 50 Hz) or
+// sim frames ({"t_s", "wheel_ticks": {"left", "right"}}). Counters may be
 // written signed (int32) or unsigned (uint32).
 std::vector<motion::TickRecord> read_ticks_file(const std::string& path);
 // Fixes: `mcloc triangulate --json` output ({"fixes": [{"stamp_s", "ok", "position_m", "covariance_m2"}]})
@@ -24,7 +25,8 @@ std::vector<motion::TruthRecord> read_truth_file(const std::string& path);
 // odometry_rms_m, nees_mean, ...): the block `mcloc evaluate --fusion` adds to its JSON.
 nlohmann::json fusion_evaluation_json(const motion::FusionEvaluation& ev);
 
-// The frames array of a JSON document: the document itself, or its "frames" / "ticks" / "truth" member.
-const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path);
+// The list in a JSON document: the document itself if it is an array, else its first array member
+// among `keys`.
+const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path, const std::vector<std::string>& keys);
 
 }  // namespace mcl::tools

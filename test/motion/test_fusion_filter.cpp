@@ -171,6 +171,10 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
             FusionFilter::FixResult::kRejectedInvalid);
   EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(NAN, 1.0, 1.65), Eigen::Matrix3d::Identity()),
             FusionFilter::FixResult::kRejectedInvalid);
+  // A fixed-height fix (zero z variance, z off the marker height) is fused in 2D, not refused.
+  Eigen::Matrix3d fixed = Eigen::Matrix3d::Zero();
+  fixed(0, 0) = fixed(1, 1) = 1e-3;
+  EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(1.02, 1.0, 1.0), fixed), FusionFilter::FixResult::kAccepted);
 }
 
 TEST(FusionFilter, BackwardsTimeJumpResets) {

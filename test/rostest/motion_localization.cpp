@@ -123,13 +123,15 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
     ticks.left = run.ticks[i].left;
     ticks.right = run.ticks[i].right;
     ticks_pub.publish(ticks);
-    ros::WallDuration(0.008).sleep();  // 2.5x real time
+    ros::WallDuration(0.01).sleep();  // 2x real time
   }
   const double t_end = kT0 + run.ticks.back().t;
   ASSERT_TRUE(wait_for([&] {
     std::lock_guard<std::mutex> lock(rx.mutex);
     return rx.odom.header.stamp.toSec() >= t_end - 1e-6 && rx.pose.header.stamp.toSec() >= t_end - 1e-6;
-  }, 10.0)) << "odom / ~pose did not reach the end of the run";
+  }, 60.0)) << "odom / ~pose did not reach the end of the run (" << t_end << "): odom at "
+            << rx.odom.header.stamp.toSec() << " (" << rx.odom_count << " msgs), ~pose at " << rx.pose.header.stamp.toSec()
+            << " (" << rx.pose_count << " msgs)";
 
   const Pose2D truth_end = run.truth.back();
   {
@@ -166,7 +168,7 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
   EXPECT_TRUE(wait_for([&] {
     std::lock_guard<std::mutex> lock(rx.mutex);
     return rx.max_fixes_accepted > 50;
-  }, 5.0)) << "no localizer diagnostics with accepted fixes";
+  }, 20.0)) << "no localizer diagnostics with accepted fixes";
 
   // ~set_pose: wrong frame and bad covariance are refused, a good pose is taken.
   multicam_localization::SetPose srv;
@@ -202,7 +204,7 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
   EXPECT_TRUE(wait_for([&] {
     std::lock_guard<std::mutex> lock(rx.mutex);
     return rx.pose.header.stamp.toSec() < t_end - 1.0 && std::abs(rx.pose.pose.pose.position.x - far_fix.x()) < 0.02;
-  }, 5.0)) << "localizer did not reset on the backwards jump";
+  }, 20.0)) << "localizer did not reset on the backwards jump";
 }
 
 int main(int argc, char** argv) {

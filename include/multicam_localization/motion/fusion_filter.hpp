@@ -41,6 +41,9 @@ struct FusionConfig {
   double min_step_variance_m2 = 1e-8;     // floor on the per-step odometry variance (numerics)
   double initial_yaw_rad = 0.0;           // yaw used when the first fix initializes the filter
   double initial_yaw_std_rad = 0.3;
+  // Fixes whose z variance is below this carry no height information (fixed-height triangulation
+  // publishes the configured height with a zero or token variance): their z stays out of the gate.
+  double min_height_variance_m2 = 1e-6;
 };
 
 struct FusionStats {
@@ -70,7 +73,8 @@ class FusionFilter {
   // odom -> base_link at time t (the wheel odometry's cumulative pose). Returns false when it was
   // not used (older than the history, or caused a reset: see stats().last_warning).
   bool add_odometry(double t, const Pose2D& odom_base);
-  // Marker position in map with its covariance. use_z: include the height residual in the gate.
+  // Marker position in map with its covariance. use_z: include the height residual in the gate
+  // (ignored when covariance(2, 2) < min_height_variance_m2).
   FixResult add_position_fix(double t, const Eigen::Vector3d& p_map_marker, const Eigen::Matrix3d& covariance,
                              bool use_z = true);
   FixResult add_yaw_fix(double t, double yaw_rad, double variance_rad2);
