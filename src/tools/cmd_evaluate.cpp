@@ -2,6 +2,8 @@
 // -> blob detection -> triangulation with the true calibration), summarized against the truth and
 // the Cramer-Rao bound.
 #include "command.hpp"
+#include "fusion_on_lab.hpp"
+#include "motion_files.hpp"
 
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/sim/evaluation.hpp"
@@ -35,6 +37,19 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   }
   const auto frames = mcl::sim::run_evaluation(lab, options);
   nlohmann::json summary = mcl::sim::summarize_evaluation(lab, frames, options);
+  if (args.flag("fusion") && summary.at("ok").get<bool>()) {
+    // The same run with the lab's wheel ticks, odometry and the fusion EKF (motion module).
+    std::vector<mcl::motion::FixRecord> fixes;
+    for (const auto& f : frames)
+      if (f.fix.ok) fixes.push_back({f.t_s, f.t_s, f.fix.position_map, f.fix.covariance_m2});
+    mcl::tools::LabFusionOptions fusion;
+    fusion.latency_s = args.get_double("fusion-latency", fusion.latency_s);
+    if (!(fusion.latency_s >= 0.0)) throw mcl::tools::UsageError("--fusion-latency must be >= 0");
+    const double t_end = options.start_s + (options.frames - 1) * options.frame_period_s;
+    const auto ev = mcl::tools::evaluate_fusion_on_lab(lab, fixes, options.start_s, t_end, fusion);
+    summary["fusion"] = mcl::tools::fusion_evaluation_json(ev);
+    for (const char* key : {"fused_rms_m", "vision_rms_m", "odometry_rms_m", "nees_mean"}) summary[key] = summary["fusion"][key];
+  }
   const bool ok = summary.at("ok").get<bool>();
   if (!ok) summary["error"] = "no frame gave a fix: check that at least 2 cameras see the marker";
   mcl::tools::emit(args, summary);
@@ -43,14 +58,17 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
 
 MCLOC_COMMAND({"evaluate",
                "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
-               "[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] [--json]",
+               "[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] [--fusion] [--json]",
                {{"frames", "N", "frames to evaluate (default 100, 10 per simulated second)"},
                 {"seed", "S", "simulation seed (sensor noise; default 1)"},
                 {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
                 {"period-s", "S", "time between frames (default 0.1)"},
                 {"start-s", "S", "simulated time of the first frame (default 0)"},
                 {"no-sphere-correction", "", "use raw blob centroids (the sphere's ellipse centre is biased)"},
-                {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"}},
+                {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"},
+                {"fusion", "", "also fuse the fixes with the lab's wheel ticks (odometry + EKF): fused_rms_m, "
+                               "vision_rms_m, odometry_rms_m, nees_mean"},
+                {"fusion-latency", "S", "with --fusion: fixes reach the filter S s after their stamp (default 0.15)"}},
                run_evaluate});
 
 }  // namespace
