@@ -101,8 +101,8 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
 FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Vector3d& p, const Eigen::Matrix3d& R,
                                                         bool use_z) {
   ++stats_.fixes_received;
-  if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) ||
-      (use_z && !(R(2, 2) > 0.0 && std::isfinite(R(2, 2))))) {
+  use_z = use_z && R(2, 2) >= config_.min_height_variance_m2;
+  if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) || !R.allFinite()) {
     ++stats_.fixes_rejected_invalid;
     stats_.last_warning = "position fix with a non-finite value or a covariance that is not positive definite: dropped";
     return FixResult::kRejectedInvalid;
@@ -250,6 +250,13 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
 FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
                                            double* mahalanobis) const {
   if (m.kind == Kind::kOdometry) {
+    if (!s.last_odom) {
+      // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
+      s.last_odom = m;
+      s.odom_ref = m.odom;
+      s.t = std::max(s.t, m.t);
+      return FixResult::kAccepted;
+    }
     apply_step(s, relative(s.odom_ref, m.odom), 0.0);
     if (s.last_odom && m.t > s.last_odom->t) {
       const double dt = m.t - s.last_odom->t;
