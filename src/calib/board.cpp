@@ -1,5 +1,7 @@
 #include "multicam_localization/calib/board.hpp"
 
+#include "multicam_localization/detect/checkerboard_detector.hpp"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -68,39 +70,17 @@ cv::Mat to_grey(const cv::Mat& image) {
 std::optional<std::vector<cv::Point2f>> find_board_corners(const cv::Mat& image, const BoardSpec& board,
                                                            bool fast_check, const CornerRefinement& refinement) {
   board.check();
-  const cv::Mat grey = to_grey(image);
-  const cv::Size pattern(board.cols, board.rows);
-  // Same flags as OpenCV's calibration sample (the one that produced left_intrinsics.yml).
-  int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
-  if (fast_check) flags |= cv::CALIB_CB_FAST_CHECK;
-
-  const double scale = fast_check && grey.cols > 640 ? grey.cols / 640.0 : 1.0;
-  cv::Mat search = grey;
-  if (scale > 1.0) cv::resize(grey, search, cv::Size(), 1.0 / scale, 1.0 / scale, cv::INTER_AREA);
-
+  detect::CheckerboardParams params;
+  params.cols = board.cols;
+  params.rows = board.rows;
+  params.fast_check = fast_check;
+  params.subpix_half_window_px = refinement.half_window_px;
+  params.subpix_epsilon_px = refinement.epsilon_px;
+  const detect::ObservationSet set = detect::CheckerboardDetector(params).detect(to_grey(image));
+  if (static_cast<int>(set.observations.size()) != board.corner_count()) return std::nullopt;
   std::vector<cv::Point2f> corners;
-  if (!cv::findChessboardCorners(search, pattern, corners, flags)) {
-    if (scale == 1.0) return std::nullopt;
-    // The downscaled copy may lose a small board: try full resolution before giving up.
-    if (!cv::findChessboardCorners(grey, pattern, corners, flags)) return std::nullopt;
-  } else if (scale > 1.0) {
-    for (auto& p : corners) p = cv::Point2f(static_cast<float>((p.x + 0.5) * scale - 0.5),
-                                            static_cast<float>((p.y + 0.5) * scale - 0.5));
-  }
-  // The refinement window must not reach the neighbouring corners.
-  double min_spacing = 1e9;
-  for (int r = 0; r < board.rows; ++r) {
-    for (int c = 0; c + 1 < board.cols; ++c) {
-      min_spacing = std::min<double>(min_spacing, cv::norm(corners[r * board.cols + c] - corners[r * board.cols + c + 1]));
-    }
-  }
-  const int half = refinement.half_window_px > 0
-                       ? refinement.half_window_px
-                       : std::max(2, std::min(static_cast<int>(std::lround(11 * scale)),
-                                              static_cast<int>(std::ceil(min_spacing * 0.5))));
-  cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
-                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, refinement.max_iterations,
-                                    refinement.epsilon_px));
+  corners.reserve(set.observations.size());
+  for (const auto& o : set.observations) corners.emplace_back(static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()));
   return corners;
 }
 

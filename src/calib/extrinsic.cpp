@@ -192,21 +192,28 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
   result.inliers = inliers;
   result.residuals_px = reprojection_errors(points_map, pixels, calib, result.T_cam_map);
 
-  // C(r, t) = -R(r)^T t: propagate the covariance with a numerical Jacobian.
-  Eigen::Matrix<double, 3, 6> Jc;
-  const auto centre = [](const Eigen::Matrix<double, 6, 1>& x) -> Eigen::Vector3d {
-    return -geometry::rotation_from_rodrigues(x.head<3>()).transpose() * x.tail<3>();
-  };
+  // (C, w) with C = -R(r)^T t and w the map-axes rotation of R_map_cam = R(r)^T relative to the
+  // solution: propagate the covariance with a numerical Jacobian.
   Eigen::Matrix<double, 6, 1> x;
   x << r, t;
+  const Eigen::Matrix3d R0t = geometry::rotation_from_rodrigues(r).transpose();
+  const auto map_pose = [&](const Eigen::Matrix<double, 6, 1>& xv) -> Eigen::Matrix<double, 6, 1> {
+    const Eigen::Matrix3d Rt = geometry::rotation_from_rodrigues(xv.head<3>()).transpose();
+    Eigen::Matrix<double, 6, 1> out;
+    out.head<3>() = -Rt * xv.tail<3>();
+    out.tail<3>() = geometry::rodrigues_from_rotation(Rt * R0t.transpose());
+    return out;
+  };
+  Eigen::Matrix<double, 6, 6> Jm;
   for (int k = 0; k < 6; ++k) {
     Eigen::Matrix<double, 6, 1> xp = x, xm = x;
     const double h = 1e-7;
     xp[k] += h;
     xm[k] -= h;
-    Jc.col(k) = (centre(xp) - centre(xm)) / (2 * h);
+    Jm.col(k) = (map_pose(xp) - map_pose(xm)) / (2 * h);
   }
-  result.centre_covariance = Jc * result.covariance * Jc.transpose();
+  result.map_pose_covariance = Jm * result.covariance * Jm.transpose();
+  result.centre_covariance = result.map_pose_covariance.topLeftCorner<3, 3>();
   return result;
 }
 

@@ -7,6 +7,45 @@
 
 namespace mcl::calib {
 
+namespace {
+
+// The two cameras of a rig see the board with nearly the same in-image orientation, but a detector
+// may start each grid at a different outer corner. Reorder the right view (identity or 180 deg,
+// plus the quarter turns for a square grid) so that its row and column directions agree with the
+// left view's.
+std::vector<cv::Point2f> match_grid_order(const std::vector<cv::Point2f>& left, const std::vector<cv::Point2f>& right,
+                                          const BoardSpec& board) {
+  const int cols = board.cols, rows = board.rows;
+  const auto dirs = [&](const std::vector<cv::Point2f>& g) {
+    const cv::Point2f row = g[cols - 1] - g[0], col = g[(rows - 1) * cols] - g[0];
+    return std::make_pair(row * (1.0f / static_cast<float>(cv::norm(row))), col * (1.0f / static_cast<float>(cv::norm(col))));
+  };
+  const auto [lr, lc] = dirs(left);
+  std::vector<std::vector<cv::Point2f>> candidates{right, std::vector<cv::Point2f>(right.rbegin(), right.rend())};
+  if (cols == rows) {
+    for (int turn = 0; turn < 2; ++turn) {
+      std::vector<cv::Point2f> t(right.size());
+      for (int r = 0; r < rows; ++r)
+        for (int c = 0; c < cols; ++c)
+          t[r * cols + c] = turn == 0 ? right[c * cols + (cols - 1 - r)] : right[(rows - 1 - c) * cols + r];
+      candidates.push_back(t);
+    }
+  }
+  double best = -1e9;
+  std::vector<cv::Point2f> out = right;
+  for (const auto& cand : candidates) {
+    const auto [rr, rc] = dirs(cand);
+    const double score = rr.dot(lr) + rc.dot(lc);
+    if (score > best) {
+      best = score;
+      out = cand;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_views,
                               const std::vector<std::vector<cv::Point2f>>& right_views, cv::Size image_size,
                               const BoardSpec& board, const StereoOptions& options, const std::string& left_name,
@@ -19,8 +58,13 @@ StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_
   std::vector<std::vector<cv::Point2f>> l, r;
   for (size_t i = 0; i < left_views.size(); ++i) {
     if (left_views[i].empty() || right_views[i].empty()) continue;
+    if (static_cast<int>(left_views[i].size()) != board.corner_count() ||
+        static_cast<int>(right_views[i].size()) != board.corner_count()) {
+      throw std::invalid_argument("stereo pair " + std::to_string(i) + " does not hold " +
+                                  std::to_string(board.corner_count()) + " corners on both sides: check the board size");
+    }
     l.push_back(left_views[i]);
-    r.push_back(right_views[i]);
+    r.push_back(match_grid_order(left_views[i], right_views[i], board));
   }
   IntrinsicOptions mono = options.intrinsics;
   mono.outlier_factor = 0;  // keep the pairs aligned

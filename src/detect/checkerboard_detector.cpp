@@ -16,6 +16,7 @@ void validate(const CheckerboardParams& p) {
     throw std::invalid_argument("checkerboard detector: cols and rows (inner corners) must both be >= 2");
   if (p.detect_max_width_px < 0) throw std::invalid_argument("checkerboard detector: detect_max_width_px must be >= 0");
   if (p.subpix_half_window_px < 0) throw std::invalid_argument("checkerboard detector: subpix_half_window_px must be >= 0");
+  if (!(p.subpix_epsilon_px > 0)) throw std::invalid_argument("checkerboard detector: subpix_epsilon_px must be > 0");
   if (!(p.corner_variance_px2 >= 0)) throw std::invalid_argument("checkerboard detector: corner_variance_px2 must be >= 0");
 }
 
@@ -108,7 +109,7 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
       half = std::clamp(static_cast<int>(0.3 * spacing), 2, 11);
     }
     cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
-                     cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 40, 0.001));
+                     cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 40, params_.subpix_epsilon_px));
   }
   corners = canonical_corner_order(corners, params_.cols, params_.rows);
   for (size_t i = 0; i < corners.size(); ++i) {

@@ -58,7 +58,7 @@ TEST(Intrinsic, MatchesOpenCvReferenceOnLeftImages) {
     ASSERT_FALSE(img.empty()) << path;
     size = img.size();
     // The reference's corner refinement: cornerSubPix with an 11 px half window, epsilon 0.1.
-    auto corners = find_board_corners(img, board, true, CornerRefinement{11, 0.1, 30});
+    auto corners = find_board_corners(img, board, true, CornerRefinement{11, 0.1});
     ASSERT_TRUE(corners) << "no board in " << path;
     views.push_back(*corners);
   }
@@ -91,8 +91,9 @@ TEST(Intrinsic, MatchesOpenCvReferenceOnLeftImages) {
   EXPECT_LT(res2.rms_px, res.rms_px);
 }
 
-// Our default refinement window (automatic, like ROS camera_calibration: half the corner spacing)
-// stays close to the reference: fx within 0.5 %, RMS within 10 %.
+// Our default refinement (the detector's automatic window, ~0.3 x the corner spacing, instead of the
+// reference's 11 px that reaches past the neighbouring corners on these small boards) halves the
+// RMS; fx moves by about 0.5 %.
 TEST(Intrinsic, AutomaticRefinementWindowOnLeftImages) {
   const Reference ref = read_reference();
   ASSERT_FALSE(ref.K.empty());
@@ -108,8 +109,8 @@ TEST(Intrinsic, AutomaticRefinementWindowOnLeftImages) {
   opt.outlier_factor = 0;
   const auto res = calibrate_intrinsics(views, {640, 480}, board, opt);
   std::printf("opencv-doc left, automatic window: rms %.4f px, fx %.3f\n", res.rms_px, res.calibration.K(0, 0));
-  EXPECT_NEAR(res.rms_px, ref.rms, 0.1 * ref.rms);
-  EXPECT_NEAR(res.calibration.K(0, 0), ref.K.at<double>(0, 0), 0.005 * ref.K.at<double>(0, 0));
+  EXPECT_LT(res.rms_px, 0.6 * ref.rms);
+  EXPECT_NEAR(res.calibration.K(0, 0), ref.K.at<double>(0, 0), 0.01 * ref.K.at<double>(0, 0));
 }
 
 TEST(Intrinsic, RejectsNoBoardImageAndWrongBoardSize) {

@@ -29,20 +29,19 @@ struct BoardSpec {
 // index r * cols + c at (c * s, r * s, 0).
 std::vector<cv::Point3f> board_object_points(const BoardSpec& board);
 
-// cornerSubPix settings. half_window_px 0 = automatic, as ROS camera_calibration does it: half the
-// smallest spacing between neighbouring corners (at most 11 px at 640 px width), so the window never
-// reaches the next corner. OpenCV's sample (which made opencv-doc's left_intrinsics.yml) used a
-// fixed 11 px half window with epsilon 0.1.
+// cornerSubPix settings of the detect module's CheckerboardDetector. half_window_px 0 = automatic
+// (from the corner spacing, so the window never reaches the next corner). OpenCV's sample (which
+// made opencv-doc's left_intrinsics.yml) used a fixed 11 px half window with epsilon 0.1.
 struct CornerRefinement {
   int half_window_px = 0;
-  double epsilon_px = 1e-4;
-  int max_iterations = 30;
+  double epsilon_px = 0.001;
 };
 
-// Finds and refines the inner corners in an 8-bit image (grey or BGR). With `fast_check` the
-// detector first runs on a copy downscaled to at most 640 px wide with CALIB_CB_FAST_CHECK, so an
-// image without a board is rejected in a few milliseconds; corners are refined with cornerSubPix
-// at full resolution. Returns nullopt when the full board is not found.
+// Finds and refines the inner corners in an 8-bit image (grey or BGR) with the detect module's
+// CheckerboardDetector: the search runs on a copy downscaled to at most 640 px wide (with
+// CALIB_CB_FAST_CHECK when `fast_check`), so an image without a board is rejected in a few
+// milliseconds; corners are refined with cornerSubPix at full resolution and returned in the
+// detector's canonical order. Returns nullopt when the full board is not found.
 std::optional<std::vector<cv::Point2f>> find_board_corners(const cv::Mat& image, const BoardSpec& board,
                                                            bool fast_check = true,
                                                            const CornerRefinement& refinement = {});

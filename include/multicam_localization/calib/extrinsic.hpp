@@ -36,6 +36,9 @@ struct PnpResult {
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   // Covariance of the camera centre in map (m^2), propagated from `covariance`.
   Eigen::Matrix3d centre_covariance = Eigen::Matrix3d::Zero();
+  // Covariance in the camera rig's order (geometry/triangulation.hpp): camera centre x y z in map
+  // (m), then a small rotation of the camera about its centre in map axes (rad).
+  Eigen::Matrix<double, 6, 6> map_pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::string method;  // what produced the start ("sqpnp", "ippe", ...)
 
   geometry::Transform T_map_cam() const { return geometry::invert(T_cam_map); }

@@ -22,6 +22,9 @@ struct CheckerboardParams {
   // cornerSubPix half window (px, full res); 0 = from the board: ~0.3 x the smallest corner spacing,
   // clamped to 2..11.
   int subpix_half_window_px = 0;
+  // cornerSubPix stop criterion (px moved per iteration). OpenCV's calibration sample, which made
+  // opencv-doc's left_intrinsics.yml, used 0.1 with an 11 px half window.
+  double subpix_epsilon_px = 0.001;
   // Diagonal of the covariance given to every corner (px^2): cornerSubPix residual scatter on real
   // boards is ~0.1 px rms.
   double corner_variance_px2 = 0.01;
