@@ -7,13 +7,7 @@
 
 namespace mcl::calib {
 
-namespace {
-
-// The two cameras of a rig see the board with nearly the same in-image orientation, but a detector
-// may start each grid at a different outer corner. Reorder the right view (identity or 180 deg,
-// plus the quarter turns for a square grid) so that its row and column directions agree with the
-// left view's.
-std::vector<cv::Point2f> match_grid_order(const std::vector<cv::Point2f>& left, const std::vector<cv::Point2f>& right,
+std::vector<cv::Point2f> align_grid_order(const std::vector<cv::Point2f>& left, const std::vector<cv::Point2f>& right,
                                           const BoardSpec& board) {
   const int cols = board.cols, rows = board.rows;
   const auto dirs = [&](const std::vector<cv::Point2f>& g) {
@@ -44,8 +38,6 @@ std::vector<cv::Point2f> match_grid_order(const std::vector<cv::Point2f>& left, 
   return out;
 }
 
-}  // namespace
-
 StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_views,
                               const std::vector<std::vector<cv::Point2f>>& right_views, cv::Size image_size,
                               const BoardSpec& board, const StereoOptions& options, const std::string& left_name,
@@ -64,7 +56,7 @@ StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_
                                   std::to_string(board.corner_count()) + " corners on both sides: check the board size");
     }
     l.push_back(left_views[i]);
-    r.push_back(match_grid_order(left_views[i], right_views[i], board));
+    r.push_back(align_grid_order(left_views[i], right_views[i], board));
   }
   IntrinsicOptions mono = options.intrinsics;
   mono.outlier_factor = 0;  // keep the pairs aligned

@@ -22,7 +22,7 @@ TEST(Stereo, OpenCvSamplePairsRectifyToCommonRows) {
     auto cr = find_board_corners(cv::imread(r, cv::IMREAD_GRAYSCALE), board);
     if (!cl || !cr) continue;
     left.push_back(*cl);
-    right.push_back(*cr);
+    right.push_back(align_grid_order(*cl, *cr, board));
   }
   ASSERT_GE(left.size(), 10u);
   StereoOptions opt;

@@ -28,6 +28,13 @@ struct StereoResult {
   int pairs_used = 0;
 };
 
+// The two cameras of a rig see the board with nearly the same in-image orientation, but a detector
+// may start each grid at a different outer corner. Returns `right` reordered (identity or 180 deg,
+// plus the quarter turns for a square grid) so that its row and column directions agree with
+// `left`'s, i.e. corner k is the same physical corner in both.
+std::vector<cv::Point2f> align_grid_order(const std::vector<cv::Point2f>& left, const std::vector<cv::Point2f>& right,
+                                          const BoardSpec& board);
+
 // left_views[i] and right_views[i] are the corners of the same board pose (same order as
 // board_object_points). Pairs where either side is empty are skipped. Throws like
 // calibrate_intrinsics.
