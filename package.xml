@@ -49,6 +49,8 @@
   <depend>cpp-httplib</depend>
 
   <exec_depend>rosbag</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rospy</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rostopic</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

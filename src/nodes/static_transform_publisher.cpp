@@ -1,0 +1,61 @@
+// static_transform_publisher: publishes one static transform on /tf_static, with the same
+// command line as tf2_ros' tool of that name (Debian packages tf2_ros' library but not that
+// executable). Used for base_link -> marker and other fixed robot frames.
+//   static_transform_publisher x y z yaw pitch roll parent_frame child_frame
+//   static_transform_publisher x y z qx qy qz qw parent_frame child_frame
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/ros.h>
+#include <tf2/LinearMath/Quaternion.h>
+#include <tf2_ros/static_transform_broadcaster.h>
+
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "static_transform_publisher", ros::init_options::AnonymousName);
+  std::vector<std::string> args;
+  ros::removeROSArgs(argc, argv, args);
+  args.erase(args.begin());
+  if (args.size() != 8 && args.size() != 9) {
+    ROS_FATAL("usage: static_transform_publisher x y z yaw pitch roll parent child  (or x y z qx qy qz qw parent child)");
+    return 2;
+  }
+  std::vector<double> v;
+  for (size_t i = 0; i + 2 < args.size(); ++i) {
+    char* end = nullptr;
+    v.push_back(std::strtod(args[i].c_str(), &end));
+    if (end == args[i].c_str() || *end != '\0') {
+      ROS_FATAL("static_transform_publisher: '%s' is not a number", args[i].c_str());
+      return 2;
+    }
+  }
+  geometry_msgs::TransformStamped tf;
+  tf.header.frame_id = args[args.size() - 2];
+  tf.child_frame_id = args[args.size() - 1];
+  tf.transform.translation.x = v[0];
+  tf.transform.translation.y = v[1];
+  tf.transform.translation.z = v[2];
+  tf2::Quaternion q;
+  if (v.size() == 6) {
+    q.setRPY(v[5], v[4], v[3]);
+  } else {
+    q = tf2::Quaternion(v[3], v[4], v[5], v[6]);
+    if (q.length2() < 1e-12) {
+      ROS_FATAL("static_transform_publisher: the quaternion is zero");
+      return 2;
+    }
+    q.normalize();
+  }
+  tf.transform.rotation.x = q.x();
+  tf.transform.rotation.y = q.y();
+  tf.transform.rotation.z = q.z();
+  tf.transform.rotation.w = q.w();
+  ros::Time::waitForValid();
+  tf.header.stamp = ros::Time::now();
+  tf2_ros::StaticTransformBroadcaster broadcaster;
+  broadcaster.sendTransform(tf);
+  ROS_INFO("static_transform_publisher: %s -> %s", tf.header.frame_id.c_str(), tf.child_frame_id.c_str());
+  ros::spin();
+  return 0;
+}

@@ -1,0 +1,25 @@
+// config/sim/<camera>.yaml are the true intrinsics of the default simulated lab, loaded by the
+// mjpeg_camera nodes of launch/sim_lab.launch (so the demo can skip intrinsic calibration). They
+// must stay identical to what mcl::sim::Lab renders with.
+#include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/sim/lab.hpp"
+
+#include <gtest/gtest.h>
+
+TEST(SimCameraFiles, MatchTheDefaultLab) {
+  mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  config.render.supersampling = 1;  // the calibrations do not depend on rendering quality
+  const mcl::sim::Lab lab(config, 1);
+  ASSERT_EQ(lab.num_cameras(), 4);
+  for (int i = 0; i < lab.num_cameras(); ++i) {
+    const auto& truth = lab.calibration(i);
+    const std::string path = std::string(MCL_SOURCE_DIR) + "/config/sim/" + lab.camera_name(i) + ".yaml";
+    const auto file = mcl::camera::read_camera_info_file(path);
+    EXPECT_EQ(file.camera_name, truth.camera_name) << path;
+    EXPECT_EQ(file.width, truth.width);
+    EXPECT_EQ(file.height, truth.height);
+    EXPECT_EQ(file.distortion_model, truth.distortion_model);
+    EXPECT_EQ(file.D, truth.D) << path << ": regenerate with mcloc sim --out DIR --frames 1";
+    EXPECT_EQ(file.K, truth.K) << path;
+  }
+}
