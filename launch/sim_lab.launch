@@ -1,0 +1,80 @@
+<!-- The whole job on the simulated lab, no hardware (what `make demo` runs, headless):
+     sim_lab serves 4 MJPEG cameras on 127.0.0.1 -> 4 mjpeg_camera nodes -> blob detectors ->
+     extrinsic calibration from the reference points at start-up -> triangulator ->
+     wheel_odometry + localizer -> tf map -> cameras, map -> odom -> base_link -> marker;
+     the robot's forward stereo pair -> stereo_avoidance; demo_report writes demo-report/.
+     roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true] -->
+<launch>
+  <arg name="duration_s" default="60" doc="simulated seconds before the report is written and the demo ends"/>
+  <arg name="report_dir" default="$(env HOME)/multicam_localization_demo-report"/>
+  <arg name="report" default="true"/>
+  <arg name="fps" default="10" doc="MJPEG frame rate of every camera (the lab's 10 fps)"/>
+  <arg name="base_port" default="18181" doc="cam1 streams on base_port, cam2 on base_port + 1, ..."/>
+  <arg name="half_resolution" default="true" doc="blob detection on a half-resolution decode"/>
+  <arg name="stereo" default="true"/>
+  <arg name="rviz" default="false"/>
+  <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
+  <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
+
+  <node pkg="multicam_localization" type="sim_lab" name="sim_lab" output="screen" required="true">
+    <rosparam command="load" file="$(find multicam_localization)/config/sim_lab.yaml"/>
+    <param name="fps" value="$(arg fps)"/>
+    <param name="base_port" value="$(arg base_port)"/>
+  </node>
+
+  <!-- One camera pipeline per simulated camera: ingest + colour blobs. -->
+  <include file="$(find multicam_localization)/launch/sim_camera.launch">
+    <arg name="camera" value="cam1"/>
+    <arg name="port" value="$(eval arg('base_port') + 0)"/>
+    <arg name="half_resolution" value="$(arg half_resolution)"/>
+  </include>
+  <include file="$(find multicam_localization)/launch/sim_camera.launch">
+    <arg name="camera" value="cam2"/>
+    <arg name="port" value="$(eval arg('base_port') + 1)"/>
+    <arg name="half_resolution" value="$(arg half_resolution)"/>
+  </include>
+  <include file="$(find multicam_localization)/launch/sim_camera.launch">
+    <arg name="camera" value="cam3"/>
+    <arg name="port" value="$(eval arg('base_port') + 2)"/>
+    <arg name="half_resolution" value="$(arg half_resolution)"/>
+  </include>
+  <include file="$(find multicam_localization)/launch/sim_camera.launch">
+    <arg name="camera" value="cam4"/>
+    <arg name="port" value="$(eval arg('base_port') + 3)"/>
+    <arg name="half_resolution" value="$(arg half_resolution)"/>
+  </include>
+
+  <!-- base_link -> marker: the head the cameras see (config/robot.yaml marker_height_m). -->
+  <node pkg="multicam_localization" type="static_transform_publisher" name="marker_tf"
+        args="0 0 1.65 0 0 0 base_link marker"/>
+
+  <!-- EXTRINSICS -->
+
+  <node pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <param name="observations_topic" value="blobs"/>
+    <param name="class_name" value="head"/>
+  </node>
+
+  <include file="$(find multicam_localization)/launch/localization.launch">
+    <arg name="robot_config" value="$(arg robot_config)"/>
+    <arg name="fixes" value="triangulator/pose"/>
+  </include>
+
+  <!-- STEREO -->
+
+  <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+  </node>
+
+  <node if="$(arg report)" pkg="multicam_localization" type="demo_report.py" name="demo_report" output="screen"
+        required="true">
+    <param name="duration_s" value="$(arg duration_s)"/>
+    <param name="output_dir" value="$(arg report_dir)"/>
+    <param name="vision_topic" value="triangulator/base_pose"/>
+    <param name="fused_topic" value="localizer/pose"/>
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+  </node>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find multicam_localization)/config/lab.rviz"/>
+</launch>
