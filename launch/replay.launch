@@ -1,0 +1,41 @@
+<!-- Replays a bag of */image_raw/compressed + */camera_info + wheel_ticks (+ ground truth when it was
+     recorded from the sim) under use_sim_time and re-runs detection, triangulation and fusion:
+       roslaunch multicam_localization replay.launch bag:=/path/to/run.bag [rate:=1.0] [report:=true]
+     The extrinsics come from the bag's /tf_static (recorded) unless calibrate:=true. -->
+<launch>
+  <arg name="bag"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="report" default="false" doc="write a report against the bag's ground truth (sim bags)"/>
+  <arg name="report_dir" default="$(env HOME)/multicam_localization_replay-report"/>
+  <arg name="duration_s" default="1e9"/>
+  <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
+  <param name="use_sim_time" value="true"/>
+
+  <node pkg="rosbag" type="play" name="player" required="true" output="screen"
+        args="--clock --quiet --rate=$(arg rate) --delay=2 $(arg bag)"/>
+
+  <group ns="cam1"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
+  <group ns="cam2"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
+  <group ns="cam3"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
+  <group ns="cam4"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
+
+  <node pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <param name="observations_topic" value="blobs"/>
+    <param name="class_name" value="head"/>
+  </node>
+
+  <include file="$(find multicam_localization)/launch/localization.launch">
+    <arg name="robot_config" value="$(arg robot_config)"/>
+    <arg name="fixes" value="triangulator/pose"/>
+  </include>
+
+  <node if="$(arg report)" pkg="multicam_localization" type="demo_report.py" name="demo_report" output="screen">
+    <param name="duration_s" value="$(arg duration_s)"/>
+    <param name="output_dir" value="$(arg report_dir)"/>
+    <param name="vision_topic" value="triangulator/base_pose"/>
+    <param name="fused_topic" value="localizer/pose"/>
+    <param name="shutdown_when_done" value="false"/>
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+  </node>
+</launch>
