@@ -48,7 +48,15 @@
   <node pkg="multicam_localization" type="static_transform_publisher" name="marker_tf"
         args="0 0 1.65 0 0 0 base_link marker"/>
 
-  <!-- EXTRINSICS -->
+  <!-- Extrinsic calibration from the reference points, called automatically once the cameras
+       stream (calibrate_on_start checks the answer); publishes tf_static map -> <camera>_optical. -->
+  <node pkg="multicam_localization" type="extrinsic_calibrator" name="extrinsic_calibrator" output="screen">
+    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <param name="reference_points_file" value="$(find multicam_localization)/config/sim/reference_points.yaml"/>
+    <param name="extrinsics_file" value="$(arg extrinsics_file)"/>
+    <param name="max_rms_px" value="2.0"/>
+  </node>
+  <node pkg="multicam_localization" type="calibrate_on_start.py" name="calibrate_on_start" output="screen"/>
 
   <node pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
@@ -61,7 +69,6 @@
     <arg name="fixes" value="triangulator/pose"/>
   </include>
 
-  <!-- STEREO -->
 
   <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>

@@ -1,6 +1,7 @@
 // config/sim/<camera>.yaml are the true intrinsics of the default simulated lab, loaded by the
 // mjpeg_camera nodes of launch/sim_lab.launch (so the demo can skip intrinsic calibration). They
 // must stay identical to what mcl::sim::Lab renders with.
+#include "multicam_localization/calib/calib_files.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
@@ -21,5 +22,14 @@ TEST(SimCameraFiles, MatchTheDefaultLab) {
     EXPECT_EQ(file.distortion_model, truth.distortion_model);
     EXPECT_EQ(file.D, truth.D) << path << ": regenerate with mcloc sim --out DIR --frames 1";
     EXPECT_EQ(file.K, truth.K) << path;
+  }
+}
+
+TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
+  const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  const auto points = mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/sim/reference_points.yaml");
+  ASSERT_EQ(points.ids.size(), config.reference_points.size());
+  for (const auto& truth : config.reference_points) {
+    EXPECT_LT((points.point(truth.id) - truth.position_m).norm(), 1e-9) << "point " << truth.id;
   }
 }

@@ -1,0 +1,45 @@
+#!/usr/bin/env python3
+"""Calls extrinsic_calibrator's ~calibrate once the cameras stream, retrying until it succeeds.
+
+The demo (launch/sim_lab.launch) calibrates the cameras from the reference points at start-up; this
+node does the call a person would make from a terminal, checks the answer (success, RMS under
+~max_rms_px) and logs each camera's RMS and centre. It exits 0 on success, 1 when every attempt
+failed (the launch then shows the calibrator's messages).
+"""
+
+import sys
+
+import rospy
+from multicam_localization.srv import CalibrateExtrinsics, CalibrateExtrinsicsRequest
+
+
+def main():
+    rospy.init_node("calibrate_on_start")
+    service = rospy.get_param("~service", "extrinsic_calibrator/calibrate")
+    attempts = rospy.get_param("~attempts", 20)
+    delay_s = rospy.get_param("~retry_delay_s", 1.0)
+    max_rms_px = rospy.get_param("~max_rms_px", 2.0)
+    rospy.loginfo("calibrate_on_start: waiting for %s", service)
+    rospy.wait_for_service(service)
+    call = rospy.ServiceProxy(service, CalibrateExtrinsics)
+    for attempt in range(1, attempts + 1):
+        try:
+            res = call(CalibrateExtrinsicsRequest())
+        except rospy.ServiceException as e:
+            rospy.logwarn("calibrate_on_start: attempt %d: call failed: %s", attempt, e)
+            res = None
+        if res is not None and res.success and res.rms_px <= max_rms_px:
+            for name, rms, c in zip(res.camera_names, res.camera_rms_px, res.camera_centers):
+                rospy.loginfo("calibrate_on_start: %s rms %.3f px, centre in map (%.4f, %.4f, %.4f) m", name, rms, c.x,
+                              c.y, c.z)
+            rospy.loginfo("calibrate_on_start: extrinsics done (rms %.3f px) after %d attempt(s)", res.rms_px, attempt)
+            return 0
+        if res is not None:
+            rospy.logwarn("calibrate_on_start: attempt %d: %s (rms %.3f px)", attempt, res.message, res.rms_px)
+        rospy.sleep(delay_s)
+    rospy.logerr("calibrate_on_start: extrinsic calibration failed %d times; see extrinsic_calibrator's log", attempts)
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
