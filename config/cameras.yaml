@@ -2,30 +2,30 @@
 # router. Loaded by launch/cameras.launch at the root namespace: /camN/mjpeg_camera/<param>.
 # camera_info_url: file:// or package:// camera_info YAML (written by the intrinsic calibrator);
 # until it exists the node publishes an uncalibrated camera_info with the image size.
-cam0:
-  mjpeg_camera:
-    camera_name: cam0
-    url: "http://192.168.1.101:8080/?action=stream"
-    camera_info_url: "package://multicam_localization/config/camera_info/cam0.yaml"
-    stall_timeout_s: 2.0
 cam1:
   mjpeg_camera:
     camera_name: cam1
-    url: "http://192.168.1.102:8080/?action=stream"
+    url: "http://192.168.1.101:8080/?action=stream"
     camera_info_url: "package://multicam_localization/config/camera_info/cam1.yaml"
     stall_timeout_s: 2.0
 cam2:
   mjpeg_camera:
     camera_name: cam2
-    url: "http://192.168.1.103:8080/?action=stream"
+    url: "http://192.168.1.102:8080/?action=stream"
     camera_info_url: "package://multicam_localization/config/camera_info/cam2.yaml"
     stall_timeout_s: 2.0
 cam3:
   mjpeg_camera:
     camera_name: cam3
+    url: "http://192.168.1.103:8080/?action=stream"
+    camera_info_url: "package://multicam_localization/config/camera_info/cam3.yaml"
+    stall_timeout_s: 2.0
+cam4:
+  mjpeg_camera:
+    camera_name: cam4
     # A camera behind HTTP auth: credentials may also go in the URL (http://user:pass@host/...).
     url: "http://192.168.1.104:8080/?action=stream"
     username: "lab"
     password: "change-me"
-    camera_info_url: "package://multicam_localization/config/camera_info/cam3.yaml"
+    camera_info_url: "package://multicam_localization/config/camera_info/cam4.yaml"
     stall_timeout_s: 2.0

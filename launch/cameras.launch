@@ -5,9 +5,6 @@
   <arg name="cameras" default="$(find multicam_localization)/config/cameras.yaml"/>
   <rosparam command="load" file="$(arg cameras)"/>
 
-  <group ns="cam0">
-    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
-  </group>
   <group ns="cam1">
     <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
   </group>
@@ -15,6 +12,9 @@
     <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
   </group>
   <group ns="cam3">
+    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
+  </group>
+  <group ns="cam4">
     <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
   </group>
 </launch>
