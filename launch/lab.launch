@@ -61,7 +61,7 @@
 
   <include if="$(arg fusion)" file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
-    <arg name="fixes" value="triangulator/pose"/>
+    <arg name="fixes" value="pose"/>
   </include>
 
   <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">

@@ -27,13 +27,13 @@
 
   <include file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
-    <arg name="fixes" value="triangulator/pose"/>
+    <arg name="fixes" value="pose"/>
   </include>
 
   <node if="$(arg report)" pkg="multicam_localization" type="demo_report.py" name="demo_report" output="screen">
     <param name="duration_s" value="$(arg duration_s)"/>
     <param name="output_dir" value="$(arg report_dir)"/>
-    <param name="vision_topic" value="triangulator/base_pose"/>
+    <param name="vision_topic" value="pose"/>
     <param name="fused_topic" value="localizer/pose"/>
     <param name="shutdown_when_done" value="false"/>
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>

@@ -112,7 +112,7 @@ class DemoReport:
         self.tf_listener = tf2_ros.TransformListener(self.tf_buffer)
         rospy.Subscriber("ground_truth/pose", PoseStamped, self.on_truth, queue_size=100)
         rospy.Subscriber("ground_truth/marker", PointStamped, self.on_marker_truth, queue_size=100)
-        rospy.Subscriber(rospy.get_param("~vision_topic", "base_pose"), PoseWithCovarianceStamped, self.on_vision,
+        rospy.Subscriber(rospy.get_param("~vision_topic", "pose"), PoseWithCovarianceStamped, self.on_vision,
                          queue_size=100)
         rospy.Subscriber(rospy.get_param("~fused_topic", "localizer/pose"), PoseWithCovarianceStamped, self.on_fused,
                          queue_size=100)
@@ -224,7 +224,7 @@ class DemoReport:
             "odom_rate_hz": len(self.odom_raw) / duration,
             "vision_fixes": len(self.vision),
             "cpu_cores_used": cpu / wall if wall > 0 else None,
-            "errors_are": "horizontal (x, y) error of base_link in map vs sim truth at each estimate's stamp",
+            "errors_are": "horizontal (x, y) error in map vs sim truth at each estimate stamp (vision: the marker fix, directly above base_link; fused and odometry: base_link)",
         }
         with open(os.path.join(self.output_dir, "summary.json"), "w") as f:
             json.dump(summary, f, indent=2)
