@@ -38,8 +38,9 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config) {
 
 void FusionFilter::reset() {
   history_.clear();
-  pending_odom_.reset();
+  pending_odom_.clear();
   newest_odom_t_.reset();
+  consecutive_rejections_ = 0;
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -47,11 +48,7 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
     throw std::invalid_argument("set_pose: time and pose must be finite");
   if (!covariance.allFinite() || covariance(0, 0) <= 0.0 || covariance(1, 1) <= 0.0 || covariance(2, 2) <= 0.0)
     throw std::invalid_argument("set_pose: the covariance needs positive variances of x, y and yaw");
-  const std::optional<Measurement> odom = [&]() -> std::optional<Measurement> {
-    if (!history_.empty() && history_.back().after.last_odom) return history_.back().after.last_odom;
-    return pending_odom_;
-  }();
-  history_.clear();
+  const std::vector<Measurement> odometry = odometry_samples();
   Snapshot s;
   s.t = t;
   s.x << map_base.x, map_base.y, wrap_angle(map_base.yaw), 0.0, 0.0;
@@ -59,10 +56,51 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   s.P.topLeftCorner<3, 3>() = 0.5 * (covariance + covariance.transpose());
   s.P(3, 3) = 0.25;
   s.P(4, 4) = 0.25;
-  s.last_odom = odom;
-  s.odom_ref = odom ? odom->odom : Pose2D{};
-  Measurement m{Kind::kSetPose, t, map_base, Eigen::Vector3d::Zero(), covariance, false};
+  const Measurement m{Kind::kSetPose, t, map_base, Eigen::Vector3d::Zero(), covariance, false};
+  pending_odom_.clear();
+  consecutive_rejections_ = 0;
+  restart_history(m, s, odometry);
+}
+
+std::vector<FusionFilter::Measurement> FusionFilter::odometry_samples() const {
+  if (!initialized()) return {pending_odom_.begin(), pending_odom_.end()};
+  std::vector<Measurement> samples;
+  const auto& base_odom = history_.front().after.last_odom;
+  if (history_.front().m.kind != Kind::kOdometry && base_odom) samples.push_back(*base_odom);
+  for (const Entry& e : history_)
+    if (e.m.kind == Kind::kOdometry && (samples.empty() || e.m.t >= samples.back().t)) samples.push_back(e.m);
+  return samples;
+}
+
+void FusionFilter::restart_history(const Measurement& m, Snapshot s, const std::vector<Measurement>& odometry) {
+  const Measurement* before = nullptr;
+  const Measurement* after = nullptr;
+  for (const Measurement& o : odometry) {
+    if (o.t <= s.t) {
+      before = &o;
+    } else {
+      after = &o;
+      break;
+    }
+  }
+  if (before && after) {
+    // The usual case for a fix: it is late, odometry after it has arrived already.
+    Measurement at_t = *before;
+    at_t.t = s.t;
+    at_t.odom = interpolate(before->odom, after->odom, (s.t - before->t) / (after->t - before->t));
+    s.last_odom = at_t;
+    s.odom_ref = at_t.odom;
+  } else if (before) {
+    s.last_odom = *before;
+    s.odom_ref = before->odom;
+  } else {
+    s.last_odom.reset();  // the first later sample becomes the reference
+    s.odom_ref = Pose2D{};
+  }
+  history_.clear();
   history_.push_back({m, s});
+  for (const Measurement& o : odometry)
+    if (o.t > s.t) insert(o);
 }
 
 bool FusionFilter::check_clock(double now_s) {
@@ -92,7 +130,11 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
   newest_odom_t_ = std::max(newest_odom_t_.value_or(t), t);
   Measurement m{Kind::kOdometry, t, odom_base, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), false};
   if (!initialized()) {
-    if (!pending_odom_ || t >= pending_odom_->t) pending_odom_ = m;
+    auto it = std::upper_bound(pending_odom_.begin(), pending_odom_.end(), t,
+                               [](double ti, const Measurement& o) { return ti < o.t; });
+    pending_odom_.insert(it, m);
+    const double cutoff = pending_odom_.back().t - config_.history_length_s;
+    while (pending_odom_.size() > 2 && pending_odom_[1].t < cutoff) pending_odom_.pop_front();
     return used;
   }
   return insert(m) != FixResult::kRejectedTooOld && used;
@@ -111,11 +153,29 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
   FixResult result;
   if (!initialized()) {
     Snapshot s;
-    initialize_from_fix(m, s);
-    history_.push_back({m, s});
+    initialize_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
+    restart_history(m, s, odometry_samples());
+    pending_odom_.clear();
+    consecutive_rejections_ = 0;
     result = FixResult::kInitialized;
   } else {
     result = insert(m);
+    if (result == FixResult::kAccepted) consecutive_rejections_ = 0;
+    if (result == FixResult::kRejectedOutlier && config_.reinitialize_after_rejections > 0 &&
+        ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
+      // Every recent fix disagrees with the state: the state is what is wrong (a first fix through a
+      // stale calibration, a robot carried away). Restart from the fix, keeping what yaw we know.
+      const Snapshot& newest = history_.back().after;
+      const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
+      Snapshot s;
+      initialize_from_fix(m, newest.x[2], var_yaw, s);
+      restart_history(m, s, odometry_samples());
+      consecutive_rejections_ = 0;
+      ++stats_.reinitializations;
+      stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
+                            " fixes in a row failed the gate: position re-initialized from the newest fix";
+      result = FixResult::kInitialized;
+    }
   }
   switch (result) {
     case FixResult::kAccepted:
@@ -147,14 +207,13 @@ FusionFilter::FixResult FusionFilter::add_yaw_fix(double t, double yaw, double v
   return result;
 }
 
-void FusionFilter::initialize_from_fix(const Measurement& m, Snapshot& s) const {
+void FusionFilter::initialize_from_fix(const Measurement& m, double initial_yaw, double var_yaw, Snapshot& s) const {
   const Eigen::Vector3d& o = config_.robot.marker_offset_m;
-  const double yaw = wrap_angle(config_.initial_yaw_rad);
+  const double yaw = wrap_angle(initial_yaw);
   const double c = std::cos(yaw), sn = std::sin(yaw);
   s.t = m.t;
   s.x << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
   const Eigen::Vector2d J(sn * o.x() + c * o.y(), -c * o.x() + sn * o.y());  // d(base xy)/d(yaw)
-  const double var_yaw = config_.initial_yaw_std_rad * config_.initial_yaw_std_rad;
   s.P.setZero();
   s.P.topLeftCorner<2, 2>() = m.R.topLeftCorner<2, 2>() + var_yaw * J * J.transpose();
   s.P.block<2, 1>(0, 2) = var_yaw * J;
@@ -162,8 +221,6 @@ void FusionFilter::initialize_from_fix(const Measurement& m, Snapshot& s) const 
   s.P(2, 2) = var_yaw;
   s.P(3, 3) = 0.25;
   s.P(4, 4) = 0.25;
-  s.last_odom = pending_odom_;
-  s.odom_ref = pending_odom_ ? pending_odom_->odom : Pose2D{};
 }
 
 FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {

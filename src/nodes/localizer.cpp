@@ -82,7 +82,13 @@ class LocalizerNode {
       fix_times_.push_back(ros::WallTime::now().toSec());
       if (use_fix_yaw_ && fix.has_yaw) filter_.add_yaw_fix(t, fix.yaw_rad, fix.yaw_var_rad2);
     }
-    if (result == FusionFilter::FixResult::kInitialized) ROS_INFO("localizer: initialized from the first fix");
+    if (result == FusionFilter::FixResult::kInitialized) {
+      if (filter_.stats().reinitializations > reinitializations_)
+        ROS_WARN("localizer: %s", filter_.stats().last_warning.c_str());
+      else
+        ROS_INFO("localizer: initialized from the first fix");
+      reinitializations_ = filter_.stats().reinitializations;
+    }
   }
 
   // Returns an empty string on success, else what was wrong.
@@ -134,6 +140,7 @@ class LocalizerNode {
     stat.add("fixes_wrong_frame", wrong_frame_);
     stat.add("late_measurements", s.late_measurements);
     stat.add("resets", s.resets);
+    stat.add("reinitializations", s.reinitializations);
     stat.add("last_mahalanobis", s.last_mahalanobis);
     stat.add("last_warning", s.last_warning);
     if (filter_.initialized()) {
@@ -155,6 +162,7 @@ class LocalizerNode {
   ros::Timer diag_timer_;
   std::deque<double> fix_times_;
   uint64_t wrong_frame_ = 0;
+  uint64_t reinitializations_ = 0;
 };
 
 }  // namespace
@@ -179,6 +187,8 @@ int main(int argc, char** argv) {
     pnh.param("initial_yaw_rad", config.initial_yaw_rad, config.initial_yaw_rad);
     pnh.param("initial_yaw_std_rad", config.initial_yaw_std_rad, config.initial_yaw_std_rad);
     pnh.param("min_height_variance_m2", config.min_height_variance_m2, config.min_height_variance_m2);
+    pnh.param("reinitialize_after_rejections", config.reinitialize_after_rejections,
+              config.reinitialize_after_rejections);
     node = std::make_unique<LocalizerNode>(nh, pnh, config);
   } catch (const std::exception& e) {
     ROS_FATAL("localizer: %s", e.what());

@@ -226,3 +226,77 @@ TEST(FusionFilter, TooOldFixesAndYawFixes) {
   EXPECT_NEAR(recomposed.y, f.map_base().y, 1e-12);
   EXPECT_NEAR(recomposed.yaw, f.map_base().yaw, 1e-12);
 }
+
+namespace {
+
+// Noise-free straight drive at 0.2 m/s along x from (1, 0), yaw 0 (the filter's default initial yaw).
+constexpr double kSpeed = 0.2;
+Pose2D straight_truth(double t) { return {1.0 + kSpeed * t, 0.0, 0.0}; }
+Eigen::Vector3d marker_fix(double t) { return {1.0 + kSpeed * t, 0.0, 1.65}; }
+const Eigen::Matrix3d kFixCov = Eigen::Vector3d(1e-6, 1e-6, 1e-6).asDiagonal();
+
+}  // namespace
+
+// The first fix usually arrives after newer odometry (camera latency): the filter must start at
+// the fix's own time and re-apply the odometry since, not pin the fix to the newest odometry
+// (which left the demo's fused track a constant speed x latency behind for seconds).
+TEST(FusionFilter, LateFirstFixStartsTheFilterAtItsOwnTime) {
+  RobotParams robot;
+  FusionConfig cfg;
+  cfg.robot = robot;
+  FusionFilter f(cfg);
+  const double latency_s = 0.3;
+  int accepted = 0, rejected = 0;
+  for (int i = 0; i <= 150; ++i) {  // odometry at 50 Hz for 3 s, fixes at 10 Hz from t = 1 s
+    const double t = i * 0.02;
+    f.add_odometry(t, Pose2D{kSpeed * t, 0.0, 0.0});  // odom starts at the origin
+    const double t_fix = t - latency_s;
+    if (i % 5 == 0 && t_fix >= 1.0 - 1e-9) {
+      const auto r = f.add_position_fix(t_fix, marker_fix(t_fix), kFixCov);
+      if (t_fix < 1.0 + 1e-9) {
+        EXPECT_EQ(r, FusionFilter::FixResult::kInitialized);
+      } else if (r == FusionFilter::FixResult::kAccepted) {
+        ++accepted;
+      } else {
+        ++rejected;
+      }
+    }
+  }
+  EXPECT_EQ(rejected, 0);
+  EXPECT_GE(accepted, 5);
+  ASSERT_TRUE(f.initialized());
+  EXPECT_NEAR(f.time(), 3.0, 1e-9);
+  const Eigen::Vector3d e = error(straight_truth(3.0), f.map_base());
+  EXPECT_LT(e.head<2>().norm(), 1e-4) << e.transpose();
+  // map -> odom: odom started at the robot's start pose (1, 0).
+  EXPECT_NEAR(f.map_odom().x, 1.0, 1e-4);
+}
+
+// A wrong first fix (e.g. through a stale camera calibration) makes every later, correct fix fail
+// the gate; after reinitialize_after_rejections of them the filter restarts from the fixes.
+TEST(FusionFilter, PersistentGateFailuresReinitializeThePosition) {
+  for (const int after : {20, 0}) {
+    FusionConfig cfg;
+    cfg.reinitialize_after_rejections = after;
+    cfg.initial_yaw_std_rad = 0.01;
+    FusionFilter f(cfg);
+    f.add_odometry(0.0, Pose2D{});
+    Eigen::Vector3d wrong = marker_fix(0.0);
+    wrong.x() += 0.1;
+    ASSERT_EQ(f.add_position_fix(0.0, wrong, kFixCov), FusionFilter::FixResult::kInitialized);
+    for (int i = 1; i <= 150; ++i) {
+      const double t = i * 0.02;
+      f.add_odometry(t, Pose2D{kSpeed * t, 0.0, 0.0});
+      if (i % 5 == 0) f.add_position_fix(t, marker_fix(t), kFixCov);
+    }
+    const double err = error(straight_truth(3.0), f.map_base()).head<2>().norm();
+    if (after > 0) {
+      EXPECT_EQ(f.stats().reinitializations, 1u);
+      EXPECT_EQ(f.stats().fixes_rejected_outlier, static_cast<uint64_t>(after - 1));
+      EXPECT_LT(err, 1e-3);
+    } else {
+      EXPECT_EQ(f.stats().reinitializations, 0u);
+      EXPECT_GT(err, 0.05);  // never recovers: the option is what makes the difference
+    }
+  }
+}

@@ -25,6 +25,7 @@
 #include <deque>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace mcl::motion {
 
@@ -44,6 +45,10 @@ struct FusionConfig {
   // Fixes whose z variance is below this carry no height information (fixed-height triangulation
   // publishes the configured height with a zero or token variance): their z stays out of the gate.
   double min_height_variance_m2 = 1e-6;
+  // This many outlier rejections in a row (consistent fixes the state disagrees with, e.g. the
+  // first fix came through a stale camera calibration) re-initialize the position from the newest
+  // fix, keeping the yaw estimate. 0: never.
+  int reinitialize_after_rejections = 20;
 };
 
 struct FusionStats {
@@ -55,6 +60,7 @@ struct FusionStats {
   uint64_t fixes_rejected_invalid = 0;
   uint64_t late_measurements = 0;        // inserted into the history and re-applied
   uint64_t resets = 0;                    // time jumps backwards
+  uint64_t reinitializations = 0;         // after reinitialize_after_rejections outliers in a row
   double last_mahalanobis = 0.0;
   std::string last_warning;
 };
@@ -123,12 +129,20 @@ class FusionFilter {
   void apply_step(Snapshot& s, const Pose2D& step, double dt) const;
   FixResult insert(const Measurement& m);
   void prune();
-  void initialize_from_fix(const Measurement& m, Snapshot& s) const;
+  void initialize_from_fix(const Measurement& m, double yaw, double var_yaw, Snapshot& s) const;
+  // The odometry samples known now (history or pending), oldest first.
+  std::vector<Measurement> odometry_samples() const;
+  // Starts a new history at s (time s.t): sets s's odometry reference from the samples at s.t, then
+  // re-applies the samples newer than s.t.
+  void restart_history(const Measurement& m, Snapshot s, const std::vector<Measurement>& odometry);
 
   FusionConfig config_;
   std::deque<Entry> history_;  // sorted by time; front is the base state
   FusionStats stats_;
-  std::optional<Measurement> pending_odom_;  // newest odometry before initialization
+  // Odometry before initialization (history_length_s of it): a late first fix starts the history
+  // at its own time, with the odometry interpolated there, and the newer samples are re-applied.
+  std::deque<Measurement> pending_odom_;
+  int consecutive_rejections_ = 0;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
