@@ -7,6 +7,8 @@ exposure_s: 0.0         # motion blur exposure (0: none)
 undistorted: false      # true: cameras without lens distortion
 base_port: 0            # 0: free ports chosen by the kernel; N: cam i on N + i (127.0.0.1 only)
 tick_rate_hz: 50.0      # wheel_ticks and ground_truth rate
+wheel_slip_sigma: 0.003 # per path segment each wheel turns (1 + N(0, 0.003)) x the ground motion (~robot.yaml slip model)
+tick_noise: 2           # +-2 ticks of counter noise
 cmd_vel_timeout_s: 0.5  # after cmd_vel stops for this long the robot stops (the script is not resumed)
 camera_info_dir: ""     # write the true <camera>.yaml files here ("" = do not write)
 truth_prefix: "truth/"  # tf frames of the true camera poses: <prefix><camera>_optical

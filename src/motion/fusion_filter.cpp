@@ -41,6 +41,8 @@ void FusionFilter::reset() {
   pending_odom_.clear();
   newest_odom_t_.reset();
   consecutive_rejections_ = 0;
+  yaw_from_motion_pending_ = false;
+  yaw_anchor_.reset();
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -59,7 +61,55 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   const Measurement m{Kind::kSetPose, t, map_base, Eigen::Vector3d::Zero(), covariance, false};
   pending_odom_.clear();
   consecutive_rejections_ = 0;
+  yaw_from_motion_pending_ = false;  // the caller knows the yaw
+  yaw_anchor_.reset();
   restart_history(m, s, odometry);
+}
+
+std::optional<Pose2D> FusionFilter::odometry_at(const std::vector<Measurement>& odometry, double t) {
+  for (size_t i = 1; i < odometry.size(); ++i) {
+    if (odometry[i].t < t) continue;
+    const Measurement& a = odometry[i - 1];
+    const Measurement& b = odometry[i];
+    if (t < a.t) return std::nullopt;
+    return b.t > a.t ? interpolate(a.odom, b.odom, (t - a.t) / (b.t - a.t)) : b.odom;
+  }
+  return std::nullopt;
+}
+
+void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
+  if (!yaw_from_motion_pending_ || !(config_.yaw_from_motion_baseline_m > 0.0)) return;
+  const std::vector<Measurement> odometry = odometry_samples();
+  const std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
+  if (!odom) return;
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const double c = std::cos(odom->yaw), sn = std::sin(odom->yaw);
+  const YawAnchor here{fix.t, fix.z.head<2>(),
+                       Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()),
+                       0.5 * (fix.R(0, 0) + fix.R(1, 1))};
+  if (!yaw_anchor_ || fix.t <= yaw_anchor_->t) {
+    yaw_anchor_ = here;
+    return;
+  }
+  const Eigen::Vector2d d_map = here.map_marker - yaw_anchor_->map_marker;
+  const Eigen::Vector2d d_odom = here.odom_marker - yaw_anchor_->odom_marker;
+  if (d_odom.norm() < config_.yaw_from_motion_baseline_m) return;
+  const double noise_m = std::sqrt(here.variance_m2 + yaw_anchor_->variance_m2);
+  if (std::abs(d_map.norm() - d_odom.norm()) > 0.2 * d_odom.norm() + 3.0 * noise_m) {
+    yaw_anchor_ = here;  // the fixes and the odometry disagree on the distance: an outlier, start over
+    return;
+  }
+  const double map_odom_yaw = std::atan2(d_map.y(), d_map.x()) - std::atan2(d_odom.y(), d_odom.x());
+  const double yaw = wrap_angle(map_odom_yaw + odom->yaw);
+  // Direction error of the map displacement (the odometry's over 0.1 m is far smaller), plus a floor.
+  const double var_yaw = noise_m * noise_m / d_map.squaredNorm() + 1e-4;
+  Snapshot s;
+  initialize_from_fix(fix, yaw, var_yaw, s);
+  restart_history(fix, s, odometry);
+  yaw_from_motion_pending_ = false;
+  yaw_anchor_.reset();
+  consecutive_rejections_ = 0;
+  ++stats_.yaw_initializations;
 }
 
 std::vector<FusionFilter::Measurement> FusionFilter::odometry_samples() const {
@@ -157,6 +207,9 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     restart_history(m, s, odometry_samples());
     pending_odom_.clear();
     consecutive_rejections_ = 0;
+    yaw_from_motion_pending_ = true;
+    yaw_anchor_.reset();
+    try_yaw_from_motion(m);
     result = FixResult::kInitialized;
   } else {
     result = insert(m);
@@ -171,10 +224,15 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       initialize_from_fix(m, newest.x[2], var_yaw, s);
       restart_history(m, s, odometry_samples());
       consecutive_rejections_ = 0;
+      yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
       result = FixResult::kInitialized;
+    } else if (yaw_from_motion_pending_) {
+      const uint64_t before = stats_.yaw_initializations;
+      try_yaw_from_motion(m);
+      if (stats_.yaw_initializations != before) result = FixResult::kInitialized;
     }
   }
   switch (result) {

@@ -83,11 +83,15 @@ class LocalizerNode {
       if (use_fix_yaw_ && fix.has_yaw) filter_.add_yaw_fix(t, fix.yaw_rad, fix.yaw_var_rad2);
     }
     if (result == FusionFilter::FixResult::kInitialized) {
-      if (filter_.stats().reinitializations > reinitializations_)
-        ROS_WARN("localizer: %s", filter_.stats().last_warning.c_str());
+      const auto& st = filter_.stats();
+      if (st.reinitializations > reinitializations_)
+        ROS_WARN("localizer: %s", st.last_warning.c_str());
+      else if (st.yaw_initializations > yaw_initializations_)
+        ROS_INFO("localizer: yaw %.3f rad from the motion of the fixes and the odometry", filter_.map_base().yaw);
       else
         ROS_INFO("localizer: initialized from the first fix");
-      reinitializations_ = filter_.stats().reinitializations;
+      reinitializations_ = st.reinitializations;
+      yaw_initializations_ = st.yaw_initializations;
     }
   }
 
@@ -141,6 +145,7 @@ class LocalizerNode {
     stat.add("late_measurements", s.late_measurements);
     stat.add("resets", s.resets);
     stat.add("reinitializations", s.reinitializations);
+    stat.add("yaw_initializations", s.yaw_initializations);
     stat.add("last_mahalanobis", s.last_mahalanobis);
     stat.add("last_warning", s.last_warning);
     if (filter_.initialized()) {
@@ -162,7 +167,7 @@ class LocalizerNode {
   ros::Timer diag_timer_;
   std::deque<double> fix_times_;
   uint64_t wrong_frame_ = 0;
-  uint64_t reinitializations_ = 0;
+  uint64_t reinitializations_ = 0, yaw_initializations_ = 0;
 };
 
 }  // namespace
@@ -187,6 +192,7 @@ int main(int argc, char** argv) {
     pnh.param("initial_yaw_rad", config.initial_yaw_rad, config.initial_yaw_rad);
     pnh.param("initial_yaw_std_rad", config.initial_yaw_std_rad, config.initial_yaw_std_rad);
     pnh.param("min_height_variance_m2", config.min_height_variance_m2, config.min_height_variance_m2);
+    pnh.param("yaw_from_motion_baseline_m", config.yaw_from_motion_baseline_m, config.yaw_from_motion_baseline_m);
     pnh.param("reinitialize_after_rejections", config.reinitialize_after_rejections,
               config.reinitialize_after_rejections);
     node = std::make_unique<LocalizerNode>(nh, pnh, config);

@@ -48,6 +48,11 @@ class SimLabNode {
     cfg.render.jpeg_quality = pnh.param("jpeg_quality", cfg.render.jpeg_quality);
     cfg.render.noise_sigma = pnh.param("noise_sigma", cfg.render.noise_sigma);
     cfg.render.exposure_s = pnh.param("exposure_s", cfg.render.exposure_s);
+    // Wheel slip and encoder noise, so odometry drifts as on a real floor (0 = ideal wheels).
+    cfg.robot.wheel_slip_sigma = pnh.param("wheel_slip_sigma", cfg.robot.wheel_slip_sigma);
+    cfg.robot.tick_noise = pnh.param("tick_noise", cfg.robot.tick_noise);
+    if (!(cfg.robot.wheel_slip_sigma >= 0.0 && cfg.robot.wheel_slip_sigma < 0.5) || cfg.robot.tick_noise < 0)
+      throw std::invalid_argument("~wheel_slip_sigma must be in [0, 0.5) and ~tick_noise >= 0");
     if (pnh.param("undistorted", false)) {
       for (auto& c : cfg.cameras) c.D.assign(5, 0.0);
     }
@@ -79,6 +84,12 @@ class SimLabNode {
       tf.transform = to_msg(lab_->T_map_camera(i));
       statics.push_back(tf);
     }
+    // A camera that goes offline mid-run (its server closes, as an unplugged IP camera): for tests.
+    const std::string drop = pnh.param<std::string>("drop_camera", "");
+    drop_after_s_ = pnh.param("drop_after_s", 0.0);
+    for (int i = 0; i < lab_->num_cameras(); ++i)
+      if (lab_->camera_name(i) == drop) drop_index_ = i;
+    if (!drop.empty() && drop_index_ < 0) throw std::invalid_argument("~drop_camera '" + drop + "' is not a camera of the lab");
     ros::Time::waitForValid();
     start_ = ros::Time::now();
     for (auto& tf : statics) tf.header.stamp = start_;
@@ -113,7 +124,15 @@ class SimLabNode {
       const double t = sim_time(stamp);
       const auto t0 = std::chrono::steady_clock::now();
       try {
-        for (int i = 0; i < lab_->num_cameras(); ++i) servers_[static_cast<size_t>(i)]->publish(lab_->render_jpeg(i, t), stamp.toSec());
+        for (int i = 0; i < lab_->num_cameras(); ++i) {
+          auto& server = *servers_[static_cast<size_t>(i)];
+          if (i == drop_index_ && t >= drop_after_s_) {
+            if (server.running()) ROS_WARN("sim_lab: %s goes offline (drop_camera)", lab_->camera_name(i).c_str());
+            if (server.running()) server.stop();
+            continue;
+          }
+          server.publish(lab_->render_jpeg(i, t), stamp.toSec());
+        }
         ++frames_;
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(diag_mutex_);
@@ -211,6 +230,8 @@ class SimLabNode {
   std::string last_error_;
   std::atomic<double> render_ms_{0.0};
   std::atomic<uint64_t> frames_{0};
+  int drop_index_ = -1;
+  double drop_after_s_ = 0.0;
   uint64_t ticks_published_ = 0;
   std::atomic<bool> running_{true};
   std::thread render_thread_;

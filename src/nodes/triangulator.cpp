@@ -42,6 +42,8 @@ class Triangulator {
 
     rig_.resize(cameras.size());
     have_info_.assign(cameras.size(), false);
+    last_seen_.assign(cameras.size(), ros::Time());
+    silent_after_s_ = pnh.param("silent_camera_s", 2.0);
     for (size_t i = 0; i < cameras.size(); ++i) {
       rig_[i].view.name = cameras[i];
       rig_[i].frame_id = cameras[i] + "_optical";
@@ -73,6 +75,7 @@ class Triangulator {
   }
 
   void on_observations(size_t i, const multicam_localization::Observations& msg) {
+    last_seen_[i] = ros::Time::now();
     if (!sync_->push(static_cast<int>(i), ros_glue::from_observations_msg(msg))) return;  // stale: counted
     for (const auto& group : sync_->pop_ready()) process(group);
   }
@@ -139,7 +142,15 @@ class Triangulator {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
     const double dt = (ros::Time::now() - last_diag_).toSec();
     const double rate = dt > 0 ? (fixes_ - fixes_at_diag_) / dt : 0.0;
-    if (fixes_ > fixes_at_diag_) {
+    // Cameras whose detector went quiet (camera offline, detector dead): name them.
+    std::string silent;
+    for (size_t i = 0; i < rig_.size(); ++i)
+      if (last_seen_[i].isZero() || (ros::Time::now() - last_seen_[i]).toSec() > silent_after_s_)
+        silent += (silent.empty() ? "" : ", ") + rig_[i].view.name;
+    if (fixes_ > fixes_at_diag_ && !silent.empty()) {
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "fixing at " + std::to_string(rate) +
+                                                                " Hz without " + silent + " (no observations)");
+    } else if (fixes_ > fixes_at_diag_) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "fixing at " + std::to_string(rate) + " Hz");
     } else if (groups_ > groups_at_diag_) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, last_error_);
@@ -159,6 +170,7 @@ class Triangulator {
     stat.add("observations without camera_info or tf", unconfigured_);
     stat.add("bad camera_info messages", bad_camera_info_);
     for (const auto& [name, n] : rejected_) stat.add("rejected as outlier: " + name, n);
+    stat.add("cameras without observations", silent.empty() ? "none" : silent);
     stat.add("last error", last_error_);
   }
 
@@ -179,6 +191,8 @@ class Triangulator {
   long fixes_at_diag_ = 0, groups_at_diag_ = 0;
   size_t last_used_ = 0;
   ros::Time last_diag_;
+  std::vector<ros::Time> last_seen_;  // per camera: newest observations received
+  double silent_after_s_ = 2.0;
   std::map<std::string, long> rejected_;
   std::string last_error_ = "none";
 };

@@ -255,7 +255,7 @@ TEST(FusionFilter, LateFirstFixStartsTheFilterAtItsOwnTime) {
       const auto r = f.add_position_fix(t_fix, marker_fix(t_fix), kFixCov);
       if (t_fix < 1.0 + 1e-9) {
         EXPECT_EQ(r, FusionFilter::FixResult::kInitialized);
-      } else if (r == FusionFilter::FixResult::kAccepted) {
+      } else if (r == FusionFilter::FixResult::kAccepted || r == FusionFilter::FixResult::kInitialized) {
         ++accepted;
       } else {
         ++rejected;
@@ -279,6 +279,7 @@ TEST(FusionFilter, PersistentGateFailuresReinitializeThePosition) {
     FusionConfig cfg;
     cfg.reinitialize_after_rejections = after;
     cfg.initial_yaw_std_rad = 0.01;
+    cfg.yaw_from_motion_baseline_m = 0.0;  // the yaw guess is right: only the gate mechanism acts
     FusionFilter f(cfg);
     f.add_odometry(0.0, Pose2D{});
     Eigen::Vector3d wrong = marker_fix(0.0);
@@ -298,5 +299,35 @@ TEST(FusionFilter, PersistentGateFailuresReinitializeThePosition) {
       EXPECT_EQ(f.stats().reinitializations, 0u);
       EXPECT_GT(err, 0.05);  // never recovers: the option is what makes the difference
     }
+  }
+}
+
+// Started from the first fix with the yaw unknown (initial_yaw_std_rad = pi, the robot heading
+// 2 rad away from the initial guess): the fixes along the drive make yaw observable and the
+// filter converges instead of gating every fix out.
+TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
+  RobotParams robot;
+  for (const double start_yaw : {2.0, -2.8, 0.9}) {
+    syn::RunConfig rc;
+    rc.duration_s = 20.0;
+    rc.fix_sigma_xy_m = 0.005;
+    rc.fix_sigma_z_m = 0.01;
+    rc.start = Pose2D{1.0, 1.0, start_yaw};
+    const auto run = syn::simulate(robot, rc);
+    FusionConfig cfg;
+    cfg.initial_yaw_rad = 0.0;
+    cfg.initial_yaw_std_rad = M_PI;
+    cfg.robot = robot;
+    EvaluationOptions opt;
+    opt.initialize_from_truth = false;
+    opt.keep_trajectory = true;
+    const auto rec = syn::to_records(run);
+    const FusionEvaluation res = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth, opt);
+    ASSERT_FALSE(res.trajectory.empty());
+    const auto& last = res.trajectory.back();
+    std::cout << "start yaw " << start_yaw << ": fused RMS " << res.fused_rms_m << " m, rejected "
+              << res.stats.fixes_rejected_outlier << ", reinit " << res.stats.reinitializations << std::endl;
+    EXPECT_LT(std::abs(wrap_angle(last.truth.yaw - last.fused.yaw)), 0.05) << "start yaw " << start_yaw;
+    EXPECT_LT(std::hypot(last.truth.x - last.fused.x, last.truth.y - last.fused.y), 0.01) << "start yaw " << start_yaw;
   }
 }

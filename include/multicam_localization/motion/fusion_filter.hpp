@@ -49,6 +49,11 @@ struct FusionConfig {
   // first fix came through a stale camera calibration) re-initialize the position from the newest
   // fix, keeping the yaw estimate. 0: never.
   int reinitialize_after_rejections = 20;
+  // Started from a fix, the yaw is only a guess (initial_yaw_rad): once the marker has moved this far
+  // in both the fixes and the odometry, the filter restarts with the yaw their two directions give
+  // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
+  // 0: keep the guess.
+  double yaw_from_motion_baseline_m = 0.1;
 };
 
 struct FusionStats {
@@ -61,6 +66,7 @@ struct FusionStats {
   uint64_t late_measurements = 0;        // inserted into the history and re-applied
   uint64_t resets = 0;                    // time jumps backwards
   uint64_t reinitializations = 0;         // after reinitialize_after_rejections outliers in a row
+  uint64_t yaw_initializations = 0;       // yaw taken from the motion (yaw_from_motion_baseline_m)
   double last_mahalanobis = 0.0;
   std::string last_warning;
 };
@@ -135,6 +141,10 @@ class FusionFilter {
   // Starts a new history at s (time s.t): sets s's odometry reference from the samples at s.t, then
   // re-applies the samples newer than s.t.
   void restart_history(const Measurement& m, Snapshot s, const std::vector<Measurement>& odometry);
+  // odom -> base_link interpolated at t from the samples (nullopt outside them).
+  static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
+  // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
+  void try_yaw_from_motion(const Measurement& fix);
 
   FusionConfig config_;
   std::deque<Entry> history_;  // sorted by time; front is the base state
@@ -143,6 +153,13 @@ class FusionFilter {
   // at its own time, with the odometry interpolated there, and the newer samples are re-applied.
   std::deque<Measurement> pending_odom_;
   int consecutive_rejections_ = 0;
+  struct YawAnchor {
+    double t;
+    Eigen::Vector2d map_marker, odom_marker;
+    double variance_m2;  // of the fix, per axis
+  };
+  bool yaw_from_motion_pending_ = false;
+  std::optional<YawAnchor> yaw_anchor_;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
