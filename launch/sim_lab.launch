@@ -15,11 +15,15 @@
   <arg name="rviz" default="false"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
+  <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
+  <arg name="drop_after_s" default="0"/>
 
   <node pkg="multicam_localization" type="sim_lab" name="sim_lab" output="screen" required="true">
     <rosparam command="load" file="$(find multicam_localization)/config/sim_lab.yaml"/>
     <param name="fps" value="$(arg fps)"/>
     <param name="base_port" value="$(arg base_port)"/>
+    <param name="drop_camera" value="$(arg drop_camera)"/>
+    <param name="drop_after_s" value="$(arg drop_after_s)"/>
   </node>
 
   <!-- One camera pipeline per simulated camera: ingest + colour blobs. -->

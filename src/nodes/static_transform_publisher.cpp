@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   tf.transform.rotation.y = q.y();
   tf.transform.rotation.z = q.z();
   tf.transform.rotation.w = q.w();
+  ros::NodeHandle nh;  // starts the node and its clock: without it waitForValid never returns
   ros::Time::waitForValid();
   tf.header.stamp = ros::Time::now();
   tf2_ros::StaticTransformBroadcaster broadcaster;
