@@ -1,5 +1,6 @@
 # multicam_localization: out-of-tree catkin build in .ws/ (src/multicam_localization -> this repo).
 #   make demo    build everything and run the simulated lab end to end
+#   make record-demo  record a replayable bag of the simulated lab (demo.bag; RECORD_S=30)
 #   make test    build, run every gtest and rostest, summarize, check catkin_lint
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
 #   make fuzz    build the libFuzzer targets in fuzz/ with clang (FUZZ_SECONDS=600 to run them)
@@ -13,7 +14,7 @@ BUILD_TYPE ?= Release
 CATKIN_MAKE := cd $(WS) && catkin_make -j$(JOBS) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCATKIN_ENABLE_TESTING=ON
 SETUP := source $(WS)/devel/setup.bash
 
-.PHONY: all build demo test bench fuzz lint clean workspace
+.PHONY: all build demo record-demo test bench fuzz lint clean workspace
 
 all: build
 
@@ -26,6 +27,12 @@ build: workspace
 
 demo: build
 	@$(SETUP) && scripts/run-demo
+
+# A replayable bag of the simulated lab (RECORD_S seconds, default 30) in demo.bag.
+RECORD_S ?= 30
+record-demo: build
+	@rm -f $(ROOT)/demo.bag.tmp.yaml
+	@$(SETUP) && roslaunch multicam_localization record_demo.launch output:=$(ROOT)/demo.bag duration_s:=$(RECORD_S) extrinsics_file:=$(ROOT)/demo.bag.tmp.yaml && rm -f $(ROOT)/demo.bag.tmp.yaml $(ROOT)/demo.bag.tmp.yaml.bak
 
 test: build
 	@rm -rf $(WS)/build/test_results

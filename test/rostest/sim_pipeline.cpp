@@ -1,4 +1,5 @@
-// End-to-end rostest on the simulated lab (sim_pipeline.test runs launch/sim_lab.launch): the fused
+// End-to-end rostest on the simulated lab (sim_pipeline.test runs launch/sim_lab.launch; replay.test
+// runs launch/replay.launch on test/data/sim_replay.bag, recorded by `make record-demo`): the fused
 // base_link track against the sim's ground truth, the tf tree REP-105 asks for, the rates of every
 // stage, and a camera going offline mid-run (localization goes on, diagnostics name the camera).
 #include "multicam_localization/Observations.h"
@@ -166,26 +167,35 @@ constexpr double kFusedRmsBoundM = 0.010;
 constexpr double kMinFrameRateHz = 7.0;
 constexpr double kMinOdomRateHz = 40.0;
 
+// Also run by replay.test on the recorded bag (shorter windows: ~warmup_s + window_s of the bag).
 TEST(SimPipeline, FusedTrackTfTreeAndRates) {
+  ros::NodeHandle pnh("~");
+  const double warmup_s = pnh.param("warmup_s", 5.0);  // the start-up transient: yaw from the first 0.1 m
+  const double window_s = pnh.param("window_s", 20.0);
   ASSERT_TRUE(wait_for([] { return fx->rec.fused_count() > 0; }, 150.0))
       << "no fused pose on /localizer/pose: calibration at start-up or the triangulator failed";
-  ros::WallDuration(5.0).sleep();  // the start-up transient: yaw from the first 0.1 m of motion
+  ros::WallDuration(warmup_s).sleep();
   fx->rec.start_window();
-  ros::WallDuration(20.0).sleep();
+  ros::WallDuration(window_s).sleep();
   const auto [rms, max] = fx->rec.fused_error_m();
   std::cout << "fused base_link vs truth over " << fx->rec.window_s() << " s: RMS " << rms * 1000 << " mm, max "
             << max * 1000 << " mm (" << fx->rec.scored() << " poses)" << std::endl;
-  EXPECT_GT(fx->rec.scored(), 500u);
+  EXPECT_GT(fx->rec.scored(), static_cast<size_t>(kMinOdomRateHz * window_s));
   EXPECT_LT(rms, kFusedRmsBoundM);
   EXPECT_LT(max, 4 * kFusedRmsBoundM);
 
+  // Every frame is detected and (nearly) every synchronized set of frames gives a fix.
+  const double min_frame_rate_hz = pnh.param("min_frame_rate_hz", kMinFrameRateHz);
+  double slowest_camera_hz = 1e9;
   for (const auto& c : kCameras) {
-    EXPECT_GT(fx->rec.rate_hz("/" + c + "/image_raw/compressed"), kMinFrameRateHz) << c;
-    EXPECT_GT(fx->rec.rate_hz("/" + c + "/blobs"), kMinFrameRateHz) << c;
+    const double frames = fx->rec.rate_hz("/" + c + "/image_raw/compressed");
+    slowest_camera_hz = std::min(slowest_camera_hz, frames);
+    EXPECT_GT(frames, min_frame_rate_hz) << c;
+    EXPECT_GT(fx->rec.rate_hz("/" + c + "/blobs"), 0.9 * frames) << c;
   }
-  std::cout << "rates (Hz): fixes " << fx->rec.rate_hz("/pose") << ", odom " << fx->rec.rate_hz("/odom") << ", fused "
-            << fx->rec.rate_hz("/localizer/pose") << std::endl;
-  EXPECT_GT(fx->rec.rate_hz("/pose"), kMinFrameRateHz);
+  std::cout << "rates (Hz): slowest camera " << slowest_camera_hz << ", fixes " << fx->rec.rate_hz("/pose") << ", odom "
+            << fx->rec.rate_hz("/odom") << ", fused " << fx->rec.rate_hz("/localizer/pose") << std::endl;
+  EXPECT_GT(fx->rec.rate_hz("/pose"), 0.85 * slowest_camera_hz);
   EXPECT_GT(fx->rec.rate_hz("/odom"), kMinOdomRateHz);
   EXPECT_GT(fx->rec.rate_hz("/localizer/pose"), kMinOdomRateHz);
 
