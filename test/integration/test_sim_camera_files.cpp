@@ -33,3 +33,16 @@ TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
     EXPECT_LT((points.point(truth.id) - truth.position_m).norm(), 1e-9) << "point " << truth.id;
   }
 }
+
+// The lab's example file (config/reference_points.yaml, what lab.launch loads) is a distance matrix
+// measured to the millimetre: it reconstructs the points within the rounding.
+TEST(SimCameraFiles, LabDistanceMatrixExampleReconstructsThePoints) {
+  const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  const auto points = mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/reference_points.yaml");
+  ASSERT_TRUE(points.from_distances);
+  ASSERT_EQ(points.ids.size(), config.reference_points.size());
+  EXPECT_LT(points.fit_rms_m, 0.001);
+  for (const auto& truth : config.reference_points) {
+    EXPECT_LT((points.point(truth.id) - truth.position_m).norm(), 0.003) << "point " << truth.id;
+  }
+}
