@@ -5,7 +5,7 @@
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="fixes" default="pose" doc="topic of the triangulator's PoseWithCovarianceStamped fixes"/>
   <arg name="initial_yaw_rad" default="0.0"/>
-  <arg name="initial_yaw_std_rad" default="0.3"/>
+  <arg name="initial_yaw_std_rad" default="3.14" doc="unknown: the localizer takes the yaw from the motion once the robot moved 0.1 m"/>
 
   <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
     <param name="robot_config" value="$(arg robot_config)"/>

@@ -94,7 +94,7 @@ def proc_cpu_seconds():
 
 class DemoReport:
     def __init__(self):
-        self.duration_s = rospy.get_param("~duration_s", 60.0)
+        self.duration_s = float(rospy.get_param("~duration_s", 60.0))  # "1e9" arrives as a string
         self.output_dir = os.path.abspath(os.path.expanduser(rospy.get_param("~output_dir", "demo-report")))
         self.cameras = rospy.get_param("~cameras", ["cam1", "cam2", "cam3", "cam4"])
         self.map_frame = rospy.get_param("~map_frame", "map")
@@ -323,6 +323,8 @@ def main():
             last_progress = time.time()
         try:
             rate.sleep()
+        except rospy.ROSTimeMovedBackwardsException:
+            continue  # replay: the clock jumps when the bag starts or loops
         except rospy.ROSInterruptException:
             break
 

@@ -232,7 +232,19 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     } else if (yaw_from_motion_pending_) {
       const uint64_t before = stats_.yaw_initializations;
       try_yaw_from_motion(m);
-      if (stats_.yaw_initializations != before) result = FixResult::kInitialized;
+      if (stats_.yaw_initializations != before) {
+        result = FixResult::kInitialized;
+      } else if (config_.yaw_from_motion_baseline_m > 0.0) {
+        // Yaw still unknown: a wrong yaw would steer the odometry off and an EKF update would make
+        // the wrong yaw confident. Until the motion gives the yaw, each fix re-seeds the position
+        // (the odometry only bridges the gaps between fixes).
+        const double yaw = history_.back().after.x[2];
+        Snapshot s;
+        initialize_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
+        restart_history(m, s, odometry_samples());
+        consecutive_rejections_ = 0;
+        result = FixResult::kAccepted;
+      }
     }
   }
   switch (result) {

@@ -325,8 +325,12 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
     const FusionEvaluation res = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth, opt);
     ASSERT_FALSE(res.trajectory.empty());
     const auto& last = res.trajectory.back();
-    std::cout << "start yaw " << start_yaw << ": fused RMS " << res.fused_rms_m << " m, rejected "
+    std::cout << "start yaw " << start_yaw << ": fused RMS " << res.fused_rms_m << " m, max " << res.fused_max_m << " m, rejected "
               << res.stats.fixes_rejected_outlier << ", reinit " << res.stats.reinitializations << std::endl;
+    EXPECT_EQ(res.stats.yaw_initializations, 1u);
+    // Until then (~0.1 m of travel) the fixes re-seed the position, so even the start-up transient
+    // stays near the fixes: the whole 20 s RMS within 2 cm (a plain EKF: 24-27 mm RMS, 0.5 m max).
+    EXPECT_LT(res.fused_rms_m, 0.02) << "start yaw " << start_yaw;
     EXPECT_LT(std::abs(wrap_angle(last.truth.yaw - last.fused.yaw)), 0.05) << "start yaw " << start_yaw;
     EXPECT_LT(std::hypot(last.truth.x - last.fused.x, last.truth.y - last.fused.y), 0.01) << "start yaw " << start_yaw;
   }

@@ -41,7 +41,7 @@ struct FusionConfig {
   double angular_accel_noise_radps2 = 1.0;
   double min_step_variance_m2 = 1e-8;     // floor on the per-step odometry variance (numerics)
   double initial_yaw_rad = 0.0;           // yaw used when the first fix initializes the filter
-  double initial_yaw_std_rad = 0.3;
+  double initial_yaw_std_rad = 3.14;      // unknown until the motion gives it (yaw_from_motion_baseline_m)
   // Fixes whose z variance is below this carry no height information (fixed-height triangulation
   // publishes the configured height with a zero or token variance): their z stays out of the gate.
   double min_height_variance_m2 = 1e-6;
