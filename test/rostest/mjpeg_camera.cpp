@@ -85,13 +85,21 @@ bool spin_until(const std::function<bool()>& done, double timeout_s) {
   return done();
 }
 
-pid_t start_camera_node(const std::string& url) {
+// The node executable, or (~nodelet:=true, mjpeg_camera_nodelet.test) the same class loaded as the
+// nodelet multicam_localization/MjpegCamera by Debian's nodelet loader in standalone mode.
+pid_t start_camera_node(const std::string& url, bool as_nodelet) {
   const pid_t pid = fork();
   if (pid == 0) {
-    const std::string exe = std::string(MCL_BIN_DIR) + "/mjpeg_camera";
     const std::string url_arg = "_url:=" + url;
-    execl(exe.c_str(), exe.c_str(), "__name:=cam0_driver", "__ns:=/cam0", url_arg.c_str(), "_camera_name:=cam0",
-          "_reconnect_max_s:=0.5", static_cast<char*>(nullptr));
+    if (as_nodelet) {
+      const char* loader = "/usr/lib/nodelet/nodelet";
+      execl(loader, loader, "standalone", "multicam_localization/MjpegCamera", "__name:=cam0_driver", "__ns:=/cam0",
+            url_arg.c_str(), "_camera_name:=cam0", "_reconnect_max_s:=0.5", static_cast<char*>(nullptr));
+    } else {
+      const std::string exe = std::string(MCL_BIN_DIR) + "/mjpeg_camera";
+      execl(exe.c_str(), exe.c_str(), "__name:=cam0_driver", "__ns:=/cam0", url_arg.c_str(), "_camera_name:=cam0",
+            "_reconnect_max_s:=0.5", static_cast<char*>(nullptr));
+    }
     _exit(127);
   }
   return pid;
@@ -120,7 +128,7 @@ TEST(MjpegCameraNode, PublishesBothTopicsAndReconnectsAfterTheServerRestarts) {
   const std::vector<uint8_t> jpeg = test_jpeg();
   auto server = std::make_unique<MjpegServer>();
   const int port = server->port();
-  const pid_t node = start_camera_node(server->stream_url());
+  const pid_t node = start_camera_node(server->stream_url(), ros::NodeHandle("~").param("nodelet", false));
   ASSERT_GT(node, 0);
   {
     Publisher publisher(*server, jpeg);
