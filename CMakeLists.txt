@@ -176,6 +176,10 @@ if(CATKIN_ENABLE_TESTING)
       target_compile_definitions(test_${test_name} PRIVATE ${MCL_TEST_DEFINITIONS})
     endif()
   endforeach()
+  # test/ingest runs an HTTP digest-auth camera of its own (cpp-httplib's server has no digest
+  # auth; MD5 from OpenSSL, which libcpp-httplib-dev brings).
+  find_package(OpenSSL REQUIRED)
+  target_link_libraries(test_ingest PkgConfig::CPPHTTPLIB OpenSSL::Crypto)
 
   file(GLOB MCL_ROSTESTS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/rostest/*.test)
   list(SORT MCL_ROSTESTS)

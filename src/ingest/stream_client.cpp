@@ -321,7 +321,10 @@ struct MjpegStreamClient::Impl {
       ++stats.stalls;
       reason = "no data from " + safe_url + " for " + std::to_string(options.stall_timeout_s) + " s (stalled)";
     }
-    if (reason.empty() && t.mode == Transfer::Mode::error_body) {
+    // An error status with an empty body (a bare 401 challenge, common for digest cameras) never
+    // reached the body callback that sets error_body mode.
+    const bool http_error = t.mode == Transfer::Mode::error_body || (status_code >= 400 && t.frames == 0);
+    if (reason.empty() && http_error) {
       reason = "HTTP " + std::to_string(status_code) + " from " + safe_url;
       if (status_code == 401) reason += ": wrong or missing credentials (set them in the URL or the username/password parameters)";
       else if (status_code == 403) reason += ": forbidden";
