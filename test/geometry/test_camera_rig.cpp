@@ -2,7 +2,7 @@
 // `mcloc triangulate` run as a user runs it.
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
-#include "run_mcloc.hpp"
+#include "../common/run_mcloc.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "run_mcloc.hpp"
+#include "../common/run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   const auto [exit_code, out] = run_mcloc("evaluate --frames 6 --seed 3 --json");

@@ -2,6 +2,8 @@
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 
+#include "../common/run_mcloc.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -11,19 +13,6 @@
 #include <cstdio>
 #include <thread>
 
-namespace {
-
-std::string run(const std::string& command, int* status) {
-  std::string out;
-  FILE* pipe = popen(command.c_str(), "r");
-  char buffer[4096];
-  size_t n;
-  while ((n = fread(buffer, 1, sizeof(buffer), pipe)) > 0) out.append(buffer, n);
-  *status = pclose(pipe);
-  return out;
-}
-
-}  // namespace
 
 TEST(MclocIngest, ReportsFramesAndDecodedSize) {
   const cv::Mat photo = cv::imread(std::string(MCL_OPENCV_DATA_DIR) + "/fruits.jpg", cv::IMREAD_COLOR);
@@ -36,10 +25,7 @@ TEST(MclocIngest, ReportsFramesAndDecodedSize) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   });
-  int status = 0;
-  const std::string out = run(std::string(MCL_BIN_DIR) + "/mcloc ingest --url '" + server.stream_url() +
-                                  "' --frames 20 --decode --scale 2 --json",
-                              &status);
+  const auto [status, out] = run_mcloc("ingest --url '" + server.stream_url() + "' --frames 20 --decode --scale 2 --json");
   done = true;
   publisher.join();
   ASSERT_EQ(status, 0) << out;
@@ -61,10 +47,8 @@ TEST(MclocIngest, UnreachableCameraTimesOutWithTheReason) {
     mcl::ingest::MjpegServer probe;  // a port that was free a moment ago and is closed now
     port = probe.port();
   }
-  int status = 0;
-  const std::string out = run(std::string(MCL_BIN_DIR) + "/mcloc ingest --url http://127.0.0.1:" + std::to_string(port) +
-                                  "/ --frames 5 --timeout-s 1 --json",
-                              &status);
+  const auto [status, out] = run_mcloc("ingest --url http://127.0.0.1:" + std::to_string(port) +
+                                       "/ --frames 5 --timeout-s 1 --json");
   EXPECT_NE(status, 0);
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j["frames"], 0);

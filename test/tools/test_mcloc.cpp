@@ -1,6 +1,8 @@
 // mcloc as a user runs it: the real executable, its exit codes and its JSON.
 #include "multicam_localization/camera/camera_info.hpp"
 
+#include "../common/run_mcloc.hpp"
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
@@ -12,21 +14,7 @@
 
 namespace {
 
-struct Result {
-  int exit_code;
-  std::string out;
-};
-
-Result run(const std::string& args) {
-  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc " + args + " 2>/dev/null";
-  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe.get())) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe.release());
-  return {WEXITSTATUS(status), out};
-}
+McLocRun run(const std::string& args) { return run_mcloc(args); }
 
 }  // namespace
 

@@ -1,4 +1,5 @@
-// Runs the built mcloc as a user would (shared by this folder's tests).
+// Runs the built mcloc as a user would: exit code and stdout (stderr dropped). Shared by the test
+// folders (header only: test/common has no test executable of its own).
 #pragma once
 
 #include <array>
