@@ -6,6 +6,8 @@
 #include <httplib.h>
 #include <openssl/evp.h>
 
+#include "fast_client_options.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -121,15 +123,7 @@ struct Collected {
   std::string messages;
 };
 
-StreamClientOptions options_for(const std::string& url) {
-  StreamClientOptions o;
-  o.url = url;
-  o.connect_timeout_s = 1.0;
-  o.stall_timeout_s = 1.0;
-  o.reconnect_initial_s = 0.05;
-  o.reconnect_max_s = 0.2;
-  return o;
-}
+StreamClientOptions options_for(const std::string& url) { return fast_client_options(url); }
 
 bool wait_until(const std::function<bool()>& done, std::chrono::milliseconds timeout = 5000ms) {
   const auto end = std::chrono::steady_clock::now() + timeout;

@@ -3,6 +3,8 @@
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/ingest/stream_client.hpp"
 
+#include "fast_client_options.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -91,15 +93,7 @@ struct Publisher {
   std::thread thread;
 };
 
-StreamClientOptions fast_options(const std::string& url) {
-  StreamClientOptions o;
-  o.url = url;
-  o.connect_timeout_s = 1.0;
-  o.stall_timeout_s = 1.0;
-  o.reconnect_initial_s = 0.05;
-  o.reconnect_max_s = 0.2;
-  return o;
-}
+StreamClientOptions fast_options(const std::string& url) { return fast_client_options(url); }
 
 }  // namespace
 
