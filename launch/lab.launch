@@ -19,7 +19,7 @@
   <arg name="marker_height_m" default="1.65"/>
   <!-- Machines: everything runs on localhost unless camera_host is set. -->
   <arg name="camera_host" default="localhost"/>
-  <arg name="camera_host_user" default="$(env USER)"/>
+  <arg name="camera_host_user" default="$(optenv USER)" doc="login on camera_host (needed only when camera_host is set)"/>
   <arg name="camera_host_env_loader" default="/opt/multicam_localization/env.sh"/>
   <machine name="central" address="localhost" default="true"/>
   <machine if="$(eval camera_host != 'localhost')" name="camera_host" address="$(arg camera_host)"

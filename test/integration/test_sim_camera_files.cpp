@@ -7,6 +7,12 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
 TEST(SimCameraFiles, MatchTheDefaultLab) {
   mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
   config.render.supersampling = 1;  // the calibrations do not depend on rendering quality
@@ -45,4 +51,33 @@ TEST(SimCameraFiles, LabDistanceMatrixExampleReconstructsThePoints) {
   for (const auto& truth : config.reference_points) {
     EXPECT_LT((points.point(truth.id) - truth.position_m).norm(), 0.003) << "point " << truth.id;
   }
+}
+
+// Every shipped launch file parses with its required args given (roslaunch --dump-params resolves
+// every $(find), $(arg), $(eval), include and rosparam file) in an environment like CI's
+// (no USER variable).
+TEST(LaunchFiles, AllParse) {
+  const std::map<std::string, std::string> required_args{
+      {"replay.launch", "bag:=/tmp/none.bag"},
+      {"sim_camera.launch", "camera:=cam1 port:=18181"},
+      {"lab_camera.launch", "camera:=cam1"},
+      {"replay_camera.launch", ""}};
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(MCL_SOURCE_DIR) + "/launch")) {
+    if (entry.path().extension() != ".launch") continue;
+    const std::string name = entry.path().filename().string();
+    const auto it = required_args.find(name);
+    const std::string cmd = "env -u USER PATH=/usr/bin:/bin roslaunch --dump-params " + entry.path().string() + " " +
+                            (it == required_args.end() ? "" : it->second) + " 2>&1 >/dev/null";
+    FILE* pipe = popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string err;
+    char buf[512];
+    while (fgets(buf, sizeof(buf), pipe))
+      if (std::string(buf).find("File system loop") == std::string::npos) err += buf;  // rospack's noise
+    const int status = pclose(pipe);
+    EXPECT_EQ(WEXITSTATUS(status), 0) << name << ": " << err;
+    ++checked;
+  }
+  EXPECT_GE(checked, 10);
 }
