@@ -15,7 +15,8 @@ namespace {
 constexpr int kIntrinsics = 12;
 
 struct ReprojectionResidual {
-  explicit ReprojectionResidual(const Eigen::Vector2d& px) : px_(px) {}
+  // Residuals in pixels divided by the observation's sigma (whitened).
+  explicit ReprojectionResidual(const Eigen::Vector2d& px, double sigma_px = 1.0) : px_(px), inv_sigma_(1.0 / sigma_px) {}
   template <typename T>
   bool operator()(const T* pose, const T* intr, const T* point, T* r) const {
     T p[3];
@@ -29,11 +30,12 @@ struct ReprojectionResidual {
                      (T(1) + intr[9] * r2 + intr[10] * r4 + intr[11] * r6);
     const T xd = x * radial + T(2) * intr[6] * x * y + intr[7] * (r2 + T(2) * x * x);
     const T yd = y * radial + intr[6] * (r2 + T(2) * y * y) + T(2) * intr[7] * x * y;
-    r[0] = intr[0] * xd + intr[2] - T(px_.x());
-    r[1] = intr[1] * yd + intr[3] - T(px_.y());
+    r[0] = (intr[0] * xd + intr[2] - T(px_.x())) * T(inv_sigma_);
+    r[1] = (intr[1] * yd + intr[3] - T(px_.y())) * T(inv_sigma_);
     return true;
   }
   Eigen::Vector2d px_;
+  double inv_sigma_;
 };
 
 std::array<double, 6> pose_block(const geometry::Transform& T) {
@@ -63,6 +65,9 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
                                   " / point " + std::to_string(o.point) + ", out of range");
     }
     if (!o.pixel.allFinite()) throw std::invalid_argument("joint refinement: non-finite pixel");
+    if (!(o.sigma_px > 0.0) || !std::isfinite(o.sigma_px)) {
+      throw std::invalid_argument("joint refinement: observation sigma_px must be positive and finite");
+    }
     ++per_camera[o.camera];
     if (!seen[o.point][o.camera]) ++per_point[o.point];
     seen[o.point][o.camera] = true;
@@ -109,8 +114,9 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
   std::vector<ceres::ResidualBlockId> blocks;
   for (const auto& o : observations) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 6, kIntrinsics, 3>(
-        new ReprojectionResidual(o.pixel));
-    ceres::LossFunction* loss = options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px) : nullptr;
+        new ReprojectionResidual(o.pixel, o.sigma_px));
+    // The loss turns linear at huber_px pixels whatever the observation's sigma.
+    ceres::LossFunction* loss = options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px / o.sigma_px) : nullptr;
     blocks.push_back(problem.AddResidualBlock(cost, loss, poses[o.camera].data(), intr[o.camera].data(),
                                               pts[o.point].data()));
   }

@@ -54,6 +54,36 @@ const Eigen::Vector3d& ReferencePoints::point(int id) const {
   throw std::invalid_argument("reference point " + std::to_string(id) + " is not in the reference points file");
 }
 
+namespace {
+
+std::vector<TagPose> parse_tags_node(const YAML::Node& list) {
+  std::vector<TagPose> tags;
+  try {
+    if (!list.IsSequence()) throw std::invalid_argument("tag poses YAML: 'tags' must be a list");
+    for (const auto& t : list) {
+      TagPose tag;
+      tag.id = t["id"].as<int>();
+      for (const auto& other : tags) {
+        if (other.id == tag.id) throw std::invalid_argument("tag " + std::to_string(tag.id) + " appears twice");
+      }
+      tag.size_m = t["size_m"].as<double>();
+      if (!(tag.size_m > 0) || !std::isfinite(tag.size_m)) {
+        throw std::invalid_argument("tag " + std::to_string(tag.id) + ": size_m must be > 0");
+      }
+      const Eigen::Vector3d pos = vec3(t["position"], "tag " + std::to_string(tag.id) + " position");
+      const Eigen::Vector3d rpy = t["rpy"] ? vec3(t["rpy"], "tag rpy") : Eigen::Vector3d::Zero();
+      tag.T_map_tag = geometry::make_transform(
+          geometry::rotation_z(rpy.z()) * geometry::rotation_y(rpy.y()) * geometry::rotation_x(rpy.x()), pos);
+      tags.push_back(tag);
+    }
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(std::string("tag poses YAML: malformed value: ") + e.what());
+  }
+  return tags;
+}
+
+}  // namespace
+
 ReferencePoints parse_reference_points_yaml(const std::string& text) {
   const YAML::Node root = load(text, "reference points YAML");
   ReferencePoints out;
@@ -106,6 +136,7 @@ ReferencePoints parse_reference_points_yaml(const std::string& text) {
         out.board.first_corner_offset_m = {o[0], o[1]};
       }
     }
+    if (root["tags"]) out.tags = parse_tags_node(root["tags"]);
   } catch (const YAML::Exception& e) {
     throw std::invalid_argument(std::string("reference points YAML: malformed value: ") + e.what());
   }
@@ -119,24 +150,8 @@ ReferencePoints read_reference_points_file(const std::string& path) {
 
 std::vector<TagPose> parse_tag_poses_yaml(const std::string& text) {
   const YAML::Node root = load(text, "tag poses YAML");
-  std::vector<TagPose> tags;
-  try {
-    if (!root["tags"] || !root["tags"].IsSequence()) throw std::invalid_argument("tag poses YAML: needs a 'tags' list");
-    for (const auto& t : root["tags"]) {
-      TagPose tag;
-      tag.id = t["id"].as<int>();
-      tag.size_m = t["size_m"].as<double>();
-      if (!(tag.size_m > 0)) throw std::invalid_argument("tag " + std::to_string(tag.id) + ": size_m must be > 0");
-      const Eigen::Vector3d pos = vec3(t["position"], "tag " + std::to_string(tag.id) + " position");
-      const Eigen::Vector3d rpy = t["rpy"] ? vec3(t["rpy"], "tag rpy") : Eigen::Vector3d::Zero();
-      tag.T_map_tag = geometry::make_transform(
-          geometry::rotation_z(rpy.z()) * geometry::rotation_y(rpy.y()) * geometry::rotation_x(rpy.x()), pos);
-      tags.push_back(tag);
-    }
-  } catch (const YAML::Exception& e) {
-    throw std::invalid_argument(std::string("tag poses YAML: malformed value: ") + e.what());
-  }
-  return tags;
+  if (!root["tags"] || !root["tags"].IsSequence()) throw std::invalid_argument("tag poses YAML: needs a 'tags' list");
+  return parse_tags_node(root["tags"]);
 }
 
 std::vector<TagPose> read_tag_poses_file(const std::string& path) { return parse_tag_poses_yaml(read_file(path)); }

@@ -70,7 +70,15 @@ std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& poin
 }
 
 PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::vector<Eigen::Vector2d>& pixels,
-                    const camera::CameraCalibration& calib, const PnpOptions& options) {
+                    const camera::CameraCalibration& calib, const PnpOptions& options,
+                    const std::vector<double>& pixel_sigmas_px) {
+  if (!pixel_sigmas_px.empty() && pixel_sigmas_px.size() != points_map.size()) {
+    throw std::invalid_argument("PnP: " + std::to_string(pixel_sigmas_px.size()) + " pixel sigmas for " +
+                                std::to_string(points_map.size()) + " points");
+  }
+  for (double s : pixel_sigmas_px) {
+    if (!(s > 0.0) || !std::isfinite(s)) throw std::invalid_argument("PnP: pixel sigmas must be positive and finite");
+  }
   if (points_map.size() != pixels.size()) {
     throw std::invalid_argument("PnP: " + std::to_string(points_map.size()) + " 3D points but " +
                                 std::to_string(pixels.size()) + " image points");
@@ -159,24 +167,70 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
     rvec.convertTo(rvec, CV_64F);
     tvec.convertTo(tvec, CV_64F);
 
-    // Jacobian of the projection w.r.t. [rvec, tvec] at the solution.
-    std::vector<cv::Point2d> projected;
-    cv::Mat J;
-    cv::projectPoints(obj_in, rvec, tvec, cam.K, cam.D, projected, J);
-    Eigen::MatrixXd Je(J.rows, 6);
-    for (int r = 0; r < J.rows; ++r)
-      for (int c = 0; c < 6; ++c) Je(r, c) = J.at<double>(r, c);
-    double ssr = 0;
-    for (size_t i = 0; i < projected.size(); ++i) { const cv::Point2d d = projected[i] - img_in[i]; ssr += d.dot(d); }
-    result.rms_px = std::sqrt(ssr / projected.size());
-    const double dof = 2.0 * projected.size() - 6.0;
-    const Eigen::Matrix<double, 6, 6> JtJ = Je.transpose() * Je;
+    // Per-residual weights 1 / sigma^2 (x and y of each inlier).
+    Eigen::VectorXd w = Eigen::VectorXd::Ones(2 * static_cast<Eigen::Index>(obj_in.size()));
+    if (!pixel_sigmas_px.empty()) {
+      for (size_t k = 0; k < inliers.size(); ++k) {
+        w[2 * k] = w[2 * k + 1] = 1.0 / (pixel_sigmas_px[inliers[k]] * pixel_sigmas_px[inliers[k]]);
+      }
+    }
+    // Jacobian of the projection w.r.t. [rvec, tvec] and the residuals (projected - measured).
+    const auto linearize = [&](const cv::Mat& rv, const cv::Mat& tv, Eigen::MatrixXd& Je, Eigen::VectorXd& res) {
+      std::vector<cv::Point2d> projected;
+      cv::Mat J;
+      cv::projectPoints(obj_in, rv, tv, cam.K, cam.D, projected, J);
+      Je.resize(J.rows, 6);
+      for (int r = 0; r < J.rows; ++r)
+        for (int c = 0; c < 6; ++c) Je(r, c) = J.at<double>(r, c);
+      res.resize(J.rows);
+      for (size_t i = 0; i < projected.size(); ++i) {
+        res[2 * i] = projected[i].x - img_in[i].x;
+        res[2 * i + 1] = projected[i].y - img_in[i].y;
+      }
+    };
+    Eigen::MatrixXd Je;
+    Eigen::VectorXd res;
+    linearize(rvec, tvec, Je, res);
+    if (!pixel_sigmas_px.empty()) {
+      // Weighted Levenberg-Marquardt from the unweighted solution.
+      double cost = res.dot(w.asDiagonal() * res), lambda = 1e-3;
+      for (int it = 0; it < 50; ++it) {
+        const Eigen::Matrix<double, 6, 6> H = Je.transpose() * w.asDiagonal() * Je;
+        const Eigen::Matrix<double, 6, 1> g = Je.transpose() * (w.asDiagonal() * res);
+        Eigen::Matrix<double, 6, 6> Hd = H;
+        Hd.diagonal() *= 1.0 + lambda;
+        const Eigen::Matrix<double, 6, 1> step = -Hd.ldlt().solve(g);
+        cv::Mat rv = rvec.clone(), tv = tvec.clone();
+        for (int k = 0; k < 3; ++k) {
+          rv.at<double>(k) += step[k];
+          tv.at<double>(k) += step[k + 3];
+        }
+        Eigen::MatrixXd Jn;
+        Eigen::VectorXd rn;
+        linearize(rv, tv, Jn, rn);
+        const double cn = rn.dot(w.asDiagonal() * rn);
+        if (cn < cost) {
+          const bool converged = cost - cn < 1e-12 * cost;
+          rvec = rv, tvec = tv, Je = Jn, res = rn, cost = cn;
+          lambda = std::max(lambda / 10, 1e-9);
+          if (converged) break;
+        } else {
+          lambda *= 10;
+          if (lambda > 1e6) break;
+        }
+      }
+    }
+    const double ssr = res.squaredNorm();
+    const size_t n_in = obj_in.size();
+    result.rms_px = std::sqrt(ssr / n_in);
+    const double dof = 2.0 * n_in - 6.0;
+    const Eigen::Matrix<double, 6, 6> JtJ = Je.transpose() * w.asDiagonal() * Je;
     Eigen::JacobiSVD<Eigen::Matrix<double, 6, 6>> svd(JtJ, Eigen::ComputeFullU | Eigen::ComputeFullV);
     if (svd.singularValues()(5) <= svd.singularValues()(0) * 1e-14) {
       throw std::invalid_argument("PnP: the pose is not determined by these points (degenerate geometry): spread the"
                                   " reference points over the field of view");
     }
-    const double sigma2 = dof > 0 ? ssr / dof : 0.0;
+    const double sigma2 = dof > 0 ? res.dot(w.asDiagonal() * res) / dof : 0.0;
     result.covariance = sigma2 * JtJ.inverse();
   } catch (const cv::Exception& e) {
     throw std::runtime_error(std::string("PnP failed in OpenCV: ") + e.what());

@@ -1,7 +1,8 @@
 // extrinsic_calibrator: for each configured camera, keeps the latest image and camera_info; on
-// ~calibrate detects the reference points (or the floor board), solves PnP, optionally refines all
-// cameras jointly, checks every result, then publishes tf_static map -> <camera>_optical and saves
-// the rig file atomically. Any failure: success=false, nothing published or saved.
+// ~calibrate detects the reference points, the floor board and/or the AprilTags of the reference
+// file (method points, board, tags or all), solves PnP, optionally refines all cameras jointly,
+// checks every result, then publishes tf_static map -> <camera>_optical and saves the rig file
+// atomically. Any failure: success=false, nothing published or saved.
 #include "multicam_localization/calib/bundle_adjustment.hpp"
 #include "multicam_localization/calib/extrinsic_pipeline.hpp"
 #include "multicam_localization/ros/conversions.hpp"
@@ -14,6 +15,8 @@
 #include <sensor_msgs/Image.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <mutex>
 
@@ -33,8 +36,18 @@ class ExtrinsicCalibratorNode {
     if (!pnh.getParam("cameras", names) || names.empty()) {
       throw std::invalid_argument("~cameras must list the camera names (their <name>/image_raw and <name>/camera_info)");
     }
-    method_ = pnh.param<std::string>("method", "points");
+    method_ = pnh.param<std::string>("method", "all");
+    const auto& methods = mcl::calib::extrinsic_methods();
+    if (std::find(methods.begin(), methods.end(), method_) == methods.end()) {
+      throw std::invalid_argument("~method '" + method_ + "' is not one of points, board, tags, all");
+    }
     reference_file_ = pnh.param<std::string>("reference_points_file", "");
+    tags_file_ = pnh.param<std::string>("tags_file", "");
+    inputs_.tags = mcl::calib::default_tag_params();
+    inputs_.tags.family = pnh.param<std::string>("tag_family", inputs_.tags.family);
+    mcl::detect::validate(inputs_.tags);
+    inputs_.board_corner_sigma_px = pnh.param("board_corner_sigma_px", inputs_.board_corner_sigma_px);
+    inputs_.tag_corner_sigma_px = pnh.param("tag_corner_sigma_px", inputs_.tag_corner_sigma_px);
     extrinsics_file_ = pnh.param<std::string>("extrinsics_file", "extrinsics.yaml");
     max_rms_px_ = pnh.param("max_rms_px", 2.0);
     inputs_.max_numbering_rms_px = pnh.param("max_numbering_rms_px", 3.0);
@@ -107,6 +120,13 @@ class ExtrinsicCalibratorNode {
     } catch (const std::exception& e) {
       return fail(res, "reference points file '" + reference_file_ + "': " + e.what());
     }
+    if (!tags_file_.empty()) {
+      try {
+        for (const auto& t : mcl::calib::read_tag_poses_file(tags_file_)) inputs_.reference.tags.push_back(t);
+      } catch (const std::exception& e) {
+        return fail(res, "tags file '" + tags_file_ + "': " + e.what());
+      }
+    }
     std::vector<size_t> chosen;
     for (size_t i = 0; i < cameras_.size(); ++i) {
       if (req.cameras.empty() || std::find(req.cameras.begin(), req.cameras.end(), cameras_[i].name) != req.cameras.end()) {
@@ -119,6 +139,7 @@ class ExtrinsicCalibratorNode {
     std::vector<mcl::geometry::RigCamera> rig;
     std::vector<mcl::calib::ExtrinsicReport> report;
     std::vector<mcl::calib::CameraSolution> solutions;
+    std::vector<std::string> notes;
     for (size_t i : chosen) {
       sensor_msgs::ImageConstPtr image;
       sensor_msgs::CameraInfoConstPtr info;
@@ -147,6 +168,13 @@ class ExtrinsicCalibratorNode {
         rc.view.pose_covariance = sol.pose.map_pose_covariance;
         rig.push_back(rc);
         report.push_back({name, sol.pose.rms_px, static_cast<int>(sol.points_map.size()), sol.method});
+        ROS_INFO("extrinsic_calibrator: %s by %s: %d points, %d board corners, %d tag corners, RMS %.3f px, centre sd %.1f mm",
+                 name.c_str(), method.c_str(), sol.reference_points_used, sol.board_corners_used, sol.tag_corners_used,
+                 sol.pose.rms_px, std::sqrt(sol.pose.centre_covariance.trace()) * 1e3);
+        for (const auto& note : sol.notes) {
+          ROS_WARN("extrinsic_calibrator: %s: %s", name.c_str(), note.c_str());
+          notes.push_back(name + ": " + note);
+        }
         solutions.push_back(std::move(sol));
       } catch (const std::exception& e) {
         return fail(res, name + ": " + e.what());
@@ -188,6 +216,7 @@ class ExtrinsicCalibratorNode {
     res.success = true;
     res.message = "calibrated " + std::to_string(rig.size()) + " camera(s) by " + method + ", RMS " +
                   std::to_string(res.rms_px) + " px; saved " + extrinsics_file_;
+    for (const auto& note : notes) res.message += "; " + note;
     last_error_.clear();
     last_rms_px_ = res.rms_px;
     ++calibrations_;
@@ -204,7 +233,7 @@ class ExtrinsicCalibratorNode {
     for (size_t k = 0; k < rig.size(); ++k) {
       cams.push_back({rig[k].view.name, rig[k].calibration, solutions[k].pose.T_cam_map});
       for (size_t j = 0; j < solutions[k].points_map.size(); ++j) {
-        obs.push_back({static_cast<int>(k), static_cast<int>(points.size()), solutions[k].pixels[j]});
+        obs.push_back({static_cast<int>(k), static_cast<int>(points.size()), solutions[k].pixels[j], solutions[k].sigmas_px[j]});
         points.push_back({solutions[k].points_map[j], true});
       }
     }
@@ -221,7 +250,7 @@ class ExtrinsicCalibratorNode {
   std::mutex mutex_;
   std::vector<CameraInput> cameras_;
   mcl::calib::ExtrinsicInputs inputs_;
-  std::string method_, reference_file_, extrinsics_file_, last_error_;
+  std::string method_, reference_file_, tags_file_, extrinsics_file_, last_error_;
   double max_rms_px_ = 2.0, last_rms_px_ = 0.0;
   int calibrations_ = 0;
   ros::ServiceServer service_;

@@ -2,6 +2,7 @@
 #include "command.hpp"
 
 #include "multicam_localization/calib/calib_files.hpp"
+#include "multicam_localization/calib/extrinsic_pipeline.hpp"
 #include "multicam_localization/calib/intrinsic.hpp"
 #include "multicam_localization/calib/stereo.hpp"
 #include "multicam_localization/camera/atomic_file.hpp"
@@ -10,6 +11,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <sstream>
 
@@ -184,22 +186,17 @@ int run_stereo(const ParsedArgs& args) {
   return 0;
 }
 
-std::vector<Eigen::Vector2d> detect_blobs(const cv::Mat& bgr, const std::string& hsv) {
-  mcl::detect::ColourClass cls{0, "reference", 5, 22, 120, 255, 90, 255};  // orange
+mcl::detect::BlobDetectorParams reference_blob_params(const std::string& hsv) {
+  auto params = mcl::calib::default_reference_blob_params();  // orange
   if (!hsv.empty()) {
     std::stringstream ss(hsv);
     std::string part;
     std::vector<int> v;
     while (std::getline(ss, part, ',')) v.push_back(std::stoi(part));
     if (v.size() != 6) throw UsageError("--hsv expects hmin,hmax,smin,smax,vmin,vmax (OpenCV 8-bit HSV)");
-    cls = {0, "reference", v[0], v[1], v[2], v[3], v[4], v[5]};
+    params.classes[0] = {0, "reference", v[0], v[1], v[2], v[3], v[4], v[5]};
   }
-  mcl::detect::BlobDetectorParams params;
-  params.classes = {cls};
-  const auto set = mcl::detect::BlobDetector(params).detect(bgr);
-  std::vector<Eigen::Vector2d> px;
-  for (const auto& o : set.observations) px.push_back(o.pixel);
-  return px;
+  return params;
 }
 
 int run_extrinsics(const ParsedArgs& args) {
@@ -220,6 +217,27 @@ int run_extrinsics(const ParsedArgs& args) {
   std::vector<Eigen::Vector3d> pts;
   std::vector<Eigen::Vector2d> px;
   nlohmann::json out;
+  mcl::calib::PnpResult res;
+  // Detected targets: the shared pipeline of the extrinsic_calibrator node.
+  const auto solve_detected = [&](const std::string& method, const mcl::calib::ReferencePoints& ref) {
+    mcl::calib::ExtrinsicInputs in;
+    in.reference = ref;
+    in.blobs = reference_blob_params(args.get("hsv"));
+    in.tags = mcl::calib::default_tag_params();
+    in.tags.family = args.get("tag-family", in.tags.family);
+    in.max_numbering_rms_px = args.get_double("max-rms", 3.0);
+    in.pnp = pnp;
+    const auto sol = mcl::calib::solve_camera_from_image(method, bgr, calib, in);
+    pts = sol.points_map;
+    res = sol.pose;
+    out.update({{"targets", method},
+                {"blobs", sol.blobs_detected},
+                {"reference_points_used", sol.reference_points_used},
+                {"board_corners_used", sol.board_corners_used},
+                {"tag_corners_used", sol.tag_corners_used},
+                {"tag_ids", sol.tag_ids},
+                {"notes", sol.notes}});
+  };
   if (args.has("points") || args.has("distances")) {
     const auto ref = mcl::calib::read_reference_points_file(args.has("points") ? args.get("points") : args.get("distances"));
     if (ref.from_distances) out["distance_fit"] = {{"rms_m", ref.fit_rms_m}, {"max_m", ref.fit_max_m}};
@@ -232,13 +250,14 @@ int run_extrinsics(const ParsedArgs& args) {
         pts.push_back(ref.points_map[i]);
         px.emplace_back(j[key][0].get<double>(), j[key][1].get<double>());
       }
+      res = mcl::calib::solve_pnp(pts, px, calib, pnp);
     } else {
-      const auto blobs = detect_blobs(bgr, args.get("hsv"));
-      const auto assoc = mcl::calib::associate_reference_points(ref.points_map, blobs, calib, args.get_double("max-rms", 3.0));
-      pts = ref.points_map;
-      for (int b : assoc.blob_of_point) px.push_back(blobs[b]);
-      out["blobs"] = blobs.size();
-      out["second_best_numbering_rms_px"] = assoc.second_best_rms_px;
+      const std::string targets = args.get("targets", "all");
+      const auto& methods = mcl::calib::extrinsic_methods();
+      if (std::find(methods.begin(), methods.end(), targets) == methods.end()) {
+        throw UsageError("--targets must be points, board, tags or all");
+      }
+      solve_detected(targets, ref);
     }
   } else if (args.has("board")) {
     // Board on the floor at the map origin: corner 0 at (0, 0), x along the board's first axis.
@@ -250,11 +269,12 @@ int run_extrinsics(const ParsedArgs& args) {
       pts.emplace_back(obj[i].x, obj[i].y, obj[i].z);
       px.emplace_back((*corners)[i].x, (*corners)[i].y);
     }
+    res = mcl::calib::solve_pnp(pts, px, calib, pnp);
   } else {
-    throw std::runtime_error("--tags needs the AprilTag detector of the detect module, which is not available in this"
-                             " build: use --points, --distances or --board");
+    mcl::calib::ReferencePoints ref;
+    ref.tags = mcl::calib::read_tag_poses_file(args.get("tags"));
+    solve_detected("tags", ref);
   }
-  const auto res = mcl::calib::solve_pnp(pts, px, calib, pnp);
   const Eigen::Vector3d centre = res.camera_centre();
   const Eigen::Quaterniond q(res.T_map_cam().linear());
   out.update({{"rms_px", res.rms_px},
@@ -315,9 +335,9 @@ MCLOC_COMMAND({"calibrate-stereo",
                run_stereo});
 
 MCLOC_COMMAND({"calibrate-extrinsics",
-               "camera pose in map from reference points, a distance matrix or a floor board (PnP)",
+               "camera pose in map from reference points, a distance matrix, a floor board or AprilTags (PnP)",
                "--camera cam.yaml (--points points.yaml | --distances dist.yaml | --board WxH --square S | "
-               "--tags tags.yaml) --image IMG [--pixels px.json] [--json]",
+               "--tags tags.yaml) --image IMG [--targets all|points|board|tags] [--pixels px.json] [--json]",
                {{"camera", "cam.yaml", "camera_info YAML"},
                 {"image", "IMG", "the camera's image"},
                 {"points", "points.yaml", "reference point coordinates (reference_points.yaml format)"},
@@ -325,6 +345,9 @@ MCLOC_COMMAND({"calibrate-extrinsics",
                 {"board", "COLSxROWS", "floor checkerboard defining map (corner 0 = origin)"},
                 {"square", "M", "board square size in metres"},
                 {"tags", "tags.yaml", "AprilTags with known poses"},
+                {"targets", "NAME", "with --points/--distances: which targets of the file to use: all (default:"
+                                    " points + its board + its tags, weighted), points, board, tags"},
+                {"tag-family", "NAME", "AprilTag family (default tag36h11)"},
                 {"pixels", "px.json", "pixel of each point by id ({\"1\": [u, v]}) instead of blob detection"},
                 {"hsv", "h,h,s,s,v,v", "colour range of the reference points (default orange)"},
                 {"max-rms", "PX", "largest acceptable RMS when numbering blobs (default 3)"},

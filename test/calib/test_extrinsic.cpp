@@ -311,3 +311,51 @@ TEST(HandEye, TsaiLenzRecoversCameraOnGripperSeed003Q2) {
   EXPECT_THROW(calibrate_hand_eye(Gz, Cz), std::invalid_argument);
   EXPECT_THROW(hand_eye_method_from_name("magic"), std::invalid_argument);
 }
+
+// Weighted PnP: equal sigmas are plain least squares; a point with a huge sigma counts as absent;
+// precise points mixed with noisy ones (known noise) beat the unweighted fit on average, and the
+// weighted covariance predicts the error spread.
+TEST(Pnp, WeightsByPixelSigma) {
+  const auto cam = lab_camera();
+  const auto T = look_at({4.0, -1.5, 2.6}, {1.5, 1.2, 0});
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 4; ++j) pts.emplace_back(0.6 * i, 0.6 * j, (i + j) % 3 == 0 ? 0.3 : 0.0);
+  const size_t n_precise = 10;  // the first ten: 0.1 px; the others: 2 px
+  std::vector<double> sigmas(pts.size(), 2.0);
+  for (size_t k = 0; k < n_precise; ++k) sigmas[k] = 0.1;
+
+  const auto px_exact = project_all(cam, T, pts, 0.0);
+  const auto plain = solve_pnp(pts, project_all(cam, T, pts, 0.5, 3), cam);
+  const auto equal = solve_pnp(pts, project_all(cam, T, pts, 0.5, 3), cam, {}, std::vector<double>(pts.size(), 0.7));
+  EXPECT_LT((plain.camera_centre() - equal.camera_centre()).norm(), 1e-7);
+  EXPECT_NEAR(plain.centre_covariance(0, 0), equal.centre_covariance(0, 0), 1e-9 + 1e-6 * plain.centre_covariance(0, 0));
+
+  auto px_outlier = project_all(cam, T, pts, 0.2, 4);
+  px_outlier.back() += Eigen::Vector2d(40, -25);
+  auto sig_outlier = std::vector<double>(pts.size(), 1.0);
+  sig_outlier.back() = 1e6;
+  const auto ignoring = solve_pnp(pts, px_outlier, cam, {}, sig_outlier);
+  const auto without = solve_pnp({pts.begin(), pts.end() - 1}, {px_outlier.begin(), px_outlier.end() - 1}, cam);
+  EXPECT_LT((ignoring.camera_centre() - without.camera_centre()).norm(), 1e-6);
+
+  const Eigen::Vector3d C = geo::invert(T).translation();
+  double ss_plain = 0, ss_weighted = 0, predicted = 0;
+  const int trials = 40;
+  for (int t = 0; t < trials; ++t) {
+    std::mt19937 rng(100 + t);
+    std::normal_distribution<double> unit(0, 1);
+    std::vector<Eigen::Vector2d> px = px_exact;
+    for (size_t k = 0; k < px.size(); ++k) px[k] += sigmas[k] * Eigen::Vector2d(unit(rng), unit(rng));
+    ss_plain += (solve_pnp(pts, px, cam).camera_centre() - C).squaredNorm();
+    const auto w = solve_pnp(pts, px, cam, {}, sigmas);
+    ss_weighted += (w.camera_centre() - C).squaredNorm();
+    predicted += w.centre_covariance.trace();
+  }
+  std::printf("centre rms error: plain %.2f mm, weighted %.2f mm (predicted %.2f mm)\n",
+              std::sqrt(ss_plain / trials) * 1e3, std::sqrt(ss_weighted / trials) * 1e3, std::sqrt(predicted / trials) * 1e3);
+  EXPECT_LT(ss_weighted, 0.5 * ss_plain);
+  EXPECT_NEAR(std::sqrt(ss_weighted / predicted), 1.0, 0.35);
+  EXPECT_THROW(solve_pnp(pts, px_exact, cam, {}, std::vector<double>(3, 1.0)), std::invalid_argument);
+  EXPECT_THROW(solve_pnp(pts, px_exact, cam, {}, std::vector<double>(pts.size(), 0.0)), std::invalid_argument);
+}

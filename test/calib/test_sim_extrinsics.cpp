@@ -1,49 +1,196 @@
-// Extrinsics from the simulator's renders (sim::Lab default lab: 4 cameras 1280x720, 6 orange
-// reference points, a 9x6 floor board), with the lab's exact truth. The renders go through the
-// lab's own JPEG encoding (quality 10, as the lab streams) and back.
+// Extrinsics from the simulator's renders (sim::Lab default lab: 4 cameras 1280x720 4-5 m from the
+// targets, 6 orange reference discs, a 9x6 floor board, 4 tag36h11 tags), against the lab's exact
+// truth. The renders go through the lab's own JPEG encoding (quality 10, as the lab streams) and
+// back. The targets come from the shipped config/sim/reference_points.yaml, which the demo uses.
+#include "multicam_localization/calib/bundle_adjustment.hpp"
 #include "multicam_localization/calib/extrinsic_pipeline.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include <memory>
+
 using namespace mcl::calib;
 
 namespace {
 
-ExtrinsicInputs inputs_for(const mcl::sim::Lab& lab) {
-  ExtrinsicInputs in;
-  for (const auto& p : lab.reference_points()) {
-    in.reference.ids.push_back(p.id);
-    in.reference.points_map.push_back(p.position_m);
+class SimExtrinsics : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    lab_ = std::make_unique<mcl::sim::Lab>(mcl::sim::LabConfig::default_lab(), 1);
+    for (int i = 0; i < lab_->num_cameras(); ++i) {
+      frames_.push_back(cv::imdecode(lab_->render_jpeg(i, 0.0), cv::IMREAD_COLOR));
+    }
   }
-  in.blobs = default_reference_blob_params();
-  return in;
-}
+  static void TearDownTestSuite() {
+    frames_.clear();
+    lab_.reset();
+  }
 
-cv::Mat streamed_frame(const mcl::sim::Lab& lab, int camera) {
-  const auto jpeg = lab.render_jpeg(camera, 0.0);
-  return cv::imdecode(jpeg, cv::IMREAD_COLOR);
-}
+  static ExtrinsicInputs inputs() {
+    ExtrinsicInputs in;
+    in.reference = read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/sim/reference_points.yaml");
+    in.blobs = default_reference_blob_params();
+    in.tags = default_tag_params();
+    return in;
+  }
+
+  struct Errors {
+    double centre_mm, rotation_deg, centre_sd_mm;
+  };
+  static Errors errors(int camera, const CameraSolution& sol) {
+    const auto T_truth = lab_->T_map_camera(camera);
+    return {(sol.pose.camera_centre() - T_truth.translation()).norm() * 1e3,
+            mcl::geometry::rotation_angle_between(sol.pose.T_map_cam().linear(), T_truth.linear()) * 180 / M_PI,
+            std::sqrt(sol.pose.centre_covariance.trace()) * 1e3};
+  }
+  // Largest distance between a correspondence's pixel and the true projection of its map point:
+  // a wrong numbering puts a pixel a corner spacing (25+ px) away.
+  static double worst_pixel_error(int camera, const CameraSolution& sol) {
+    double worst = 0;
+    for (size_t k = 0; k < sol.points_map.size(); ++k) {
+      worst = std::max(worst, (*lab_->project(camera, sol.points_map[k]) - sol.pixels[k]).norm());
+    }
+    return worst;
+  }
+  static void print(const char* method, int i, const CameraSolution& sol) {
+    const auto e = errors(i, sol);
+    std::printf("%s %-6s: %d points + %d board corners + %d tag corners, rms %.3f px, centre error %.2f mm"
+                " (predicted sd %.2f mm), rotation error %.4f deg\n",
+                lab_->camera_name(i).c_str(), method, sol.reference_points_used, sol.board_corners_used,
+                sol.tag_corners_used, sol.pose.rms_px, e.centre_mm, e.centre_sd_mm, e.rotation_deg);
+  }
+
+  static std::unique_ptr<mcl::sim::Lab> lab_;
+  static std::vector<cv::Mat> frames_;
+};
+std::unique_ptr<mcl::sim::Lab> SimExtrinsics::lab_;
+std::vector<cv::Mat> SimExtrinsics::frames_;
 
 }  // namespace
 
-TEST(SimExtrinsics, ReferencePointsRecoverEveryCamera) {
-  mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
-  const auto in = inputs_for(lab);
-  for (int i = 0; i < lab.num_cameras(); ++i) {
-    const auto sol = solve_camera_from_image("points", streamed_frame(lab, i), lab.calibration(i), in);
-    const auto T_truth = lab.T_map_camera(i);
-    const double centre_mm = (sol.pose.camera_centre() - T_truth.translation()).norm() * 1e3;
-    const double rot_deg =
-        mcl::geometry::rotation_angle_between(sol.pose.T_map_cam().linear(), T_truth.linear()) * 180 / M_PI;
-    std::printf("%s points: %d blobs, rms %.3f px, centre error %.2f mm (predicted sd %.2f mm), rotation error %.4f deg\n",
-                lab.camera_name(i).c_str(), sol.blobs_detected, sol.pose.rms_px, centre_mm,
-                std::sqrt(sol.pose.centre_covariance.trace()) * 1e3, rot_deg);
-    // Six discs at JPEG quality 10 (centroid noise ~0.5 px) cannot pin a camera 4-5 m away to 5 mm:
-    // the pose covariance predicts 8-20 mm. The error must agree with that prediction.
-    EXPECT_LT(sol.pose.rms_px, 1.5);
-    EXPECT_LT(centre_mm, std::max(5.0, 3.0 * std::sqrt(sol.pose.centre_covariance.trace()) * 1e3)) << lab.camera_name(i);
-    EXPECT_LT(rot_deg, 0.5) << lab.camera_name(i);
+TEST_F(SimExtrinsics, ShippedTargetsFileMatchesTheLab) {
+  const auto in = inputs();
+  ASSERT_TRUE(in.reference.has_board);
+  const auto board = floor_board_points_map(in.reference.board, in.reference.point(1), in.reference.point(2),
+                                            in.reference.point(3));
+  const auto truth = lab_->board_corners();
+  ASSERT_EQ(board.size(), truth.size());
+  for (size_t k = 0; k < board.size(); ++k) EXPECT_LT((board[k] - truth[k]).norm(), 1e-9) << "board corner " << k;
+  ASSERT_EQ(in.reference.tags.size(), lab_->tags().size());
+  for (const auto& t : lab_->tags()) {
+    const auto it = std::find_if(in.reference.tags.begin(), in.reference.tags.end(), [&](const TagPose& p) { return p.id == t.id; });
+    ASSERT_NE(it, in.reference.tags.end()) << "tag " << t.id;
+    EXPECT_DOUBLE_EQ(it->size_m, t.size_m);
+    const auto corners = tag_corners_map(*it);
+    for (int k = 0; k < 4; ++k) EXPECT_LT((corners[k] - t.corners_m[k]).norm(), 1e-9) << "tag " << t.id << " corner " << k;
   }
+}
+
+// Issue 6's target: every camera centre within 5 mm and rotation within 0.1 deg of truth.
+TEST_F(SimExtrinsics, AllTargetsTogetherMeetTheFiveMillimetreTarget) {
+  const auto in = inputs();
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto sol = solve_camera_from_image("all", frames_[i], lab_->calibration(i), in);
+    print("all", i, sol);
+    for (const auto& n : sol.notes) std::printf("  note: %s\n", n.c_str());
+    const auto e = errors(i, sol);
+    EXPECT_EQ(sol.board_corners_used, 54) << lab_->camera_name(i);
+    EXPECT_GE(sol.tag_corners_used, 12) << lab_->camera_name(i);
+    EXPECT_EQ(sol.reference_points_used, 6) << lab_->camera_name(i);
+    EXPECT_LT(worst_pixel_error(i, sol), 5.0) << lab_->camera_name(i) << ": a correspondence is misnumbered";
+    EXPECT_LT(sol.pose.rms_px, 1.0);
+    EXPECT_LE(e.centre_mm, 5.0) << lab_->camera_name(i);
+    EXPECT_LE(e.rotation_deg, 0.1) << lab_->camera_name(i);
+    // The weighted covariance must be honest: the error within 3 predicted sd.
+    EXPECT_LT(e.centre_mm, 3.0 * e.centre_sd_mm + 0.5) << lab_->camera_name(i);
+  }
+}
+
+// The node's joint refinement (Ceres, Huber loss) on the same correspondences must not undo that:
+// with every target point fixed it is each camera's robust weighted PnP.
+TEST_F(SimExtrinsics, JointRefinementKeepsTheTarget) {
+  const auto in = inputs();
+  std::vector<BaCamera> cams;
+  std::vector<BaPoint> points;
+  std::vector<BaObservation> obs;
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto sol = solve_camera_from_image("all", frames_[i], lab_->calibration(i), in);
+    cams.push_back({lab_->camera_name(i), lab_->calibration(i), sol.pose.T_cam_map});
+    for (size_t j = 0; j < sol.points_map.size(); ++j) {
+      obs.push_back({i, static_cast<int>(points.size()), sol.pixels[j], sol.sigmas_px[j]});
+      points.push_back({sol.points_map[j], true});
+    }
+  }
+  const auto ba = refine_jointly(cams, points, obs);
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto T = mcl::geometry::invert(ba.cameras[i].T_cam_map), T_truth = lab_->T_map_camera(i);
+    const double centre_mm = (T.translation() - T_truth.translation()).norm() * 1e3;
+    const double rot_deg = mcl::geometry::rotation_angle_between(T.linear(), T_truth.linear()) * 180 / M_PI;
+    std::printf("%s joint : centre error %.2f mm, rotation error %.4f deg, rms %.3f px\n", lab_->camera_name(i).c_str(),
+                centre_mm, rot_deg, ba.camera_rms_px[i]);
+    EXPECT_LE(centre_mm, 5.0) << lab_->camera_name(i);
+    EXPECT_LE(rot_deg, 0.1) << lab_->camera_name(i);
+  }
+}
+
+// The floor board alone (numbered from reference points 1, 2, 3 seen as blobs).
+TEST_F(SimExtrinsics, FloorBoardIsFoundNumberedAndSolved) {
+  const auto in = inputs();
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto sol = solve_camera_from_image("board", frames_[i], lab_->calibration(i), in);
+    print("board", i, sol);
+    const auto e = errors(i, sol);
+    ASSERT_EQ(sol.board_corners_used, 54);
+    EXPECT_LT(worst_pixel_error(i, sol), 1.0) << lab_->camera_name(i) << ": the board is misnumbered";
+    EXPECT_LT(sol.pose.rms_px, 0.5);
+    // 54 corners spanning 0.8 m x 0.5 m at 4.5 m: a few mm (the covariance predicts 2.7-3.5 mm sd).
+    EXPECT_LT(e.centre_mm, std::max(3.0, 3.0 * e.centre_sd_mm)) << lab_->camera_name(i);
+    EXPECT_LT(e.rotation_deg, 0.15) << lab_->camera_name(i);
+  }
+}
+
+// The tags alone (method tags: ids number the corners).
+TEST_F(SimExtrinsics, TagsAloneLocateEveryCamera) {
+  const auto in = inputs();
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto sol = solve_camera_from_image("tags", frames_[i], lab_->calibration(i), in);
+    print("tags", i, sol);
+    const auto e = errors(i, sol);
+    EXPECT_GE(sol.tag_corners_used, 8) << lab_->camera_name(i);
+    EXPECT_LT(worst_pixel_error(i, sol), 2.0) << lab_->camera_name(i);
+    EXPECT_LT(e.centre_mm, std::max(3.0, 3.0 * e.centre_sd_mm)) << lab_->camera_name(i);
+    EXPECT_LT(e.rotation_deg, 0.15) << lab_->camera_name(i);
+  }
+  ExtrinsicInputs no_tags = in;
+  no_tags.reference.tags.clear();
+  EXPECT_THROW(solve_camera_from_image("tags", frames_[0], lab_->calibration(0), no_tags), std::invalid_argument);
+}
+
+// The six reference points alone: the method the demo used first. At JPEG quality 10 their colour
+// centroids are off by 0.5-3 px (4:2:0 chroma), so six of them cannot pin a camera 4-5 m away to
+// 5 mm: the pose covariance predicts 7-20 mm, and the error must agree with that prediction.
+TEST_F(SimExtrinsics, ReferencePointsAloneAgreeWithTheirCovariance) {
+  const auto in = inputs();
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto sol = solve_camera_from_image("points", frames_[i], lab_->calibration(i), in);
+    print("points", i, sol);
+    const auto e = errors(i, sol);
+    EXPECT_LT(sol.pose.rms_px, 1.5);
+    EXPECT_LT(e.centre_mm, std::max(5.0, 3.0 * e.centre_sd_mm)) << lab_->camera_name(i);
+    EXPECT_LT(e.rotation_deg, 0.5) << lab_->camera_name(i);
+  }
+}
+
+// "all" degrades gracefully: a board section that does not match the floor is reported in the
+// notes and left out, and the tags and points still calibrate the camera.
+TEST_F(SimExtrinsics, MisplacedBoardIsANoteNotAWrongAnswer) {
+  auto in = inputs();
+  in.reference.board.first_corner_offset_m += Eigen::Vector2d(0.1, 0.0);  // one square off
+  const auto sol = solve_camera_from_image("all", frames_[0], lab_->calibration(0), in);
+  EXPECT_EQ(sol.board_corners_used, 0);
+  ASSERT_EQ(sol.notes.size(), 1u);
+  EXPECT_NE(sol.notes[0].find("does not match"), std::string::npos) << sol.notes[0];
+  EXPECT_LT(worst_pixel_error(0, sol), 5.0);
 }

@@ -25,10 +25,11 @@ struct BaObservation {
   int camera = 0;
   int point = 0;
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+  double sigma_px = 1.0;  // image noise of this observation: residuals are weighted by 1 / sigma^2
 };
 struct BaOptions {
   bool refine_intrinsics = false;  // fx, fy, cx, cy, k1, k2 of every camera
-  double huber_px = 1.0;           // robust loss scale; 0 = plain least squares
+  double huber_px = 1.0;           // robust loss scale (px, whatever the sigmas); 0 = plain least squares
   int max_iterations = 100;
 };
 struct BaResult {

@@ -22,6 +22,8 @@ namespace mcl::calib {
 //   heights: [0.0, ...]           # optional with distances: z of each point (default 0)
 //   board:                        # optional floor checkerboard numbered from points 1, 2, 3
 //     {cols: 7, rows: 5, square_size_m: 0.1, first_corner_offset_m: [0.1, 0.1]}
+//   tags:                         # optional AprilTags with known poses in map (tags.yaml format below)
+//     - {id: 0, size_m: 0.16, position: [0.8, 0.03, 0.0], rpy: [3.14159265, 0.0, 0.0]}
 // Coordinates given directly are used as they are (the file defines map). With distances the
 // points are placed by classical MDS (point 1 origin, x toward 2, 3 on +y) and fit_rms_m reports
 // the residual.
@@ -33,6 +35,7 @@ struct ReferencePoints {
   double fit_max_m = 0.0;
   bool has_board = false;
   FloorBoard board;
+  std::vector<TagPose> tags;  // empty when the file has no tags section
   // Position of the point with this id; throws std::invalid_argument when absent.
   const Eigen::Vector3d& point(int id) const;
 };

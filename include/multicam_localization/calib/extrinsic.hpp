@@ -49,8 +49,14 @@ struct PnpResult {
 // Needs >= 4 finite points not all collinear. Throws std::invalid_argument for bad input (with
 // what to do) and std::runtime_error when no pose is found. `calib` must be pinhole
 // (plumb_bob / rational_polynomial / none).
+// `pixel_sigmas_px` (empty = all equal): each point's image noise (px, > 0), for mixing targets of
+// different precision (colour-blob centroids ~1 px, checkerboard and tag corners ~0.2 px in a
+// quality-10 JPEG). The closed-form start is unweighted; the final refinement minimises
+// sum |r_i|^2 / sigma_i^2 (Gauss-Newton with Levenberg damping) and the covariance is
+// s^2 (J^T W J)^-1 with s^2 = sum w r^2 / (2N - 6). rms_px stays the plain RMS over the inliers.
 PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::vector<Eigen::Vector2d>& pixels,
-                    const camera::CameraCalibration& calib, const PnpOptions& options = {});
+                    const camera::CameraCalibration& calib, const PnpOptions& options = {},
+                    const std::vector<double>& pixel_sigmas_px = {});
 
 // Reprojection residual norms (px) of the points under a pose; NaN for points behind the camera.
 std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
