@@ -85,4 +85,9 @@ void ViewCollector::reset() {
   size_ = {};
 }
 
+void ViewCollector::set_options(const IntrinsicOptions& options, const CollectorOptions& collector) {
+  options_ = options;
+  collector_ = collector;
+}
+
 }  // namespace mcl::calib

@@ -1,13 +1,17 @@
 // intrinsic_calibrator: collects chessboard views from a camera's image_raw (on a worker thread, so
 // the image callback never blocks), publishes progress on ~progress and in the log, and on
 // ~calibrate computes, checks and stores the calibration through the camera's set_camera_info.
+// Thresholds and calibration options: dynamic_reconfigure (cfg/IntrinsicCalibrator.cfg), whose
+// initial values are the node's private parameters of the same names.
 #include "multicam_localization/calib/view_collector.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/CalibrateIntrinsics.h"
+#include "multicam_localization/IntrinsicCalibratorConfig.h"
 
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_msgs/DiagnosticStatus.h>
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/SetCameraInfo.h>
@@ -24,21 +28,11 @@ class IntrinsicCalibratorNode {
   IntrinsicCalibratorNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : updater_(nh, pnh) {
     const auto board = mcl::calib::BoardSpec::parse(pnh.param<std::string>("board", "9x6"),
                                                     pnh.param("square_size_m", 0.025));
-    mcl::calib::IntrinsicOptions opt;
-    opt.fix_aspect_ratio = pnh.param("fix_aspect_ratio", false);
-    opt.zero_tangential = pnh.param("zero_tangent_dist", false);
-    opt.rational_model = pnh.param("rational_model", false);
-    opt.fix_k3 = pnh.param("fix_k3", false);
-    opt.fisheye = pnh.param("fisheye", false);
-    opt.focal_length_mm = pnh.param("focal_length_mm", 0.0);
-    opt.sensor_width_mm = pnh.param("sensor_width_mm", 0.0);
-    opt.min_views = pnh.param("min_views", 8);
-    mcl::calib::CollectorOptions col;
-    col.min_sharpness = pnh.param("min_sharpness", 20.0);
-    col.min_view_distance = pnh.param("min_view_distance", 0.2);
-    max_rms_px_ = pnh.param("max_rms_px", 1.0);
     camera_name_ = pnh.param<std::string>("camera_name", "camera");
-    collector_ = std::make_unique<mcl::calib::ViewCollector>(board, opt, col);
+    collector_ = std::make_unique<mcl::calib::ViewCollector>(board, mcl::calib::IntrinsicOptions{});
+    // Calls reconfigure() at once with the private parameters (or the .cfg defaults).
+    reconfigure_ = std::make_unique<dynamic_reconfigure::Server<Config>>(reconfigure_mutex_, pnh);
+    reconfigure_->setCallback([this](Config& c, uint32_t) { reconfigure(c); });
 
     progress_pub_ = pnh.advertise<diagnostic_msgs::DiagnosticStatus>("progress", 1, true);
     set_info_ = nh.serviceClient<sensor_msgs::SetCameraInfo>("set_camera_info");
@@ -60,6 +54,32 @@ class IntrinsicCalibratorNode {
   }
 
  private:
+  using Config = multicam_localization::IntrinsicCalibratorConfig;
+
+  void reconfigure(const Config& c) {
+    mcl::calib::IntrinsicOptions opt;
+    opt.fix_aspect_ratio = c.fix_aspect_ratio;
+    opt.zero_tangential = c.zero_tangent_dist;
+    opt.fix_principal_point = c.fix_principal_point;
+    opt.rational_model = c.rational_model;
+    opt.fix_k3 = c.fix_k3;
+    opt.fisheye = c.fisheye;
+    opt.focal_length_mm = c.focal_length_mm;
+    opt.sensor_width_mm = c.sensor_width_mm;
+    opt.focal_tolerance_fraction = c.focal_tolerance_fraction;
+    opt.min_views = c.min_views;
+    opt.outlier_factor = c.outlier_factor;
+    opt.outlier_min_rms_px = c.outlier_min_rms_px;
+    mcl::calib::CollectorOptions col;
+    col.min_view_distance = c.min_view_distance;
+    col.min_sharpness = c.min_sharpness;
+    col.max_views = c.max_views;
+    col.estimate_after_views = c.estimate_after_views;
+    std::lock_guard<std::mutex> lock(collector_mutex_);
+    collector_->set_options(opt, col);
+    max_rms_px_ = c.max_rms_px;
+  }
+
   // Keeps only the newest frame: a frame arriving while the worker is busy replaces the pending one.
   void on_image(const sensor_msgs::ImageConstPtr& msg) {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -127,8 +147,10 @@ class IntrinsicCalibratorNode {
   bool on_calibrate(multicam_localization::CalibrateIntrinsics::Request& req,
                     multicam_localization::CalibrateIntrinsics::Response& res) {
     mcl::calib::IntrinsicResult result;
+    double max_rms_px = 0;
     try {
       std::lock_guard<std::mutex> lock(collector_mutex_);
+      max_rms_px = max_rms_px_;
       result = collector_->calibrate(camera_name_);
     } catch (const std::exception& e) {
       res.success = false;
@@ -146,9 +168,9 @@ class IntrinsicCalibratorNode {
     res.camera_info = mcl::ros_glue::to_camera_info_msg(result.calibration);
     std::string notes;
     for (const auto& w : result.warnings) notes += "; " + w;
-    if (!(result.rms_px <= max_rms_px_)) {
+    if (!(result.rms_px <= max_rms_px)) {
       res.success = false;
-      res.message = "RMS " + std::to_string(result.rms_px) + " px exceeds ~max_rms_px " + std::to_string(max_rms_px_) +
+      res.message = "RMS " + std::to_string(result.rms_px) + " px exceeds ~max_rms_px " + std::to_string(max_rms_px) +
                     ": nothing saved; hold the board still, check ~board and ~square_size_m, collect sharper views" + notes;
       return true;
     }
@@ -194,7 +216,9 @@ class IntrinsicCalibratorNode {
   std::atomic<int> dropped_{0}, bad_frames_{0};
   std::string last_error_;
   std::string camera_name_;
-  double max_rms_px_ = 1.0;
+  double max_rms_px_ = 1.0;  // guarded by collector_mutex_
+  boost::recursive_mutex reconfigure_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<Config>> reconfigure_;
   ros::Publisher progress_pub_;
   ros::ServiceClient set_info_;
   ros::Subscriber image_sub_;

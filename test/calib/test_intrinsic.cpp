@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <filesystem>
 #include <random>
@@ -265,4 +266,114 @@ TEST(Intrinsic, CoverageLikeCameraCalibration) {
   const auto cov = coverage_of({p, p2});
   EXPECT_NEAR(cov.x, std::min(1.0, (p2.x - p.x) / 0.7), 1e-9);
   EXPECT_FALSE(cov.good_enough());
+}
+
+namespace {
+
+// Renders the 9x6 board (white margin of one square) seen by a known camera into a 640x480 8-bit
+// image, like opencv-doc's left*.jpg: 3x3 supersampling through each sub-pixel's exact undistorted
+// ray, a lens blur, sensor noise, JPEG quality 90. `undistorted` holds the normalized ray of each
+// sub-pixel (computed once per camera).
+cv::Mat render_board(const cv::Mat& undistorted, const BoardSpec& board, const cv::Vec3d& rvec, const cv::Vec3d& tvec,
+                     std::mt19937& rng) {
+  constexpr int s = 3;
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  const cv::Vec3d n(R(0, 2), R(1, 2), R(2, 2));  // board normal in the camera
+  const double d = n.dot(tvec);
+  const double sq = board.square_size_m;
+  cv::Mat img(480, 640, CV_32F);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      double acc = 0;
+      for (int j = 0; j < s; ++j)
+        for (int i = 0; i < s; ++i) {
+          const cv::Vec2f xy = undistorted.at<cv::Vec2f>(v * s + j, u * s + i);
+          const cv::Vec3d ray(xy[0], xy[1], 1.0);
+          const double t = d / n.dot(ray);
+          const cv::Vec3d b = R.t() * (t * ray - tvec);  // board coordinates
+          const double bx = b[0] / sq + 1, by = b[1] / sq + 1;  // squares from the outer corner
+          double value = 200;                                   // white margin and white squares
+          if (bx >= 0 && by >= 0 && bx < board.cols + 1 && by < board.rows + 1 &&
+              (static_cast<int>(bx) + static_cast<int>(by)) % 2 == 0)
+            value = 30;
+          if (bx < -1 || by < -1 || bx > board.cols + 2 || by > board.rows + 2) value = 110;  // background
+          acc += value;
+        }
+      img.at<float>(v, u) = static_cast<float>(acc / (s * s));
+    }
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+  cv::Mat noise(img.size(), CV_32F);
+  cv::randn(noise, 0, 2.0);
+  img += noise;
+  cv::Mat out;
+  img.convertTo(out, CV_8U);
+  std::vector<uchar> jpeg;
+  cv::imencode(".jpg", out, jpeg, {cv::IMWRITE_JPEG_QUALITY, 90});
+  (void)rng;
+  return cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE);
+}
+
+}  // namespace
+
+// Which corner refinement recovers the true focal length: opencv-doc's reference refinement (11 px
+// half window, epsilon 0.1) or our default (window ~0.3 x the corner spacing, epsilon 0.001), on
+// renders of opencv-doc's setup (640x480, fx 536, its distortion, 9x6 board 25 mm) with exact
+// truth. At opencv-doc's scale (0.3-0.5 m: corner spacing 27-45 px, like left01..14's 22-45 px)
+// both are within 0.1 %; with smaller boards (0.45-0.75 m: 18-30 px) the 11 px window reaches
+// the neighbouring corners and biases fx (+0.3 %) while the default stays within 0.1 %. This is
+// why the default stays; the 0.5 % gap between the two on the real left images is not a bias of
+// the default that these renders reproduce.
+TEST(Intrinsic, CornerRefinementAgainstRenderedTruth) {
+  const cv::Mat K = (cv::Mat_<double>(3, 3) << 536.0, 0, 342.3, 0, 536.0, 235.5, 0, 0, 1);
+  const cv::Mat D = (cv::Mat_<double>(5, 1) << -0.265, -0.047, 0.0018, -0.0003, 0.25);
+  const BoardSpec board{9, 6, 0.025};
+  constexpr int s = 3;
+  std::vector<cv::Point2f> sub;
+  for (int v = 0; v < 480 * s; ++v)
+    for (int u = 0; u < 640 * s; ++u) sub.emplace_back((u + 0.5f) / s - 0.5f, (v + 0.5f) / s - 0.5f);
+  std::vector<cv::Point2f> und;
+  cv::undistortPoints(sub, und, K, D, cv::noArray(), cv::noArray(),
+                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 1e-10));
+  const cv::Mat undistorted = cv::Mat(und).reshape(2, 480 * s).clone();
+
+  const auto fx_errors = [&](double depth_min, double depth_max) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> ang(-0.45, 0.45), off(-0.06, 0.06), depth(depth_min, depth_max);
+    cv::theRNG().state = 12345;
+    std::vector<std::vector<cv::Point2f>> reference_views, default_views;
+    const double cxb = (board.cols - 1) * board.square_size_m / 2, cyb = (board.rows - 1) * board.square_size_m / 2;
+    int attempts = 0;
+    while (reference_views.size() < 13 && attempts++ < 200) {
+      const cv::Vec3d rvec(ang(rng), ang(rng), ang(rng) * 0.4);
+      cv::Matx33d R;
+      cv::Rodrigues(rvec, R);
+      const cv::Vec3d tvec = cv::Vec3d(off(rng), off(rng), depth(rng)) - R * cv::Vec3d(cxb, cyb, 0);
+      const cv::Mat img = render_board(undistorted, board, rvec, tvec, rng);
+      const auto ref = find_board_corners(img, board, true, CornerRefinement{11, 0.1});
+      const auto def = find_board_corners(img, board);
+      if (!ref || !def) continue;
+      reference_views.push_back(*ref);
+      default_views.push_back(*def);
+    }
+    EXPECT_EQ(reference_views.size(), 13u);
+    IntrinsicOptions opt;
+    opt.fix_aspect_ratio = true;
+    opt.outlier_factor = 0;
+    const auto with_ref = calibrate_intrinsics(reference_views, {640, 480}, board, opt);
+    const auto with_def = calibrate_intrinsics(default_views, {640, 480}, board, opt);
+    const double err_ref = 100 * (with_ref.calibration.K(0, 0) / 536.0 - 1);
+    const double err_def = 100 * (with_def.calibration.K(0, 0) / 536.0 - 1);
+    std::printf("rendered opencv-doc setup at %.2f-%.2f m (fx 536): reference refinement fx %.3f (%+.3f%%, rms %.3f px),"
+                " default fx %.3f (%+.3f%%, rms %.3f px)\n",
+                depth_min, depth_max, with_ref.calibration.K(0, 0), err_ref, with_ref.rms_px, with_def.calibration.K(0, 0),
+                err_def, with_def.rms_px);
+    return std::make_pair(err_ref, err_def);
+  };
+  const auto [ref_near, def_near] = fx_errors(0.3, 0.5);
+  EXPECT_LT(std::abs(ref_near), 0.1);
+  EXPECT_LT(std::abs(def_near), 0.1);
+  const auto [ref_far, def_far] = fx_errors(0.45, 0.75);
+  EXPECT_LT(std::abs(def_far), 0.1);
+  EXPECT_GT(std::abs(ref_far), 2.0 * std::abs(def_far));
 }

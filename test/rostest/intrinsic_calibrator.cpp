@@ -6,6 +6,7 @@
 #include <camera_info_manager/camera_info_manager.h>
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_msgs/DiagnosticStatus.h>
+#include <dynamic_reconfigure/Reconfigure.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
@@ -116,6 +117,26 @@ TEST(IntrinsicCalibrator, CollectsCalibratesSavesAndRefusesBadResults) {
   ASSERT_TRUE(strict.call(srv));
   EXPECT_FALSE(srv.response.success);
   EXPECT_EQ(slurp(file), before);
+
+  // dynamic_reconfigure (cfg/IntrinsicCalibrator.cfg): loosening the strict calibrator's
+  // max_rms_px makes the same views pass; tightening the other one's makes them fail.
+  const auto set_max_rms = [&](const std::string& node, double value) {
+    dynamic_reconfigure::Reconfigure rc;
+    dynamic_reconfigure::DoubleParameter p;
+    p.name = "max_rms_px";
+    p.value = value;
+    rc.request.config.doubles.push_back(p);
+    EXPECT_TRUE(ros::service::call(node + "/set_parameters", rc)) << node;
+    for (const auto& d : rc.response.config.doubles)
+      if (d.name == "max_rms_px") EXPECT_DOUBLE_EQ(d.value, value);
+  };
+  set_max_rms("/strict_calibrator", 1.0);
+  ASSERT_TRUE(strict.call(srv));
+  EXPECT_TRUE(srv.response.success) << srv.response.message;
+  set_max_rms("/intrinsic_calibrator", 0.01);
+  ASSERT_TRUE(calibrate.call(srv));
+  EXPECT_FALSE(srv.response.success);
+  EXPECT_NE(srv.response.message.find("max_rms_px 0.01"), std::string::npos) << srv.response.message;
   std::filesystem::remove_all(dir);
 }
 

@@ -47,6 +47,10 @@ class ViewCollector {
   // Calibrates from the stored views (throws like calibrate_intrinsics).
   IntrinsicResult calibrate(const std::string& camera_name) const;
   void reset();
+  // New thresholds and calibration options (dynamic_reconfigure); the views kept so far stay.
+  void set_options(const IntrinsicOptions& options, const CollectorOptions& collector);
+  const IntrinsicOptions& options() const { return options_; }
+  const CollectorOptions& collector_options() const { return collector_; }
 
  private:
   BoardSpec board_;
