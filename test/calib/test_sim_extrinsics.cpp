@@ -194,3 +194,54 @@ TEST_F(SimExtrinsics, MisplacedBoardIsANoteNotAWrongAnswer) {
   EXPECT_NE(sol.notes[0].find("does not match"), std::string::npos) << sol.notes[0];
   EXPECT_LT(worst_pixel_error(0, sol), 5.0);
 }
+
+// Where the points' error comes from (the figures in README's calibration section): the centroid
+// of a floor disc's image (an ellipse) is not the projection of its centre, but for the sim's 4 cm
+// discs at 4-5 m this bias is below 0.1 px; the blob detector finds the noise-free render's discs
+// within 0.2 px; the quality-10 JPEG moves them by up to a few pixels (4:2:0 chroma).
+TEST_F(SimExtrinsics, ReferenceDiscErrorIsTheJpegNotTheGeometry) {
+  const double r = lab_->config().reference_point_radius_m;
+  const mcl::detect::BlobDetector detector(default_reference_blob_params());
+  double worst_bias = 0, worst_clean = 0, worst_jpeg = 0, ss_jpeg = 0;
+  int n = 0;
+  for (int i = 0; i < lab_->num_cameras(); ++i) {
+    const auto clean = detector.detect(lab_->static_image(i)).observations;
+    const auto jpeg = detector.detect(frames_[i]).observations;
+    for (const auto& p : lab_->reference_points()) {
+      const Eigen::Vector2d centre = *lab_->project(i, p.position_m);
+      // Centroid of the projected disc outline (polygon of 720 projected rim points, with distortion).
+      double area = 0;
+      Eigen::Vector2d c(0, 0);
+      std::vector<Eigen::Vector2d> rim;
+      for (int k = 0; k < 720; ++k) {
+        const double a = 2 * M_PI * k / 720;
+        rim.push_back(*lab_->project(i, p.position_m + r * Eigen::Vector3d(std::cos(a), std::sin(a), 0)));
+      }
+      for (size_t k = 0; k < rim.size(); ++k) {
+        const auto& u = rim[k];
+        const auto& v = rim[(k + 1) % rim.size()];
+        const double cross = u.x() * v.y() - v.x() * u.y();
+        area += cross;
+        c += (u + v) * cross;
+      }
+      c /= 3 * area;
+      worst_bias = std::max(worst_bias, (c - centre).norm());
+      const auto nearest = [&](const std::vector<mcl::detect::Observation>& obs) {
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& o : obs) best = std::min(best, (o.pixel - c).norm());
+        return best;
+      };
+      worst_clean = std::max(worst_clean, nearest(clean));
+      const double e = nearest(jpeg);
+      worst_jpeg = std::max(worst_jpeg, e);
+      ss_jpeg += e * e;
+      ++n;
+    }
+  }
+  std::printf("reference discs over 4 cameras: ellipse-centroid bias <= %.3f px; blob centroid error <= %.3f px on the"
+              " noise-free render, <= %.2f px (rms %.2f px) on the quality-10 JPEG\n",
+              worst_bias, worst_clean, worst_jpeg, std::sqrt(ss_jpeg / n));
+  EXPECT_LT(worst_bias, 0.1);
+  EXPECT_LT(worst_clean, 0.25);
+  EXPECT_LT(worst_jpeg, 5.0);  // still numbered: the gate of method all is 2 x max_numbering_rms_px
+}

@@ -4,9 +4,9 @@
 // then PnP.
 //
 // Why "all" exists: in a quality-10 JPEG (what the lab streams) a colour blob's centroid is off by
-// 0.5-3 px, because the 4:2:0 chroma the colour test reads is half resolution and coarsely
+// up to 3 px, because the 4:2:0 chroma the colour test reads is half resolution and coarsely
 // quantized; six such points leave a camera 4-5 m away 5-20 mm off (test_sim_extrinsics). The
-// ellipse-versus-disc-centre bias of a floor disc seen obliquely is only 0.03-0.08 px there, so
+// ellipse-versus-disc-centre bias of a floor disc seen obliquely is below 0.1 px there, so
 // correcting it would not help. Checkerboard and tag corners come from luminance and are found to
 // ~0.2 px; combining them (weighted by each target's noise) brings every sim camera within 3 mm.
 #pragma once
