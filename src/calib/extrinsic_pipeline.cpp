@@ -335,4 +335,25 @@ CameraSolution solve_camera_from_image(const std::string& method, const cv::Mat&
   return out;
 }
 
+BaResult refine_solutions_jointly(const std::vector<CameraSolution>& solutions,
+                                  const std::vector<camera::CameraCalibration>& calibrations,
+                                  const std::vector<std::string>& names, const BaOptions& options) {
+  if (calibrations.size() != solutions.size() || names.size() != solutions.size()) {
+    throw std::invalid_argument("joint refinement: one calibration and one name per camera solution");
+  }
+  std::vector<BaCamera> cams;
+  std::vector<BaPoint> points;
+  std::vector<BaObservation> obs;
+  for (size_t k = 0; k < solutions.size(); ++k) {
+    const auto& sol = solutions[k];
+    cams.push_back({names[k], calibrations[k], sol.pose.T_cam_map});
+    for (size_t j = 0; j < sol.points_map.size(); ++j) {
+      const double sigma = j < sol.sigmas_px.size() ? sol.sigmas_px[j] : 1.0;
+      obs.push_back({static_cast<int>(k), static_cast<int>(points.size()), sol.pixels[j], sigma});
+      points.push_back({sol.points_map[j], true});
+    }
+  }
+  return refine_jointly(cams, points, obs, options);
+}
+
 }  // namespace mcl::calib

@@ -3,7 +3,6 @@
 // file (method points, board, tags or all), solves PnP, optionally refines all cameras jointly,
 // checks every result, then publishes tf_static map -> <camera>_optical and saves the rig file
 // atomically. Any failure: success=false, nothing published or saved.
-#include "multicam_localization/calib/bundle_adjustment.hpp"
 #include "multicam_localization/calib/extrinsic_pipeline.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/CalibrateExtrinsics.h"
@@ -224,20 +223,13 @@ class ExtrinsicCalibratorNode {
     return true;
   }
 
-  // All cameras in one bundle adjustment over the same (fixed) reference points, robust loss.
-  void refine(std::vector<mcl::geometry::RigCamera>& rig, std::vector<mcl::calib::ExtrinsicReport>& report,
-              const std::vector<mcl::calib::CameraSolution>& solutions) {
-    std::vector<mcl::calib::BaCamera> cams;
-    std::vector<mcl::calib::BaPoint> points;
-    std::vector<mcl::calib::BaObservation> obs;
-    for (size_t k = 0; k < rig.size(); ++k) {
-      cams.push_back({rig[k].view.name, rig[k].calibration, solutions[k].pose.T_cam_map});
-      for (size_t j = 0; j < solutions[k].points_map.size(); ++j) {
-        obs.push_back({static_cast<int>(k), static_cast<int>(points.size()), solutions[k].pixels[j], solutions[k].sigmas_px[j]});
-        points.push_back({solutions[k].points_map[j], true});
-      }
-    }
-    const auto ba = mcl::calib::refine_jointly(cams, points, obs);
+  // All cameras in one bundle adjustment over the same (fixed) targets, robust loss.
+  static void refine(std::vector<mcl::geometry::RigCamera>& rig, std::vector<mcl::calib::ExtrinsicReport>& report,
+                     const std::vector<mcl::calib::CameraSolution>& solutions) {
+    std::vector<mcl::camera::CameraCalibration> calibs;
+    std::vector<std::string> names;
+    for (const auto& c : rig) calibs.push_back(c.calibration), names.push_back(c.view.name);
+    const auto ba = mcl::calib::refine_solutions_jointly(solutions, calibs, names);
     for (size_t k = 0; k < rig.size(); ++k) {
       rig[k].view.T_map_camera = mcl::geometry::invert(ba.cameras[k].T_cam_map);
       report[k].rms_px = ba.camera_rms_px[k];

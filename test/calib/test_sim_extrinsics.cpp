@@ -112,18 +112,15 @@ TEST_F(SimExtrinsics, AllTargetsTogetherMeetTheFiveMillimetreTarget) {
 // with every target point fixed it is each camera's robust weighted PnP.
 TEST_F(SimExtrinsics, JointRefinementKeepsTheTarget) {
   const auto in = inputs();
-  std::vector<BaCamera> cams;
-  std::vector<BaPoint> points;
-  std::vector<BaObservation> obs;
+  std::vector<CameraSolution> solutions;
+  std::vector<mcl::camera::CameraCalibration> calibs;
+  std::vector<std::string> names;
   for (int i = 0; i < lab_->num_cameras(); ++i) {
-    const auto sol = solve_camera_from_image("all", frames_[i], lab_->calibration(i), in);
-    cams.push_back({lab_->camera_name(i), lab_->calibration(i), sol.pose.T_cam_map});
-    for (size_t j = 0; j < sol.points_map.size(); ++j) {
-      obs.push_back({i, static_cast<int>(points.size()), sol.pixels[j], sol.sigmas_px[j]});
-      points.push_back({sol.points_map[j], true});
-    }
+    solutions.push_back(solve_camera_from_image("all", frames_[i], lab_->calibration(i), in));
+    calibs.push_back(lab_->calibration(i));
+    names.push_back(lab_->camera_name(i));
   }
-  const auto ba = refine_jointly(cams, points, obs);
+  const auto ba = refine_solutions_jointly(solutions, calibs, names);
   for (int i = 0; i < lab_->num_cameras(); ++i) {
     const auto T = mcl::geometry::invert(ba.cameras[i].T_cam_map), T_truth = lab_->T_map_camera(i);
     const double centre_mm = (T.translation() - T_truth.translation()).norm() * 1e3;

@@ -53,12 +53,15 @@ TEST(ExtrinsicCalibratorSim, TagsAndAllTargetsMatchTheSimulatorTruth) {
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);
 
-  // method, centre tolerance (mm), rotation tolerance (deg): tags alone are 16 corners (~1-4 mm),
-  // all targets together meet issue 6's 5 mm / 0.1 deg.
-  const std::vector<std::tuple<std::string, double, double>> cases{{"tags", 12.0, 0.15}, {"", 5.0, 0.1}};
-  for (const auto& [method, tol_mm, tol_deg] : cases) {
+  // method, joint refinement, centre tolerance (mm), rotation tolerance (deg): tags alone are 12-16
+  // corners (~1-4 mm), all targets together (the default) meet issue 6's 5 mm / 0.1 deg, with or
+  // without the joint refinement.
+  const std::vector<std::tuple<std::string, bool, double, double>> cases{
+      {"tags", false, 12.0, 0.15}, {"", false, 5.0, 0.1}, {"", true, 5.0, 0.1}};
+  for (const auto& [method, joint, tol_mm, tol_deg] : cases) {
     multicam_localization::CalibrateExtrinsics srv;
     srv.request.method = method;
+    srv.request.refine_jointly = joint;
     ASSERT_TRUE(client.call(srv));
     ASSERT_TRUE(srv.response.success) << srv.response.message;
     ASSERT_EQ(srv.response.camera_names.size(), 4u);
@@ -78,8 +81,9 @@ TEST(ExtrinsicCalibratorSim, TagsAndAllTargetsMatchTheSimulatorTruth) {
       }
       EXPECT_LT((T.translation() - Eigen::Vector3d(c.x, c.y, c.z)).norm(), 1e-6) << "tf_static is not the answer";
       const double rot_deg = geo::rotation_angle_between(T.linear(), truth.linear()) * 180 / M_PI;
-      std::printf("%s %-4s: centre error %.2f mm, rotation error %.4f deg, rms %.3f px\n", lab.camera_name(i).c_str(),
-                  method.empty() ? "all" : method.c_str(), centre_mm, rot_deg, srv.response.camera_rms_px[i]);
+      std::printf("%s %-4s%s: centre error %.2f mm, rotation error %.4f deg, rms %.3f px\n", lab.camera_name(i).c_str(),
+                  method.empty() ? "all" : method.c_str(), joint ? "+joint" : "", centre_mm, rot_deg,
+                  srv.response.camera_rms_px[i]);
       EXPECT_LT(centre_mm, tol_mm) << lab.camera_name(i) << " " << method;
       EXPECT_LT(rot_deg, tol_deg) << lab.camera_name(i) << " " << method;
       EXPECT_LT((rig[i].view.T_map_camera.translation() - truth.translation()).norm() * 1e3, tol_mm);

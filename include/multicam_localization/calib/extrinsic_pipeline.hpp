@@ -11,6 +11,7 @@
 // ~0.2 px; combining them (weighted by each target's noise) brings every sim camera within 3 mm.
 #pragma once
 
+#include "multicam_localization/calib/bundle_adjustment.hpp"
 #include "multicam_localization/calib/calib_files.hpp"
 #include "multicam_localization/calib/extrinsic.hpp"
 #include "multicam_localization/detect/apriltag_detector.hpp"
@@ -74,6 +75,13 @@ struct CameraSolution {
 // numbering, board not found, wrong board size, no tags configured or seen, unknown method).
 CameraSolution solve_camera_from_image(const std::string& method, const cv::Mat& bgr,
                                        const camera::CameraCalibration& calib, const ExtrinsicInputs& inputs);
+
+// The joint refinement of the extrinsic_calibrator node: every camera's solution in one bundle
+// adjustment (Ceres, Huber loss, each observation weighted by its sigma), the target points fixed
+// (surveyed), starting from each solution's pose. calibrations[k] and names[k] go with solutions[k].
+BaResult refine_solutions_jointly(const std::vector<CameraSolution>& solutions,
+                                  const std::vector<camera::CameraCalibration>& calibrations,
+                                  const std::vector<std::string>& names, const BaOptions& options = {});
 
 // Every renumbering of a detected detected_cols x detected_rows grid (row-major) as the board's
 // cols x rows grid, row-major: the 4 flips, and the 4 transposed ones when the sizes allow (none
