@@ -1,9 +1,11 @@
 #include "multicam_localization/detect/blob_detector.hpp"
 
+#include <Eigen/Dense>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace mcl::detect {
@@ -69,10 +71,139 @@ double circularity(const cv::Mat& mask, cv::Point origin, const Eigen::Vector2d&
   return uni > 0 ? static_cast<double>(inter) / static_cast<double>(uni) : 0.0;
 }
 
+// Sub-pixel centroid from the blob's edge, independent of its shading and of how sharp the image
+// is. A threshold (the HSV range, the z cut) places the boundary of a blurred edge where the mix of
+// blob and background crosses it, which depends on the local contrast: on a shaded sphere the dark
+// side loses more pixels than the lit side, and after JPEG (4:2:0 chroma, heavy quantization) the
+// centroid moves 0.2-0.6 px towards the light (measured on sim_lab, README "detect"). Here each
+// pixel near the edge is unmixed instead: pixel = u * albedo + (1 - alpha) * background with the
+// blob's colour direction `albedo`, the local background colour b (sampled just outside the edge
+// on the same ray) and an unknown shading u; solved as p - b = u albedo - alpha b (least squares).
+// alpha is linear in the image, so a blur (lens, chroma subsampling, JPEG) moves coverage around
+// without changing its integral: along each ray from the centroid, edge radius = ra + integral of
+// alpha over [ra, rb]. The centroid is the area centroid of the polygon of edge points. Rays whose
+// background is too close to the blob's colour (or black) keep the mask's edge; when fewer than half
+// the rays can be unmixed, or the blob is too small for the band, the mask centroid is kept.
+struct EdgeRefinement {
+  Eigen::Vector2d centroid;  // working-image px (relative to the region `bgr`)
+};
+
+std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const cv::Mat& filled, cv::Point filled_tl,
+                                                      const Eigen::Vector2d& centroid, double band) {
+  // The blob's colour direction: mean BGR of its interior (shading scales, keeps the direction; the
+  // edge pixels, mixed with the background, are left out).
+  cv::Mat interior;
+  cv::erode(filled, interior, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  if (cv::countNonZero(interior) < 5) interior = filled;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  long count = 0;
+  for (int y = 0; y < filled.rows; ++y) {
+    const uchar* m = interior.ptr<uchar>(y);
+    const cv::Vec3b* px = bgr.ptr<cv::Vec3b>(y + filled_tl.y) + filled_tl.x;
+    for (int x = 0; x < filled.cols; ++x)
+      if (m[x]) mean += Eigen::Vector3d(px[x][0], px[x][1], px[x][2]), ++count;
+  }
+  if (count == 0 || mean.norm() <= 0) return std::nullopt;
+  const Eigen::Vector3d albedo = mean.normalized();
+
+  auto sample = [&](double x, double y, Eigen::Vector3d& out) {
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    if (x0 < 0 || y0 < 0 || x0 + 1 >= bgr.cols || y0 + 1 >= bgr.rows) return false;
+    const double fx = x - x0, fy = y - y0;
+    const cv::Vec3b* r0 = bgr.ptr<cv::Vec3b>(y0) + x0;
+    const cv::Vec3b* r1 = bgr.ptr<cv::Vec3b>(y0 + 1) + x0;
+    for (int c = 0; c < 3; ++c)
+      out[c] = (1 - fy) * ((1 - fx) * r0[0][c] + fx * r0[1][c]) + fy * ((1 - fx) * r1[0][c] + fx * r1[1][c]);
+    return true;
+  };
+  // The mask's moment ellipse (a uniform ellipse has second moments a^2/4, b^2/4 on its axes): the
+  // first guess of the edge on each ray, smoother than the mask's jagged boundary.
+  const cv::Moments mom = cv::moments(filled, true);
+  if (!(mom.m00 > 0)) return std::nullopt;
+  const Eigen::Vector2d mask_centre(filled_tl.x + mom.m10 / mom.m00, filled_tl.y + mom.m01 / mom.m00);
+  Eigen::Matrix2d second;
+  second << mom.mu20, mom.mu11, mom.mu11, mom.mu02;
+  second /= mom.m00;
+  if (!(second.determinant() > 1e-9)) return std::nullopt;
+  const Eigen::Matrix2d Q = (4.0 * second).inverse();
+
+
+  // Edge radius on the ray centre + r * dir by unmixing over [r0 - band, r0 + band] (see above);
+  // nullopt when the ray cannot be unmixed.
+  auto unmix_edge = [&](const Eigen::Vector2d& c, const Eigen::Vector2d& dir, double r0) -> std::optional<double> {
+    const double ra = r0 - band, rb = r0 + band, step = 0.25;
+    if (ra < 0.5) return std::nullopt;
+    Eigen::Vector3d b = Eigen::Vector3d::Zero(), p;
+    int nb = 0;
+    for (double r = rb; r <= rb + 1.5 + 1e-9; r += step, ++nb) {
+      const Eigen::Vector2d q = c + r * dir;
+      if (!sample(q.x(), q.y(), p)) return std::nullopt;
+      b += p;
+    }
+    b /= nb;
+    // Unmixing needs the background's colour to differ from the blob's direction (and not black).
+    const double cos_ab = albedo.dot(b) / std::max(1e-9, b.norm());
+    if (b.norm() < 10.0 || 1.0 - cos_ab * cos_ab < 0.01) return std::nullopt;
+    Eigen::Matrix<double, 3, 2> M;
+    M.col(0) = albedo;
+    M.col(1) = -b;
+    const Eigen::Matrix2d normal = M.transpose() * M;
+    const Eigen::RowVector3d alpha_row = (normal.inverse() * M.transpose()).row(1);
+    double covered = 0;
+    for (double r = ra + step / 2; r < rb; r += step) {
+      const Eigen::Vector2d q = c + r * dir;
+      if (!sample(q.x(), q.y(), p)) return std::nullopt;
+      covered += alpha_row.dot(p - b) * step;
+    }
+    // A sane edge lies inside the band; otherwise (a neighbour, a highlight) the ray is not used.
+    if (!(covered > 0 && covered < 2 * band)) return std::nullopt;
+    return ra + covered;
+  };
+
+  const double r_equiv = std::sqrt(static_cast<double>(cv::countNonZero(filled)) / kPi);
+  const int n_rays = std::clamp(static_cast<int>(std::ceil(2 * kPi * r_equiv)), 32, 360);
+  std::vector<Eigen::Vector2d> edge(n_rays);
+  int unmixed = 0;
+  for (int i = 0; i < n_rays; ++i) {
+    const double th = 2 * kPi * i / n_rays, dx = std::cos(th), dy = std::sin(th);
+    // The moment ellipse's edge on this ray.
+    const Eigen::Vector2d d(dx, dy), w = centroid - mask_centre;
+    const double qa = d.dot(Q * d), qb = d.dot(Q * w), qc = w.dot(Q * w) - 1.0;
+    if (!(qc < 0)) return std::nullopt;  // the ray origin is outside the blob
+    const double r_mask = (-qb + std::sqrt(qb * qb - qa * qc)) / qa;
+    if (r_mask - band < 1.0) return std::nullopt;  // too small for the band: the mask centroid stands
+    // Two passes: the second band is centred on the first pass's edge (the mask's edge may sit a
+    // pixel or two inside on the dark side, which would leave blob colour in the background sample).
+    double r_edge = r_mask;
+    bool unmixed_ray = false;
+    for (int pass = 0; pass < 2; ++pass) {
+      const auto e = unmix_edge(centroid, d, pass == 0 ? r_mask : r_edge);
+      if (!e) break;
+      r_edge = *e;
+      unmixed_ray = true;
+    }
+    unmixed += unmixed_ray;
+    edge[i] = centroid + r_edge * Eigen::Vector2d(dx, dy);
+  }
+  if (2 * unmixed < n_rays) return std::nullopt;
+  double area2 = 0, cx = 0, cy = 0;  // shoelace: twice the signed area and the centroid sums
+  for (int i = 0; i < n_rays; ++i) {
+    const Eigen::Vector2d& a = edge[i];
+    const Eigen::Vector2d& b = edge[(i + 1) % n_rays];
+    const double cross = a.x() * b.y() - b.x() * a.y();
+    area2 += cross;
+    cx += (a.x() + b.x()) * cross;
+    cy += (a.y() + b.y()) * cross;
+  }
+  if (!(std::abs(area2) > 0)) return std::nullopt;
+  return EdgeRefinement{Eigen::Vector2d(cx / (3 * area2), cy / (3 * area2))};
+}
+
 // Detects the blobs of one class in `hsv` (a working image, possibly a ROI of a reduced image).
 // Areas and sigmas are in working-image pixels.
-void detect_class(const cv::Mat& hsv, const ColourClass& cls, const BlobDetectorParams& p, double min_area,
-                  double max_area, double edge_sigma, cv::Point offset, std::vector<Blob>& out) {
+void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls, const BlobDetectorParams& p,
+                  double min_area, double max_area, double edge_sigma, double edge_band, cv::Point offset,
+                  std::vector<Blob>& out) {
   const cv::Mat rough = rough_mask(hsv, cls);
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(rough, labels, stats, centroids, 8, CV_32S);
@@ -128,7 +259,16 @@ void detect_class(const cv::Mat& hsv, const ColourClass& cls, const BlobDetector
       if (score < p.circularity_min) continue;
       Blob b;
       b.label = cls.label;
-      b.centroid = centroid + Eigen::Vector2d(box.x + offset.x, box.y + offset.y);
+      b.centroid = centroid;
+      if (p.edge_refinement) {
+        // Twice: the second time the rays start from the refined centroid.
+        Eigen::Vector2d c = centroid + Eigen::Vector2d(box.x, box.y);
+        for (int it = 0; it < 2; ++it)
+          if (const auto refined = refine_centroid_on_edge(bgr, filled, cbox.tl() + box.tl(), c, edge_band))
+            c = refined->centroid;
+        b.centroid = c - Eigen::Vector2d(box.x, box.y);
+      }
+      b.centroid += Eigen::Vector2d(box.x + offset.x, box.y + offset.y);
       b.cov = centroid_covariance(contours[c], centroid, area, edge_sigma);
       b.area = area;
       b.score = score;
@@ -193,6 +333,8 @@ void validate(const BlobDetectorParams& p) {
     throw std::invalid_argument("blob detector: circularity_min (t) must lie in [0, 1]");
   if (!(p.merge_distance_px >= 0)) throw std::invalid_argument("blob detector: merge_distance_px must be >= 0");
   if (!(p.edge_sigma_px >= 0)) throw std::invalid_argument("blob detector: edge_sigma_px must be >= 0");
+  if (!(p.edge_band_px >= 2 && p.edge_band_px <= 50))
+    throw std::invalid_argument("blob detector: edge_band_px must lie in [2, 50] (full-resolution px)");
   if (!std::isfinite(p.z)) throw std::invalid_argument("blob detector: z must be finite");
   for (const auto& r : p.rois)
     if (r.width <= 0 || r.height <= 0) throw std::invalid_argument("blob detector: every ROI needs a positive size");
@@ -236,10 +378,10 @@ ObservationSet BlobDetector::detect_reduced(const cv::Mat& reduced, int factor, 
 
   std::vector<Blob> blobs;
   for (const auto& region : regions) {
-    const cv::Mat hsv_region = hsv(region);
+    const cv::Mat hsv_region = hsv(region), bgr_region = reduced(region);
     for (const auto& cls : params_.classes)
-      detect_class(hsv_region, cls, params_, params_.min_area_px2 / f2, params_.max_area_px2 / f2,
-                   params_.edge_sigma_px / f, region.tl(), blobs);
+      detect_class(bgr_region, hsv_region, cls, params_, params_.min_area_px2 / f2, params_.max_area_px2 / f2,
+                   params_.edge_sigma_px / f, std::max(2.0, params_.edge_band_px / f), region.tl(), blobs);
   }
   blobs = merge_duplicates(std::move(blobs), params_.merge_distance_px / f);
 

@@ -37,6 +37,15 @@ struct BlobDetectorParams {
   // score = |blob & disc| / |blob | disc| (true positives over disc plus false positives), 1 for a
   // perfect disc, ~0.83 for a square, ~0.67 for a 2:1 ellipse. Blobs below t are rejected.
   double circularity_min = 0.75;  // t
+  // Sub-pixel centroid from the edge (see README "detect"): each ray from the mask centroid is
+  // unmixed into blob colour (any shading) and local background over +-edge_band_px around the
+  // mask's edge, so the centroid does not move towards the lit side of a shaded target nor with
+  // the JPEG blur. Off: the mask's moments centroid (the report's method, biased by 0.2-0.6 px on
+  // the sim's shaded sphere at q10). Blobs whose smallest radius is below ~edge_band_px keep the
+  // mask centroid. The band must cover the edge blur: 4 px at full resolution for JPEG q10 (the
+  // chroma of a 16x16 macroblock).
+  bool edge_refinement = true;
+  double edge_band_px = 4.0;
   // Centroids of the same class closer than this (full-res px) are one point: replaced by their mean.
   double merge_distance_px = 4.0;
   // Boundary noise of the covariance model (px, full resolution): the per-boundary-pixel jitter that
