@@ -256,20 +256,24 @@ void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls
       const Eigen::Vector2d centroid_box(m.m10 / m.m00, m.m01 / m.m00);
       const Eigen::Vector2d centroid = centroid_box + Eigen::Vector2d(cbox.x, cbox.y);
       const double score = circularity(filled, cv::Point(0, 0), centroid_box, area);
-      if (score < p.circularity_min) continue;
+      if (score < (cls.circularity_min >= 0 ? cls.circularity_min : p.circularity_min)) continue;
       Blob b;
       b.label = cls.label;
       b.centroid = centroid;
+      bool refined = false;
       if (p.edge_refinement) {
         // Twice: the second time the rays start from the refined centroid.
         Eigen::Vector2d c = centroid + Eigen::Vector2d(box.x, box.y);
         for (int it = 0; it < 2; ++it)
-          if (const auto refined = refine_centroid_on_edge(bgr, filled, cbox.tl() + box.tl(), c, edge_band))
-            c = refined->centroid;
+          if (const auto r = refine_centroid_on_edge(bgr, filled, cbox.tl() + box.tl(), c, edge_band)) {
+            c = r->centroid;
+            refined = true;
+          }
         b.centroid = c - Eigen::Vector2d(box.x, box.y);
       }
       b.centroid += Eigen::Vector2d(box.x + offset.x, box.y + offset.y);
-      b.cov = centroid_covariance(contours[c], centroid, area, edge_sigma);
+      // The unmixed edge has no pixel quantization (sub-pixel by construction): only the noise term.
+      b.cov = centroid_covariance(contours[c], centroid, area, edge_sigma, !refined);
       b.area = area;
       b.score = score;
       out.push_back(b);
@@ -325,6 +329,9 @@ void validate(const BlobDetectorParams& p) {
       throw std::invalid_argument(who + "saturation bounds must satisfy 0 <= sat_min <= sat_max <= 255");
     if (c.val_min < 0 || c.val_max > 255 || c.val_min > c.val_max)
       throw std::invalid_argument(who + "value bounds must satisfy 0 <= val_min <= val_max <= 255");
+    if (c.min_area_px2 >= 0 && c.min_area_px2 < 1)
+      throw std::invalid_argument(who + "min_area_px2 must be >= 1 (or < 0: the detector's)");
+    if (!(c.circularity_min <= 1)) throw std::invalid_argument(who + "circularity_min must be <= 1 (< 0: the detector's)");
   }
   if (!(p.min_area_px2 >= 1)) throw std::invalid_argument("blob detector: min_area_px2 must be >= 1");
   if (p.max_area_px2 < 0 || (p.max_area_px2 > 0 && p.max_area_px2 < p.min_area_px2))
@@ -380,7 +387,8 @@ ObservationSet BlobDetector::detect_reduced(const cv::Mat& reduced, int factor, 
   for (const auto& region : regions) {
     const cv::Mat hsv_region = hsv(region), bgr_region = reduced(region);
     for (const auto& cls : params_.classes)
-      detect_class(bgr_region, hsv_region, cls, params_, params_.min_area_px2 / f2, params_.max_area_px2 / f2,
+      detect_class(bgr_region, hsv_region, cls, params_,
+                   (cls.min_area_px2 >= 0 ? cls.min_area_px2 : params_.min_area_px2) / f2, params_.max_area_px2 / f2,
                    params_.edge_sigma_px / f, std::max(2.0, params_.edge_band_px / f), region.tl(), blobs);
   }
   blobs = merge_duplicates(std::move(blobs), params_.merge_distance_px / f);
@@ -409,7 +417,7 @@ ObservationSet BlobDetector::detect_reduced(const cv::Mat& reduced, int factor, 
 }
 
 Eigen::Matrix2d centroid_covariance(const std::vector<cv::Point>& contour, const Eigen::Vector2d& centroid,
-                                    double area_px2, double edge_sigma_px) {
+                                    double area_px2, double edge_sigma_px, bool quantization) {
   Eigen::Matrix2d S = Eigen::Matrix2d::Zero();
   const size_t n = contour.size();
   if (n == 0 || area_px2 <= 0) return S;
@@ -424,7 +432,7 @@ Eigen::Matrix2d centroid_covariance(const std::vector<cv::Point>& contour, const
     const double len = std::hypot(b.x - a.x, b.y - a.y);
     S += len * m * m.transpose();
   }
-  const double v = 1.0 / 12.0 + edge_sigma_px * edge_sigma_px;
+  const double v = (quantization ? 1.0 / 12.0 : 0.0) + edge_sigma_px * edge_sigma_px;
   return v / (area_px2 * area_px2) * S;
 }
 

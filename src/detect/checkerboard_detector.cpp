@@ -76,6 +76,19 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
   set.board_cols = params_.cols;
   set.board_rows = params_.rows;
   const cv::Size pattern(params_.cols, params_.rows);
+  // Canonical order and Observations from full-resolution corners.
+  auto finish = [&](std::vector<cv::Point2f> corners) {
+    corners = canonical_corner_order(corners, params_.cols, params_.rows);
+    for (size_t i = 0; i < corners.size(); ++i) {
+      Observation o;
+      o.label = static_cast<int>(i);
+      o.class_name = "checkerboard";
+      o.pixel = Eigen::Vector2d(corners[i].x, corners[i].y);
+      o.covariance_px2 = params_.corner_variance_px2 * Eigen::Matrix2d::Identity();
+      set.observations.push_back(o);
+    }
+    return set;
+  };
 
   std::vector<cv::Point2f> corners;
   if (params_.use_sb) {
@@ -91,12 +104,22 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
       cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
     else
       small = grey;
-    int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
-    if (params_.fast_check) flags |= cv::CALIB_CB_FAST_CHECK;
-    if (!cv::findChessboardCorners(small, pattern, corners, flags)) return set;
-    // Small-image pixel centre u maps to full-resolution (u + 0.5) / scale - 0.5.
-    const float sx = static_cast<float>(grey.cols) / small.cols, sy = static_cast<float>(grey.rows) / small.rows;
-    for (auto& c : corners) c = cv::Point2f((c.x + 0.5f) * sx - 0.5f, (c.y + 0.5f) * sy - 0.5f);
+    // The fast check (what CALIB_CB_FAST_CHECK runs first) rejects a frame without a board in a few
+    // ms on the small copy; it is called here so that a board it accepts but the quad search cannot
+    // assemble (small or steeply foreshortened squares: the sim's floor board at 3-5 m is 3:1 with
+    // squares 7 px tall on the 640 copy) can still go to the sector-based detector at full size.
+    if (params_.fast_check && cv::checkChessboard(small, pattern) == 0) return set;
+    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+    if (cv::findChessboardCorners(small, pattern, corners, flags)) {
+      // Small-image pixel centre u maps to full-resolution (u + 0.5) / scale - 0.5.
+      const float sx = static_cast<float>(grey.cols) / small.cols, sy = static_cast<float>(grey.rows) / small.rows;
+      for (auto& c : corners) c = cv::Point2f((c.x + 0.5f) * sx - 0.5f, (c.y + 0.5f) * sy - 0.5f);
+    } else if (!params_.sb_fallback || !cv::findChessboardCornersSB(grey, pattern, corners,
+                                                                    cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE)) {
+      return set;
+    }
+    // Both starts end with the same cornerSubPix (the sector-based corners are ~0.3-0.6 px from it
+    // on opencv-doc's boards without CALIB_CB_ACCURACY, which costs ~4x more).
     int half = params_.subpix_half_window_px;
     if (half == 0) {
       double spacing = std::numeric_limits<double>::infinity();
@@ -111,16 +134,7 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
     cv::cornerSubPix(grey, corners, cv::Size(half, half), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 40, params_.subpix_epsilon_px));
   }
-  corners = canonical_corner_order(corners, params_.cols, params_.rows);
-  for (size_t i = 0; i < corners.size(); ++i) {
-    Observation o;
-    o.label = static_cast<int>(i);
-    o.class_name = "checkerboard";
-    o.pixel = Eigen::Vector2d(corners[i].x, corners[i].y);
-    o.covariance_px2 = params_.corner_variance_px2 * Eigen::Matrix2d::Identity();
-    set.observations.push_back(o);
-  }
-  return set;
+  return finish(corners);
 }
 
 }  // namespace mcl::detect

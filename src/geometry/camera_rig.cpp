@@ -186,6 +186,13 @@ ObservationSynchronizer::ObservationSynchronizer(int cameras, double window_s, d
     throw std::invalid_argument("ObservationSynchronizer: window_s and max_delay_s must be >= 0");
 }
 
+void ObservationSynchronizer::set_timing(double window_s, double max_delay_s) {
+  if (!(window_s >= 0) || !(max_delay_s >= 0))
+    throw std::invalid_argument("ObservationSynchronizer: window_s and max_delay_s must be >= 0");
+  window_s_ = window_s;
+  max_delay_s_ = max_delay_s;
+}
+
 bool ObservationSynchronizer::push(int camera, const detect::ObservationSet& set) {
   if (camera < 0 || camera >= cameras_ || !std::isfinite(set.stamp_s) || set.stamp_s < last_released_s_) {
     ++stale_;
@@ -235,6 +242,24 @@ std::vector<ObservationSynchronizer::Group> ObservationSynchronizer::flush() {
   std::vector<Group> out;
   while (auto g = next_group(true)) out.push_back(std::move(*g));
   return out;
+}
+
+TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraView>& views,
+                                                     const std::vector<std::optional<detect::ObservationSet>>& sets,
+                                                     const TargetSelector& selector, const TriangulationOptions& options,
+                                                     double radius_m, TriangulationResult* uncorrected) {
+  const TriangulationResult first = fix_from_observation_sets(views, sets, selector, options);
+  if (uncorrected) *uncorrected = first;
+  if (!(radius_m > 0) || !first.ok) return first;
+  auto corrected = sets;
+  for (size_t c = 0; c < corrected.size() && c < views.size(); ++c) {
+    if (!corrected[c]) continue;
+    const Eigen::Vector2d offset =
+        sphere_centroid_offset_px(views[c].camera, invert(views[c].T_map_camera) * first.position_map, radius_m);
+    for (auto& o : corrected[c]->observations)
+      if (selector.matches(o)) o.pixel -= offset;
+  }
+  return fix_from_observation_sets(views, corrected, selector, options);
 }
 
 }  // namespace mcl::geometry

@@ -562,4 +562,28 @@ Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, c
   return *ellipse_px - *centre_px;
 }
 
+Eigen::Vector2d circle_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& c,
+                                          const Eigen::Vector3d& n, double radius_m) {
+  if (!(radius_m > 0) || !(n.norm() > 0)) return Eigen::Vector2d::Zero();
+  const Eigen::Vector3d normal = n.normalized();
+  // Lowest point of the rim in depth: c.z - r sin(angle between the normal and the optical axis).
+  const double sin_rim = std::sqrt(std::max(0.0, 1.0 - normal.z() * normal.z()));
+  if (c.z() - radius_m * sin_rim <= 0 || std::abs(normal.dot(c.normalized())) < 1e-9) return Eigen::Vector2d::Zero();
+  // The plane's points c + a e1 + b e2 map to normalized image coordinates by the homography
+  // H = [e1 e2 c]; the circle a^2 + b^2 = r^2 is the conic Q, its image H^-T Q H^-1, whose centre
+  // (gradient's first two components zero) is the ellipse centre.
+  const Eigen::Vector3d e1 = normal.unitOrthogonal(), e2 = normal.cross(e1);
+  Eigen::Matrix3d H;
+  H << e1, e2, c;
+  const Eigen::Matrix3d Hinv = H.inverse();
+  const Eigen::Matrix3d C = Hinv.transpose() * Eigen::Vector3d(1, 1, -radius_m * radius_m).asDiagonal() * Hinv;
+  const Eigen::Matrix2d A = C.topLeftCorner<2, 2>();
+  if (!(A.determinant() > 0)) return Eigen::Vector2d::Zero();
+  const Eigen::Vector2d centre = A.partialPivLu().solve(Eigen::Vector2d(-C.topRightCorner<2, 1>()));
+  const auto ellipse_px = camera.project(Eigen::Vector3d(centre.x(), centre.y(), 1.0));
+  const auto centre_px = camera.project(c);
+  if (!ellipse_px || !centre_px) return Eigen::Vector2d::Zero();
+  return *ellipse_px - *centre_px;
+}
+
 }  // namespace mcl::geometry

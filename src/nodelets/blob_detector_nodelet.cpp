@@ -46,6 +46,8 @@ class BlobDetectorNodelet : public DetectorNodelet {
     p.max_area_px2 = c.max_area_px2;
     p.merge_distance_px = c.merge_distance_px;
     p.edge_sigma_px = c.edge_sigma_px;
+    p.edge_refinement = c.edge_refinement;
+    p.edge_band_px = c.edge_band_px;
     p.half_resolution = c.half_resolution;
     try {
       detector_ = std::make_unique<detect::BlobDetector>(p);

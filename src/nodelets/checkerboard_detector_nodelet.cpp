@@ -22,6 +22,7 @@ class CheckerboardDetectorNodelet : public DetectorNodelet {
       p.detect_max_width_px = c.detect_max_width_px;
       p.fast_check = c.fast_check;
       p.use_sb = c.use_sb;
+      p.sb_fallback = c.sb_fallback;
       p.subpix_half_window_px = c.subpix_half_window_px;
       p.corner_variance_px2 = c.corner_variance_px2;
       std::lock_guard<std::mutex> lock(mutex_);

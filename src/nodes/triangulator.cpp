@@ -6,7 +6,10 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
 
+#include "multicam_localization/TriangulatorConfig.h"
+
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -27,18 +30,14 @@ class Triangulator {
     map_frame_ = pnh.param<std::string>("map_frame", "map");
     base_frame_ = pnh.param<std::string>("base_frame", "base_link");
     marker_frame_ = pnh.param<std::string>("marker_frame", "marker");
-    if (pnh.param("fixed_height", false)) options_.fixed_height_m = pnh.param("fixed_height_m", 0.0);
-    fixed_height_variance_ = std::pow(pnh.param("fixed_height_sigma_m", 0.005), 2);
-    options_.min_cameras = pnh.param("min_cameras", 2);
-    options_.gate_chi2 = pnh.param("gate_chi2", options_.gate_chi2);
-    options_.max_reprojection_error_px = pnh.param("max_reprojection_error_px", options_.max_reprojection_error_px);
-    options_.default_pixel_sigma_px = pnh.param("default_pixel_sigma_px", options_.default_pixel_sigma_px);
-    const std::string subset = pnh.param<std::string>("subset", "all");
-    if (subset == "best-pair") options_.subset = geometry::SubsetPolicy::BestPredictedPair;
-    else if (subset != "all") throw std::invalid_argument("~subset must be 'all' or 'best-pair', got '" + subset + "'");
     selector_.class_name = pnh.param<std::string>("class_name", "");
     if (const int label = pnh.param("label", -1); label >= 0) selector_.label = label;
     sync_.emplace(static_cast<int>(cameras.size()), pnh.param("window_s", 0.03), pnh.param("max_delay_s", 0.15));
+    // The tunables (cfg/Triangulator.cfg): the server loads ~gate_chi2 etc. and calls reconfigure()
+    // once now; a bad start-up value stops the node, a bad later one is refused.
+    server_.emplace(pnh);
+    server_->setCallback([this](Config& c, uint32_t) { reconfigure(c); });
+    if (!configured_) throw std::invalid_argument(last_error_);
 
     rig_.resize(cameras.size());
     have_info_.assign(cameras.size(), false);
@@ -62,6 +61,31 @@ class Triangulator {
   }
 
  private:
+  using Config = multicam_localization::TriangulatorConfig;
+
+  void reconfigure(const Config& c) {
+    if (c.subset != "all" && c.subset != "best-pair") {
+      last_error_ = "~subset must be 'all' or 'best-pair', got '" + c.subset + "': previous settings kept";
+      ROS_ERROR_STREAM("triangulator: " << last_error_);
+      return;
+    }
+    geometry::TriangulationOptions o = options_;
+    o.min_cameras = c.min_cameras;
+    o.gate_chi2 = c.gate_chi2;
+    o.max_reprojection_error_px = c.max_reprojection_error_px;
+    o.default_pixel_sigma_px = c.default_pixel_sigma_px;
+    o.ransac = c.ransac;
+    o.use_pose_covariance = c.use_pose_covariance;
+    o.subset = c.subset == "best-pair" ? geometry::SubsetPolicy::BestPredictedPair : geometry::SubsetPolicy::AllWeighted;
+    o.fixed_height_m.reset();
+    if (c.fixed_height) o.fixed_height_m = c.fixed_height_m;
+    options_ = o;
+    fixed_height_variance_ = c.fixed_height_sigma_m * c.fixed_height_sigma_m;
+    marker_radius_m_ = c.marker_radius_m;
+    sync_->set_timing(c.window_s, c.max_delay_s);  // the cfg's ranges keep these >= 0
+    configured_ = true;
+  }
+
   void on_camera_info(size_t i, const sensor_msgs::CameraInfo& msg) {
     try {
       rig_[i].calibration = ros_glue::from_camera_info_msg(msg);
@@ -103,7 +127,8 @@ class Triangulator {
         sets[i].reset();
       }
     }
-    const auto result = geometry::fix_from_observation_sets(geometry::views_of(rig_), sets, selector_, options_);
+    const auto result = geometry::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options_,
+                                                                   marker_radius_m_);
     for (int c : result.rejected_cameras) ++rejected_[rig_[c].view.name];
     if (!result.ok) {
       ++failed_;
@@ -184,6 +209,9 @@ class Triangulator {
   geometry::TriangulationOptions options_;
   geometry::TargetSelector selector_;
   double fixed_height_variance_ = 0;
+  double marker_radius_m_ = 0;
+  bool configured_ = false;
+  std::optional<dynamic_reconfigure::Server<Config>> server_;
   std::optional<geometry::ObservationSynchronizer> sync_;
   std::vector<geometry::RigCamera> rig_;
   std::vector<bool> have_info_;

@@ -38,6 +38,8 @@ std::vector<detect::ColourClass> colour_classes_from_param(XmlRpc::XmlRpcValue& 
     c.sat_max = integer(e, "sat_max", 255, who);
     c.val_min = integer(e, "val_min", 0, who);
     c.val_max = integer(e, "val_max", 255, who);
+    if (e.hasMember("circularity_min")) c.circularity_min = number(e["circularity_min"], who + "circularity_min");
+    if (e.hasMember("min_area_px2")) c.min_area_px2 = number(e["min_area_px2"], who + "min_area_px2");
     classes.push_back(c);
   }
   return classes;

@@ -26,19 +26,6 @@ std::vector<geometry::CameraView> true_views(const Lab& lab) {
   return views;
 }
 
-// Subtracts the sphere's ellipse-centre offset, predicted at the estimate X, from every candidate.
-std::vector<std::optional<detect::ObservationSet>> sphere_corrected(
-    const std::vector<geometry::CameraView>& views, std::vector<std::optional<detect::ObservationSet>> sets,
-    const Eigen::Vector3d& X, double radius_m) {
-  for (size_t c = 0; c < sets.size(); ++c) {
-    if (!sets[c]) continue;
-    const Eigen::Vector2d offset =
-        geometry::sphere_centroid_offset_px(views[c].camera, geometry::invert(views[c].T_map_camera) * X, radius_m);
-    for (auto& o : sets[c]->observations) o.pixel -= offset;
-  }
-  return sets;
-}
-
 double rms(const std::vector<double>& sq) {
   if (sq.empty()) return std::nan("");
   double s = 0;
@@ -65,7 +52,6 @@ detect::BlobDetectorParams marker_blob_params(const LabConfig& config) {
   marker.val_min = 30;
   detect::BlobDetectorParams params;
   params.classes = {marker};
-  params.edge_sigma_px = 3.4;  // the detector's fit for JPEG quality 10 (detect/blob_detector.hpp)
   return params;
 }
 
@@ -116,20 +102,15 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
     }
 
     const auto t0 = std::chrono::steady_clock::now();
-    f.fix_uncorrected = geometry::fix_from_observation_sets(views, sets, selector, options.triangulation);
-    f.fix = f.fix_uncorrected;
-    auto used_sets = sets;
-    if (options.sphere_correction && f.fix_uncorrected.ok) {
-      used_sets = sphere_corrected(views, sets, f.fix_uncorrected.position_map, radius);
-      f.fix = geometry::fix_from_observation_sets(views, used_sets, selector, options.triangulation);
-    }
+    const double r = options.sphere_correction ? radius : 0.0;
+    f.fix = geometry::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
     f.fix_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     for (int c = 0; c < n; ++c)
       if (f.cameras[c].detected && options.sphere_correction && f.fix_uncorrected.ok)
         f.cameras[c].pixel -= geometry::sphere_centroid_offset_px(
             views[c].camera, geometry::invert(views[c].T_map_camera) * f.fix_uncorrected.position_map, radius);
-    f.fix_fixed_height = geometry::fix_from_observation_sets(views, used_sets, selector, fixed);
-    f.fix_best_pair = geometry::fix_from_observation_sets(views, used_sets, selector, pair);
+    f.fix_fixed_height = geometry::fix_sphere_from_observation_sets(views, sets, selector, fixed, r);
+    f.fix_best_pair = geometry::fix_sphere_from_observation_sets(views, sets, selector, pair, r);
 
     // The source report's method: linear DLT on the raw centroids (first blob of the class).
     std::vector<geometry::PixelObservation> raw(n);

@@ -70,40 +70,9 @@ cv::Rect parse_roi(const std::string& text) {
   return {v[0], v[1], v[2], v[3]};
 }
 
-std::vector<mcl::detect::ColourClass> read_classes(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const std::exception& e) {
-    throw std::runtime_error("cannot read colour classes '" + path + "': " + e.what());
-  }
-  const YAML::Node list = root["classes"] ? root["classes"] : root;
-  if (!list.IsSequence()) throw std::runtime_error(path + ": expected a list 'classes' (see config/blob_classes.yaml)");
-  std::vector<mcl::detect::ColourClass> classes;
-  for (size_t i = 0; i < list.size(); ++i) {
-    const YAML::Node e = list[i];
-    mcl::detect::ColourClass c;
-    try {
-      c.label = e["label"] ? e["label"].as<int>() : static_cast<int>(i);
-      c.class_name = e["class_name"].as<std::string>();
-      c.hue_min = e["hue_min"] ? e["hue_min"].as<int>() : 0;
-      c.hue_max = e["hue_max"] ? e["hue_max"].as<int>() : 179;
-      c.sat_min = e["sat_min"] ? e["sat_min"].as<int>() : 0;
-      c.sat_max = e["sat_max"] ? e["sat_max"].as<int>() : 255;
-      c.val_min = e["val_min"] ? e["val_min"].as<int>() : 0;
-      c.val_max = e["val_max"] ? e["val_max"].as<int>() : 255;
-    } catch (const std::exception& ex) {
-      throw std::runtime_error(path + ": class " + std::to_string(i) + ": " + ex.what() +
-                               " (class_name is required, bounds are integers)");
-    }
-    classes.push_back(c);
-  }
-  return classes;
-}
-
 int run_blobs(const ParsedArgs& args) {
   mcl::detect::BlobDetectorParams p;
-  p.classes = read_classes(args.require("classes"));
+  p.classes = mcl::detect::read_colour_classes_file(args.require("classes"));
   p.z = args.get_double("z", p.z);
   p.circularity_min = args.get_double("t", p.circularity_min);
   p.min_area_px2 = args.get_double("min-area", p.min_area_px2);
@@ -123,6 +92,7 @@ int run_checkerboard(const ParsedArgs& args) {
   p.detect_max_width_px = static_cast<int>(args.get_int("max-width", p.detect_max_width_px));
   p.fast_check = !args.flag("no-fast-check");
   p.use_sb = args.flag("sb");
+  p.sb_fallback = !args.flag("no-sb-fallback");
   const mcl::detect::CheckerboardDetector detector(p);
   return for_each_image(args, cv::IMREAD_GRAYSCALE, [&](const cv::Mat& img) { return detector.detect(img); });
 }
@@ -179,6 +149,7 @@ MCLOC_COMMAND({"detect-checkerboard",
                 {"max-width", "PX", "coarse search on a copy at most this wide (default 640, 0 = full size)"},
                 {"no-fast-check", "", "disable CALIB_CB_FAST_CHECK"},
                 {"sb", "", "use cv::findChessboardCornersSB"},
+                {"no-sb-fallback", "", "no findChessboardCornersSB at full size when the coarse search fails on a frame the fast check accepts"},
                 kDraw},
                run_checkerboard});
 

@@ -90,11 +90,17 @@ TEST(BlobDetector, CircularityRejectsSquaresAndEllipses) {
   p.circularity_min = 0.78;
   set = BlobDetector(p).detect(img);
   ASSERT_EQ(set.observations.size(), 2u);
-  EXPECT_NEAR(set.observations[1].score, 0.83, 0.03);  // the square
+  auto at_x = [&](double x) {  // the one blob centred near x (y is 100 for all three)
+    for (const auto& o : set.observations)
+      if (std::abs(o.pixel.x() - x) < 2) return o;
+    ADD_FAILURE() << "no blob at x = " << x;
+    return mcl::detect::Observation{};
+  };
+  EXPECT_NEAR(at_x(300).score, 0.83, 0.03);  // the square
   p.circularity_min = 0.0;
   set = BlobDetector(p).detect(img);
   ASSERT_EQ(set.observations.size(), 3u);
-  EXPECT_NEAR(set.observations[2].score, 0.67, 0.04);  // the ellipse (IoU with the equal-area disc)
+  EXPECT_NEAR(at_x(500).score, 0.67, 0.04);  // the ellipse (IoU with the equal-area disc)
 }
 
 TEST(BlobDetector, MinAndMaxArea) {
@@ -207,12 +213,14 @@ struct Scatter {
   Eigen::Matrix2d predicted = Eigen::Matrix2d::Zero();
   Eigen::Vector2d bias = Eigen::Vector2d::Zero();
 };
-Scatter centroid_scatter(double radius, double noise_sigma, int jpeg_quality, double edge_sigma_px, int n) {
+Scatter centroid_scatter(double radius, double noise_sigma, int jpeg_quality, double edge_sigma_px, int n,
+                         bool edge_refinement = true) {
   std::mt19937 rng(42);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> noise(0.0, noise_sigma);
   auto p = params({orange()});
   p.edge_sigma_px = edge_sigma_px;
+  p.edge_refinement = edge_refinement;
   p.circularity_min = 0.5;
   const BlobDetector detector(p);
   std::vector<Eigen::Vector2d> errors;
@@ -250,10 +258,11 @@ Scatter centroid_scatter(double radius, double noise_sigma, int jpeg_quality, do
 }  // namespace
 
 TEST(BlobDetector, CovarianceModelMatchesQuantizationScatter) {
+  // The mask centroid (edge refinement off): pixel quantization is all its error on a clean render.
   for (double r : {5.0, 10.0, 20.0}) {
-    const Scatter s = centroid_scatter(r, 0.0, 0, 0.0, 300);
+    const Scatter s = centroid_scatter(r, 0.0, 0, 0.0, 300, false);
     const double ratio = s.empirical.trace() / s.predicted.trace();
-    std::printf("radius %.0f px, noise-free: empirical sd %.4f px, predicted sd %.4f px, ratio of variances %.2f\n",
+    std::printf("radius %.0f px, noise-free, mask centroid: empirical sd %.4f px, predicted sd %.4f px, ratio of variances %.2f\n",
                 r, std::sqrt(s.empirical.trace() / 2), std::sqrt(s.predicted.trace() / 2), ratio);
     EXPECT_GT(ratio, 0.5) << "radius " << r;
     EXPECT_LT(ratio, 2.0) << "radius " << r;
@@ -261,18 +270,35 @@ TEST(BlobDetector, CovarianceModelMatchesQuantizationScatter) {
   }
 }
 
+TEST(BlobDetector, EdgeRefinementRemovesPixelQuantization) {
+  // The unmixed edge is located sub-pixel: on a clean anti-aliased render the centroid is exact to
+  // a few thousandths of a pixel, ~20x better than the mask's moments (sd 0.05 px at r = 10).
+  for (double r : {10.0, 20.0}) {
+    const Scatter s = centroid_scatter(r, 0.0, 0, 0.0, 100);
+    const double sd = std::sqrt(s.empirical.trace() / 2);
+    std::printf("radius %.0f px, noise-free, edge refinement: sd %.4f px, bias %.4f px\n", r, sd, s.bias.norm());
+    EXPECT_LT(sd, 0.01) << "radius " << r;
+    EXPECT_LT(s.bias.norm(), 0.01) << "radius " << r;
+  }
+}
+
 TEST(BlobDetector, CovarianceModelWithNoiseAndJpeg) {
-  // edge_sigma_px values documented in blob_detector.hpp were fitted at radius 10 px (noise sd 3
-  // grey levels, 4:2:0 JPEG); the model must then predict the scatter at other radii.
-  const std::vector<std::pair<int, double>> fitted = {{90, 0.55}, {10, 3.4}};
-  for (const auto& [q, sigma] : fitted)
+  // edge_sigma_px values documented in blob_detector.hpp, fitted at radius 10 px (noise sd 3 grey
+  // levels, 4:2:0 JPEG); the model must then predict the scatter at other radii.
+  struct Fit {
+    int quality;
+    double sigma;
+    bool refined;
+  };
+  const std::vector<Fit> fitted = {{90, 0.21, true}, {10, 2.7, true}, {90, 0.55, false}, {10, 3.4, false}};
+  for (const auto& [q, sigma, refined] : fitted)
     for (double r : {6.0, 16.0}) {
-      const Scatter s = centroid_scatter(r, 3.0, q, sigma, 150);
+      const Scatter s = centroid_scatter(r, 3.0, q, sigma, 150, refined);
       const double ratio = s.empirical.trace() / s.predicted.trace();
-      std::printf("radius %.0f px, noise 3, JPEG q%d, edge_sigma %.2f: empirical sd %.3f px, predicted %.3f px, "
+      std::printf("radius %.0f px, noise 3, JPEG q%d, %s, edge_sigma %.2f: empirical sd %.3f px, predicted %.3f px, "
                   "variance ratio %.2f, bias (%.3f, %.3f)\n",
-                  r, q, sigma, std::sqrt(s.empirical.trace() / 2), std::sqrt(s.predicted.trace() / 2), ratio,
-                  s.bias.x(), s.bias.y());
+                  r, q, refined ? "edge refinement" : "mask centroid", sigma, std::sqrt(s.empirical.trace() / 2),
+                  std::sqrt(s.predicted.trace() / 2), ratio, s.bias.x(), s.bias.y());
       EXPECT_GT(ratio, 0.5) << "q " << q << " r " << r;
       EXPECT_LT(ratio, 2.0) << "q " << q << " r " << r;
       EXPECT_LT(s.bias.norm(), 0.1);

@@ -166,10 +166,23 @@ TEST(CheckerboardDetector, DownscaledCoarseSearchOnRealBoards) {
     cv::cornerSubPix(img, ref, cv::Size(11, 11), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
     ref = canonical_corner_order(ref, 9, 6);
-    double sum = 0;
-    for (size_t k = 0; k < ref.size(); ++k)
-      sum += std::hypot(set.observations[k].pixel.x() - ref[k].x, set.observations[k].pixel.y() - ref[k].y);
-    EXPECT_LT(sum / ref.size(), 0.25) << f;  // a coarser start; cornerSubPix windows differ too
+    // The reference is OpenCV's full-size pipeline where the sector-based detector (with
+    // CALIB_CB_ACCURACY) agrees with it within 0.5 px: on left02 the 11x11 cornerSubPix of the
+    // classic pipeline drifts 4-7 px on the board's outer column, where ours agrees with the SB one.
+    std::vector<cv::Point2f> sb;
+    ASSERT_TRUE(cv::findChessboardCornersSB(img, cv::Size(9, 6), sb, cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE));
+    sb = canonical_corner_order(sb, 9, 6);
+    double sum = 0, worst = 0;
+    int n = 0;
+    for (size_t k = 0; k < ref.size(); ++k) {
+      if (cv::norm(ref[k] - sb[k]) > 0.5) continue;
+      const double e = std::hypot(set.observations[k].pixel.x() - ref[k].x, set.observations[k].pixel.y() - ref[k].y);
+      sum += e, worst = std::max(worst, e), ++n;
+    }
+    std::printf("%s: mean %.3f max %.3f px from OpenCV's full-size pipeline (%d corners where both OpenCV detectors agree)\n",
+                f.c_str(), sum / std::max(1, n), worst, n);
+    EXPECT_GE(n, 40) << f;
+    EXPECT_LT(sum / std::max(1, n), 0.25) << f;  // a coarser start; cornerSubPix windows differ too
   }
   std::printf("found %d of %zu boards with the coarse search at 320x240\n", found, files.size());
   EXPECT_GE(found, static_cast<int>(files.size()) - 2);

@@ -5,7 +5,7 @@
 #include "multicam_localization/detect/apriltag_detector.hpp"
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/detect/checkerboard_detector.hpp"
-#include "multicam_localization/detect/image_centre.hpp"
+#include "multicam_localization/geometry/triangulation.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
@@ -14,15 +14,16 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <optional>
 
 using namespace mcl;
 
 namespace {
 
-// The classes of config/blob_classes.yaml.
+// The shipped classes (config/blob_classes.yaml): the defaults are what is tested.
 detect::BlobDetectorParams lab_blob_params() {
   detect::BlobDetectorParams p;
-  p.classes = {{0, "orange", 3, 22, 120, 255, 60, 255}, {1, "head", 45, 75, 100, 255, 40, 255}};
+  p.classes = detect::read_colour_classes_file(std::string(MCL_SOURCE_DIR) + "/config/blob_classes.yaml");
   return p;
 }
 
@@ -90,7 +91,6 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
   double sphere_bias_sum = 0, sphere_bias_max = 0, disc_bias_sum = 0, disc_bias_max = 0;
   int n_sphere = 0, n_disc = 0, frames = 0;
   for (int cam = 0; cam < lab.num_cameras(); ++cam) {
-    const Eigen::Matrix3d K = lab.calibration(cam).K;
     const geometry::Transform T_cam_map = lab.T_map_camera(cam).inverse();
     for (double t : {0.0, 4.0, 9.0, 15.0, 22.0}) {
       const cv::Mat img = decode(lab.render_jpeg(cam, t));
@@ -99,18 +99,20 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
       for (const auto& rp : lab.reference_points()) {
         const auto uv = lab.project(cam, rp.position_m);
         if (!uv || !lab.calibration(cam).pinhole().in_image(*uv, 15)) continue;
-        ref_truth.push_back(*uv);
         const Eigen::Vector3d c = T_cam_map * rp.position_m, n = T_cam_map.linear() * Eigen::Vector3d::UnitZ();
-        const double b = (detect::circle_image_centre(K, c, n, lab.config().reference_point_radius_m) -
-                          (K * c).hnormalized()).norm();
+        const Eigen::Vector2d offset = geometry::circle_centroid_offset_px(lab.calibration(cam).pinhole(), c, n,
+                                                                           lab.config().reference_point_radius_m);
+        ref_truth.push_back(*uv + offset);  // the disc's image centre (what a centroid measures)
+        const double b = offset.norm();
         disc_bias_sum += b, disc_bias_max = std::max(disc_bias_max, b), ++n_disc;
       }
       if (lab.marker_visible(cam, t, 20)) {
         const Eigen::Vector3d m = lab.marker_position(t);
-        head_truth.push_back(*lab.project(cam, m));
         const Eigen::Vector3d c = T_cam_map * m;
-        const double b =
-            (detect::sphere_image_centre(K, c, lab.config().robot.marker_radius_m) - (K * c).hnormalized()).norm();
+        const Eigen::Vector2d offset =
+            geometry::sphere_centroid_offset_px(lab.calibration(cam).pinhole(), c, lab.config().robot.marker_radius_m);
+        head_truth.push_back(*lab.project(cam, m) + offset);
+        const double b = offset.norm();
         sphere_bias_sum += b, sphere_bias_max = std::max(sphere_bias_max, b), ++n_sphere;
       }
       const auto set = full.detect(img), set_half = half.detect(img);
@@ -132,13 +134,66 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
   ASSERT_GT(ref.expected, 20);
   ASSERT_GT(head.expected, 5);
   EXPECT_GE(head.found, 0.95 * head.expected);
-  EXPECT_LT(head.mean(), 0.8);
-  EXPECT_LT(head.max(), 2.0);
-  EXPECT_LT(head_half.mean(), 1.0);
-  // KNOWN GAP (measured here, not yet fixed): with the default classes and t = 0.75 most floor
-  // discs are missed (foreshortened to ellipses below the circularity threshold, small and
-  // desaturated at q10), and the brown obstacle boxes pass the orange range (false positives).
-  // The head's extra detections come from frames where marker_visible() says hidden.
+  EXPECT_LT(head.mean(), 0.5);
+  EXPECT_LT(head.max(), 1.5);
+  EXPECT_LT(head_half.mean(), 0.8);
+  // The floor discs with the shipped classes: (nearly) all found, none invented (the brown boxes
+  // and the floor's texture stay out). Their centroid error (mean ~0.9 px, up to ~3.8 px) is JPEG
+  // q10's: a disc of 60-500 px^2 spans one or two 16x16 chroma blocks, and a block holding only a
+  // sliver of the disc (next to its printed number) is quantized to the floor's grey, cutting the
+  // disc at the block edge in both chroma and luma (on the raw renders: mean 0.09 px, apart from
+  // a disc the robot partly hides).
+  EXPECT_GE(ref.found, 0.95 * ref.expected);
+  EXPECT_EQ(ref.false_positives, 0);
+  EXPECT_LT(ref.mean(), 1.2);
+  EXPECT_LT(ref.max(), 4.5);
+  EXPECT_GE(ref_half.found, 0.9 * ref_half.expected);
+  EXPECT_EQ(ref_half.false_positives, 0);
+  // The head's extra detections (if any) come from frames where marker_visible() with its 20 px
+  // margin says hidden: not counted as false positives here.
+}
+
+// The head is a shaded sphere (lit from above) and the streams are JPEG q10: a colour threshold
+// places the boundary of the blurred edge where the blend of blob and background crosses it, so the
+// dark side loses more pixels and the mask centroid moves towards the light by 0.2-0.6 px per
+// camera (measured: flat shading or no JPEG gives < 0.05 px). The edge unmixing removes this.
+TEST(SimDetection, HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10) {
+  const sim::Lab lab(sim::LabConfig::default_lab(), 1);
+  auto params = lab_blob_params();
+  const detect::BlobDetector refined(params);
+  params.edge_refinement = false;
+  const detect::BlobDetector mask(params);
+  double worst_refined = 0, worst_mask = 0;
+  for (int cam = 0; cam < lab.num_cameras(); ++cam) {
+    const auto pinhole = lab.calibration(cam).pinhole();
+    const geometry::Transform T_cam_map = lab.T_map_camera(cam).inverse();
+    Eigen::Vector2d sum_refined = Eigen::Vector2d::Zero(), sum_mask = Eigen::Vector2d::Zero();
+    int n = 0;
+    for (int k = 0; k < 25; ++k) {
+      const double t = 0.4 * k;
+      if (!lab.marker_visible(cam, t, 20)) continue;
+      const Eigen::Vector3d c = T_cam_map * lab.marker_position(t);
+      const Eigen::Vector2d truth =
+          *pinhole.project(c) + geometry::sphere_centroid_offset_px(pinhole, c, lab.config().robot.marker_radius_m);
+      const cv::Mat img = decode(lab.render_jpeg(cam, t));
+      auto nearest = [&](const detect::ObservationSet& set) -> std::optional<Eigen::Vector2d> {
+        for (const auto& p : pixels_of(set, 1))
+          if ((p - truth).norm() < 4) return p - truth;
+        return std::nullopt;
+      };
+      const auto e_refined = nearest(refined.detect(img)), e_mask = nearest(mask.detect(img));
+      if (!e_refined || !e_mask) continue;
+      sum_refined += *e_refined, sum_mask += *e_mask, ++n;
+    }
+    ASSERT_GT(n, 5) << "camera " << cam;
+    const Eigen::Vector2d b_refined = sum_refined / n, b_mask = sum_mask / n;
+    std::printf("cam%d head bias over %d frames: mask centroid (%.3f, %.3f) px, edge refinement (%.3f, %.3f) px\n",
+                cam + 1, n, b_mask.x(), b_mask.y(), b_refined.x(), b_refined.y());
+    worst_refined = std::max(worst_refined, b_refined.norm());
+    worst_mask = std::max(worst_mask, b_mask.norm());
+  }
+  EXPECT_GT(worst_mask, 0.25);     // the effect is there (else this test shows nothing)
+  EXPECT_LT(worst_refined, 0.12);  // and the refinement removes it
 }
 
 TEST(SimDetection, NoFalsePositivesOnFramesWithoutTargets) {
@@ -164,7 +219,7 @@ TEST(SimDetection, NoFalsePositivesOnFramesWithoutTargets) {
     }
   std::printf("sim frames without targets: %d frames, false positives: blobs %d, boards %d, tags %d\n", frames,
               blob_fp, board_fp, tag_fp);
-  // KNOWN GAP: blob false positives are the brown obstacle boxes inside the orange range.
+  EXPECT_EQ(blob_fp, 0);  // the brown obstacle boxes (hue in the orange range) stay out
   EXPECT_EQ(board_fp, 0);
   EXPECT_EQ(tag_fp, 0);
 }
@@ -225,8 +280,13 @@ TEST(SimDetection, CheckerboardCornersAndTags) {
   corners.print("checkerboard corners");
   tag_corners.print("tag corners (libapriltag order)");
   EXPECT_GE(boards_visible, 1);
-  // KNOWN GAP: the sim's 10 cm-square board seen from 3-6 m is too small for the coarse search on
-  // the 640-wide copy (found in 0 of 4 views); detect_max_width_px = 0 is the workaround to measure.
+  // The sim's 10 cm-square board seen from 3-5 m is a 3:1 trapezoid whose squares the coarse quad
+  // search on the 640-wide copy cannot assemble: the fast check passes it to the sector-based
+  // fallback at full size (CheckerboardParams::sb_fallback), which finds it in every view.
+  EXPECT_EQ(boards_found, boards_visible);
+  EXPECT_LT(corners.mean(), 0.5);
+  EXPECT_LT(corners.max(), 1.5);
+  EXPECT_EQ(corners.false_positives, 0);
   EXPECT_EQ(tag_order_errors, 0);  // the corner order is libapriltag's, as the sim's truth
   EXPECT_LT(tag_corners.mean(), 0.6);
 }

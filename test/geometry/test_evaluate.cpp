@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
 #include "../common/run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
@@ -23,4 +25,10 @@ TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
     EXPECT_LT(j.at("comparison").at(key).get<double>(), 0.01) << key;
   EXPECT_EQ(j.at("comparison").at("pairs_dlt").size(), 6u);  // 4 cameras
   EXPECT_GT(j.at("sphere_correction").at("offset_rms_px").get<double>(), 0.0);
+  // The centroids are unbiased (the mask centroid of the shaded head sat 0.2-0.6 px towards the
+  // light in every camera; README "detect"): per-camera mean pixel error well under the scatter.
+  for (const auto& cam : j.at("cameras")) {
+    const double bx = cam.at("pixel_bias_px")[0], by = cam.at("pixel_bias_px")[1];
+    EXPECT_LT(std::hypot(bx, by), 0.25) << cam.at("name");
+  }
 }

@@ -2,7 +2,9 @@
 // <cam>/image_raw/compressed (JPEG), Observations checked for content, stamp, frame, camera name.
 #include "../detect/render.hpp"
 #include "multicam_localization/Observations.h"
+#include "multicam_localization/geometry/triangulation.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
+#include "multicam_localization/sim/lab.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
@@ -12,6 +14,7 @@
 #include <sensor_msgs/Image.h>
 
 #include <map>
+#include <set>
 #include <mutex>
 
 namespace render = mcl::detect::test;
@@ -128,6 +131,102 @@ TEST(DetectNodes, ObservationsArriveWithTheImageStampFrameAndContent) {
     std::lock_guard<std::mutex> l(tags3.m);
     EXPECT_EQ(tags3.msgs.back().observations.size(), 12u);
     EXPECT_EQ(tags3.msgs.back().observations[0].corners_px.size(), 8u);
+  }
+}
+
+// The three detector nodes of detectors.launch on the simulated lab's camera 1 stream (JPEG q10, as
+// mjpeg_camera passes it through; the blob node on the 1/2 decode), checked against the sim's truth:
+// every reference disc and nothing else in `blobs`, all 54 board corners in `corners`, the tags with
+// their ids and corners in libapriltag's order in `tags`.
+TEST(DetectNodes, AllThreeDetectorsOnTheSimulatedLabsJpegStream) {
+  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 3);
+  const double t_sim = 0.0;
+  const std::vector<uint8_t> jpeg = lab.render_jpeg(0, t_sim);
+  ros::NodeHandle nh;
+  Inbox blobs, corners, tags;
+  auto s1 = nh.subscribe("/cam5/blobs", 10, &Inbox::cb, &blobs);
+  auto s2 = nh.subscribe("/cam5/corners", 10, &Inbox::cb, &corners);
+  auto s3 = nh.subscribe("/cam5/tags", 10, &Inbox::cb, &tags);
+  auto pub = nh.advertise<sensor_msgs::CompressedImage>("/cam5/image_raw/compressed", 2);
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(60.0);
+  sensor_msgs::CompressedImage c;
+  c.header.frame_id = "cam1_optical";
+  c.format = "jpeg";
+  c.data = jpeg;
+  int k = 0;
+  while (ros::ok() && ros::WallTime::now() < deadline && (blobs.size() < 2 || corners.size() < 2 || tags.size() < 2)) {
+    c.header.stamp = ros::Time(1700000100, 1000 + k++);
+    pub.publish(c);
+    ros::Duration(0.5).sleep();  // the board frame costs the checkerboard node ~1 s (sector-based fallback)
+  }
+  ASSERT_GE(blobs.size(), 2u);
+  ASSERT_GE(corners.size(), 2u);
+  ASSERT_GE(tags.size(), 2u);
+  std::lock_guard<std::mutex> l1(blobs.m), l2(corners.m), l3(tags.m);
+  const auto pinhole = lab.calibration(0).pinhole();
+  const mcl::geometry::Transform T_cam_map = lab.T_map_camera(0).inverse();
+
+  // Blobs: each orange detection is one reference disc (its image centre within 4 px: JPEG q10's
+  // chroma blocks, see test_sim_detection), every disc in the image is found once.
+  const auto& b = blobs.msgs.back();
+  EXPECT_EQ(b.header.frame_id, "cam1_optical");
+  EXPECT_EQ(b.camera_name, "cam5");
+  EXPECT_EQ(b.image_width, 1280u);
+  std::vector<int> hits(lab.reference_points().size(), 0);
+  int orange = 0;
+  for (const auto& o : b.observations) {
+    if (o.class_name != "orange") continue;
+    ++orange;
+    for (size_t i = 0; i < lab.reference_points().size(); ++i) {
+      const auto& rp = lab.reference_points()[i];
+      const Eigen::Vector3d cc = T_cam_map * rp.position_m, n = T_cam_map.linear() * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector2d truth = *pinhole.project(cc) +
+                                    mcl::geometry::circle_centroid_offset_px(pinhole, cc, n, lab.config().reference_point_radius_m);
+      if (std::hypot(o.x_px - truth.x(), o.y_px - truth.y()) < 4.0) ++hits[i];
+    }
+  }
+  int visible = 0;
+  for (size_t i = 0; i < lab.reference_points().size(); ++i) {
+    const auto uv = lab.project(0, lab.reference_points()[i].position_m);
+    if (!uv || !pinhole.in_image(*uv, 15)) continue;
+    ++visible;
+    EXPECT_EQ(hits[i], 1) << "reference point " << lab.reference_points()[i].id;
+  }
+  EXPECT_GE(visible, 4);
+  EXPECT_EQ(orange, visible) << "orange blobs that are no reference disc";
+
+  // Corners: 54, each within 1.5 px of a distinct true board corner.
+  const auto& cm = corners.msgs.back();
+  ASSERT_EQ(cm.observations.size(), 54u);
+  std::vector<Eigen::Vector2d> truth;
+  for (const auto& p : lab.board_corners()) truth.push_back(*lab.project(0, p));
+  std::set<size_t> used;
+  double worst = 0;
+  for (const auto& o : cm.observations) {
+    size_t best = 0;
+    double d = 1e9;
+    for (size_t i = 0; i < truth.size(); ++i)
+      if (const double e = std::hypot(o.x_px - truth[i].x(), o.y_px - truth[i].y()); e < d) d = e, best = i;
+    used.insert(best);
+    worst = std::max(worst, d);
+  }
+  EXPECT_EQ(used.size(), 54u);
+  EXPECT_LT(worst, 1.5);
+
+  // Tags: ids of the lab, corners (libapriltag's order) within 2.5 px of the truth.
+  const auto& tm = tags.msgs.back();
+  EXPECT_GE(tm.observations.size(), 1u);
+  for (const auto& o : tm.observations) {
+    const mcl::sim::TagTruth* tt = nullptr;
+    for (const auto& t : lab.tags())
+      if (t.id == o.label) tt = &t;
+    ASSERT_TRUE(tt) << "tag id " << o.label << " is not in the lab";
+    ASSERT_EQ(o.corners_px.size(), 8u);
+    for (int q = 0; q < 4; ++q) {
+      const Eigen::Vector2d uv = *lab.project(0, tt->corners_m[q]);
+      EXPECT_LT(std::hypot(o.corners_px[2 * q] - uv.x(), o.corners_px[2 * q + 1] - uv.y()), 2.5)
+          << "tag " << o.label << " corner " << q;
+    }
   }
 }
 

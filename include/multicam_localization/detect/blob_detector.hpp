@@ -23,7 +23,18 @@ struct ColourClass {
   int hue_min = 0, hue_max = 179;
   int sat_min = 0, sat_max = 255;
   int val_min = 0, val_max = 255;
+  // This class's circularity threshold t; < 0 = the detector's circularity_min. Printed floor discs
+  // seen from a camera 2 m up are 2:1 to 3:1 ellipses (IoU with the equal-area disc 0.67 to 0.55),
+  // while a sphere (the robot's head) stays round from everywhere.
+  double circularity_min = -1.0;
+  // This class's minimum area (full-resolution px^2); < 0 = the detector's min_area_px2.
+  double min_area_px2 = -1.0;
 };
+
+// Reads the colour classes of a YAML file in config/blob_classes.yaml's format (a list 'classes' of
+// maps: class_name, label, hue/sat/val bounds, optional circularity_min and min_area_px2). Throws std::runtime_error
+// naming the file and the class that is wrong.
+std::vector<ColourClass> read_colour_classes_file(const std::string& path);
 
 struct BlobDetectorParams {
   std::vector<ColourClass> classes;
@@ -49,11 +60,12 @@ struct BlobDetectorParams {
   // Centroids of the same class closer than this (full-res px) are one point: replaced by their mean.
   double merge_distance_px = 4.0;
   // Boundary noise of the covariance model (px, full resolution): the per-boundary-pixel jitter that
-  // image noise and JPEG artefacts add to the 1/12 px^2 of pixel quantization. Fitted on rendered
-  // discs (test_blob_detector, CovarianceModelWithNoiseAndJpeg: noise sd 3 grey levels, 4:2:0
-  // chroma): raw 0, JPEG q90 0.55, q50 1.4, q30 1.75, q10 3.4. Default: q10, the lab's streams
-  // (the heavy chroma quantization at q10 dominates the centroid error: ~0.5 px sd at r = 10 px).
-  double edge_sigma_px = 3.4;
+  // image noise and JPEG artefacts add (to the 1/12 px^2 of pixel quantization of a mask edge).
+  // Fitted on rendered discs (test_blob_detector, CovarianceModelWithNoiseAndJpeg: noise sd 3 grey
+  // levels, 4:2:0 chroma, radii 6 and 16 px agree): with edge_refinement (the default) q90 0.21,
+  // q10 2.7; mask centroids (edge_refinement off or blobs too small for it) raw 0, q90 0.55, q50
+  // 1.4, q30 1.75, q10 3.4. Default: q10, the lab's streams.
+  double edge_sigma_px = 2.7;
   // Run on a 2x2-averaged image (4x fewer pixels); results are still in full-resolution pixels.
   bool half_resolution = false;
   // Optional regions of interest (full-resolution pixels); empty = the whole image.
@@ -88,8 +100,9 @@ class BlobDetector {
 // e(s) (perpendicular, px) moves c by (1/A) * integral (p(s) - c) e(s) ds; with e independent from
 // boundary pixel to boundary pixel with variance v = 1/12 (quantization) + edge_sigma^2:
 //   Cov(c) = v / A^2 * sum over boundary segments of (m - c)(m - c)^T * length
-// (m: segment midpoint). For a disc of radius r this is v / (pi r) on each axis.
+// (m: segment midpoint). For a disc of radius r this is v / (pi r) on each axis. With quantization
+// false (an edge located sub-pixel, not by whole pixels) v = edge_sigma^2.
 Eigen::Matrix2d centroid_covariance(const std::vector<cv::Point>& contour, const Eigen::Vector2d& centroid,
-                                    double area_px2, double edge_sigma_px);
+                                    double area_px2, double edge_sigma_px, bool quantization = true);
 
 }  // namespace mcl::detect

@@ -57,6 +57,15 @@ TriangulationResult fix_from_observation_sets(const std::vector<CameraView>& vie
                                               const std::vector<std::optional<detect::ObservationSet>>& sets,
                                               const TargetSelector& selector, const TriangulationOptions& options);
 
+// The same for a spherical target of radius_m (the robot's coloured head): a first fix, then every
+// candidate's centroid moved by -sphere_centroid_offset_px at that estimate (its blob is the
+// ellipse whose centre is pushed outwards from the projected centre), and the fix again. With
+// radius_m <= 0 or no first fix, the plain fix. `uncorrected`, when given, receives the first fix.
+TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraView>& views,
+                                                     const std::vector<std::optional<detect::ObservationSet>>& sets,
+                                                     const TargetSelector& selector, const TriangulationOptions& options,
+                                                     double radius_m, TriangulationResult* uncorrected = nullptr);
+
 // Approximate-time synchronizer for N cameras' detections. A group is the earliest pending message
 // and every other camera's message within window_s of it; it is released as soon as all cameras
 // contributed, or when a message newer than its stamp + max_delay_s arrives (then with the cameras
@@ -76,6 +85,9 @@ class ObservationSynchronizer {
   std::vector<Group> pop_ready();
   // Everything pending, as partial groups (end of an offline run).
   std::vector<Group> flush();
+  // New timing for the groups still to be formed (runtime reconfiguration); pending messages stay.
+  // Throws std::invalid_argument like the constructor.
+  void set_timing(double window_s, double max_delay_s);
   long stale_count() const { return stale_; }
   long missing_count() const { return missing_; }  // camera slots empty in released groups
 

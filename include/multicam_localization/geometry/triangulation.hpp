@@ -133,4 +133,10 @@ std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
 Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& centre_cam,
                                           double radius_m);
 
+// The same for a flat circle (a printed disc: the reference points), centre and unit normal of its
+// plane in the camera frame: its image ellipse's centre is pushed towards the circle's far side.
+// Zero when undefined (seen edge-on, or not entirely in front of the camera).
+Eigen::Vector2d circle_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& centre_cam,
+                                          const Eigen::Vector3d& normal_cam, double radius_m);
+
 }  // namespace mcl::geometry

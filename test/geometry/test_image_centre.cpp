@@ -1,8 +1,9 @@
-// Image-ellipse centres of spheres and circles (image_centre.hpp) against a closed form and against
-// the BlobDetector centroid of ray-cast renders; prints the bias table for the lab's targets.
+// Image-ellipse centres of spheres and circles (geometry::sphere_centroid_offset_px and
+// circle_centroid_offset_px) against a closed form and against the BlobDetector centroid of
+// ray-cast renders; prints the bias table for the lab's targets.
+#include "../detect/render.hpp"
 #include "multicam_localization/detect/blob_detector.hpp"
-#include "multicam_localization/detect/image_centre.hpp"
-#include "render.hpp"
+#include "multicam_localization/geometry/triangulation.hpp"
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
@@ -10,18 +11,29 @@
 #include <cmath>
 
 namespace render = mcl::detect::test;
-using mcl::detect::circle_image_centre;
-using mcl::detect::sphere_image_centre;
 
 namespace {
+
+mcl::camera::PinholeCamera ideal(const Eigen::Matrix3d& K) {
+  return mcl::camera::PinholeCamera(K, mcl::camera::Distortion{}, 1280, 720);
+}
+
+Eigen::Vector2d project(const Eigen::Matrix3d& K, const Eigen::Vector3d& p) { return (K * p).hnormalized(); }
+
+// Pixel of the image ellipse's centre through the ideal pinhole K.
+Eigen::Vector2d sphere_image_centre(const Eigen::Matrix3d& K, const Eigen::Vector3d& c, double r) {
+  return project(K, c) + mcl::geometry::sphere_centroid_offset_px(ideal(K), c, r);
+}
+Eigen::Vector2d circle_image_centre(const Eigen::Matrix3d& K, const Eigen::Vector3d& c, const Eigen::Vector3d& n,
+                                    double r) {
+  return project(K, c) + mcl::geometry::circle_centroid_offset_px(ideal(K), c, n, r);
+}
 
 Eigen::Matrix3d lab_K() {
   Eigen::Matrix3d K;
   K << 1255, 0, 639.5, 0, 1255, 359.5, 0, 0, 1;
   return K;
 }
-
-Eigen::Vector2d project(const Eigen::Matrix3d& K, const Eigen::Vector3d& p) { return (K * p).hnormalized(); }
 
 mcl::detect::BlobDetector orange_detector() {
   mcl::detect::BlobDetectorParams p;
@@ -46,7 +58,8 @@ TEST(ImageCentre, SphereMatchesTheTangentConeClosedForm) {
       EXPECT_NEAR(e.x(), f * (std::tan(th + a) + std::tan(th - a)) / 2, 1e-6);
       EXPECT_NEAR(e.y(), 0.0, 1e-9);
     }
-  EXPECT_THROW(sphere_image_centre(K, Eigen::Vector3d(0, 0, 0.1), 0.2), std::invalid_argument);
+  // Undefined (the camera inside the sphere): no offset.
+  EXPECT_EQ(mcl::geometry::sphere_centroid_offset_px(ideal(K), Eigen::Vector3d(0, 0, 0.1), 0.2), Eigen::Vector2d::Zero());
 }
 
 TEST(ImageCentre, RenderedSphereCentroidIsTheEllipseCentreNotTheProjectedCentre) {
