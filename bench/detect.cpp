@@ -1,5 +1,6 @@
 // Detector timings per 1280x720 frame, each against a peer measured in the same run:
-//   blob detector: full resolution vs half resolution (cv::resize) vs half from a 1/2 JPEG decode;
+//   blob detector: full resolution vs half resolution (cv::resize) vs half from a 1/2 JPEG decode,
+//     and the edge refinement's cost (vs mask centroids);
 //   checkerboard: frames without a board, ours (FAST_CHECK on a 640-wide copy) vs plain
 //     cv::findChessboardCorners at full resolution without FAST_CHECK (what a naive node does);
 //     and a frame with a board;
@@ -78,8 +79,12 @@ int main() {
   // ---------------------------------------------------------------- blobs
   {
     mcl::detect::BlobDetectorParams p;
-    p.classes = {{0, "orange", 3, 22, 120, 255, 60, 255}, {1, "head", 45, 75, 100, 255, 40, 255}};
+    // The classes of config/blob_classes.yaml.
+    p.classes = {{0, "orange", 3, 20, 180, 255, 180, 255, 0.4, 40}, {1, "head", 45, 75, 100, 255, 40, 255}};
     const mcl::detect::BlobDetector full(p);
+    auto mask_params = p;
+    mask_params.edge_refinement = false;
+    const mcl::detect::BlobDetector mask_only(mask_params);
     p.half_resolution = true;
     const mcl::detect::BlobDetector half(p);
     const cv::Mat img = lab_like_frame();
@@ -92,8 +97,11 @@ int main() {
     const auto t = race({[&] { n_full = full.detect(img).observations.size(); },
                          [&] { n_half = half.detect(img).observations.size(); },
                          [&] { full.detect(dec.decode(jpeg, full_opt)); },
-                         [&] { half.detect_reduced(dec.decode(jpeg, half_opt), 2, img.size()); }},
+                         [&] { half.detect_reduced(dec.decode(jpeg, half_opt), 2, img.size()); },
+                         [&] { mask_only.detect(img); }},
                         30);
+    std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: full res with edge refinement vs mask centroids", t[0], t[4],
+                t[0] / t[4]);
     std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: half res (resize) vs full res", t[1], t[0], t[1] / t[0]);
     std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: JPEG q10 1/2 decode + detect vs full decode + detect", t[3], t[2],
                 t[3] / t[2]);
