@@ -14,3 +14,10 @@ camera_info_dir: ""     # write the true <camera>.yaml files here ("" = do not w
 truth_prefix: "truth/"  # tf frames of the true camera poses: <prefix><camera>_optical
 map_frame: map
 base_frame: base_link
+# The robot's forward stereo pair (640x480, 10 cm baseline): stereo/left|right/image_raw + camera_info,
+# tf base_link -> stereo_left_optical / stereo_right_optical. Rendered only while subscribed.
+stereo: true
+stereo_rate_hz: 5.0      # 0.5..30 (ROS time); bench_sim_stereo: ~37 CPU-ms per pair
+stereo_supersampling: 1  # rays per pixel per axis (1..4); 2 costs ~4x the CPU
+stereo_ns: stereo
+stereo_frame_prefix: stereo_

@@ -24,7 +24,10 @@
     <param name="base_port" value="$(arg base_port)"/>
     <param name="drop_camera" value="$(arg drop_camera)"/>
     <param name="drop_after_s" value="$(arg drop_after_s)"/>
+    <param name="stereo" value="$(arg stereo)"/>
   </node>
+  <!-- The robot's forward stereo pair (sim_lab ~stereo) -> stereo_avoidance in /stereo. -->
+  <include if="$(arg stereo)" file="$(find multicam_localization)/launch/sim_stereo.launch"/>
 
   <!-- One camera pipeline per simulated camera: ingest + colour blobs. -->
   <include file="$(find multicam_localization)/launch/sim_camera.launch">

@@ -6,12 +6,14 @@ std_msgs/Header header
 #   0 1 2
 #   3 4 5
 #   6 7 8
-# occupancy[i]: share (0..1) of the cell's valid pixels nearer than threat_distance_m.
+# occupancy[i]: share (0..1) of the cell's valid pixels nearer than threat_distance_m and not floor
+# (floor removal: the node's ~ground_frame and min_obstacle_height_m parameters).
 float32[9] occupancy
 # valid_fraction[i]: share (0..1) of the cell's pixels with a valid disparity.
 float32[9] valid_fraction
-# Nearest depth in each cell in metres, robust to a few mismatched pixels: only 1 % (the
-# nearest_percentile parameter) of the cell's valid pixels are nearer. +inf when no valid pixel.
+# Nearest obstacle depth (z along the optical axis) in each cell in metres, robust to a few
+# mismatched pixels: only 1 % (the nearest_percentile parameter) of the cell's valid pixels are
+# nearer obstacles. +inf when no valid pixel is an obstacle.
 float32[9] nearest_m
 # The escape cell: the least occupied one (with hysteresis against flicker).
 uint8 chosen_cell

@@ -1,10 +1,12 @@
 // sim_lab: the simulated lab as a ROS node. Serves every camera as MJPEG over HTTP on 127.0.0.1
 // (mcl::ingest::MjpegServer), publishes wheel_ticks, ground_truth/pose, ground_truth/marker, the
 // true camera poses as static tf under truth/ (and truth/base_link), follows cmd_vel, and writes the
-// true camera_info files. Time is ROS time, so use_sim_time works: sim time = now - start.
+// true camera_info files, and the robot's forward stereo pair under stereo/ (SimStereoPublisher:
+// ~stereo, ~stereo_rate_hz, ~stereo_supersampling). Time is ROS time, so use_sim_time works: sim time = now - start.
 #include "multicam_localization/WheelTicks.h"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
+#include "multicam_localization/ros/sim_stereo_publisher.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -62,6 +64,8 @@ class SimLabNode {
     const double tick_rate = pnh.param("tick_rate_hz", 50.0);
     if (!(tick_rate > 0.0 && tick_rate <= 1000.0)) throw std::invalid_argument("~tick_rate_hz must be in (0, 1000]");
     if (seed < 0) throw std::invalid_argument("~seed must be >= 0");
+    cfg.stereo.enabled = pnh.param("stereo", true);
+    cfg.stereo.supersampling = pnh.param("stereo_supersampling", 1);
     lab_ = std::make_unique<mcl::sim::Lab>(cfg, static_cast<uint64_t>(seed));
 
     const int base_port = pnh.param("base_port", 0);
@@ -93,6 +97,10 @@ class SimLabNode {
     ros::Time::waitForValid();
     start_ = ros::Time::now();
     for (auto& tf : statics) tf.header.stamp = start_;
+    if (cfg.stereo.enabled) {
+      stereo_ = std::make_unique<mcl::ros_glue::SimStereoPublisher>(nh, pnh, *lab_, start_, base_frame_, updater_);
+      statics.insert(statics.end(), stereo_->static_transforms().begin(), stereo_->static_transforms().end());
+    }
     static_tf_.sendTransform(statics);
     truth_base_frame_ = prefix + base_frame_;
 
@@ -108,6 +116,7 @@ class SimLabNode {
   }
 
   ~SimLabNode() {
+    stereo_.reset();
     running_ = false;
     if (render_thread_.joinable()) render_thread_.join();
   }
@@ -216,6 +225,7 @@ class SimLabNode {
 
   std::unique_ptr<mcl::sim::Lab> lab_;
   std::vector<std::unique_ptr<mcl::ingest::MjpegServer>> servers_;
+  std::unique_ptr<mcl::ros_glue::SimStereoPublisher> stereo_;
   double fps_ = 10.0, cmd_timeout_s_ = 0.5;
   std::string map_frame_, base_frame_, truth_base_frame_;
   ros::Time start_, last_cmd_;

@@ -6,6 +6,10 @@
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <tf2_eigen/tf2_eigen.h>
+
+#include <Eigen/Geometry>
+
 #include <chrono>
 #include <cmath>
 
@@ -26,6 +30,11 @@ StereoAvoidance::StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh)
   min_depth_m_ = pnh_.param("min_depth_m", 0.0);
   expected_rate_min_hz_ = pnh_.param("expected_rate_min_hz", 1.0);
   expected_rate_max_hz_ = pnh_.param("expected_rate_max_hz", 100.0);
+  ground_frame_ = pnh_.param<std::string>("ground_frame", "");
+  if (!ground_frame_.empty()) {
+    tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+    tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, nh_);
+  }
   if (slop_s_ <= 0) {
     ROS_WARN("~approximate_sync_slop_s must be positive, using 0.01 s");
     slop_s_ = 0.01;
@@ -109,6 +118,7 @@ void StereoAvoidance::on_reconfigure(multicam_localization::StereoAvoidanceConfi
   a.occupancy_threshold = c.occupancy_threshold;
   a.min_valid_fraction = c.min_valid_fraction;
   a.switch_margin = c.switch_margin;
+  a.min_obstacle_height_m = c.min_obstacle_height_m;
   std::lock_guard<std::mutex> lock(mutex_);
   try {
     auto matcher = std::make_unique<stereo::DisparityMatcher>(p);
@@ -145,12 +155,35 @@ void StereoAvoidance::update_calibration(const sensor_msgs::CameraInfo& left, co
            matcher_params_.min_disparity, matcher_params_.min_disparity + matcher_params_.num_disparities - 1);
 }
 
+// The floor (z = 0 of ~ground_frame) in the left rectified frame: T_ground_rect = T_ground_camera * R^T
+// (camera_info's R maps camera to rectified coordinates). Until tf has it, every near pixel counts.
+void StereoAvoidance::update_ground_plane(const std::string& camera_frame) {
+  if (ground_frame_.empty() || !grid_ || grid_->ground_plane()) return;
+  try {
+    const Eigen::Isometry3d T_g_cam =
+        tf2::transformToEigen(tf_buffer_->lookupTransform(ground_frame_, camera_frame, ros::Time(0)));
+    Eigen::Matrix3d R_rect_cam;
+    for (int i = 0; i < 9; ++i) R_rect_cam(i / 3, i % 3) = left_info_.R[static_cast<size_t>(i)];
+    const Eigen::Matrix3d R = T_g_cam.linear() * R_rect_cam.transpose();
+    cv::Matx33d R_cv;
+    for (int i = 0; i < 9; ++i) R_cv(i / 3, i % 3) = R(i / 3, i % 3);
+    const Eigen::Vector3d t = T_g_cam.translation();
+    grid_->set_ground_plane(stereo::ground_plane_from_pose(R_cv, cv::Vec3d(t.x(), t.y(), t.z())));
+    ROS_INFO("stereo_avoidance: floor removal on: %s is %.3f m above the floor of %s", camera_frame.c_str(), t.z(),
+             ground_frame_.c_str());
+  } catch (const std::exception& e) {
+    ROS_WARN_THROTTLE(5.0, "stereo_avoidance: no floor removal yet (tf %s <- %s: %s)", ground_frame_.c_str(),
+                      camera_frame.c_str(), e.what());
+  }
+}
+
 void StereoAvoidance::on_frames(const sensor_msgs::ImageConstPtr& left, const sensor_msgs::CameraInfoConstPtr& left_info,
                                 const sensor_msgs::ImageConstPtr& right, const sensor_msgs::CameraInfoConstPtr& right_info) {
   std::lock_guard<std::mutex> lock(mutex_);
   ++synced_;
   try {
     update_calibration(*left_info, *right_info);
+    update_ground_plane(left->header.frame_id);
     const auto t0 = std::chrono::steady_clock::now();
     const auto l = cv_bridge::toCvShare(left);
     const auto r = cv_bridge::toCvShare(right);
@@ -202,6 +235,9 @@ void StereoAvoidance::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat
   status.add("match right ms", last_times_.right_ms);
   status.add("wls ms", last_times_.wls_ms);
   status.add("disparity total ms", last_times_.total_ms);
+  status.add("floor removal", ground_frame_.empty() ? std::string("off")
+                              : grid_ && grid_->ground_plane() ? "on (" + ground_frame_ + ")"
+                                                               : "waiting for tf " + ground_frame_);
 }
 
 }  // namespace mcl::ros_glue

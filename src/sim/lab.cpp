@@ -770,7 +770,7 @@ cv::Mat Lab::render(int camera, double t) const {
 std::vector<uint8_t> Lab::render_jpeg(int camera, double t) const { return encode_jpeg(render(camera, t)); }
 
 // ------------------------------------------------------------------------------------------ stereo
-StereoFrame Lab::render_stereo(double t) const {
+StereoFrame Lab::render_stereo(double t, bool with_depth) const {
   const auto& st = config_.stereo;
   if (!st.enabled) throw std::logic_error("sim lab: render_stereo needs config.stereo.enabled");
   StereoFrame f;
@@ -793,8 +793,9 @@ StereoFrame Lab::render_stereo(double t) const {
   f.T_map_left_optical = T_map_base * f.T_base_left_optical;
   const Eigen::Isometry3d T_left_right = geometry::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(st.baseline_m, 0, 0));
   const Eigen::Isometry3d T_map_right = f.T_map_left_optical * T_left_right;
-  f.left_depth_m.create(st.height, st.width, CV_32F);
+  if (with_depth) f.left_depth_m.create(st.height, st.width, CV_32F);
   const Scene& sc = *scene_;
+  const int ss = st.supersampling;
   auto render_one = [&](const Eigen::Isometry3d& T_map_opt, cv::Mat& img, cv::Mat* depth) {
     img.create(st.height, st.width, CV_8UC3);
     const Eigen::Matrix3d R = T_map_opt.linear();
@@ -805,16 +806,21 @@ StereoFrame Lab::render_stereo(double t) const {
         cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
         float* drow = depth ? depth->ptr<float>(v) : nullptr;
         for (int u = 0; u < st.width; ++u) {
+          // ss x ss rays on a regular sub-pixel grid; with ss = 1 the one ray is the pixel centre's.
           Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-          for (int k = 0; k < 4; ++k) {
-            const double du = (k & 1) ? 0.25 : -0.25, dv = (k & 2) ? 0.25 : -0.25;
+          double centre_depth = 0.0;
+          for (int k = 0; k < ss * ss; ++k) {
+            const double du = (k % ss + 0.5) / ss - 0.5, dv = (k / ss + 0.5) / ss - 0.5;
             Eigen::Vector3d col;
             double s;
             sc.shade(o, R * Eigen::Vector3d((u + du - cx) / st.fx, (v + dv - cy) / st.fx, 1.0), col, s);
             acc += col;
+            centre_depth = s;
           }
-          row[u] = to_bgr8(acc / 4.0);
-          if (drow) {
+          row[u] = to_bgr8(acc / static_cast<double>(ss * ss));
+          if (drow && ss == 1) {
+            drow[u] = static_cast<float>(centre_depth);
+          } else if (drow) {
             Eigen::Vector3d col;
             double s;
             sc.shade(o, R * Eigen::Vector3d((u - cx) / st.fx, (v - cy) / st.fx, 1.0), col, s);
@@ -824,7 +830,7 @@ StereoFrame Lab::render_stereo(double t) const {
       }
     });
   };
-  render_one(f.T_map_left_optical, f.left_bgr, &f.left_depth_m);
+  render_one(f.T_map_left_optical, f.left_bgr, with_depth ? &f.left_depth_m : nullptr);
   render_one(T_map_right, f.right_bgr, nullptr);
   if (config_.render.noise_sigma > 0.0) {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));

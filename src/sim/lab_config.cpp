@@ -118,8 +118,9 @@ std::string LabConfig::validate() const {
     err << "render.floor_texel_m must be > 0 and give at most 16000 texels per side; ";
   }
   if (render.light_dir_map.norm() < 1e-9) err << "render.light_dir_map must be non-zero; ";
-  if (stereo.enabled && (stereo.width < 16 || stereo.height < 16 || !(stereo.fx > 0.0) || !(stereo.baseline_m > 0.0))) {
-    err << "stereo needs size >= 16 px, fx > 0 and baseline_m > 0; ";
+  if (stereo.enabled && (stereo.width < 16 || stereo.height < 16 || !(stereo.fx > 0.0) || !(stereo.baseline_m > 0.0) ||
+                         stereo.supersampling < 1 || stereo.supersampling > 4)) {
+    err << "stereo needs size >= 16 px, fx > 0, baseline_m > 0 and supersampling 1..4; ";
   }
   std::string s = err.str();
   if (s.size() >= 2) s.resize(s.size() - 2);

@@ -16,7 +16,20 @@ std::string AvoidanceParams::validate() const {
   if (!(min_valid_fraction >= 0 && min_valid_fraction <= 1)) return "min_valid_fraction must be in [0, 1]";
   if (!(switch_margin >= 0 && switch_margin <= 1)) return "switch_margin must be in [0, 1]";
   if (!(nearest_percentile >= 0 && nearest_percentile < 1)) return "nearest_percentile must be in [0, 1)";
+  if (!std::isfinite(min_obstacle_height_m)) return "min_obstacle_height_m must be finite";
   return "";
+}
+
+GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect) {
+  const cv::Matx33d should_be_identity = R_g_rect.t() * R_g_rect;
+  if (cv::norm(should_be_identity - cv::Matx33d::eye(), cv::NORM_INF) > 1e-6 || cv::determinant(R_g_rect) < 0) {
+    throw std::invalid_argument("ground_plane_from_pose: R_g_rect is not a rotation matrix");
+  }
+  // height = e_z . (R p + t) = (R^T e_z) . p + t_z
+  GroundPlane g;
+  g.normal = cv::Vec3d(R_g_rect(2, 0), R_g_rect(2, 1), R_g_rect(2, 2));
+  g.offset_m = t_g_rect[2];
+  return g;
 }
 
 cv::Rect grid_cell(const cv::Rect& area, int index) {
@@ -55,19 +68,33 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
   // Compare in disparity space: no division per pixel.
   const double offset = geometry_.disparity_offset_px();
   const float threat_disparity = static_cast<float>(geometry_.disparity_px(params_.threat_distance_m));
+  const double fb = geometry_.fx * geometry_.baseline_m;
   for (int i = 0; i < 9; ++i) {
     const cv::Rect cell = grid_cell(area, i);
     r.cells[i] = cell;
-    long valid = 0, near = 0;
+    long valid = 0, near = 0, ground = 0;
     // Disparities in 1/16 px bins (SGBM's own resolution) up to kMaxBin; larger ones share the last bin.
     constexpr int kMaxBin = 16 * 512;
     histogram_.assign(kMaxBin + 1, 0);
     for (int y = cell.y; y < cell.y + cell.height; ++y) {
       const float* d = disparity.ptr<float>(y);
+      // Height above the floor of pixel (x, y) at depth Z: Z * (n . ray(x, y)) + offset, with
+      // n . ray linear in x: row_a + row_b * x.
+      const double row_a = ground_ ? ground_->normal[1] * (y - geometry_.cy) / geometry_.fy + ground_->normal[2] -
+                                         ground_->normal[0] * geometry_.cx / geometry_.fx
+                                   : 0.0;
+      const double row_b = ground_ ? ground_->normal[0] / geometry_.fx : 0.0;
       for (int x = cell.x; x < cell.x + cell.width; ++x) {
         const float v = d[x];
         if (!std::isfinite(v)) continue;  // NaN / inf: no measurement
         ++valid;
+        if (ground_ && v > offset) {
+          const double z = fb / (v - offset);
+          if (z * (row_a + row_b * x) + ground_->offset_m < params_.min_obstacle_height_m) {
+            ++ground;
+            continue;
+          }
+        }
         near += v > threat_disparity;
         const int bin = v <= 0 ? 0 : std::min(kMaxBin, static_cast<int>(v * 16.0f));
         ++histogram_[bin];
@@ -89,6 +116,7 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
     const long total = static_cast<long>(cell.area());
     r.valid_fraction[i] = static_cast<float>(valid) / static_cast<float>(total);
     r.occupancy[i] = valid ? static_cast<float>(near) / static_cast<float>(valid) : 0.0f;
+    r.ground_fraction[i] = valid ? static_cast<float>(ground) / static_cast<float>(valid) : 0.0f;
     r.nearest_m[i] = valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d))
                                              : std::numeric_limits<float>::infinity();
     if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold) r.threat = true;
@@ -124,16 +152,20 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
 
 cv::Mat draw_avoidance(const cv::Mat& disparity, const AvoidanceResult& result, float max_disparity_px) {
   if (disparity.type() != CV_32F) throw std::invalid_argument("draw_avoidance: disparity must be CV_32F");
-  cv::Mat grey(disparity.size(), CV_8U), valid;
+  cv::Mat grey(disparity.size(), CV_8U), invalid(disparity.size(), CV_8U);
   const float scale = max_disparity_px > 0 ? 255.0f / max_disparity_px : 1.0f;
   for (int y = 0; y < disparity.rows; ++y) {
     const float* d = disparity.ptr<float>(y);
     uchar* g = grey.ptr<uchar>(y);
-    for (int x = 0; x < disparity.cols; ++x) g[x] = std::isfinite(d[x]) ? cv::saturate_cast<uchar>(d[x] * scale) : 0;
+    uchar* bad = invalid.ptr<uchar>(y);
+    for (int x = 0; x < disparity.cols; ++x) {
+      bad[x] = std::isfinite(d[x]) ? 0 : 255;
+      g[x] = bad[x] ? 0 : cv::saturate_cast<uchar>(d[x] * scale);
+    }
   }
   cv::Mat out;
   cv::applyColorMap(grey, out, cv::COLORMAP_JET);
-  out.setTo(cv::Scalar::all(0), disparity != disparity);  // NaN -> black
+  out.setTo(cv::Scalar::all(0), invalid);  // NaN / inf -> black
   for (int i = 0; i < 9; ++i) {
     const cv::Rect& c = result.cells[i];
     if (c.area() == 0) continue;

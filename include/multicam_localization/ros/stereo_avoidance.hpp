@@ -20,6 +20,8 @@
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include <memory>
 #include <mutex>
@@ -30,7 +32,9 @@ namespace mcl::ros_glue {
 class StereoAvoidance {
  public:
   // nh: topics (left/image_raw, left/camera_info, right/..., disparity, avoidance, debug_image);
-  // pnh: parameters (~approximate_sync_slop_s, ~queue_size, ~min_depth_m, + the .cfg ones).
+  // pnh: parameters (~approximate_sync_slop_s, ~queue_size, ~min_depth_m, ~ground_frame, + the
+  // .cfg ones). ~ground_frame (e.g. base_link, "" = off): a frame whose z = 0 plane is the floor;
+  // the floor it implies (tf ground_frame <- the left image's frame) is not an obstacle.
   StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh);
 
  private:
@@ -42,6 +46,7 @@ class StereoAvoidance {
   void check_sync(const ros::WallTimerEvent&);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   void update_calibration(const sensor_msgs::CameraInfo& left, const sensor_msgs::CameraInfo& right);
+  void update_ground_plane(const std::string& camera_frame);
 
   ros::NodeHandle nh_, pnh_;
   image_transport::ImageTransport it_;
@@ -64,6 +69,9 @@ class StereoAvoidance {
   std::optional<stereo::AvoidanceGrid> grid_;
   sensor_msgs::CameraInfo left_info_, right_info_;
   double min_depth_m_ = 0;
+  std::string ground_frame_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
   double slop_s_ = 0.01;
   cv::Mat left_rect_, right_rect_;
   // Synchronization watch: images seen per side, synchronized sets, the latest stamps.

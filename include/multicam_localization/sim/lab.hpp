@@ -41,7 +41,7 @@ struct TagTruth {
 // One rendered rectified stereo pair from the robot (issue 10).
 struct StereoFrame {
   cv::Mat left_bgr, right_bgr;            // rectified BGR8
-  cv::Mat left_depth_m;                   // CV_32F z-depth of the left image (infinity: nothing hit)
+  cv::Mat left_depth_m;                   // CV_32F z-depth of the left image at pixel centres (infinity: nothing hit)
   camera::CameraCalibration left, right;  // R = I, P with the baseline (P_right(0,3) = -fx * baseline)
   geometry::Transform T_map_left_optical;
   geometry::Transform T_base_left_optical;
@@ -100,7 +100,9 @@ class Lab {
   const cv::Mat& static_depth(int camera) const;
 
   // ---- stereo pair on the robot (issue 10); throws std::logic_error when config().stereo.enabled is false.
-  StereoFrame render_stereo(double t) const;
+  // with_depth = false skips the truth depth (left_depth_m stays empty): what a publisher needs.
+  // Thread-safe (const).
+  StereoFrame render_stereo(double t, bool with_depth = true) const;
 
  private:
   struct CameraData;

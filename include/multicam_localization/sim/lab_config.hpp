@@ -76,6 +76,7 @@ struct StereoConfig {
   double baseline_m = 0.10;
   double height_m = 0.30;   // optical centres above base_link
   double forward_m = 0.16;  // ahead of base_link
+  int supersampling = 2;    // s x s rays per pixel (1: one ray, about 4x cheaper)
 };
 
 struct RenderConfig {

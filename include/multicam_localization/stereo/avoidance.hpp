@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,14 +24,31 @@ struct AvoidanceParams {
   // nearest_m is robust: the depth that only this share of the cell's valid pixels is nearer than
   // (a few mismatched pixels must not read as a wall at 10 cm).
   double nearest_percentile = 0.01;
+  // With a ground plane (AvoidanceGrid::set_ground_plane), a pixel whose 3-D point is less than this
+  // high above it is floor: valid (seen free) but never an obstacle. A forward camera sees the
+  // floor nearer than any useful threat distance in its lower cells.
+  double min_obstacle_height_m = 0.05;
   std::string validate() const;
 };
+
+// The floor in the left rectified optical frame: height(P) = normal . P + offset_m, normal a unit
+// vector pointing up (away from the floor).
+struct GroundPlane {
+  cv::Vec3d normal{0.0, -1.0, 0.0};
+  double offset_m = 0.0;
+  double height_m(const cv::Vec3d& p) const { return normal.dot(p) + offset_m; }
+};
+// The plane z = 0 of a frame g (base_link on the floor, REP-105's base_footprint) seen from the
+// rectified left view, given where that view is in g: R_g_rect (row-major 3x3) and t_g_rect (m).
+// Throws std::invalid_argument when R is not a rotation.
+GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect);
 
 struct AvoidanceResult {
   // Row-major from the top-left (0 1 2 / 3 4 5 / 6 7 8), as msg/Avoidance.
   std::array<float, 9> occupancy{};       // share of the cell's valid pixels nearer than threat_distance_m
   std::array<float, 9> valid_fraction{};  // share of the cell's pixels with a valid disparity
-  std::array<float, 9> nearest_m{};       // robust nearest depth (see nearest_percentile); +inf when none
+  std::array<float, 9> nearest_m{};       // robust nearest obstacle depth (see nearest_percentile); +inf when none
+  std::array<float, 9> ground_fraction{};  // share of the cell's valid pixels that are floor (0 without a ground plane)
   std::array<cv::Rect, 9> cells{};        // pixel rectangles of the cells
   int chosen_cell = 4;
   double yaw_rad = 0;    // positive to the right (+x optical)
@@ -47,8 +65,9 @@ cv::Rect grid_cell(const cv::Rect& area, int index);
 double yaw_to_pixel(const RectifiedGeometry& geometry, double u);
 double pitch_to_pixel(const RectifiedGeometry& geometry, double v);
 
-// Debug view: the disparity colour-mapped (near = warm, invalid = black) with the grid, each cell's
-// occupancy, and the chosen cell outlined. max_disparity_px scales the colours.
+// Debug view: the disparity colour-mapped (near = warm, invalid = black) with the grid (white),
+// each cell's occupancy, and the chosen cell outlined (green, red under threat). max_disparity_px
+// scales the colours. Throws std::invalid_argument for a non-CV_32F disparity.
 cv::Mat draw_avoidance(const cv::Mat& disparity, const AvoidanceResult& result, float max_disparity_px);
 
 class AvoidanceGrid {
@@ -57,6 +76,10 @@ class AvoidanceGrid {
   AvoidanceGrid(const RectifiedGeometry& geometry, const AvoidanceParams& params = AvoidanceParams());
   void set_params(const AvoidanceParams& params);
   const AvoidanceParams& params() const { return params_; }
+  // Floor removal on (see AvoidanceParams::min_obstacle_height_m) or off (nullopt, the default:
+  // every valid pixel nearer than the threat distance is an obstacle).
+  void set_ground_plane(const std::optional<GroundPlane>& plane) { ground_ = plane; }
+  const std::optional<GroundPlane>& ground_plane() const { return ground_; }
 
   // disparity: CV_32F pixels (NaN/inf or below the disparity offset = invalid or infinitely far).
   // area: the part of the image the grid covers (the matcher's valid ROI; empty = whole image).
@@ -68,6 +91,7 @@ class AvoidanceGrid {
   RectifiedGeometry geometry_;
   AvoidanceParams params_;
   int previous_cell_ = -1;
+  std::optional<GroundPlane> ground_;
   std::vector<int> histogram_;  // disparity histogram of one cell, 1/16 px bins
 };
 
