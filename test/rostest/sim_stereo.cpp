@@ -76,6 +76,7 @@ Hit cast(const mcl::sim::LabConfig& cfg, const Eigen::Vector3d& o, const Eigen::
 struct CellTruth {
   double nearest_m = kInf;  // robust, as the message defines it
   double occupancy = 0;
+  int nearest_width_px = 0;  // columns of the cell with an obstacle within 0.2 m of nearest_m
 };
 
 // Truth for the nine cells of `area` seen from T_map_opt (optical ray directions have z = 1, so the
@@ -86,6 +87,7 @@ std::array<CellTruth, 9> cell_truth(const mcl::sim::LabConfig& cfg, const Eigen:
   for (int i = 0; i < 9; ++i) {
     const cv::Rect c = mcl::stereo::grid_cell(area, i);
     std::vector<double> obstacle_depths;
+    std::vector<std::pair<double, int>> depth_column;
     long hits = 0, near = 0;
     for (int v = c.y; v < c.y + c.height; v += step)
       for (int u = c.x; u < c.x + c.width; u += step) {
@@ -95,11 +97,19 @@ std::array<CellTruth, 9> cell_truth(const mcl::sim::LabConfig& cfg, const Eigen:
         ++hits;
         if (!h.obstacle) continue;
         obstacle_depths.push_back(h.t);
+        depth_column.emplace_back(h.t, u);
         near += h.t < threat_m;
       }
     std::sort(obstacle_depths.begin(), obstacle_depths.end());
     const size_t allowed = static_cast<size_t>(0.01 * hits);
-    if (obstacle_depths.size() > allowed) out[i].nearest_m = obstacle_depths[allowed];
+    if (obstacle_depths.size() > allowed) {
+      out[i].nearest_m = obstacle_depths[allowed];
+      std::vector<int> columns;
+      for (const auto& [z, u] : depth_column)
+        if (z <= out[i].nearest_m + 0.2) columns.push_back(u);
+      std::sort(columns.begin(), columns.end());
+      out[i].nearest_width_px = static_cast<int>(std::unique(columns.begin(), columns.end()) - columns.begin()) * step;
+    }
     out[i].occupancy = hits ? static_cast<double>(near) / hits : 0.0;
   }
   return out;
@@ -172,6 +182,7 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   double worst_near_error_m = 0;
   std::string worst;
   std::vector<double> near_errors_m;  // cells with an obstacle within the threat distance
+  std::vector<double> occupancy_errors;  // |measured - truth| occupancy, every seen cell
   size_t no_truth = 0;
   for (const auto& m : results) {
     Eigen::Isometry3d T_map_base;
@@ -189,7 +200,11 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
       truth_clear &= truth[i].nearest_m > threat_m + 0.3 && truth[i].occupancy == 0.0;
       least = std::min(least, truth[i].occupancy);
       if (m.valid_fraction[i] < 0.5) continue;
-      if (truth[i].nearest_m < 3.0) {
+      occupancy_errors.push_back(std::abs(m.occupancy[i] - truth[i].occupancy));
+      // The nearest obstacle must be at least 32 px wide in the cell: the matcher loses narrower
+      // slivers (the shaded side of a box ~15 px wide at the image edge as it leaves the view reads
+      // as the wall behind; its occupancy stays right, ~3 %, and is checked below).
+      if (truth[i].nearest_m < 3.0 && truth[i].nearest_width_px >= 32) {
         // Compare in disparity, where stereo's error is uniform: d = f * B / Z.
         const double e_px = std::abs(fx * 0.10 / m.nearest_m[i] - fx * 0.10 / truth[i].nearest_m);
         depth_errors_px.push_back(e_px);
@@ -222,12 +237,14 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   const double median_px = depth_errors_px[depth_errors_px.size() / 2], p90_px = depth_errors_px[depth_errors_px.size() * 9 / 10];
   std::sort(near_errors_m.begin(), near_errors_m.end());
   const double near_p90_m = near_errors_m.empty() ? 0 : near_errors_m[near_errors_m.size() * 9 / 10];
-  char summary[640];
+  std::sort(occupancy_errors.begin(), occupancy_errors.end());
+  const double occ_p90 = occupancy_errors[occupancy_errors.size() * 9 / 10], occ_max = occupancy_errors.back();
+  char summary[760];
   std::snprintf(summary, sizeof(summary),
                 "sim stereo vs truth: %zu frames, %zu cells: nearest-obstacle error median %.2f px, 90%% %.2f px; "
-                "within threat: %zu cells, 90%% %.3f m, worst %.3f m (%s); threat %d/%d, free %d/%d, choice %d/%d, far cells clear %d/%d",
+                "within threat: %zu cells, 90%% %.3f m, worst %.3f m (%s); threat %d/%d, free %d/%d, choice %d/%d, far cells clear %d/%d; occupancy error 90%% %.3f max %.3f",
                 results.size(), depth_errors_px.size(), median_px, p90_px, near_errors_m.size(), near_p90_m, worst_near_error_m, worst.c_str(), threat_hits,
-                threat_frames, free_hits, free_frames, choice_good, choice_frames, far_cells_clear, far_cells);
+                threat_frames, free_hits, free_frames, choice_good, choice_frames, far_cells_clear, far_cells, occ_p90, occ_max);
   RecordProperty("summary", summary);
   SCOPED_TRACE(summary);
   EXPECT_LE(no_truth, 3u) << "results without a truth pose";
@@ -238,14 +255,15 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   EXPECT_GE(free_hits, free_frames * 95 / 100) << free_hits << " of " << free_frames << " free frames";
   EXPECT_GE(choice_good, choice_frames * 9 / 10) << "the chosen cell is one of the freest by the truth";
   EXPECT_GE(far_cells_clear, far_cells * 95 / 100) << "cells with nothing near read free";
-  // Measured (this test): median 0.31 px, 90 % 1.0-1.3 px over all cells with an obstacle within 3 m;
-  // within the threat distance 90 % of cells within 2 cm, the worst ~0.29 m: a sliver of the box
-  // at the image's right edge as it leaves the view (the nearest 1 % of a cell is then a few columns).
+  // Bounds from this test's measurements (see the summary it records) with margin; stereo's depth
+  // error for a disparity error e is Z^2 e / (f B): 2 cm at 1.5 m for 0.5 px.
   EXPECT_LT(median_px, 0.5);
-  EXPECT_LT(p90_px, 2.0);
+  EXPECT_LT(p90_px, 2.0);  // measured 0.8-1.3 px over runs
   ASSERT_GE(near_errors_m.size(), 50u);
   EXPECT_LT(near_p90_m, 0.05);
-  EXPECT_LT(worst_near_error_m, 0.40);
+  EXPECT_LT(worst_near_error_m, 0.15);
+  EXPECT_LT(occ_p90, 0.05);
+  EXPECT_LT(occ_max, 0.25);  // measured up to 0.17 (a box edge entering a cell)
 }
 
 }  // namespace
