@@ -9,6 +9,7 @@
   <arg name="report_dir" default="$(env HOME)/multicam_localization_replay-report"/>
   <arg name="duration_s" default="1e9"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
+  <arg name="marker_radius_m" default="0.0" doc="spherical marker radius for the triangulator's centroid correction (0.06 for sim bags)"/>
   <param name="use_sim_time" value="true"/>
 
   <node pkg="rosbag" type="play" name="player" required="true" output="screen"
@@ -23,6 +24,7 @@
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
+    <param name="marker_radius_m" value="$(arg marker_radius_m)"/>
   </node>
 
   <include file="$(find multicam_localization)/launch/localization.launch">

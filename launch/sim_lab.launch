@@ -69,6 +69,7 @@
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
+    <param name="marker_radius_m" value="0.06" doc="the sim's head is a 6 cm sphere: its image centroid is corrected to the centre"/>
   </node>
 
   <include file="$(find multicam_localization)/launch/localization.launch">

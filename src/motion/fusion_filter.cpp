@@ -211,6 +211,23 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     yaw_anchor_.reset();
     try_yaw_from_motion(m);
     result = FixResult::kInitialized;
+  } else if (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0) {
+    // Yaw still unknown: an EKF update with a wrong yaw would make that yaw confident and steer
+    // the odometry off. Until the motion gives the yaw, each fix re-seeds the position (the yaw
+    // kept is the guess plus the odometry's rotation; no update has touched it) and the odometry
+    // only bridges the gaps between fixes.
+    const uint64_t before = stats_.yaw_initializations;
+    try_yaw_from_motion(m);
+    if (stats_.yaw_initializations != before) {
+      result = FixResult::kInitialized;
+    } else {
+      const double yaw = history_.back().after.x[2];
+      Snapshot s;
+      initialize_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
+      restart_history(m, s, odometry_samples());
+      consecutive_rejections_ = 0;
+      result = FixResult::kAccepted;
+    }
   } else {
     result = insert(m);
     if (result == FixResult::kAccepted) consecutive_rejections_ = 0;
@@ -229,22 +246,6 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
       result = FixResult::kInitialized;
-    } else if (yaw_from_motion_pending_) {
-      const uint64_t before = stats_.yaw_initializations;
-      try_yaw_from_motion(m);
-      if (stats_.yaw_initializations != before) {
-        result = FixResult::kInitialized;
-      } else if (config_.yaw_from_motion_baseline_m > 0.0) {
-        // Yaw still unknown: a wrong yaw would steer the odometry off and an EKF update would make
-        // the wrong yaw confident. Until the motion gives the yaw, each fix re-seeds the position
-        // (the odometry only bridges the gaps between fixes).
-        const double yaw = history_.back().after.x[2];
-        Snapshot s;
-        initialize_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
-        restart_history(m, s, odometry_samples());
-        consecutive_rejections_ = 0;
-        result = FixResult::kAccepted;
-      }
     }
   }
   switch (result) {

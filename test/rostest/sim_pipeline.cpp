@@ -2,6 +2,7 @@
 // runs launch/replay.launch on test/data/sim_replay.bag, recorded by `make record-demo`): the fused
 // base_link track against the sim's ground truth, the tf tree REP-105 asks for, the rates of every
 // stage, and a camera going offline mid-run (localization goes on, diagnostics name the camera).
+#include "multicam_localization/Avoidance.h"
 #include "multicam_localization/Observations.h"
 
 #include <diagnostic_msgs/DiagnosticArray.h>
@@ -35,6 +36,7 @@ class Recorder {
     subs_.push_back(nh.subscribe("/diagnostics", 50, &Recorder::on_diagnostics, this));
     count<geometry_msgs::PoseWithCovarianceStamped>(nh, "/pose");
     count<nav_msgs::Odometry>(nh, "/odom");
+    count<multicam_localization::Avoidance>(nh, "/stereo/avoidance");
     for (const auto& c : kCameras) {
       count<sensor_msgs::CompressedImage>(nh, "/" + c + "/image_raw/compressed");
       count<multicam_localization::Observations>(nh, "/" + c + "/blobs");
@@ -198,6 +200,12 @@ TEST(SimPipeline, FusedTrackTfTreeAndRates) {
   EXPECT_GT(fx->rec.rate_hz("/pose"), 0.85 * slowest_camera_hz);
   EXPECT_GT(fx->rec.rate_hz("/odom"), kMinOdomRateHz);
   EXPECT_GT(fx->rec.rate_hz("/localizer/pose"), kMinOdomRateHz);
+  // The robot's stereo pair (sim_lab ~stereo_rate_hz 5) feeds stereo_avoidance (not in a replay).
+  if (pnh.param("expect_stereo", true)) {
+    std::cout << "stereo avoidance " << fx->rec.rate_hz("/stereo/avoidance") << " Hz" << std::endl;
+    EXPECT_GT(fx->rec.rate_hz("/stereo/avoidance"), 3.0);
+    EXPECT_TRUE(fx->tf.canTransform("base_link", "stereo_left_optical", ros::Time(0)));
+  }
 
   // tf: map -> <cam>_optical (calibrated at start-up, close to the sim's true poses),
   // map -> odom -> base_link -> marker.
