@@ -112,7 +112,14 @@ TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
     std::printf("%s: centre error %.2f mm, rms %.3f px\n", names[i].c_str(), err * 1e3, srv.response.camera_rms_px[i]);
     EXPECT_LT(err, 0.02);
     EXPECT_LT(srv.response.camera_rms_px[i], 0.5);
-    const auto tf = buffer.lookupTransform("map", names[i] + "_optical", ros::Time(0), ros::Duration(3));
+    // The new tf_static arrives after the response; until then the listener may still hold the
+    // calibration the node published at start-up from a file of an earlier run.
+    geometry_msgs::TransformStamped tf = buffer.lookupTransform("map", names[i] + "_optical", ros::Time(0), ros::Duration(3));
+    for (const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(3.0);
+         std::abs(tf.transform.translation.x - c.x) > 1e-6 && ros::WallTime::now() < end;) {
+      ros::WallDuration(0.05).sleep();
+      tf = buffer.lookupTransform("map", names[i] + "_optical", ros::Time(0));
+    }
     EXPECT_NEAR(tf.transform.translation.x, c.x, 1e-6);
   }
   const auto rig = geo::read_camera_rig_file(file);  // the triangulator's rig format
