@@ -149,6 +149,13 @@ if(MCL_BUILD_BENCHMARKS)
     target_compile_definitions(bench_${bench} PRIVATE
       MCL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MCL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
   endforeach()
+  # bench_ingest also times FFmpeg's MJPEG decoder alone (the one VideoCapture runs), when its
+  # headers are there (install-deps installs them).
+  pkg_check_modules(LIBAV QUIET IMPORTED_TARGET libavcodec libswscale libavutil)
+  if(LIBAV_FOUND AND TARGET bench_ingest)
+    target_link_libraries(bench_ingest PkgConfig::LIBAV)
+    target_compile_definitions(bench_ingest PRIVATE MCL_HAVE_LIBAV=1)
+  endif()
 endif()
 
 # ---------------------------------------------------------------- tests

@@ -13,6 +13,13 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#ifdef MCL_HAVE_LIBAV
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libswscale/swscale.h>
+}
+#endif
+
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -196,6 +203,61 @@ Result read_videocapture(const std::string& url, long frames) {
   return r;
 }
 
+// The decode alone, from memory: no socket, no parser, the output buffer reused. A full-size
+// bgr8 path costs at least this, whatever its I/O does.
+double turbojpeg_decode_only_ms(const std::vector<uint8_t>& frame, bool fast, int repeats) {
+  JpegDecoder decoder;
+  DecodeOptions options;
+  options.fast_dct = options.fast_upsample = fast;
+  cv::Mat image;
+  decoder.decode_into(frame.data(), frame.size(), image, options);  // allocates once
+  const double cpu0 = cpu_s();
+  for (int i = 0; i < repeats; ++i) decoder.decode_into(frame.data(), frame.size(), image, options);
+  return (cpu_s() - cpu0) * 1000.0 / repeats;
+}
+
+#ifdef MCL_HAVE_LIBAV
+// What VideoCapture(CAP_FFMPEG) runs per frame once the bytes are in: FFmpeg's MJPEG decoder on
+// one thread, then swscale to bgr24 with the flags OpenCV's backend uses (SWS_BICUBIC).
+// Returns a negative value when libavcodec has no MJPEG decoder.
+double ffmpeg_decode_only_ms(const std::vector<uint8_t>& frame, int repeats) {
+  const AVCodec* codec = avcodec_find_decoder(AV_CODEC_ID_MJPEG);
+  if (codec == nullptr) return -1;
+  AVCodecContext* context = avcodec_alloc_context3(codec);
+  context->thread_count = 1;
+  if (avcodec_open2(context, codec, nullptr) != 0) return -1;
+  AVPacket* packet = av_packet_alloc();
+  AVFrame* picture = av_frame_alloc();
+  SwsContext* sws = nullptr;
+  cv::Mat bgr(720, 1280, CV_8UC3);
+  double cpu_total = 0;
+  int decoded = 0;
+  for (int i = 0; i <= repeats; ++i) {  // the first round (set-up) is not counted
+    if (av_new_packet(packet, static_cast<int>(frame.size())) != 0) break;
+    std::copy(frame.begin(), frame.end(), packet->data);
+    const double cpu0 = cpu_s();
+    if (avcodec_send_packet(context, packet) != 0 || avcodec_receive_frame(context, picture) != 0) break;
+    if (sws == nullptr) {
+      sws = sws_getContext(picture->width, picture->height, static_cast<AVPixelFormat>(picture->format),
+                           bgr.cols, bgr.rows, AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr, nullptr);
+    }
+    uint8_t* planes[4] = {bgr.data, nullptr, nullptr, nullptr};
+    int strides[4] = {static_cast<int>(bgr.step[0]), 0, 0, 0};
+    sws_scale(sws, picture->data, picture->linesize, 0, picture->height, planes, strides);
+    if (i > 0) {
+      cpu_total += cpu_s() - cpu0;
+      ++decoded;
+    }
+    av_packet_unref(packet);
+  }
+  sws_freeContext(sws);
+  av_frame_free(&picture);
+  av_packet_free(&packet);
+  avcodec_free_context(&context);
+  return decoded > 0 ? cpu_total * 1000.0 / decoded : -1;
+}
+#endif
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -230,6 +292,18 @@ int main(int argc, char** argv) {
   row("ours: ... bgr8, fast IDCT+upsample (fast_decode)", fast_full);
   row("ours: curl+parser+TurboJPEG 1/2 scale", half);
   row("cv::VideoCapture CAP_FFMPEG (bgr8)", vc);
+
+  // Where the decoded path's floor is: each decoder alone on the same frame, in memory.
+  const int repeats = static_cast<int>(std::max(50L, frames));
+  std::printf("\n%-44s %10s %14s %16s\n", "decode alone, from memory (no I/O)", "", "CPU ms/frame", "vs VideoCapture");
+  auto decode_row = [&](const char* name, double ms) {
+    std::printf("%-44s %10s %14.3f %15.2fx\n", name, "", ms, vc.cpu_ms > 0 ? ms / vc.cpu_ms : 0.0);
+  };
+  decode_row("TurboJPEG bgr8 (the node's default)", turbojpeg_decode_only_ms(frame, false, repeats));
+  decode_row("TurboJPEG bgr8 fast_decode", turbojpeg_decode_only_ms(frame, true, repeats));
+#ifdef MCL_HAVE_LIBAV
+  decode_row("FFmpeg mjpeg + swscale bgr24 (1 thread)", ffmpeg_decode_only_ms(frame, repeats));
+#endif
 
   // Latency at the cameras' real rate.
   Child paced = spawn_servers(frame, 1, 30.0);
