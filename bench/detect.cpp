@@ -3,7 +3,9 @@
 //     and the edge refinement's cost (vs mask centroids);
 //   checkerboard: frames without a board, ours (FAST_CHECK on a 640-wide copy) vs plain
 //     cv::findChessboardCorners at full resolution without FAST_CHECK (what a naive node does);
-//     and a frame with a board;
+//     and a frame with a board; and the sim's floor board seen from a lab camera (the fast check
+//     passes, the quad search cannot assemble it, the sector-based fallback at full size finds it)
+//     vs OpenCV's findChessboardCornersSB called directly on the same frame;
 //   AprilTags: our wrapper vs libapriltag called directly on the same grey image (overhead).
 // Plain main() printing a table; medians of interleaved repetitions, in CPU time of the calling
 // thread (every detector here runs single-threaded), so other jobs on the machine do not skew
@@ -13,6 +15,7 @@
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/detect/checkerboard_detector.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
+#include "multicam_localization/sim/lab.hpp"
 
 extern "C" {
 #include <apriltag/apriltag.h>
@@ -139,6 +142,40 @@ int main() {
                 tb[1], tb[0] / tb[1]);
     std::printf("  (board corners found: %zu of 54; peer false positive on no-board frame: %s)\n", found,
                 peer_found ? "yes" : "no");
+  }
+
+  // ---------------------------------------------------------------- checkerboard, sb_fallback
+  {
+    const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 5);
+    cv::setNumThreads(1);  // after the (parallel) pre-render: thread CPU time is then all the work
+    mcl::ingest::JpegDecoder dec;
+    const auto jpeg = lab.render_jpeg(0, 0.0);
+    const cv::Mat grey = dec.decode(jpeg.data(), jpeg.size(), [] {
+      mcl::ingest::DecodeOptions o;
+      o.format = mcl::ingest::PixelFormat::mono8;
+      return o;
+    }());
+    const mcl::detect::CheckerboardParams with_params;
+    auto without_params = with_params;
+    without_params.sb_fallback = false;
+    const mcl::detect::CheckerboardDetector with_fallback(with_params), without_fallback(without_params);
+    const cv::Size pattern(with_params.cols, with_params.rows);
+    size_t found = 0, found_without = 0;
+    bool peer_found = false;
+    std::vector<cv::Point2f> corners;
+    const auto t = race({[&] { found = with_fallback.detect(grey).observations.size(); },
+                         [&] {
+                           peer_found = cv::findChessboardCornersSB(grey, pattern, corners,
+                                                                    cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
+                         },
+                         [&] { found_without = without_fallback.detect(grey).observations.size(); }},
+                        3);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: sim floor board, sb_fallback vs SB alone",
+                t[0], t[1], t[0] / t[1]);
+    std::printf("%-62s %10.2f\n", "checkerboard: same frame, no sb_fallback (not found)", t[2]);
+    std::printf("  (sim cam1 board corners: %zu with the fallback, %zu without; SB alone found it: %s)\n", found,
+                found_without, peer_found ? "yes" : "no");
+    cv::setNumThreads(-1);
   }
 
   // ---------------------------------------------------------------- AprilTags
