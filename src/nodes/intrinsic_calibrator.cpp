@@ -3,10 +3,8 @@
 // ~calibrate computes, checks and stores the calibration through the camera's set_camera_info.
 // Thresholds and calibration options: dynamic_reconfigure (cfg/IntrinsicCalibrator.cfg), whose
 // initial values are the node's private parameters of the same names.
-#include "multicam_localization/calib/view_collector.hpp"
-#include "multicam_localization/ros/conversions.hpp"
-#include "multicam_localization/CalibrateIntrinsics.h"
-#include "multicam_localization/IntrinsicCalibratorConfig.h"
+#include "multicam_localization/calib/intrinsic_report.hpp"
+#include "multicam_localization/ros/intrinsic_calibration.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_msgs/DiagnosticStatus.h>
@@ -57,27 +55,10 @@ class IntrinsicCalibratorNode {
   using Config = multicam_localization::IntrinsicCalibratorConfig;
 
   void reconfigure(const Config& c) {
-    mcl::calib::IntrinsicOptions opt;
-    opt.fix_aspect_ratio = c.fix_aspect_ratio;
-    opt.zero_tangential = c.zero_tangent_dist;
-    opt.fix_principal_point = c.fix_principal_point;
-    opt.rational_model = c.rational_model;
-    opt.fix_k3 = c.fix_k3;
-    opt.fisheye = c.fisheye;
-    opt.focal_length_mm = c.focal_length_mm;
-    opt.sensor_width_mm = c.sensor_width_mm;
-    opt.focal_tolerance_fraction = c.focal_tolerance_fraction;
-    opt.min_views = c.min_views;
-    opt.outlier_factor = c.outlier_factor;
-    opt.outlier_min_rms_px = c.outlier_min_rms_px;
-    mcl::calib::CollectorOptions col;
-    col.min_view_distance = c.min_view_distance;
-    col.min_sharpness = c.min_sharpness;
-    col.max_views = c.max_views;
-    col.estimate_after_views = c.estimate_after_views;
+    const auto settings = mcl::ros_glue::intrinsic_settings_from_config(c);
     std::lock_guard<std::mutex> lock(collector_mutex_);
-    collector_->set_options(opt, col);
-    max_rms_px_ = c.max_rms_px;
+    collector_->set_options(settings.options, settings.collector);
+    max_rms_px_ = settings.max_rms_px;
   }
 
   // Keeps only the newest frame: a frame arriving while the worker is busy replaces the pending one.
@@ -115,32 +96,8 @@ class IntrinsicCalibratorNode {
   void report() {
     std::lock_guard<std::mutex> lock(collector_mutex_);
     const auto& p = collector_->progress();
-    diagnostic_msgs::DiagnosticStatus st;
-    st.name = "intrinsic_calibrator";
-    st.hardware_id = camera_name_;
-    st.level = p.coverage.good_enough() ? diagnostic_msgs::DiagnosticStatus::OK : diagnostic_msgs::DiagnosticStatus::WARN;
-    st.message = p.coverage.good_enough() ? "coverage sufficient: call ~calibrate" : "collecting views";
-    const auto kv = [&](const std::string& k, double v) {
-      diagnostic_msgs::KeyValue e;
-      e.key = k;
-      e.value = std::to_string(v);
-      st.values.push_back(e);
-    };
-    kv("views", p.added);
-    kv("frames", p.frames);
-    kv("no_board", p.no_board);
-    kv("blurred", p.blurred);
-    kv("duplicates", p.duplicates);
-    kv("coverage_x", p.coverage.x);
-    kv("coverage_y", p.coverage.y);
-    kv("coverage_size", p.coverage.size);
-    kv("coverage_skew", p.coverage.skew);
-    kv("rms_estimate_px", p.rms_estimate_px);
-    progress_pub_.publish(st);
-    ROS_INFO("intrinsic_calibrator: %d views (%d frames, %d without board, %d blurred, %d duplicates), coverage x %.2f"
-             " y %.2f size %.2f skew %.2f, rms estimate %.3f px",
-             p.added, p.frames, p.no_board, p.blurred, p.duplicates, p.coverage.x, p.coverage.y, p.coverage.size,
-             p.coverage.skew, p.rms_estimate_px);
+    progress_pub_.publish(mcl::ros_glue::to_progress_msg(p, camera_name_));
+    ROS_INFO("intrinsic_calibrator: %s", mcl::calib::describe_progress(p).c_str());
     updater_.update();
   }
 
@@ -157,26 +114,11 @@ class IntrinsicCalibratorNode {
       res.message = std::string("calibration failed: ") + e.what();
       return true;
     }
-    res.rms_px = result.rms_px;
-    res.views_used = result.used_views.size();
-    res.views_rejected = result.rejected_views.size();
-    res.per_view_rms_px = result.per_view_rms_px;
-    res.coverage_x = result.coverage.x;
-    res.coverage_y = result.coverage.y;
-    res.coverage_size = result.coverage.size;
-    res.coverage_skew = result.coverage.skew;
-    res.camera_info = mcl::ros_glue::to_camera_info_msg(result.calibration);
-    std::string notes;
-    for (const auto& w : result.warnings) notes += "; " + w;
-    if (!(result.rms_px <= max_rms_px)) {
+    mcl::ros_glue::fill_intrinsics_response(result, res);
+    const std::string rejection = mcl::calib::intrinsic_rejection(result, max_rms_px);
+    if (!rejection.empty()) {
       res.success = false;
-      res.message = "RMS " + std::to_string(result.rms_px) + " px exceeds ~max_rms_px " + std::to_string(max_rms_px) +
-                    ": nothing saved; hold the board still, check ~board and ~square_size_m, collect sharper views" + notes;
-      return true;
-    }
-    if (result.focal_check.checked && !result.focal_check.ok) {
-      res.success = false;
-      res.message = "focal length check failed, nothing saved: " + result.focal_check.message;
+      res.message = rejection;
       return true;
     }
     if (req.save) {
@@ -193,7 +135,8 @@ class IntrinsicCalibratorNode {
     }
     res.success = true;
     res.message = "calibrated from " + std::to_string(res.views_used) + " views, RMS " + std::to_string(result.rms_px) +
-                  " px" + (req.save ? ", saved through " + set_info_.getService() : ", not saved") + notes;
+                  " px" + (req.save ? ", saved through " + set_info_.getService() : ", not saved") +
+                  mcl::calib::warnings_suffix(result);
     ROS_INFO("intrinsic_calibrator: %s", res.message.c_str());
     return true;
   }

@@ -184,17 +184,7 @@ int main(int argc, char** argv) {
   try {
     mcl::motion::FusionConfig config;
     config.robot = mcl::motion::read_robot_params_file(config_path);
-    pnh.param("history_length_s", config.history_length_s, config.history_length_s);
-    pnh.param("mahalanobis_threshold", config.mahalanobis_threshold, config.mahalanobis_threshold);
-    pnh.param("time_jump_tolerance_s", config.time_jump_tolerance_s, config.time_jump_tolerance_s);
-    pnh.param("accel_noise_mps2", config.accel_noise_mps2, config.accel_noise_mps2);
-    pnh.param("angular_accel_noise_radps2", config.angular_accel_noise_radps2, config.angular_accel_noise_radps2);
-    pnh.param("initial_yaw_rad", config.initial_yaw_rad, config.initial_yaw_rad);
-    pnh.param("initial_yaw_std_rad", config.initial_yaw_std_rad, config.initial_yaw_std_rad);
-    pnh.param("min_height_variance_m2", config.min_height_variance_m2, config.min_height_variance_m2);
-    pnh.param("yaw_from_motion_baseline_m", config.yaw_from_motion_baseline_m, config.yaw_from_motion_baseline_m);
-    pnh.param("reinitialize_after_rejections", config.reinitialize_after_rejections,
-              config.reinitialize_after_rejections);
+    mcl::ros_glue::read_fusion_params(pnh, config);
     node = std::make_unique<LocalizerNode>(nh, pnh, config);
   } catch (const std::exception& e) {
     ROS_FATAL("localizer: %s", e.what());

@@ -3,10 +3,11 @@
 // takes camera poses from tf (map -> <camera>_optical), synchronizes by stamp, triangulates with the
 // core (mcl::geometry), publishes position, pose and, with tf base_link -> marker, base_pose.
 #include "multicam_localization/geometry/camera_rig.hpp"
+#include "multicam_localization/geometry/fix_health.hpp"
+#include "multicam_localization/geometry/marker_offset.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
-
-#include "multicam_localization/TriangulatorConfig.h"
+#include "multicam_localization/ros/triangulator_settings.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
@@ -41,8 +42,7 @@ class Triangulator {
 
     rig_.resize(cameras.size());
     have_info_.assign(cameras.size(), false);
-    last_seen_.assign(cameras.size(), ros::Time());
-    silent_after_s_ = pnh.param("silent_camera_s", 2.0);
+    health_.emplace(cameras, pnh.param("silent_camera_s", 2.0), ros::Time::now().toSec());
     for (size_t i = 0; i < cameras.size(); ++i) {
       rig_[i].view.name = cameras[i];
       rig_[i].frame_id = cameras[i] + "_optical";
@@ -54,7 +54,6 @@ class Triangulator {
     position_pub_ = nh.advertise<geometry_msgs::PointStamped>("position", 10);
     pose_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("pose", 10);
     base_pub_ = nh.advertise<geometry_msgs::PoseWithCovarianceStamped>("base_pose", 10);
-    last_diag_ = ros::Time::now();
     updater_.setHardwareID("triangulator");
     updater_.add("fixes", this, &Triangulator::diagnose);
     diag_timer_ = nh.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
@@ -64,25 +63,18 @@ class Triangulator {
   using Config = multicam_localization::TriangulatorConfig;
 
   void reconfigure(const Config& c) {
-    if (c.subset != "all" && c.subset != "best-pair") {
-      last_error_ = "~subset must be 'all' or 'best-pair', got '" + c.subset + "': previous settings kept";
+    ros_glue::TriangulatorSettings t;
+    try {
+      t = ros_glue::triangulator_settings_from_config(c, options_);
+    } catch (const std::invalid_argument& e) {
+      last_error_ = e.what();
       ROS_ERROR_STREAM("triangulator: " << last_error_);
       return;
     }
-    geometry::TriangulationOptions o = options_;
-    o.min_cameras = c.min_cameras;
-    o.gate_chi2 = c.gate_chi2;
-    o.max_reprojection_error_px = c.max_reprojection_error_px;
-    o.default_pixel_sigma_px = c.default_pixel_sigma_px;
-    o.ransac = c.ransac;
-    o.use_pose_covariance = c.use_pose_covariance;
-    o.subset = c.subset == "best-pair" ? geometry::SubsetPolicy::BestPredictedPair : geometry::SubsetPolicy::AllWeighted;
-    o.fixed_height_m.reset();
-    if (c.fixed_height) o.fixed_height_m = c.fixed_height_m;
-    options_ = o;
-    fixed_height_variance_ = c.fixed_height_sigma_m * c.fixed_height_sigma_m;
-    marker_radius_m_ = c.marker_radius_m;
-    sync_->set_timing(c.window_s, c.max_delay_s);  // the cfg's ranges keep these >= 0
+    options_ = t.options;
+    fixed_height_variance_ = t.fixed_height_variance_m2;
+    marker_radius_m_ = t.marker_radius_m;
+    sync_->set_timing(t.window_s, t.max_delay_s);  // the cfg's ranges keep these >= 0
     configured_ = true;
   }
 
@@ -99,7 +91,7 @@ class Triangulator {
   }
 
   void on_observations(size_t i, const multicam_localization::Observations& msg) {
-    last_seen_[i] = ros::Time::now();
+    health_->observed(i, ros::Time::now().toSec());
     if (!sync_->push(static_cast<int>(i), ros_glue::from_observations_msg(msg))) return;  // stale: counted
     for (const auto& group : sync_->pop_ready()) process(group);
   }
@@ -145,9 +137,7 @@ class Triangulator {
     publish_base(result, stamp);
   }
 
-  // The base is below the marker: with the robot upright, base = marker - t_base_marker rotated by
-  // the unknown yaw. The vertical part is exact; a horizontal offset r adds r^2/2 variance per axis
-  // (uniform yaw) to x and y.
+  // The base below the marker (geometry::base_below_marker), when tf has base_link -> marker.
   void publish_base(const geometry::TriangulationResult& result, const ros::Time& stamp) {
     geometry_msgs::TransformStamped tf;
     try {
@@ -156,36 +146,19 @@ class Triangulator {
       return;  // no marker offset configured: only the marker's position
     }
     const Eigen::Vector3d t(tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z);
-    Eigen::Matrix3d C = result.covariance_m2;
-    const double r2 = t.head<2>().squaredNorm();
-    C(0, 0) += r2 / 2;
-    C(1, 1) += r2 / 2;
-    base_pub_.publish(ros_glue::to_position_pose_msg(result.position_map - Eigen::Vector3d(0, 0, t.z()), C, stamp,
-                                                     map_frame_, fixed_height_variance_));
+    const auto base = geometry::base_below_marker(result.position_map, result.covariance_m2, t);
+    base_pub_.publish(ros_glue::to_position_pose_msg(base.position_m, base.covariance_m2, stamp, map_frame_,
+                                                     fixed_height_variance_));
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
-    const double dt = (ros::Time::now() - last_diag_).toSec();
-    const double rate = dt > 0 ? (fixes_ - fixes_at_diag_) / dt : 0.0;
-    // Cameras whose detector went quiet (camera offline, detector dead): name them.
-    std::string silent;
-    for (size_t i = 0; i < rig_.size(); ++i)
-      if (last_seen_[i].isZero() || (ros::Time::now() - last_seen_[i]).toSec() > silent_after_s_)
-        silent += (silent.empty() ? "" : ", ") + rig_[i].view.name;
-    if (fixes_ > fixes_at_diag_ && !silent.empty()) {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "fixing at " + std::to_string(rate) +
-                                                                " Hz without " + silent + " (no observations)");
-    } else if (fixes_ > fixes_at_diag_) {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "fixing at " + std::to_string(rate) + " Hz");
-    } else if (groups_ > groups_at_diag_) {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, last_error_);
-    } else {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no detections received from any camera");
-    }
-    fixes_at_diag_ = fixes_;
-    groups_at_diag_ = groups_;
-    last_diag_ = ros::Time::now();
-    stat.add("fix rate (Hz)", rate);
+    using Level = geometry::FixHealth::Level;
+    const auto r = health_->report(ros::Time::now().toSec(), fixes_, groups_, last_error_);
+    stat.summary(r.level == Level::Ok     ? diagnostic_msgs::DiagnosticStatus::OK
+                 : r.level == Level::Warn ? diagnostic_msgs::DiagnosticStatus::WARN
+                                          : diagnostic_msgs::DiagnosticStatus::ERROR,
+                 r.message);
+    stat.add("fix rate (Hz)", r.rate_hz);
     stat.add("fixes", fixes_);
     stat.add("failed fixes", failed_);
     stat.add("synchronized groups", groups_);
@@ -195,7 +168,7 @@ class Triangulator {
     stat.add("observations without camera_info or tf", unconfigured_);
     stat.add("bad camera_info messages", bad_camera_info_);
     for (const auto& [name, n] : rejected_) stat.add("rejected as outlier: " + name, n);
-    stat.add("cameras without observations", silent.empty() ? "none" : silent);
+    stat.add("cameras without observations", r.silent.empty() ? "none" : r.silent);
     stat.add("last error", last_error_);
   }
 
@@ -216,11 +189,8 @@ class Triangulator {
   std::vector<geometry::RigCamera> rig_;
   std::vector<bool> have_info_;
   long groups_ = 0, fixes_ = 0, failed_ = 0, unconfigured_ = 0, bad_camera_info_ = 0;
-  long fixes_at_diag_ = 0, groups_at_diag_ = 0;
   size_t last_used_ = 0;
-  ros::Time last_diag_;
-  std::vector<ros::Time> last_seen_;  // per camera: newest observations received
-  double silent_after_s_ = 2.0;
+  std::optional<geometry::FixHealth> health_;  // silent cameras, fix rate, diagnostics summary
   std::map<std::string, long> rejected_;
   std::string last_error_ = "none";
 };

@@ -2,6 +2,7 @@
 
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/stereo_conversions.hpp"
+#include "multicam_localization/ros/stereo_params.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <sensor_msgs/image_encodings.h>
@@ -9,19 +10,12 @@
 #include <tf2_eigen/tf2_eigen.h>
 
 #include <Eigen/Geometry>
+#include <opencv2/core/eigen.hpp>
 
 #include <chrono>
 #include <cmath>
 
 namespace mcl::ros_glue {
-namespace {
-
-bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::CameraInfo& b) {
-  return a.width == b.width && a.height == b.height && a.K == b.K && a.D == b.D && a.R == b.R && a.P == b.P &&
-         a.distortion_model == b.distortion_model;
-}
-
-}  // namespace
 
 StereoAvoidance::StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), it_(nh), reconfigure_(pnh), diagnostics_(nh, pnh) {
@@ -90,35 +84,8 @@ void StereoAvoidance::check_sync(const ros::WallTimerEvent&) {
 }
 
 void StereoAvoidance::on_reconfigure(multicam_localization::StereoAvoidanceConfig& c, uint32_t) {
-  // Snap to what the matchers accept, so the GUI shows the values in use.
-  c.num_disparities = ((c.num_disparities + 15) / 16) * 16;
-  if (c.block_size % 2 == 0) ++c.block_size;
-  if (c.method == 0 && c.block_size < 5) c.block_size = 5;
-  stereo::MatcherParams p;
-  p.method = static_cast<stereo::MatchMethod>(c.method);
-  p.scale = c.scale == 0 ? stereo::MatchScale::Full : c.scale == 1 ? stereo::MatchScale::HalfRight : stereo::MatchScale::Half;
-  p.min_disparity = c.min_disparity;
-  p.num_disparities = c.num_disparities;
-  p.block_size = c.block_size;
-  p.prefilter_cap = c.prefilter_cap;
-  p.p1 = c.p1;
-  p.p2 = c.p2;
-  p.uniqueness_ratio = c.uniqueness_ratio;
-  p.speckle_window_size = c.speckle_window_size;
-  p.speckle_range = c.speckle_range;
-  p.disp12_max_diff = c.disp12_max_diff;
-  p.bm_texture_threshold = c.bm_texture_threshold;
-  p.wls = c.wls;
-  p.wls_lambda = c.wls_lambda;
-  p.wls_sigma = c.wls_sigma;
-  p.wls_lrc_threshold = c.wls_lrc_threshold;
-  p.parallel_views = c.parallel_views;
-  stereo::AvoidanceParams a;
-  a.threat_distance_m = c.threat_distance_m;
-  a.occupancy_threshold = c.occupancy_threshold;
-  a.min_valid_fraction = c.min_valid_fraction;
-  a.switch_margin = c.switch_margin;
-  a.min_obstacle_height_m = c.min_obstacle_height_m;
+  const stereo::MatcherParams p = matcher_params_from_config(c);
+  const stereo::AvoidanceParams a = avoidance_params_from_config(c);
   std::lock_guard<std::mutex> lock(mutex_);
   try {
     auto matcher = std::make_unique<stereo::DisparityMatcher>(p);
@@ -162,13 +129,11 @@ void StereoAvoidance::update_ground_plane(const std::string& camera_frame) {
   try {
     const Eigen::Isometry3d T_g_cam =
         tf2::transformToEigen(tf_buffer_->lookupTransform(ground_frame_, camera_frame, ros::Time(0)));
-    Eigen::Matrix3d R_rect_cam;
-    for (int i = 0; i < 9; ++i) R_rect_cam(i / 3, i % 3) = left_info_.R[static_cast<size_t>(i)];
-    const Eigen::Matrix3d R = T_g_cam.linear() * R_rect_cam.transpose();
-    cv::Matx33d R_cv;
-    for (int i = 0; i < 9; ++i) R_cv(i / 3, i % 3) = R(i / 3, i % 3);
+    cv::Matx33d R_g_cam;
+    cv::eigen2cv(Eigen::Matrix3d(T_g_cam.linear()), R_g_cam);
     const Eigen::Vector3d t = T_g_cam.translation();
-    grid_->set_ground_plane(stereo::ground_plane_from_pose(R_cv, cv::Vec3d(t.x(), t.y(), t.z())));
+    grid_->set_ground_plane(stereo::ground_plane_from_camera_pose(R_g_cam, cv::Vec3d(t.x(), t.y(), t.z()),
+                                                                  cv::Matx33d(left_info_.R.data())));
     ROS_INFO("stereo_avoidance: floor removal on: %s is %.3f m above the floor of %s", camera_frame.c_str(), t.z(),
              ground_frame_.c_str());
   } catch (const std::exception& e) {
@@ -228,8 +193,7 @@ void StereoAvoidance::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat
   status.add("right images", right_seen_);
   status.add("synchronized sets", synced_);
   status.add("last error", last_error_);
-  status.add("method", stereo::to_string(matcher_params_.method) + " " + stereo::to_string(matcher_params_.scale) +
-                           (matcher_params_.wls ? " + WLS" : ""));
+  status.add("method", stereo::describe(matcher_params_));
   status.add("rectify ms", last_rectify_ms_);
   status.add("match left ms", last_times_.left_ms);
   status.add("match right ms", last_times_.right_ms);

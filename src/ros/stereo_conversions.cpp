@@ -55,4 +55,9 @@ multicam_localization::Avoidance to_avoidance_msg(const std_msgs::Header& header
   return msg;
 }
 
+bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::CameraInfo& b) {
+  return a.width == b.width && a.height == b.height && a.K == b.K && a.D == b.D && a.R == b.R && a.P == b.P &&
+         a.distortion_model == b.distortion_model;
+}
+
 }  // namespace mcl::ros_glue

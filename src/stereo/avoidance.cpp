@@ -32,6 +32,11 @@ GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d&
   return g;
 }
 
+GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_cam, const cv::Vec3d& t_g_cam,
+                                          const cv::Matx33d& R_rect_cam) {
+  return ground_plane_from_pose(R_g_cam * R_rect_cam.t(), t_g_cam);
+}
+
 cv::Rect grid_cell(const cv::Rect& area, int index) {
   if (index < 0 || index > 8) throw std::invalid_argument("grid_cell: index must be 0..8");
   const int col = index % 3, row = index / 3;

@@ -108,6 +108,17 @@ std::string to_string(MatchScale scale) {
   return "?";
 }
 
+MatcherParams snapped(MatcherParams p) {
+  p.num_disparities = ((p.num_disparities + 15) / 16) * 16;
+  if (p.block_size % 2 == 0) ++p.block_size;
+  if (p.method == MatchMethod::BM && p.block_size < 5) p.block_size = 5;
+  return p;
+}
+
+std::string describe(const MatcherParams& p) {
+  return to_string(p.method) + " " + to_string(p.scale) + (p.wls ? " + WLS" : "");
+}
+
 MatchScale match_scale_from_string(const std::string& name) {
   if (name == "full") return MatchScale::Full;
   if (name == "half_right") return MatchScale::HalfRight;

@@ -2,6 +2,7 @@
 // adjustment and hand-eye, on synthetic data with exact truth.
 #include "multicam_localization/calib/bundle_adjustment.hpp"
 #include "multicam_localization/calib/extrinsic.hpp"
+#include "multicam_localization/calib/extrinsic_rig.hpp"
 #include "multicam_localization/calib/hand_eye.hpp"
 #include "multicam_localization/calib/reference_frame.hpp"
 
@@ -358,4 +359,60 @@ TEST(Pnp, WeightsByPixelSigma) {
   EXPECT_NEAR(std::sqrt(ss_weighted / predicted), 1.0, 0.35);
   EXPECT_THROW(solve_pnp(pts, px_exact, cam, {}, std::vector<double>(3, 1.0)), std::invalid_argument);
   EXPECT_THROW(solve_pnp(pts, px_exact, cam, {}, std::vector<double>(pts.size(), 0.0)), std::invalid_argument);
+}
+
+// The extrinsic_calibrator's rig assembly: camera choice, one entry per solution, the combined RMS,
+// the joint refinement and the file errors.
+TEST(RigCalibration, SelectAddRefineAndRms) {
+  const std::vector<std::string> configured{"cam1", "cam2", "cam3"};
+  EXPECT_EQ(*select_cameras(configured, {}), (std::vector<size_t>{0, 1, 2}));
+  EXPECT_EQ(*select_cameras(configured, {"cam3", "cam1"}), (std::vector<size_t>{0, 2}));
+  EXPECT_FALSE(select_cameras(configured, {"cam1", "cam9"}));
+  EXPECT_FALSE(select_cameras(configured, {"cam2", "cam2"}));
+
+  const auto cam = lab_camera();
+  const std::vector<Eigen::Vector3d> centres{{4, -1, 2.5}, {-1, -1.5, 2.6}};
+  RigCalibration rc;
+  EXPECT_EQ(rc.rms_px(), 0.0);
+  for (size_t i = 0; i < centres.size(); ++i) {
+    const auto T = look_at(centres[i], {1.5, 1.2, 0});
+    CameraSolution sol;
+    sol.points_map = floor_points();
+    sol.pixels = project_all(cam, T, sol.points_map, 0.0);
+    sol.sigmas_px.assign(sol.points_map.size(), 0.3);
+    sol.pose = solve_pnp(sol.points_map, sol.pixels, cam);
+    // A start off by a few centimetres, which the refinement must remove.
+    sol.pose.T_cam_map = geo::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.02, -0.03, 0.01)) * T;
+    sol.pose.rms_px = 1.0 + i;
+    sol.method = "points";
+    if (i == 1) sol.notes = {"no board seen"};
+    rc.add("cam" + std::to_string(i + 1), "", cam, sol);
+  }
+  ASSERT_EQ(rc.rig.size(), 2u);
+  ASSERT_EQ(rc.report.size(), 2u);
+  EXPECT_EQ(rc.rig[1].view.name, "cam2");
+  EXPECT_EQ(rc.report[1].points, static_cast<int>(floor_points().size()));
+  EXPECT_EQ(rc.notes, (std::vector<std::string>{"cam2: no board seen"}));
+  EXPECT_NEAR(rc.rms_px(), std::sqrt((1.0 + 4.0) / 2), 1e-12);  // equal point counts
+  rc.refine_jointly();
+  for (size_t i = 0; i < centres.size(); ++i) {
+    EXPECT_LT((rc.rig[i].view.T_map_camera.translation() - centres[i]).norm(), 1e-4);
+    EXPECT_LT(rc.report[i].rms_px, 1e-3);
+    EXPECT_EQ(rc.report[i].method, "points+joint");
+  }
+
+  try {
+    read_reference_and_tags("/nonexistent/reference.yaml", "");
+    FAIL() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("reference points file '/nonexistent/reference.yaml': ", 0), 0u) << e.what();
+  }
+  const std::string ref = std::string(MCL_SOURCE_DIR) + "/test/data/calib_reference_points.yaml";
+  EXPECT_EQ(read_reference_and_tags(ref, "").ids.size(), 6u);
+  try {
+    read_reference_and_tags(ref, "/nonexistent/tags.yaml");
+    FAIL() << "no throw";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("tags file '/nonexistent/tags.yaml': ", 0), 0u) << e.what();
+  }
 }

@@ -2,6 +2,7 @@
 // (opencv-doc left01..14.jpg, left_intrinsics.yml made by the calibration sample with flags=2,
 // CALIB_FIX_ASPECT_RATIO), and against synthetic views with exact truth.
 #include "multicam_localization/calib/intrinsic.hpp"
+#include "multicam_localization/calib/intrinsic_report.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
@@ -376,4 +377,37 @@ TEST(Intrinsic, CornerRefinementAgainstRenderedTruth) {
   const auto [ref_far, def_far] = fx_errors(0.45, 0.75);
   EXPECT_LT(std::abs(def_far), 0.1);
   EXPECT_GT(std::abs(ref_far), 2.0 * std::abs(def_far));
+}
+
+// What the intrinsic_calibrator logs and answers: the progress line, and when a result is refused.
+TEST(IntrinsicReport, ProgressLineAndRejection) {
+  mcl::calib::CollectorProgress p;
+  p.frames = 40;
+  p.added = 12;
+  p.no_board = 3;
+  p.blurred = 2;
+  p.duplicates = 23;
+  p.coverage = {0.5, 1.25, 1.0, 0.125};
+  EXPECT_EQ(mcl::calib::describe_progress(p),
+            "12 views (40 frames, 3 without board, 2 blurred, 23 duplicates), coverage x 0.50 y 1.25 size 1.00 skew "
+            "0.12, rms estimate nan px");
+  p.rms_estimate_px = 0.2345;
+  EXPECT_NE(mcl::calib::describe_progress(p).find("rms estimate 0.234 px"), std::string::npos);
+
+  mcl::calib::IntrinsicResult r;
+  r.rms_px = 0.4;
+  EXPECT_EQ(mcl::calib::intrinsic_rejection(r, 1.0), "");
+  EXPECT_EQ(mcl::calib::warnings_suffix(r), "");
+  r.warnings = {"few views", "k3 large"};
+  EXPECT_EQ(mcl::calib::warnings_suffix(r), "; few views; k3 large");
+  EXPECT_EQ(mcl::calib::intrinsic_rejection(r, 0.3),
+            "RMS 0.400000 px exceeds ~max_rms_px 0.300000: nothing saved; hold the board still, check ~board and "
+            "~square_size_m, collect sharper views; few views; k3 large");
+  r.rms_px = std::nan("");
+  EXPECT_NE(mcl::calib::intrinsic_rejection(r, 1.0), "");  // NaN is never within the limit
+  r.rms_px = 0.4;
+  r.focal_check.checked = true;
+  r.focal_check.ok = false;
+  r.focal_check.message = "fx 900 px, expected 1255 px";
+  EXPECT_EQ(mcl::calib::intrinsic_rejection(r, 1.0), "focal length check failed, nothing saved: fx 900 px, expected 1255 px");
 }

@@ -1,3 +1,4 @@
+#include "multicam_localization/geometry/marker_offset.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
 
 #include <gtest/gtest.h>
@@ -92,4 +93,20 @@ TEST(RigidTransform, RotationAngleBetweenAndNearestRotation) {
   EXPECT_NEAR((fixed.transpose() * fixed - Eigen::Matrix3d::Identity()).norm(), 0, 1e-12);
   EXPECT_NEAR(fixed.determinant(), 1.0, 1e-12);
   EXPECT_THROW(rotation_from_angle_axis({0, 0, 0}, 1.0), std::invalid_argument);
+}
+
+// The triangulator's base_pose: straight below the marker, a horizontal marker offset widens x and y
+// by r^2/2 (unknown yaw), z and the off-diagonal terms unchanged.
+TEST(MarkerOffset, BaseBelowMarker) {
+  Eigen::Matrix3d C;
+  C << 4e-4, 1e-5, 0, 1e-5, 9e-4, 2e-6, 0, 2e-6, 1e-3;
+  const auto b = mcl::geometry::base_below_marker({1.0, 2.0, 0.45}, C, {0.03, -0.04, 0.35});
+  EXPECT_TRUE(b.position_m.isApprox(Eigen::Vector3d(1.0, 2.0, 0.10)));
+  Eigen::Matrix3d expected = C;
+  expected(0, 0) += 0.0025 / 2;
+  expected(1, 1) += 0.0025 / 2;
+  EXPECT_TRUE(b.covariance_m2.isApprox(expected, 1e-12));
+  const auto centred = mcl::geometry::base_below_marker({1.0, 2.0, 0.45}, C, {0.0, 0.0, 0.45});
+  EXPECT_TRUE(centred.covariance_m2.isApprox(C));
+  EXPECT_NEAR(centred.position_m.z(), 0.0, 1e-15);
 }

@@ -1,5 +1,6 @@
 // The robot model's encoder ticks integrate back to its true path (closed forms per segment, and
 // exact-arc dead reckoning at 50 Hz), with the right encoder inverted and int32 wrap.
+#include "multicam_localization/sim/command_watchdog.hpp"
 #include "multicam_localization/sim/lab_config.hpp"
 #include "multicam_localization/sim/robot.hpp"
 
@@ -166,3 +167,16 @@ TEST(SimRobot, BadConfigIsRejected) {
 }
 
 }  // namespace
+
+TEST(SimRobot, CommandWatchdogStopsOnceWhenCommandsGoQuiet) {
+  mcl::sim::CommandWatchdog w(0.5);
+  EXPECT_FALSE(w.should_stop(100.0));  // never commanded: the script drives
+  w.commanded(1.0);
+  EXPECT_FALSE(w.should_stop(1.4));
+  EXPECT_FALSE(w.should_stop(1.5));  // not more than the timeout yet
+  EXPECT_TRUE(w.should_stop(1.6));
+  EXPECT_FALSE(w.should_stop(2.0));  // stopped already
+  w.commanded(3.0);
+  EXPECT_FALSE(w.should_stop(3.2));
+  EXPECT_TRUE(w.should_stop(4.0));
+}

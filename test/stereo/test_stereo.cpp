@@ -452,3 +452,50 @@ TEST(StereoMcloc, DisparityCommandWritesPfmAndReportsTheGrid) {
   // Usage errors exit 2.
   EXPECT_EQ(WEXITSTATUS(std::system((std::string(MCL_BIN_DIR) + "/mcloc disparity --method census --out x.pfm a b > /dev/null 2>&1").c_str())), 2);
 }
+
+// The stereo_avoidance node's reconfigure snapping and its diagnostics' method line.
+TEST(MatcherParams, SnappedAndDescribed) {
+  mcl::stereo::MatcherParams p;
+  p.method = mcl::stereo::MatchMethod::BM;
+  p.num_disparities = 70;
+  p.block_size = 2;
+  auto s = mcl::stereo::snapped(p);
+  EXPECT_EQ(s.num_disparities, 80);
+  EXPECT_EQ(s.block_size, 5);  // odd, and BM needs >= 5
+  p.method = mcl::stereo::MatchMethod::SGBM;
+  p.num_disparities = 64;
+  s = mcl::stereo::snapped(p);
+  EXPECT_EQ(s.num_disparities, 64);
+  EXPECT_EQ(s.block_size, 3);
+  p.block_size = 7;
+  EXPECT_EQ(mcl::stereo::snapped(p).block_size, 7);
+  EXPECT_TRUE(s.validate().empty()) << s.validate();
+  s.scale = mcl::stereo::MatchScale::HalfRight;
+  s.wls = true;
+  EXPECT_EQ(mcl::stereo::describe(s), "sgbm half_right + WLS");
+  s.wls = false;
+  s.method = mcl::stereo::MatchMethod::SGBM_3WAY;
+  s.scale = mcl::stereo::MatchScale::Full;
+  EXPECT_EQ(mcl::stereo::describe(s), "sgbm3way full");
+}
+
+// The floor from the unrectified camera's pose and its rectifying rotation equals the floor from the
+// rectified view's pose T_g_rect = T_g_cam * R^T.
+TEST(GroundPlane, FromCameraPoseAndRectifyingRotation) {
+  // Camera 0.4 m up looking forward along x of g (optical z = g x, optical y = -g z), rectified by a
+  // small rotation about its y axis.
+  const cv::Matx33d R_g_cam(0, 0, 1, -1, 0, 0, 0, -1, 0);
+  const double a = 0.05;
+  const cv::Matx33d R_rect_cam(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+  const cv::Vec3d t(0.1, 0.0, 0.4);
+  const auto g = mcl::stereo::ground_plane_from_camera_pose(R_g_cam, t, R_rect_cam);
+  const auto ref = mcl::stereo::ground_plane_from_pose(R_g_cam * R_rect_cam.t(), t);
+  EXPECT_LT(cv::norm(g.normal - ref.normal), 1e-15);
+  EXPECT_EQ(g.offset_m, 0.4);
+  // A floor point straight ahead of the camera (g: x 2, z 0) has height 0 in the rectified frame.
+  const cv::Vec3d p_g(2.0, 0.0, 0.0);
+  const cv::Vec3d p_rect = R_rect_cam * (R_g_cam.t() * (p_g - t));
+  EXPECT_NEAR(g.height_m(p_rect), 0.0, 1e-12);
+  EXPECT_NEAR(g.height_m(cv::Vec3d(0, 0, 0)), 0.4, 1e-12);  // the camera itself
+  EXPECT_THROW(mcl::stereo::ground_plane_from_camera_pose(2.0 * R_g_cam, t, R_rect_cam), std::invalid_argument);
+}

@@ -9,6 +9,7 @@
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/Odometry.h>
+#include <ros/node_handle.h>
 #include <ros/time.h>
 
 #include <Eigen/Core>
@@ -48,5 +49,11 @@ struct PositionFix {
   double yaw_var_rad2 = 0.0;
 };
 PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& msg);
+
+// The localizer's filter settings: each of ~history_length_s, ~mahalanobis_threshold,
+// ~time_jump_tolerance_s, ~accel_noise_mps2, ~angular_accel_noise_radps2, ~initial_yaw_rad,
+// ~initial_yaw_std_rad, ~min_height_variance_m2, ~yaw_from_motion_baseline_m and
+// ~reinitialize_after_rejections that is set replaces the value in config.
+void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config);
 
 }  // namespace mcl::ros_glue

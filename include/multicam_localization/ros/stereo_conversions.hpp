@@ -6,6 +6,7 @@
 #include "multicam_localization/stereo/disparity.hpp"
 #include "multicam_localization/stereo/rectification.hpp"
 
+#include <sensor_msgs/CameraInfo.h>
 #include <std_msgs/Header.h>
 #include <stereo_msgs/DisparityImage.h>
 
@@ -17,6 +18,9 @@ namespace mcl::ros_glue {
 stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header, const stereo::DisparityResult& result,
                                                    const stereo::RectifiedGeometry& geometry,
                                                    const stereo::MatcherParams& params);
+
+// Same size, model and K, D, R, P: the same calibration (the header may differ).
+bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::CameraInfo& b);
 
 multicam_localization::Avoidance to_avoidance_msg(const std_msgs::Header& header, const stereo::AvoidanceResult& result);
 

@@ -63,6 +63,12 @@ struct MatcherParams {
   // Empty when usable, otherwise what is wrong.
   std::string validate() const;
 };
+// What the matchers accept nearest to p, as the stereo_avoidance node snaps its reconfigure values:
+// num_disparities rounded up to a multiple of 16, block_size up to odd, and at least 5 for BM.
+MatcherParams snapped(MatcherParams p);
+// "<method> <scale>[ + WLS]", e.g. "sgbm3way half + WLS".
+std::string describe(const MatcherParams& p);
+
 
 // Smallest multiple of 16 covering disparities from min_disparity up to the one of min_depth_m
 // (given the rectified geometry): the search range the calibration allows.

@@ -1,0 +1,43 @@
+// The sim_lab node's ROS side that is not the node itself: its private parameters as an options
+// struct, and the ground truth (camera poses, robot pose) as messages.
+#pragma once
+
+#include "multicam_localization/geometry/rigid_transform.hpp"
+#include "multicam_localization/sim/lab.hpp"
+
+#include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/node_handle.h>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace mcl::ros_glue {
+
+struct SimLabOptions {
+  sim::LabConfig lab = sim::LabConfig::default_lab();  // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
+                                                       // ~wheel_slip_sigma, ~tick_noise, ~undistorted,
+                                                       // ~stereo, ~stereo_supersampling
+  uint64_t seed = 1;                                   // ~seed
+  double fps = 10.0;                                   // ~fps, 1..30
+  std::string map_frame = "map", base_frame = "base_link";  // ~map_frame, ~base_frame
+  double cmd_vel_timeout_s = 0.5;                      // ~cmd_vel_timeout_s
+  double tick_rate_hz = 50.0;                          // ~tick_rate_hz, (0, 1000]
+  int base_port = 0;                                   // ~base_port (0 = any free port)
+  std::string camera_info_dir;                         // ~camera_info_dir ("" = none written)
+  std::string truth_prefix = "truth/";                 // ~truth_prefix
+  int drop_camera = -1;                                // index of ~drop_camera ("" = -1: none)
+  double drop_after_s = 0.0;                           // ~drop_after_s
+};
+// Throws std::invalid_argument saying which parameter is wrong.
+SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh);
+
+// map_frame -> <prefix><camera>_optical for every camera of the lab (stamp left zero).
+std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::Lab& lab, const std::string& map_frame,
+                                                                     const std::string& prefix);
+
+geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
+                                               const std::string& frame_id);
+
+}  // namespace mcl::ros_glue

@@ -1,0 +1,20 @@
+// The triangulator's dynamic_reconfigure settings (cfg/Triangulator.cfg) as core options.
+#pragma once
+
+#include "multicam_localization/TriangulatorConfig.h"
+#include "multicam_localization/geometry/triangulation.hpp"
+
+namespace mcl::ros_glue {
+
+struct TriangulatorSettings {
+  geometry::TriangulationOptions options;
+  double fixed_height_variance_m2 = 0;  // fixed_height_sigma_m^2
+  double marker_radius_m = 0;
+  double window_s = 0, max_delay_s = 0;  // the synchronizer's timing
+};
+// `base`: the options the config does not set. Throws std::invalid_argument
+// "~subset must be 'all' or 'best-pair', got '<x>': previous settings kept".
+TriangulatorSettings triangulator_settings_from_config(const multicam_localization::TriangulatorConfig& c,
+                                                       const geometry::TriangulationOptions& base);
+
+}  // namespace mcl::ros_glue

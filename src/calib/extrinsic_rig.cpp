@@ -1,0 +1,74 @@
+#include "multicam_localization/calib/extrinsic_rig.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::calib {
+
+ReferencePoints read_reference_and_tags(const std::string& reference_file, const std::string& tags_file) {
+  ReferencePoints reference;
+  try {
+    reference = read_reference_points_file(reference_file);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("reference points file '" + reference_file + "': " + e.what());
+  }
+  if (tags_file.empty()) return reference;
+  try {
+    for (const auto& t : read_tag_poses_file(tags_file)) reference.tags.push_back(t);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("tags file '" + tags_file + "': " + e.what());
+  }
+  return reference;
+}
+
+std::optional<std::vector<size_t>> select_cameras(const std::vector<std::string>& configured,
+                                                  const std::vector<std::string>& requested) {
+  std::vector<size_t> chosen;
+  for (size_t i = 0; i < configured.size(); ++i) {
+    if (requested.empty() || std::find(requested.begin(), requested.end(), configured[i]) != requested.end()) {
+      chosen.push_back(i);
+    }
+  }
+  if (chosen.size() != (requested.empty() ? configured.size() : requested.size())) return std::nullopt;
+  return chosen;
+}
+
+void RigCalibration::add(const std::string& name, const std::string& frame_id, const camera::CameraCalibration& calib,
+                         CameraSolution solution) {
+  geometry::RigCamera rc;
+  rc.calibration = calib;
+  rc.frame_id = frame_id;
+  rc.view.name = name;
+  rc.view.camera = calib.pinhole();
+  rc.view.T_map_camera = solution.pose.T_map_cam();
+  rc.view.pose_covariance = solution.pose.map_pose_covariance;
+  rig.push_back(rc);
+  report.push_back({name, solution.pose.rms_px, static_cast<int>(solution.points_map.size()), solution.method});
+  for (const auto& note : solution.notes) notes.push_back(name + ": " + note);
+  solutions.push_back(std::move(solution));
+}
+
+void RigCalibration::refine_jointly(const BaOptions& options) {
+  std::vector<camera::CameraCalibration> calibs;
+  std::vector<std::string> names;
+  for (const auto& c : rig) calibs.push_back(c.calibration), names.push_back(c.view.name);
+  const auto ba = refine_solutions_jointly(solutions, calibs, names, options);
+  for (size_t k = 0; k < rig.size(); ++k) {
+    rig[k].view.T_map_camera = geometry::invert(ba.cameras[k].T_cam_map);
+    report[k].rms_px = ba.camera_rms_px[k];
+    report[k].method += "+joint";
+  }
+}
+
+double RigCalibration::rms_px() const {
+  double sq = 0;
+  int n = 0;
+  for (const auto& r : report) {
+    sq += r.rms_px * r.rms_px * r.points;
+    n += r.points;
+  }
+  return n ? std::sqrt(sq / n) : 0.0;
+}
+
+}  // namespace mcl::calib

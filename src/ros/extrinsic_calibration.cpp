@@ -1,0 +1,76 @@
+#include "multicam_localization/ros/extrinsic_calibration.hpp"
+
+#include "multicam_localization/ros/conversions.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace mcl::ros_glue {
+
+ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::NodeHandle& pnh) {
+  ExtrinsicCalibratorOptions o;
+  if (!pnh.getParam("cameras", o.cameras) || o.cameras.empty()) {
+    throw std::invalid_argument("~cameras must list the camera names (their <name>/image_raw and <name>/camera_info)");
+  }
+  o.method = pnh.param<std::string>("method", o.method);
+  const auto& methods = calib::extrinsic_methods();
+  if (std::find(methods.begin(), methods.end(), o.method) == methods.end()) {
+    throw std::invalid_argument("~method '" + o.method + "' is not one of points, board, tags, all");
+  }
+  o.reference_file = pnh.param<std::string>("reference_points_file", "");
+  o.tags_file = pnh.param<std::string>("tags_file", "");
+  auto& in = o.inputs;
+  in.tags = calib::default_tag_params();
+  in.tags.family = pnh.param<std::string>("tag_family", in.tags.family);
+  detect::validate(in.tags);
+  in.board_corner_sigma_px = pnh.param("board_corner_sigma_px", in.board_corner_sigma_px);
+  in.tag_corner_sigma_px = pnh.param("tag_corner_sigma_px", in.tag_corner_sigma_px);
+  o.extrinsics_file = pnh.param<std::string>("extrinsics_file", o.extrinsics_file);
+  o.max_rms_px = pnh.param("max_rms_px", o.max_rms_px);
+  in.max_numbering_rms_px = pnh.param("max_numbering_rms_px", 3.0);
+  in.blobs = calib::default_reference_blob_params();
+  std::vector<int> hsv;
+  if (pnh.getParam("hsv", hsv)) {
+    if (hsv.size() != 6) throw std::invalid_argument("~hsv must be [hmin, hmax, smin, smax, vmin, vmax]");
+    in.blobs.classes[0] = {0, "reference", hsv[0], hsv[1], hsv[2], hsv[3], hsv[4], hsv[5]};
+  }
+  in.blobs.min_area_px2 = pnh.param("min_blob_area_px2", in.blobs.min_area_px2);
+  return o;
+}
+
+std::vector<geometry_msgs::TransformStamped> to_map_transforms(const std::vector<geometry::RigCamera>& rig,
+                                                               const ros::Time& stamp) {
+  std::vector<geometry_msgs::TransformStamped> tfs;
+  for (const auto& c : rig) {
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp;
+    t.header.frame_id = "map";
+    t.child_frame_id = c.frame_id;
+    t.transform = to_transform_msg(c.view.T_map_camera);
+    tfs.push_back(t);
+  }
+  return tfs;
+}
+
+void fill_extrinsics_response(const calib::RigCalibration& calibration, const std::string& method,
+                              const std::string& saved_file, const ros::Time& stamp,
+                              multicam_localization::CalibrateExtrinsics::Response& res) {
+  const auto& rig = calibration.rig;
+  res.transforms = to_map_transforms(rig, stamp);
+  for (size_t k = 0; k < rig.size(); ++k) {
+    res.camera_names.push_back(rig[k].view.name);
+    res.camera_rms_px.push_back(calibration.report[k].rms_px);
+    geometry_msgs::Point c;
+    c.x = rig[k].view.T_map_camera.translation().x();
+    c.y = rig[k].view.T_map_camera.translation().y();
+    c.z = rig[k].view.T_map_camera.translation().z();
+    res.camera_centers.push_back(c);
+  }
+  res.rms_px = calibration.rms_px();
+  res.success = true;
+  res.message = "calibrated " + std::to_string(rig.size()) + " camera(s) by " + method + ", RMS " +
+                std::to_string(res.rms_px) + " px; saved " + saved_file;
+  for (const auto& note : calibration.notes) res.message += "; " + note;
+}
+
+}  // namespace mcl::ros_glue
