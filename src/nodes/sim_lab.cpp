@@ -9,6 +9,7 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/sim_lab.hpp"
 #include "multicam_localization/ros/sim_stereo_publisher.hpp"
+#include "multicam_localization/ros/triangulation_conversions.hpp"
 #include "multicam_localization/sim/command_watchdog.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
@@ -135,13 +136,7 @@ class SimLabNode {
     const auto T_map_base = lab_->T_map_base(t);
     const auto pose = mcl::ros_glue::to_pose_stamped_msg(T_map_base, now, opt_.map_frame);
     pose_pub_.publish(pose);
-    geometry_msgs::PointStamped marker;
-    marker.header = pose.header;
-    const Eigen::Vector3d m = lab_->marker_position(t);
-    marker.point.x = m.x();
-    marker.point.y = m.y();
-    marker.point.z = m.z();
-    marker_pub_.publish(marker);
+    marker_pub_.publish(mcl::ros_glue::to_point_msg(lab_->marker_position(t), now, opt_.map_frame));
     geometry_msgs::TransformStamped tf;
     tf.header = pose.header;
     tf.child_frame_id = truth_base_frame_;
