@@ -103,13 +103,18 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   const double yaw = wrap_angle(map_odom_yaw + odom->yaw);
   // Direction error of the map displacement (the odometry's over 0.1 m is far smaller), plus a floor.
   const double var_yaw = noise_m * noise_m / d_map.squaredNorm() + 1e-4;
+  restart_from_fix(fix, yaw, var_yaw, odometry);
+  yaw_from_motion_pending_ = false;
+  yaw_anchor_.reset();
+  ++stats_.yaw_initializations;
+}
+
+void FusionFilter::restart_from_fix(const Measurement& fix, double yaw, double var_yaw,
+                                    const std::vector<Measurement>& odometry) {
   Snapshot s;
   initialize_from_fix(fix, yaw, var_yaw, s);
   restart_history(fix, s, odometry);
-  yaw_from_motion_pending_ = false;
-  yaw_anchor_.reset();
   consecutive_rejections_ = 0;
-  ++stats_.yaw_initializations;
 }
 
 std::vector<FusionFilter::Measurement> FusionFilter::odometry_samples() const {
@@ -202,11 +207,9 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
   Measurement m{Kind::kPosition, t, Pose2D{}, p, 0.5 * (R + R.transpose()), use_z};
   FixResult result;
   if (!initialized()) {
-    Snapshot s;
-    initialize_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
-    restart_history(m, s, odometry_samples());
+    restart_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
+                     odometry_samples());
     pending_odom_.clear();
-    consecutive_rejections_ = 0;
     yaw_from_motion_pending_ = true;
     yaw_anchor_.reset();
     try_yaw_from_motion(m);
@@ -222,10 +225,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       result = FixResult::kInitialized;
     } else {
       const double yaw = history_.back().after.x[2];
-      Snapshot s;
-      initialize_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, s);
-      restart_history(m, s, odometry_samples());
-      consecutive_rejections_ = 0;
+      restart_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
       result = FixResult::kAccepted;
     }
   } else {
@@ -237,10 +237,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       // stale calibration, a robot carried away). Restart from the fix, keeping what yaw we know.
       const Snapshot& newest = history_.back().after;
       const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
-      Snapshot s;
-      initialize_from_fix(m, newest.x[2], var_yaw, s);
-      restart_history(m, s, odometry_samples());
-      consecutive_rejections_ = 0;
+      restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
       yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +

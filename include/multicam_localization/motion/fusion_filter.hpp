@@ -141,6 +141,9 @@ class FusionFilter {
   // Starts a new history at s (time s.t): sets s's odometry reference from the samples at s.t, then
   // re-applies the samples newer than s.t.
   void restart_history(const Measurement& m, Snapshot s, const std::vector<Measurement>& odometry);
+  // A new history from the fix alone (position from the fix, the given yaw and its variance), the
+  // odometry re-applied after it; the rejection count starts over.
+  void restart_from_fix(const Measurement& fix, double yaw, double var_yaw, const std::vector<Measurement>& odometry);
   // odom -> base_link interpolated at t from the samples (nullopt outside them).
   static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
