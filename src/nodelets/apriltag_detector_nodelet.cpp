@@ -6,7 +6,6 @@
 #include "multicam_localization/AprilTagDetectorConfig.h"
 #include "multicam_localization/detect/apriltag_detector.hpp"
 
-#include <dynamic_reconfigure/server.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <pluginlib/class_list_macros.hpp>
 #include <sensor_msgs/CameraInfo.h>
@@ -16,18 +15,16 @@
 
 namespace mcl::nodelets {
 
-class AprilTagDetectorNodelet : public DetectorNodelet {
-  using Config = multicam_localization::AprilTagDetectorConfig;
-
+class AprilTagDetectorNodelet
+    : public ReconfigurableDetectorNodelet<detect::AprilTagDetector, detect::AprilTagParams,
+                                           multicam_localization::AprilTagDetectorConfig> {
   void setup(ros::NodeHandle& nh, ros::NodeHandle& pnh) override {
     pnh.param("tag_size_m", tag_size_m_, 0.0);
     if (tag_size_m_ > 0) {
       info_sub_ = nh.subscribe("camera_info", 1, &AprilTagDetectorNodelet::on_info, this);
       tf_ = std::make_unique<tf2_ros::TransformBroadcaster>();
     }
-    detector_ = std::make_unique<detect::AprilTagDetector>(detect::AprilTagParams{});
-    server_ = std::make_unique<dynamic_reconfigure::Server<Config>>(server_mutex_, pnh);
-    server_->setCallback([this](Config& c, uint32_t) {
+    serve_reconfigure(pnh, detect::AprilTagParams{}, [](Config& c) {
       detect::AprilTagParams p;
       p.family = c.family;
       p.decimate = c.decimate;
@@ -38,13 +35,7 @@ class AprilTagDetectorNodelet : public DetectorNodelet {
       p.max_bits_corrected = c.max_bits_corrected;
       p.min_decision_margin = c.min_decision_margin;
       p.corner_sigma_px = c.corner_sigma_px;
-      try {
-        auto d = std::make_unique<detect::AprilTagDetector>(p);
-        std::lock_guard<std::mutex> lock(mutex_);
-        detector_ = std::move(d);
-      } catch (const std::exception& e) {
-        NODELET_ERROR("%s: reconfiguration refused, previous settings kept: %s", getName().c_str(), e.what());
-      }
+      return p;
     });
   }
 
@@ -56,11 +47,6 @@ class AprilTagDetectorNodelet : public DetectorNodelet {
     } catch (const std::exception& e) {
       NODELET_WARN_THROTTLE(10.0, "%s: camera_info unusable, no tag poses: %s", getName().c_str(), e.what());
     }
-  }
-
-  detect::ObservationSet run(const cv::Mat& image, int, cv::Size) override {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return detector_->detect(image);
   }
 
   void published(const detect::ObservationSet& set, const std_msgs::Header& header) override {
@@ -83,10 +69,6 @@ class AprilTagDetectorNodelet : public DetectorNodelet {
   std::string output_topic() const override { return "tags"; }
   std::string wanted_encoding() const override { return sensor_msgs::image_encodings::MONO8; }
 
-  std::mutex mutex_;
-  std::unique_ptr<detect::AprilTagDetector> detector_;
-  boost::recursive_mutex server_mutex_;
-  std::unique_ptr<dynamic_reconfigure::Server<Config>> server_;
   double tag_size_m_ = 0;
   ros::Subscriber info_sub_;
   std::optional<camera::PinholeCamera> camera_;

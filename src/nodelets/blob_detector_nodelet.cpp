@@ -5,14 +5,13 @@
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/ros/detect_params.hpp"
 
-#include <dynamic_reconfigure/server.h>
 #include <pluginlib/class_list_macros.hpp>
 
 namespace mcl::nodelets {
 
-class BlobDetectorNodelet : public DetectorNodelet {
-  using Config = multicam_localization::BlobDetectorConfig;
-
+class BlobDetectorNodelet
+    : public ReconfigurableDetectorNodelet<detect::BlobDetector, detect::BlobDetectorParams,
+                                           multicam_localization::BlobDetectorConfig> {
   void setup(ros::NodeHandle& nh, ros::NodeHandle& pnh) override {
     detect::BlobDetectorParams p;
     XmlRpc::XmlRpcValue value;
@@ -20,12 +19,11 @@ class BlobDetectorNodelet : public DetectorNodelet {
       throw std::runtime_error("blob_detector: ~classes is not set; load config/blob_classes.yaml into it");
     p.classes = ros_glue::colour_classes_from_param(value);
     if (pnh.getParam("rois", value)) p.rois = ros_glue::rois_from_param(value);
-    detector_ = std::make_unique<detect::BlobDetector>(p);  // validates: a bad config stops here
-    server_ = std::make_unique<dynamic_reconfigure::Server<Config>>(server_mutex_, pnh);
-    server_->setCallback([this](Config& c, uint32_t) { reconfigure(c); });
+    // The detector validates p: a bad config stops here.
+    serve_reconfigure(pnh, p, [this](Config& c) { return reconfigured_params(c); });
   }
 
-  void reconfigure(Config& c) {
+  detect::BlobDetectorParams reconfigured_params(Config& c) {
     std::lock_guard<std::mutex> lock(mutex_);
     detect::BlobDetectorParams p = detector_->params();
     if (c.class_index >= static_cast<int>(p.classes.size())) c.class_index = static_cast<int>(p.classes.size()) - 1;
@@ -49,11 +47,7 @@ class BlobDetectorNodelet : public DetectorNodelet {
     p.edge_refinement = c.edge_refinement;
     p.edge_band_px = c.edge_band_px;
     p.half_resolution = c.half_resolution;
-    try {
-      detector_ = std::make_unique<detect::BlobDetector>(p);
-    } catch (const std::exception& e) {
-      NODELET_ERROR("%s: reconfiguration refused, previous settings kept: %s", getName().c_str(), e.what());
-    }
+    return p;
   }
 
   detect::ObservationSet run(const cv::Mat& image, int factor, cv::Size full) override {
@@ -69,10 +63,6 @@ class BlobDetectorNodelet : public DetectorNodelet {
   }
   std::string output_topic() const override { return "blobs"; }
 
-  mutable std::mutex mutex_;
-  std::unique_ptr<detect::BlobDetector> detector_;
-  boost::recursive_mutex server_mutex_;
-  std::unique_ptr<dynamic_reconfigure::Server<Config>> server_;
   int class_index_ = 0;
   bool first_ = true;
 };

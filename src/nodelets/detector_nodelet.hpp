@@ -1,6 +1,7 @@
 // Shared plumbing of the three detector nodelets: image in (raw, or JPEG from image_raw/compressed
 // with an optional scaled decode), ObservationSet out as msg/Observations stamped with the image's
-// stamp and frame, a debug image drawn only while someone subscribes, diagnostics.
+// stamp and frame, a debug image drawn only while someone subscribes, diagnostics; and
+// (ReconfigurableDetectorNodelet) the detector rebuilt from each dynamic_reconfigure change.
 #pragma once
 
 #include "multicam_localization/Observations.h"
@@ -11,6 +12,7 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <image_transport/image_transport.h>
 #include <nodelet/nodelet.h>
 #include <ros/ros.h>
@@ -20,6 +22,7 @@
 
 #include <chrono>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -189,6 +192,45 @@ class DetectorNodelet : public nodelet::Nodelet {
   size_t frames_ = 0, drops_ = 0, last_detections_ = 0;
   double total_ms_ = 0, max_ms_ = 0;
   std::string last_error_;
+};
+
+// A DetectorNodelet whose Detector (built from a Params) follows a dynamic_reconfigure Config
+// served on the private namespace. detector_ is read and replaced under mutex_.
+template <class Detector, class Params, class ConfigT>
+class ReconfigurableDetectorNodelet : public DetectorNodelet {
+ protected:
+  using Config = ConfigT;
+
+  // From setup(): builds the detector from `initial` (an exception refuses the nodelet's config), then
+  // serves Config. Each change (the first one as the server starts) builds a detector from
+  // params_for(config), which may adjust config (sent back to the clients), and swaps it in; when the
+  // Detector refuses those parameters the previous detector stays.
+  void serve_reconfigure(ros::NodeHandle& pnh, const Params& initial, std::function<Params(Config&)> params_for) {
+    detector_ = std::make_unique<Detector>(initial);
+    server_ = std::make_unique<dynamic_reconfigure::Server<Config>>(server_mutex_, pnh);
+    server_->setCallback([this, params_for](Config& c, uint32_t) {
+      const Params p = params_for(c);
+      try {
+        auto d = std::make_unique<Detector>(p);
+        std::lock_guard<std::mutex> lock(mutex_);
+        detector_ = std::move(d);
+      } catch (const std::exception& e) {
+        NODELET_ERROR("%s: reconfiguration refused, previous settings kept: %s", getName().c_str(), e.what());
+      }
+    });
+  }
+
+  detect::ObservationSet run(const cv::Mat& image, int, cv::Size) override {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return detector_->detect(image);
+  }
+
+  mutable std::mutex mutex_;
+  std::unique_ptr<Detector> detector_;
+
+ private:
+  boost::recursive_mutex server_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<Config>> server_;
 };
 
 }  // namespace mcl::nodelets
