@@ -6,35 +6,65 @@
 
 namespace mcl::ros_glue {
 
+namespace {
+
+// camera_info holds K, R (3x3) and P (3x4) as row-major arrays: matrix -> array and array -> matrix.
+template <class Derived, class Array>
+void copy_matrix(const Eigen::MatrixBase<Derived>& m, Array& a) {
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) a[r * m.cols() + c] = m(r, c);
+}
+
+template <class Array, class Derived>
+void copy_matrix(const Array& a, Eigen::MatrixBase<Derived>& m) {
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) m(r, c) = a[r * m.cols() + c];
+}
+
+// CameraCalibration <-> CameraInfo, either way (width and height cast to the destination's integer type).
+template <class To, class From>
+void copy_camera_info_fields(To& to, const From& from) {
+  to.width = static_cast<decltype(to.width)>(from.width);
+  to.height = static_cast<decltype(to.height)>(from.height);
+  to.distortion_model = from.distortion_model;
+  to.D = from.D;
+  copy_matrix(from.K, to.K);
+  copy_matrix(from.R, to.R);
+  copy_matrix(from.P, to.P);
+}
+
+// The fields an ObservationSet and the Observations message share by name, either way (the sizes
+// cast to the destination's integer type).
+template <class To, class From>
+void copy_common_set_fields(To& to, const From& from) {
+  to.camera_name = from.camera_name;
+  to.image_width = static_cast<decltype(to.image_width)>(from.image_width);
+  to.image_height = static_cast<decltype(to.image_height)>(from.image_height);
+  to.detector = from.detector;
+  to.board_cols = static_cast<decltype(to.board_cols)>(from.board_cols);
+  to.board_rows = static_cast<decltype(to.board_rows)>(from.board_rows);
+}
+
+// The same for an Observation and the Observation message.
+template <class To, class From>
+void copy_common_observation_fields(To& to, const From& from) {
+  to.label = from.label;
+  to.class_name = from.class_name;
+  to.score = from.score;
+  to.area_px2 = from.area_px2;
+}
+
+}  // namespace
+
 sensor_msgs::CameraInfo to_camera_info_msg(const camera::CameraCalibration& calib) {
   sensor_msgs::CameraInfo msg;
-  msg.width = static_cast<uint32_t>(calib.width);
-  msg.height = static_cast<uint32_t>(calib.height);
-  msg.distortion_model = calib.distortion_model;
-  msg.D = calib.D;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) {
-      msg.K[r * 3 + c] = calib.K(r, c);
-      msg.R[r * 3 + c] = calib.R(r, c);
-    }
-    for (int c = 0; c < 4; ++c) msg.P[r * 4 + c] = calib.P(r, c);
-  }
+  copy_camera_info_fields(msg, calib);
   return msg;
 }
 
 camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& msg) {
   camera::CameraCalibration calib;
-  calib.width = static_cast<int>(msg.width);
-  calib.height = static_cast<int>(msg.height);
-  calib.distortion_model = msg.distortion_model;
-  calib.D = msg.D;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) {
-      calib.K(r, c) = msg.K[r * 3 + c];
-      calib.R(r, c) = msg.R[r * 3 + c];
-    }
-    for (int c = 0; c < 4; ++c) calib.P(r, c) = msg.P[r * 4 + c];
-  }
+  copy_camera_info_fields(calib, msg);
   if (const std::string problem = calib.validate(); !problem.empty()) {
     throw std::runtime_error("camera_info is not a usable calibration: " + problem);
   }
@@ -64,17 +94,11 @@ multicam_localization::Observations to_observations_msg(const detect::Observatio
   multicam_localization::Observations msg;
   msg.header.stamp.fromSec(set.stamp_s);
   msg.header.frame_id = set.frame_id;
-  msg.camera_name = set.camera_name;
-  msg.image_width = static_cast<uint32_t>(set.image_width);
-  msg.image_height = static_cast<uint32_t>(set.image_height);
-  msg.detector = set.detector;
-  msg.board_cols = static_cast<uint32_t>(set.board_cols);
-  msg.board_rows = static_cast<uint32_t>(set.board_rows);
+  copy_common_set_fields(msg, set);
   msg.observations.reserve(set.observations.size());
   for (const auto& o : set.observations) {
     multicam_localization::Observation m;
-    m.label = o.label;
-    m.class_name = o.class_name;
+    copy_common_observation_fields(m, o);
     m.x_px = o.pixel.x();
     m.y_px = o.pixel.y();
     m.covariance_px2 = {o.covariance_px2(0, 0), o.covariance_px2(0, 1), o.covariance_px2(1, 0), o.covariance_px2(1, 1)};
@@ -83,8 +107,6 @@ multicam_localization::Observations to_observations_msg(const detect::Observatio
       m.corners_px.push_back(c.x());
       m.corners_px.push_back(c.y());
     }
-    m.score = o.score;
-    m.area_px2 = o.area_px2;
     msg.observations.push_back(std::move(m));
   }
   return msg;
@@ -94,22 +116,14 @@ detect::ObservationSet from_observations_msg(const multicam_localization::Observ
   detect::ObservationSet set;
   set.stamp_s = msg.header.stamp.toSec();
   set.frame_id = msg.header.frame_id;
-  set.camera_name = msg.camera_name;
-  set.image_width = static_cast<int>(msg.image_width);
-  set.image_height = static_cast<int>(msg.image_height);
-  set.detector = msg.detector;
-  set.board_cols = static_cast<int>(msg.board_cols);
-  set.board_rows = static_cast<int>(msg.board_rows);
+  copy_common_set_fields(set, msg);
   set.observations.reserve(msg.observations.size());
   for (const auto& m : msg.observations) {
     detect::Observation o;
-    o.label = m.label;
-    o.class_name = m.class_name;
+    copy_common_observation_fields(o, m);
     o.pixel = {m.x_px, m.y_px};
     o.covariance_px2 << m.covariance_px2[0], m.covariance_px2[1], m.covariance_px2[2], m.covariance_px2[3];
     for (size_t i = 0; i + 1 < m.corners_px.size(); i += 2) o.corners.emplace_back(m.corners_px[i], m.corners_px[i + 1]);
-    o.score = m.score;
-    o.area_px2 = m.area_px2;
     set.observations.push_back(std::move(o));
   }
   return set;
