@@ -7,6 +7,8 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/CalibrateExtrinsics.h"
 
+#include "../common/extrinsic_calibrator_test.hpp"
+
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -61,15 +63,10 @@ std::string slurp(const std::string& path) {
 }  // namespace
 
 TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
-  int argc = 0;
-  ros::init(argc, nullptr, "extrinsic_calibrator_test");
-  ros::NodeHandle nh;
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
+  RosTestNode node("extrinsic_calibrator_test");
+  ros::NodeHandle& nh = node.nh;
   std::string file;
-  ASSERT_TRUE(ros::param::get("/extrinsic_calibrator/extrinsics_file", file));
-  std::filesystem::remove(file);
-  std::filesystem::remove(file + ".bak");
+  ASSERT_NO_FATAL_FAILURE(remove_saved_extrinsics(file));
 
   ros::ServiceClient client = nh.serviceClient<multicam_localization::CalibrateExtrinsics>("/extrinsic_calibrator/calibrate");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(20)));

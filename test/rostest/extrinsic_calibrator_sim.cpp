@@ -9,6 +9,8 @@
 #include "multicam_localization/sim/lab.hpp"
 #include "multicam_localization/CalibrateExtrinsics.h"
 
+#include "../common/extrinsic_calibrator_test.hpp"
+
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -17,20 +19,13 @@
 #include <sensor_msgs/Image.h>
 #include <tf2_ros/transform_listener.h>
 
-#include <filesystem>
-
 namespace geo = mcl::geometry;
 
 TEST(ExtrinsicCalibratorSim, TagsAndAllTargetsMatchTheSimulatorTruth) {
-  int argc = 0;
-  ros::init(argc, nullptr, "extrinsic_calibrator_sim_test");
-  ros::NodeHandle nh;
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
+  RosTestNode node("extrinsic_calibrator_sim_test");
+  ros::NodeHandle& nh = node.nh;
   std::string file;
-  ASSERT_TRUE(ros::param::get("/extrinsic_calibrator/extrinsics_file", file));
-  std::filesystem::remove(file);
-  std::filesystem::remove(file + ".bak");
+  ASSERT_NO_FATAL_FAILURE(remove_saved_extrinsics(file));
 
   const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
   std::vector<ros::Publisher> image_pubs, info_pubs;
