@@ -2,6 +2,8 @@
 // cameras write them; every case is also fed split at every byte offset.
 #include "multicam_localization/ingest/mjpeg_parser.hpp"
 
+#include "fake_jpeg.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
@@ -22,10 +24,7 @@ Bytes fake_jpeg(size_t size, uint32_t seed) {
     c = static_cast<uint8_t>(rng());
     if (c == '-') c = 'x';
   }
-  b[0] = 0xFF;
-  b[1] = 0xD8;
-  b[size - 2] = 0xFF;
-  b[size - 1] = 0xD9;
+  ingest_test::mark_as_jpeg(b);
   return b;
 }
 

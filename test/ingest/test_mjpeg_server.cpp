@@ -2,6 +2,8 @@
 // byte against what mjpg-streamer/ustreamer clients expect.
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 
+#include "fake_jpeg.hpp"
+
 #include <gtest/gtest.h>
 #include <curl/curl.h>
 
@@ -53,14 +55,7 @@ Fetch fetch(const std::string& url, size_t stop_after = 0, long timeout_ms = 300
   return f;
 }
 
-std::vector<uint8_t> fake_jpeg(size_t size, uint8_t fill) {
-  std::vector<uint8_t> jpeg(size, fill);
-  jpeg[0] = 0xFF;
-  jpeg[1] = 0xD8;
-  jpeg[size - 2] = 0xFF;
-  jpeg[size - 1] = 0xD9;
-  return jpeg;
-}
+using ingest_test::fake_jpeg;
 
 std::string part(const std::vector<uint8_t>& jpeg, const std::string& stamp, bool with_length = true) {
   std::string p = "--mclframe\r\nContent-Type: image/jpeg\r\n";

@@ -3,6 +3,7 @@
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/ingest/stream_client.hpp"
 
+#include "fake_jpeg.hpp"
 #include "fast_client_options.hpp"
 
 #include <gtest/gtest.h>
@@ -18,14 +19,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::vector<uint8_t> fake_jpeg(size_t size, uint8_t fill) {
-  std::vector<uint8_t> jpeg(size, fill);
-  jpeg[0] = 0xFF;
-  jpeg[1] = 0xD8;
-  jpeg[size - 2] = 0xFF;
-  jpeg[size - 1] = 0xD9;
-  return jpeg;
-}
+using ingest_test::fake_jpeg;
 
 // Collects what the client delivers and says.
 struct Sink {
