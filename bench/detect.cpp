@@ -17,6 +17,8 @@
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
+#include "bench_common.hpp"
+
 extern "C" {
 #include <apriltag/apriltag.h>
 #include <apriltag/tag36h11.h>
@@ -38,20 +40,14 @@ namespace {
 
 namespace render = mcl::detect::test;
 
-double now_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 // Runs the functions interleaved `reps` times; returns the median ms of each.
 std::vector<double> race(const std::vector<std::function<void()>>& fns, int reps) {
   std::vector<std::vector<double>> t(fns.size());
   for (int r = 0; r < reps; ++r)
     for (size_t i = 0; i < fns.size(); ++i) {
-      const double t0 = now_ms();
+      const double t0 = bench::cpu_ms(CLOCK_THREAD_CPUTIME_ID);
       fns[i]();
-      t[i].push_back(now_ms() - t0);
+      t[i].push_back(bench::cpu_ms(CLOCK_THREAD_CPUTIME_ID) - t0);
     }
   std::vector<double> med;
   for (auto& v : t) {

@@ -9,6 +9,8 @@
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/ingest/stream_client.hpp"
 
+#include "bench_common.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -39,17 +41,9 @@ namespace {
 
 const std::string kOpenCvData = "/usr/share/doc/opencv-doc/examples/data";  // libopencv-doc
 
-double cpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-double wall_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-double steady_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+using bench::cpu_s;
+using bench::steady_s;
+using bench::wall_s;
 
 // A 1280x720 frame of a real photograph, at the JPEG quality that gives ~80 kB (the lab's cameras).
 std::vector<uint8_t> make_frame(int* quality_out) {

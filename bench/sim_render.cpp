@@ -4,28 +4,17 @@
 // frame (what the cheapest remap-per-frame renderer would pay before drawing anything).
 #include "multicam_localization/sim/lab.hpp"
 
+#include "bench_common.hpp"
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
-#include <ctime>
-#include <functional>
 #include <vector>
 
 namespace {
 
-double cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-// CPU-ms per call of f, over n calls.
-double per_call(int n, const std::function<void(int)>& f) {
-  const double t0 = cpu_ms();
-  for (int i = 0; i < n; ++i) f(i);
-  return (cpu_ms() - t0) / n;
-}
+constexpr auto& per_call = bench::cpu_ms_per_call;  // CPU-ms per call of f, over n calls
 
 }  // namespace
 

@@ -8,28 +8,22 @@
 #include "multicam_localization/stereo/disparity.hpp"
 #include "multicam_localization/stereo/rectification.hpp"
 
+#include "bench_common.hpp"
+
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
 #include <cstring>
-#include <ctime>
 #include <functional>
 #include <string>
 
 namespace {
 
-double cpu_ms() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
+// CPU-ms per call of f, over n calls after a warm-up call.
 double per_call(int n, const std::function<void(int)>& f) {
-  f(0);  // warm-up
-  const double t0 = cpu_ms();
-  for (int i = 0; i < n; ++i) f(i);
-  return (cpu_ms() - t0) / n;
+  f(0);
+  return bench::cpu_ms_per_call(n, f);
 }
 
 }  // namespace
