@@ -69,15 +69,18 @@ struct Sink {
 
 struct Publisher {
   Publisher(MjpegServer& server, std::chrono::milliseconds period) : server(server) {
+    // The first frame before the constructor returns: a client started next never finds the server
+    // without a frame (a snapshot poll would get 503 if the thread had not published yet).
+    publish(0);
     thread = std::thread([this, period] {
-      uint8_t n = 0;
-      while (!done) {
-        this->server.publish(fake_jpeg(4000 + n, n), 1000.0 + n * 0.01);
-        ++n;
+      for (uint8_t n = 1;; ++n) {
         std::this_thread::sleep_for(period);
+        if (done) return;
+        publish(n);
       }
     });
   }
+  void publish(uint8_t n) { server.publish(fake_jpeg(4000 + n, n), 1000.0 + n * 0.01); }
   ~Publisher() {
     done = true;
     thread.join();
