@@ -39,23 +39,7 @@ extern "C" {
 namespace {
 
 namespace render = mcl::detect::test;
-
-// Runs the functions interleaved `reps` times; returns the median ms of each.
-std::vector<double> race(const std::vector<std::function<void()>>& fns, int reps) {
-  std::vector<std::vector<double>> t(fns.size());
-  for (int r = 0; r < reps; ++r)
-    for (size_t i = 0; i < fns.size(); ++i) {
-      const double t0 = bench::cpu_ms(CLOCK_THREAD_CPUTIME_ID);
-      fns[i]();
-      t[i].push_back(bench::cpu_ms(CLOCK_THREAD_CPUTIME_ID) - t0);
-    }
-  std::vector<double> med;
-  for (auto& v : t) {
-    std::sort(v.begin(), v.end());
-    med.push_back(v[v.size() / 2]);
-  }
-  return med;
-}
+using bench::race;
 
 cv::Mat lab_like_frame() {
   // A textured floor with 6 orange reference discs and a green head, 1280x720.

@@ -32,6 +32,7 @@ extern "C" {
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -197,59 +198,55 @@ Result read_videocapture(const std::string& url, long frames) {
   return r;
 }
 
-// The decode alone, from memory: no socket, no parser, the output buffer reused. A full-size
-// bgr8 path costs at least this, whatever its I/O does.
-double turbojpeg_decode_only_ms(const std::vector<uint8_t>& frame, bool fast, int repeats) {
-  JpegDecoder decoder;
-  DecodeOptions options;
-  options.fast_dct = options.fast_upsample = fast;
-  cv::Mat image;
-  decoder.decode_into(frame.data(), frame.size(), image, options);  // allocates once
-  const double cpu0 = cpu_s();
-  for (int i = 0; i < repeats; ++i) decoder.decode_into(frame.data(), frame.size(), image, options);
-  return (cpu_s() - cpu0) * 1000.0 / repeats;
-}
-
 #ifdef MCL_HAVE_LIBAV
 // What VideoCapture(CAP_FFMPEG) runs per frame once the bytes are in: FFmpeg's MJPEG decoder on
 // one thread, then swscale to bgr24 with the flags OpenCV's backend uses (SWS_BICUBIC).
-// Returns a negative value when libavcodec has no MJPEG decoder.
-double ffmpeg_decode_only_ms(const std::vector<uint8_t>& frame, int repeats) {
-  const AVCodec* codec = avcodec_find_decoder(AV_CODEC_ID_MJPEG);
-  if (codec == nullptr) return -1;
-  AVCodecContext* context = avcodec_alloc_context3(codec);
-  context->thread_count = 1;
-  if (avcodec_open2(context, codec, nullptr) != 0) return -1;
-  AVPacket* packet = av_packet_alloc();
-  AVFrame* picture = av_frame_alloc();
-  SwsContext* sws = nullptr;
-  cv::Mat bgr(720, 1280, CV_8UC3);
-  double cpu_total = 0;
-  int decoded = 0;
-  for (int i = 0; i <= repeats; ++i) {  // the first round (set-up) is not counted
-    if (av_new_packet(packet, static_cast<int>(frame.size())) != 0) break;
-    std::copy(frame.begin(), frame.end(), packet->data);
-    const double cpu0 = cpu_s();
-    if (avcodec_send_packet(context, packet) != 0 || avcodec_receive_frame(context, picture) != 0) break;
-    if (sws == nullptr) {
-      sws = sws_getContext(picture->width, picture->height, static_cast<AVPixelFormat>(picture->format),
-                           bgr.cols, bgr.rows, AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr, nullptr);
-    }
+class FfmpegBgrDecoder {
+ public:
+  FfmpegBgrDecoder() {
+    const AVCodec* codec = avcodec_find_decoder(AV_CODEC_ID_MJPEG);
+    context_ = codec ? avcodec_alloc_context3(codec) : nullptr;
+    if (context_) context_->thread_count = 1;
+    ok_ = context_ && avcodec_open2(context_, codec, nullptr) == 0;
+    packet_ = av_packet_alloc();
+    picture_ = av_frame_alloc();
+  }
+  ~FfmpegBgrDecoder() {
+    sws_freeContext(sws_);
+    av_frame_free(&picture_);
+    av_packet_free(&packet_);
+    avcodec_free_context(&context_);
+  }
+  FfmpegBgrDecoder(const FfmpegBgrDecoder&) = delete;
+  FfmpegBgrDecoder& operator=(const FfmpegBgrDecoder&) = delete;
+
+  // `data` must have AV_INPUT_BUFFER_PADDING_SIZE readable zero bytes after its `size` (FFmpeg's
+  // bitstream reader reads ahead); the packet refers to it without a copy.
+  bool decode(const uint8_t* data, size_t size, cv::Mat& bgr) {
+    if (!ok_) return false;
+    packet_->data = const_cast<uint8_t*>(data);
+    packet_->size = static_cast<int>(size);
+    const bool decoded = avcodec_send_packet(context_, packet_) == 0 && avcodec_receive_frame(context_, picture_) == 0;
+    packet_->data = nullptr;
+    packet_->size = 0;
+    if (!decoded) return false;
+    sws_ = sws_getCachedContext(sws_, picture_->width, picture_->height, static_cast<AVPixelFormat>(picture_->format),
+                                picture_->width, picture_->height, AV_PIX_FMT_BGR24, SWS_BICUBIC, nullptr, nullptr,
+                                nullptr);
+    bgr.create(picture_->height, picture_->width, CV_8UC3);
     uint8_t* planes[4] = {bgr.data, nullptr, nullptr, nullptr};
     int strides[4] = {static_cast<int>(bgr.step[0]), 0, 0, 0};
-    sws_scale(sws, picture->data, picture->linesize, 0, picture->height, planes, strides);
-    if (i > 0) {
-      cpu_total += cpu_s() - cpu0;
-      ++decoded;
-    }
-    av_packet_unref(packet);
+    sws_scale(sws_, picture_->data, picture_->linesize, 0, picture_->height, planes, strides);
+    return true;
   }
-  sws_freeContext(sws);
-  av_frame_free(&picture);
-  av_packet_free(&packet);
-  avcodec_free_context(&context);
-  return decoded > 0 ? cpu_total * 1000.0 / decoded : -1;
-}
+
+ private:
+  AVCodecContext* context_ = nullptr;
+  AVPacket* packet_ = nullptr;
+  AVFrame* picture_ = nullptr;
+  SwsContext* sws_ = nullptr;
+  bool ok_ = false;
+};
 #endif
 
 double percentile(std::vector<double> v, double p) {
@@ -287,17 +284,41 @@ int main(int argc, char** argv) {
   row("ours: curl+parser+TurboJPEG 1/2 scale", half);
   row("cv::VideoCapture CAP_FFMPEG (bgr8)", vc);
 
-  // Where the decoded path's floor is: each decoder alone on the same frame, in memory.
-  const int repeats = static_cast<int>(std::max(50L, frames));
-  std::printf("\n%-44s %10s %14s %16s\n", "decode alone, from memory (no I/O)", "", "CPU ms/frame", "vs VideoCapture");
-  auto decode_row = [&](const char* name, double ms) {
-    std::printf("%-44s %10s %14.3f %15.2fx\n", name, "", ms, vc.cpu_ms > 0 ? ms / vc.cpu_ms : 0.0);
-  };
-  decode_row("TurboJPEG bgr8 (the node's default)", turbojpeg_decode_only_ms(frame, false, repeats));
-  decode_row("TurboJPEG bgr8 fast_decode", turbojpeg_decode_only_ms(frame, true, repeats));
+  // Where the decoded path's floor is: each decoder alone on the same frame from memory (no
+  // socket, no parser, output buffers reused), interleaved, median thread CPU per call. A full-size
+  // bgr8 path costs at least its decode, whatever its I/O does.
+  {
+    JpegDecoder turbo;
+    DecodeOptions exact, fast_options;
+    fast_options.fast_dct = fast_options.fast_upsample = true;
+    cv::Mat turbo_image, ffmpeg_image;
+    std::vector<std::function<void()>> decoders = {
+        [&] { turbo.decode_into(frame.data(), frame.size(), turbo_image, exact); },
+        [&] { turbo.decode_into(frame.data(), frame.size(), turbo_image, fast_options); }};
 #ifdef MCL_HAVE_LIBAV
-  decode_row("FFmpeg mjpeg + swscale bgr24 (1 thread)", ffmpeg_decode_only_ms(frame, repeats));
+    FfmpegBgrDecoder ffmpeg;
+    std::vector<uint8_t> padded(frame);
+    padded.resize(frame.size() + AV_INPUT_BUFFER_PADDING_SIZE, 0);
+    bool ffmpeg_ok = true;
+    decoders.push_back([&] { ffmpeg_ok = ffmpeg.decode(padded.data(), frame.size(), ffmpeg_image) && ffmpeg_ok; });
 #endif
+    for (auto& d : decoders) d();  // first calls allocate
+    const std::vector<double> t = bench::race(decoders, static_cast<int>(std::max(50L, frames)));
+    std::printf("\n%-44s %10s %14s %16s\n", "decode alone, from memory (no I/O)", "", "CPU ms/frame", "vs VideoCapture");
+    auto decode_row = [&](const char* name, double ms) {
+      std::printf("%-44s %10s %14.3f %15.2fx\n", name, "", ms, vc.cpu_ms > 0 ? ms / vc.cpu_ms : 0.0);
+    };
+    decode_row("TurboJPEG bgr8 (the node's default)", t[0]);
+    decode_row("TurboJPEG bgr8 fast_decode", t[1]);
+#ifdef MCL_HAVE_LIBAV
+    if (ffmpeg_ok) {
+      decode_row("FFmpeg mjpeg + swscale bgr24 (1 thread)", t[2]);
+      std::printf("%-44s %10s %14s %15.2fx\n", "TurboJPEG default vs FFmpeg decode alone", "", "", t[0] / t[2]);
+    } else {
+      std::printf("FFmpeg's MJPEG decoder is not available in this libavcodec\n");
+    }
+#endif
+  }
 
   // Latency at the cameras' real rate.
   Child paced = spawn_servers(frame, 1, 30.0);
