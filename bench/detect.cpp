@@ -130,11 +130,9 @@ int main() {
     cv::setNumThreads(1);  // after the (parallel) pre-render: thread CPU time is then all the work
     mcl::ingest::JpegDecoder dec;
     const auto jpeg = lab.render_jpeg(0, 0.0);
-    const cv::Mat grey = dec.decode(jpeg.data(), jpeg.size(), [] {
-      mcl::ingest::DecodeOptions o;
-      o.format = mcl::ingest::PixelFormat::mono8;
-      return o;
-    }());
+    mcl::ingest::DecodeOptions grey_decode;
+    grey_decode.format = mcl::ingest::PixelFormat::mono8;
+    const cv::Mat grey = dec.decode(jpeg, grey_decode);
     const mcl::detect::CheckerboardParams with_params;
     auto without_params = with_params;
     without_params.sb_fallback = false;

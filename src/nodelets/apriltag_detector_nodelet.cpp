@@ -57,12 +57,8 @@ class AprilTagDetectorNodelet
     }
     if (!tf_ || !camera || set.observations.empty()) return;
     for (const auto& pose : detect::estimate_tag_poses(set, *camera, tag_size_m_)) {
-      geometry_msgs::TransformStamped t;
-      t.header.stamp = header.stamp;
-      t.header.frame_id = set.frame_id;
-      t.child_frame_id = "tag_" + std::to_string(pose.id);
-      t.transform = ros_glue::to_transform_msg(pose.T_camera_tag);
-      tf_->sendTransform(t);
+      tf_->sendTransform(ros_glue::to_transform_stamped_msg(pose.T_camera_tag, header.stamp, set.frame_id,
+                                                            "tag_" + std::to_string(pose.id)));
     }
   }
 

@@ -133,14 +133,10 @@ class SimLabNode {
     tm.left = ticks.left;
     tm.right = ticks.right;
     ticks_pub_.publish(tm);
-    const auto T_map_base = lab_->T_map_base(t);
-    const auto pose = mcl::ros_glue::to_pose_stamped_msg(T_map_base, now, opt_.map_frame);
-    pose_pub_.publish(pose);
+    // The truth as tf (map -> truth/base_link) and as the same pose on ground_truth/pose.
+    const auto tf = mcl::ros_glue::to_transform_stamped_msg(lab_->T_map_base(t), now, opt_.map_frame, truth_base_frame_);
+    pose_pub_.publish(mcl::ros_glue::to_pose_stamped_msg(tf));
     marker_pub_.publish(mcl::ros_glue::to_point_msg(lab_->marker_position(t), now, opt_.map_frame));
-    geometry_msgs::TransformStamped tf;
-    tf.header = pose.header;
-    tf.child_frame_id = truth_base_frame_;
-    tf.transform = mcl::ros_glue::to_transform_msg(T_map_base);
     tf_.sendTransform(tf);
     ++ticks_published_;
   }

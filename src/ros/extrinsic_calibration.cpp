@@ -41,14 +41,7 @@ ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::N
 std::vector<geometry_msgs::TransformStamped> to_map_transforms(const std::vector<geometry::RigCamera>& rig,
                                                                const ros::Time& stamp) {
   std::vector<geometry_msgs::TransformStamped> tfs;
-  for (const auto& c : rig) {
-    geometry_msgs::TransformStamped t;
-    t.header.stamp = stamp;
-    t.header.frame_id = "map";
-    t.child_frame_id = c.frame_id;
-    t.transform = to_transform_msg(c.view.T_map_camera);
-    tfs.push_back(t);
-  }
+  for (const auto& c : rig) tfs.push_back(to_transform_stamped_msg(c.view.T_map_camera, stamp, "map", c.frame_id));
   return tfs;
 }
 

@@ -47,26 +47,19 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
 std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::Lab& lab, const std::string& map_frame,
                                                                      const std::string& prefix) {
   std::vector<geometry_msgs::TransformStamped> tfs;
-  for (int i = 0; i < lab.num_cameras(); ++i) {
-    geometry_msgs::TransformStamped tf;
-    tf.header.frame_id = map_frame;
-    tf.child_frame_id = prefix + lab.camera_name(i) + "_optical";
-    tf.transform = to_transform_msg(lab.T_map_camera(i));
-    tfs.push_back(tf);
-  }
+  for (int i = 0; i < lab.num_cameras(); ++i)
+    tfs.push_back(to_transform_stamped_msg(lab.T_map_camera(i), ros::Time(), map_frame,
+                                           prefix + lab.camera_name(i) + "_optical"));
   return tfs;
 }
 
-geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
-                                               const std::string& frame_id) {
-  const auto tr = to_transform_msg(T);
+geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformStamped& tf) {
   geometry_msgs::PoseStamped pose;
-  pose.header.stamp = stamp;
-  pose.header.frame_id = frame_id;
-  pose.pose.position.x = tr.translation.x;
-  pose.pose.position.y = tr.translation.y;
-  pose.pose.position.z = tr.translation.z;
-  pose.pose.orientation = tr.rotation;
+  pose.header = tf.header;
+  pose.pose.position.x = tf.transform.translation.x;
+  pose.pose.position.y = tf.transform.translation.y;
+  pose.pose.position.z = tf.transform.translation.z;
+  pose.pose.orientation = tf.transform.rotation;
   return pose;
 }
 

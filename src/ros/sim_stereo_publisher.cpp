@@ -13,24 +13,6 @@
 #include <stdexcept>
 
 namespace mcl::ros_glue {
-namespace {
-
-geometry_msgs::TransformStamped static_tf(const std::string& parent, const std::string& child, const Eigen::Isometry3d& T) {
-  geometry_msgs::TransformStamped tf;
-  tf.header.frame_id = parent;
-  tf.child_frame_id = child;
-  const Eigen::Quaterniond q(T.linear());
-  tf.transform.translation.x = T.translation().x();
-  tf.transform.translation.y = T.translation().y();
-  tf.transform.translation.z = T.translation().z();
-  tf.transform.rotation.x = q.x();
-  tf.transform.rotation.y = q.y();
-  tf.transform.rotation.z = q.z();
-  tf.transform.rotation.w = q.w();
-  return tf;
-}
-
-}  // namespace
 
 SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, const sim::Lab& lab, ros::Time start,
                                        const std::string& base_frame, diagnostic_updater::Updater& updater)
@@ -55,8 +37,8 @@ SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, 
   const sim::StereoFrame f0 = lab.render_stereo(0.0, false);
   Eigen::Isometry3d T_left_right = Eigen::Isometry3d::Identity();
   T_left_right.translation().x() = st.baseline_m;
-  statics_ = {static_tf(base_frame, left_frame_, f0.T_base_left_optical),
-              static_tf(base_frame, right_frame_, f0.T_base_left_optical * T_left_right)};
+  statics_ = {to_transform_stamped_msg(f0.T_base_left_optical, ros::Time(), base_frame, left_frame_),
+              to_transform_stamped_msg(f0.T_base_left_optical * T_left_right, ros::Time(), base_frame, right_frame_)};
   for (auto& tf : statics_) tf.header.stamp = start;
   updater.add("stereo", this, &SimStereoPublisher::diagnose);
   ROS_INFO("sim_lab: stereo pair %dx%d, baseline %.3f m, %.1f Hz on %s/{left,right}/image_raw (rendered while subscribed)",

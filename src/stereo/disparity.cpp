@@ -109,7 +109,7 @@ std::string to_string(MatchScale scale) {
 }
 
 MatcherParams snapped(MatcherParams p) {
-  p.num_disparities = ((p.num_disparities + 15) / 16) * 16;
+  p.num_disparities = round_up16(p.num_disparities);
   if (p.block_size % 2 == 0) ++p.block_size;
   if (p.method == MatchMethod::BM && p.block_size < 5) p.block_size = 5;
   return p;

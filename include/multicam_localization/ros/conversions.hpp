@@ -8,6 +8,7 @@
 #include "multicam_localization/geometry/rigid_transform.hpp"
 
 #include <geometry_msgs/Transform.h>
+#include <geometry_msgs/TransformStamped.h>
 #include <sensor_msgs/CameraInfo.h>
 
 namespace mcl::ros_glue {
@@ -18,6 +19,9 @@ camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& ms
 
 geometry_msgs::Transform to_transform_msg(const geometry::Transform& T);
 geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg);
+// parent -> child as tf carries it: T is the child frame's pose in the parent frame.
+geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
+                                                         const std::string& parent, const std::string& child);
 
 multicam_localization::Observations to_observations_msg(const detect::ObservationSet& set);
 // stamp_s is header.stamp in seconds.

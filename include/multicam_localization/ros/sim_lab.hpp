@@ -2,7 +2,6 @@
 // struct, and the ground truth (camera poses, robot pose) as messages.
 #pragma once
 
-#include "multicam_localization/geometry/rigid_transform.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
 #include <geometry_msgs/PoseStamped.h>
@@ -37,7 +36,7 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh);
 std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::Lab& lab, const std::string& map_frame,
                                                                      const std::string& prefix);
 
-geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
-                                               const std::string& frame_id);
+// The child frame's pose in the parent frame, with the transform's header.
+geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformStamped& tf);
 
 }  // namespace mcl::ros_glue
