@@ -22,10 +22,28 @@ std::string subsampling_name(int subsamp) {
 
 std::string tj_error(void* handle) { return tjGetErrorStr2(static_cast<tjhandle>(handle)); }
 
+tjhandle new_decompressor() {
+  tjhandle handle = tjInitDecompress();
+  if (!handle) throw std::runtime_error(std::string("TurboJPEG: cannot create a decompressor: ") + tjGetErrorStr2(nullptr));
+  return handle;
+}
+
 }  // namespace
 
-JpegDecoder::JpegDecoder(size_t max_pixels) : handle_(tjInitDecompress()), max_pixels_(max_pixels) {
-  if (!handle_) throw std::runtime_error(std::string("TurboJPEG: cannot create a decompressor: ") + tjGetErrorStr2(nullptr));
+JpegDecoder::JpegDecoder(size_t max_pixels) : handle_(new_decompressor()), max_pixels_(max_pixels) {}
+
+// libjpeg-turbo 2.1 keeps a failed decompressor's state ("Bogus marker length" on every later
+// frame once one header failed), so a handle that saw an error is never used again.
+void JpegDecoder::replace_handle() {
+  tjhandle fresh = new_decompressor();
+  if (handle_) tjDestroy(static_cast<tjhandle>(handle_));
+  handle_ = fresh;
+}
+
+JpegError JpegDecoder::fail(const std::string& what) {
+  const std::string message = what + tj_error(handle_);
+  replace_handle();
+  return JpegError(message);
 }
 
 JpegDecoder::~JpegDecoder() {
@@ -62,7 +80,7 @@ JpegHeader JpegDecoder::read_header(const uint8_t* data, size_t size) {
   int width = 0, height = 0, subsamp = -1, colorspace = -1;
   if (tjDecompressHeader3(static_cast<tjhandle>(handle_), data, static_cast<unsigned long>(size), &width, &height,
                           &subsamp, &colorspace) != 0) {
-    throw JpegError("bad JPEG header: " + tj_error(handle_));
+    throw fail("bad JPEG header: ");
   }
   if (width <= 0 || height <= 0) throw JpegError("bad JPEG header: zero image size");
   if (static_cast<size_t>(width) * static_cast<size_t>(height) > max_pixels_) {
@@ -92,12 +110,12 @@ void JpegDecoder::decode_into(const uint8_t* data, size_t size, cv::Mat& out, co
                                out_size.width, static_cast<int>(out.step[0]), out_size.height,
                                mono ? TJPF_GRAY : TJPF_BGR, flags);
   if (rc != 0) {
-    const std::string message = tj_error(handle_);
     if (!options.strict && tjGetErrorCode(static_cast<tjhandle>(handle_)) == TJERR_WARNING) {
-      last_warning_ = message;
+      last_warning_ = tj_error(handle_);
+      replace_handle();  // a warning (corrupt data) leaves the same state behind as an error
       return;
     }
-    throw JpegError("JPEG decode failed: " + message);
+    throw fail("JPEG decode failed: ");
   }
 }
 

@@ -196,6 +196,64 @@ TEST(JpegDecoder, RandomCorruptionNeverCrashes) {
   EXPECT_EQ(decoded + rejected, 200);
 }
 
+// The JFIF APP0 segment's length (16) turned into 272 by one damaged byte: libjpeg skips into the
+// tables and stops ("SOS before SOF"). TurboJPEG 2.1 keeps that failed state in its handle, so a
+// decoder that reused the handle failed every later, good frame the same way: one damaged frame
+// blinded a camera.
+std::vector<uint8_t> with_bogus_marker_length(std::vector<uint8_t> jpeg) {
+  EXPECT_EQ(jpeg[2], 0xFF);
+  EXPECT_EQ(jpeg[3], 0xE0);
+  jpeg[4] = 0x01;
+  return jpeg;
+}
+
+TEST(JpegDecoder, OneCorruptHeaderDoesNotPoisonLaterFrames) {
+  const auto good = read_bytes(kFruits);
+  const cv::Mat reference = cv::imdecode(good, cv::IMREAD_COLOR);
+  const auto corrupt = with_bogus_marker_length(good);
+  JpegDecoder decoder;
+  cv::Mat out;
+  for (int frame = 0; frame < 150; ++frame) {
+    if (frame == 60) {
+      EXPECT_THROW(decoder.decode_into(corrupt.data(), corrupt.size(), out), JpegError);
+      continue;
+    }
+    ASSERT_NO_THROW(decoder.decode_into(good.data(), good.size(), out)) << "frame " << frame;
+    ASSERT_LT(mean_abs_diff(out, reference), 0.5) << "frame " << frame;
+  }
+}
+
+TEST(JpegDecoder, HeaderReadAfterACorruptHeaderStillWorks) {
+  const auto good = read_bytes(kFruits);
+  const auto corrupt = with_bogus_marker_length(good);
+  JpegDecoder decoder;
+  EXPECT_THROW(decoder.read_header(corrupt.data(), corrupt.size()), JpegError);
+  const auto header = decoder.read_header(good.data(), good.size());
+  EXPECT_EQ(header.width, 512);
+  EXPECT_EQ(header.height, 480);
+}
+
+TEST(JpegDecoder, EveryCorruptionLeavesTheNextGoodFrameDecodable) {
+  const auto original = read_bytes(kFruits);
+  const cv::Mat reference = cv::imdecode(original, cv::IMREAD_COLOR);
+  JpegDecoder decoder;
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 300; ++trial) {
+    auto jpeg = original;
+    // Damage concentrated in the headers (first 700 bytes), where the lasting failures came from.
+    const int flips = 1 + static_cast<int>(rng() % 8);
+    for (int k = 0; k < flips; ++k) jpeg[2 + rng() % 700] = static_cast<uint8_t>(rng());
+    try {
+      decoder.decode(jpeg);
+    } catch (const JpegError&) {
+    }
+    cv::Mat next;
+    ASSERT_NO_THROW(next = decoder.decode(original)) << "trial " << trial;
+    ASSERT_LT(mean_abs_diff(next, reference), 0.5) << "trial " << trial;
+    ASSERT_TRUE(decoder.last_warning().empty()) << "trial " << trial << ": " << decoder.last_warning();
+  }
+}
+
 TEST(JpegEncoder, RoundTripKeepsTheImage) {
   const cv::Mat photo = cv::imread(kBaboon, cv::IMREAD_COLOR);
   ASSERT_FALSE(photo.empty());

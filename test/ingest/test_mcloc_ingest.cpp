@@ -56,3 +56,32 @@ TEST(MclocIngest, UnreachableCameraTimesOutWithTheReason) {
   ASSERT_FALSE(j["errors"].empty());
   EXPECT_NE(j["errors"][0].get<std::string>().find("127.0.0.1"), std::string::npos);
 }
+
+// A camera on a lossy link: every 10th frame has a damaged header (its APP0 length). Each
+// damaged frame is one decode failure; the good frames after it still decode (a decoder that kept
+// libjpeg's failed state failed every frame after the first damaged one).
+TEST(MclocIngest, DamagedFramesDoNotStopLaterFramesDecoding) {
+  const cv::Mat photo = cv::imread(std::string(MCL_OPENCV_DATA_DIR) + "/fruits.jpg", cv::IMREAD_COLOR);
+  const auto jpeg = mcl::ingest::JpegEncoder().encode(photo, 50);
+  auto damaged = jpeg;
+  ASSERT_EQ(damaged[3], 0xE0);  // TurboJPEG writes a JFIF APP0 segment first
+  damaged[4] = 0x01;            // its length: 16 -> 272, into the tables ("SOS before SOF")
+  mcl::ingest::MjpegServer server;
+  std::atomic<bool> done{false};
+  std::thread publisher([&] {
+    for (int n = 0; !done; ++n) {
+      server.publish(n % 10 == 9 ? damaged : jpeg,
+                     std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count());
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  const auto [status, out] = run_mcloc("ingest --url '" + server.stream_url() + "' --frames 150 --decode --json");
+  done = true;
+  publisher.join();
+  ASSERT_EQ(status, 0) << out;
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["frames"], 150);
+  const int failures = j["decode_failures"].get<int>();
+  EXPECT_GE(failures, 1) << "no damaged frame reached the client: the test proves nothing";
+  EXPECT_LE(failures, 30) << "good frames failed after a damaged one";
+}

@@ -1,7 +1,8 @@
 // JPEG decode/encode on libjpeg-turbo's TurboJPEG API: decode straight to BGR or grayscale, scaled
 // decode (1/2, 1/4, 1/8) done inside the IDCT (much cheaper than decoding then resizing), and a
 // header-only size query. Bad data throws JpegError; it never crashes or allocates unbounded
-// memory. One instance per thread (a TurboJPEG handle is not thread-safe).
+// memory, and it never affects a later frame (the TurboJPEG handle is replaced after any error or
+// warning). One instance per thread (a TurboJPEG handle is not thread-safe).
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -66,6 +67,10 @@ class JpegDecoder {
   static cv::Size scaled_size(int width, int height, int scale_denominator);
 
  private:
+  void replace_handle();
+  // The error for the handle's last failure, after which the handle is replaced.
+  JpegError fail(const std::string& what);
+
   void* handle_ = nullptr;  // tjhandle
   size_t max_pixels_;
   std::string last_warning_;
