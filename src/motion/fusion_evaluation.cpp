@@ -21,8 +21,19 @@ Pose2D interpolate_truth(const std::vector<TruthRecord>& truth, double t) {
 }
 
 FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<TickRecord>& ticks,
-                                 const std::vector<FixRecord>& fixes_in, const std::vector<TruthRecord>& truth,
+                                 const std::vector<FixRecord>& fixes, const std::vector<TruthRecord>& truth,
                                  const EvaluationOptions& options) {
+  FusionInputs inputs;
+  inputs.ticks = ticks;
+  inputs.fixes = fixes;
+  inputs.truth = truth;
+  return evaluate_fusion(config, inputs, options);
+}
+
+FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs, const EvaluationOptions& options) {
+  const auto& ticks = inputs.ticks;
+  const auto& truth = inputs.truth;
+  const auto& fixes_in = inputs.fixes;
   if (ticks.empty()) throw std::invalid_argument("evaluate_fusion: no wheel ticks");
   if (truth.empty()) throw std::invalid_argument("evaluate_fusion: no ground truth");
   for (size_t i = 1; i < ticks.size(); ++i)
@@ -33,8 +44,16 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<T
   for (auto& f : fixes)
     if (!std::isfinite(f.arrival_t)) f.arrival_t = f.t;
   std::stable_sort(fixes.begin(), fixes.end(), [](const FixRecord& a, const FixRecord& b) { return a.arrival_t < b.arrival_t; });
+  std::vector<CameraObservationRecord> observations = inputs.observations;
+  for (const auto& ob : observations)
+    if (ob.camera < 0 || ob.camera >= static_cast<int>(inputs.cameras.size()))
+      throw std::invalid_argument("evaluate_fusion: an observation names camera " + std::to_string(ob.camera) +
+                                  ", beyond the " + std::to_string(inputs.cameras.size()) + " cameras given");
+  std::stable_sort(observations.begin(), observations.end(),
+                   [](const CameraObservationRecord& a, const CameraObservationRecord& b) { return a.arrival_s < b.arrival_s; });
 
   FusionFilter filter(config);
+  for (const auto& c : inputs.cameras) filter.add_camera(c.model, c.timing);
   DiffDriveOdometry odom(config.robot);
   const Pose2D start = interpolate_truth(truth, ticks.front().t);
   if (options.initialize_from_truth)
@@ -45,8 +64,12 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<T
   FusionEvaluation ev;
   double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0;
   int vision_n = 0, nees_n = 0;
-  size_t next_fix = 0;
+  size_t next_fix = 0, next_observation = 0;
   for (const auto& tk : ticks) {
+    while (next_observation < observations.size() && observations[next_observation].arrival_s <= tk.t) {
+      const CameraObservationRecord& ob = observations[next_observation++];
+      filter.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+    }
     while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t) {
       const FixRecord& f = fixes[next_fix++];
       filter.add_position_fix(f.t, f.p_m, f.cov_m2);
@@ -85,6 +108,10 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<T
   ev.vision_rms_m = vision_n > 0 ? std::sqrt(vision2 / vision_n) : NAN;
   ev.nees_mean = nees_n > 0 ? nees / nees_n : NAN;
   ev.stats = filter.stats();
+  for (int c = 0; c < filter.num_cameras(); ++c) {
+    ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c), filter.time_offset_std_s(c),
+                          filter.stamp_jitter_s(c)});
+  }
   return ev;
 }
 

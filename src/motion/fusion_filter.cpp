@@ -1,6 +1,9 @@
 #include "multicam_localization/motion/fusion_filter.hpp"
 
+#include "multicam_localization/geometry/triangulation.hpp"
+
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
@@ -51,10 +54,8 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   if (!covariance.allFinite() || covariance(0, 0) <= 0.0 || covariance(1, 1) <= 0.0 || covariance(2, 2) <= 0.0)
     throw std::invalid_argument("set_pose: the covariance needs positive variances of x, y and yaw");
   const std::vector<Measurement> odometry = odometry_samples();
-  Snapshot s;
-  s.t = t;
-  s.x << map_base.x, map_base.y, wrap_angle(map_base.yaw), 0.0, 0.0;
-  s.P.setZero();
+  Snapshot s = fresh_snapshot(t);
+  s.x.head<5>() << map_base.x, map_base.y, wrap_angle(map_base.yaw), 0.0, 0.0;
   s.P.topLeftCorner<3, 3>() = 0.5 * (covariance + covariance.transpose());
   s.P(3, 3) = 0.25;
   s.P(4, 4) = 0.25;
@@ -279,10 +280,9 @@ void FusionFilter::initialize_from_fix(const Measurement& m, double initial_yaw,
   const Eigen::Vector3d& o = config_.robot.marker_offset_m;
   const double yaw = wrap_angle(initial_yaw);
   const double c = std::cos(yaw), sn = std::sin(yaw);
-  s.t = m.t;
-  s.x << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
+  s = fresh_snapshot(m.t);
+  s.x.head<5>() << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
   const Eigen::Vector2d J(sn * o.x() + c * o.y(), -c * o.x() + sn * o.y());  // d(base xy)/d(yaw)
-  s.P.setZero();
   s.P.topLeftCorner<2, 2>() = m.R.topLeftCorner<2, 2>() + var_yaw * J * J.transpose();
   s.P.block<2, 1>(0, 2) = var_yaw * J;
   s.P.block<1, 2>(2, 0) = var_yaw * J.transpose();
@@ -299,19 +299,21 @@ FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {
   const size_t index = static_cast<size_t>(it - history_.begin());
   Snapshot s = history_[index - 1].after;
   FixResult result;
+  last_innovation_ = Innovation{};
   if (index == history_.size()) {
-    result = apply(m, s, index, &stats_.last_mahalanobis);
+    result = apply(m, s, index, &last_innovation_);
     history_.push_back({m, s});
   } else {
     ++stats_.late_measurements;
     history_.insert(history_.begin() + static_cast<long>(index), Entry{m, s});
-    result = apply(m, s, index + 1, &stats_.last_mahalanobis);
+    result = apply(m, s, index + 1, &last_innovation_);
     history_[index].after = s;
     for (size_t j = index + 1; j < history_.size(); ++j) {
       apply(history_[j].m, s, j + 1);
       history_[j].after = s;
     }
   }
+  if (m.kind != Kind::kOdometry) stats_.last_mahalanobis = last_innovation_.mahalanobis;
   prune();
   return result;
 }
@@ -324,10 +326,11 @@ void FusionFilter::prune() {
 void FusionFilter::apply_step(Snapshot& s, const Pose2D& step, double dt) const {
   const double yaw = s.x[2];
   const double c = std::cos(yaw), sn = std::sin(yaw);
-  Matrix5d F = Matrix5d::Identity();
+  const long dim = s.x.size();
+  Eigen::MatrixXd F = Eigen::MatrixXd::Identity(dim, dim);
   F(0, 2) = -sn * step.x - c * step.y;
   F(1, 2) = c * step.x - sn * step.y;
-  Matrix5d Q = Matrix5d::Zero();
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(dim, dim);
   if (dt > 0.0) {  // extrapolation at constant (v, w): the step depends on them
     F(0, 3) = c * dt;
     F(1, 3) = sn * dt;
@@ -350,6 +353,7 @@ void FusionFilter::apply_step(Snapshot& s, const Pose2D& step, double dt) const 
 
 void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
   if (t <= s.t) return;
+  diffuse_offsets(s, t - s.t);
   // A later odometry sample already in the history: interpolate the odometry at t.
   const Measurement* next = nullptr;
   for (size_t j = next_index; j < history_.size(); ++j) {
@@ -373,7 +377,7 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
 }
 
 FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
-                                           double* mahalanobis) const {
+                                           Innovation* innovation) const {
   if (m.kind == Kind::kOdometry) {
     if (!s.last_odom) {
       // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
@@ -390,30 +394,35 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
       const Eigen::Matrix3d Qd = step_covariance(config_.robot, d.x - 0.5 * L * d.yaw, d.x + 0.5 * L * d.yaw);
       s.x[3] = d.x / dt;
       s.x[4] = d.yaw / dt;
-      s.P.block<2, 5>(3, 0).setZero();
-      s.P.block<5, 2>(0, 3).setZero();
+      s.P.middleRows(3, 2).setZero();
+      s.P.middleCols(3, 2).setZero();
       s.P(3, 3) = Qd(0, 0) / (dt * dt) + 1e-6;
       s.P(4, 4) = Qd(2, 2) / (dt * dt) + 1e-6;
     }
     s.last_odom = m;
     s.odom_ref = m.odom;
+    if (m.t > s.t) diffuse_offsets(s, m.t - s.t);
     s.t = std::max(s.t, m.t);
     return FixResult::kAccepted;
   }
   predict_to(s, m.t, next_index);
   if (m.kind == Kind::kSetPose) {
-    s.x << m.odom.x, m.odom.y, wrap_angle(m.odom.yaw), s.x[3], s.x[4];
+    s.x.head<3>() << m.odom.x, m.odom.y, wrap_angle(m.odom.yaw);
+    s.P.topRows(3).setZero();
+    s.P.leftCols(3).setZero();
     s.P.topLeftCorner<3, 3>() = m.R;
-    s.P.block<3, 2>(0, 3).setZero();
-    s.P.block<2, 3>(3, 0).setZero();
     return FixResult::kAccepted;
   }
 
-  const int n = m.kind == Kind::kYaw ? 1 : (m.use_z ? 3 : 2);
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, 5);
+  const int n = m.kind == Kind::kYaw ? 1 : (m.use_z && m.kind == Kind::kPosition ? 3 : 2);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, s.x.size());
   Eigen::VectorXd r(n);
   Eigen::MatrixXd R(n, n);
-  if (m.kind == Kind::kYaw) {
+  Innovation local;
+  Innovation& seen = innovation ? *innovation : local;
+  if (m.kind == Kind::kProjection) {
+    if (!linearize_projection(m, s, H, r, R, seen)) return FixResult::kRejectedInvalid;
+  } else if (m.kind == Kind::kYaw) {
     H(0, 2) = 1.0;
     r[0] = wrap_angle(m.z[0] - s.x[2]);
     R(0, 0) = m.R(0, 0);
@@ -432,28 +441,212 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
   const double d2 = r.dot(ldlt.solve(r));
   const double d = std::sqrt(std::max(0.0, d2));
-  if (mahalanobis) *mahalanobis = d;
+  seen.mahalanobis = d;
   if (config_.mahalanobis_threshold > 0.0 && !(d <= config_.mahalanobis_threshold)) return FixResult::kRejectedOutlier;
   const Eigen::MatrixXd K = ldlt.solve(H * s.P).transpose();  // P H^T S^-1 (S, P symmetric)
   s.x += K * r;
   s.x[2] = wrap_angle(s.x[2]);
-  const Matrix5d IKH = Matrix5d::Identity() - K * H;
+  const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(s.x.size(), s.x.size()) - K * H;
   s.P = IKH * s.P * IKH.transpose() + K * R * K.transpose();  // Joseph form
   s.P = 0.5 * (s.P + s.P.transpose());
   return FixResult::kAccepted;
+}
+
+bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s, Eigen::MatrixXd& H, Eigen::VectorXd& r,
+                                        Eigen::MatrixXd& R, Innovation& innovation) const {
+  const CameraEntry& camera = cameras_.at(static_cast<size_t>(m.camera));
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const auto projection = project_marker(camera.model, o, s.x[0], s.x[1], s.x[2]);
+  if (!projection) return false;
+  // The marker's image velocity: the exposure at stamp - offset, placed at stamp - (the offset at
+  // insertion), moves the prediction by -u (offset - offset at insertion).
+  const double c = std::cos(s.x[2]), sn = std::sin(s.x[2]);
+  const Eigen::Vector3d v_marker(s.x[3] * c + s.x[4] * (-sn * o.x() - c * o.y()),
+                                 s.x[3] * sn + s.x[4] * (c * o.x() - sn * o.y()), 0.0);
+  const Eigen::Vector2d u = projection->J_point * v_marker;
+  const long k = 5 + m.camera;
+  H.setZero();
+  H.leftCols<3>() = projection->J_pose;
+  H.col(k) = -u;
+  r = m.z.head<2>() - (projection->pixel - u * (s.x[k] - m.offset_at_insertion_s));
+  const Eigen::Matrix2d R_pixel = m.R.topLeftCorner<2, 2>();
+  innovation.r_px = r;
+  innovation.S_px2 = H * s.P * H.transpose() + R_pixel;
+  innovation.u_px_per_s = u;
+  innovation.projected = true;
+  R = R_pixel + camera.jitter.pixel_covariance(u);
+  return true;
+}
+
+int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& timing) {
+  if (model.camera.width() <= 0 || model.camera.height() <= 0 || !(model.camera.fx() > 0.0) || !(model.camera.fy() > 0.0))
+    throw std::invalid_argument("camera '" + model.name + "': needs a calibrated camera (size > 0, fx, fy > 0)");
+  if (!model.T_map_camera.matrix().allFinite())
+    throw std::invalid_argument("camera '" + model.name + "': T_map_camera is not finite");
+  const int existing = camera_index(model.name);
+  if (existing >= 0) {
+    cameras_[static_cast<size_t>(existing)].model = model;
+    return existing;
+  }
+  timing.validate();
+  cameras_.push_back({model, timing, StampJitterEstimator(timing), {}});
+  // Every state gains the new camera's offset, at its start value.
+  const double variance = timing.initial_std_s * timing.initial_std_s;
+  for (Entry& e : history_) {
+    const long dim = e.after.x.size();
+    e.after.x.conservativeResize(dim + 1);
+    e.after.x[dim] = timing.initial_offset_s;
+    e.after.P.conservativeResize(dim + 1, dim + 1);
+    e.after.P.row(dim).setZero();
+    e.after.P.col(dim).setZero();
+    e.after.P(dim, dim) = variance;
+  }
+  return static_cast<int>(cameras_.size()) - 1;
+}
+
+std::optional<Eigen::Vector2d> FusionFilter::predicted_pixel(int index) const {
+  if (!initialized()) return std::nullopt;
+  const Vector5d& x = state();
+  const auto p = project_marker(cameras_.at(static_cast<size_t>(index)).model, config_.robot.marker_offset_m, x[0], x[1], x[2]);
+  if (!p) return std::nullopt;
+  return p->pixel;
+}
+
+int FusionFilter::camera_index(const std::string& name) const {
+  for (size_t i = 0; i < cameras_.size(); ++i)
+    if (cameras_[i].model.name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camera, double t, const Eigen::Vector2d& pixel,
+                                                                       const Eigen::Matrix2d& covariance_px2) const {
+  const CameraModel& model = cameras_.at(static_cast<size_t>(camera)).model;
+  // The sphere's centroid offset at the marker's distance: close enough for a start-up fix.
+  auto fix = marker_from_single_view(model, pixel, covariance_px2, config_.robot.marker_offset_m.z());
+  if (!fix) return std::nullopt;
+  if (model.marker_radius_m > 0.0) {
+    const Eigen::Vector3d p_cam = model.T_map_camera.inverse() * fix->p_map;
+    const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(model.camera, p_cam, model.marker_radius_m);
+    if (const auto corrected = marker_from_single_view(model, pixel - offset, covariance_px2, config_.robot.marker_offset_m.z()))
+      fix = corrected;
+  }
+  return Measurement{Kind::kPosition, t, Pose2D{}, fix->p_map, fix->cov_m2, false};
+}
+
+FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double stamp_s, const Eigen::Vector2d& pixel,
+                                                             const Eigen::Matrix2d& covariance_px2) {
+  if (index < 0 || index >= num_cameras()) throw std::out_of_range("add_camera_observation: unknown camera index");
+  CameraEntry& camera = cameras_[static_cast<size_t>(index)];
+  ++camera.stats.received;
+  if (!std::isfinite(stamp_s) || !pixel.allFinite() || !finite_psd(covariance_px2)) {
+    ++camera.stats.rejected_invalid;
+    stats_.last_warning = "camera '" + camera.model.name + "': observation with a non-finite value or a bad covariance: dropped";
+    return FixResult::kRejectedInvalid;
+  }
+  const double offset_s = time_offset_s(index);
+  const double t = stamp_s - offset_s;  // the exposure instant, as far as we know it
+  if (!initialized() || (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0)) {
+    // Start-up rules work on position fixes: give them this view's ray at the marker's height.
+    const auto fix = single_view_fix(index, t, pixel, covariance_px2);
+    if (!fix) {
+      ++camera.stats.rejected_invalid;
+      return FixResult::kRejectedInvalid;
+    }
+    const FixResult result = add_position_fix(t, fix->z, fix->R, false);
+    if (result == FixResult::kAccepted || result == FixResult::kInitialized) ++camera.stats.accepted;
+    if (result == FixResult::kRejectedOutlier) ++camera.stats.rejected_outlier;
+    if (result == FixResult::kRejectedTooOld) ++camera.stats.rejected_too_old;
+    if (result == FixResult::kRejectedInvalid) ++camera.stats.rejected_invalid;
+    return result;
+  }
+  Measurement m{Kind::kProjection, t, Pose2D{}, Eigen::Vector3d(pixel.x(), pixel.y(), 0.0), Eigen::Matrix3d::Zero(), false,
+                index, offset_s};
+  m.R.topLeftCorner<2, 2>() = 0.5 * (covariance_px2 + covariance_px2.transpose());
+  FixResult result = insert(m);
+  camera.stats.last_mahalanobis = last_innovation_.mahalanobis;
+  if (last_innovation_.projected && result != FixResult::kRejectedInvalid && result != FixResult::kRejectedTooOld)
+    camera.jitter.update(last_innovation_.r_px, last_innovation_.S_px2, last_innovation_.u_px_per_s);
+  switch (result) {
+    case FixResult::kAccepted:
+      ++camera.stats.accepted;
+      consecutive_rejections_ = 0;
+      break;
+    case FixResult::kRejectedOutlier:
+      ++camera.stats.rejected_outlier;
+      if (config_.reinitialize_after_rejections > 0 && ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
+        if (const auto fix = single_view_fix(index, t, pixel, covariance_px2)) {
+          const Snapshot& newest = history_.back().after;
+          const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
+          restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
+          yaw_from_motion_pending_ = true;
+          ++stats_.reinitializations;
+          stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
+                                " camera observations in a row failed the gate: position re-initialized from camera '" +
+                                camera.model.name + "'";
+          result = FixResult::kInitialized;
+        }
+      }
+      break;
+    case FixResult::kRejectedTooOld: ++camera.stats.rejected_too_old; break;
+    case FixResult::kRejectedInvalid:
+      ++camera.stats.rejected_invalid;
+      stats_.last_warning = "camera '" + camera.model.name + "': the marker predicted behind the camera: observation dropped";
+      break;
+    case FixResult::kInitialized: ++camera.stats.accepted; break;
+  }
+  return result;
 }
 
 double FusionFilter::time() const {
   if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
   return history_.back().after.t;
 }
-const Vector5d& FusionFilter::state() const {
+Vector5d FusionFilter::state() const {
   if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
-  return history_.back().after.x;
+  return history_.back().after.x.head<5>();
 }
-const Matrix5d& FusionFilter::covariance() const {
+Matrix5d FusionFilter::covariance() const {
   if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
-  return history_.back().after.P;
+  return history_.back().after.P.topLeftCorner<5, 5>();
+}
+
+double FusionFilter::time_offset_s(int index) const {
+  const CameraEntry& camera = cameras_.at(static_cast<size_t>(index));
+  if (!initialized()) return camera.timing.initial_offset_s;
+  return history_.back().after.x[5 + index];
+}
+
+double FusionFilter::time_offset_std_s(int index) const {
+  const CameraEntry& camera = cameras_.at(static_cast<size_t>(index));
+  if (!initialized()) return camera.timing.initial_std_s;
+  return std::sqrt(history_.back().after.P(5 + index, 5 + index));
+}
+
+FusionFilter::Snapshot FusionFilter::fresh_snapshot(double t) const {
+  const long n = static_cast<long>(cameras_.size());
+  Snapshot s;
+  s.t = t;
+  s.x = Eigen::VectorXd::Zero(5 + n);
+  s.P = Eigen::MatrixXd::Zero(5 + n, 5 + n);
+  if (initialized()) {
+    const Snapshot& newest = history_.back().after;
+    s.x.tail(n) = newest.x.tail(n);
+    s.P.bottomRightCorner(n, n) = newest.P.bottomRightCorner(n, n);
+  } else {
+    for (long c = 0; c < n; ++c) {
+      s.x[5 + c] = cameras_[c].timing.initial_offset_s;
+      s.P(5 + c, 5 + c) = cameras_[c].timing.initial_std_s * cameras_[c].timing.initial_std_s;
+    }
+  }
+  return s;
+}
+
+void FusionFilter::diffuse_offsets(Snapshot& s, double dt) const {
+  if (!(dt > 0.0)) return;
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    const double q = cameras_[c].timing.random_walk_s_per_sqrt_s;
+    s.P(5 + static_cast<long>(c), 5 + static_cast<long>(c)) += q * q * dt;
+  }
 }
 Pose2D FusionFilter::map_base() const {
   const Vector5d& x = state();

@@ -2,8 +2,12 @@
 // geometry_msgs/PoseWithCovarianceStamped in map from the triangulator) in mcl::motion::FusionFilter.
 // Publishes tf map -> odom (REP-105: the tree stays map -> odom -> base_link), ~pose and
 // ~odometry (map -> base_link), diagnostics; ~set_pose (srv/SetPose) and initialpose reinitialize.
+// With ~cameras, each camera's marker observations (<camera>/blobs, camera_info, tf) are used at
+// their own stamps as projection updates (free-running cameras; see LocalizerCameras), and the
+// triangulator's fixes only when ~use_fixes is true.
 #include "multicam_localization/SetPose.h"
 #include "multicam_localization/motion/fusion_filter.hpp"
+#include "multicam_localization/ros/localizer_cameras.hpp"
 #include "multicam_localization/ros/motion_conversions.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -21,8 +25,9 @@ using mcl::motion::FusionFilter;
 
 class LocalizerNode {
  public:
-  LocalizerNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const mcl::motion::FusionConfig& config)
-      : filter_(config) {
+  LocalizerNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const mcl::motion::FusionConfig& config,
+                const mcl::ros_glue::LocalizerCameraOptions& camera_options)
+      : filter_(config), cameras_(nh, camera_options, filter_, nullptr) {
     pnh.param<std::string>("map_frame", map_frame_, "map");
     pnh.param<std::string>("odom_frame", odom_frame_, "odom");
     pnh.param<std::string>("base_frame", base_frame_, "base_link");
@@ -31,7 +36,8 @@ class LocalizerNode {
     pose_pub_ = pnh.advertise<geometry_msgs::PoseWithCovarianceStamped>("pose", 10);
     odom_pub_ = pnh.advertise<nav_msgs::Odometry>("odometry", 10);
     odom_sub_ = nh.subscribe("odom", 100, &LocalizerNode::on_odom, this);
-    fix_sub_ = nh.subscribe("pose", 50, &LocalizerNode::on_fix, this);
+    pnh.param("use_fixes", use_fixes_, !cameras_.enabled());
+    if (use_fixes_) fix_sub_ = nh.subscribe("pose", 50, &LocalizerNode::on_fix, this);
     initialpose_sub_ = nh.subscribe("initialpose", 1, &LocalizerNode::on_initialpose, this);
     set_pose_srv_ = pnh.advertiseService("set_pose", &LocalizerNode::on_set_pose, this);
     updater_.setHardwareID("localizer");
@@ -127,7 +133,7 @@ class LocalizerNode {
     const auto& s = filter_.stats();
     const double now = ros::WallTime::now().toSec();
     while (!fix_times_.empty() && fix_times_.front() < now - 5.0) fix_times_.pop_front();
-    const double fix_rate = fix_times_.size() / 5.0;
+    const double fix_rate = fix_times_.size() / 5.0 + cameras_.accepted_rate_hz(now);
     if (!filter_.initialized())
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, s.resets ? "reset (" + s.last_warning + "): waiting for a fix"
                                                                      : "waiting for the first fix or set_pose");
@@ -154,9 +160,12 @@ class LocalizerNode {
       stat.add("y_std_m", std::sqrt(P(1, 1)));
       stat.add("yaw_std_rad", std::sqrt(P(2, 2)));
     }
+    cameras_.diagnose(stat);
   }
 
   FusionFilter filter_;
+  mcl::ros_glue::LocalizerCameras cameras_;
+  bool use_fixes_ = true;
   std::string map_frame_, odom_frame_, base_frame_;
   bool publish_tf_ = true, use_fix_yaw_ = true;
   ros::Publisher pose_pub_, odom_pub_;
@@ -185,7 +194,7 @@ int main(int argc, char** argv) {
     mcl::motion::FusionConfig config;
     config.robot = mcl::motion::read_robot_params_file(config_path);
     mcl::ros_glue::read_fusion_params(pnh, config);
-    node = std::make_unique<LocalizerNode>(nh, pnh, config);
+    node = std::make_unique<LocalizerNode>(nh, pnh, config, mcl::ros_glue::read_localizer_camera_options(pnh));
   } catch (const std::exception& e) {
     ROS_FATAL("localizer: %s", e.what());
     return 1;

@@ -37,6 +37,20 @@ nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 }  // namespace
 
+motion::RobotParams robot_params_of(const Lab& lab, double slip_variance_m2_per_m) {
+  const auto& r = lab.config().robot;
+  motion::RobotParams p;
+  p.ticks_per_rev = r.ticks_per_rev;
+  p.wheel_radius_m = r.wheel_radius_m;
+  p.axle_length_m = r.axle_length_m;
+  p.invert_left = r.invert_left;
+  p.invert_right = r.invert_right;
+  p.marker_offset_m = Eigen::Vector3d(0.0, 0.0, r.marker_height_m);
+  p.noise.slip_variance_m2_per_m = slip_variance_m2_per_m;
+  p.validate();
+  return p;
+}
+
 detect::BlobDetectorParams marker_blob_params(const LabConfig& config) {
   const Eigen::Vector3d& bgr = config.robot.marker_bgr;
   cv::Mat px(1, 1, CV_8UC3, cv::Scalar(bgr.x(), bgr.y(), bgr.z())), hsv;

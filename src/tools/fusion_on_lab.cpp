@@ -1,23 +1,11 @@
 #include "fusion_on_lab.hpp"
 
+#include "multicam_localization/sim/evaluation.hpp"
+
 #include <cmath>
 #include <stdexcept>
 
 namespace mcl::tools {
-
-motion::RobotParams robot_params_of(const sim::Lab& lab, double slip_variance_m2_per_m) {
-  const auto& r = lab.config().robot;
-  motion::RobotParams p;
-  p.ticks_per_rev = r.ticks_per_rev;
-  p.wheel_radius_m = r.wheel_radius_m;
-  p.axle_length_m = r.axle_length_m;
-  p.invert_left = r.invert_left;
-  p.invert_right = r.invert_right;
-  p.marker_offset_m = Eigen::Vector3d(0.0, 0.0, r.marker_height_m);
-  p.noise.slip_variance_m2_per_m = slip_variance_m2_per_m;
-  p.validate();
-  return p;
-}
 
 motion::FusionEvaluation evaluate_fusion_on_lab(const sim::Lab& lab, const std::vector<motion::FixRecord>& fixes_in,
                                                 double t0_s, double t1_s, const LabFusionOptions& options) {
@@ -36,7 +24,7 @@ motion::FusionEvaluation evaluate_fusion_on_lab(const sim::Lab& lab, const std::
   std::vector<motion::FixRecord> fixes = fixes_in;
   for (auto& f : fixes) f.arrival_t = f.t + options.latency_s;
   motion::FusionConfig config;
-  config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
+  config.robot = sim::robot_params_of(lab, options.slip_variance_m2_per_m);
   return motion::evaluate_fusion(config, ticks, fixes, truth);
 }
 

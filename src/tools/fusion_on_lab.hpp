@@ -19,9 +19,6 @@ struct LabFusionOptions {
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;
 };
 
-// The lab robot's parameters as the motion module takes them (ticks, radius, axle, inversions, marker).
-motion::RobotParams robot_params_of(const sim::Lab& lab, double slip_variance_m2_per_m);
-
 // Ticks and truth of the lab from t0_s to t1_s, fixes as given (stamp = their frame's time).
 motion::FusionEvaluation evaluate_fusion_on_lab(const sim::Lab& lab, const std::vector<motion::FixRecord>& fixes,
                                                 double t0_s, double t1_s, const LabFusionOptions& options = {});

@@ -22,6 +22,18 @@ struct FixRecord {
   Eigen::Vector3d p_m;       // marker in map
   Eigen::Matrix3d cov_m2;
 };
+// One camera's marker centroid (FusionFilter::add_camera_observation) and when it arrives.
+struct CameraObservationRecord {
+  int camera = 0;              // index into FusionInputs::cameras
+  double stamp_s = 0.0;        // the frame's stamp (camera clock or receipt time)
+  double arrival_s = 0.0;      // when the localizer gets it
+  Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d cov_px2 = Eigen::Matrix2d::Identity();
+};
+struct CameraSetup {
+  CameraModel model;
+  TimeOffsetConfig timing;
+};
 struct TruthRecord {
   double t;
   Pose2D map_base;
@@ -42,6 +54,12 @@ struct EvaluatedSample {
   Eigen::Matrix3d fused_cov;
 };
 
+struct CameraEvaluation {
+  std::string name;
+  CameraFusionStats stats;
+  double time_offset_s = 0.0, time_offset_std_s = 0.0, jitter_s = 0.0;
+};
+
 struct FusionEvaluation {
   double fused_rms_m = 0.0;     // position error of base_link at every odometry sample
   double fused_max_m = 0.0;
@@ -51,8 +69,21 @@ struct FusionEvaluation {
   double nees_mean = 0.0;       // (x, y, yaw): 3 for a consistent filter
   int samples = 0;
   FusionStats stats;
+  std::vector<CameraEvaluation> cameras;  // with camera observations
   std::vector<EvaluatedSample> trajectory;
 };
+
+// Everything a run gives the localizer: wheel ticks, position fixes and/or camera observations,
+// and the truth to score against.
+struct FusionInputs {
+  std::vector<TickRecord> ticks;          // sorted by time
+  std::vector<FixRecord> fixes;           // any order (played by arrival)
+  std::vector<CameraSetup> cameras;
+  std::vector<CameraObservationRecord> observations;  // any order (played by arrival)
+  std::vector<TruthRecord> truth;         // sorted by time
+};
+FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs,
+                                 const EvaluationOptions& options = {});
 
 // ticks and truth sorted by time (truth is interpolated linearly at tick and fix times and must
 // cover them); fixes in any order (played by arrival). Throws std::invalid_argument on empty or

@@ -9,6 +9,18 @@
 // Updates: marker position fixes (3D point in map with its 3x3 covariance, as the triangulator
 // publishes) constrain base_link through the static base_link -> marker offset; z carries no state
 // information (planar robot) but is part of the Mahalanobis gate. Optional yaw fixes.
+// Camera observations (add_camera_observation): one camera's blob centroid of the marker, used at
+// that frame's own instant as a projection update of the marker point predicted from the state
+// there (tightly coupled: no triangulation, so cameras that expose at different instants, or one
+// camera alone, still constrain the pose). Each camera's time offset (stamp - exposure) is part of
+// the state (a random walk, as OpenVINS estimates the camera-IMU offset): the observation is placed
+// at stamp - offset and its Jacobian holds -u, the marker's image velocity, for the offset, so the
+// odometry's clock is the reference and the offsets' correlations with the pose are kept. The
+// stamps' jitter (receipt stamps) is estimated per camera from the innovations along u and added
+// to the pixel covariance. While the yaw is unknown an observation becomes a single-view fix (the
+// ray meets the marker's height plane) for the start-up rules below.
+//
+// State: (x, y, yaw, v, w, offset_1 .. offset_N) for the N cameras added so far.
 //
 // Late and out-of-order measurements (robot_localization's smooth_lagged_data): every measurement
 // is kept for history_length_s with the filter state after it; a measurement older than the
@@ -16,6 +28,7 @@
 // Time going backwards by more than time_jump_tolerance_s (a rosbag loop) resets the filter.
 #pragma once
 
+#include "multicam_localization/motion/camera_observation.hpp"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/motion/robot_params.hpp"
 
@@ -56,6 +69,16 @@ struct FusionConfig {
   double yaw_from_motion_baseline_m = 0.1;
 };
 
+// Per camera, for add_camera_observation.
+struct CameraFusionStats {
+  uint64_t received = 0;
+  uint64_t accepted = 0;            // projection updates (and single-view fixes while starting)
+  uint64_t rejected_outlier = 0;    // failed the Mahalanobis gate
+  uint64_t rejected_too_old = 0;
+  uint64_t rejected_invalid = 0;    // non-finite, bad covariance, marker behind the camera
+  double last_mahalanobis = 0.0;
+};
+
 struct FusionStats {
   uint64_t odometry_samples = 0;
   uint64_t fixes_received = 0;
@@ -90,15 +113,36 @@ class FusionFilter {
   FixResult add_position_fix(double t, const Eigen::Vector3d& p_map_marker, const Eigen::Matrix3d& covariance,
                              bool use_z = true);
   FixResult add_yaw_fix(double t, double yaw_rad, double variance_rad2);
+
+  // Registers a calibrated camera (or replaces the one of the same name, keeping its time offset
+  // estimate); returns its index for add_camera_observation.
+  int add_camera(const CameraModel& camera, const TimeOffsetConfig& timing = {});
+  // -1 when unknown.
+  int camera_index(const std::string& name) const;
+  int num_cameras() const { return static_cast<int>(cameras_.size()); }
+  const CameraModel& camera(int index) const { return cameras_.at(static_cast<size_t>(index)).model; }
+  // The marker's blob centroid seen by camera `index` in the frame stamped stamp_s (the camera's
+  // stamp: its own clock, or the receipt time), with its covariance in px^2.
+  FixResult add_camera_observation(int index, double stamp_s, const Eigen::Vector2d& pixel,
+                                   const Eigen::Matrix2d& covariance_px2);
+  // Where camera `index` should see the marker at the newest state (to pick among candidates);
+  // nullopt before initialization or when the marker is behind the camera.
+  std::optional<Eigen::Vector2d> predicted_pixel(int index) const;
+  // Camera `index`'s time offset (stamp - exposure) and its standard deviation, at the newest
+  // state (the configured start value before initialization), and the estimated stamp jitter.
+  double time_offset_s(int index) const;
+  double time_offset_std_s(int index) const;
+  double stamp_jitter_s(int index) const { return cameras_.at(static_cast<size_t>(index)).jitter.jitter_s(); }
+  const CameraFusionStats& camera_stats(int index) const { return cameras_.at(static_cast<size_t>(index)).stats; }
   // For the node: the clock read now_s. A jump backwards beyond the tolerance resets the filter.
   // Returns true when it did.
   bool check_clock(double now_s);
 
   bool initialized() const { return !history_.empty(); }
-  // Time, state and covariance after the newest measurement.
+  // Time, state and covariance (of x, y, yaw, v, w) after the newest measurement.
   double time() const;
-  const Vector5d& state() const;
-  const Matrix5d& covariance() const;
+  Vector5d state() const;
+  Matrix5d covariance() const;
   Pose2D map_base() const;
   Eigen::Matrix3d pose_covariance() const;  // of (x, y, yaw)
   // odom -> base_link at the state's time (interpolated from the odometry samples).
@@ -109,19 +153,35 @@ class FusionFilter {
   const FusionConfig& config() const { return config_; }
 
  private:
-  enum class Kind { kOdometry, kPosition, kYaw, kSetPose };
+  enum class Kind { kOdometry, kPosition, kYaw, kSetPose, kProjection };
   struct Measurement {
     Kind kind;
     double t;
     Pose2D odom;               // kOdometry; kSetPose: the pose
-    Eigen::Vector3d z;         // kPosition: point; kYaw: z[0]
-    Eigen::Matrix3d R;         // kPosition: 3x3; kYaw: R(0,0); kSetPose: 3x3
+    Eigen::Vector3d z;         // kPosition: point; kYaw: z[0]; kProjection: pixel in z.head(2)
+    Eigen::Matrix3d R;         // kPosition: 3x3; kYaw: R(0,0); kSetPose: 3x3; kProjection: 2x2 px^2
     bool use_z = true;
+    int camera = -1;           // kProjection
+    double offset_at_insertion_s = 0.0;  // kProjection: t = stamp - this
+  };
+  // What apply() saw of a measurement: for the gate's statistics and the time offsets.
+  struct Innovation {
+    double mahalanobis = 0.0;
+    Eigen::Vector2d r_px = Eigen::Vector2d::Zero();   // kProjection
+    Eigen::Matrix2d S_px2 = Eigen::Matrix2d::Zero();  // kProjection, without the jitter term
+    Eigen::Vector2d u_px_per_s = Eigen::Vector2d::Zero();
+    bool projected = false;
+  };
+  struct CameraEntry {
+    CameraModel model;
+    TimeOffsetConfig timing;
+    StampJitterEstimator jitter;
+    CameraFusionStats stats;
   };
   struct Snapshot {
     double t;
-    Vector5d x;
-    Matrix5d P;
+    Eigen::VectorXd x;  // 5 + number of cameras
+    Eigen::MatrixXd P;
     Pose2D odom_ref;                     // odom -> base_link at time t
     std::optional<Measurement> last_odom;  // newest odometry sample applied
   };
@@ -130,7 +190,19 @@ class FusionFilter {
     Snapshot after;
   };
 
-  FixResult apply(const Measurement& m, Snapshot& s, size_t next_index, double* mahalanobis = nullptr) const;
+  FixResult apply(const Measurement& m, Snapshot& s, size_t next_index, Innovation* innovation = nullptr) const;
+  // A snapshot at t sized for every camera, pose zero, the offsets (and their covariance) carried
+  // over from the newest state, or the cameras' start values.
+  Snapshot fresh_snapshot(double t) const;
+  // Random walk of the time offsets over dt.
+  void diffuse_offsets(Snapshot& s, double dt) const;
+  // The projection update's H (2x5), residual and covariances at snapshot s; false when the marker
+  // is not in front of the camera.
+  bool linearize_projection(const Measurement& m, const Snapshot& s, Eigen::MatrixXd& H, Eigen::VectorXd& r,
+                            Eigen::MatrixXd& R, Innovation& innovation) const;
+  // A camera observation as a marker position fix from its single view (start-up, re-seeding).
+  std::optional<Measurement> single_view_fix(int camera, double t, const Eigen::Vector2d& pixel,
+                                             const Eigen::Matrix2d& covariance_px2) const;
   void predict_to(Snapshot& s, double t, size_t next_index) const;
   void apply_step(Snapshot& s, const Pose2D& step, double dt) const;
   FixResult insert(const Measurement& m);
@@ -150,6 +222,8 @@ class FusionFilter {
   void try_yaw_from_motion(const Measurement& fix);
 
   FusionConfig config_;
+  std::vector<CameraEntry> cameras_;
+  Innovation last_innovation_;
   std::deque<Entry> history_;  // sorted by time; front is the base state
   FusionStats stats_;
   // Odometry before initialization (history_length_s of it): a late first fix starts the history

@@ -7,6 +7,7 @@
 
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/geometry/triangulation.hpp"
+#include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
 #include <nlohmann/json_fwd.hpp>
@@ -25,6 +26,11 @@ struct EvaluationOptions {
   bool sphere_correction = true;
   geometry::TriangulationOptions triangulation;  // the default pipeline (all inliers, weighted)
 };
+
+// The lab robot's parameters as the motion module takes them (ticks, radius, axle, inversions,
+// marker), with the filter's wheel noise model.
+motion::RobotParams robot_params_of(const Lab& lab,
+                                    double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m);
 
 // The marker's colour class for the blob detector, from the lab's marker colour.
 detect::BlobDetectorParams marker_blob_params(const LabConfig& config);

@@ -1,0 +1,101 @@
+// One camera's view of the robot's marker as a measurement of the planar base pose: the marker
+// point (base_link -> marker offset) projected through the calibrated camera, with its Jacobian
+// with respect to (x, y, yaw). A single camera constrains the pose on its own, because the marker's
+// height is known. Also the pieces a filter needs around it: the marker from one view (ray through
+// the pixel meets the marker's height plane) and each camera's time offset, estimated online.
+#pragma once
+
+#include "multicam_localization/camera/pinhole_camera.hpp"
+#include "multicam_localization/geometry/rigid_transform.hpp"
+
+#include <Eigen/Core>
+
+#include <map>
+#include <optional>
+#include <string>
+
+namespace mcl::motion {
+
+// A calibrated camera as the fusion filter sees it.
+struct CameraModel {
+  std::string name;
+  camera::PinholeCamera camera;
+  geometry::Transform T_map_camera = geometry::Transform::Identity();  // p_map = T * p_optical
+  // > 0: the marker is a sphere of this radius and its blob centroid is the centre of its image
+  // ellipse (pushed outwards from the projected centre): the prediction includes that offset.
+  double marker_radius_m = 0.0;
+};
+
+struct MarkerProjection {
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();            // predicted blob centroid
+  Eigen::Matrix<double, 2, 3> J_pose = Eigen::Matrix<double, 2, 3>::Zero();    // d pixel / d (x, y, yaw)
+  Eigen::Matrix<double, 2, 3> J_point = Eigen::Matrix<double, 2, 3>::Zero();   // d pixel / d marker point (map)
+  Eigen::Vector3d marker_map = Eigen::Vector3d::Zero();
+};
+
+// The marker's image for base_link at (x, y, yaw) in map. nullopt when the marker is not in front
+// of the camera.
+std::optional<MarkerProjection> project_marker(const CameraModel& camera, const Eigen::Vector3d& marker_offset_base,
+                                               double x, double y, double yaw);
+
+// The marker point from one view: the ray through `pixel` meets the plane z = height_m (map).
+// The covariance carries the pixel covariance (first order) and height_variance_m2 along the ray.
+// nullopt when the ray misses the plane (parallel, or the plane is behind the camera).
+struct SingleViewFix {
+  Eigen::Vector3d p_map = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d cov_m2 = Eigen::Matrix3d::Zero();
+};
+std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, const Eigen::Vector2d& pixel,
+                                                     const Eigen::Matrix2d& covariance_px2, double height_m,
+                                                     double height_variance_m2 = 1e-4);
+
+// A camera's timing: the offset of its stamps from the true exposure instants (a transport latency
+// when stamps are receipt times, a clock offset when the camera stamps its frames) is a state of
+// the fusion filter; this is its prior and random walk. An offset error dt moves the observed
+// centroid by -u dt, u = d pixel / d t, the marker's image velocity.
+struct TimeOffsetConfig {
+  double initial_offset_s = 0.0;
+  double initial_std_s = 0.1;               // prior: stamps within ~0.1 s of the exposure
+  double random_walk_s_per_sqrt_s = 1e-4;   // clock drift: 0.1 ms per sqrt(s)
+  double min_image_speed_px_per_s = 20.0;   // slower marker images say little about time (jitter)
+  double jitter_forgetting = 0.02;          // weight of a new sample in the jitter estimate
+  double max_jitter_s = 0.1;
+  // Throws std::invalid_argument naming the field and its valid range.
+  void validate() const;
+};
+
+// The spread of a camera's per-frame offset around the filter's offset (receipt-time jitter),
+// from each innovation's time misfit along u: its variance beyond what the pixel noise and the
+// state's uncertainty explain.
+class StampJitterEstimator {
+ public:
+  explicit StampJitterEstimator(const TimeOffsetConfig& config = {});
+  double jitter_s() const;
+  int samples() const { return samples_; }
+  // The covariance the jitter adds to an observation with image velocity u.
+  Eigen::Matrix2d pixel_covariance(const Eigen::Vector2d& u_px_per_s) const;
+  // Innovation r, its covariance S without the jitter term, image velocity u. Returns false when
+  // the marker moved too slowly in the image to say anything (nothing changes then).
+  bool update(const Eigen::Vector2d& innovation_px, const Eigen::Matrix2d& S_px2, const Eigen::Vector2d& u_px_per_s);
+
+ private:
+  TimeOffsetConfig config_;
+  double jitter_variance_s2_ = 0.0;
+  int samples_ = 0;
+};
+
+}  // namespace mcl::motion
+
+namespace mcl::motion {
+
+// Per-camera time offsets as the localizer saves them beside the extrinsics:
+//   cameras:
+//     cam1: {time_offset_s: 0.0412, std_s: 0.0006, jitter_s: 0.0151}
+struct SavedTimeOffset {
+  double time_offset_s = 0.0, std_s = 0.0, jitter_s = 0.0;
+};
+std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& offsets);
+// Throws std::invalid_argument naming the camera and key on a malformed or non-finite entry.
+std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string& text);
+
+}  // namespace mcl::motion

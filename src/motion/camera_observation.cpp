@@ -1,0 +1,182 @@
+#include "multicam_localization/motion/camera_observation.hpp"
+
+#include "multicam_localization/geometry/triangulation.hpp"
+
+#include <Eigen/LU>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace mcl::motion {
+
+namespace {
+
+// Blob centroid of the marker centred at p_cam: its projection plus, for a sphere, the ellipse
+// centre's offset.
+std::optional<Eigen::Vector2d> centroid_of(const CameraModel& camera, const Eigen::Vector3d& p_cam) {
+  const auto pixel = camera.camera.project(p_cam);
+  if (!pixel) return std::nullopt;
+  if (camera.marker_radius_m <= 0.0) return pixel;
+  return *pixel + geometry::sphere_centroid_offset_px(camera.camera, p_cam, camera.marker_radius_m);
+}
+
+std::optional<Eigen::Vector3d> ray_meets_plane(const CameraModel& camera, const Eigen::Vector2d& pixel, double height_m) {
+  const auto ray_cam = camera.camera.unproject(pixel);
+  if (!ray_cam) return std::nullopt;
+  const Eigen::Vector3d ray = camera.T_map_camera.linear() * *ray_cam;
+  const Eigen::Vector3d origin = camera.T_map_camera.translation();
+  if (std::abs(ray.z()) < 1e-9) return std::nullopt;
+  const double lambda = (height_m - origin.z()) / ray.z();
+  if (!(lambda > 0.0)) return std::nullopt;
+  return origin + lambda * ray;
+}
+
+}  // namespace
+
+std::optional<MarkerProjection> project_marker(const CameraModel& camera, const Eigen::Vector3d& o, double x, double y,
+                                               double yaw) {
+  const double c = std::cos(yaw), s = std::sin(yaw);
+  MarkerProjection out;
+  out.marker_map = Eigen::Vector3d(x + c * o.x() - s * o.y(), y + s * o.x() + c * o.y(), o.z());
+  const Eigen::Matrix3d R_cam_map = camera.T_map_camera.linear().transpose();
+  const Eigen::Vector3d p_cam = R_cam_map * (out.marker_map - camera.T_map_camera.translation());
+  if (!(p_cam.z() > 1e-6)) return std::nullopt;
+  const auto pixel = centroid_of(camera, p_cam);
+  if (!pixel) return std::nullopt;
+  out.pixel = *pixel;
+  Eigen::Matrix<double, 2, 3> J_cam = camera.camera.project_jacobian(p_cam);
+  if (camera.marker_radius_m > 0.0) {
+    // The sphere offset varies slowly with the point: central differences are plenty.
+    const double h = 1e-4 * std::max(1.0, p_cam.norm());
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d dp = Eigen::Vector3d::Zero();
+      dp[k] = h;
+      J_cam.col(k) += (geometry::sphere_centroid_offset_px(camera.camera, p_cam + dp, camera.marker_radius_m) -
+                       geometry::sphere_centroid_offset_px(camera.camera, p_cam - dp, camera.marker_radius_m)) /
+                      (2.0 * h);
+    }
+  }
+  out.J_point = J_cam * R_cam_map;
+  Eigen::Matrix3d dp_dpose = Eigen::Matrix3d::Zero();
+  dp_dpose(0, 0) = 1.0;
+  dp_dpose(1, 1) = 1.0;
+  dp_dpose(0, 2) = -s * o.x() - c * o.y();
+  dp_dpose(1, 2) = c * o.x() - s * o.y();
+  out.J_pose = out.J_point * dp_dpose;
+  return out;
+}
+
+std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, const Eigen::Vector2d& pixel,
+                                                     const Eigen::Matrix2d& covariance_px2, double height_m,
+                                                     double height_variance_m2) {
+  const auto p = ray_meets_plane(camera, pixel, height_m);
+  if (!p) return std::nullopt;
+  Eigen::Matrix<double, 3, 2> J;
+  const double h = 0.5;  // px: the map is smooth over a pixel
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Vector2d d = Eigen::Vector2d::Zero();
+    d[k] = h;
+    const auto a = ray_meets_plane(camera, pixel + d, height_m);
+    const auto b = ray_meets_plane(camera, pixel - d, height_m);
+    if (!a || !b) return std::nullopt;
+    J.col(k) = (*a - *b) / (2.0 * h);
+  }
+  // A height error moves the point along the ray: d p / d height = ray / ray_z.
+  const Eigen::Vector3d along = (*p - camera.T_map_camera.translation()) / (height_m - camera.T_map_camera.translation().z());
+  SingleViewFix fix;
+  fix.p_map = *p;
+  fix.cov_m2 = J * covariance_px2 * J.transpose() + height_variance_m2 * along * along.transpose();
+  fix.cov_m2 = 0.5 * (fix.cov_m2 + fix.cov_m2.transpose());
+  return fix;
+}
+
+void TimeOffsetConfig::validate() const {
+  if (!std::isfinite(initial_offset_s) || std::abs(initial_offset_s) > 10.0)
+    throw std::invalid_argument("time offset: initial_offset_s must be finite and within 10 s");
+  if (!(initial_std_s > 0.0 && initial_std_s <= 10.0)) throw std::invalid_argument("time offset: initial_std_s must be in (0, 10] s");
+  if (!(random_walk_s_per_sqrt_s >= 0.0 && random_walk_s_per_sqrt_s < 1.0))
+    throw std::invalid_argument("time offset: random_walk_s_per_sqrt_s must be in [0, 1)");
+  if (!(min_image_speed_px_per_s >= 0.0)) throw std::invalid_argument("time offset: min_image_speed_px_per_s must be >= 0");
+  if (!(jitter_forgetting > 0.0 && jitter_forgetting <= 1.0))
+    throw std::invalid_argument("time offset: jitter_forgetting must be in (0, 1]");
+  if (!(max_jitter_s >= 0.0 && max_jitter_s <= 1.0)) throw std::invalid_argument("time offset: max_jitter_s must be in [0, 1] s");
+}
+
+StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config) : config_(config) { config_.validate(); }
+
+double StampJitterEstimator::jitter_s() const {
+  return std::sqrt(std::clamp(jitter_variance_s2_, 0.0, config_.max_jitter_s * config_.max_jitter_s));
+}
+
+Eigen::Matrix2d StampJitterEstimator::pixel_covariance(const Eigen::Vector2d& u) const {
+  const double j = jitter_s();
+  return j * j * u * u.transpose();
+}
+
+bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2d& S, const Eigen::Vector2d& u) {
+  if (!r.allFinite() || !S.allFinite() || !u.allFinite() || u.norm() < config_.min_image_speed_px_per_s) return false;
+  const Eigen::Matrix2d S_inv = S.inverse();
+  const double information = u.dot(S_inv * u);  // 1 / variance of the time misfit without jitter
+  if (!(information > 0.0) || !std::isfinite(information)) return false;
+  const double misfit_s = -u.dot(S_inv * r) / information;
+  const double excess = misfit_s * misfit_s - 1.0 / information;
+  jitter_variance_s2_ += config_.jitter_forgetting * (excess - jitter_variance_s2_);
+  ++samples_;
+  return true;
+}
+
+}  // namespace mcl::motion
+
+namespace mcl::motion {
+
+std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& offsets) {
+  std::ostringstream out;
+  out.precision(9);
+  out << "# Per-camera time offsets (frame stamp - true exposure, s), estimated online by the localizer.\n"
+         "# Read back as start values (~time_offsets_file).\ncameras:\n";
+  if (offsets.empty()) out << "  {}\n";
+  for (const auto& [name, o] : offsets)
+    out << "  " << name << ": {time_offset_s: " << o.time_offset_s << ", std_s: " << o.std_s << ", jitter_s: " << o.jitter_s
+        << "}\n";
+  return out.str();
+}
+
+std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string& text) {
+  std::map<std::string, SavedTimeOffset> out;
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw std::invalid_argument(std::string("time offsets YAML: ") + e.what());
+  }
+  const YAML::Node cameras = root["cameras"];
+  if (!cameras || !cameras.IsMap()) throw std::invalid_argument("time offsets YAML: needs a 'cameras' map");
+  for (const auto& entry : cameras) {
+    const std::string name = entry.first.as<std::string>();
+    SavedTimeOffset o;
+    auto read = [&](const char* key, double& value, bool required) {
+      const YAML::Node n = entry.second[key];
+      if (!n) {
+        if (required) throw std::invalid_argument("time offsets YAML: camera '" + name + "' has no " + key);
+        return;
+      }
+      try {
+        value = n.as<double>();
+      } catch (const YAML::Exception&) {
+        throw std::invalid_argument("time offsets YAML: camera '" + name + "': " + key + " is not a number");
+      }
+      if (!std::isfinite(value) || std::abs(value) > 10.0)
+        throw std::invalid_argument("time offsets YAML: camera '" + name + "': " + key + " must be finite and within 10 s");
+    };
+    read("time_offset_s", o.time_offset_s, true);
+    read("std_s", o.std_s, false);
+    read("jitter_s", o.jitter_s, false);
+    out[name] = o;
+  }
+  return out;
+}
+
+}  // namespace mcl::motion

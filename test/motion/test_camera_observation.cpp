@@ -1,0 +1,276 @@
+// Camera observations as projection updates of the fusion EKF, against the synthetic drive's truth:
+// the marker projection's Jacobian against finite differences, the single-view fix against its
+// closed form and a Monte Carlo of its covariance, late observations equal on-time ones, one camera
+// alone keeps the pose, per-camera time offsets converge, and the filter stays consistent (NEES)
+// when every camera runs on its own clock.
+#include "multicam_localization/motion/camera_observation.hpp"
+#include "multicam_localization/motion/fusion_evaluation.hpp"
+#include "multicam_localization/motion/fusion_filter.hpp"
+#include "synthetic_cameras.hpp"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <random>
+
+using namespace mcl::motion;
+namespace syn = mcl::motion::synthetic;
+
+namespace {
+
+CameraModel test_camera(double radius_m) {
+  Eigen::Matrix3d K;
+  K << 900.0, 0.0, 630.0, 0.0, 905.0, 370.0, 0.0, 0.0, 1.0;
+  CameraModel m;
+  m.name = "cam";
+  m.camera = mcl::camera::PinholeCamera(K, mcl::camera::Distortion::from_vector({-0.2, 0.08, 0.001, -0.0005, -0.01}), 1280, 720);
+  m.T_map_camera = mcl::geometry::look_at(Eigen::Vector3d(-1.5, -2.0, 3.0), Eigen::Vector3d(1.0, 0.5, 1.0));
+  m.marker_radius_m = radius_m;
+  return m;
+}
+
+syn::Run drive(const RobotParams& robot, double duration_s, unsigned seed) {
+  syn::RunConfig rc;
+  rc.duration_s = duration_s;
+  rc.seed = seed;
+  return syn::simulate(robot, rc);
+}
+
+FusionInputs inputs_of(const syn::Run& run, const syn::CameraRun& cams) {
+  const auto rec = syn::to_records(run);
+  FusionInputs in;
+  in.ticks = rec.ticks;
+  in.truth = rec.truth;
+  in.cameras = cams.cameras;
+  in.observations = cams.observations;
+  return in;
+}
+
+}  // namespace
+
+TEST(ProjectMarker, JacobianMatchesFiniteDifferences) {
+  const Eigen::Vector3d offset(0.05, -0.03, 1.2);
+  for (const double radius : {0.0, 0.06}) {
+    const CameraModel cam = test_camera(radius);
+    for (const Eigen::Vector3d pose : {Eigen::Vector3d(1.0, 0.5, 0.3), Eigen::Vector3d(0.2, 1.4, -2.0),
+                                       Eigen::Vector3d(2.0, -0.3, 3.0)}) {
+      const auto p = project_marker(cam, offset, pose.x(), pose.y(), pose.z());
+      ASSERT_TRUE(p);
+      ASSERT_TRUE(cam.camera.in_image(p->pixel));
+      for (int k = 0; k < 3; ++k) {
+        Eigen::Vector3d d = Eigen::Vector3d::Zero();
+        d[k] = 1e-6;
+        const auto a = project_marker(cam, offset, pose.x() + d.x(), pose.y() + d.y(), pose.z() + d.z());
+        const auto b = project_marker(cam, offset, pose.x() - d.x(), pose.y() - d.y(), pose.z() - d.z());
+        const Eigen::Vector2d fd = (a->pixel - b->pixel) / 2e-6;
+        EXPECT_LT((fd - p->J_pose.col(k)).norm(), 1e-4 * (1.0 + fd.norm())) << "radius " << radius << " column " << k;
+      }
+      // The point Jacobian: a small move of the marker point itself.
+      const Eigen::Vector3d dp(1e-4, -2e-4, 1.5e-4);
+      const auto moved = project_marker(cam, offset + dp, pose.x(), pose.y(), pose.z());
+      const Eigen::Matrix2d R = Eigen::Rotation2Dd(pose.z()).toRotationMatrix();
+      const Eigen::Vector3d dp_map(R(0, 0) * dp.x() + R(0, 1) * dp.y(), R(1, 0) * dp.x() + R(1, 1) * dp.y(), dp.z());
+      EXPECT_LT((moved->pixel - p->pixel - p->J_point * dp_map).norm(), 1e-3);
+    }
+  }
+}
+
+TEST(SingleViewFix, RecoversThePointAndItsCovariance) {
+  const CameraModel cam = test_camera(0.0);
+  const Eigen::Vector3d truth(1.2, 0.4, 1.65);
+  const auto pixel = cam.camera.project(cam.T_map_camera.inverse() * truth);
+  ASSERT_TRUE(pixel);
+  const Eigen::Matrix2d cov = Eigen::Vector2d(0.64, 0.25).asDiagonal();
+  const auto fix = marker_from_single_view(cam, *pixel, cov, truth.z(), 0.0);
+  ASSERT_TRUE(fix);
+  EXPECT_LT((fix->p_map - truth).norm(), 1e-9);
+  // Monte Carlo of the pixel noise: the sample covariance of the points matches the propagated one.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  Eigen::Matrix2d sample = Eigen::Matrix2d::Zero();
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d noisy = *pixel + Eigen::Vector2d(0.8 * n01(rng), 0.5 * n01(rng));
+    const auto f = marker_from_single_view(cam, noisy, cov, truth.z(), 0.0);
+    ASSERT_TRUE(f);
+    const Eigen::Vector2d e = f->p_map.head<2>() - truth.head<2>();
+    sample += e * e.transpose() / n;
+  }
+  const Eigen::Matrix2d predicted = fix->cov_m2.topLeftCorner<2, 2>();
+  EXPECT_NEAR(sample.trace() / predicted.trace(), 1.0, 0.08);
+  EXPECT_NEAR(fix->cov_m2(2, 2), 0.0, 1e-15);  // the height is given
+  // A ray that points above the plane (camera below the marker, looking up) has no fix.
+  CameraModel low = cam;
+  low.T_map_camera = mcl::geometry::look_at(Eigen::Vector3d(0, 0, 0.5), Eigen::Vector3d(3, 0, 0.8));
+  EXPECT_FALSE(marker_from_single_view(low, Eigen::Vector2d(640, 100), cov, 0.2));
+}
+
+// One camera alone: the marker's known height turns its pixel into a position; the fused error
+// stays far below dead reckoning on a slippery floor.
+TEST(CameraFusion, OneCameraAloneKeepsThePose) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-4;
+  const auto run = drive(robot, 30.0, 11);
+  auto cameras = syn::cameras_around(run, robot, 1);
+  const auto cams = syn::observe(run, robot, cameras, {syn::CameraClock{}}, 0.5, 3);
+  ASSERT_GT(cams.observations.size(), 250u);
+  FusionConfig cfg;
+  cfg.robot = robot;
+  const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams));
+  std::cout << "one camera: fused " << ev.fused_rms_m * 1000 << " mm, odometry " << ev.odometry_rms_m * 1000 << " mm"
+            << std::endl;
+  EXPECT_LT(ev.fused_rms_m, 0.01);
+  EXPECT_LT(ev.fused_rms_m, 0.2 * ev.odometry_rms_m);
+  ASSERT_EQ(ev.cameras.size(), 1u);
+  EXPECT_GT(ev.cameras[0].stats.accepted, 0.95 * ev.cameras[0].stats.received);
+}
+
+// An observation delivered after later odometry is inserted at its own instant and gives the state
+// of one delivered as soon as the odometry covered it.
+TEST(CameraFusion, LateObservationsEqualOnTimeOnes) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-4;
+  const auto run = drive(robot, 10.0, 4);
+  const std::vector<syn::CameraClock> clocks = {{0.0, 0.1, 0.0, 0.0}, {0.037, 0.1, 0.0, 0.0}};
+  const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 2), clocks, 0.5, 9);
+  auto make = [&]() {
+    FusionConfig cfg;
+    cfg.robot = robot;
+    FusionFilter f(cfg);
+    for (const auto& c : cams.cameras) f.add_camera(c.model, c.timing);
+    f.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal());
+    return f;
+  };
+  std::vector<size_t> order(cams.observations.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](size_t a, size_t b) { return cams.observations[a].stamp_s < cams.observations[b].stamp_s; });
+  auto play = [&](FusionFilter& f, double delay_s) {
+    DiffDriveOdometry odom(robot);
+    size_t next = 0;
+    for (const auto& tk : run.ticks) {
+      odom.update(tk.t, tk.left, tk.right);
+      f.add_odometry(tk.t, odom.pose());
+      while (next < order.size() && cams.observations[order[next]].stamp_s + delay_s <= tk.t) {
+        const auto& ob = cams.observations[order[next++]];
+        f.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+      }
+    }
+  };
+  FusionFilter on_time = make(), late = make();
+  play(on_time, 0.0);
+  play(late, 0.3);
+  ASSERT_GT(late.stats().late_measurements, on_time.stats().late_measurements);
+  ASSERT_GT(on_time.camera_stats(0).accepted + on_time.camera_stats(1).accepted, 150u);
+  // Observations end 0.3 s before the drive: both filters have had every one of them.
+  EXPECT_LT((late.state() - on_time.state()).norm(), 1e-9);
+  EXPECT_LT((late.covariance() - on_time.covariance()).norm(), 1e-12);
+  EXPECT_NEAR(late.time_offset_s(1), on_time.time_offset_s(1), 1e-12);
+}
+
+// Stamps 35 ms late, 20 ms early, 50 ms late and exact, all four starting from 0: the offsets are
+// states of the filter, found from the innovations with the odometry's clock as the reference.
+// Differences between cameras are sharp; their common part is seen only through the odometry
+// (a common delay looks like the robot being a little behind), so its sd is wider, and honest.
+TEST(TimeOffset, ConvergesOnASyntheticSequence) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 1e-5;
+  const auto run = drive(robot, 40.0, 21);
+  const std::vector<double> offsets = {0.035, -0.020, 0.050, 0.0};
+  std::vector<syn::CameraClock> clocks;
+  for (size_t c = 0; c < offsets.size(); ++c) clocks.push_back({0.025 * c, 0.1, offsets[c], 0.0, 0.06});
+  const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 17);
+  FusionConfig cfg;
+  cfg.robot = robot;
+  const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams));
+  ASSERT_EQ(ev.cameras.size(), 4u);
+  for (size_t c = 0; c < offsets.size(); ++c) {
+    const auto& cam = ev.cameras[c];
+    std::cout << cam.name << ": offset " << cam.time_offset_s * 1000 << " ms (truth " << offsets[c] * 1000 << ", sd "
+              << cam.time_offset_std_s * 1000 << ")" << std::endl;
+    EXPECT_LT(cam.time_offset_std_s, 0.006) << cam.name;  // from 100 ms at the start
+    EXPECT_LT(std::abs(cam.time_offset_s - offsets[c]), 3.0 * cam.time_offset_std_s) << cam.name;
+    if (c > 0) {
+      const double relative = cam.time_offset_s - ev.cameras[0].time_offset_s;
+      EXPECT_NEAR(relative, offsets[c] - offsets[0], 0.002) << cam.name << " relative to " << ev.cameras[0].name;
+    }
+  }
+  std::cout << "fused " << ev.fused_rms_m * 1000 << " mm" << std::endl;
+  EXPECT_LT(ev.fused_rms_m, 0.003);
+}
+
+// Free-running cameras: random phases, clock offsets, one camera stamped on receipt with 15 ms
+// jitter, drops. The filter's covariance must stay honest: NEES per degree of freedom in [0.5, 2]
+// averaged over runs, and the receipt-stamped camera's jitter is found.
+TEST(CameraFusion, NeesConsistentUnderFreeRunningTiming) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-5;
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<double> u01;
+  double nees_sum = 0.0, rms_sum = 0.0, jitter_sum = 0.0;
+  const int runs = 6;
+  for (int r = 0; r < runs; ++r) {
+    const auto run = drive(robot, 40.0, 300 + r);
+    std::vector<syn::CameraClock> clocks;
+    for (int c = 0; c < 4; ++c) {
+      syn::CameraClock k;
+      k.phase_s = 0.1 * u01(rng);
+      k.period_s = 0.1 * (1.0 + 1e-4 * (2.0 * u01(rng) - 1.0));
+      k.latency_s = 0.04;
+      k.drop_probability = 0.01;
+      if (c == 1) {
+        k.stamp_offset_s = 0.04;  // receipt stamps: the latency, with its jitter
+        k.stamp_jitter_s = 0.015;
+      } else {
+        k.stamp_offset_s = 0.05 * (2.0 * u01(rng) - 1.0);
+      }
+      clocks.push_back(k);
+    }
+    const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 500 + r);
+    FusionConfig cfg;
+    cfg.robot = robot;
+    EvaluationOptions options;
+    options.nees_skip_s = 15.0;  // past the offsets' convergence
+    const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams), options);
+    nees_sum += ev.nees_mean;
+    rms_sum += ev.fused_rms_m;
+    jitter_sum += ev.cameras[1].jitter_s;
+    for (int c = 0; c < 4; ++c)
+      EXPECT_LT(std::abs(ev.cameras[c].time_offset_s - clocks[c].stamp_offset_s), 3.0 * ev.cameras[c].time_offset_std_s)
+          << "run " << r << " camera " << c;
+  }
+  const double nees_per_dof = nees_sum / runs / 3.0;
+  std::cout << "free-running: NEES/dof " << nees_per_dof << ", fused RMS " << rms_sum / runs * 1000 << " mm, jitter "
+            << jitter_sum / runs * 1000 << " ms (truth 15)" << std::endl;
+  EXPECT_GT(nees_per_dof, 0.5);
+  EXPECT_LT(nees_per_dof, 2.0);
+  EXPECT_NEAR(jitter_sum / runs, 0.015, 0.006);
+  EXPECT_LT(rms_sum / runs, 0.004);
+}
+
+TEST(StampJitterEstimator, RefusesBadConfigIgnoresAStillMarkerAndFindsTheJitter) {
+  TimeOffsetConfig bad;
+  bad.initial_std_s = 0.0;
+  EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
+  StampJitterEstimator e;
+  EXPECT_FALSE(e.update(Eigen::Vector2d(3, 0), Eigen::Matrix2d::Identity(), Eigen::Vector2d(1.0, 0.0)));
+  EXPECT_EQ(e.samples(), 0);
+  EXPECT_DOUBLE_EQ(e.jitter_s(), 0.0);
+  // The marker's image moves at 200 px/s; each frame's stamp is off by N(0, 12 ms) and the pixel
+  // noise is 0.3 px: the innovation is -u * jitter + noise.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  const Eigen::Vector2d u(160.0, -120.0);
+  const Eigen::Matrix2d S = 0.09 * Eigen::Matrix2d::Identity();
+  double sum = 0.0;
+  int n = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Eigen::Vector2d r = -u * 0.012 * n01(rng) + 0.3 * Eigen::Vector2d(n01(rng), n01(rng));
+    e.update(r, S, u);
+    if (i >= 1000) {
+      sum += e.jitter_s();
+      ++n;
+    }
+  }
+  EXPECT_NEAR(sum / n, 0.012, 0.0015);
+}
