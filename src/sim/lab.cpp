@@ -302,7 +302,11 @@ std::vector<uint8_t> encode_jpeg_bgr(const cv::Mat& bgr, int quality) {
 Lab::~Lab() = default;
 
 Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(seed), robot_(config_.robot, seed) {
-  const std::string problem = config_.validate();
+  std::string problem = config_.validate();
+  if (problem.empty()) {
+    config_.resolve_timing(seed_);
+    problem = config_.validate();
+  }
   if (!problem.empty()) throw std::invalid_argument("sim lab config: " + problem);
   const auto& rc = config_.render;
 
@@ -559,6 +563,7 @@ std::vector<Eigen::Vector3d> Lab::board_corners() const {
 
 bool Lab::marker_visible(int camera, double t, double margin_px) const {
   const auto& c = cam(camera);
+  if (config_.one_camera_stretch.blinds(c.cfg.name, t)) return false;
   const Eigen::Vector3d p_cam = c.T_map_cam.inverse() * robot_.marker_in_map(t);
   const auto uv = c.pinhole.project(p_cam);
   if (!uv || !c.pinhole.in_image(*uv, margin_px)) return false;
@@ -749,13 +754,13 @@ cv::Mat Lab::render(int camera, double t) const {
     for (int k = 0; k < rc.motion_blur_samples; ++k) {
       const double ts = std::max(0.0, t + rc.exposure_s * ((k + 0.5) / rc.motion_blur_samples - 0.5));
       cv::Mat sub = c.image.clone();
-      draw_robot(c, robot_.state(ts), sub, c.depth);
+      if (!config_.one_camera_stretch.blinds(c.cfg.name, ts)) draw_robot(c, robot_.state(ts), sub, c.depth);
       cv::accumulate(sub, acc);
     }
     acc.convertTo(out, CV_8UC3, 1.0 / rc.motion_blur_samples);
   } else {
     out = c.image.clone();
-    draw_robot(c, robot_.state(t), out, c.depth);
+    if (!config_.one_camera_stretch.blinds(c.cfg.name, t)) draw_robot(c, robot_.state(t), out, c.depth);
   }
   if (rc.noise_sigma > 0.0) {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));
@@ -768,6 +773,14 @@ cv::Mat Lab::render(int camera, double t) const {
 }
 
 std::vector<uint8_t> Lab::render_jpeg(int camera, double t) const { return encode_jpeg(render(camera, t)); }
+
+FrameEvent Lab::frame_event(int camera, int64_t index) const {
+  return sim::frame_event(config_.camera_timing, camera, index, seed_);
+}
+
+std::vector<FrameEvent> Lab::frame_schedule(double t0_s, double t1_s) const {
+  return sim::frame_schedule(config_.camera_timing, t0_s, t1_s, seed_);
+}
 
 // ------------------------------------------------------------------------------------------ stereo
 StereoFrame Lab::render_stereo(double t, bool with_depth) const {

@@ -1,6 +1,8 @@
 #include "multicam_localization/sim/lab_config.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <set>
 #include <sstream>
 
@@ -72,7 +74,36 @@ LabConfig LabConfig::default_lab() {
   // points), ~60 s per lap, starting mid-way along the bottom side heading +x.
   lab.robot.path = rounded_square_path(1.25, 0.6, 0.16, 0.13);
   lab.robot.start = {c.x(), c.y() - 1.25, 0.0};
+  // A real floor: each wheel slips a little differently per path segment, and the counters jitter.
+  lab.robot.wheel_slip_sigma = 0.003;
+  lab.robot.tick_noise = 2;
   return lab;
+}
+
+void LabConfig::resolve_timing(uint64_t seed) {
+  if (camera_timing.empty()) camera_timing = timing_for_preset(timing, static_cast<int>(cameras.size()), fps, seed);
+}
+
+double LabConfig::path_speed_mps() const {
+  double v = 0.0;
+  for (const auto& seg : robot.path) v = std::max(v, seg.v_mps());
+  return v;
+}
+
+void LabConfig::set_path_speed(double speed_mps) {
+  if (!(speed_mps > 0.0 && speed_mps <= kMaxPathSpeedMps)) {
+    std::ostringstream err;
+    err << "path speed must be in (0, " << kMaxPathSpeedMps << "] m/s, got " << speed_mps;
+    throw std::invalid_argument(err.str());
+  }
+  const double now = path_speed_mps();
+  if (!(now > 0.0)) throw std::invalid_argument("the scripted path has no forward motion to scale");
+  // One factor for every segment: the same path, driven faster (arcs and turns included).
+  const double k = speed_mps / now;
+  for (auto& seg : robot.path) {
+    seg.speed_mps *= k;
+    seg.yaw_rate_radps *= k;
+  }
 }
 
 std::string LabConfig::validate() const {
@@ -118,6 +149,20 @@ std::string LabConfig::validate() const {
     err << "render.floor_texel_m must be > 0 and give at most 16000 texels per side; ";
   }
   if (render.light_dir_map.norm() < 1e-9) err << "render.light_dir_map must be non-zero; ";
+  if (!(fps > 0.0 && fps <= 100.0)) err << "fps must be in (0, 100]; ";
+  if (!camera_timing.empty() && camera_timing.size() != cameras.size())
+    err << "camera_timing has " << camera_timing.size() << " entries for " << cameras.size() << " cameras; ";
+  for (size_t i = 0; i < camera_timing.size() && i < cameras.size(); ++i) {
+    const std::string problem = camera_timing[i].validate();
+    if (!problem.empty()) err << "camera " << cameras[i].name << " timing: " << problem << "; ";
+  }
+  if (one_camera_stretch.enabled()) {
+    bool found = false;
+    for (const auto& c : cameras) found = found || c.name == one_camera_stretch.camera;
+    if (!found) err << "one_camera_stretch.camera '" << one_camera_stretch.camera << "' is not a camera of the lab; ";
+    if (!(one_camera_stretch.end_s > one_camera_stretch.start_s && one_camera_stretch.start_s >= 0.0))
+      err << "one_camera_stretch needs 0 <= start_s < end_s; ";
+  }
   if (stereo.enabled && (stereo.width < 16 || stereo.height < 16 || !(stereo.fx > 0.0) || !(stereo.baseline_m > 0.0) ||
                          stereo.supersampling < 1 || stereo.supersampling > 4)) {
     err << "stereo needs size >= 16 px, fx > 0, baseline_m > 0 and supersampling 1..4; ";

@@ -296,3 +296,38 @@ TEST(SimConfig, BadConfigIsRejectedWithTheReason) {
 }
 
 }  // namespace
+
+// The one-camera stretch: inside it every camera but the kept one renders the room without the
+// robot (and the truth says it does not see the marker); outside it, and for the kept camera,
+// nothing changes.
+TEST(SimRender, OneCameraStretchBlindsEveryOtherCamera) {
+  LabConfig cfg = clean_config(false);
+  cfg.render.supersampling = 1;
+  const Lab normal(cfg, 7);
+  cfg.one_camera_stretch = {"cam2", 10.0, 16.0};
+  const Lab blinded(cfg, 7);
+  int checked = 0;
+  for (double t : {9.9, 10.0, 13.0, 15.9, 16.0}) {
+    const bool inside = t >= 10.0 && t < 16.0;
+    for (int c = 0; c < blinded.num_cameras(); ++c) {
+      const bool kept = blinded.camera_name(c) == "cam2";
+      if (!normal.marker_visible(c, t)) continue;
+      ++checked;
+      EXPECT_EQ(blinded.marker_visible(c, t), kept || !inside) << "camera " << c << " t " << t;
+      const cv::Mat a = normal.render(c, t), b = blinded.render(c, t);
+      const double diff = cv::norm(a, b, cv::NORM_L1);
+      if (kept || !inside) {
+        EXPECT_EQ(diff, 0.0) << "camera " << c << " t " << t;
+      } else {
+        // No robot: the image is the static scene.
+        EXPECT_EQ(cv::norm(b, blinded.static_image(c), cv::NORM_L1), 0.0) << "camera " << c << " t " << t;
+        EXPECT_GT(diff, 0.0);
+      }
+    }
+  }
+  EXPECT_GE(checked, 12);
+  cfg.one_camera_stretch = {"cam9", 10.0, 16.0};
+  EXPECT_NE(cfg.validate().find("cam9"), std::string::npos);
+  cfg.one_camera_stretch = {"cam2", 16.0, 10.0};
+  EXPECT_NE(cfg.validate().find("start_s < end_s"), std::string::npos);
+}

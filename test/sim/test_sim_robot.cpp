@@ -25,6 +25,9 @@ int64_t tick_delta(int32_t now, int32_t before) {
 
 RobotConfig test_robot() {
   RobotConfig cfg = mcl::sim::LabConfig::default_lab().robot;
+  // The closed forms are for ideal wheels (the default lab slips and jitters, as a real floor).
+  cfg.wheel_slip_sigma = 0.0;
+  cfg.tick_noise = 0;
   // Start the counters just below the int32 limits so a lap wraps both of them.
   cfg.initial_left_ticks = std::numeric_limits<int32_t>::max() - 50000;
   cfg.initial_right_ticks = std::numeric_limits<int32_t>::min() + 50000;
@@ -179,4 +182,34 @@ TEST(SimRobot, CommandWatchdogStopsOnceWhenCommandsGoQuiet) {
   w.commanded(3.0);
   EXPECT_FALSE(w.should_stop(3.2));
   EXPECT_TRUE(w.should_stop(4.0));
+}
+
+// set_path_speed drives the same loop faster: same closed path, period scaled by 1 / factor, the
+// fastest forward speed as asked; out-of-range speeds are refused with the range.
+TEST(SimRobot, PathSpeedScalesTheDefaultLoop) {
+  mcl::sim::LabConfig lab = mcl::sim::LabConfig::default_lab();
+  const double v0 = lab.path_speed_mps();
+  EXPECT_NEAR(v0, 0.16, 1e-12);
+  lab.robot.wheel_slip_sigma = 0.0;
+  const DiffDriveRobot slow(lab.robot, 1);
+  lab.set_path_speed(1.0);
+  EXPECT_NEAR(lab.path_speed_mps(), 1.0, 1e-12);
+  const DiffDriveRobot fast(lab.robot, 1);
+  const double k = 1.0 / v0;
+  EXPECT_NEAR(fast.loop_period_s(), slow.loop_period_s() / k, 1e-9);
+  for (double t : {0.0, 1.3, 4.7, 7.9}) {
+    const auto a = slow.pose(t * k), b = fast.pose(t);
+    EXPECT_NEAR(a.x_m, b.x_m, 1e-9);
+    EXPECT_NEAR(a.y_m, b.y_m, 1e-9);
+    EXPECT_NEAR(wrap(a.yaw_rad - b.yaw_rad), 0.0, 1e-9);
+    EXPECT_LE(fast.state(t).v_mps, 1.0 + 1e-12);
+  }
+  for (double bad : {0.0, -0.2, 1.01, std::nan("")}) {
+    try {
+      lab.set_path_speed(bad);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("(0, 1]"), std::string::npos) << e.what();
+    }
+  }
 }

@@ -85,12 +85,21 @@ class Lab {
   geometry::Transform T_map_base(double t) const { return robot_.T_map_base(t); }
   Eigen::Vector3d marker_position(double t) const { return robot_.marker_in_map(t); }
   WheelTicks wheel_ticks(double t) const { return robot_.ticks(t); }
-  // True when the marker's centre projects inside the image (with `margin_px`) and the line of sight
-  // to it is not blocked by the static scene (obstacles) or the robot's own body.
+  // True when the marker's centre projects inside the image (with `margin_px`), the line of sight
+  // to it is not blocked by the static scene (obstacles) or the robot's own body, and the camera is
+  // not blinded by config().one_camera_stretch.
   bool marker_visible(int camera, double t, double margin_px = 0.0) const;
 
+  // ---- camera timing (config().camera_timing, resolved from config().timing at construction)
+  const std::vector<CameraTiming>& camera_timing() const { return config_.camera_timing; }
+  // Frame `index` of `camera` (exposure, stamp it sends, arrival, dropped), drawn with the lab's seed.
+  FrameEvent frame_event(int camera, int64_t index) const;
+  // Every frame exposed in [t0_s, t1_s), by arrival (see mcl::sim::frame_schedule).
+  std::vector<FrameEvent> frame_schedule(double t0_s, double t1_s) const;
+
   // ---- rendering
-  // BGR8 frame of `camera` at time t (seconds since start). Deterministic in (config, seed, camera, t).
+  // BGR8 frame of `camera` exposed at time t (seconds since start); without the robot while the
+  // camera is blinded (config().one_camera_stretch). Deterministic in (config, seed, camera, t).
   // Thread-safe (const; the robot may be commanded concurrently).
   cv::Mat render(int camera, double t) const;
   std::vector<uint8_t> render_jpeg(int camera, double t) const;

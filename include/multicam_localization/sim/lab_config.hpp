@@ -7,6 +7,7 @@
 // z forward, x right, y down (REP-103 optical).
 #pragma once
 
+#include "multicam_localization/sim/camera_timing.hpp"
 #include "multicam_localization/sim/robot.hpp"
 
 #include <Eigen/Core>
@@ -93,6 +94,19 @@ struct RenderConfig {
   Eigen::Vector3d light_dir_map{0.3, -0.4, 1.0};  // towards the light
 };
 
+// A stretch of time during which every camera but one renders the room without the robot, as if
+// the others were blinded: only `camera` sees (and can localize) the robot. Empty camera: none.
+struct OneCameraStretch {
+  std::string camera;    // the camera that keeps seeing the robot
+  double start_s = 0.0;  // [start_s, end_s) in sim time
+  double end_s = 0.0;
+  bool enabled() const { return !camera.empty(); }
+  // True when `other` (a camera name) is blinded at time t.
+  bool blinds(const std::string& other, double t) const {
+    return enabled() && other != camera && t >= start_s && t < end_s;
+  }
+};
+
 struct LabConfig {
   // Floor rectangle in map (the room's walls stand on its edges).
   Eigen::Vector2d floor_min_m{-2.2, -2.35};
@@ -111,6 +125,23 @@ struct LabConfig {
   RobotConfig robot;
   StereoConfig stereo;
   RenderConfig render;
+
+  // Camera timing: when each camera exposes, what stamp it sends, when its frames arrive.
+  // `camera_timing` holds one CameraTiming per camera; left empty, resolve_timing() (called by the
+  // Lab's constructor) fills it from `timing`, `fps` and the lab's seed.
+  TimingPreset timing = TimingPreset::kFreeRunning;
+  double fps = 10.0;  // nominal capture rate of every camera
+  std::vector<CameraTiming> camera_timing;
+  OneCameraStretch one_camera_stretch;
+
+  // Fills camera_timing from the preset when it is empty (no-op otherwise).
+  void resolve_timing(uint64_t seed);
+  // Scales the speeds of the scripted path (forward speeds and yaw rates, by one factor) so that its
+  // fastest forward speed is `speed_mps`. Throws std::invalid_argument outside (0, kMaxPathSpeedMps].
+  void set_path_speed(double speed_mps);
+  // The fastest forward speed of the scripted path.
+  double path_speed_mps() const;
+  static constexpr double kMaxPathSpeedMps = 1.0;
 
   // The embedded default lab (see the file comment).
   static LabConfig default_lab();
