@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <stdexcept>
@@ -99,7 +100,7 @@ struct MjpegServer::Impl {
       res.set_content("503 Service Unavailable: no frame published yet\n", "text/plain");
       return;
     }
-    res.set_header("X-Timestamp", current->stamp_text);
+    if (!current->stamp_text.empty()) res.set_header("X-Timestamp", current->stamp_text);
     res.set_header("Cache-Control", "no-store, no-cache, must-revalidate");
     res.set_content(current->part.data() + current->payload_offset, current->payload_size, "image/jpeg");
     ++parts_sent;
@@ -204,10 +205,12 @@ std::string MjpegServer::snapshot_url() const {
 
 void MjpegServer::publish(const uint8_t* jpeg, size_t size, double stamp_s) {
   auto next = std::make_shared<Frame>();
-  next->stamp_text = format_stamp(stamp_s);
+  // A non-finite stamp: a camera that sends no timestamp (many do not).
+  if (std::isfinite(stamp_s)) next->stamp_text = format_stamp(stamp_s);
   std::string header = "--" + impl_->options.boundary + "\r\nContent-Type: image/jpeg\r\n";
   if (impl_->options.send_content_length) header += "Content-Length: " + std::to_string(size) + "\r\n";
-  header += "X-Timestamp: " + next->stamp_text + "\r\n\r\n";
+  if (!next->stamp_text.empty()) header += "X-Timestamp: " + next->stamp_text + "\r\n";
+  header += "\r\n";
   next->part.reserve(header.size() + size + 2);
   next->part = header;
   next->part.append(reinterpret_cast<const char*>(jpeg), size);

@@ -129,6 +129,27 @@ TEST(MjpegServer, StreamSpeaksMultipartXMixedReplace) {
   EXPECT_EQ(g.body.substr(0, expected.size()), expected);
 }
 
+// A camera that sends no timestamp: kNoTimestamp leaves the X-Timestamp header out of the part and
+// of the snapshot (the rest of the part is unchanged).
+TEST(MjpegServer, NonFiniteStampSendsNoTimestampHeader) {
+  MjpegServer server;
+  const auto jpeg = fake_jpeg(4000, 0x6b);
+  server.publish(jpeg, mcl::ingest::kNoTimestamp);
+  std::string expected = "--mclframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) + "\r\n\r\n";
+  expected.append(jpeg.begin(), jpeg.end());
+  expected += "\r\n";
+  const Fetch f = fetch(server.stream_url(), expected.size());
+  ASSERT_GE(f.body.size(), expected.size());
+  EXPECT_EQ(f.body.substr(0, expected.size()), expected);
+  const Fetch snap = fetch(server.snapshot_url());
+  EXPECT_EQ(snap.status, 200);
+  EXPECT_EQ(snap.body, std::string(jpeg.begin(), jpeg.end()));
+  EXPECT_EQ(snap.headers.find("X-Timestamp"), std::string::npos) << snap.headers;
+  // The next frame with a stamp carries it again.
+  server.publish(jpeg, 7.25);
+  EXPECT_NE(fetch(server.snapshot_url()).headers.find("X-Timestamp: 7.250000"), std::string::npos);
+}
+
 TEST(MjpegServer, ConsecutivePartsCarryEachPublishedFrame) {
   MjpegServerOptions options;
   options.send_content_length = false;

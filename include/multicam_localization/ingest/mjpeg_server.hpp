@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +35,9 @@ struct MjpegServerStats {
   size_t clients_streaming = 0;
 };
 
+// publish() stamp for a frame sent without X-Timestamp.
+inline constexpr double kNoTimestamp = std::numeric_limits<double>::quiet_NaN();
+
 class MjpegServer {
  public:
   // Binds and starts serving in a background thread. Throws std::runtime_error if the address
@@ -50,7 +54,8 @@ class MjpegServer {
   std::string snapshot_url() const;
 
   // Makes `jpeg` the current frame; streaming clients get it as their next part with
-  // "X-Timestamp: <stamp_s>" (seconds, microsecond resolution). Thread-safe. The bytes are not
+  // "X-Timestamp: <stamp_s>" (seconds, microsecond resolution), or no X-Timestamp header at all when
+  // stamp_s is not finite (kNoTimestamp: a camera that sends none). Thread-safe. The bytes are not
   // validated: serving broken JPEGs is how tests exercise the clients' error paths.
   void publish(const uint8_t* jpeg, size_t size, double stamp_s);
   void publish(std::vector<uint8_t> jpeg, double stamp_s);
