@@ -1,6 +1,20 @@
 # sim_lab: the simulated lab (mcl::sim default lab). Loaded into the node's private namespace.
 seed: 1                 # same seed -> byte-identical frames
 fps: 10.0               # MJPEG frame rate per camera (1..30), as in the lab
+# Camera timing (mcl::sim::CameraTiming, docs/sim_lab.md):
+#   free-running: every camera on its own clock, as in a real lab: a random phase over the whole
+#     frame period, capture rate off by up to +-100 ppm, frames reach the host 40 +- 15 ms after
+#     exposure (never under 5 ms), 1 % of frames lost, X-Timestamp in the camera's own clock (off by
+#     up to +-50 ms, +-20 ppm), and cam2 sends no X-Timestamp at all (drawn from ~seed).
+#   synchronized: one shared trigger, exact stamps, no latency, no drops (tests that need exact stamps).
+# The true values are published as ~<camera>/timing/*, each frame's exposure on ~<camera>/frame_truth.
+timing: free-running
+speed_mps: 0.16         # top speed of the scripted loop, (0, 1] m/s (arcs scale with it: same path, faster)
+# One-camera stretch: from blind_from_s to blind_until_s (sim time) every camera but blind_all_but
+# renders the room without the robot, so only that camera sees it ("" = off).
+blind_all_but: ""
+blind_from_s: 20.0
+blind_until_s: 26.0
 jpeg_quality: 10        # as in the lab (seed 001)
 noise_sigma: 2.0        # sensor noise, grey levels
 exposure_s: 0.0         # motion blur exposure (0: none)

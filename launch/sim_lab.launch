@@ -3,7 +3,8 @@
      extrinsic calibration from the reference points at start-up -> triangulator ->
      wheel_odometry + localizer -> tf map -> cameras, map -> odom -> base_link -> marker;
      the robot's forward stereo pair -> stereo_avoidance; demo_report writes demo-report/.
-     roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true] -->
+     roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true]
+       [timing:=free-running|synchronized] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26] -->
 <launch>
   <arg name="duration_s" default="60" doc="simulated seconds before the report is written and the demo ends"/>
   <arg name="report_dir" default="$(env HOME)/multicam_localization_demo-report"/>
@@ -17,6 +18,11 @@
   <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
   <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
   <arg name="drop_after_s" default="0"/>
+  <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
+  <arg name="speed_mps" default="0.16" doc="top speed of the robot's scripted loop, (0, 1] m/s"/>
+  <arg name="blind_all_but" default="" doc="one-camera stretch: only this camera sees the robot from blind_from_s to blind_until_s"/>
+  <arg name="blind_from_s" default="20"/>
+  <arg name="blind_until_s" default="26"/>
 
   <node pkg="multicam_localization" type="sim_lab" name="sim_lab" output="screen" required="true">
     <rosparam command="load" file="$(find multicam_localization)/config/sim_lab.yaml"/>
@@ -25,6 +31,11 @@
     <param name="drop_camera" value="$(arg drop_camera)"/>
     <param name="drop_after_s" value="$(arg drop_after_s)"/>
     <param name="stereo" value="$(arg stereo)"/>
+    <param name="timing" value="$(arg timing)"/>
+    <param name="speed_mps" value="$(arg speed_mps)"/>
+    <param name="blind_all_but" value="$(arg blind_all_but)"/>
+    <param name="blind_from_s" value="$(arg blind_from_s)"/>
+    <param name="blind_until_s" value="$(arg blind_until_s)"/>
   </node>
   <!-- The robot's forward stereo pair (sim_lab ~stereo) -> stereo_avoidance in /stereo. -->
   <include if="$(arg stereo)" file="$(find multicam_localization)/launch/sim_stereo.launch"/>

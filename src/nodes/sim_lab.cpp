@@ -1,8 +1,10 @@
 // sim_lab: the simulated lab as a ROS node. Serves every camera as MJPEG over HTTP on 127.0.0.1
 // (mcl::ingest::MjpegServer), publishes wheel_ticks, ground_truth/pose, ground_truth/marker, the
-// true camera poses as static tf under truth/ (and truth/base_link), follows cmd_vel, and writes the
-// true camera_info files, and the robot's forward stereo pair under stereo/ (SimStereoPublisher:
-// ~stereo, ~stereo_rate_hz, ~stereo_supersampling). Time is ROS time, so use_sim_time works: sim time = now - start.
+// true camera poses as static tf under truth/ (and truth/base_link), each frame's true exposure on
+// ~<camera>/frame_truth (SimFrameTruth), follows cmd_vel, and writes the true camera_info files, and
+// the robot's forward stereo pair under stereo/ (SimStereoPublisher: ~stereo, ~stereo_rate_hz,
+// ~stereo_supersampling). Cameras follow the lab's timing model (~timing: free-running or
+// synchronized). Time is ROS time, so use_sim_time works: sim time = now - start.
 #include "multicam_localization/WheelTicks.h"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
@@ -24,7 +26,9 @@
 
 #include <atomic>
 #include <chrono>
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -63,6 +67,9 @@ class SimLabNode {
     pose_pub_ = nh.advertise<geometry_msgs::PoseStamped>("ground_truth/pose", 10);
     marker_pub_ = nh.advertise<geometry_msgs::PointStamped>("ground_truth/marker", 10);
     cmd_sub_ = nh.subscribe("cmd_vel", 10, &SimLabNode::on_cmd_vel, this);
+    for (int i = 0; i < lab_->num_cameras(); ++i)
+      truth_pubs_.push_back(pnh.advertise<multicam_localization::SimFrameTruth>(lab_->camera_name(i) + "/frame_truth", 50));
+    mcl::ros_glue::set_timing_params(pnh, *lab_);
     tick_timer_ = nh.createTimer(ros::Duration(1.0 / opt_.tick_rate_hz), &SimLabNode::on_tick, this);
     updater_.setHardwareID("sim_lab");
     updater_.add("render", this, &SimLabNode::diagnose);
@@ -79,33 +86,74 @@ class SimLabNode {
  private:
   double sim_time(const ros::Time& now) const { return std::max(0.0, (now - start_).toSec()); }
 
-  // Renders every camera once per frame period (ROS time: follows /clock under use_sim_time) and
-  // hands the JPEGs to the servers, stamped with the frame's ROS time (X-Timestamp).
+  // Each camera exposes at its own instants (lab timing: phase, period), each frame is rendered at
+  // its exposure time and handed to its server when it arrives (exposure + latency), stamped with
+  // the camera's own clock (X-Timestamp) or unstamped; dropped frames never reach the server. ROS
+  // time throughout (follows /clock under use_sim_time).
   void render_loop() {
-    ros::Rate rate(opt_.fps);
+    struct Pending {
+      mcl::sim::FrameEvent event;
+      std::vector<uint8_t> jpeg;
+    };
+    std::multimap<double, Pending> pending;  // by arrival (sim time)
+    mcl::sim::ExposureClock clock(lab_->camera_timing(), opt_.seed, sim_time(ros::Time::now()));
     while (running_ && ros::ok()) {
-      const ros::Time stamp = ros::Time::now();
-      const double t = sim_time(stamp);
-      const auto t0 = std::chrono::steady_clock::now();
+      const ros::Time now = ros::Time::now();
+      const double t = sim_time(now);
       try {
-        for (int i = 0; i < lab_->num_cameras(); ++i) {
+        if (!pending.empty() && pending.begin()->first <= t) {
+          const Pending& p = pending.begin()->second;
+          const int i = p.event.camera;
           auto& server = *servers_[static_cast<size_t>(i)];
-          if (i == opt_.drop_camera && t >= opt_.drop_after_s) {
+          if (server.running()) {
+            server.publish(p.jpeg, p.event.camera_stamp_s ? start_.toSec() + *p.event.camera_stamp_s : mcl::ingest::kNoTimestamp);
+            truth_pubs_[static_cast<size_t>(i)].publish(mcl::ros_glue::to_frame_truth_msg(p.event, start_, lab_->camera_name(i), now));
+          }
+          pending.erase(pending.begin());
+          continue;
+        }
+        if (clock.next().exposure_s <= t) {
+          // Far behind (a stalled machine or clock jump): resume at the present instead of rendering the past.
+          if (t - clock.next().exposure_s > 1.0) {
+            frames_skipped_ += clock.skip_before(t);
+            continue;
+          }
+          const mcl::sim::FrameEvent e = clock.pop();
+          auto& server = *servers_[static_cast<size_t>(e.camera)];
+          if (e.camera == opt_.drop_camera && e.exposure_s >= opt_.drop_after_s) {
             if (server.running()) {
-              ROS_WARN("sim_lab: %s goes offline (drop_camera)", lab_->camera_name(i).c_str());
+              ROS_WARN("sim_lab: %s goes offline (drop_camera)", lab_->camera_name(e.camera).c_str());
               server.stop();
             }
             continue;
           }
-          server.publish(lab_->render_jpeg(i, t), stamp.toSec());
+          // Rendering lags (a loaded machine): a frame that could only arrive more than a period late is
+          // dropped, as a starved camera drops it, instead of adding latency the timing model does not have.
+          mcl::sim::FrameEvent e_late = e;
+          if (!e.dropped && t - e.arrival_s > lab_->camera_timing()[static_cast<size_t>(e.camera)].period_s()) {
+            ++frames_skipped_;
+            e_late.dropped = true;
+            truth_pubs_[static_cast<size_t>(e.camera)].publish(mcl::ros_glue::to_frame_truth_msg(e_late, start_, lab_->camera_name(e.camera), now));
+            continue;
+          }
+          if (e.dropped) {
+            ++frames_dropped_;
+            truth_pubs_[static_cast<size_t>(e.camera)].publish(mcl::ros_glue::to_frame_truth_msg(e, start_, lab_->camera_name(e.camera), now));
+            continue;
+          }
+          const auto t0 = std::chrono::steady_clock::now();
+          pending.emplace(e.arrival_s, Pending{e, lab_->render_jpeg(e.camera, e.exposure_s)});
+          render_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          ++frames_;
+          continue;
         }
-        ++frames_;
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(diag_mutex_);
         last_error_ = e.what();
       }
-      render_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      rate.sleep();
+      double wake = clock.next().exposure_s;
+      if (!pending.empty()) wake = std::min(wake, pending.begin()->first);
+      ros::Duration(std::clamp(wake - t, 0.0005, 0.05)).sleep();
     }
   }
 
@@ -146,13 +194,16 @@ class SimLabNode {
     const double ms = render_ms_;
     if (!last_error_.empty()) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "last error: " + last_error_);
-    } else if (ms > 1000.0 / opt_.fps) {
+    } else if (ms * lab_->num_cameras() > 1000.0 / opt_.fps || frames_skipped_ > 0) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "rendering is slower than the frame rate");
     } else {
       stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "serving");
     }
-    stat.add("frames rendered (per camera)", frames_.load());
-    stat.add("render+encode ms (all cameras)", ms);
+    stat.add("frames rendered (all cameras)", frames_.load());
+    stat.add("frames dropped in transport (timing model)", frames_dropped_.load());
+    stat.add("frames skipped (rendering fell behind by a period)", frames_skipped_.load());
+    stat.add("render+encode ms (one frame)", ms);
+    stat.add("timing", mcl::sim::name_of(lab_->config().timing));
     stat.add("fps", opt_.fps);
     stat.add("ticks published", ticks_published_);
     stat.add("driven by", lab_->robot().commanded() ? "cmd_vel" : "script");
@@ -169,6 +220,7 @@ class SimLabNode {
   std::string truth_base_frame_;
   ros::Time start_;
   ros::Publisher ticks_pub_, pose_pub_, marker_pub_;
+  std::vector<ros::Publisher> truth_pubs_;  // ~<camera>/frame_truth
   ros::Subscriber cmd_sub_;
   ros::Timer tick_timer_, diag_timer_;
   tf2_ros::TransformBroadcaster tf_;
@@ -177,7 +229,7 @@ class SimLabNode {
   std::mutex diag_mutex_;
   std::string last_error_;
   std::atomic<double> render_ms_{0.0};
-  std::atomic<uint64_t> frames_{0};
+  std::atomic<uint64_t> frames_{0}, frames_dropped_{0}, frames_skipped_{0};
   uint64_t ticks_published_ = 0;
   std::atomic<bool> running_{true};
   std::thread render_thread_;

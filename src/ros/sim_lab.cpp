@@ -12,6 +12,22 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   const int seed = pnh.param("seed", 1);
   o.fps = pnh.param("fps", o.fps);
   if (!(o.fps >= 1.0 && o.fps <= 30.0)) throw std::invalid_argument("~fps must be in [1, 30], got " + std::to_string(o.fps));
+  cfg.fps = o.fps;
+  // Camera timing: free-running (own clocks, latency, drops) unless a test needs exact stamps.
+  try {
+    cfg.timing = sim::timing_preset_from_name(pnh.param<std::string>("timing", sim::name_of(cfg.timing)));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("~timing: ") + e.what());
+  }
+  const double speed = pnh.param("speed_mps", cfg.path_speed_mps());
+  try {
+    cfg.set_path_speed(speed);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("~speed_mps: ") + e.what());
+  }
+  cfg.one_camera_stretch.camera = pnh.param<std::string>("blind_all_but", "");
+  cfg.one_camera_stretch.start_s = pnh.param("blind_from_s", 20.0);
+  cfg.one_camera_stretch.end_s = pnh.param("blind_until_s", 26.0);
   cfg.render.jpeg_quality = pnh.param("jpeg_quality", cfg.render.jpeg_quality);
   cfg.render.noise_sigma = pnh.param("noise_sigma", cfg.render.noise_sigma);
   cfg.render.exposure_s = pnh.param("exposure_s", cfg.render.exposure_s);
@@ -41,6 +57,8 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   for (size_t i = 0; i < cfg.cameras.size(); ++i)
     if (cfg.cameras[i].name == drop) o.drop_camera = static_cast<int>(i);
   if (!drop.empty() && o.drop_camera < 0) throw std::invalid_argument("~drop_camera '" + drop + "' is not a camera of the lab");
+  const std::string problem = cfg.validate();
+  if (!problem.empty()) throw std::invalid_argument("sim_lab parameters (~blind_all_but, ~blind_from_s, ~blind_until_s, ...): " + problem);
   return o;
 }
 
@@ -51,6 +69,38 @@ std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::
     tfs.push_back(to_transform_stamped_msg(lab.T_map_camera(i), ros::Time(), map_frame,
                                            prefix + lab.camera_name(i) + "_optical"));
   return tfs;
+}
+
+void set_timing_params(ros::NodeHandle& pnh, const sim::Lab& lab) {
+  pnh.setParam("timing_resolved", sim::name_of(lab.config().timing));
+  for (int i = 0; i < lab.num_cameras(); ++i) {
+    const sim::CameraTiming& t = lab.camera_timing()[static_cast<size_t>(i)];
+    const std::string ns = lab.camera_name(i) + "/timing/";
+    pnh.setParam(ns + "period_s", t.period_s());
+    pnh.setParam(ns + "phase_s", t.phase_s);
+    pnh.setParam(ns + "rate_drift", t.rate_drift);
+    pnh.setParam(ns + "sends_timestamp", t.sends_timestamp);
+    pnh.setParam(ns + "stamp_offset_s", t.stamp_offset_s);
+    pnh.setParam(ns + "stamp_drift", t.stamp_drift);
+    pnh.setParam(ns + "latency_mean_s", t.latency_mean_s);
+    pnh.setParam(ns + "latency_jitter_s", t.latency_jitter_s);
+    pnh.setParam(ns + "drop_probability", t.drop_probability);
+  }
+}
+
+multicam_localization::SimFrameTruth to_frame_truth_msg(const sim::FrameEvent& e, const ros::Time& start,
+                                                        const std::string& camera, const ros::Time& published) {
+  multicam_localization::SimFrameTruth m;
+  m.header.stamp = start + ros::Duration(e.exposure_s);
+  m.header.frame_id = camera + "_optical";
+  m.camera = camera;
+  m.index = e.index;
+  m.exposure = m.header.stamp;
+  m.arrival = e.dropped ? start + ros::Duration(e.arrival_s) : published;
+  m.has_camera_stamp = e.camera_stamp_s.has_value();
+  if (e.camera_stamp_s) m.camera_stamp = ros::Time(start.toSec() + *e.camera_stamp_s);
+  m.dropped = e.dropped;
+  return m;
 }
 
 geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformStamped& tf) {

@@ -2,6 +2,7 @@
 // struct, and the ground truth (camera poses, robot pose) as messages.
 #pragma once
 
+#include "multicam_localization/SimFrameTruth.h"
 #include "multicam_localization/sim/lab.hpp"
 
 #include <geometry_msgs/PoseStamped.h>
@@ -17,7 +18,9 @@ namespace mcl::ros_glue {
 struct SimLabOptions {
   sim::LabConfig lab = sim::LabConfig::default_lab();  // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
                                                        // ~wheel_slip_sigma, ~tick_noise, ~undistorted,
-                                                       // ~stereo, ~stereo_supersampling
+                                                       // ~stereo, ~stereo_supersampling, ~timing, ~fps,
+                                                       // ~speed_mps, ~blind_all_but, ~blind_from_s,
+                                                       // ~blind_until_s
   uint64_t seed = 1;                                   // ~seed
   double fps = 10.0;                                   // ~fps, 1..30
   std::string map_frame = "map", base_frame = "base_link";  // ~map_frame, ~base_frame
@@ -35,6 +38,16 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh);
 // map_frame -> <prefix><camera>_optical for every camera of the lab (stamp left zero).
 std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::Lab& lab, const std::string& map_frame,
                                                                      const std::string& prefix);
+
+// The resolved camera timing as parameters: ~timing_resolved and ~<camera>/timing/{period_s, phase_s,
+// rate_drift, sends_timestamp, stamp_offset_s, stamp_drift, latency_mean_s, latency_jitter_s,
+// drop_probability} (the truth a time-offset estimate is checked against).
+void set_timing_params(ros::NodeHandle& pnh, const sim::Lab& lab);
+
+// A frame event as the frame_truth message; times are `start` + sim time, `published` the ROS time
+// it went to the server (ignored for a dropped frame).
+multicam_localization::SimFrameTruth to_frame_truth_msg(const sim::FrameEvent& e, const ros::Time& start,
+                                                        const std::string& camera, const ros::Time& published);
 
 // The child frame's pose in the parent frame, with the transform's header.
 geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformStamped& tf);
