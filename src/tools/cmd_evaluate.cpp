@@ -3,6 +3,7 @@
 // the Cramer-Rao bound.
 #include "command.hpp"
 #include "fusion_on_lab.hpp"
+#include "lab_args.hpp"
 #include "motion_files.hpp"
 
 #include "multicam_localization/geometry/camera_rig.hpp"
@@ -21,6 +22,11 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   options.frame_period_s = args.get_double("period-s", options.frame_period_s);
   options.start_s = args.get_double("start-s", 0.0);
   options.sphere_correction = !args.flag("no-sphere-correction");
+  if (!(options.frame_period_s > 0.0)) throw mcl::tools::UsageError("--period-s must be > 0");
+  // The lab's timing (config.timing, config.camera_timing once the Lab resolves it), path speed and
+  // one-camera stretch; the cameras' nominal rate is the evaluation's frame rate.
+  config.fps = 1.0 / options.frame_period_s;
+  mcl::tools::apply_lab_args(args, config);
   const mcl::sim::Lab lab(config, static_cast<uint64_t>(args.get_int("seed", 1)));
   if (args.has("write-cameras")) {
     std::vector<mcl::geometry::RigCamera> rig;
@@ -37,6 +43,10 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   }
   const auto frames = mcl::sim::run_evaluation(lab, options);
   nlohmann::json summary = mcl::sim::summarize_evaluation(lab, frames, options);
+  summary["timing"] = mcl::sim::name_of(lab.config().timing);
+  summary["path_speed_mps"] = lab.config().path_speed_mps();
+  summary["wheel_slip_sigma"] = lab.config().robot.wheel_slip_sigma;
+  summary["tick_noise"] = lab.config().robot.tick_noise;
   if (args.flag("fusion") && summary.at("ok").get<bool>()) {
     // The same run with the lab's wheel ticks, odometry and the fusion EKF (motion module).
     std::vector<mcl::motion::FixRecord> fixes;
@@ -58,8 +68,9 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
 
 MCLOC_COMMAND({"evaluate",
                "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
-               "[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] [--fusion] [--json]",
-               {{"frames", "N", "frames to evaluate (default 100, 10 per simulated second)"},
+               std::string("[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] "
+                           "[--fusion] ") + mcl::tools::kLabArgsUsage + " [--json]",
+               mcl::tools::with_lab_args({{"frames", "N", "frames to evaluate (default 100, 10 per simulated second)"},
                 {"seed", "S", "simulation seed (sensor noise; default 1)"},
                 {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
                 {"period-s", "S", "time between frames (default 0.1)"},
@@ -68,7 +79,7 @@ MCLOC_COMMAND({"evaluate",
                 {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"},
                 {"fusion", "", "also fuse the fixes with the lab's wheel ticks (odometry + EKF): fused_rms_m, "
                                "vision_rms_m, odometry_rms_m, nees_mean"},
-                {"fusion-latency", "S", "with --fusion: fixes reach the filter S s after their stamp (default 0.15)"}},
+                {"fusion-latency", "S", "with --fusion: fixes reach the filter S s after their stamp (default 0.15)"}}),
                run_evaluate});
 
 }  // namespace

@@ -1,6 +1,7 @@
 // mcloc sim: render the simulated lab to files (JPEG per camera and frame, camera_info YAMLs,
 // truth.json) or serve it as MJPEG over HTTP on 127.0.0.1 without ROS.
 #include "command.hpp"
+#include "lab_args.hpp"
 
 #include "multicam_localization/camera/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
@@ -10,6 +11,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -19,13 +21,16 @@
 #include <thread>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 namespace fs = std::filesystem;
 
 namespace {
 
-mcl::sim::LabConfig config_from_args(const mcl::tools::ParsedArgs& args) {
+mcl::sim::LabConfig config_from_args(const mcl::tools::ParsedArgs& args, double fps) {
   auto cfg = mcl::sim::LabConfig::default_lab();
+  cfg.fps = fps;
+  mcl::tools::apply_lab_args(args, cfg);
   cfg.render.jpeg_quality = static_cast<int>(args.get_int("quality", cfg.render.jpeg_quality));
   cfg.render.noise_sigma = args.get_double("noise", cfg.render.noise_sigma);
   cfg.render.exposure_s = args.get_double("exposure", cfg.render.exposure_s);
@@ -64,15 +69,32 @@ int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double f
   std::cout.flush();
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // Each camera exposes at its own instants (the lab's timing); a frame is rendered at its exposure
+  // and published when it arrives, stamped in the camera's clock (no X-Timestamp if it sends none).
   const auto start = std::chrono::steady_clock::now();
-  const auto period = std::chrono::duration<double>(1.0 / fps);
-  for (long frame = 0; !g_stop; ++frame) {
-    const double t = frame / fps;
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  mcl::sim::ExposureClock clock(lab.camera_timing(), lab.seed());
+  std::multimap<double, std::pair<mcl::sim::FrameEvent, std::vector<uint8_t>>> pending;  // by arrival
+  while (!g_stop) {
+    const double t = elapsed();
     if (duration > 0.0 && t > duration) break;
-    const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(period * static_cast<double>(frame));
-    std::this_thread::sleep_until(due);
-    // The stamp is the frame's time since the start (the truth for that frame is frame_truth_json(t)).
-    for (int i = 0; i < lab.num_cameras(); ++i) servers[static_cast<size_t>(i)]->publish(lab.render_jpeg(i, t), t);
+    if (!pending.empty() && pending.begin()->first <= t) {
+      const auto& [e, jpeg] = pending.begin()->second;
+      servers[static_cast<size_t>(e.camera)]->publish(jpeg, e.camera_stamp_s ? *e.camera_stamp_s : mcl::ingest::kNoTimestamp);
+      pending.erase(pending.begin());
+      continue;
+    }
+    if (clock.next().exposure_s <= t) {
+      if (t - clock.next().exposure_s > 1.0) clock.skip_before(t);  // fell far behind: resume at the present
+      const mcl::sim::FrameEvent e = clock.pop();
+      // Rendering lags: a frame that would arrive more than a period late is skipped (a starved camera drops it).
+      const bool late = t - e.arrival_s > lab.camera_timing()[static_cast<size_t>(e.camera)].period_s();
+      if (!e.dropped && !late) pending.emplace(e.arrival_s, std::make_pair(e, lab.render_jpeg(e.camera, e.exposure_s)));
+      continue;
+    }
+    double wake = clock.next().exposure_s;
+    if (!pending.empty()) wake = std::min(wake, pending.begin()->first);
+    std::this_thread::sleep_for(std::chrono::duration<double>(std::clamp(wake - t, 0.0005, 0.05)));
   }
   for (auto& s : servers) s->stop();
   return 0;
@@ -89,48 +111,86 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   if (seed < 0) throw mcl::tools::UsageError("--seed must be >= 0");
   if (args.flag("serve")) {
     if (!(fps <= 30.0)) throw mcl::tools::UsageError("--serve: --fps must be at most 30");
-    const mcl::sim::Lab lab(config_from_args(args), static_cast<uint64_t>(seed));
+    const mcl::sim::Lab lab(config_from_args(args, fps), static_cast<uint64_t>(seed));
     return serve(args, lab, fps);
   }
   if (!args.has("out")) throw mcl::tools::UsageError("give --out DIR (or --serve)");
   const fs::path out = args.get("out");
-  const mcl::sim::Lab lab(config_from_args(args), static_cast<uint64_t>(seed));
+  const mcl::sim::Lab lab(config_from_args(args, fps), static_cast<uint64_t>(seed));
   fs::create_directories(out);
   const bool png = args.flag("png");
 
   nlohmann::json truth = mcl::sim::static_truth_json(lab);
+  nlohmann::json timing = nlohmann::json::array();
+  std::vector<int64_t> first_index;
   for (int i = 0; i < lab.num_cameras(); ++i) {
     const std::string name = lab.camera_name(i);
     fs::create_directories(out / name);
     mcl::camera::write_camera_info_file((out / (name + ".yaml")).string(), lab.calibration(i));
     truth["cameras"][static_cast<size_t>(i)]["camera_info_file"] = name + ".yaml";
+    const auto& ct = lab.camera_timing()[static_cast<size_t>(i)];
+    timing.push_back({{"camera", name},
+                      {"period_s", ct.period_s()},
+                      {"phase_s", ct.phase_s},
+                      {"rate_drift", ct.rate_drift},
+                      {"sends_timestamp", ct.sends_timestamp},
+                      {"stamp_offset_s", ct.stamp_offset_s},
+                      {"stamp_drift", ct.stamp_drift},
+                      {"latency_mean_s", ct.latency_mean_s},
+                      {"latency_jitter_s", ct.latency_jitter_s},
+                      {"drop_probability", ct.drop_probability}});
+    // Tolerance: a --start on the frame grid must not skip the frame exposed exactly there.
+    first_index.push_back(mcl::sim::first_frame_at_or_after(ct, start - 1e-9));
   }
+  truth["timing"] = mcl::sim::name_of(lab.config().timing);
+  truth["camera_timing"] = timing;
   nlohmann::json frame_list = nlohmann::json::array();
-  size_t bytes = 0;
+  size_t bytes = 0, written = 0;
+  double last_exposure = start;
   for (long f = 0; f < frames; ++f) {
     const double t = start + static_cast<double>(f) / fps;
     nlohmann::json ft = mcl::sim::frame_truth_json(lab, t);
     ft["index"] = f;
     nlohmann::json images = nlohmann::json::array();
-    char stem[32];
-    std::snprintf(stem, sizeof(stem), "%06ld", f);
+    nlohmann::json camera_frames = nlohmann::json::array();
     for (int i = 0; i < lab.num_cameras(); ++i) {
-      const cv::Mat img = lab.render(i, t);
-      const auto jpeg = lab.encode_jpeg(img);
-      bytes += jpeg.size();
-      const std::string rel = lab.camera_name(i) + "/" + stem + ".jpg";
-      write_binary(out / rel, jpeg);
-      if (png) cv::imwrite((out / (lab.camera_name(i) + "/" + stem + ".png")).string(), img);
-      images.push_back(rel);
+      // Frame f of each camera, at that camera's own exposure instant (t_s above is the nominal time).
+      const mcl::sim::FrameEvent e = lab.frame_event(i, first_index[static_cast<size_t>(i)] + f);
+      last_exposure = std::max(last_exposure, e.exposure_s);
+      const Eigen::Vector3d marker = lab.marker_position(e.exposure_s);
+      nlohmann::json cf = {{"camera", lab.camera_name(i)},
+                           {"index", e.index},
+                           {"exposure_s", e.exposure_s},
+                           {"arrival_s", e.arrival_s},
+                           {"camera_stamp_s", e.camera_stamp_s ? nlohmann::json(*e.camera_stamp_s) : nlohmann::json(nullptr)},
+                           {"dropped", e.dropped},
+                           {"marker_m", {marker.x(), marker.y(), marker.z()}},
+                           {"marker_visible", lab.marker_visible(i, e.exposure_s)},
+                           {"image", nullptr}};
+      if (!e.dropped) {  // a dropped frame never reaches the host: no file
+        char stem[32];
+        std::snprintf(stem, sizeof(stem), "%06ld", f);
+        const cv::Mat img = lab.render(i, e.exposure_s);
+        const auto jpeg = lab.encode_jpeg(img);
+        bytes += jpeg.size();
+        ++written;
+        const std::string rel = lab.camera_name(i) + "/" + stem + ".jpg";
+        write_binary(out / rel, jpeg);
+        if (png) cv::imwrite((out / (lab.camera_name(i) + "/" + stem + ".png")).string(), img);
+        cf["image"] = rel;
+      }
+      images.push_back(cf["image"]);
+      camera_frames.push_back(cf);
     }
     ft["images"] = images;
+    ft["camera_frames"] = camera_frames;
     frame_list.push_back(ft);
   }
   truth["fps"] = fps;
   truth["frames"] = frame_list;
   // Wheel ticks at 50 Hz over the frames' time span (as sim_lab publishes them).
   nlohmann::json ticks = nlohmann::json::array();
-  const double end = start + static_cast<double>(frames - 1) / fps;
+  const double end = std::max(start + static_cast<double>(frames - 1) / fps, last_exposure);
   for (long k = 0;; ++k) {
     const double t = start + k / 50.0;
     if (t > end + 1e-9) break;
@@ -144,20 +204,25 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
                           {"frames", frames},
                           {"seed", seed},
                           {"fps", fps},
-                          {"jpeg_bytes_mean", static_cast<double>(bytes) / static_cast<double>(frames * lab.num_cameras())},
+                          {"timing", mcl::sim::name_of(lab.config().timing)},
+                          {"frames_dropped", static_cast<size_t>(frames * lab.num_cameras()) - written},
+                          {"jpeg_bytes_mean", written ? static_cast<double>(bytes) / static_cast<double>(written) : 0.0},
                           {"truth", (out / "truth.json").string()}});
   return 0;
 }
 
 MCLOC_COMMAND({"sim",
                "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
-               "--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
-               "[--undistorted] [--png] [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S]",
-               {{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg, <camera>.yaml, truth.json"},
+               std::string("--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
+                           "[--undistorted] [--png] ") + mcl::tools::kLabArgsUsage +
+                   " [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S] [--timing NAME] [--speed-mps V]",
+               mcl::tools::with_lab_args({{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg (frame N of each camera, at its own "
+                                      "exposure; none for a dropped frame), <camera>.yaml, truth.json (with each frame's "
+                                      "exposure_s, arrival_s, camera_stamp_s, dropped under frames[].camera_frames)"},
                 {"frames", "N", "frames per camera (default 10)"},
                 {"seed", "S", "random seed (default 1); the same seed gives byte-identical frames"},
                 {"fps", "F", "frame rate, sets the frame times (default 10)"},
-                {"start", "T", "time of the first frame in s (default 0)"},
+                {"start", "T", "time of the first frame in s (default 0): each camera's first frame exposed at or after T"},
                 {"quality", "Q", "JPEG quality 1..100 (default 10, as in the lab)"},
                 {"noise", "SIGMA", "sensor noise sigma in grey levels (default 2; 0 = none)"},
                 {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
@@ -165,7 +230,7 @@ MCLOC_COMMAND({"sim",
                 {"png", "", "also write lossless PNG copies of the frames"},
                 {"serve", "", "serve the cameras as MJPEG on 127.0.0.1 in real time (prints the URLs) instead of writing files"},
                 {"port", "P", "--serve: first port (camera i on P + i); default 0 = free ports"},
-                {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}},
+                {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}}),
                run_sim});
 
 }  // namespace

@@ -1,0 +1,46 @@
+#include "lab_args.hpp"
+
+#include <stdexcept>
+
+namespace mcl::tools {
+
+const char* const kLabArgsUsage = "[--timing NAME] [--speed-mps V] [--blind-all-but CAM [--blind-from S] [--blind-until S]]";
+
+void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
+  try {
+    if (args.has("timing")) config.timing = sim::timing_preset_from_name(args.get("timing"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--timing: ") + e.what());
+  }
+  try {
+    if (args.has("speed-mps")) config.set_path_speed(args.get_double("speed-mps", 0.0));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--speed-mps: ") + e.what());
+  }
+  if (args.has("blind-all-but")) {
+    config.one_camera_stretch.camera = args.get("blind-all-but");
+    config.one_camera_stretch.start_s = args.get_double("blind-from", 20.0);
+    config.one_camera_stretch.end_s = args.get_double("blind-until", 26.0);
+  } else if (args.has("blind-from") || args.has("blind-until")) {
+    throw UsageError("--blind-from / --blind-until need --blind-all-but CAM");
+  }
+  const std::string problem = config.validate();
+  if (!problem.empty()) throw UsageError(problem);
+}
+
+std::vector<OptionSpec> lab_arg_specs() {
+  return {{"timing", "NAME",
+           "camera timing: free-running (default: own clocks and phases, 40 +- 15 ms latency, clocks off by up to "
+           "+-50 ms, cam2 sends no timestamp, 1 % drops) or synchronized (one trigger, exact stamps)"},
+          {"speed-mps", "V", "drive the scripted path with this top speed, (0, 1] m/s (default 0.16)"},
+          {"blind-all-but", "CAM", "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
+          {"blind-from", "S", "start of the one-camera stretch in s of sim time (default 20)"},
+          {"blind-until", "S", "end of the one-camera stretch (default 26)"}};
+}
+
+std::vector<OptionSpec> with_lab_args(std::vector<OptionSpec> options) {
+  for (auto& o : lab_arg_specs()) options.push_back(o);
+  return options;
+}
+
+}  // namespace mcl::tools

@@ -1,0 +1,25 @@
+// The simulated lab's options shared by `mcloc sim` and `mcloc evaluate`: camera timing, path
+// speed and the one-camera stretch.
+#pragma once
+
+#include "command.hpp"
+
+#include "multicam_localization/sim/lab_config.hpp"
+
+#include <vector>
+
+namespace mcl::tools {
+
+// --timing NAME, --speed-mps V, --blind-all-but CAM [--blind-from S] [--blind-until S] into `config`.
+// Throws UsageError naming the option.
+void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config);
+
+// Their OptionSpecs, to append to a command's options.
+std::vector<OptionSpec> lab_arg_specs();
+// `options` followed by lab_arg_specs().
+std::vector<OptionSpec> with_lab_args(std::vector<OptionSpec> options);
+
+// The usage fragment: "[--timing NAME] [--speed-mps V] [--blind-all-but CAM --blind-from S --blind-until S]".
+extern const char* const kLabArgsUsage;
+
+}  // namespace mcl::tools
