@@ -5,7 +5,10 @@
 //   cost:     us per predict (odometry sample) / update (fix) / late fix, each against a peer
 //             measured in the same run: a plain fixed-size Eigen EKF step without history (predict),
 //             a textbook dynamic-size Eigen Kalman update (update), and re-running the whole run
-//             from the start (the late fix without a history).
+//             from the start (the late fix without a history); a camera observation (projection
+//             update with time offsets, 4 free-running cameras at 10 Hz, 40 ms late) against the
+//             late position fix of the former triangulate-then-fuse path, same drive.
+#include "../test/motion/synthetic_cameras.hpp"
 #include "../test/motion/synthetic_run.hpp"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/motion/fusion_evaluation.hpp"
@@ -14,6 +17,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <vector>
@@ -167,6 +171,35 @@ int main() {
     ours_late = std::chrono::duration<double, std::micro>(t_ours).count() / nlate;
     peer_late = std::chrono::duration<double, std::micro>(t_peer).count() / nrecompute;
   }
+  // Camera observation: 4 cameras on their own clocks (phases 0/25/50/75 ms, offsets, 40 ms late),
+  // each frame a projection update with the history replayed; the peer is the late fix above.
+  double ours_camera = 0;
+  int ncamera = 0;
+  {
+    std::vector<syn::CameraClock> clocks;
+    for (int c = 0; c < 4; ++c) clocks.push_back({0.025 * c, 0.1, 0.01 * c, 0.0, 0.04});
+    const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 1);
+    std::vector<size_t> order(cams.observations.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(),
+              [&](size_t a, size_t b) { return cams.observations[a].arrival_s < cams.observations[b].arrival_s; });
+    FusionFilter fc(cfg);
+    for (const auto& c : cams.cameras) fc.add_camera(c.model, c.timing);
+    fc.set_pose(0.0, run.truth[0], Eigen::Matrix3d::Identity() * 1e-4);
+    auto t_ours = Clock::duration::zero();
+    size_t next = 0;
+    for (size_t i = 0; i < run.ticks.size(); ++i) {
+      while (next < order.size() && cams.observations[order[next]].arrival_s <= run.ticks[i].t) {
+        const auto& ob = cams.observations[order[next++]];
+        const auto a = Clock::now();
+        fc.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+        t_ours += Clock::now() - a;
+        ++ncamera;
+      }
+      fc.add_odometry(run.ticks[i].t, odom[i]);
+    }
+    ours_camera = std::chrono::duration<double, std::micro>(t_ours).count() / ncamera;
+  }
   std::printf("%-44s %10s %10s %8s\n", "operation", "ours_us", "peer_us", "ratio");
   std::printf("%-44s %10.3f %10.3f %8.2f   (peer: bare fixed-size Eigen EKF predict)\n", "predict (odometry sample, history kept)",
               ours_predict, peer_predict, ours_predict / peer_predict);
@@ -174,5 +207,9 @@ int main() {
               ours_update, peer_update, ours_update / peer_update);
   std::printf("%-44s %10.3f %10.3f %8.4f   (peer: recompute the run so far, mean over the run)\n",
               "late fix (0.15 s, re-applied history)", ours_late, peer_late, ours_late / peer_late);
+  std::printf("%-44s %10.3f %10.3f %8.2f   (peer: the late position fix above, one per 4-camera group)\n",
+              "camera observation (projection, 40 ms late)", ours_camera, ours_late, ours_camera / ours_late);
+  std::printf("localizer CPU per second of 4 cameras at 10 Hz: %.1f us (camera path) vs %.1f us (one fix per group at 10 Hz)\n",
+              40.0 * ours_camera, 10.0 * ours_late);
   return 0;
 }

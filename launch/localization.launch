@@ -1,11 +1,17 @@
 <!-- Wheel odometry + fusion (REP-105: map -> odom from the localizer, odom -> base_link from the
      wheel odometry). Inputs: wheel_ticks (msg/WheelTicks), pose (PoseWithCovarianceStamped in map
-     from the triangulator). Robot parameters: config/robot.yaml. -->
+     from the triangulator), or with cameras:=[...] each camera's blobs + camera_info + tf at their
+     own stamps. Robot parameters: config/robot.yaml. -->
 <launch>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="fixes" default="pose" doc="topic of the triangulator's PoseWithCovarianceStamped fixes"/>
   <arg name="initial_yaw_rad" default="0.0"/>
   <arg name="initial_yaw_std_rad" default="3.14" doc="unknown: the localizer takes the yaw from the motion once the robot moved 0.1 m"/>
+  <arg name="cameras" default="" doc="e.g. [cam1, cam2]: use each camera's marker observations at their own stamps (free-running cameras) instead of the triangulator's fixes"/>
+  <arg name="observations_topic" default="blobs"/>
+  <arg name="class_name" default="head"/>
+  <arg name="marker_radius_m" default="0.0" doc="the marker is a sphere of this radius (its blob centroid offset is modelled)"/>
+  <arg name="time_offsets_file" default="" doc="per-camera time offsets, read at start and saved every 10 s (beside the extrinsics)"/>
 
   <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
     <param name="robot_config" value="$(arg robot_config)"/>
@@ -17,5 +23,10 @@
     <param name="initial_yaw_rad" value="$(arg initial_yaw_rad)"/>
     <param name="initial_yaw_std_rad" value="$(arg initial_yaw_std_rad)"/>
     <remap from="pose" to="$(arg fixes)"/>
+    <rosparam if="$(eval cameras != '')" param="cameras" subst_value="true">$(arg cameras)</rosparam>
+    <param name="observations_topic" value="$(arg observations_topic)"/>
+    <param name="class_name" value="$(arg class_name)"/>
+    <param name="marker_radius_m" value="$(arg marker_radius_m)"/>
+    <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </node>
 </launch>

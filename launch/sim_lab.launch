@@ -16,6 +16,7 @@
   <arg name="rviz" default="false"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
+  <arg name="time_offsets_file" default="$(env HOME)/.ros/multicam_localization_sim_time_offsets.yaml" doc="the localizer's per-camera time offsets"/>
   <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
   <arg name="drop_after_s" default="0"/>
   <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
@@ -83,9 +84,14 @@
     <param name="marker_radius_m" value="0.06" doc="the sim's head is a 6 cm sphere: its image centroid is corrected to the centre"/>
   </node>
 
+  <!-- The localizer uses every camera's blobs at their own stamps (the cameras run free); the
+       triangulator's fixes stay the vision-only output the report compares with. -->
   <include file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
+    <arg name="cameras" value="[cam1, cam2, cam3, cam4]"/>
+    <arg name="marker_radius_m" value="0.06"/>
+    <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </include>
 
 
@@ -99,6 +105,9 @@
     <param name="output_dir" value="$(arg report_dir)"/>
     <param name="vision_topic" value="pose"/>
     <param name="fused_topic" value="localizer/pose"/>
+    <param name="blind_all_but" value="$(arg blind_all_but)"/>
+    <param name="blind_from_s" value="$(arg blind_from_s)"/>
+    <param name="blind_until_s" value="$(arg blind_until_s)"/>
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
   </node>
 

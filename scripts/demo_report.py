@@ -6,7 +6,10 @@ triangulator, the fused pose of the localizer, wheel odometry), shows progress w
 and after `~duration_s` of sim time (or on shutdown) writes into `~output_dir`:
   track.csv      per truth sample: truth, latest vision fix, fused and odometry-only estimates
   track.png      top view (truth, vision fixes, fused, odometry-only) and error over time
-  summary.json   fused_rms_m, vision_rms_m, odometry_rms_m, camera_center_errors_m, fix_rate_hz, ...
+  summary.json   fused_rms_m, vision_rms_m, odometry_rms_m, camera_center_errors_m, fix_rate_hz,
+                 camera_time_offsets_ms (the localizer's estimates, from /diagnostics) and, in the sim,
+                 camera_time_offset_errors_ms against the frames' true exposure (sim_lab/<camera>/frame_truth),
+                 camera_observation_rates_hz, one_camera_stretch (fused error while only one camera sees), ...
 and prints a summary table. Errors are horizontal (x, y) errors of base_link in map, each estimate
 compared with the truth interpolated at the estimate's own stamp.
 """
@@ -22,7 +25,13 @@ import time
 import rospy
 import tf2_ros
 from geometry_msgs.msg import PointStamped, PoseStamped, PoseWithCovarianceStamped
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Odometry
+
+try:
+    from multicam_localization.msg import SimFrameTruth
+except ImportError:  # a build without the sim's messages: no timing truth
+    SimFrameTruth = None
 
 
 class Track:
@@ -117,7 +126,60 @@ class DemoReport:
         rospy.Subscriber(rospy.get_param("~fused_topic", "localizer/pose"), PoseWithCovarianceStamped, self.on_fused,
                          queue_size=100)
         rospy.Subscriber(rospy.get_param("~odom_topic", "odom"), Odometry, self.on_odom, queue_size=100)
+        # Timing: the localizer's per-camera offsets (diagnostics) against the sim's frame truth.
+        self.receipt_latency_s = float(rospy.get_param("~receipt_latency_s", 0.0))  # mjpeg_camera ~latency_s
+        self.offset_settle_s = float(rospy.get_param("~offset_settle_s", 30.0))
+        self.offset_estimates = {}   # camera -> (ms, std ms, accepted)
+        self.offset_truth = {c: [] for c in self.cameras}  # (exposure, stamp - exposure)
+        self.stretch = (rospy.get_param("~blind_all_but", ""), float(rospy.get_param("~blind_from_s", 0.0)),
+                        float(rospy.get_param("~blind_until_s", 0.0)))
+        rospy.Subscriber("/diagnostics", DiagnosticArray, self.on_diagnostics, queue_size=20)
+        if SimFrameTruth is not None:
+            for c in self.cameras:
+                rospy.Subscriber("sim_lab/%s/frame_truth" % c, SimFrameTruth, self.on_frame_truth, callback_args=c,
+                                 queue_size=100)
         self.written = False
+
+    def on_diagnostics(self, msg):
+        for status in msg.status:
+            if "localizer" not in status.name:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            for c in self.cameras:
+                if c + " time_offset_ms" in values:
+                    try:
+                        self.offset_estimates[c] = (float(values[c + " time_offset_ms"]),
+                                                    float(values.get(c + " time_offset_std_ms", "nan")),
+                                                    int(values.get(c + " observations_accepted", "0")))
+                    except ValueError:
+                        pass
+
+    def on_frame_truth(self, msg, camera):
+        if msg.dropped:
+            return
+        exposure = msg.exposure.to_sec()
+        # The stamp mjpeg_camera gives the frame: the camera's X-Timestamp, else receipt - ~latency_s.
+        stamp = msg.camera_stamp.to_sec() if msg.has_camera_stamp else msg.arrival.to_sec() - self.receipt_latency_s
+        self.offset_truth[camera].append((exposure, stamp - exposure))
+
+    def timing_summary(self, duration, e_fused):
+        offsets, errors, rates = {}, {}, {}
+        for c in self.cameras:
+            est = self.offset_estimates.get(c)
+            if est is None:
+                continue
+            offsets[c] = est[0]
+            rates[c] = est[2] / duration
+            settled = [d for t, d in self.offset_truth[c] if self.start is not None and t >= self.start + self.offset_settle_s]
+            if settled:
+                errors[c] = est[0] - 1000.0 * sum(settled) / len(settled)
+        stretch = None
+        camera, t0, t1 = self.stretch
+        if camera and self.start is not None and t1 > t0:
+            inside = [e for t, e in e_fused if self.start + t0 <= t <= self.start + t1]
+            stretch = {"camera": camera, "from_s": t0, "until_s": t1, "fused_rms_m": rms(inside),
+                       "fused_max_m": max(inside, default=None), "samples": len(inside)}
+        return offsets, errors, rates, stretch
 
     @staticmethod
     def yaw_of(q):
@@ -208,6 +270,7 @@ class DemoReport:
         duration = max(self.elapsed(), 1e-9)
         wall = time.time() - self.wall_start
         cpu = proc_cpu_seconds() - self.cpu_start
+        offsets, offset_errors, obs_rates, stretch = self.timing_summary(duration, e_fused)
         summary = {
             "sim_time_s": round(self.elapsed(), 3),
             "fused_rms_m": rms([e for _, e in e_fused]),
@@ -224,6 +287,10 @@ class DemoReport:
             "odom_rate_hz": len(self.odom_raw) / duration,
             "vision_fixes": len(self.vision),
             "cpu_cores_used": cpu / wall if wall > 0 else None,
+            "camera_time_offsets_ms": offsets,
+            "camera_time_offset_errors_ms": offset_errors,
+            "camera_observation_rates_hz": obs_rates,
+            "one_camera_stretch": stretch,
             "errors_are": "horizontal (x, y) error in map vs sim truth at each estimate stamp (vision: the marker fix, directly above base_link; fused and odometry: base_link)",
         }
         with open(os.path.join(self.output_dir, "summary.json"), "w") as f:
@@ -292,6 +359,17 @@ def print_summary(s, output_dir):
     ]
     for cam, e, r in zip(s["cameras"], s["camera_center_errors_m"], s["camera_rotation_errors_deg"]):
         lines.append("  %-8s centre %10s   rotation %s" % (cam, fmt_mm(e), "-" if r is None else "%.3f deg" % r))
+    if s.get("camera_time_offsets_ms"):
+        lines.append("camera time offsets (stamp - exposure), estimated by the localizer:")
+        for cam, v in sorted(s["camera_time_offsets_ms"].items()):
+            err = s["camera_time_offset_errors_ms"].get(cam)
+            lines.append("  %-8s %8.1f ms%s   %.1f observations/s" % (
+                cam, v, "" if err is None else "   (error vs truth %+.1f ms)" % err,
+                s["camera_observation_rates_hz"].get(cam, 0.0)))
+    if s.get("one_camera_stretch"):
+        st = s["one_camera_stretch"]
+        lines.append("only %s sees the robot from %.0f to %.0f s: fused RMS %s, max %s" % (
+            st["camera"], st["from_s"], st["until_s"], fmt_mm(st["fused_rms_m"]), fmt_mm(st["fused_max_m"])))
     lines += [
         "rates: vision fixes %.1f Hz, fused %.1f Hz, odometry %.1f Hz" % (s["fix_rate_hz"], s["fused_rate_hz"],
                                                                         s["odom_rate_hz"]),

@@ -464,17 +464,24 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
   const Eigen::Vector3d v_marker(s.x[3] * c + s.x[4] * (-sn * o.x() - c * o.y()),
                                  s.x[3] * sn + s.x[4] * (c * o.x() - sn * o.y()), 0.0);
   const Eigen::Vector2d u = projection->J_point * v_marker;
+  // u is only as good as (v, w): right after a start their variance is large, and an offset error
+  // dt then moves the image by (u + du) dt. That second-order part goes into R (E[u u^T] =
+  // u u^T + cov(u)); without it a first frame seen at v = 0 pinned the pose instead of the offset.
+  const Eigen::Vector2d du_dv = projection->J_point * Eigen::Vector3d(c, sn, 0.0);
+  const Eigen::Vector2d du_dw = projection->J_point * Eigen::Vector3d(-sn * o.x() - c * o.y(), c * o.x() - sn * o.y(), 0.0);
+  const Eigen::Matrix2d cov_u = du_dv * du_dv.transpose() * s.P(3, 3) + du_dw * du_dw.transpose() * s.P(4, 4) +
+                                (du_dv * du_dw.transpose() + du_dw * du_dv.transpose()) * s.P(3, 4);
   const long k = 5 + m.camera;
   H.setZero();
   H.leftCols<3>() = projection->J_pose;
-  H.col(k) = -u;
   r = m.z.head<2>() - (projection->pixel - u * (s.x[k] - m.offset_at_insertion_s));
   const Eigen::Matrix2d R_pixel = m.R.topLeftCorner<2, 2>();
+  R = R_pixel + camera.jitter.pixel_covariance(u) + s.P(k, k) * cov_u;
+  H.col(k) = -u;
   innovation.r_px = r;
   innovation.S_px2 = H * s.P * H.transpose() + R_pixel;
   innovation.u_px_per_s = u;
   innovation.projected = true;
-  R = R_pixel + camera.jitter.pixel_covariance(u);
   return true;
 }
 

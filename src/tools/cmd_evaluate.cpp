@@ -8,6 +8,7 @@
 
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/sim/evaluation.hpp"
+#include "multicam_localization/sim/timed_evaluation.hpp"
 
 namespace {
 
@@ -27,6 +28,9 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   // one-camera stretch; the cameras' nominal rate is the evaluation's frame rate.
   config.fps = 1.0 / options.frame_period_s;
   mcl::tools::apply_lab_args(args, config);
+  config.robot.wheel_slip_sigma = args.get_double("wheel-slip-sigma", config.robot.wheel_slip_sigma);
+  if (!(config.robot.wheel_slip_sigma >= 0.0 && config.robot.wheel_slip_sigma < 0.1))
+    throw mcl::tools::UsageError("--wheel-slip-sigma must be in [0, 0.1)");
   const mcl::sim::Lab lab(config, static_cast<uint64_t>(args.get_int("seed", 1)));
   if (args.has("write-cameras")) {
     std::vector<mcl::geometry::RigCamera> rig;
@@ -40,6 +44,34 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
       rig.push_back(rc);
     }
     mcl::geometry::write_camera_rig_file(args.get("write-cameras"), rig);
+  }
+  if (lab.config().timing != mcl::sim::TimingPreset::kSynchronized) {
+    // Every camera on its own clock: there is no common instant to triangulate at, so the summary
+    // is the localizer's (per-camera projection updates with the wheel odometry) beside the former
+    // triangulate-then-fuse pipeline's, on the same frames.
+    mcl::sim::TimedEvaluationOptions timed;
+    timed.start_s = options.start_s;
+    timed.duration_s = options.frames * options.frame_period_s;
+    timed.sphere_correction = options.sphere_correction;
+    timed.timing_seed = lab.seed();
+    timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
+    timed.slip_variance_m2_per_m = args.get_double("filter-slip-variance", timed.slip_variance_m2_per_m);
+    if (!(timed.slip_variance_m2_per_m > 0.0 && timed.slip_variance_m2_per_m < 1.0))
+      throw mcl::tools::UsageError("--filter-slip-variance must be in (0, 1) m^2/m");
+    if (!(timed.receipt_latency_s >= 0.0 && timed.receipt_latency_s < 1.0))
+      throw mcl::tools::UsageError("--receipt-latency-s must be in [0, 1)");
+    const auto timed_frames = mcl::sim::observe_timed(lab, lab.camera_timing(), timed);
+    nlohmann::json summary = mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed);
+    summary["timing"] = mcl::sim::name_of(lab.config().timing);
+    summary["frames_per_camera"] = options.frames;
+    summary["path_speed_mps"] = lab.config().path_speed_mps();
+    summary["wheel_slip_sigma"] = lab.config().robot.wheel_slip_sigma;
+    summary["tick_noise"] = lab.config().robot.tick_noise;
+    const bool ok = summary["fused_rms_m"].is_number();
+    summary["ok"] = ok;
+    if (!ok) summary["error"] = "no camera observation reached the filter: check that the cameras see the marker";
+    mcl::tools::emit(args, summary);
+    return ok ? 0 : 1;
   }
   const auto frames = mcl::sim::run_evaluation(lab, options);
   nlohmann::json summary = mcl::sim::summarize_evaluation(lab, frames, options);
@@ -70,7 +102,13 @@ MCLOC_COMMAND({"evaluate",
                "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
                std::string("[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] "
                            "[--fusion] ") + mcl::tools::kLabArgsUsage + " [--json]",
-               mcl::tools::with_lab_args({{"frames", "N", "frames to evaluate (default 100, 10 per simulated second)"},
+               mcl::tools::with_lab_args({{"frames", "N", "frames to evaluate (per camera; default 100, 10 per simulated second)"},
+                {"receipt-latency-s", "S", "free-running timing: mjpeg_camera's ~latency_s, subtracted from the receipt "
+                                          "stamps of cameras without X-Timestamp (default 0)"},
+                {"wheel-slip-sigma", "K", "the simulated wheels' slip: each turns (1 + N(0, K)) x the ground motion per "
+                                          "path segment (default 0.003)"},
+                {"filter-slip-variance", "V", "free-running timing: the filter's wheel noise, m^2 per m per wheel "
+                                              "(robot.yaml slip_variance_m2_per_m; default 1e-5)"},
                 {"seed", "S", "simulation seed (sensor noise; default 1)"},
                 {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
                 {"period-s", "S", "time between frames (default 0.1)"},

@@ -6,7 +6,7 @@
 #include "../common/run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
-  const auto [exit_code, out] = run_mcloc("evaluate --frames 6 --seed 3 --json");
+  const auto [exit_code, out] = run_mcloc("evaluate --timing synchronized --frames 6 --seed 3 --json");
   ASSERT_EQ(exit_code, 0) << out;
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j.at("frames"), 6);

@@ -57,7 +57,7 @@ struct TimeOffsetConfig {
   double initial_offset_s = 0.0;
   double initial_std_s = 0.1;               // prior: stamps within ~0.1 s of the exposure
   double random_walk_s_per_sqrt_s = 1e-4;   // clock drift: 0.1 ms per sqrt(s)
-  double min_image_speed_px_per_s = 20.0;   // slower marker images say little about time (jitter)
+  double min_image_speed_px_per_s = 20.0;   // slower marker images say too little for the jitter estimate
   double jitter_forgetting = 0.02;          // weight of a new sample in the jitter estimate
   double max_jitter_s = 0.1;
   // Throws std::invalid_argument naming the field and its valid range.

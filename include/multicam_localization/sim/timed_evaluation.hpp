@@ -1,0 +1,54 @@
+// Offline evaluation of the localization with each camera on its own clock (CameraTiming): every
+// camera renders at its own exposure instants, its frames are stamped as mjpeg_camera stamps them
+// (the camera's X-Timestamp when it sends one, else the receipt time minus ~latency_s) and reach
+// the localizer at their arrival. Two estimators run on the same frames and wheel ticks:
+//  - per-camera projection updates at each frame's own stamp, with online time offsets (the
+//    localizer with ~cameras);
+//  - the former pipeline: approximate-time grouping of the cameras (window sync_window_s), a
+//    triangulated fix per group stamped at its earliest member, then fusion of the fixes.
+// `mcloc evaluate --fusion --timing NAME` prints the summary.
+#pragma once
+
+#include "multicam_localization/motion/fusion_evaluation.hpp"
+#include "multicam_localization/sim/camera_timing.hpp"
+#include "multicam_localization/sim/lab.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <vector>
+
+namespace mcl::sim {
+
+struct TimedEvaluationOptions {
+  double start_s = 0.0;
+  double duration_s = 60.0;
+  double receipt_latency_s = 0.0;  // mjpeg_camera's ~latency_s (subtracted from receipt stamps)
+  double sync_window_s = 0.03;     // the triangulator's approximate-time window (former pipeline)
+  double tick_rate_hz = 50.0;      // sim_lab's wheel_ticks
+  double offset_settle_s = 30.0;   // time offsets are scored after this much of the run
+  bool sphere_correction = true;
+  uint64_t timing_seed = 1;
+  double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
+};
+
+// One camera frame as the host sees it.
+struct TimedFrame {
+  int camera = 0;
+  int64_t index = 0;
+  double exposure_s = 0.0, stamp_s = 0.0, arrival_s = 0.0;
+  bool camera_stamp = false;  // stamped by the camera's clock (else the receipt time)
+  bool detected = false;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // the marker blob's centroid (raw)
+  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();
+  Eigen::Vector3d truth_m = Eigen::Vector3d::Zero();  // marker at the exposure instant
+};
+
+// Renders, encodes, decodes and detects every frame that arrives (dropped ones are skipped).
+std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
+                                      const TimedEvaluationOptions& options);
+
+// Both estimators on `frames`, odometry-only, per-camera offsets against truth, rates.
+nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
+                              const TimedEvaluationOptions& options);
+
+}  // namespace mcl::sim

@@ -1,0 +1,212 @@
+#include "multicam_localization/sim/timed_evaluation.hpp"
+
+#include "multicam_localization/geometry/camera_rig.hpp"
+#include "multicam_localization/ingest/frame_timing.hpp"
+#include "multicam_localization/ingest/jpeg_codec.hpp"
+#include "multicam_localization/sim/evaluation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace mcl::sim {
+
+namespace {
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+struct LabRun {
+  std::vector<motion::TickRecord> ticks;
+  std::vector<motion::TruthRecord> truth;
+};
+
+LabRun ticks_and_truth(const Lab& lab, double t0, double t1, double rate_hz) {
+  LabRun run;
+  const long n = std::lround((t1 - t0) * rate_hz);
+  for (long i = 0; i <= n; ++i) {
+    const double t = t0 + static_cast<double>(i) / rate_hz;
+    const auto w = lab.wheel_ticks(t);
+    run.ticks.push_back({t, w.left, w.right});
+    const auto p = lab.robot().pose(t);
+    run.truth.push_back({t, {p.x_m, p.y_m, p.yaw_rad}});
+  }
+  return run;
+}
+
+// The former pipeline: frames grouped by stamp (approximate time, one per camera), triangulated.
+std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<TimedFrame>& frames,
+                                             const TimedEvaluationOptions& options, double* vision_rms_m) {
+  std::vector<const TimedFrame*> detected;
+  for (const auto& f : frames)
+    if (f.detected) detected.push_back(&f);
+  std::sort(detected.begin(), detected.end(), [](const TimedFrame* a, const TimedFrame* b) { return a->stamp_s < b->stamp_s; });
+  std::vector<geometry::CameraView> views;
+  for (int c = 0; c < lab.num_cameras(); ++c) views.push_back({lab.camera_name(c), lab.calibration(c).pinhole(), lab.T_map_camera(c)});
+  geometry::TargetSelector selector;
+  selector.class_name = "marker";
+  const double radius = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
+  std::vector<motion::FixRecord> fixes;
+  double sq = 0.0;
+  size_t i = 0;
+  while (i < detected.size()) {
+    std::vector<std::optional<detect::ObservationSet>> sets(views.size());
+    const double t0 = detected[i]->stamp_s;
+    double arrival = 0.0;
+    int members = 0;
+    for (; i < detected.size() && detected[i]->stamp_s - t0 <= options.sync_window_s; ++i) {
+      const TimedFrame& f = *detected[i];
+      if (sets[f.camera]) break;  // a second frame of a camera starts the next group
+      detect::ObservationSet set;
+      set.stamp_s = f.stamp_s;
+      set.camera_name = views[f.camera].name;
+      detect::Observation o;
+      o.class_name = "marker";
+      o.pixel = f.pixel;
+      o.covariance_px2 = f.covariance_px2;
+      set.observations.push_back(o);
+      sets[f.camera] = set;
+      arrival = std::max(arrival, f.arrival_s);
+      ++members;
+    }
+    if (members < 2) continue;
+    const auto fix = geometry::fix_sphere_from_observation_sets(views, sets, selector, {}, radius);
+    if (!fix.ok) continue;
+    fixes.push_back({t0, arrival, fix.position_map, fix.covariance_m2});
+    // Against the truth where the fix claims to be: the marker at its stamp.
+    const Eigen::Vector3d at_stamp = lab.marker_position(t0);
+    sq += (fix.position_map - at_stamp).head<2>().squaredNorm();
+  }
+  *vision_rms_m = fixes.empty() ? NAN : std::sqrt(sq / fixes.size());
+  return fixes;
+}
+
+}  // namespace
+
+std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
+                                      const TimedEvaluationOptions& options) {
+  if (static_cast<int>(timing.size()) != lab.num_cameras())
+    throw std::invalid_argument("observe_timed: " + std::to_string(timing.size()) + " camera timings for " +
+                                std::to_string(lab.num_cameras()) + " cameras");
+  if (!(options.duration_s > 0.0)) throw std::invalid_argument("observe_timed: duration_s must be > 0");
+  const detect::BlobDetector detector(marker_blob_params(lab.config()));
+  ingest::JpegDecoder decoder;
+  std::vector<TimedFrame> frames;
+  for (const FrameEvent& e : frame_schedule(timing, options.start_s, options.start_s + options.duration_s, options.timing_seed)) {
+    if (e.dropped) continue;
+    TimedFrame f;
+    f.camera = e.camera;
+    f.index = e.index;
+    f.exposure_s = e.exposure_s;
+    f.arrival_s = e.arrival_s;
+    const ingest::FrameStamp stamp = ingest::choose_stamp(e.camera_stamp_s, e.arrival_s, options.receipt_latency_s);
+    f.stamp_s = stamp.stamp_s;
+    f.camera_stamp = stamp.from_server;
+    f.truth_m = lab.marker_position(e.exposure_s);
+    const detect::ObservationSet set = detector.detect(decoder.decode(lab.render_jpeg(e.camera, e.exposure_s)));
+    double best_area = -1.0;
+    for (const auto& o : set.observations) {
+      if (o.class_name != "marker" || o.area_px2 <= best_area) continue;
+      best_area = o.area_px2;
+      f.detected = true;
+      f.pixel = o.pixel;
+      f.covariance_px2 = o.covariance_px2.isZero() ? Eigen::Matrix2d::Identity() : o.covariance_px2;
+    }
+    frames.push_back(f);
+  }
+  return frames;
+}
+
+nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
+                              const TimedEvaluationOptions& options) {
+  const int n = lab.num_cameras();
+  const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
+  const LabRun run = ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
+  motion::FusionConfig config;
+  config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
+
+  motion::FusionInputs per_camera;
+  per_camera.ticks = run.ticks;
+  per_camera.truth = run.truth;
+  for (int c = 0; c < n; ++c) {
+    motion::CameraSetup setup;
+    setup.model.name = lab.camera_name(c);
+    setup.model.camera = lab.calibration(c).pinhole();
+    setup.model.T_map_camera = lab.T_map_camera(c);
+    setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
+    per_camera.cameras.push_back(setup);
+  }
+  for (const auto& f : frames)
+    if (f.detected && f.arrival_s <= t1) per_camera.observations.push_back({f.camera, f.stamp_s, f.arrival_s, f.pixel, f.covariance_px2});
+  motion::EvaluationOptions eval;
+  const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);
+
+  double vision_rms = NAN;
+  motion::FusionInputs former;
+  former.ticks = run.ticks;
+  former.truth = run.truth;
+  former.fixes = grouped_fixes(lab, frames, options, &vision_rms);
+  const motion::FusionEvaluation ev_former = motion::evaluate_fusion(config, former, eval);
+
+  nlohmann::json j;
+  j["duration_s"] = options.duration_s;
+  j["filter_slip_variance_m2_per_m"] = options.slip_variance_m2_per_m;
+  j["fused_rms_m"] = number_or_null(ev.fused_rms_m);
+  j["fused_max_m"] = number_or_null(ev.fused_max_m);
+  j["nees_per_dof"] = number_or_null(ev.nees_mean / 3.0);
+  j["odometry_rms_m"] = number_or_null(ev.odometry_rms_m);
+  j["vision_rms_m"] = number_or_null(vision_rms);
+  j["fused_to_vision"] = number_or_null(ev.fused_rms_m / vision_rms);
+  j["former_pipeline"] = {{"what", "approximate-time triangulation (window " + std::to_string(options.sync_window_s) +
+                                       " s) then fusion of the fixes"},
+                          {"fixes", former.fixes.size()},
+                          {"vision_rms_m", number_or_null(vision_rms)},
+                          {"fused_rms_m", number_or_null(ev_former.fused_rms_m)},
+                          {"fused_max_m", number_or_null(ev_former.fused_max_m)},
+                          {"nees_per_dof", number_or_null(ev_former.nees_mean / 3.0)}};
+  nlohmann::json cams = nlohmann::json::array();
+  nlohmann::json offsets_ms = nlohmann::json::object(), offset_errors_ms = nlohmann::json::object();
+  for (int c = 0; c < n; ++c) {
+    int received = 0, detected = 0, settled = 0, camera_stamped = 0;
+    double offset_sum = 0.0;
+    for (const auto& f : frames) {
+      if (f.camera != c) continue;
+      ++received;
+      detected += f.detected ? 1 : 0;
+      camera_stamped += f.camera_stamp ? 1 : 0;
+      if (f.exposure_s >= t0 + options.offset_settle_s) {
+        offset_sum += f.stamp_s - f.exposure_s;
+        ++settled;
+      }
+    }
+    const double truth_s = settled ? offset_sum / settled : NAN;
+    const auto& est = ev.cameras.at(static_cast<size_t>(c));
+    nlohmann::json cj;
+    cj["name"] = est.name;
+    cj["frames_received"] = received;
+    cj["frames_detected"] = detected;
+    cj["observation_rate_hz"] = detected / options.duration_s;
+    cj["stamps"] = camera_stamped * 2 > received ? "camera clock (X-Timestamp)" : "receipt time";
+    cj["time_offset_ms"] = est.time_offset_s * 1e3;
+    cj["time_offset_std_ms"] = est.time_offset_std_s * 1e3;
+    cj["stamp_jitter_ms"] = est.jitter_s * 1e3;
+    cj["time_offset_truth_ms"] = number_or_null(truth_s * 1e3);
+    cj["time_offset_error_ms"] = number_or_null((est.time_offset_s - truth_s) * 1e3);
+    cj["accepted"] = est.stats.accepted;
+    cj["rejected_outlier"] = est.stats.rejected_outlier;
+    cj["timing"] = {{"phase_s", timing[c].phase_s},
+                    {"latency_mean_s", timing[c].latency_mean_s},
+                    {"latency_jitter_s", timing[c].latency_jitter_s},
+                    {"sends_timestamp", timing[c].sends_timestamp},
+                    {"stamp_offset_s", timing[c].stamp_offset_s},
+                    {"drop_probability", timing[c].drop_probability}};
+    offsets_ms[est.name] = est.time_offset_s * 1e3;
+    offset_errors_ms[est.name] = number_or_null((est.time_offset_s - truth_s) * 1e3);
+    cams.push_back(cj);
+  }
+  j["cameras"] = cams;
+  j["camera_time_offsets_ms"] = offsets_ms;
+  j["camera_time_offset_errors_ms"] = offset_errors_ms;
+  return j;
+}
+
+}  // namespace mcl::sim
