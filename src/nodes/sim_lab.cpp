@@ -28,7 +28,6 @@
 #include <chrono>
 #include <algorithm>
 #include <filesystem>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -74,86 +73,72 @@ class SimLabNode {
     updater_.setHardwareID("sim_lab");
     updater_.add("render", this, &SimLabNode::diagnose);
     diag_timer_ = nh.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
-    render_thread_ = std::thread([this] { render_loop(); });
+    for (int i = 0; i < lab_->num_cameras(); ++i) camera_threads_.emplace_back([this, i] { camera_loop(i); });
   }
 
   ~SimLabNode() {
     stereo_.reset();
     running_ = false;
-    if (render_thread_.joinable()) render_thread_.join();
+    for (auto& t : camera_threads_)
+      if (t.joinable()) t.join();
   }
 
  private:
   double sim_time(const ros::Time& now) const { return std::max(0.0, (now - start_).toSec()); }
 
-  // Each camera exposes at its own instants (lab timing: phase, period), each frame is rendered at
-  // its exposure time and handed to its server when it arrives (exposure + latency), stamped with
-  // the camera's own clock (X-Timestamp) or unstamped; dropped frames never reach the server. ROS
-  // time throughout (follows /clock under use_sim_time).
-  void render_loop() {
-    struct Pending {
-      mcl::sim::FrameEvent event;
-      std::vector<uint8_t> jpeg;
-    };
-    std::multimap<double, Pending> pending;  // by arrival (sim time)
-    mcl::sim::ExposureClock clock(lab_->camera_timing(), opt_.seed, sim_time(ros::Time::now()));
-    while (running_ && ros::ok()) {
-      const ros::Time now = ros::Time::now();
-      const double t = sim_time(now);
-      try {
-        if (!pending.empty() && pending.begin()->first <= t) {
-          const Pending& p = pending.begin()->second;
-          const int i = p.event.camera;
-          auto& server = *servers_[static_cast<size_t>(i)];
-          if (server.running()) {
-            server.publish(p.jpeg, p.event.camera_stamp_s ? start_.toSec() + *p.event.camera_stamp_s : mcl::ingest::kNoTimestamp);
-            truth_pubs_[static_cast<size_t>(i)].publish(mcl::ros_glue::to_frame_truth_msg(p.event, start_, lab_->camera_name(i), now));
-          }
-          pending.erase(pending.begin());
-          continue;
-        }
-        if (clock.next().exposure_s <= t) {
-          // Far behind (a stalled machine or clock jump): resume at the present instead of rendering the past.
-          if (t - clock.next().exposure_s > 1.0) {
-            frames_skipped_ += clock.skip_before(t);
-            continue;
-          }
-          const mcl::sim::FrameEvent e = clock.pop();
-          auto& server = *servers_[static_cast<size_t>(e.camera)];
-          if (e.camera == opt_.drop_camera && e.exposure_s >= opt_.drop_after_s) {
-            if (server.running()) {
-              ROS_WARN("sim_lab: %s goes offline (drop_camera)", lab_->camera_name(e.camera).c_str());
-              server.stop();
-            }
-            continue;
-          }
-          // Rendering lags (a loaded machine): a frame that could only arrive more than a period late is
-          // dropped, as a starved camera drops it, instead of adding latency the timing model does not have.
-          mcl::sim::FrameEvent e_late = e;
-          if (!e.dropped && t - e.arrival_s > lab_->camera_timing()[static_cast<size_t>(e.camera)].period_s()) {
-            ++frames_skipped_;
-            e_late.dropped = true;
-            truth_pubs_[static_cast<size_t>(e.camera)].publish(mcl::ros_glue::to_frame_truth_msg(e_late, start_, lab_->camera_name(e.camera), now));
-            continue;
-          }
-          if (e.dropped) {
-            ++frames_dropped_;
-            truth_pubs_[static_cast<size_t>(e.camera)].publish(mcl::ros_glue::to_frame_truth_msg(e, start_, lab_->camera_name(e.camera), now));
-            continue;
-          }
-          const auto t0 = std::chrono::steady_clock::now();
-          pending.emplace(e.arrival_s, Pending{e, lab_->render_jpeg(e.camera, e.exposure_s)});
-          render_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-          ++frames_;
-          continue;
-        }
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(diag_mutex_);
-        last_error_ = e.what();
+  // One thread per camera, as each real camera runs on its own: it exposes at its own instants (lab
+  // timing: phase, period), renders the frame at its exposure time and hands it to its server when it
+  // arrives (exposure + latency), stamped with the camera's own clock (X-Timestamp) or unstamped;
+  // dropped frames never reach the server. ROS time throughout (follows /clock under use_sim_time).
+  // A loaded machine slows every camera alike (the threads share the cores).
+  void camera_loop(int c) {
+    const mcl::sim::CameraTiming& timing = lab_->camera_timing()[static_cast<size_t>(c)];
+    auto& server = *servers_[static_cast<size_t>(c)];
+    const std::string& name = lab_->camera_name(c);
+    // Sleeps until sim time t_s; false once the node stops.
+    auto sleep_until = [this](double t_s) {
+      for (double now = sim_time(ros::Time::now()); now < t_s; now = sim_time(ros::Time::now())) {
+        if (!running_ || !ros::ok()) return false;
+        ros::Duration(std::min(t_s - now, 0.05)).sleep();
       }
-      double wake = clock.next().exposure_s;
-      if (!pending.empty()) wake = std::min(wake, pending.begin()->first);
-      ros::Duration(std::clamp(wake - t, 0.0005, 0.05)).sleep();
+      return running_ && ros::ok();
+    };
+    int64_t index = mcl::sim::first_frame_at_or_after(timing, sim_time(ros::Time::now()));
+    while (sleep_until(lab_->frame_event(c, index).exposure_s)) {
+      const mcl::sim::FrameEvent e = lab_->frame_event(c, index);
+      const double t = sim_time(ros::Time::now());
+      // Rendering lags (a loaded machine, a clock jump): once a frame could only arrive more than a
+      // period late, resume at the present instead of adding latency the timing model does not have.
+      if (t - e.arrival_s > timing.period_s()) {
+        const int64_t resume = mcl::sim::first_frame_at_or_after(timing, t);
+        frames_skipped_ += static_cast<uint64_t>(resume - index);
+        index = resume;
+        continue;
+      }
+      ++index;
+      if (c == opt_.drop_camera && e.exposure_s >= opt_.drop_after_s) {
+        ROS_WARN("sim_lab: %s goes offline (drop_camera)", name.c_str());
+        server.stop();
+        return;
+      }
+      try {
+        if (e.dropped) {
+          ++frames_dropped_;
+          truth_pubs_[static_cast<size_t>(c)].publish(mcl::ros_glue::to_frame_truth_msg(e, start_, name, ros::Time::now()));
+          continue;
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        const std::vector<uint8_t> jpeg = lab_->render_jpeg(c, e.exposure_s);
+        render_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        ++frames_;
+        if (!sleep_until(e.arrival_s)) return;
+        const ros::Time published = ros::Time::now();
+        server.publish(jpeg, e.camera_stamp_s ? start_.toSec() + *e.camera_stamp_s : mcl::ingest::kNoTimestamp);
+        truth_pubs_[static_cast<size_t>(c)].publish(mcl::ros_glue::to_frame_truth_msg(e, start_, name, published));
+      } catch (const std::exception& ex) {
+        std::lock_guard<std::mutex> lock(diag_mutex_);
+        last_error_ = ex.what();
+      }
     }
   }
 
@@ -194,14 +179,14 @@ class SimLabNode {
     const double ms = render_ms_;
     if (!last_error_.empty()) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "last error: " + last_error_);
-    } else if (ms * lab_->num_cameras() > 1000.0 / opt_.fps || frames_skipped_ > 0) {
+    } else if (ms > 1000.0 / opt_.fps || frames_skipped_ > 0) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "rendering is slower than the frame rate");
     } else {
       stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "serving");
     }
     stat.add("frames rendered (all cameras)", frames_.load());
     stat.add("frames dropped in transport (timing model)", frames_dropped_.load());
-    stat.add("frames skipped (rendering fell behind by a period)", frames_skipped_.load());
+    stat.add("frames skipped (rendering fell behind)", frames_skipped_.load());
     stat.add("render+encode ms (one frame)", ms);
     stat.add("timing", mcl::sim::name_of(lab_->config().timing));
     stat.add("fps", opt_.fps);
@@ -232,7 +217,7 @@ class SimLabNode {
   std::atomic<uint64_t> frames_{0}, frames_dropped_{0}, frames_skipped_{0};
   uint64_t ticks_published_ = 0;
   std::atomic<bool> running_{true};
-  std::thread render_thread_;
+  std::vector<std::thread> camera_threads_;
 };
 
 }  // namespace

@@ -85,11 +85,13 @@ int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double f
       continue;
     }
     if (clock.next().exposure_s <= t) {
-      if (t - clock.next().exposure_s > 1.0) clock.skip_before(t);  // fell far behind: resume at the present
+      // Far behind (a stalled machine): resume at the present instead of serving the past.
+      if (t - clock.next().exposure_s > 1.0) {
+        clock.skip_before(t);
+        continue;
+      }
       const mcl::sim::FrameEvent e = clock.pop();
-      // Rendering lags: a frame that would arrive more than a period late is skipped (a starved camera drops it).
-      const bool late = t - e.arrival_s > lab.camera_timing()[static_cast<size_t>(e.camera)].period_s();
-      if (!e.dropped && !late) pending.emplace(e.arrival_s, std::make_pair(e, lab.render_jpeg(e.camera, e.exposure_s)));
+      if (!e.dropped) pending.emplace(e.arrival_s, std::make_pair(e, lab.render_jpeg(e.camera, e.exposure_s)));
       continue;
     }
     double wake = clock.next().exposure_s;
