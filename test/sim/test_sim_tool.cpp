@@ -8,6 +8,8 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cstdio>
+#include <set>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <filesystem>
 #include <fstream>
@@ -29,13 +31,18 @@ std::string slurp(const fs::path& p) {
 TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
   const fs::path dir = fs::temp_directory_path() / ("mcl_sim_tool_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 3 --seed 9 --fps 5 --json > " + (dir.string() + ".json");
+  // Synchronized cameras: every camera's frame f is exposed at f / fps, exactly.
+  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 3 --seed 9 --fps 5 --timing synchronized --json > " +
+                          (dir.string() + ".json");
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
   ASSERT_EQ(truth.at("frames").size(), 3u);
   ASSERT_EQ(truth.at("cameras").size(), 4u);
   EXPECT_EQ(truth.at("seed").get<int>(), 9);
-  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 9);
+  mcl::sim::LabConfig sync = mcl::sim::LabConfig::default_lab();
+  sync.timing = mcl::sim::TimingPreset::kSynchronized;
+  sync.fps = 5.0;
+  const mcl::sim::Lab lab(sync, 9);
   for (int i = 0; i < 4; ++i) {
     const auto& cam = truth["cameras"][static_cast<size_t>(i)];
     const auto calib = mcl::camera::read_camera_info_file((dir / cam.at("camera_info_file").get<std::string>()).string());
@@ -59,6 +66,61 @@ TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
   EXPECT_EQ(truth.at("wheel_ticks").size(), 21u);
   fs::remove_all(dir);
   fs::remove(dir.string() + ".json");
+}
+
+// Free-running cameras (the default): frame f of each camera is rendered at that camera's own
+// exposure, truth.json carries each frame's exposure, arrival and camera stamp as the core's timing
+// model gives them, and a dropped frame has no file.
+TEST(SimTool, FreeRunningFramesAreRenderedAtEachCamerasOwnExposure) {
+  const fs::path dir = fs::temp_directory_path() / ("mcl_sim_tool_fr_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 4 --seed 3 --start 1.0 --speed-mps 0.5 --json > " +
+                          (dir.string() + ".json");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
+  EXPECT_EQ(truth.at("timing").get<std::string>(), "free-running");
+  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  cfg.set_path_speed(0.5);
+  const mcl::sim::Lab lab(cfg, 3);
+  ASSERT_EQ(truth.at("camera_timing").size(), 4u);
+  std::set<double> exposures;
+  for (size_t f = 0; f < 4; ++f) {
+    const auto& frames = truth["frames"][f].at("camera_frames");
+    ASSERT_EQ(frames.size(), 4u);
+    for (int c = 0; c < 4; ++c) {
+      const auto& cf = frames[static_cast<size_t>(c)];
+      const auto e = lab.frame_event(c, cf.at("index").get<int64_t>());
+      EXPECT_EQ(cf.at("exposure_s").get<double>(), e.exposure_s);
+      EXPECT_GE(e.exposure_s, 1.0);
+      EXPECT_LT(e.exposure_s, 1.0 + 0.4 + 0.1);
+      EXPECT_EQ(cf.at("arrival_s").get<double>(), e.arrival_s);
+      EXPECT_EQ(cf.at("dropped").get<bool>(), e.dropped);
+      EXPECT_EQ(cf.at("camera_stamp_s").is_null(), c == 1) << "cam2 sends no timestamp";
+      if (e.camera_stamp_s) EXPECT_EQ(cf.at("camera_stamp_s").get<double>(), *e.camera_stamp_s);
+      EXPECT_NEAR(cf.at("marker_m")[0].get<double>(), lab.marker_position(e.exposure_s).x(), 1e-12);
+      exposures.insert(e.exposure_s);
+      if (e.dropped) {
+        EXPECT_TRUE(cf.at("image").is_null());
+        continue;
+      }
+      const std::string jpeg = slurp(dir / cf.at("image").get<std::string>());
+      EXPECT_EQ(std::vector<uint8_t>(jpeg.begin(), jpeg.end()), lab.render_jpeg(c, e.exposure_s));
+    }
+  }
+  EXPECT_EQ(exposures.size(), 16u) << "free-running cameras never expose together";
+  fs::remove_all(dir);
+  fs::remove(dir.string() + ".json");
+  // A bad option value is a usage error (exit 2) with the valid values.
+  const std::string bad = kMcloc + " sim --out " + dir.string() + " --timing free_running 2>&1";
+  FILE* pipe = popen(bad.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string text;
+  char buf[512];
+  while (fgets(buf, sizeof(buf), pipe)) text += buf;
+  const int status = pclose(pipe);
+  EXPECT_EQ(WEXITSTATUS(status), 2);
+  EXPECT_NE(text.find("synchronized"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(dir));
 }
 
 size_t on_data(char* data, size_t size, size_t n, void* user) {
