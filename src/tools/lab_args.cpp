@@ -21,6 +21,15 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
     config.one_camera_stretch.camera = args.get("blind-all-but");
     config.one_camera_stretch.start_s = args.get_double("blind-from", 20.0);
     config.one_camera_stretch.end_s = args.get_double("blind-until", 26.0);
+    std::string names;
+    bool found = false;
+    for (const auto& c : config.cameras) {
+      names += (names.empty() ? "" : ", ") + c.name;
+      found = found || c.name == config.one_camera_stretch.camera;
+    }
+    if (!found) throw UsageError("--blind-all-but: '" + config.one_camera_stretch.camera + "' is not a camera of the lab (" + names + ")");
+    if (!(config.one_camera_stretch.end_s > config.one_camera_stretch.start_s && config.one_camera_stretch.start_s >= 0.0))
+      throw UsageError("--blind-from / --blind-until: need 0 <= from < until");
   } else if (args.has("blind-from") || args.has("blind-until")) {
     throw UsageError("--blind-from / --blind-until need --blind-all-but CAM");
   }
