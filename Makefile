@@ -1,4 +1,7 @@
-# multicam_localization: out-of-tree catkin build in .ws/ (src/multicam_localization -> this repo).
+# multicam_localization: out-of-tree catkin build in .ws/. Its src/multicam_localization is a real
+# directory of links to this repo's entries, .ws/ itself left out: a link to the whole repo would
+# put the workspace inside the package tree, where rosrun's `find -L` sees the repo again and again
+# (copies of every executable, "File system loop detected").
 #   make demo    build everything and run the simulated lab end to end
 #   make record-demo  record a replayable bag of the simulated lab (demo.bag; RECORD_S=30)
 #   make test    build, run every gtest and rostest, summarize, check catkin_lint
@@ -9,6 +12,7 @@ SHELL := /bin/bash
 export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
 ROOT := $(CURDIR)
 WS := $(ROOT)/.ws
+PKG := $(WS)/src/multicam_localization
 JOBS ?= 2
 BUILD_TYPE ?= Release
 CATKIN_MAKE := cd $(WS) && catkin_make -j$(JOBS) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCATKIN_ENABLE_TESTING=ON
@@ -20,7 +24,11 @@ all: build
 
 workspace:
 	@mkdir -p $(WS)/src
-	@ln -sfn $(ROOT) $(WS)/src/multicam_localization
+	@# (an older checkout linked the whole repo here)
+	@if [ -L $(PKG) ]; then rm $(PKG); fi
+	@mkdir -p $(PKG)
+	@find $(PKG) -maxdepth 1 -type l ! -exec test -e {} \; -delete
+	@shopt -s dotglob && for f in $(ROOT)/*; do case $${f##*/} in .ws|.git) ;; *) ln -sfn $$f $(PKG)/$${f##*/} ;; esac; done
 
 build: workspace
 	@start=$$(date +%s) && $(CATKIN_MAKE) && echo "build: $$(( $$(date +%s) - start )) s"

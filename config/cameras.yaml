@@ -1,7 +1,10 @@
 # Four Raspberry Pi cameras running mjpg-streamer (1280x720, JPEG quality 10, 10 fps) on the lab
-# router. Loaded by launch/cameras.launch at the root namespace: /camN/mjpeg_camera/<param>.
-# camera_info_url: file:// or package:// camera_info YAML (written by the intrinsic calibrator);
-# until it exists the node publishes an uncalibrated camera_info with the image size.
+# router. Loaded by launch/lab.launch and launch/cameras.launch at the root namespace: /camN/mjpeg_camera/<param>.
+# camera_info_url: file:// or package:// camera_info YAML. The config/camera_info/camN.yaml files
+# named below do not exist in a fresh checkout: the intrinsic calibrator's first save creates each
+# one (through the camera's set_camera_info). Until then the node publishes an uncalibrated
+# camera_info with the image size and its diagnostics warn that camera_info_url does not load.
+# Names: lab.launch's camera_names (default "cam1 cam2 cam3 cam4") must match the blocks below.
 cam1:
   mjpeg_camera:
     camera_name: cam1

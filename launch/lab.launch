@@ -1,62 +1,93 @@
-<!-- The localization graph for a real lab, from config/:
-       cameras.yaml             per camera: camera_name, url, camera_info_url (launch/cameras.launch)
-       reference_points.yaml    the numbered reference points (coordinates or a distance matrix)
-       robot.yaml               wheel radius, axle, ticks per revolution, inversion, marker height
-     roslaunch multicam_localization lab.launch [ingest:=false] [fusion:=false] ...
+<!-- The localization graph for a real lab, from config/ (docs/first-real-lab.md walks through it):
+       cameras.yaml             per camera: camera_name, url, camera_info_url (one block per camera)
+       reference_points.yaml    the numbered reference points (coordinates or a distance matrix),
+                                optionally a floor board and AprilTags
+       robot.yaml               wheels, encoders, marker_height_m, marker_radius_m (the only place)
+     roslaunch multicam_localization lab.launch [cameras:=my_cameras.yaml] [fusion:=false] ...
+     then calibrate the extrinsics once:
+       rosservice call /extrinsic_calibrator/calibrate "{}"
+     or start with calibrate_on_start:=true. The result is saved to extrinsics_file and published
+     again at every later start.
      Distributed: set camera_host:=<host> (and camera_host_user / env loader) to run ingest and
-     detection on the camera side and the rest here; see README "Several machines". -->
+     detection on the camera side and the rest here; see docs/first-real-lab.md "Several machines". -->
 <launch>
   <arg name="cameras" default="$(find multicam_localization)/config/cameras.yaml"/>
+  <!-- The one list of the lab's cameras (space-separated), as named in cameras.yaml; up to 4 here
+       (each name gets an ingest + detector slot below). -->
+  <arg name="camera_names" default="cam1 cam2 cam3 cam4"/>
   <arg name="reference_points" default="$(find multicam_localization)/config/reference_points.yaml"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
-  <arg name="extrinsics_file" default="$(find multicam_localization)/config/extrinsics.yaml"/>
+  <arg name="extrinsics_file" default="$(find multicam_localization)/config/extrinsics.yaml"
+       doc="where ~calibrate saves map -> camera (and the calibrator loads it from at start)"/>
   <arg name="ingest" default="true" doc="start the mjpeg_camera nodes"/>
   <arg name="detect" default="true" doc="start the blob detectors"/>
   <arg name="calibrate" default="true" doc="start the extrinsic calibrator (call ~calibrate when ready)"/>
+  <arg name="calibrate_on_start" default="false" doc="call ~calibrate automatically once the cameras stream"/>
+  <arg name="method" default="all" doc="extrinsic method: points, board, tags or all"/>
+  <arg name="max_rms_px" default="2.0" doc="a camera reprojecting worse than this is refused"/>
   <arg name="triangulate" default="true"/>
   <arg name="fusion" default="true" doc="start wheel_odometry + localizer"/>
   <arg name="half_resolution" default="true"/>
-  <arg name="marker_height_m" default="1.65"/>
   <!-- Machines: everything runs on localhost unless camera_host is set. -->
   <arg name="camera_host" default="localhost"/>
-  <arg name="camera_host_user" default="$(optenv USER)" doc="login on camera_host (needed only when camera_host is set)"/>
+  <arg name="camera_host_user" default="$(optenv USER root)" doc="login on camera_host (needed only when camera_host is set)"/>
   <arg name="camera_host_env_loader" default="/opt/multicam_localization/env.sh"/>
   <machine name="central" address="localhost" default="true"/>
   <machine if="$(eval camera_host != 'localhost')" name="camera_host" address="$(arg camera_host)"
            user="$(arg camera_host_user)" env-loader="$(arg camera_host_env_loader)"/>
   <arg name="camera_machine" value="$(eval 'central' if camera_host == 'localhost' else 'camera_host')"/>
+  <!-- camera_names as a YAML list for the nodes' ~cameras. -->
+  <arg name="camera_list" value="$(eval str(arg('camera_names').split()))"/>
 
   <rosparam if="$(arg ingest)" command="load" file="$(arg cameras)"/>
-  <include file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="cam1"/> <arg name="machine" value="$(arg camera_machine)"/>
+  <include if="$(eval arg('camera_names').split()[0:1] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
+    <arg name="camera" value="$(eval arg('camera_names').split()[0])"/> <arg name="machine" value="$(arg camera_machine)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>
-  <include file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="cam2"/> <arg name="machine" value="$(arg camera_machine)"/>
+  <include if="$(eval arg('camera_names').split()[1:2] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
+    <arg name="camera" value="$(eval arg('camera_names').split()[1])"/> <arg name="machine" value="$(arg camera_machine)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>
-  <include file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="cam3"/> <arg name="machine" value="$(arg camera_machine)"/>
+  <include if="$(eval arg('camera_names').split()[2:3] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
+    <arg name="camera" value="$(eval arg('camera_names').split()[2])"/> <arg name="machine" value="$(arg camera_machine)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>
-  <include file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="cam4"/> <arg name="machine" value="$(arg camera_machine)"/>
+  <include if="$(eval arg('camera_names').split()[3:4] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
+    <arg name="camera" value="$(eval arg('camera_names').split()[3])"/> <arg name="machine" value="$(arg camera_machine)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>
 
-  <node pkg="multicam_localization" type="static_transform_publisher" name="marker_tf"
-        args="0 0 $(arg marker_height_m) 0 0 0 base_link marker"/>
+  <!-- base_link -> marker from robot.yaml (marker_height_m, marker_offset_x_m / _y_m). -->
+  <node pkg="multicam_localization" type="static_transform_publisher" name="marker_tf" args="base_link marker">
+    <param name="robot_config" value="$(arg robot_config)"/>
+  </node>
 
-  <!-- LAB_EXTRINSICS -->
+  <!-- map -> <camera>_optical: published from extrinsics_file at start when it exists, replaced by
+       every successful ~calibrate. -->
+  <group if="$(arg calibrate)">
+    <node pkg="multicam_localization" type="extrinsic_calibrator" name="extrinsic_calibrator" output="screen">
+      <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
+      <param name="reference_points_file" value="$(arg reference_points)"/>
+      <param name="extrinsics_file" value="$(arg extrinsics_file)"/>
+      <param name="method" value="$(arg method)"/>
+      <param name="max_rms_px" value="$(arg max_rms_px)"/>
+    </node>
+    <node if="$(arg calibrate_on_start)" pkg="multicam_localization" type="calibrate_on_start.py"
+          name="calibrate_on_start" output="screen">
+      <param name="max_rms_px" value="$(arg max_rms_px)"/>
+    </node>
+  </group>
 
   <node if="$(arg triangulate)" pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
+    <!-- marker_radius_m (the triangulator's sphere correction) from robot.yaml; its other keys are unused here. -->
+    <rosparam command="load" file="$(arg robot_config)"/>
   </node>
 
   <include if="$(arg fusion)" file="$(find multicam_localization)/launch/localization.launch">
@@ -65,6 +96,6 @@
   </include>
 
   <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
   </node>
 </launch>

@@ -4,7 +4,8 @@
 The demo (launch/sim_lab.launch) calibrates the cameras from the reference points at start-up; this
 node does the call a person would make from a terminal, checks the answer (success, RMS under
 ~max_rms_px) and logs each camera's RMS and centre. It exits 0 on success, 1 when every attempt
-failed (the launch then shows the calibrator's messages).
+failed (the launch then shows the calibrator's messages), 2 when the service does not appear within
+~timeout_s.
 """
 
 import sys
@@ -19,8 +20,16 @@ def main():
     attempts = rospy.get_param("~attempts", 20)
     delay_s = rospy.get_param("~retry_delay_s", 1.0)
     max_rms_px = rospy.get_param("~max_rms_px", 2.0)
-    rospy.loginfo("calibrate_on_start: waiting for %s", service)
-    rospy.wait_for_service(service)
+    timeout_s = rospy.get_param("~timeout_s", 60.0)
+    service = rospy.resolve_name(service)
+    rospy.loginfo("calibrate_on_start: waiting up to %.0f s for %s", timeout_s, service)
+    try:
+        rospy.wait_for_service(service, timeout=timeout_s)
+    except rospy.ROSException:
+        rospy.logerr("calibrate_on_start: the service %s did not appear within %.0f s: start the extrinsic_calibrator "
+                     "(roslaunch multicam_localization lab.launch calibrate:=true; `rosservice list | grep calibrate` "
+                     "shows where it runs) or pass _service:=<its ~calibrate>", service, timeout_s)
+        return 2
     call = rospy.ServiceProxy(service, CalibrateExtrinsics)
     for attempt in range(1, attempts + 1):
         try:

@@ -156,23 +156,29 @@ std::vector<TagPose> parse_tag_poses_yaml(const std::string& text) {
 
 std::vector<TagPose> read_tag_poses_file(const std::string& path) { return parse_tag_poses_yaml(read_file(path)); }
 
-std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, const std::vector<ExtrinsicReport>& report) {
+std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, const std::vector<ExtrinsicReport>& report,
+                               const ReferenceFitReport& fit) {
   std::ostringstream out;
   out << "# map -> <camera>_optical from multicam_localization's extrinsic calibration (a camera rig file)\n";
   out << geometry::camera_rig_to_yaml(rig);
+  out << std::setprecision(9);
   if (!report.empty()) {
-    out << "\ncalibration_report:\n" << std::setprecision(9);
+    out << "\n# rms_px: reprojection RMS; centre_sd_m: predicted standard deviation of the camera centre\n";
+    out << "calibration_report:\n";
     for (const auto& r : report) {
       out << "  - {camera: \"" << r.camera << "\", rms_px: " << r.rms_px << ", points: " << r.points
-          << ", method: \"" << r.method << "\"}\n";
+          << ", method: \"" << r.method << "\", centre_sd_m: " << r.centre_sd_m << "}\n";
     }
   }
+  out << "# RMS / largest residual of the measured distances against the reconstructed reference points\n";
+  out << "reference_fit: {from_distances: " << (fit.from_distances ? "true" : "false") << ", rms_m: " << fit.rms_m
+      << ", max_m: " << fit.max_m << "}\n";
   return out.str();
 }
 
 void write_extrinsics_file(const std::string& path, const std::vector<geometry::RigCamera>& rig,
-                           const std::vector<ExtrinsicReport>& report) {
-  camera::write_file_atomically(path, extrinsics_to_yaml(rig, report));
+                           const std::vector<ExtrinsicReport>& report, const ReferenceFitReport& fit) {
+  camera::write_file_atomically(path, extrinsics_to_yaml(rig, report, fit));
 }
 
 Association associate_reference_points(const std::vector<Eigen::Vector3d>& points_map,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace mcl::calib {
@@ -38,13 +39,15 @@ void RigCalibration::add(const std::string& name, const std::string& frame_id, c
                          CameraSolution solution) {
   geometry::RigCamera rc;
   rc.calibration = calib;
+  if (rc.calibration.camera_name.empty()) rc.calibration.camera_name = name;
   rc.frame_id = frame_id;
   rc.view.name = name;
   rc.view.camera = calib.pinhole();
   rc.view.T_map_camera = solution.pose.T_map_cam();
   rc.view.pose_covariance = solution.pose.map_pose_covariance;
   rig.push_back(rc);
-  report.push_back({name, solution.pose.rms_px, static_cast<int>(solution.points_map.size()), solution.method});
+  report.push_back({name, solution.pose.rms_px, static_cast<int>(solution.points_map.size()), solution.method,
+                    std::sqrt(std::max(0.0, solution.pose.centre_covariance.trace()))});
   for (const auto& note : solution.notes) notes.push_back(name + ": " + note);
   solutions.push_back(std::move(solution));
 }
@@ -59,6 +62,52 @@ void RigCalibration::refine_jointly(const BaOptions& options) {
     report[k].rms_px = ba.camera_rms_px[k];
     report[k].method += "+joint";
   }
+}
+
+bool RigCalibration::cameras_share_targets() const {
+  for (size_t a = 0; a < solutions.size(); ++a)
+    for (size_t b = a + 1; b < solutions.size(); ++b)
+      for (const auto& p : solutions[a].points_map)
+        for (const auto& q : solutions[b].points_map)
+          if ((p - q).norm() < 1e-9) return true;
+  return false;
+}
+
+namespace {
+std::string fixed(double v, int decimals) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
+  return buf;
+}
+}  // namespace
+
+std::string RigCalibration::rms_problem(const CalibrationBounds& bounds) const {
+  for (const auto& r : report) {
+    if (!(r.rms_px <= bounds.max_rms_px)) {
+      return r.camera + ": reprojection RMS " + fixed(r.rms_px, 3) + " px exceeds ~max_rms_px " + fixed(bounds.max_rms_px, 3) +
+             " px: check its intrinsics (camera_info) and the reference point coordinates; the floor board or"
+             " AprilTags (method all) give sharper targets than colour blobs";
+    }
+  }
+  return "";
+}
+
+std::vector<std::string> RigCalibration::quality_warnings(const CalibrationBounds& bounds) const {
+  std::vector<std::string> out;
+  for (const auto& r : report) {
+    if (r.centre_sd_m > bounds.max_centre_sd_m) {
+      out.push_back(r.camera + ": centre sd " + fixed(r.centre_sd_m * 1e3, 1) + " mm exceeds ~max_centre_sd_m " +
+                    fixed(bounds.max_centre_sd_m * 1e3, 1) + " mm (" + std::to_string(r.points) + " points by " +
+                    r.method + "): fixes through it will be off by about as much; add the floor board or AprilTags"
+                    " this camera sees to the reference file (method all), or more reference points spread over its view");
+    }
+  }
+  if (reference_fit.from_distances && reference_fit.rms_m > bounds.max_reference_fit_m) {
+    out.push_back("the distance matrix fits the reference points to " + fixed(reference_fit.rms_m * 1e3, 1) +
+                  " mm RMS (largest " + fixed(reference_fit.max_m * 1e3, 1) + " mm), over ~max_reference_fit_m " +
+                  fixed(bounds.max_reference_fit_m * 1e3, 1) + " mm: re-measure the distances of the row that stands out");
+  }
+  return out;
 }
 
 double RigCalibration::rms_px() const {

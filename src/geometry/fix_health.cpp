@@ -44,4 +44,89 @@ FixHealth::Report FixHealth::report(double now_s, long fixes, long groups, const
   return r;
 }
 
+namespace {
+std::string joined(const std::vector<std::string>& items) {
+  std::string out;
+  for (const auto& s : items) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+}  // namespace
+
+std::string no_fix_reason(const std::vector<std::string>& without_info, const std::vector<std::string>& without_tf,
+                          const std::string& map_frame, const std::string& fix_error) {
+  std::string out = "no fix: ";
+  if (!without_tf.empty()) {
+    out += "no tf " + map_frame + " -> " + joined(without_tf) +
+           " (the cameras are not calibrated yet: rosservice call /extrinsic_calibrator/calibrate \"{}\","
+           " or start the extrinsic_calibrator with a saved extrinsics file)";
+  }
+  if (!without_info.empty()) {
+    out += std::string(without_tf.empty() ? "" : "; ") + "no usable camera_info from " + joined(without_info) +
+           " (is its mjpeg_camera running, and does its camera_info_url load?)";
+  }
+  if (without_tf.empty() && without_info.empty()) return out + fix_error;
+  return out + "; so: " + fix_error;
+}
+
+}  // namespace mcl::geometry
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace mcl::geometry {
+
+double chi2_quantile_999(int dof) {
+  if (dof <= 0) return 0.0;
+  if (dof == 1) return 10.828;  // Wilson-Hilferty is 5 % off at one dof
+  const double k = dof, z = 3.090232;
+  const double a = 2.0 / (9.0 * k);
+  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
+void AsynchronyMonitor::add(const std::vector<double>& stamps, bool fixed_height, double chi2, int rejected) {
+  Sign s;
+  if (stamps.size() >= 2) {
+    const auto [lo, hi] = std::minmax_element(stamps.begin(), stamps.end());
+    last_spread_s_ = *hi - *lo;
+    s.spread = last_spread_s_ > options_.max_stamp_spread_s;
+  }
+  const int dof = 2 * static_cast<int>(stamps.size()) - (fixed_height ? 2 : 3);
+  s.inconsistent = rejected > 0 || (dof > 0 && chi2 > chi2_quantile_999(dof));
+  spread_total_ += s.spread;
+  inconsistent_total_ += s.inconsistent;
+  const size_t n = static_cast<size_t>(std::max(1, options_.window_fixes));
+  if (window_.size() != n) window_.assign(n, Sign{}), next_ = 0, filled_ = 0;
+  window_[next_] = s;
+  next_ = (next_ + 1) % n;
+  filled_ = std::min(filled_ + 1, n);
+}
+
+std::string AsynchronyMonitor::warning() const {
+  if (filled_ == 0) return "";
+  size_t spread = 0, inconsistent = 0;
+  for (size_t k = 0; k < filled_; ++k) {
+    const auto& s = window_[(next_ + window_.size() - 1 - k) % window_.size()];
+    spread += s.spread, inconsistent += s.inconsistent;
+  }
+  const double limit = options_.warn_fraction * static_cast<double>(filled_);
+  char buf[400];
+  if (static_cast<double>(spread) > limit) {
+    std::snprintf(buf, sizeof(buf),
+                  "cameras out of step: %zu of the last %zu fixes combine frames stamped more than %.3f s apart"
+                  " (~max_stamp_spread_s): the marker moves between them; lower window_s or synchronize the cameras",
+                  spread, filled_, options_.max_stamp_spread_s);
+    return buf;
+  }
+  if (static_cast<double>(inconsistent) > limit) {
+    std::snprintf(buf, sizeof(buf),
+                  "cameras out of step?: in %zu of the last %zu fixes the cameras' rays disagree beyond their noise"
+                  " (a camera rejected, or chi2 over its 99.9 %% quantile): frames taken at different times look like"
+                  " this; stamp frames at capture (X-Timestamp) or synchronize the cameras, else check the extrinsics",
+                  inconsistent, filled_);
+    return buf;
+  }
+  return "";
+}
+
 }  // namespace mcl::geometry

@@ -1,8 +1,8 @@
 // extrinsic_calibrator: for each configured camera, keeps the latest image and camera_info; on
 // ~calibrate detects the reference points, the floor board and/or the AprilTags of the reference
-// file (method points, board, tags or all), solves PnP, optionally refines all cameras jointly,
-// checks every result, then publishes tf_static map -> <camera>_optical and saves the rig file
-// atomically. Any failure: success=false, nothing published or saved.
+// file (method points, board, tags or all), solves PnP, refines all cameras jointly (when they
+// share targets, or asked to), refuses a camera over ~max_rms_px, warns about an uncertain one,
+// then publishes tf_static map -> <camera>_optical and saves the rig file atomically. Any failure: success=false, nothing published or saved.
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/extrinsic_calibration.hpp"
 
@@ -55,7 +55,14 @@ class ExtrinsicCalibratorNode {
     service_ = pnh.advertiseService("calibrate", &ExtrinsicCalibratorNode::on_calibrate, this);
     updater_.setHardwareID("extrinsic_calibrator");
     updater_.add("extrinsic calibration", [this](diagnostic_updater::DiagnosticStatusWrapper& st) {
-      st.summary(last_error_.empty() ? 0 : 1, last_error_.empty() ? "ok" : last_error_);
+      if (!last_error_.empty()) {
+        st.summary(diagnostic_msgs::DiagnosticStatus::WARN, last_error_);
+      } else if (!last_warnings_.empty()) {
+        st.summary(diagnostic_msgs::DiagnosticStatus::WARN, last_warnings_.front());
+      } else {
+        st.summary(diagnostic_msgs::DiagnosticStatus::OK, calibrations_ ? "calibrated" : "ok");
+      }
+      for (const auto& w : last_warnings_) st.add("warning", w);
       st.add("calibrations", calibrations_);
       st.add("last_rms_px", last_rms_px_);
     });
@@ -98,10 +105,6 @@ class ExtrinsicCalibratorNode {
         const auto calib = mcl::ros_glue::from_camera_info_msg(*info);
         const cv::Mat bgr = cv_bridge::toCvShare(image, "bgr8")->image;
         auto sol = mcl::calib::solve_camera_from_image(method, bgr, calib, inputs);
-        if (!(sol.pose.rms_px <= opt_.max_rms_px)) {
-          return fail(res, name + ": reprojection RMS " + std::to_string(sol.pose.rms_px) + " px exceeds ~max_rms_px " +
-                               std::to_string(opt_.max_rms_px) + ": check the intrinsics and the reference point coordinates");
-        }
         ROS_INFO("extrinsic_calibrator: %s by %s: %d points, %d board corners, %d tag corners, RMS %.3f px, centre sd %.1f mm",
                  name.c_str(), method.c_str(), sol.reference_points_used, sol.board_corners_used, sol.tag_corners_used,
                  sol.pose.rms_px, std::sqrt(sol.pose.centre_covariance.trace()) * 1e3);
@@ -111,23 +114,33 @@ class ExtrinsicCalibratorNode {
         return fail(res, name + ": " + e.what());
       }
     }
+    cal.reference_fit = {inputs.reference.from_distances, inputs.reference.fit_rms_m, inputs.reference.fit_max_m};
+    if (cal.reference_fit.from_distances) {
+      ROS_INFO("extrinsic_calibrator: distance matrix fit %.1f mm RMS, largest residual %.1f mm",
+               cal.reference_fit.rms_m * 1e3, cal.reference_fit.max_m * 1e3);
+    }
     // All cameras in one bundle adjustment over the same (fixed) targets, robust loss.
-    if (req.refine_jointly) {
+    const bool refine = req.refine_jointly || (opt_.refine_jointly && cal.cameras_share_targets());
+    if (refine) {
       try {
         cal.refine_jointly();
       } catch (const std::exception& e) {
         return fail(res, std::string("joint refinement: ") + e.what());
       }
     }
+    if (const std::string problem = cal.rms_problem(opt_.bounds); !problem.empty()) return fail(res, problem);
+    const auto warnings = cal.quality_warnings(opt_.bounds);
     try {
-      mcl::calib::write_extrinsics_file(opt_.extrinsics_file, cal.rig, cal.report);
+      mcl::calib::write_extrinsics_file(opt_.extrinsics_file, cal.rig, cal.report, cal.reference_fit);
     } catch (const std::exception& e) {
       return fail(res, "cannot save " + opt_.extrinsics_file + ": " + e.what());
     }
     const ros::Time now = ros::Time::now();
     broadcaster_.sendTransform(mcl::ros_glue::to_map_transforms(cal.rig, now));
-    mcl::ros_glue::fill_extrinsics_response(cal, method, opt_.extrinsics_file, now, res);
+    mcl::ros_glue::fill_extrinsics_response(cal, method, refine, warnings, opt_.extrinsics_file, now, res);
+    for (const auto& w : warnings) ROS_WARN("extrinsic_calibrator: %s", w.c_str());
     last_error_.clear();
+    last_warnings_ = warnings;
     last_rms_px_ = res.rms_px;
     ++calibrations_;
     ROS_INFO("extrinsic_calibrator: %s", res.message.c_str());
@@ -140,6 +153,7 @@ class ExtrinsicCalibratorNode {
   std::mutex mutex_;
   std::vector<CameraInput> cameras_;
   std::string last_error_;
+  std::vector<std::string> last_warnings_;
   double last_rms_px_ = 0.0;
   int calibrations_ = 0;
   ros::ServiceServer service_;

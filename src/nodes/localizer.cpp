@@ -128,7 +128,17 @@ class LocalizerNode {
     const double now = ros::WallTime::now().toSec();
     while (!fix_times_.empty() && fix_times_.front() < now - 5.0) fix_times_.pop_front();
     const double fix_rate = fix_times_.size() / 5.0;
-    if (!filter_.initialized())
+    // The outputs are published on each odometry message: without wheel odometry there are none,
+    // whatever the fixes do. (Function-local: the counters only serve this summary.)
+    static uint64_t odometry_seen = 0;
+    static double odometry_wall_s = now;
+    if (s.odometry_samples != odometry_seen) odometry_seen = s.odometry_samples, odometry_wall_s = now;
+    if (now - odometry_wall_s > 2.0)
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN,
+                   "no wheel odometry for " + std::to_string(static_cast<int>(now - odometry_wall_s)) +
+                       " s (is wheel_odometry receiving wheel_ticks?): nothing is published; without wheels,"
+                       " use the triangulator's pose (lab.launch fusion:=false)");
+    else if (!filter_.initialized())
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, s.resets ? "reset (" + s.last_warning + "): waiting for a fix"
                                                                      : "waiting for the first fix or set_pose");
     else if (fix_rate == 0.0)

@@ -3,6 +3,11 @@
 // executable). Used for base_link -> marker and other fixed robot frames.
 //   static_transform_publisher x y z yaw pitch roll parent_frame child_frame
 //   static_transform_publisher x y z qx qy qz qw parent_frame child_frame
+//   static_transform_publisher parent_frame child_frame _robot_config:=<robot.yaml>
+// The last form publishes base_link -> marker from robot.yaml's marker_height_m (and optional
+// marker_offset_x_m / marker_offset_y_m), so that file stays the one source of the robot's numbers.
+#include "multicam_localization/motion/robot_params.hpp"
+
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/ros.h>
 #include <tf2/LinearMath/Quaternion.h>
@@ -17,8 +22,20 @@ int main(int argc, char** argv) {
   std::vector<std::string> args;
   ros::removeROSArgs(argc, argv, args);
   args.erase(args.begin());
+  std::string robot_config;
+  ros::NodeHandle("~").getParam("robot_config", robot_config);
+  if (args.size() == 2 && !robot_config.empty()) {
+    try {
+      const Eigen::Vector3d t = mcl::motion::read_robot_params_file(robot_config).marker_offset_m;
+      args.insert(args.begin(), {std::to_string(t.x()), std::to_string(t.y()), std::to_string(t.z()), "0", "0", "0"});
+    } catch (const std::exception& e) {
+      ROS_FATAL("static_transform_publisher: %s", e.what());
+      return 2;
+    }
+  }
   if (args.size() != 8 && args.size() != 9) {
-    ROS_FATAL("usage: static_transform_publisher x y z yaw pitch roll parent child  (or x y z qx qy qz qw parent child)");
+    ROS_FATAL("usage: static_transform_publisher x y z yaw pitch roll parent child  (or x y z qx qy qz qw parent child,"
+              " or parent child _robot_config:=robot.yaml for the marker offset)");
     return 2;
   }
   std::vector<double> v;

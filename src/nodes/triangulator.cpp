@@ -42,7 +42,10 @@ class Triangulator {
 
     rig_.resize(cameras.size());
     have_info_.assign(cameras.size(), false);
+    info_error_.assign(cameras.size(), "");
     health_.emplace(cameras, pnh.param("silent_camera_s", 2.0), ros::Time::now().toSec());
+    asynchrony_.set_options({pnh.param("max_stamp_spread_s", 0.05), pnh.param("asynchrony_warn_fraction", 0.2),
+                             pnh.param("asynchrony_window_fixes", 50)});
     for (size_t i = 0; i < cameras.size(); ++i) {
       rig_[i].view.name = cameras[i];
       rig_[i].frame_id = cameras[i] + "_optical";
@@ -84,8 +87,10 @@ class Triangulator {
       rig_[i].view.camera = rig_[i].calibration.pinhole();
       if (!msg.header.frame_id.empty()) rig_[i].frame_id = msg.header.frame_id;
       have_info_[i] = true;
+      info_error_[i].clear();
     } catch (const std::exception& e) {
       ++bad_camera_info_;
+      info_error_[i] = e.what();
       last_error_ = rig_[i].view.name + ": " + e.what();
     }
   }
@@ -101,8 +106,7 @@ class Triangulator {
       const auto tf = tf_buffer_.lookupTransform(map_frame_, frame, ros::Time(0));
       rig_[i].view.T_map_camera = ros_glue::from_transform_msg(tf.transform);
       return true;
-    } catch (const tf2::TransformException& e) {
-      last_error_ = "no tf " + map_frame_ + " -> " + frame + ": " + e.what();
+    } catch (const tf2::TransformException&) {
       return false;
     }
   }
@@ -110,26 +114,35 @@ class Triangulator {
   void process(const geometry::ObservationSynchronizer::Group& group) {
     ++groups_;
     auto sets = group.sets;
+    std::vector<std::string> without_info, without_tf;  // the real cause when there is no fix
     for (size_t i = 0; i < sets.size(); ++i) {
       if (!sets[i]) continue;
       const std::string frame = sets[i]->frame_id.empty() ? rig_[i].frame_id : sets[i]->frame_id;
-      if (!have_info_[i] || !refresh_pose(i, frame)) {
-        if (!have_info_[i]) last_error_ = rig_[i].view.name + ": no camera_info received yet";
-        ++unconfigured_;
-        sets[i].reset();
+      if (!have_info_[i]) {
+        without_info.push_back(rig_[i].view.name + (info_error_[i].empty() ? "" : " (" + info_error_[i] + ")"));
+      } else if (!refresh_pose(i, frame)) {
+        without_tf.push_back(frame);
+      } else {
+        continue;
       }
+      ++unconfigured_;
+      sets[i].reset();
     }
     const auto result = geometry::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options_,
                                                                    marker_radius_m_);
     for (int c : result.rejected_cameras) ++rejected_[rig_[c].view.name];
     if (!result.ok) {
       ++failed_;
-      last_error_ = "no fix: " + result.error;
+      last_error_ = geometry::no_fix_reason(without_info, without_tf, map_frame_, result.error);
       ROS_DEBUG_STREAM_THROTTLE(5, last_error_);
       return;
     }
     ++fixes_;
     last_used_ = result.used_cameras.size();
+    std::vector<double> used_stamps_s;
+    for (int c : result.used_cameras) used_stamps_s.push_back(sets[c]->stamp_s);
+    asynchrony_.add(used_stamps_s, options_.fixed_height_m.has_value(), result.chi2,
+                    static_cast<int>(result.rejected_cameras.size()));
     const ros::Time stamp(group.stamp_s);
     position_pub_.publish(ros_glue::to_point_msg(result.position_map, stamp, map_frame_));
     pose_pub_.publish(ros_glue::to_position_pose_msg(result.position_map, result.covariance_m2, stamp, map_frame_,
@@ -158,6 +171,9 @@ class Triangulator {
                  : r.level == Level::Warn ? diagnostic_msgs::DiagnosticStatus::WARN
                                           : diagnostic_msgs::DiagnosticStatus::ERROR,
                  r.message);
+    if (const std::string w = asynchrony_.warning(); !w.empty() && r.level == Level::Ok) {
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, r.message + ", but " + w);
+    }
     stat.add("fix rate (Hz)", r.rate_hz);
     stat.add("fixes", fixes_);
     stat.add("failed fixes", failed_);
@@ -167,6 +183,9 @@ class Triangulator {
     stat.add("missing camera slots", sync_->missing_count());
     stat.add("observations without camera_info or tf", unconfigured_);
     stat.add("bad camera_info messages", bad_camera_info_);
+    stat.add("fixes over max_stamp_spread_s", asynchrony_.spread_fixes());
+    stat.add("fixes with inconsistent rays", asynchrony_.inconsistent_fixes());
+    stat.add("last stamp spread (s)", asynchrony_.last_spread_s());
     for (const auto& [name, n] : rejected_) stat.add("rejected as outlier: " + name, n);
     stat.add("cameras without observations", r.silent.empty() ? "none" : r.silent);
     stat.add("last error", last_error_);
@@ -188,9 +207,11 @@ class Triangulator {
   std::optional<geometry::ObservationSynchronizer> sync_;
   std::vector<geometry::RigCamera> rig_;
   std::vector<bool> have_info_;
+  std::vector<std::string> info_error_;  // why camera i's last camera_info was refused
   long groups_ = 0, fixes_ = 0, failed_ = 0, unconfigured_ = 0, bad_camera_info_ = 0;
   size_t last_used_ = 0;
   std::optional<geometry::FixHealth> health_;  // silent cameras, fix rate, diagnostics summary
+  geometry::AsynchronyMonitor asynchrony_;     // fixes of frames not taken together
   std::map<std::string, long> rejected_;
   std::string last_error_ = "none";
 };

@@ -58,6 +58,8 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
     if (!info_manager_->validateURL(camera_info_url) || !info_manager_->loadCameraInfo(camera_info_url)) {
       ROS_ERROR("%s: cannot load camera_info_url '%s'; publishing an uncalibrated camera_info",
                 camera_name_.c_str(), camera_info_url.c_str());
+      info_problem_ = "camera_info_url '" + camera_info_url + "' does not load: uncalibrated camera_info (calibrate the"
+                      " intrinsics, whose first save writes that file, or fix the URL)";
     }
   }
 
@@ -161,6 +163,8 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
                    "no frame yet" + (s.last_error.empty() ? std::string() : ": " + s.last_error));
   } else if (since_last > stall_timeout_s_) {
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
+  } else if (!info_problem_.empty() && !info_manager_->isCalibrated()) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, but " + info_problem_);
   } else if (decode_failures_ > 0 || s.parser.malformed_parts > 0 || s.parser.oversize_parts > 0) {
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, with dropped parts");
   } else {
@@ -176,6 +180,7 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("content-length mismatches", s.parser.content_length_mismatches);
   status.add("undecodable frames", decode_failures_);
   status.add("stamps from server header", server_stamps_);
+  status.add("camera_info calibrated", info_manager_->isCalibrated());
   status.add("reconnects", s.reconnects);
   status.add("stalls", s.stalls);
   status.add("connected", s.connected);

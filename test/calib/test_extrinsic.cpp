@@ -416,3 +416,75 @@ TEST(RigCalibration, SelectAddRefineAndRms) {
     EXPECT_EQ(std::string(e.what()).rfind("tags file '/nonexistent/tags.yaml': ", 0), 0u) << e.what();
   }
 }
+
+// What the calibrator tells about a calibration: each camera's centre sd (an uncertain camera is
+// warned about, naming it and what to add), the RMS refusal, the distance-matrix fit, the shared
+// targets that turn the joint refinement on, and the real camera names in the saved file.
+TEST(RigCalibration, QualityReportAndWarnings) {
+  const auto cam = lab_camera();  // camera_name empty, as from a camera_info message
+  const std::vector<Eigen::Vector3d> centres{{4, -1, 2.5}, {-1, -1.5, 2.6}};
+  const std::vector<double> noise_px{0.2, 3.0};
+  RigCalibration rc;
+  std::vector<double> errors_m;
+  for (size_t i = 0; i < centres.size(); ++i) {
+    const auto T = look_at(centres[i], {1.5, 1.2, 0});
+    CameraSolution sol;
+    sol.points_map = floor_points();
+    sol.pixels = project_all(cam, T, sol.points_map, noise_px[i], 7 + i);
+    sol.sigmas_px.assign(sol.points_map.size(), noise_px[i]);
+    sol.pose = solve_pnp(sol.points_map, sol.pixels, cam);
+    sol.method = "points";
+    errors_m.push_back((sol.pose.camera_centre() - centres[i]).norm());
+    rc.add("cam" + std::to_string(i + 1), "", cam, sol);
+  }
+  ASSERT_EQ(rc.report.size(), 2u);
+  std::printf("centre sd %.1f / %.1f mm, actual error %.1f / %.1f mm\n", rc.report[0].centre_sd_m * 1e3,
+              rc.report[1].centre_sd_m * 1e3, errors_m[0] * 1e3, errors_m[1] * 1e3);
+  // The sd is the covariance's: 15x the pixel noise gives a much larger one (and error).
+  EXPECT_GT(rc.report[1].centre_sd_m, 5.0 * rc.report[0].centre_sd_m);
+  EXPECT_GT(errors_m[1], errors_m[0]);
+  EXPECT_EQ(rc.rig[1].calibration.camera_name, "cam2");
+
+  CalibrationBounds bounds;
+  bounds.max_rms_px = 10.0;
+  bounds.max_centre_sd_m = std::sqrt(rc.report[0].centre_sd_m * rc.report[1].centre_sd_m);
+  EXPECT_EQ(rc.rms_problem(bounds), "");
+  auto warnings = rc.quality_warnings(bounds);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0].rfind("cam2: centre sd ", 0), 0u) << warnings[0];
+  EXPECT_NE(warnings[0].find("board or AprilTags"), std::string::npos) << warnings[0];
+
+  bounds.max_rms_px = 0.5 * (rc.report[0].rms_px + rc.report[1].rms_px);
+  const std::string refusal = rc.rms_problem(bounds);
+  EXPECT_EQ(refusal.rfind("cam2: reprojection RMS ", 0), 0u) << refusal;
+  EXPECT_NE(refusal.find("~max_rms_px"), std::string::npos) << refusal;
+
+  // A distance matrix fitting worse than the bound is a warning too; coordinates never are.
+  rc.reference_fit = {true, 0.012, 0.03};
+  warnings = rc.quality_warnings(bounds);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[1].find("12.0 mm RMS (largest 30.0 mm)"), std::string::npos) << warnings[1];
+  rc.reference_fit.from_distances = false;
+  EXPECT_EQ(rc.quality_warnings(bounds).size(), 1u);
+
+  EXPECT_TRUE(rc.cameras_share_targets());
+  RigCalibration apart;
+  for (size_t i = 0; i < 2; ++i) {
+    CameraSolution sol = rc.solutions[i];
+    for (auto& p : sol.points_map) p.x() += 10.0 * i;
+    apart.add(rc.report[i].camera, "", cam, sol);
+  }
+  EXPECT_FALSE(apart.cameras_share_targets());
+
+  // The saved file: the camera names, the per-camera sd and the fit, and still a rig file.
+  rc.reference_fit = {true, 0.0021, 0.0043};
+  const std::string yaml = extrinsics_to_yaml(rc.rig, rc.report, rc.reference_fit);
+  EXPECT_NE(yaml.find("camera_name: cam1"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("camera_name: cam2"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("camera_name: camera"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("reference_fit: {from_distances: true, rms_m: 0.0021, max_m: 0.0043}"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("centre_sd_m: "), std::string::npos) << yaml;
+  const auto back = geo::parse_camera_rig_yaml(yaml, ".");
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].calibration.camera_name, "cam2");
+}

@@ -49,17 +49,25 @@ std::vector<TagPose> read_tag_poses_file(const std::string& path);
 
 // config/extrinsics.yaml is a camera rig file (geometry/camera_rig.hpp: cameras with inline
 // calibration, T_map_camera, pose_covariance), so the triangulator reads it as it is, plus a
-// top-level `calibration_report` list with each camera's RMS, point count and method.
+// top-level `calibration_report` list with each camera's RMS, point count, method and centre sd,
+// and `reference_fit` (how well the measured distance matrix fits the reconstructed points).
 struct ExtrinsicReport {
   std::string camera;
   double rms_px = 0.0;
   int points = 0;
   std::string method;
+  double centre_sd_m = 0.0;  // sqrt of the trace of the camera centre's covariance
 };
-std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, const std::vector<ExtrinsicReport>& report);
+struct ReferenceFitReport {
+  bool from_distances = false;  // false: coordinates given directly (no fit)
+  double rms_m = 0.0;
+  double max_m = 0.0;
+};
+std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, const std::vector<ExtrinsicReport>& report,
+                               const ReferenceFitReport& fit = {});
 // Atomic (temp, fsync, rename), the previous file kept as <path>.bak.
 void write_extrinsics_file(const std::string& path, const std::vector<geometry::RigCamera>& rig,
-                           const std::vector<ExtrinsicReport>& report);
+                           const std::vector<ExtrinsicReport>& report, const ReferenceFitReport& fit = {});
 
 // Numbers detected blobs as the reference points: tries every assignment of points to blobs (for
 // N points among M >= N blobs, N <= 8), solves PnP for each and keeps the one with the lowest

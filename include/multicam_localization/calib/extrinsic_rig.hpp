@@ -22,15 +22,35 @@ ReferencePoints read_reference_and_tags(const std::string& reference_file, const
 std::optional<std::vector<size_t>> select_cameras(const std::vector<std::string>& configured,
                                                   const std::vector<std::string>& requested);
 
+// Bounds of an acceptable calibration (the extrinsic_calibrator's ~max_rms_px, ~max_centre_sd_m,
+// ~max_reference_fit_m).
+struct CalibrationBounds {
+  double max_rms_px = 2.0;
+  // A camera whose centre is this uncertain moves fixes by about as much: 6 colour blobs alone
+  // leave cameras 4-5 m away 5-20 mm off in a quality-10 JPEG (extrinsic_pipeline.hpp).
+  double max_centre_sd_m = 0.01;
+  double max_reference_fit_m = 0.005;  // RMS residual of the measured distance matrix
+};
+
 struct RigCalibration {
   std::vector<geometry::RigCamera> rig;
   std::vector<ExtrinsicReport> report;     // report[k] goes with rig[k]
   std::vector<CameraSolution> solutions;   // solutions[k] too
   std::vector<std::string> notes;          // "<camera>: <note>" for every solution note
+  ReferenceFitReport reference_fit;        // of the reference file the solutions used
 
-  // Adds a solved camera (view name, optical frame, calibration, pose and pose covariance).
+  // Adds a solved camera (view name, optical frame, calibration, pose and pose covariance). The
+  // calibration's camera_name becomes `name` when it has none (camera_info messages carry none).
   void add(const std::string& name, const std::string& frame_id, const camera::CameraCalibration& calib,
            CameraSolution solution);
+  // True when some target point (same map coordinates) is used by two or more cameras: the case
+  // the joint refinement is on for by default.
+  bool cameras_share_targets() const;
+  // The first camera whose RMS exceeds bounds.max_rms_px, as a refusal with what to do; "" if none.
+  std::string rms_problem(const CalibrationBounds& bounds) const;
+  // Warnings, each with what to do: a camera centre sd over bounds.max_centre_sd_m, or a distance
+  // matrix fitting worse than bounds.max_reference_fit_m.
+  std::vector<std::string> quality_warnings(const CalibrationBounds& bounds) const;
   // Every camera in one bundle adjustment over the same fixed targets (refine_solutions_jointly):
   // replaces each pose and RMS, and appends "+joint" to each method. Throws like it.
   void refine_jointly(const BaOptions& options = {});

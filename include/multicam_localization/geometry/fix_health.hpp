@@ -37,4 +37,56 @@ class FixHealth {
   long fixes_at_report_ = 0, groups_at_report_ = 0;
 };
 
+// Why a synchronized group gave no fix, the real cause first. `without_info`: the cameras whose
+// observations were dropped for want of a usable camera_info ("cam3" or "cam3 (<why>)");
+// `without_tf`: the optical frames with no tf from map_frame (not calibrated yet); fix_error: the
+// triangulation's own error. "no fix: " + fix_error when nothing was dropped.
+std::string no_fix_reason(const std::vector<std::string>& without_info, const std::vector<std::string>& without_tf,
+                          const std::string& map_frame, const std::string& fix_error);
+
+}  // namespace mcl::geometry
+
+namespace mcl::geometry {
+
+// Whether the fixes combine frames that were not taken at the same time. Two signs, counted over
+// the last `window_fixes` fixes:
+//  - stamp spread: the used frames' stamps differ by more than max_stamp_spread_s (the motion
+//    between them moves the marker; only visible when the cameras stamp their frames, X-Timestamp);
+//  - inconsistent rays: the used observations' chi2 exceeds its 99.9 % quantile (2n - 3 dof, or
+//    2n - 2 with a fixed height) or a camera that saw the marker was rejected as an outlier. Frames
+//    3-4 apart from free-running cameras stamped on arrival look exactly like this.
+// warning() is "" while fewer than warn_fraction of the window's fixes show either sign.
+class AsynchronyMonitor {
+ public:
+  struct Options {
+    double max_stamp_spread_s = 0.05;
+    double warn_fraction = 0.2;
+    int window_fixes = 50;
+  };
+  explicit AsynchronyMonitor(Options options) : options_(options) {}
+  AsynchronyMonitor() : AsynchronyMonitor(Options{}) {}
+  void set_options(const Options& options) { options_ = options; }
+  // One fix: the stamps of the frames it used, their number, its chi2, the cameras rejected.
+  void add(const std::vector<double>& used_stamps_s, bool fixed_height, double chi2, int rejected_cameras);
+  // The warning with the counts and what to do, or "".
+  std::string warning() const;
+  long spread_fixes() const { return spread_total_; }        // since start
+  long inconsistent_fixes() const { return inconsistent_total_; }
+  double last_spread_s() const { return last_spread_s_; }
+
+ private:
+  Options options_;
+  struct Sign {
+    bool spread = false, inconsistent = false;
+  };
+  std::vector<Sign> window_;  // ring buffer of the last window_fixes fixes
+  size_t next_ = 0, filled_ = 0;
+  long spread_total_ = 0, inconsistent_total_ = 0;
+  double last_spread_s_ = 0;
+};
+
+// The p = 99.9 % quantile of chi-square with dof degrees of freedom (Wilson-Hilferty; within 1 %
+// for dof >= 1 of the tabulated values used in the tests).
+double chi2_quantile_999(int dof);
+
 }  // namespace mcl::geometry

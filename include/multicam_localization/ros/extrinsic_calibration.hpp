@@ -20,7 +20,8 @@ struct ExtrinsicCalibratorOptions {
   std::string reference_file;                    // ~reference_points_file
   std::string tags_file;                         // ~tags_file ("" = only the reference file's tags)
   std::string extrinsics_file = "extrinsics.yaml";  // ~extrinsics_file
-  double max_rms_px = 2.0;                       // ~max_rms_px
+  calib::CalibrationBounds bounds;               // ~max_rms_px, ~max_centre_sd_m, ~max_reference_fit_m
+  bool refine_jointly = true;                    // ~refine_jointly: when cameras share targets
   calib::ExtrinsicInputs inputs;                 // ~tag_family, ~*_sigma_px, ~max_numbering_rms_px, ~hsv, ~min_blob_area_px2
 };
 // Throws std::invalid_argument saying which parameter is wrong.
@@ -30,10 +31,12 @@ ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::N
 std::vector<geometry_msgs::TransformStamped> to_map_transforms(const std::vector<geometry::RigCamera>& rig,
                                                                const ros::Time& stamp);
 
-// The successful answer: every camera's name, RMS, transform and centre, the combined RMS, and the
-// message "calibrated N camera(s) by <method>, RMS <x> px; saved <file>[; <note>]...".
-void fill_extrinsics_response(const calib::RigCalibration& calibration, const std::string& method,
-                              const std::string& saved_file, const ros::Time& stamp,
-                              multicam_localization::CalibrateExtrinsics::Response& res);
+// The successful answer: every camera's name, RMS, transform, centre and centre sd, the combined
+// RMS, the reference fit, the warnings, and the message "calibrated N camera(s) by <method>[ +
+// joint refinement], RMS <x> px (<camera> <rms> px, centre sd <sd> mm; ...), reference fit <r> mm;
+// saved <file>[; <note>]...[; WARNING <warning>]...".
+void fill_extrinsics_response(const calib::RigCalibration& calibration, const std::string& method, bool refined,
+                              const std::vector<std::string>& warnings, const std::string& saved_file,
+                              const ros::Time& stamp, multicam_localization::CalibrateExtrinsics::Response& res);
 
 }  // namespace mcl::ros_glue

@@ -44,6 +44,7 @@ class MjpegCamera {
   std::unique_ptr<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>> reconfigure_;
   std::unique_ptr<ingest::MjpegStreamClient> client_;
   std::string config_error_;
+  std::string info_problem_;  // set when camera_info_url did not load (until set_camera_info succeeds)
 
   // Touched on the client thread (frames) and the spinner (diagnostics).
   std::mutex mutex_;
