@@ -76,12 +76,24 @@ std::string no_fix_reason(const std::vector<std::string>& without_info, const st
 
 namespace mcl::geometry {
 
+namespace {
+// P(X > x) for chi-square with dof degrees of freedom, exactly: Q(x; 1) = erfc(sqrt(x / 2)),
+// Q(x; 2) = exp(-x / 2), Q(x; k + 2) = Q(x; k) + (x / 2)^(k / 2) exp(-x / 2) / Gamma(k / 2 + 1).
+double chi2_survival(double x, int dof) {
+  double q = dof % 2 ? std::erfc(std::sqrt(x / 2.0)) : std::exp(-x / 2.0);
+  for (int k = dof % 2 ? 1 : 2; k + 2 <= dof; k += 2) q += std::exp((k / 2.0) * std::log(x / 2.0) - x / 2.0 - std::lgamma(k / 2.0 + 1.0));
+  return q;
+}
+}  // namespace
+
 double chi2_quantile_999(int dof) {
   if (dof <= 0) return 0.0;
-  if (dof == 1) return 10.828;  // Wilson-Hilferty is 5 % off at one dof
-  const double k = dof, z = 3.090232;
-  const double a = 2.0 / (9.0 * k);
-  return k * std::pow(1.0 - a + z * std::sqrt(a), 3);
+  double lo = 0.0, hi = 10.0 * dof + 50.0;
+  for (int i = 0; i < 100; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (chi2_survival(mid, dof) > 1e-3 ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
 }
 
 void AsynchronyMonitor::add(const std::vector<double>& stamps, bool fixed_height, double chi2, int rejected) {

@@ -57,7 +57,7 @@ TEST(FixHealth, NoFixReasonNamesMissingTfAndCameraInfo) {
 // Tabulated 99.9 % quantiles of chi-square (NIST/SEMATECH e-Handbook, table 1.3.6.7.4).
 TEST(AsynchronyMonitor, Chi2QuantileMatchesTable) {
   const std::vector<std::pair<int, double>> table{{1, 10.828}, {2, 13.816}, {3, 16.266}, {5, 20.515}, {9, 27.877}, {10, 29.588}};
-  for (const auto& [dof, q] : table) EXPECT_NEAR(mcl::geometry::chi2_quantile_999(dof), q, 0.01 * q) << dof;
+  for (const auto& [dof, q] : table) EXPECT_NEAR(mcl::geometry::chi2_quantile_999(dof), q, 0.001) << dof;
 }
 
 TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {

@@ -146,7 +146,7 @@ fs::path write_cameras_yaml(const fs::path& path, const std::vector<int>& ports)
     const auto& c = kCameras[i];
     out << c << ":\n  mjpeg_camera:\n    camera_name: " << c << "\n    url: \"http://127.0.0.1:" << ports[i] << "/" << c
         << "\"\n    camera_info_url: \"file://" << (renders().dir / "frames" / (c + ".yaml")).string()
-        << "\"\n    stall_timeout_s: 2.0\n";
+        << "\"\n    stall_timeout_s: 20.0\n";  // one ffmpeg sends nothing before all its streams have a client
   }
   return path;
 }
@@ -156,7 +156,9 @@ std::vector<std::string> ffmpeg_input(const std::string& camera, int start_numbe
           "-thread_queue_size", "64", "-i", (renders().dir / "frames" / camera / "%06d.jpg").string()};
 }
 std::vector<std::string> ffmpeg_output(const std::string& camera, int port) {
-  return {"-c:v", "copy", "-f", "mpjpeg", "-listen", "1", "http://127.0.0.1:" + std::to_string(port) + "/" + camera};
+  // Without -content_type ffmpeg's HTTP server answers application/octet-stream.
+  return {"-c:v",  "copy", "-f", "mpjpeg", "-content_type", "multipart/x-mixed-replace;boundary=ffmpeg",
+          "-listen", "1",  "http://127.0.0.1:" + std::to_string(port) + "/" + camera};
 }
 
 // What the test watches: fixes, the newest status of every diagnostic, camera_info arrivals.

@@ -85,8 +85,8 @@ class AsynchronyMonitor {
   double last_spread_s_ = 0;
 };
 
-// The p = 99.9 % quantile of chi-square with dof degrees of freedom (Wilson-Hilferty; within 1 %
-// for dof >= 1 of the tabulated values used in the tests).
+// The 99.9 % quantile of chi-square with dof degrees of freedom (bisection on the exact survival
+// function).
 double chi2_quantile_999(int dof);
 
 }  // namespace mcl::geometry
