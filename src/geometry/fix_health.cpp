@@ -105,6 +105,16 @@ void AsynchronyMonitor::add(const std::vector<double>& stamps, bool fixed_height
   }
   const int dof = 2 * static_cast<int>(stamps.size()) - (fixed_height ? 2 : 3);
   s.inconsistent = rejected > 0 || (dof > 0 && chi2 > chi2_quantile_999(dof));
+  push(s);
+}
+
+void AsynchronyMonitor::add_disagreement() {
+  Sign s;
+  s.inconsistent = true;
+  push(s);
+}
+
+void AsynchronyMonitor::push(const Sign& s) {
   spread_total_ += s.spread;
   inconsistent_total_ += s.inconsistent;
   const size_t n = static_cast<size_t>(std::max(1, options_.window_fixes));
@@ -125,14 +135,14 @@ std::string AsynchronyMonitor::warning() const {
   char buf[400];
   if (static_cast<double>(spread) > limit) {
     std::snprintf(buf, sizeof(buf),
-                  "cameras out of step: %zu of the last %zu fixes combine frames stamped more than %.3f s apart"
+                  "cameras out of step: %zu of the last %zu fixes tried combine frames stamped more than %.3f s apart"
                   " (~max_stamp_spread_s): the marker moves between them; lower window_s or synchronize the cameras",
                   spread, filled_, options_.max_stamp_spread_s);
     return buf;
   }
   if (static_cast<double>(inconsistent) > limit) {
     std::snprintf(buf, sizeof(buf),
-                  "cameras out of step?: in %zu of the last %zu fixes the cameras' rays disagree beyond their noise"
+                  "cameras out of step?: in %zu of the last %zu fixes tried the cameras' rays disagree beyond their noise"
                   " (a camera rejected, or chi2 over its 99.9 %% quantile): frames taken at different times look like"
                   " this; stamp frames at capture (X-Timestamp) or synchronize the cameras, else check the extrinsics",
                   inconsistent, filled_);

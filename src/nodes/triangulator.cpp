@@ -133,6 +133,7 @@ class Triangulator {
     for (int c : result.rejected_cameras) ++rejected_[rig_[c].view.name];
     if (!result.ok) {
       ++failed_;
+      if (!result.rejected_cameras.empty()) asynchrony_.add_disagreement();
       last_error_ = geometry::no_fix_reason(without_info, without_tf, map_frame_, result.error);
       ROS_DEBUG_STREAM_THROTTLE(5, last_error_);
       return;
@@ -171,7 +172,7 @@ class Triangulator {
                  : r.level == Level::Warn ? diagnostic_msgs::DiagnosticStatus::WARN
                                           : diagnostic_msgs::DiagnosticStatus::ERROR,
                  r.message);
-    if (const std::string w = asynchrony_.warning(); !w.empty() && r.level == Level::Ok) {
+    if (const std::string w = asynchrony_.warning(); !w.empty() && r.level != Level::Error) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, r.message + ", but " + w);
     }
     stat.add("fix rate (Hz)", r.rate_hz);

@@ -72,7 +72,7 @@ TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {
   m.add({1.0, 1.1}, false, 0.5, 0);
   EXPECT_EQ(m.warning(), "");
   m.add({1.0, 1.1}, false, 0.5, 0);
-  EXPECT_NE(m.warning().find("3 of the last 10 fixes combine frames stamped more than 0.050 s apart"), std::string::npos)
+  EXPECT_NE(m.warning().find("3 of the last 10 fixes tried combine frames stamped more than 0.050 s apart"), std::string::npos)
       << m.warning();
   EXPECT_EQ(m.spread_fixes(), 3);
   // The window forgets: ten good fixes later it is quiet again.
@@ -80,10 +80,12 @@ TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {
   EXPECT_EQ(m.warning(), "");
   // Same stamps but rays that disagree: chi2 far over the quantile, or a rejected camera.
   for (int k = 0; k < 3; ++k) m.add({3.0, 3.0, 3.0, 3.0}, false, 40.0, 0);
-  EXPECT_NE(m.warning().find("in 3 of the last 10 fixes the cameras' rays disagree"), std::string::npos) << m.warning();
+  EXPECT_NE(m.warning().find("in 3 of the last 10 fixes tried the cameras' rays disagree"), std::string::npos) << m.warning();
   for (int k = 0; k < 10; ++k) m.add({4.0, 4.0, 4.0}, false, 16.0, 0);  // 3 dof: 16.0 < 16.27
   EXPECT_EQ(m.warning(), "");
-  for (int k = 0; k < 3; ++k) m.add({5.0, 5.0, 5.0}, false, 1.0, 1);
+  for (int k = 0; k < 2; ++k) m.add({5.0, 5.0, 5.0}, false, 1.0, 1);
+  EXPECT_EQ(m.warning(), "");
+  m.add_disagreement();  // a failed fix: its cameras were all rejected
   EXPECT_NE(m.warning().find("rays disagree"), std::string::npos) << m.warning();
   EXPECT_EQ(m.inconsistent_fixes(), 6);
   EXPECT_EQ(m.spread_fixes(), 3);

@@ -49,12 +49,13 @@ std::string no_fix_reason(const std::vector<std::string>& without_info, const st
 namespace mcl::geometry {
 
 // Whether the fixes combine frames that were not taken at the same time. Two signs, counted over
-// the last `window_fixes` fixes:
+// the last `window_fixes` fixes tried (fixes, and failed fixes whose cameras disagreed):
 //  - stamp spread: the used frames' stamps differ by more than max_stamp_spread_s (the motion
 //    between them moves the marker; only visible when the cameras stamp their frames, X-Timestamp);
 //  - inconsistent rays: the used observations' chi2 exceeds its 99.9 % quantile (2n - 3 dof, or
 //    2n - 2 with a fixed height) or a camera that saw the marker was rejected as an outlier. Frames
-//    3-4 apart from free-running cameras stamped on arrival look exactly like this.
+//    3-4 apart from free-running cameras stamped on arrival look exactly like this, and so does a
+//    failed fix whose cameras disagree (add_disagreement).
 // warning() is "" while fewer than warn_fraction of the window's fixes show either sign.
 class AsynchronyMonitor {
  public:
@@ -68,6 +69,8 @@ class AsynchronyMonitor {
   void set_options(const Options& options) { options_ = options; }
   // One fix: the stamps of the frames it used, their number, its chi2, the cameras rejected.
   void add(const std::vector<double>& used_stamps_s, bool fixed_height, double chi2, int rejected_cameras);
+  // A fix that failed because the cameras that saw the marker disagree (they were rejected).
+  void add_disagreement();
   // The warning with the counts and what to do, or "".
   std::string warning() const;
   long spread_fixes() const { return spread_total_; }        // since start
@@ -79,6 +82,7 @@ class AsynchronyMonitor {
   struct Sign {
     bool spread = false, inconsistent = false;
   };
+  void push(const Sign& s);
   std::vector<Sign> window_;  // ring buffer of the last window_fixes fixes
   size_t next_ = 0, filled_ = 0;
   long spread_total_ = 0, inconsistent_total_ = 0;
