@@ -278,6 +278,39 @@ TEST(RealLab, RosrunFindsOneCopyAndCalibrateOnStartTimesOut) {
   EXPECT_EQ(out.find("File system loop"), std::string::npos) << out;
 }
 
+// A camera whose camera_info_url does not load streams, but its diagnostics warn and say why.
+TEST(RealLab, MissingCameraInfoFileIsAWarning) {
+  ros::NodeHandle nh;
+  const auto& r = renders();
+  const int port = free_port();
+  std::vector<std::string> ff{"ffmpeg", "-nostdin", "-loglevel", "warning"};
+  const auto in = ffmpeg_input("cam1", 0);
+  const auto out = ffmpeg_output("lonely", port);
+  ff.insert(ff.end(), in.begin(), in.end());
+  ff.insert(ff.end(), out.begin(), out.end());
+  Child server(ff, (r.dir / "ffmpeg_lonely.log").string());
+  Child camera({"rosrun", "multicam_localization", "mjpeg_camera", "__ns:=/lonely", "_camera_name:=lonely",
+                "_url:=http://127.0.0.1:" + std::to_string(port) + "/lonely",
+                "_camera_info_url:=file://" + (r.dir / "no_such_dir/lonely.yaml").string()},
+               (r.dir / "lonely.log").string());
+  Watch watch(nh);
+  diagnostic_msgs::DiagnosticStatus status;
+  const bool seen = wait_for(
+      [&] {
+        for (const auto& [name, st] : watch.diagnostics())
+          if (name.find("lonely stream") != std::string::npos && st.message.rfind("streaming", 0) == 0) {
+            status = st;
+            return true;
+          }
+        return false;
+      },
+      40);
+  ASSERT_TRUE(seen) << slurp(r.dir / "lonely.log");
+  EXPECT_EQ(status.level, diagnostic_msgs::DiagnosticStatus::WARN) << status.message;
+  EXPECT_NE(status.message.find("does not load"), std::string::npos) << status.message;
+  EXPECT_NE(status.message.find("intrinsic"), std::string::npos) << status.message;
+}
+
 // Four ffmpeg streams in step (one process, one clock): calibrated by the documented service call,
 // fixes at the cameras' rate near the truth, tf map -> camera near the truth, diagnostics OK.
 TEST(RealLab, InStepCamerasCalibrateAndLocalize) {
