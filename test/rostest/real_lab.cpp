@@ -369,6 +369,15 @@ TEST(RealLab, InStepCamerasCalibrateAndLocalize) {
     EXPECT_LT(rot_deg, 0.2) << kCameras[i];
   }
 
+  // base_link -> marker from config/robot.yaml, the robot the simulator renders.
+  geometry_msgs::TransformStamped marker;
+  ASSERT_NO_THROW(marker = buffer.lookupTransform("base_link", "marker", ros::Time(0), ros::Duration(5)));
+  EXPECT_NEAR(marker.transform.translation.z, r.truth["robot"]["marker_height_m"].get<double>(), 1e-6);
+  EXPECT_NEAR(std::hypot(marker.transform.translation.x, marker.transform.translation.y), 0.0, 1e-6);
+  double marker_radius_m = -1;
+  EXPECT_TRUE(nh.getParam("/triangulator/marker_radius_m", marker_radius_m));
+  EXPECT_NEAR(marker_radius_m, r.truth["robot"]["marker_radius_m"].get<double>(), 1e-9);
+
   ros::WallDuration(3.0).sleep();  // the triangulator picks up the new tf
   watch.start_window();
   ros::WallDuration(20.0).sleep();
