@@ -58,6 +58,9 @@
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
+  <!-- test/rostest/real_lab: ffmpeg is the third-party MJPEG server; rosservice is the documented call -->
+  <test_depend>ffmpeg</test_depend>
+  <test_depend>rosservice</test_depend>
   <test_depend>google-benchmark</test_depend>
 
   <export>
