@@ -15,10 +15,12 @@
   <!-- The one list of the lab's cameras (space-separated), as named in cameras.yaml; up to 4 here
        (each name gets an ingest + detector slot below). -->
   <arg name="camera_names" default="cam1 cam2 cam3 cam4"/>
+  <arg name="per_camera_fusion" default="true" doc="the localizer takes each camera's blobs at their own stamps (false: the triangulator's fixes)"/>
   <arg name="reference_points" default="$(find multicam_localization)/config/reference_points.yaml"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="extrinsics_file" default="$(find multicam_localization)/config/extrinsics.yaml"
        doc="where ~calibrate saves map -> camera (and the calibrator loads it from at start)"/>
+  <arg name="time_offsets_file" default="$(eval arg('extrinsics_file').rsplit('.', 1)[0] + '_time_offsets.yaml')" doc="the localizer's per-camera time offsets (read at start, saved every 10 s)"/>
   <arg name="ingest" default="true" doc="start the mjpeg_camera nodes"/>
   <arg name="detect" default="true" doc="start the blob detectors"/>
   <arg name="calibrate" default="true" doc="start the extrinsic calibrator (call ~calibrate when ready)"/>
@@ -90,9 +92,14 @@
     <rosparam command="load" file="$(arg robot_config)"/>
   </node>
 
+  <!-- The localizer uses every camera's blobs at their own stamps (cameras on their own clocks),
+       with each camera's time offset estimated and saved beside the extrinsics;
+       per_camera_fusion:=false fuses the triangulator's fixes instead (hardware-triggered rigs). -->
   <include if="$(arg fusion)" file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
+    <arg if="$(arg per_camera_fusion)" name="cameras" value="$(arg camera_list)"/>
+    <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </include>
 
   <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">

@@ -10,7 +10,7 @@
   <arg name="cameras" default="" doc="e.g. [cam1, cam2]: use each camera's marker observations at their own stamps (free-running cameras) instead of the triangulator's fixes"/>
   <arg name="observations_topic" default="blobs"/>
   <arg name="class_name" default="head"/>
-  <arg name="marker_radius_m" default="0.0" doc="the marker is a sphere of this radius (its blob centroid offset is modelled)"/>
+  <arg name="marker_radius_m" default="" doc="the marker is a sphere of this radius (its blob centroid offset is modelled); default: robot_config's marker_radius_m"/>
   <arg name="time_offsets_file" default="" doc="per-camera time offsets, read at start and saved every 10 s (beside the extrinsics)"/>
 
   <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
@@ -26,7 +26,8 @@
     <rosparam if="$(eval cameras != '')" param="cameras" subst_value="true">$(arg cameras)</rosparam>
     <param name="observations_topic" value="$(arg observations_topic)"/>
     <param name="class_name" value="$(arg class_name)"/>
-    <param name="marker_radius_m" value="$(arg marker_radius_m)"/>
+    <rosparam command="load" file="$(arg robot_config)"/>
+    <param if="$(eval marker_radius_m != '')" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </node>
 </launch>
