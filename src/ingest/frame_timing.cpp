@@ -47,4 +47,18 @@ double RateMeter::size_rate(double now_s) {
   return size_sum_ / window_s_;
 }
 
+void DropRate::update(double now_s, uint64_t parts, uint64_t dropped) {
+  samples_.push_back({now_s, parts, dropped});
+  // Keep one sample at or before the window's start, so the window spans window_s.
+  while (samples_.size() > 2 && samples_[1].t_s <= now_s - window_s_) samples_.pop_front();
+}
+
+double DropRate::fraction() const {
+  if (samples_.size() < 2) return 0.0;
+  const Sample& a = samples_.front();
+  const Sample& b = samples_.back();
+  if (b.parts <= a.parts) return 0.0;
+  return static_cast<double>(b.dropped - a.dropped) / static_cast<double>(b.parts - a.parts);
+}
+
 }  // namespace mcl::ingest

@@ -60,6 +60,18 @@ std::optional<double> parse_seconds(const std::string& text) {
 
 }  // namespace
 
+MjpegParserStats& MjpegParserStats::operator+=(const MjpegParserStats& other) {
+  bytes_in += other.bytes_in;
+  frames += other.frames;
+  oversize_parts += other.oversize_parts;
+  malformed_parts += other.malformed_parts;
+  content_length_mismatches += other.content_length_mismatches;
+  missing_eoi_parts += other.missing_eoi_parts;
+  garbage_bytes += other.garbage_bytes;
+  delimiters += other.delimiters;
+  return *this;
+}
+
 MjpegParser::MjpegParser(std::string boundary, MjpegParserOptions options) : options_(options) {
   std::string b = unquote(trim(boundary));
   // Servers disagree on whether the declared boundary includes the "--" that precedes it in the
@@ -199,6 +211,7 @@ bool MjpegParser::step_boundary_line() {
     state_ = State::seek_boundary;
     return true;
   }
+  ++stats_.delimiters;
   pos_ = static_cast<size_t>(nl - buffer_.begin()) + 1;
   part_ = MjpegFrame{};
   header_bytes_ = 0;
@@ -327,6 +340,7 @@ bool MjpegParser::step_body(const FrameCallback& on_frame) {
 }
 
 void MjpegParser::finish_part(size_t begin, size_t end, bool trim_whitespace, const FrameCallback& on_frame) {
+  const size_t raw_size = end - begin;  // up to the delimiter: what a length counting the CRLF covers
   if (trim_whitespace) {
     // "----frame" when "--frame" was declared: the extra dashes belong to the delimiter line.
     while (end > begin && buffer_[end - 1] == '-') --end;
@@ -346,7 +360,16 @@ void MjpegParser::finish_part(size_t begin, size_t end, bool trim_whitespace, co
     ++stats_.malformed_parts;
     return;
   }
-  if (part_.content_length && *part_.content_length != size) ++stats_.content_length_mismatches;
+  // A length that disagrees means bytes were lost or added: the body cannot be trusted, even when
+  // it happens to decode (a truncated JPEG decodes with a grey bottom).
+  if (part_.content_length && (*part_.content_length < size || *part_.content_length > raw_size)) {
+    ++stats_.content_length_mismatches;
+    return;
+  }
+  if (options_.require_jpeg && (size < 4 || buffer_[end - 2] != 0xFF || buffer_[end - 1] != 0xD9)) {
+    ++stats_.missing_eoi_parts;
+    return;
+  }
   part_.data.assign(buffer_.begin() + static_cast<std::ptrdiff_t>(begin), buffer_.begin() + static_cast<std::ptrdiff_t>(end));
   ++stats_.frames;
   MjpegFrame frame = std::move(part_);

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <condition_variable>
 #include <mutex>
@@ -57,7 +58,17 @@ struct Transfer {
   std::string abort_reason;  // why we aborted from a callback
   uint64_t frames = 0;
   double last_byte_steady_s = 0;
+  // Progress: when the body started or the last frame came, and the bytes since then.
+  double progress_steady_s = 0;
+  uint64_t bytes_since_frame = 0;
 };
+
+std::string megabytes(uint64_t bytes) {
+  if (bytes < 100000) return std::to_string(bytes) + " bytes";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.1f MB", static_cast<double>(bytes) / 1e6);
+  return text;
+}
 
 }  // namespace
 
@@ -96,21 +107,38 @@ struct MjpegStreamClient::Impl {
       stats.last_frame_steady_s = timing.receipt_steady_s;
     }
     ++transfer->frames;
+    transfer->progress_steady_s = timing.receipt_steady_s;
+    transfer->bytes_since_frame = 0;
     if (on_frame) on_frame(std::move(frame), timing);
   }
 
   void update_parser_stats() {
     std::lock_guard<std::mutex> lock(stats_mutex);
     stats.parser = finished_parser_stats;
-    if (transfer && transfer->parser) {
-      const auto& s = transfer->parser->stats();
-      stats.parser.bytes_in += s.bytes_in;
-      stats.parser.frames += s.frames;
-      stats.parser.oversize_parts += s.oversize_parts;
-      stats.parser.malformed_parts += s.malformed_parts;
-      stats.parser.content_length_mismatches += s.content_length_mismatches;
-      stats.parser.garbage_bytes += s.garbage_bytes;
+    if (transfer && transfer->parser) stats.parser += transfer->parser->stats();
+  }
+
+  // Why a connection that sends bytes but no frame is given up (in words a user can act on).
+  std::string no_progress_reason(const Transfer& t, double seconds) const {
+    std::string reason;
+    if (t.mode == Transfer::Mode::multipart && t.parser && t.parser->stats().delimiters == 0) {
+      reason = "no frame boundary in " + megabytes(t.bytes_since_frame) + " from " + safe_url;
+    } else {
+      reason = "no complete frame in " + megabytes(t.bytes_since_frame) + " from " + safe_url;
     }
+    char span[32];
+    std::snprintf(span, sizeof span, "%.1f", seconds);
+    reason += std::string(" over ") + span + " s";
+    if (t.parser) {
+      const MjpegParserStats& p = t.parser->stats();
+      if (p.dropped_parts() > 0) {
+        reason += " (dropped parts: " + std::to_string(p.oversize_parts) + " over max_frame_bytes " +
+                  std::to_string(options.parser.max_frame_bytes) + ", " + std::to_string(p.malformed_parts) +
+                  " malformed, " + std::to_string(p.content_length_mismatches) + " Content-Length mismatches, " +
+                  std::to_string(p.missing_eoi_parts) + " without EOI)";
+      }
+    }
+    return reason + "; reconnecting";
   }
 
   // Decides, once the headers are in, what the body is.
@@ -134,6 +162,7 @@ struct MjpegStreamClient::Impl {
                        "(mjpg-streamer: /?action=stream, ustreamer: /stream)";
       return;
     }
+    t.progress_steady_s = steady_now_s();
     // Counted here, before the first frame is delivered, so stats() never shows a frame of a
     // connection it has not counted yet. A run of snapshot polls counts as one connection.
     const bool new_session = t.mode == Transfer::Mode::multipart || !snapshot_session;
@@ -195,6 +224,7 @@ struct MjpegStreamClient::Impl {
       self->stats.bytes += n;
     }
     self->classify();
+    t.bytes_since_frame += n;
     switch (t.mode) {
       case Transfer::Mode::multipart:
         try {
@@ -252,6 +282,9 @@ struct MjpegStreamClient::Impl {
     const double start = steady_now_s();
     t.last_byte_steady_s = start;
     bool stalled = false;
+    std::string no_progress;
+    const uint64_t max_bytes_without_frame =
+        options.max_bytes_without_frame ? options.max_bytes_without_frame : 4 * options.parser.max_frame_bytes;
     CURLcode result = CURLE_OK;
     bool done = false;
     while (!done && !stopping) {
@@ -271,6 +304,17 @@ struct MjpegStreamClient::Impl {
         stalled = true;
         break;
       }
+      // Progress: bytes that never make a frame (garbage, no boundary, endless parts) are a
+      // failure too, or a broken camera would hold the connection forever.
+      if (t.mode == Transfer::Mode::multipart || t.mode == Transfer::Mode::snapshot) {
+        // "While bytes flow": a connection gone silent is left to the stall check above.
+        const double frameless_s = steady_now_s() - t.progress_steady_s;
+        const bool flowing = steady_now_s() - t.last_byte_steady_s < 0.5 * options.stall_timeout_s;
+        if ((frameless_s > options.stall_timeout_s && flowing) || t.bytes_since_frame > max_bytes_without_frame) {
+          no_progress = no_progress_reason(t, frameless_s);
+          break;
+        }
+      }
       curl_multi_poll(multi, nullptr, 0, 50, nullptr);
     }
     long status_code = t.status;
@@ -286,22 +330,18 @@ struct MjpegStreamClient::Impl {
       frame.timestamp_s = t.timestamp_s;
       frame.timestamp_monotonic_s = t.timestamp_monotonic_s;
       frame.headers = t.headers;
-      if (!options.parser.require_jpeg || (frame.data.size() >= 2 && frame.data[0] == 0xFF && frame.data[1] == 0xD8)) {
+      // Complete means SOI..EOI (curl already refused a body shorter than its Content-Length).
+      const auto& d = frame.data;
+      const bool soi = d.size() >= 2 && d[0] == 0xFF && d[1] == 0xD8;
+      const bool eoi = d.size() >= 4 && d[d.size() - 2] == 0xFF && d[d.size() - 1] == 0xD9;
+      if (!options.parser.require_jpeg || (soi && eoi)) {
         deliver(std::move(frame));
       } else {
         std::lock_guard<std::mutex> lock(stats_mutex);
-        ++finished_parser_stats.malformed_parts;
+        ++(soi ? finished_parser_stats.missing_eoi_parts : finished_parser_stats.malformed_parts);
       }
     }
-    if (t.parser) {
-      const auto& s = t.parser->stats();
-      finished_parser_stats.bytes_in += s.bytes_in;
-      finished_parser_stats.frames += s.frames;
-      finished_parser_stats.oversize_parts += s.oversize_parts;
-      finished_parser_stats.malformed_parts += s.malformed_parts;
-      finished_parser_stats.content_length_mismatches += s.content_length_mismatches;
-      finished_parser_stats.garbage_bytes += s.garbage_bytes;
-    }
+    if (t.parser) finished_parser_stats += t.parser->stats();
     transfer = nullptr;
     update_parser_stats();
     {
@@ -320,6 +360,11 @@ struct MjpegStreamClient::Impl {
       std::lock_guard<std::mutex> lock(stats_mutex);
       ++stats.stalls;
       reason = "no data from " + safe_url + " for " + std::to_string(options.stall_timeout_s) + " s (stalled)";
+    }
+    if (reason.empty() && !no_progress.empty()) {
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      ++stats.no_frame_timeouts;
+      reason = no_progress;
     }
     // An error status with an empty body (a bare 401 challenge, common for digest cameras) never
     // reached the body callback that sets error_body mode.

@@ -110,6 +110,8 @@ int run_ingest(const mcl::tools::ParsedArgs& args) {
       {"malformed_parts", stats.parser.malformed_parts},
       {"oversize_parts", stats.parser.oversize_parts},
       {"content_length_mismatches", stats.parser.content_length_mismatches},
+      {"missing_eoi_parts", stats.parser.missing_eoi_parts},
+      {"no_frame_timeouts", stats.no_frame_timeouts},
       {"garbage_bytes", stats.parser.garbage_bytes},
       {"reconnects", stats.reconnects},
       {"stalls", stats.stalls},

@@ -35,3 +35,17 @@ TEST(FrameTiming, RateMeterCountsTheWindow) {
   EXPECT_NEAR(meter.size_rate(9.9), 10000.0, 510);
   EXPECT_EQ(meter.rate(100.0), 0.0);
 }
+
+TEST(DropRate, TheShareOfDroppedPartsOverTheWindow) {
+  mcl::ingest::DropRate rate(10.0);
+  EXPECT_EQ(rate.fraction(), 0.0);
+  // 15 parts/s, one dropped at t = 2: 1 of the 150 parts of the window.
+  for (int t = 0; t <= 10; ++t) rate.update(t, 15u * t, t >= 2 ? 1u : 0u);
+  EXPECT_NEAR(rate.fraction(), 1.0 / 150.0, 1e-12);
+  // Twenty seconds later the drop has left the window.
+  for (int t = 11; t <= 30; ++t) rate.update(t, 15u * t, 1u);
+  EXPECT_EQ(rate.fraction(), 0.0);
+  // A burst: half of the next 10 s dropped.
+  for (int t = 31; t <= 40; ++t) rate.update(t, 15u * t, 1u + 8u * (t - 30));
+  EXPECT_NEAR(rate.fraction(), 80.0 / 150.0, 1e-12);
+}

@@ -204,16 +204,28 @@ TEST(MjpegParser, GarbageBetweenPartsIsSkippedAndCounted) {
   }
 }
 
-TEST(MjpegParser, WrongContentLengthIsRecoveredFromTheBoundary) {
+TEST(MjpegParser, APartWhoseLengthDisagreesIsDroppedAndCounted) {
   const Bytes a = fake_jpeg(300, 16), b = fake_jpeg(310, 17), c = fake_jpeg(320, 18);
-  for (long error : {-40L, -1L, +1L, +25L, +1000L}) {
+  // Announced longer (bytes were lost: a truncated frame) or shorter (bytes were added) than what
+  // came before the next delimiter: the part cannot be trusted and goes nowhere; its neighbours do.
+  for (long error : {-40L, -1L, +3L, +25L, +1000L}) {
     PartStyle wrong;
     wrong.length_error = error;
     const std::string stream = part(a) + part(b, wrong) + part(c) + "--frame\r\n";
-    expect_same_at_every_split("frame", bytes(stream), {a, b, c});
+    expect_same_at_every_split("frame", bytes(stream), {a, c});
     MjpegParser parser("frame");
     feed_all(parser, bytes(stream));
     EXPECT_EQ(parser.stats().content_length_mismatches, 1u) << "error " << error;
+    EXPECT_EQ(parser.stats().dropped_parts(), 1u) << "error " << error;
+    EXPECT_EQ(parser.stats().frames, 2u) << "error " << error;
+  }
+  // A length that also counts the CRLF before the delimiter covers only the line end, no image
+  // byte: the frame is whole and delivered.
+  for (long error : {+1L, +2L}) {
+    PartStyle crlf;
+    crlf.length_error = error;
+    const std::string stream = part(a) + part(b, crlf) + part(c) + "--frame\r\n";
+    expect_same_at_every_split("frame", bytes(stream), {a, b, c});
   }
   // An unparsable Content-Length is ignored (the boundary ends the part).
   std::string bad = part(a);
@@ -222,6 +234,50 @@ TEST(MjpegParser, WrongContentLengthIsRecoveredFromTheBoundary) {
   const auto frames = feed_all(parser, bytes(bad + part(b)));
   ASSERT_EQ(frames.size(), 2u);
   EXPECT_EQ(frames[0].data, a);
+}
+
+TEST(MjpegParser, ATruncatedFrameIsNeverDelivered) {
+  // The server cut a frame short (a camera on Wi-Fi, a full send buffer): the part's Content-Length
+  // is larger than what came before the next boundary. Without a length, only the missing EOI
+  // tells.
+  const Bytes a = fake_jpeg(400, 30), b = fake_jpeg(400, 31), c = fake_jpeg(400, 32);
+  const Bytes half(b.begin(), b.begin() + 200);  // SOI, no EOI
+  for (bool with_length : {true, false}) {
+    PartStyle s;
+    s.content_length = with_length;
+    std::string cut = s.delimiter + "\r\nContent-Type: image/jpeg\r\n";
+    if (with_length) cut += "Content-Length: " + std::to_string(b.size()) + "\r\n";
+    cut += "\r\n" + std::string(half.begin(), half.end()) + "\r\n";
+    const std::string stream = part(a, s) + cut + part(c, s) + "--frame\r\n";
+    expect_same_at_every_split("frame", bytes(stream), {a, c});
+    MjpegParser parser("frame");
+    feed_all(parser, bytes(stream));
+    EXPECT_EQ(parser.stats().frames, 2u);
+    if (with_length) {
+      EXPECT_EQ(parser.stats().content_length_mismatches, 1u);
+    } else {
+      EXPECT_EQ(parser.stats().missing_eoi_parts, 1u);
+    }
+    EXPECT_EQ(parser.stats().dropped_parts(), 1u);
+  }
+  // A length that matches the bytes but a body that does not end with EOI (the camera's encoder
+  // stopped mid-frame and the server announced what it had).
+  PartStyle honest;
+  const std::string stream = part(a) + part(half, honest) + part(c) + "--frame\r\n";
+  expect_same_at_every_split("frame", bytes(stream), {a, c});
+  MjpegParser parser("frame");
+  feed_all(parser, bytes(stream));
+  EXPECT_EQ(parser.stats().missing_eoi_parts, 1u);
+  EXPECT_EQ(parser.stats().content_length_mismatches, 0u);
+}
+
+TEST(MjpegParser, CountsDelimitersSoAStreamWithoutBoundariesIsRecognised) {
+  MjpegParser parser("frame");
+  const Bytes junk(100000, 'z');
+  feed_all(parser, junk);
+  EXPECT_EQ(parser.stats().delimiters, 0u);
+  feed_all(parser, bytes(part(fake_jpeg(100, 33))));
+  EXPECT_EQ(parser.stats().delimiters, 1u);
 }
 
 TEST(MjpegParser, OversizePartsAreSkippedAndTheStreamGoesOn) {

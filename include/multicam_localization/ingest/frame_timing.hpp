@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <deque>
 #include <optional>
 #include <utility>
@@ -47,6 +48,25 @@ class RateMeter {
   double window_s_;
   std::deque<std::pair<double, double>> events_;
   double size_sum_ = 0;
+};
+
+// The share of dropped parts over a sliding window, from cumulative counters: one bad frame a
+// minute stays a count in diagnostics, a burst of them turns the status to WARN.
+class DropRate {
+ public:
+  explicit DropRate(double window_s = 10.0) : window_s_(window_s) {}
+  // Cumulative totals since start: parts seen (delivered + dropped) and dropped.
+  void update(double now_s, uint64_t parts, uint64_t dropped);
+  // dropped / parts over the window (0 when no part came in it).
+  double fraction() const;
+
+ private:
+  struct Sample {
+    double t_s;
+    uint64_t parts, dropped;
+  };
+  double window_s_;
+  std::deque<Sample> samples_;
 };
 
 }  // namespace mcl::ingest

@@ -2,8 +2,11 @@
 // time), complete frames out with their part headers. Pure (no I/O), bounded memory, and tolerant
 // of what real cameras send: boundaries declared with or without the leading "--", quoted
 // boundaries, CRLF or bare LF, parts with or without Content-Length, a wrong Content-Length,
-// missing/extra blank lines and garbage between parts. An oversize or malformed part is skipped and
-// counted; the stream goes on. Fuzzed by fuzz/fuzz_mjpeg_parser.cpp.
+// missing/extra blank lines and garbage between parts. A part is delivered only when it is complete:
+// SOI first, EOI last, and as long as its Content-Length says (a length that also covers the CRLF
+// before the next delimiter is accepted). Anything else (oversize, malformed, truncated, a length
+// that disagrees) is dropped and counted by cause; the stream goes on. Fuzzed by
+// fuzz/fuzz_mjpeg_parser.cpp.
 #pragma once
 
 #include <cstddef>
@@ -27,9 +30,10 @@ struct MjpegFrame {
 };
 
 struct MjpegParserOptions {
-  size_t max_frame_bytes = 8u << 20;  // larger parts are skipped (oversize_parts)
+  size_t max_frame_bytes = 8u << 20;  // the upper bound on bytes per part: larger ones are skipped (oversize_parts)
   size_t max_header_bytes = 16u << 10;  // a part whose headers run longer is malformed
-  // Drop (and count as malformed) parts whose body does not start with the JPEG SOI marker.
+  // Drop parts whose body does not start with the JPEG SOI marker (malformed_parts) or does not end
+  // with the EOI marker (missing_eoi_parts).
   bool require_jpeg = true;
 };
 
@@ -38,8 +42,13 @@ struct MjpegParserStats {
   uint64_t frames = 0;
   uint64_t oversize_parts = 0;
   uint64_t malformed_parts = 0;            // bad/endless headers, empty or non-JPEG bodies
-  uint64_t content_length_mismatches = 0;  // Content-Length wrong; the frame was recovered from the boundary
+  uint64_t content_length_mismatches = 0;  // body length and Content-Length disagree: dropped (truncated or padded)
+  uint64_t missing_eoi_parts = 0;          // body does not end with EOI (a truncated JPEG): dropped
   uint64_t garbage_bytes = 0;              // non-whitespace bytes outside any part
+  uint64_t delimiters = 0;                 // boundary delimiters seen (0: the stream has no frame boundary)
+
+  uint64_t dropped_parts() const { return oversize_parts + malformed_parts + content_length_mismatches + missing_eoi_parts; }
+  MjpegParserStats& operator+=(const MjpegParserStats& other);
 };
 
 class MjpegParser {

@@ -1,8 +1,9 @@
 // HTTP MJPEG stream client on libcurl: connects to a camera's multipart/x-mixed-replace URL (or
 // polls a single-JPEG snapshot URL), feeds MjpegParser and hands out frames on its own thread.
-// Never gives up: on a refused connection, an HTTP error, a dropped connection or a stall (no byte
-// for stall_timeout_s) it reconnects with capped exponential backoff, and says why through the
-// status callback. Credentials (from the URL's user:password@ or the options) are sent with HTTP
+// Never gives up: on a refused connection, an HTTP error, a dropped connection, a stall (no byte
+// for stall_timeout_s) or a stream that makes no progress (bytes flow but no complete frame for
+// stall_timeout_s, or in max_bytes_without_frame) it reconnects with capped exponential backoff,
+// and says why through the status callback. Credentials (from the URL's user:password@ or the options) are sent with HTTP
 // basic or digest auth and never appear in a message (see redact_url()).
 #pragma once
 
@@ -20,7 +21,10 @@ struct StreamClientOptions {
   std::string username;  // override the URL's credentials when non-empty
   std::string password;
   double connect_timeout_s = 3.0;
-  double stall_timeout_s = 2.0;       // connected but no byte for this long: reconnect
+  double stall_timeout_s = 2.0;       // connected but no byte, or no complete frame, for this long: reconnect
+  // Bytes received without a complete frame before the connection is given up; 0: 4 x
+  // parser.max_frame_bytes (a stream of garbage on a fast link reconnects before stall_timeout_s).
+  size_t max_bytes_without_frame = 0;
   double reconnect_initial_s = 0.1;   // first retry delay; doubles per failed attempt...
   double reconnect_max_s = 1.0;       // ...up to this
   // The URL serves single JPEGs (e.g. /?action=snapshot): poll it at this rate. Also used when a
@@ -42,6 +46,7 @@ struct StreamClientStats {
   uint64_t reconnects = 0;       // attempts after the first one
   uint64_t failed_attempts = 0;  // refused, timed out, HTTP error, wrong content type
   uint64_t stalls = 0;
+  uint64_t no_frame_timeouts = 0;  // connections given up: bytes flowed but no complete frame
   long last_http_status = 0;
   bool connected = false;
   std::string last_error;             // "" until something went wrong; credentials redacted
