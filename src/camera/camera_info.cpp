@@ -2,6 +2,7 @@
 
 #include "multicam_localization/camera/atomic_file.hpp"
 
+#include <Eigen/LU>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -132,6 +133,54 @@ std::string camera_info_to_yaml(const CameraCalibration& c) {
   const Eigen::Matrix<double, 3, 4, Eigen::RowMajor> P = c.P;
   emit_matrix(out, "projection_matrix", 3, 4, P.data());
   return out.str();
+}
+
+std::string check_calibration_to_save(const CameraCalibration& c, double margin) {
+  auto num = [](double v) {
+    std::ostringstream out;
+    out << v;
+    return out.str();
+  };
+  if (c.width <= 0) return "image_width = " + std::to_string(c.width) + ": must be > 0";
+  if (c.height <= 0) return "image_height = " + std::to_string(c.height) + ": must be > 0";
+  const char* k_names[9] = {"fx", "K[0][1] (skew)", "cx", "K[1][0]", "fy", "cy", "K[2][0]", "K[2][1]", "K[2][2]"};
+  for (int i = 0; i < 9; ++i) {
+    if (!std::isfinite(c.K(i / 3, i % 3))) return std::string("camera_matrix ") + k_names[i] + " is not finite";
+  }
+  if (!(c.K(0, 0) > 0)) return "camera_matrix fx = " + num(c.K(0, 0)) + ": must be > 0";
+  if (!(c.K(1, 1) > 0)) return "camera_matrix fy = " + num(c.K(1, 1)) + ": must be > 0";
+  if (c.K(1, 0) != 0 || c.K(2, 0) != 0 || c.K(2, 1) != 0 || c.K(2, 2) != 1.0) {
+    return "camera_matrix must be [fx s cx; 0 fy cy; 0 0 1]";
+  }
+  const double cx = c.K(0, 2), cy = c.K(1, 2);
+  if (cx < -margin * c.width || cx > (1 + margin) * c.width) {
+    return "camera_matrix cx = " + num(cx) + ": the principal point must lie in the image (0.." + std::to_string(c.width) + ")";
+  }
+  if (cy < -margin * c.height || cy > (1 + margin) * c.height) {
+    return "camera_matrix cy = " + num(cy) + ": the principal point must lie in the image (0.." + std::to_string(c.height) + ")";
+  }
+  size_t expected = 0;
+  if (c.distortion_model == "plumb_bob") {
+    expected = 5;
+  } else if (c.distortion_model == "rational_polynomial") {
+    expected = 8;
+  } else {
+    return "distortion_model '" + c.distortion_model + "' is not supported: use plumb_bob (5 coefficients) or rational_polynomial (8)";
+  }
+  if (c.D.size() != expected) {
+    return "distortion_coefficients: " + c.distortion_model + " takes " + std::to_string(expected) + ", got " + std::to_string(c.D.size());
+  }
+  for (size_t i = 0; i < c.D.size(); ++i) {
+    if (!std::isfinite(c.D[i])) return "distortion_coefficients[" + std::to_string(i) + "] is not finite";
+  }
+  if (!c.R.allFinite()) return "rectification_matrix is not finite";
+  if (!((c.R.transpose() * c.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6) || !(c.R.determinant() > 0)) {
+    return "rectification_matrix is not a rotation (identity for a monocular camera)";
+  }
+  if (!c.P.allFinite()) return "projection_matrix is not finite";
+  if (!(c.P(0, 0) > 0) || !(c.P(1, 1) > 0)) return "projection_matrix: P[0][0] and P[1][1] must be > 0 (P = [K | 0] for a monocular camera)";
+  if (const std::string problem = c.validate(); !problem.empty()) return problem;
+  return "";
 }
 
 void write_camera_info_file(const std::string& path, const CameraCalibration& calib) {

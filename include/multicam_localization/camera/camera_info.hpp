@@ -33,8 +33,18 @@ struct CameraCalibration {
 CameraCalibration parse_camera_info_yaml(const std::string& yaml_text);
 CameraCalibration read_camera_info_file(const std::string& path);
 
+// What a calibration must satisfy before it is saved (set_camera_info): everything validate()
+// checks, plus a distortion model known by name with exactly its number of coefficients
+// (plumb_bob 5, rational_polynomial 8), every coefficient finite, R a rotation, and the principal
+// point inside the image, allowing principal_point_margin (a fraction of the size) beyond its
+// edges for cropped sensors. Empty when acceptable; otherwise the field and what is wrong with it
+// ("camera_matrix fx = -3: must be > 0").
+std::string check_calibration_to_save(const CameraCalibration& calib, double principal_point_margin = 0.1);
+
 std::string camera_info_to_yaml(const CameraCalibration& calib);
-// Atomic write (temp file, fsync, rename), the previous file kept as <path>.bak.
+// Atomic write (temp file, fsync, rename), the previous file kept as <path>.bak. Refuses
+// (std::runtime_error) what validate() refuses; callers taking a calibration from outside (the
+// set_camera_info service) check it with check_calibration_to_save() first.
 void write_camera_info_file(const std::string& path, const CameraCalibration& calib);
 
 }  // namespace mcl::camera
