@@ -34,6 +34,15 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config) {
   if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
     throw std::invalid_argument("acceleration noise must be >= 0");
   if (!(config_.initial_yaw_std_rad > 0.0)) throw std::invalid_argument("initial_yaw_std_rad must be positive");
+  // NaN compares false everywhere: without this a NaN gate would reject (or pass) every fix unseen.
+  if (!std::isfinite(config_.mahalanobis_threshold))
+    throw std::invalid_argument("mahalanobis_threshold must be a finite number (<= 0: no gate)");
+  if (!std::isfinite(config_.history_length_s) || !std::isfinite(config_.initial_yaw_rad) ||
+      !(config_.min_height_variance_m2 >= 0.0) || !(config_.yaw_from_motion_baseline_m >= 0.0) ||
+      config_.reinitialize_after_rejections < 0)
+    throw std::invalid_argument(
+        "history_length_s and initial_yaw_rad must be finite, min_height_variance_m2, yaw_from_motion_baseline_m and "
+        "reinitialize_after_rejections >= 0");
 }
 
 void FusionFilter::reset() {

@@ -41,7 +41,8 @@ RobotParams read_robot_params_file(const std::string& path) {
     p.axle_length_m = need("axle_length_m").as<double>();
     p.invert_left = root["invert_left"] ? root["invert_left"].as<bool>() : false;
     p.invert_right = root["invert_right"] ? root["invert_right"].as<bool>() : false;
-    if (root["marker_height_m"]) p.marker_offset_m.z() = root["marker_height_m"].as<double>();
+    // Required: without it every fix would be taken as the height of base_link.
+    p.marker_offset_m.z() = need("marker_height_m").as<double>();
     if (root["marker_offset_x_m"]) p.marker_offset_m.x() = root["marker_offset_x_m"].as<double>();
     if (root["marker_offset_y_m"]) p.marker_offset_m.y() = root["marker_offset_y_m"].as<double>();
     if (root["slip_variance_m2_per_m"]) p.noise.slip_variance_m2_per_m = root["slip_variance_m2_per_m"].as<double>();

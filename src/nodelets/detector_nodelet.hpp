@@ -57,7 +57,13 @@ class DetectorNodelet : public nodelet::Nodelet {
     pnh.param<std::string>("camera_name", camera_name_, ns.substr(ns.rfind('/') + 1));
     pnh.param<std::string>("frame_id", frame_id_, camera_name_ + "_optical");  // when the image has none
     pnh.param("compressed", compressed_, false);
-    setup(nh, pnh);
+    try {
+      setup(nh, pnh);
+    } catch (const std::exception& e) {
+      // Said here: nodelet's loader swallows the exception, and the process would exit unexplained.
+      NODELET_FATAL("%s: %s", getName().c_str(), e.what());
+      throw;
+    }
     pub_ = nh.advertise<multicam_localization::Observations>(output_topic(), 5);
     it_ = std::make_unique<image_transport::ImageTransport>(pnh);
     debug_pub_ = it_->advertise("debug_image", 1);

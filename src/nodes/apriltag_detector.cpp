@@ -8,7 +8,7 @@ int main(int argc, char** argv) {
   nodelet::Loader loader(false);
   const nodelet::M_string remappings(ros::names::getRemappings());
   if (!loader.load(ros::this_node::getName(), "multicam_localization/AprilTagDetector", remappings, nodelet::V_string())) {
-    ROS_FATAL("apriltag_detector: could not load the multicam_localization/AprilTagDetector nodelet (is the workspace sourced?)");
+    ROS_FATAL("apriltag_detector: could not load the multicam_localization/AprilTagDetector nodelet (a FATAL above says why; else: is the workspace sourced?)");
     return 1;
   }
   ros::spin();

@@ -8,7 +8,7 @@ int main(int argc, char** argv) {
   nodelet::Loader loader(false);
   const nodelet::M_string remappings(ros::names::getRemappings());
   if (!loader.load(ros::this_node::getName(), "multicam_localization/CheckerboardDetector", remappings, nodelet::V_string())) {
-    ROS_FATAL("checkerboard_detector: could not load the multicam_localization/CheckerboardDetector nodelet (is the workspace sourced?)");
+    ROS_FATAL("checkerboard_detector: could not load the multicam_localization/CheckerboardDetector nodelet (a FATAL above says why; else: is the workspace sourced?)");
     return 1;
   }
   ros::spin();

@@ -100,6 +100,9 @@ class LocalizerNode {
     if (!msg.header.frame_id.empty() && msg.header.frame_id != map_frame_)
       return "pose must be given in the map frame '" + map_frame_ + "', not '" + msg.header.frame_id + "'";
     const double t = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
+    if (const std::string bad = mcl::motion::check_pose_request(mcl::ros_glue::to_pose_request(msg), ros::Time::now().toSec());
+        !bad.empty())
+      return "refused, pose unchanged: " + bad;
     try {
       filter_.set_pose(t, mcl::ros_glue::to_pose2d(msg.pose.pose),
                        mcl::ros_glue::from_covariance6_xyyaw(msg.pose.covariance));

@@ -6,6 +6,7 @@
 #include "multicam_localization/geometry/fix_health.hpp"
 #include "multicam_localization/geometry/marker_offset.hpp"
 #include "multicam_localization/ros/conversions.hpp"
+#include "multicam_localization/ros/param_checks.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
 #include "multicam_localization/ros/triangulator_settings.hpp"
 
@@ -27,6 +28,7 @@ class Triangulator {
     std::vector<std::string> cameras;
     pnh.getParam("cameras", cameras);
     if (cameras.empty()) throw std::invalid_argument("~cameras is empty: list the camera namespaces, e.g. [cam1, cam2]");
+    ros_glue::check_params_against_cfg<Config>(pnh);  // type and range of each cfg parameter, by name
     const std::string obs_topic = pnh.param<std::string>("observations_topic", "blobs");
     map_frame_ = pnh.param<std::string>("map_frame", "map");
     base_frame_ = pnh.param<std::string>("base_frame", "base_link");

@@ -4,6 +4,7 @@
 #include "multicam_localization/WheelTicks.h"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/ros/motion_conversions.hpp"
+#include "multicam_localization/ros/param_checks.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <diagnostic_updater/update_functions.h>
@@ -18,12 +19,14 @@ namespace {
 class WheelOdometryNode {
  public:
   WheelOdometryNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const mcl::motion::RobotParams& robot)
-      : odometry_(robot, pnh.param("velocity_window", 5), pnh.param("max_wheel_speed_mps", 5.0)),
+      : odometry_(robot, mcl::ros_glue::checked_int_param(pnh, "velocity_window", 5, 1, 1000),
+                  mcl::ros_glue::checked_double_param(pnh, "max_wheel_speed_mps", 5.0, 0.01, 100.0)),
         rate_(diagnostic_updater::FrequencyStatusParam(&min_hz_, &max_hz_, 0.1, 10)) {
     pnh.param<std::string>("odom_frame", odom_frame_, "odom");
     pnh.param<std::string>("base_frame", base_frame_, "base_link");
     pnh.param("publish_tf", publish_tf_, true);
-    pnh.param("expected_rate_hz", min_hz_, 50.0);
+    min_hz_ = mcl::ros_glue::checked_double_param(pnh, "expected_rate_hz", 50.0, 0.1, 10000.0,
+                                                  "the wheel_ticks rate diagnostics expect");
     min_hz_ *= 0.5;
     max_hz_ = min_hz_ * 4.0;
     odom_pub_ = nh.advertise<nav_msgs::Odometry>("odom", 50);

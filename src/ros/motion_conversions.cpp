@@ -1,5 +1,7 @@
 #include "multicam_localization/ros/motion_conversions.hpp"
 
+#include "multicam_localization/ros/param_checks.hpp"
+
 #include <tf2/LinearMath/Quaternion.h>
 #include <tf2/utils.h>
 
@@ -95,16 +97,38 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
 }
 
 void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config) {
-  pnh.param("history_length_s", config.history_length_s, config.history_length_s);
-  pnh.param("mahalanobis_threshold", config.mahalanobis_threshold, config.mahalanobis_threshold);
-  pnh.param("time_jump_tolerance_s", config.time_jump_tolerance_s, config.time_jump_tolerance_s);
-  pnh.param("accel_noise_mps2", config.accel_noise_mps2, config.accel_noise_mps2);
-  pnh.param("angular_accel_noise_radps2", config.angular_accel_noise_radps2, config.angular_accel_noise_radps2);
-  pnh.param("initial_yaw_rad", config.initial_yaw_rad, config.initial_yaw_rad);
-  pnh.param("initial_yaw_std_rad", config.initial_yaw_std_rad, config.initial_yaw_std_rad);
-  pnh.param("min_height_variance_m2", config.min_height_variance_m2, config.min_height_variance_m2);
-  pnh.param("yaw_from_motion_baseline_m", config.yaw_from_motion_baseline_m, config.yaw_from_motion_baseline_m);
-  pnh.param("reinitialize_after_rejections", config.reinitialize_after_rejections, config.reinitialize_after_rejections);
+  // Each checked by name against its range (ros::param would take NaN or "fast" silently).
+  config.history_length_s = checked_double_param(pnh, "history_length_s", config.history_length_s, 0.0, 60.0);
+  config.mahalanobis_threshold = checked_double_param(pnh, "mahalanobis_threshold", config.mahalanobis_threshold, 0.0,
+                                                      1e6, "0: no gate");
+  config.time_jump_tolerance_s = checked_double_param(pnh, "time_jump_tolerance_s", config.time_jump_tolerance_s, 0.0, 3600.0);
+  config.accel_noise_mps2 = checked_double_param(pnh, "accel_noise_mps2", config.accel_noise_mps2, 0.0, 100.0);
+  config.angular_accel_noise_radps2 =
+      checked_double_param(pnh, "angular_accel_noise_radps2", config.angular_accel_noise_radps2, 0.0, 100.0);
+  config.initial_yaw_rad = checked_double_param(pnh, "initial_yaw_rad", config.initial_yaw_rad, -10.0, 10.0);
+  config.initial_yaw_std_rad = checked_double_param(pnh, "initial_yaw_std_rad", config.initial_yaw_std_rad, 1e-6, 10.0);
+  config.min_height_variance_m2 =
+      checked_double_param(pnh, "min_height_variance_m2", config.min_height_variance_m2, 0.0, 1e6);
+  config.yaw_from_motion_baseline_m =
+      checked_double_param(pnh, "yaw_from_motion_baseline_m", config.yaw_from_motion_baseline_m, 0.0, 100.0);
+  config.reinitialize_after_rejections =
+      checked_int_param(pnh, "reinitialize_after_rejections", config.reinitialize_after_rejections, 0, 1000000);
+}
+
+motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg) {
+  motion::PoseRequest r;
+  const auto& p = msg.pose.pose;
+  r.x_m = p.position.x;
+  r.y_m = p.position.y;
+  r.z_m = p.position.z;
+  r.qx = p.orientation.x;
+  r.qy = p.orientation.y;
+  r.qz = p.orientation.z;
+  r.qw = p.orientation.w;
+  for (size_t i = 0; i < 36; ++i) r.covariance[i] = msg.pose.covariance[i];
+  r.has_stamp = !msg.header.stamp.isZero();
+  r.stamp_s = msg.header.stamp.toSec();
+  return r;
 }
 
 }  // namespace mcl::ros_glue

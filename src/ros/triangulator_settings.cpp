@@ -1,5 +1,7 @@
 #include "multicam_localization/ros/triangulator_settings.hpp"
 
+#include "multicam_localization/ros/param_checks.hpp"
+
 #include <stdexcept>
 
 namespace mcl::ros_glue {
@@ -9,6 +11,10 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   if (c.subset != "all" && c.subset != "best-pair") {
     throw std::invalid_argument("~subset must be 'all' or 'best-pair', got '" + c.subset + "': previous settings kept");
   }
+  if (const std::string bad = non_finite_field(c); !bad.empty()) {
+    throw std::invalid_argument("~" + bad + " must be a finite number: previous settings kept");
+  }
+  if (c.min_cameras < 2) throw std::invalid_argument("~min_cameras must be >= 2 (two rays make a fix): previous settings kept");
   TriangulatorSettings s;
   auto& o = s.options;
   o = base;

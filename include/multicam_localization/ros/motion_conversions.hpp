@@ -4,6 +4,7 @@
 
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/motion/fusion_filter.hpp"
+#include "multicam_localization/motion/pose_request.hpp"
 
 #include <geometry_msgs/Pose.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -53,7 +54,11 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
 // The localizer's filter settings: each of ~history_length_s, ~mahalanobis_threshold,
 // ~time_jump_tolerance_s, ~accel_noise_mps2, ~angular_accel_noise_radps2, ~initial_yaw_rad,
 // ~initial_yaw_std_rad, ~min_height_variance_m2, ~yaw_from_motion_baseline_m and
-// ~reinitialize_after_rejections that is set replaces the value in config.
+// ~reinitialize_after_rejections that is set replaces the value in config. Throws
+// std::invalid_argument naming a parameter that is not a number or outside its range.
 void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config);
+
+// A set_pose / initialpose message as the core checks it (motion::check_pose_request).
+motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg);
 
 }  // namespace mcl::ros_glue
