@@ -23,9 +23,11 @@ cam3:
 cam4:
   mjpeg_camera:
     camera_name: cam4
-    # A camera behind HTTP auth: credentials may also go in the URL (http://user:pass@host/...).
+    # A camera behind HTTP auth: the credentials live in a file only you can read, one line
+    # user:password (printf 'lab:secret\n' > ~/.ros/cam4.credentials; chmod 600 ~/.ros/cam4.credentials).
+    # ~username/~password (or user:pass@ in the URL) still work but are readable by anyone on the
+    # ROS master (rosparam get, roslaunch --dump-params); the node warns when they are used.
     url: "http://192.168.1.104:8080/?action=stream"
-    username: "lab"
-    password: "change-me"
+    # credentials_file: "/home/lab/.ros/cam4.credentials"
     camera_info_url: "package://multicam_localization/config/camera_info/cam4.yaml"
     stall_timeout_s: 2.0
