@@ -24,7 +24,7 @@ set(MCL_CORE_MODULES camera ingest detect calib geometry motion stereo sim)
 set(MCL_ROS_DEPS
   roscpp std_msgs std_srvs geometry_msgs sensor_msgs nav_msgs stereo_msgs diagnostic_msgs
   diagnostic_updater tf2 tf2_ros tf2_msgs tf2_geometry_msgs tf2_eigen message_filters cv_bridge
-  image_transport camera_info_manager camera_calibration_parsers dynamic_reconfigure nodelet)
+  image_transport camera_info_manager camera_calibration_parsers dynamic_reconfigure nodelet roslib)
 
 find_package(catkin REQUIRED COMPONENTS ${MCL_ROS_DEPS} message_generation)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d ximgproc videoio)

@@ -37,6 +37,7 @@
   <depend>camera_calibration_parsers</depend>
   <depend>dynamic_reconfigure</depend>
   <depend>nodelet</depend>
+  <depend>roslib</depend>
 
   <depend>libopencv-dev</depend>
   <depend>eigen</depend>

@@ -6,6 +6,7 @@ int main(int argc, char** argv) {
   ros::init(argc, argv, "mjpeg_camera");
   ros::NodeHandle nh, pnh("~");
   mcl::ros_glue::MjpegCamera camera(nh, pnh);
+  if (camera.parameters_refused()) return 1;  // the FATAL said which parameter and its range
   ros::spin();
   return 0;
 }

@@ -62,6 +62,12 @@ sensor_msgs::CameraInfo to_camera_info_msg(const camera::CameraCalibration& cali
   return msg;
 }
 
+camera::CameraCalibration camera_info_fields(const sensor_msgs::CameraInfo& msg) {
+  camera::CameraCalibration calib;
+  copy_camera_info_fields(calib, msg);
+  return calib;
+}
+
 camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& msg) {
   camera::CameraCalibration calib;
   copy_camera_info_fields(calib, msg);

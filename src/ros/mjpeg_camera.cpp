@@ -1,5 +1,8 @@
 #include "multicam_localization/ros/mjpeg_camera.hpp"
 
+#include "multicam_localization/ingest/credentials.hpp"
+#include "multicam_localization/ros/param_checks.hpp"
+
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
@@ -23,25 +26,44 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   pnh_.param<std::string>("frame_id", frame_id_, camera_name_ + "_optical");
   std::string camera_info_url;
   pnh_.param<std::string>("camera_info_url", camera_info_url, "");
-  int max_frame_bytes = 8 << 20;
-  pnh_.param("max_frame_bytes", max_frame_bytes, max_frame_bytes);
-  pnh_.param("connect_timeout_s", options.connect_timeout_s, 3.0);
-  pnh_.param("stall_timeout_s", options.stall_timeout_s, 2.0);
-  pnh_.param("reconnect_max_s", options.reconnect_max_s, 1.0);
-  pnh_.param("snapshot_rate_hz", options.snapshot_rate_hz, 10.0);
-  pnh_.param("latency_s", latency_s_, 0.0);
   double rate_limit_hz = 0;
-  pnh_.param("rate_limit_hz", rate_limit_hz, 0.0);
-  pnh_.param<std::string>("username", options.username, "");
-  pnh_.param<std::string>("password", options.password, "");
-  options.parser.max_frame_bytes = max_frame_bytes > 0 ? static_cast<size_t>(max_frame_bytes) : 0;
+  try {
+    // Every numeric parameter is checked: a bad one is refused by name with its range, and the
+    // node does not stream rather than run with a value nobody asked for.
+    options.parser.max_frame_bytes = static_cast<size_t>(
+        checked_int_param(pnh_, "max_frame_bytes", 8 << 20, 1024, 1 << 30, "upper bound on bytes per part"));
+    options.connect_timeout_s = checked_double_param(pnh_, "connect_timeout_s", 3.0, 0.01, 600);
+    options.stall_timeout_s = checked_double_param(pnh_, "stall_timeout_s", 2.0, 0.01, 600,
+                                                   "no byte or no complete frame for this long: reconnect");
+    options.reconnect_max_s = checked_double_param(pnh_, "reconnect_max_s", 1.0, 0.1, 600);
+    options.snapshot_rate_hz = checked_double_param(pnh_, "snapshot_rate_hz", 10.0, 0.01, 1000);
+    latency_s_ = checked_double_param(pnh_, "latency_s", 0.0, 0.0, 2.0);
+    rate_limit_hz = checked_double_param(pnh_, "rate_limit_hz", 0.0, 0.0, 120.0, "0: every frame");
+    warn_drop_fraction_ = checked_double_param(pnh_, "warn_drop_fraction", 0.01, 0.0, 1.0,
+                                               "share of dropped parts over 10 s that turns diagnostics to WARN");
+    // The reconfigurable ones once more against cfg/MjpegCamera.cfg (type and range).
+    check_params_against_cfg<multicam_localization::MjpegCameraConfig>(pnh_);
+    read_credentials(options);
+  } catch (const std::exception& e) {
+    config_error_ = std::string("bad parameters: ") + e.what();
+    parameters_refused_ = true;
+    ROS_FATAL("%s: %s", camera_name_.c_str(), config_error_.c_str());
+    return;
+  }
   stall_timeout_s_ = options.stall_timeout_s;
   limiter_.set_rate(rate_limit_hz);
-  // rate_limit_hz, latency_s, fast_decode may change while streaming (cfg/MjpegCamera.cfg); the
-  // server starts from the ~ parameters read above.
+  // rate_limit_hz, latency_s, fast_decode may change while streaming (cfg/MjpegCamera.cfg, whose
+  // ranges dynamic_reconfigure enforces); the server starts from the ~ parameters checked above.
   reconfigure_ = std::make_unique<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>>(pnh_);
   reconfigure_->setCallback([this](multicam_localization::MjpegCameraConfig& config, uint32_t) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (const std::string bad = non_finite_field(config); !bad.empty()) {
+      // Refused: the server answers with (and keeps) the settings in force.
+      ROS_ERROR("%s: reconfigure refused: %s is not a finite number; settings unchanged", camera_name_.c_str(), bad.c_str());
+      config = applied_config_;
+      return;
+    }
+    applied_config_ = config;
     limiter_.set_rate(config.rate_limit_hz);
     latency_s_ = config.latency_s;
     decode_options_.fast_dct = decode_options_.fast_upsample = config.fast_decode;
@@ -53,13 +75,9 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   compressed_pub_ = nh_.advertise<sensor_msgs::CompressedImage>("image_raw/compressed", 2);
   image_pub_ = nh_.advertise<sensor_msgs::Image>("image_raw", 2);
   info_pub_ = nh_.advertise<sensor_msgs::CameraInfo>("camera_info", 2);
-  info_manager_ = std::make_unique<camera_info_manager::CameraInfoManager>(nh_, camera_name_);
-  if (!camera_info_url.empty()) {
-    if (!info_manager_->validateURL(camera_info_url) || !info_manager_->loadCameraInfo(camera_info_url)) {
-      ROS_ERROR("%s: cannot load camera_info_url '%s'; publishing an uncalibrated camera_info",
-                camera_name_.c_str(), camera_info_url.c_str());
-    }
-  }
+  // set_camera_info saves atomically after checking the calibration (camera_info_manager writes
+  // in place and saves anything).
+  info_store_ = std::make_unique<CameraInfoStore>(nh_, camera_name_, camera_info_url);
 
   updater_.setHardwareID(camera_name_);
   updater_.add(camera_name_ + " stream", this, &MjpegCamera::diagnose);
@@ -77,6 +95,29 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   ROS_INFO("%s: streaming %s as frame '%s'", camera_name_.c_str(),
            ingest::MjpegStreamClient::redact_url(options.url).c_str(), frame_id_.c_str());
   client_->start();
+}
+
+void MjpegCamera::read_credentials(ingest::StreamClientOptions& options) {
+  std::string credentials_file, username, password;
+  pnh_.param<std::string>("credentials_file", credentials_file, "");
+  pnh_.param<std::string>("username", username, "");
+  pnh_.param<std::string>("password", password, "");
+  if (!credentials_file.empty()) {
+    const ingest::Credentials c = ingest::read_credentials_file(credentials_file);  // throws, never quoting the password
+    options.username = c.username;
+    options.password = c.password;
+    if (!password.empty()) ROS_WARN("%s: ~password ignored: ~credentials_file is set", camera_name_.c_str());
+    return;
+  }
+  options.username = username;
+  options.password = password;
+  const std::string redacted = ingest::MjpegStreamClient::redact_url(options.url);
+  if (!password.empty() || redacted != options.url) {
+    ROS_WARN("%s: the camera password is in a ROS parameter (~password or ~url), readable with rosparam get "
+             "and roslaunch --dump-params; put user:password in a file only you can read (chmod 600) and set "
+             "~credentials_file instead",
+             camera_name_.c_str());
+  }
 }
 
 MjpegCamera::~MjpegCamera() {
@@ -106,11 +147,13 @@ void MjpegCamera::on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming
   header.stamp.fromSec(std::max(0.0, stamp.stamp_s));  // sim time before the first /clock is 0
   header.frame_id = frame_id_;
 
-  sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
+  sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo(info_store_->get()));
   sensor_msgs::ImagePtr image;
-  if (image_pub_.getNumSubscribers() > 0) {
-    try {
-      const ingest::JpegHeader jpeg = decoder_.read_header(frame.data.data(), frame.data.size());
+  // A frame that is not a readable JPEG goes out on neither topic: consumers of
+  // image_raw/compressed would get the same corrupt bytes that image_raw refused.
+  try {
+    const ingest::JpegHeader jpeg = decoder_.read_header(frame.data.data(), frame.data.size());
+    if (image_pub_.getNumSubscribers() > 0) {
       image.reset(new sensor_msgs::Image);
       image->header = header;
       image->width = static_cast<uint32_t>(jpeg.width);
@@ -120,12 +163,12 @@ void MjpegCamera::on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming
       image->data.resize(static_cast<size_t>(image->step) * image->height);
       cv::Mat target(jpeg.height, jpeg.width, CV_8UC3, image->data.data(), image->step);
       decoder_.decode_into(frame.data.data(), frame.data.size(), target, decode_options_);  // into the message
-    } catch (const std::exception& e) {
-      ++decode_failures_;
-      last_decode_error_ = e.what();
-      image.reset();
-      ROS_WARN_THROTTLE(5.0, "%s: dropped an undecodable frame: %s", camera_name_.c_str(), e.what());
     }
+  } catch (const std::exception& e) {
+    ++decode_failures_;
+    last_decode_error_ = e.what();
+    ROS_WARN_THROTTLE(5.0, "%s: dropped an undecodable frame from both topics: %s", camera_name_.c_str(), e.what());
+    return;
   }
   if (info->width == 0 && image) {  // uncalibrated: still tell consumers the image size
     info->width = image->width;
@@ -156,13 +199,17 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   const double now = steady_now_s();
   std::lock_guard<std::mutex> lock(mutex_);
   const double since_last = s.last_frame_steady_s > 0 ? now - s.last_frame_steady_s : -1;
+  drop_rate_.update(now, s.frames + s.parser.dropped_parts(), s.parser.dropped_parts() + decode_failures_);
+  const double drop_fraction = drop_rate_.fraction();
   if (s.last_frame_steady_s == 0) {
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR,
                    "no frame yet" + (s.last_error.empty() ? std::string() : ": " + s.last_error));
   } else if (since_last > stall_timeout_s_) {
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
-  } else if (decode_failures_ > 0 || s.parser.malformed_parts > 0 || s.parser.oversize_parts > 0) {
-    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, with dropped parts");
+  } else if (drop_fraction > warn_drop_fraction_) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN,
+                   "streaming, but " + std::to_string(static_cast<int>(100 * drop_fraction + 0.5)) +
+                       " % of the parts of the last 10 s were dropped (see the counters)");
   } else {
     status.summary(diagnostic_msgs::DiagnosticStatus::OK, "streaming");
   }
@@ -174,10 +221,13 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("malformed parts", s.parser.malformed_parts);
   status.add("oversize parts", s.parser.oversize_parts);
   status.add("content-length mismatches", s.parser.content_length_mismatches);
+  status.add("parts without EOI", s.parser.missing_eoi_parts);
   status.add("undecodable frames", decode_failures_);
+  status.add("dropped parts", s.parser.dropped_parts() + decode_failures_);
   status.add("stamps from server header", server_stamps_);
   status.add("reconnects", s.reconnects);
   status.add("stalls", s.stalls);
+  status.add("no-frame timeouts", s.no_frame_timeouts);
   status.add("connected", s.connected);
   status.add("last HTTP status", s.last_http_status);
   status.add("time since last frame (s)", since_last);

@@ -16,6 +16,8 @@ namespace mcl::ros_glue {
 sensor_msgs::CameraInfo to_camera_info_msg(const camera::CameraCalibration& calib);
 // Throws std::runtime_error with the reason when the message is not a usable calibration.
 camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& msg);
+// The fields alone, unchecked (for callers that check them with their own rules).
+camera::CameraCalibration camera_info_fields(const sensor_msgs::CameraInfo& msg);
 
 geometry_msgs::Transform to_transform_msg(const geometry::Transform& T);
 geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg);

@@ -7,10 +7,10 @@
 #include "multicam_localization/ingest/frame_timing.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/ingest/stream_client.hpp"
+#include "multicam_localization/ros/camera_info_store.hpp"
 
 #include "multicam_localization/MjpegCameraConfig.h"
 
-#include <camera_info_manager/camera_info_manager.h>
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
@@ -27,23 +27,28 @@ class MjpegCamera {
   // camera is unreachable; a missing/invalid ~url is logged as an error and reported by diagnostics.
   MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh);
   ~MjpegCamera();
+  // A parameter was refused (logged as FATAL naming it and its range): the camera does not stream.
+  bool parameters_refused() const { return parameters_refused_; }
 
  private:
   void on_frame(ingest::MjpegFrame&& frame, const ingest::FrameTiming& timing);
   void on_status(const std::string& message, bool is_error);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void read_credentials(ingest::StreamClientOptions& options);  // throws std::runtime_error
 
   ros::NodeHandle nh_, pnh_;
   std::string camera_name_, frame_id_;
   double latency_s_ = 0;
   double stall_timeout_s_ = 2;
   ros::Publisher compressed_pub_, image_pub_, info_pub_;
-  std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
+  std::unique_ptr<CameraInfoStore> info_store_;
   diagnostic_updater::Updater updater_;
   ros::Timer diagnostics_timer_;
   std::unique_ptr<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>> reconfigure_;
+  multicam_localization::MjpegCameraConfig applied_config_;
   std::unique_ptr<ingest::MjpegStreamClient> client_;
   std::string config_error_;
+  bool parameters_refused_ = false;
 
   // Touched on the client thread (frames) and the spinner (diagnostics).
   std::mutex mutex_;
@@ -53,6 +58,8 @@ class MjpegCamera {
   ingest::RateMeter fps_meter_, bytes_meter_;
   uint64_t published_ = 0, rate_limited_ = 0, decode_failures_ = 0, server_stamps_ = 0;
   std::string last_decode_error_;
+  ingest::DropRate drop_rate_{10.0};
+  double warn_drop_fraction_ = 0.01;
   bool size_mismatch_warned_ = false;
 };
 
