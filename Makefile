@@ -3,7 +3,7 @@
 #   make record-demo  record a replayable bag of the simulated lab (demo.bag; RECORD_S=30)
 #   make test    build, run every gtest and rostest, summarize, check catkin_lint
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
-#   make fuzz    build the libFuzzer targets in fuzz/ with clang (FUZZ_SECONDS=600 to run them)
+#   make fuzz    build the libFuzzer targets in fuzz/ with clang and run each FUZZ_SECONDS (600; 0: build only)
 SHELL := /bin/bash
 # Debian's python3 must come first: a pyenv python breaks catkin (no catkin_pkg).
 export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
@@ -48,8 +48,9 @@ lint:
 bench: build
 	@$(SETUP) && scripts/run-benchmarks $(WS)/devel/lib/multicam_localization
 
+FUZZ_SECONDS ?= 600
 fuzz:
-	@scripts/build-fuzzers $(WS)/fuzz
+	@FUZZ_SECONDS=$(filter-out 0,$(FUZZ_SECONDS)) scripts/build-fuzzers $(WS)/fuzz
 
 clean:
 	rm -rf $(WS)

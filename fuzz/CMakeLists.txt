@@ -11,3 +11,13 @@ add_executable(fuzz_mjpeg_parser fuzz_mjpeg_parser.cpp ${MCL_ROOT}/src/ingest/mj
 target_include_directories(fuzz_mjpeg_parser PRIVATE ${MCL_ROOT}/include)
 target_compile_options(fuzz_mjpeg_parser PRIVATE ${MCL_FUZZ_FLAGS})
 target_link_options(fuzz_mjpeg_parser PRIVATE ${MCL_FUZZ_FLAGS})
+
+# The decode path: TurboJPEG through JpegDecoder, frames good and corrupt in sequence.
+find_package(OpenCV 4 REQUIRED COMPONENTS core)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+add_executable(fuzz_jpeg_decode fuzz_jpeg_decode.cpp ${MCL_ROOT}/src/ingest/jpeg_codec.cpp)
+target_include_directories(fuzz_jpeg_decode PRIVATE ${MCL_ROOT}/include)
+target_compile_options(fuzz_jpeg_decode PRIVATE ${MCL_FUZZ_FLAGS})
+target_link_options(fuzz_jpeg_decode PRIVATE ${MCL_FUZZ_FLAGS})
+target_link_libraries(fuzz_jpeg_decode PRIVATE PkgConfig::TURBOJPEG opencv_core)

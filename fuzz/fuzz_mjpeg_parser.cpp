@@ -3,7 +3,8 @@
 // Properties checked beyond "no crash, no sanitizer report":
 //  - chunking does not matter: the stream fed whole and fed in pseudo-random chunks gives the same
 //    frames and the same statistics;
-//  - every frame respects max_frame_bytes and (with require_jpeg) starts with the JPEG SOI;
+//  - every frame respects max_frame_bytes and (with require_jpeg) runs from the JPEG SOI to the EOI,
+//    and is never shorter than its Content-Length (a truncated frame);
 //  - memory is bounded: the parser never buffers more than a frame, its headers and one chunk.
 #include "multicam_localization/ingest/mjpeg_parser.hpp"
 
@@ -81,11 +82,18 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
                  (unsigned long long)a.oversize_parts, (unsigned long long)b.oversize_parts);
   }
   check(a.frames == b.frames && a.oversize_parts == b.oversize_parts && a.malformed_parts == b.malformed_parts &&
-            a.content_length_mismatches == b.content_length_mismatches && a.garbage_bytes == b.garbage_bytes,
+            a.content_length_mismatches == b.content_length_mismatches && a.garbage_bytes == b.garbage_bytes &&
+            a.missing_eoi_parts == b.missing_eoi_parts && a.delimiters == b.delimiters,
         "chunking changes the statistics");
   for (const auto& f : frames) {
     check(!f.data.empty() && f.data.size() <= options.max_frame_bytes, "frame size within limits");
-    if (options.require_jpeg) check(f.data[0] == 0xFF && f.data[1] == 0xD8, "frame starts with SOI");
+    if (options.require_jpeg) {
+      check(f.data.size() >= 4 && f.data[0] == 0xFF && f.data[1] == 0xD8, "frame starts with SOI");
+      check(f.data[f.data.size() - 2] == 0xFF && f.data[f.data.size() - 1] == 0xD9, "frame ends with EOI");
+    }
+    if (f.content_length) {
+      check(*f.content_length >= f.data.size(), "frame agrees with its Content-Length");
+    }
   }
   return 0;
 }
