@@ -22,6 +22,13 @@ std::string range_text(double min, double max, const std::string& meaning) {
   return r;
 }
 
+// A parameter value as a user wrote it ("fast", not <value>fast</value>).
+std::string shown(XmlRpc::XmlRpcValue& v) {
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeString) return static_cast<std::string>(v);
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeBoolean) return static_cast<bool>(v) ? "true" : "false";
+  return v.toXml();
+}
+
 std::string full_name(const ros::NodeHandle& pnh, const std::string& name) {
   return pnh.resolveName(name);
 }
@@ -44,7 +51,7 @@ double checked_double_param(const ros::NodeHandle& pnh, const std::string& name,
   } else if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
     value = static_cast<int>(v);
   } else {
-    throw std::invalid_argument(full_name(pnh, name) + " must be a number, got '" + v.toXml() + "': " +
+    throw std::invalid_argument(full_name(pnh, name) + " must be a number, got '" + shown(v) + "': " +
                                 range_text(min, max, meaning));
   }
   check_param_range(full_name(pnh, name), value, min, max, meaning);
@@ -56,7 +63,7 @@ int checked_int_param(const ros::NodeHandle& pnh, const std::string& name, int f
   XmlRpc::XmlRpcValue v;
   if (!pnh.getParam(name, v)) return fallback;
   if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) {
-    throw std::invalid_argument(full_name(pnh, name) + " must be an integer, got '" + v.toXml() + "': " +
+    throw std::invalid_argument(full_name(pnh, name) + " must be an integer, got '" + shown(v) + "': " +
                                 range_text(min, max, meaning));
   }
   const int value = static_cast<int>(v);

@@ -94,6 +94,14 @@ void stop_node(pid_t pid) {
   waitpid(pid, &status, 0);
 }
 
+// Stops the node when the test leaves, also through a failed ASSERT (no orphan node keeps running).
+struct NodeGuard {
+  pid_t pid;
+  ~NodeGuard() {
+    if (pid > 0) stop_node(pid);
+  }
+};
+
 // Exit status within timeout_s, or -1 if it is still running (then killed).
 int exit_code_within(pid_t pid, double timeout_s) {
   int status = 0;
@@ -195,6 +203,7 @@ TEST(MjpegCameraFaults, OneCorruptAndOneTruncatedFrameGoNowhereAndImagesKeepFlow
   });
   const std::string log = temp_dir() + "/camf.log";
   const pid_t node = start_node("mjpeg_camera", {"__name:=camf_driver", "__ns:=/camf", "_url:=" + server.url(), "_camera_name:=camf"}, log);
+  NodeGuard guard{node};
   ASSERT_TRUE(spin_until(
       [&] {
         std::lock_guard<std::mutex> lock(mutex);
@@ -206,6 +215,7 @@ TEST(MjpegCameraFaults, OneCorruptAndOneTruncatedFrameGoNowhereAndImagesKeepFlow
       << "images " << image_means.size() << " sent_faults " << sent_faults << " counters " << counters << "\n"
       << read_text(log);
   stop_node(node);
+  guard.pid = 0;
   std::lock_guard<std::mutex> lock(mutex);
   for (const Bytes& c : compressed) {
     EXPECT_NE(c, corrupt) << "the corrupt frame went out on image_raw/compressed";
@@ -232,6 +242,7 @@ TEST(MjpegCameraFaults, SetCameraInfoRefusesBadCalibrationsAndSavesAtomically) {
   const pid_t node = start_node("mjpeg_camera", {"__name:=camc_driver", "__ns:=/camc", "_url:=" + server.url(),
                                                  "_camera_name:=camc", "_camera_info_url:=file://" + path},
                                 dir + "/camc.log");
+  NodeGuard guard{node};
   ros::ServiceClient client = nh.serviceClient<sensor_msgs::SetCameraInfo>("/camc/set_camera_info");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(20))) << read_text(dir + "/camc.log");
 
@@ -263,7 +274,6 @@ TEST(MjpegCameraFaults, SetCameraInfoRefusesBadCalibrationsAndSavesAtomically) {
   EXPECT_TRUE(srv.response.success) << srv.response.status_message;
   EXPECT_DOUBLE_EQ(mcl::camera::read_camera_info_file(path).K(0, 0), 400);
   EXPECT_EQ(read_text(path + ".bak"), original);
-  stop_node(node);
 }
 
 TEST(MjpegCameraFaults, KillNineDuringSavesNeverLeavesAPartialFile) {
@@ -281,6 +291,7 @@ TEST(MjpegCameraFaults, KillNineDuringSavesNeverLeavesAPartialFile) {
     const pid_t node = start_node("mjpeg_camera", {"__name:=camk_driver", "__ns:=/camk", "_url:=" + server.url(),
                                                    "_camera_name:=camk", "_camera_info_url:=file://" + path},
                                   dir + "/camk.log");
+    NodeGuard guard{node};
     ASSERT_TRUE(ros::service::waitForService("/camk/set_camera_info", ros::Duration(20))) << read_text(dir + "/camk.log");
     ros::ServiceClient client = nh.serviceClient<sensor_msgs::SetCameraInfo>("/camk/set_camera_info");
     // Save as fast as the service answers on one thread while the node is killed at a random moment.
@@ -301,6 +312,7 @@ TEST(MjpegCameraFaults, KillNineDuringSavesNeverLeavesAPartialFile) {
     kill(node, SIGKILL);
     int status = 0;
     waitpid(node, &status, 0);
+    guard.pid = 0;
     stop = true;
     saver.join();
     // Whatever the moment: the file and its .bak are whole calibrations.

@@ -53,7 +53,7 @@ void check_params_against_cfg(const ros::NodeHandle& pnh) {
                                         : v.getType() == XmlRpc::XmlRpcValue::TypeString;
       if (!ok) {
         throw std::invalid_argument(pnh.resolveName(d->name) + " must be a " + (d->type == "bool" ? "bool" : "string") +
-                                    ", got '" + v.toXml() + "' (" + d->description + ")");
+                                    ", got a value of another type (" + d->description + ")");
       }
     }
   }
