@@ -217,5 +217,5 @@ if(MCL_CFG_FILES)
 endif()
 catkin_install_python(PROGRAMS scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
-install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo
+install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo scripts/soak-cameras
   scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
