@@ -137,7 +137,16 @@ class LocalizerNode {
     const double now = ros::WallTime::now().toSec();
     while (!fix_times_.empty() && fix_times_.front() < now - 5.0) fix_times_.pop_front();
     const double fix_rate = fix_times_.size() / 5.0 + cameras_.accepted_rate_hz(now);
-    if (!filter_.initialized())
+    // The outputs are published on each odometry message: without wheel odometry there are none,
+    // whatever the fixes do.
+    if (odometry_wall_s_ < 0.0) odometry_wall_s_ = now;
+    if (s.odometry_samples != odometry_seen_) odometry_seen_ = s.odometry_samples, odometry_wall_s_ = now;
+    if (now - odometry_wall_s_ > 2.0)
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN,
+                   "no wheel odometry for " + std::to_string(static_cast<int>(now - odometry_wall_s_)) +
+                       " s (is wheel_odometry receiving wheel_ticks?): nothing is published; without wheels,"
+                       " use the triangulator's pose (lab.launch fusion:=false)");
+    else if (!filter_.initialized())
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, s.resets ? "reset (" + s.last_warning + "): waiting for a fix"
                                                                      : "waiting for the first fix or set_pose");
     else if (fix_rate == 0.0)
@@ -169,6 +178,8 @@ class LocalizerNode {
   FusionFilter filter_;
   mcl::ros_glue::LocalizerCameras cameras_;
   bool use_fixes_ = true;
+  uint64_t odometry_seen_ = 0;
+  double odometry_wall_s_ = -1.0;
   std::string map_frame_, odom_frame_, base_frame_;
   bool publish_tf_ = true, use_fix_yaw_ = true;
   ros::Publisher pose_pub_, odom_pub_;

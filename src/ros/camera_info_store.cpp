@@ -30,6 +30,7 @@ std::string camera_info_url_path(const std::string& url, const std::string& came
 CameraInfoStore::CameraInfoStore(ros::NodeHandle nh, const std::string& camera_name, const std::string& url)
     : camera_name_(camera_name), path_(camera_info_url_path(url, camera_name)) {
   if (path_.empty()) {
+    load_error_ = "not a file:// or package:// URL of an installed package";
     ROS_ERROR("%s: camera_info_url '%s' is not a file:// or package:// URL of an installed package; publishing an "
               "uncalibrated camera_info, and set_camera_info will refuse to save",
               camera_name_.c_str(), url.c_str());
@@ -37,6 +38,7 @@ CameraInfoStore::CameraInfoStore(ros::NodeHandle nh, const std::string& camera_n
     try {
       info_ = to_camera_info_msg(camera::read_camera_info_file(path_));
     } catch (const std::exception& e) {
+      load_error_ = e.what();
       ROS_ERROR("%s: cannot load camera_info_url '%s': %s; publishing an uncalibrated camera_info", camera_name_.c_str(),
                 url.c_str(), e.what());
     }
@@ -47,6 +49,11 @@ CameraInfoStore::CameraInfoStore(ros::NodeHandle nh, const std::string& camera_n
 sensor_msgs::CameraInfo CameraInfoStore::get() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return info_;
+}
+
+bool CameraInfoStore::calibrated() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return info_.K[0] != 0.0;
 }
 
 bool CameraInfoStore::set(const sensor_msgs::CameraInfo& info, std::string& message) {

@@ -78,6 +78,10 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   // set_camera_info saves atomically after checking the calibration (camera_info_manager writes
   // in place and saves anything).
   info_store_ = std::make_unique<CameraInfoStore>(nh_, camera_name_, camera_info_url);
+  if (!info_store_->load_error().empty()) {
+    info_problem_ = "camera_info_url '" + camera_info_url + "' does not load: uncalibrated camera_info (calibrate the"
+                    " intrinsics, whose first save writes that file, or fix the URL)";
+  }
 
   updater_.setHardwareID(camera_name_);
   updater_.add(camera_name_ + " stream", this, &MjpegCamera::diagnose);
@@ -206,6 +210,8 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
                    "no frame yet" + (s.last_error.empty() ? std::string() : ": " + s.last_error));
   } else if (since_last > stall_timeout_s_) {
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
+  } else if (!info_problem_.empty() && !info_store_->calibrated()) {
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, but " + info_problem_);
   } else if (drop_fraction > warn_drop_fraction_) {
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN,
                    "streaming, but " + std::to_string(static_cast<int>(100 * drop_fraction + 0.5)) +
@@ -225,6 +231,7 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
   status.add("undecodable frames", decode_failures_);
   status.add("dropped parts", s.parser.dropped_parts() + decode_failures_);
   status.add("stamps from server header", server_stamps_);
+  status.add("camera_info calibrated", info_store_->calibrated());
   status.add("reconnects", s.reconnects);
   status.add("stalls", s.stalls);
   status.add("no-frame timeouts", s.no_frame_timeouts);

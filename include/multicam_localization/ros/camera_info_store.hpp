@@ -26,6 +26,9 @@ class CameraInfoStore {
   CameraInfoStore(ros::NodeHandle nh, const std::string& camera_name, const std::string& url);
 
   sensor_msgs::CameraInfo get() const;  // thread-safe; all zeros while uncalibrated
+  bool calibrated() const;              // a calibration was loaded or saved (K[0] != 0)
+  // Why camera_info_url did not load ("" when it did, or when no URL was given).
+  const std::string& load_error() const { return load_error_; }
   // Checks, saves, then publishes `info` from now on. false with `message` saying why otherwise
   // (nothing changes).
   bool set(const sensor_msgs::CameraInfo& info, std::string& message);
@@ -33,7 +36,7 @@ class CameraInfoStore {
  private:
   bool on_set(sensor_msgs::SetCameraInfo::Request& request, sensor_msgs::SetCameraInfo::Response& response);
 
-  std::string camera_name_, path_;
+  std::string camera_name_, path_, load_error_;
   mutable std::mutex mutex_;
   sensor_msgs::CameraInfo info_;
   ros::ServiceServer service_;
