@@ -128,9 +128,11 @@ const Renders& renders() {
     out.dir = fs::temp_directory_path() / ("mcl_real_lab_" + std::to_string(getpid()));
     fs::create_directories(out.dir);
     g_render_dir = out.dir;
-    // The renderer as a user runs it; rosrun must find exactly one mcloc.
-    const auto [status, log] = run("rosrun multicam_localization mcloc sim --out " + (out.dir / "frames").string() +
-                                   " --frames " + std::to_string(kFrames) + " --json");
+    // The renderer as a user runs it; rosrun must find exactly one mcloc. Frame f of every camera
+    // at the same instant (--timing synchronized): the servers replay them in step, and the
+    // out-of-step case shifts whole frames.
+    const auto [status, log] = run("rosrun multicam_localization mcloc sim --timing synchronized --out " +
+                                   (out.dir / "frames").string() + " --frames " + std::to_string(kFrames) + " --json");
     EXPECT_EQ(status, 0) << log;
     out.truth = nlohmann::json::parse(slurp(out.dir / "frames" / "truth.json"));
     for (const auto& f : out.truth["frames"]) out.marker_m.push_back(vec(f["marker_m"]));
