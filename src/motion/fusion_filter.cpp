@@ -546,7 +546,22 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
     if (const auto corrected = marker_from_single_view(model, pixel - offset, covariance_px2, config_.robot.marker_offset_m.z()))
       fix = corrected;
   }
-  return Measurement{Kind::kPosition, t, Pose2D{}, fix->p_map, fix->cov_m2, false};
+  // The fix stands at stamp - offset, but the offset is known only to its sd: the marker moved by
+  // up to speed x sd meanwhile, in a direction unknown while the yaw is (the odometry's speed, any
+  // direction). Without this a start from a camera 40 ms off left the whole filter 40 ms off.
+  const std::vector<Measurement> odometry = odometry_samples();
+  double speed_mps = 0.0;
+  for (size_t i = 1; i < odometry.size(); ++i) {
+    const double dt = odometry[i].t - odometry[i - 1].t;
+    if (dt > 1e-6) {
+      const Pose2D d = relative(odometry[i - 1].odom, odometry[i].odom);
+      speed_mps = std::max(speed_mps, std::hypot(d.x, d.y) / dt);
+    }
+  }
+  const double spread_m = speed_mps * time_offset_std_s(camera);
+  Eigen::Matrix3d cov = fix->cov_m2;
+  cov.topLeftCorner<2, 2>() += spread_m * spread_m * Eigen::Matrix2d::Identity();
+  return Measurement{Kind::kPosition, t, Pose2D{}, fix->p_map, cov, false};
 }
 
 FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double stamp_s, const Eigen::Vector2d& pixel,
