@@ -107,9 +107,11 @@ class SimLabNode {
     while (sleep_until(lab_->frame_event(c, index).exposure_s)) {
       const mcl::sim::FrameEvent e = lab_->frame_event(c, index);
       const double t = sim_time(ros::Time::now());
-      // Rendering lags (a loaded machine, a clock jump): once a frame could only arrive more than a
-      // period late, resume at the present instead of adding latency the timing model does not have.
-      if (t - e.arrival_s > timing.period_s()) {
+      // Rendering lags (a loaded machine, a clock jump): once a frame could only arrive more than
+      // three periods late, resume at the present instead of adding latency the timing model does
+      // not have. A render that overran one period (four cameras rendering at once on two cores)
+      // is published late instead: its stamp is still its exposure, and no frame is lost.
+      if (t - e.arrival_s > 3.0 * timing.period_s()) {
         const int64_t resume = mcl::sim::first_frame_at_or_after(timing, t);
         frames_skipped_ += static_cast<uint64_t>(resume - index);
         index = resume;
