@@ -33,9 +33,22 @@ double rms(const std::vector<double>& sq) {
   return std::sqrt(s / sq.size());
 }
 
+}  // namespace
+
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
-}  // namespace
+motion::FusionInputs lab_ticks_and_truth(const Lab& lab, double t0_s, double t1_s, double rate_hz) {
+  motion::FusionInputs run;
+  const long n = std::lround((t1_s - t0_s) * rate_hz);
+  for (long i = 0; i <= n; ++i) {
+    const double t = t0_s + static_cast<double>(i) / rate_hz;
+    const auto w = lab.wheel_ticks(t);
+    run.ticks.push_back({t, w.left, w.right});
+    const auto p = lab.robot().pose(t);
+    run.truth.push_back({t, {p.x_m, p.y_m, p.yaw_rad}});
+  }
+  return run;
+}
 
 motion::RobotParams robot_params_of(const Lab& lab, double slip_variance_m2_per_m) {
   const auto& r = lab.config().robot;

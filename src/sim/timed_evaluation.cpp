@@ -13,26 +13,6 @@ namespace mcl::sim {
 
 namespace {
 
-nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
-struct LabRun {
-  std::vector<motion::TickRecord> ticks;
-  std::vector<motion::TruthRecord> truth;
-};
-
-LabRun ticks_and_truth(const Lab& lab, double t0, double t1, double rate_hz) {
-  LabRun run;
-  const long n = std::lround((t1 - t0) * rate_hz);
-  for (long i = 0; i <= n; ++i) {
-    const double t = t0 + static_cast<double>(i) / rate_hz;
-    const auto w = lab.wheel_ticks(t);
-    run.ticks.push_back({t, w.left, w.right});
-    const auto p = lab.robot().pose(t);
-    run.truth.push_back({t, {p.x_m, p.y_m, p.yaw_rad}});
-  }
-  return run;
-}
-
 // The former pipeline: frames grouped by stamp (approximate time, one per camera), triangulated.
 std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<TimedFrame>& frames,
                                              const TimedEvaluationOptions& options, double* vision_rms_m) {
@@ -120,7 +100,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
                               const TimedEvaluationOptions& options) {
   const int n = lab.num_cameras();
   const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
-  const LabRun run = ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
+  const motion::FusionInputs run = lab_ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
   motion::FusionConfig config;
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
 

@@ -7,6 +7,7 @@
 
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/geometry/triangulation.hpp"
+#include "multicam_localization/motion/fusion_evaluation.hpp"
 #include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
@@ -31,6 +32,13 @@ struct EvaluationOptions {
 // marker), with the filter's wheel noise model.
 motion::RobotParams robot_params_of(const Lab& lab,
                                     double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m);
+
+// The lab's wheel counters and true base pose every 1/rate_hz from t0_s to t1_s (inclusive), as
+// the fusion evaluation takes them (inputs.ticks, inputs.truth; fixes and cameras left empty).
+motion::FusionInputs lab_ticks_and_truth(const Lab& lab, double t0_s, double t1_s, double rate_hz);
+
+// A finite number, or JSON null (NaN/inf: "not measured").
+nlohmann::json number_or_null(double v);
 
 // The marker's colour class for the blob detector, from the lab's marker colour.
 detect::BlobDetectorParams marker_blob_params(const LabConfig& config);
