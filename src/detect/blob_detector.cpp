@@ -211,6 +211,9 @@ void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls
     if (stats.at<int>(k, cv::CC_STAT_AREA) < min_area) continue;  // refinement only removes pixels
     const cv::Rect box(stats.at<int>(k, cv::CC_STAT_LEFT), stats.at<int>(k, cv::CC_STAT_TOP),
                        stats.at<int>(k, cv::CC_STAT_WIDTH), stats.at<int>(k, cv::CC_STAT_HEIGHT));
+    if (p.reject_truncated &&
+        (box.x == 0 || box.y == 0 || box.x + box.width == rough.cols || box.y + box.height == rough.rows))
+      continue;  // cut off by the border: a biased centroid
     const cv::Mat lab = labels(box);
     const cv::Mat hsv_box = hsv(box);
     cv::Mat refined = cv::Mat::zeros(box.size(), CV_8U);

@@ -45,6 +45,7 @@ class BlobDetectorNodelet
     p.merge_distance_px = c.merge_distance_px;
     p.edge_sigma_px = c.edge_sigma_px;
     p.edge_refinement = c.edge_refinement;
+    p.reject_truncated = c.reject_truncated;
     p.edge_band_px = c.edge_band_px;
     p.half_resolution = c.half_resolution;
     return p;

@@ -367,3 +367,29 @@ TEST(BlobDetector, HalfScaledJpegDecodeKeepsFullResolutionCoordinates) {
   }
   EXPECT_LT(mean_err.norm(), 0.12);  // the half-pixel offset forgotten: 0.71
 }
+
+TEST(BlobDetector, BlobsCutOffByTheImageOrRoiBorderAreDropped) {
+  // A disc whose top third lies outside the image: the visible part's centroid sits ~3 px below
+  // the true centre (the bias the border rule removes), a disc 2 px inside the border is whole.
+  const double r = 12.0;
+  cv::Mat img = background();
+  render::paint_disc(img, 300.3, 4.0, r, kOrange);        // cut off at y = 0
+  render::paint_disc(img, 100.6, 240.2, r, kOrange);      // whole
+  render::paint_disc(img, 640 - r - 2.0, 300.4, r, kOrange);  // whole, 2 px from the right border
+  const auto set = BlobDetector(params({orange()})).detect(img);
+  ASSERT_EQ(set.observations.size(), 2u);
+  for (const auto& o : set.observations) EXPECT_GT(o.pixel.y(), 200.0) << "the cut-off disc was kept";
+
+  auto keep = params({orange()});
+  keep.reject_truncated = false;
+  const auto all = BlobDetector(keep).detect(img);
+  ASSERT_EQ(all.observations.size(), 3u);
+  const auto& cut = all.observations[0];  // sorted by y
+  EXPECT_NEAR(cut.pixel.x(), 300.3, 0.3);
+  EXPECT_GT(cut.pixel.y() - 4.0, 1.5) << "a cut-off centroid moves inwards";
+
+  // The same rule at a ROI's border: the whole disc at (100.6, 240.2) cut by a ROI ending at x = 100.
+  auto roi = params({orange()});
+  roi.rois = {cv::Rect(0, 150, 100, 200)};
+  EXPECT_TRUE(BlobDetector(roi).detect(img).observations.empty());
+}

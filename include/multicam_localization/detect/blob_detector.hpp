@@ -59,6 +59,10 @@ struct BlobDetectorParams {
   double edge_band_px = 4.0;
   // Centroids of the same class closer than this (full-res px) are one point: replaced by their mean.
   double merge_distance_px = 4.0;
+  // A blob whose colour mask touches the image's (or its ROI's) border is cut off there: its
+  // centroid lies inside the true one by up to its radius (2-3 px on the sim's marker half out of
+  // view), with a covariance that does not know it. Such blobs are dropped.
+  bool reject_truncated = true;
   // Boundary noise of the covariance model (px, full resolution): the per-boundary-pixel jitter that
   // image noise and JPEG artefacts add (to the 1/12 px^2 of pixel quantization of a mask edge).
   // Fitted on rendered discs (test_blob_detector, CovarianceModelWithNoiseAndJpeg: noise sd 3 grey
