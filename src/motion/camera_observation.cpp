@@ -128,6 +128,42 @@ bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2
   return true;
 }
 
+void PixelNoiseConfig::validate() const {
+  if (!(min_scale > 0.0 && min_scale <= 1.0)) throw std::invalid_argument("pixel noise: min_scale must be in (0, 1]");
+  if (!(max_scale >= 1.0 && max_scale <= 1e4)) throw std::invalid_argument("pixel noise: max_scale must be in [1, 1e4]");
+  if (!(step > 0.0 && step <= 1.0)) throw std::invalid_argument("pixel noise: step must be in (0, 1]");
+}
+
+PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseConfig& config) : config_(config) { config_.validate(); }
+
+bool PixelNoiseScaleEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2d& S_state, const Eigen::Matrix2d& R,
+                                      const Eigen::Vector2d& u) {
+  if (!config_.adapt) return false;
+  if (!r.allFinite() || !S_state.allFinite() || !R.allFinite() || !u.allFinite()) return false;
+  // Across u; along both axes (their sum: chi-square(2), median 1.386) when the marker stands still.
+  const double speed = u.norm();
+  double r2, variance, median;
+  if (speed > 1e-9) {
+    const Eigen::Vector2d n(-u.y() / speed, u.x() / speed);
+    r2 = n.dot(r) * n.dot(r);
+    variance = n.dot(S_state * n) + scale_ * n.dot(R * n);
+    median = 0.455;
+  } else {
+    const Eigen::Matrix2d S = S_state + scale_ * R;
+    if (!(S.determinant() > 0.0)) return false;
+    r2 = r.dot(S.inverse() * r);
+    variance = 1.0;
+    median = 1.386;
+  }
+  if (!(variance > 0.0)) return false;
+  // Big steps first (from k = 1 to a camera's k within ~100 samples), then config_.step.
+  const double step = std::max(config_.step, 0.3 / std::sqrt(samples_ + 1.0));
+  scale_ *= std::exp(r2 / variance > median ? step : -step);
+  scale_ = std::clamp(scale_, config_.min_scale, config_.max_scale);
+  ++samples_;
+  return true;
+}
+
 }  // namespace mcl::motion
 
 namespace mcl::motion {

@@ -110,7 +110,7 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
   ev.stats = filter.stats();
   for (int c = 0; c < filter.num_cameras(); ++c) {
     ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c), filter.time_offset_std_s(c),
-                          filter.stamp_jitter_s(c)});
+                          filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});
   }
   return ev;
 }

@@ -32,6 +32,7 @@ bool finite_psd(const Eigen::Matrix2d& M) {
 
 FusionFilter::FusionFilter(const FusionConfig& config) : config_(config) {
   config_.robot.validate();
+  config_.pixel_noise.validate();
   if (!(config_.history_length_s >= 0.0)) throw std::invalid_argument("history_length_s must be >= 0");
   if (!(config_.time_jump_tolerance_s >= 0.0)) throw std::invalid_argument("time_jump_tolerance_s must be >= 0");
   if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
@@ -484,11 +485,13 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
   H.setZero();
   H.leftCols<3>() = projection->J_pose;
   r = m.z.head<2>() - (projection->pixel - u * (s.x[k] - m.offset_at_insertion_s));
-  const Eigen::Matrix2d R_pixel = m.R.topLeftCorner<2, 2>();
+  const Eigen::Matrix2d R_pixel = camera.noise.scale() * m.R.topLeftCorner<2, 2>();
   R = R_pixel + camera.jitter.pixel_covariance(u) + s.P(k, k) * cov_u;
   H.col(k) = -u;
   innovation.r_px = r;
-  innovation.S_px2 = H * s.P * H.transpose() + R_pixel;
+  innovation.S_state_px2 = H * s.P * H.transpose();
+  innovation.R_detector_px2 = m.R.topLeftCorner<2, 2>();
+  innovation.S_px2 = innovation.S_state_px2 + R_pixel;
   innovation.u_px_per_s = u;
   innovation.projected = true;
   return true;
@@ -505,7 +508,7 @@ int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& t
     return existing;
   }
   timing.validate();
-  cameras_.push_back({model, timing, StampJitterEstimator(timing), {}});
+  cameras_.push_back({model, timing, StampJitterEstimator(timing), PixelNoiseScaleEstimator(config_.pixel_noise), {}});
   // Every state gains the new camera's offset, at its start value.
   const double variance = timing.initial_std_s * timing.initial_std_s;
   for (Entry& e : history_) {
@@ -538,12 +541,13 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
                                                                        const Eigen::Matrix2d& covariance_px2) const {
   const CameraModel& model = cameras_.at(static_cast<size_t>(camera)).model;
   // The sphere's centroid offset at the marker's distance: close enough for a start-up fix.
-  auto fix = marker_from_single_view(model, pixel, covariance_px2, config_.robot.marker_offset_m.z());
+  const Eigen::Matrix2d cov_px2 = cameras_.at(static_cast<size_t>(camera)).noise.scale() * covariance_px2;
+  auto fix = marker_from_single_view(model, pixel, cov_px2, config_.robot.marker_offset_m.z());
   if (!fix) return std::nullopt;
   if (model.marker_radius_m > 0.0) {
     const Eigen::Vector3d p_cam = model.T_map_camera.inverse() * fix->p_map;
     const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(model.camera, p_cam, model.marker_radius_m);
-    if (const auto corrected = marker_from_single_view(model, pixel - offset, covariance_px2, config_.robot.marker_offset_m.z()))
+    if (const auto corrected = marker_from_single_view(model, pixel - offset, cov_px2, config_.robot.marker_offset_m.z()))
       fix = corrected;
   }
   // The fix stands at stamp - offset, but the offset is known only to its sd: the marker moved by
@@ -595,8 +599,11 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
   m.R.topLeftCorner<2, 2>() = 0.5 * (covariance_px2 + covariance_px2.transpose());
   FixResult result = insert(m);
   camera.stats.last_mahalanobis = last_innovation_.mahalanobis;
-  if (last_innovation_.projected && result != FixResult::kRejectedInvalid && result != FixResult::kRejectedTooOld)
+  if (last_innovation_.projected && result != FixResult::kRejectedInvalid && result != FixResult::kRejectedTooOld) {
     camera.jitter.update(last_innovation_.r_px, last_innovation_.S_px2, last_innovation_.u_px_per_s);
+    camera.noise.update(last_innovation_.r_px, last_innovation_.S_state_px2, last_innovation_.R_detector_px2,
+                        last_innovation_.u_px_per_s);
+  }
   switch (result) {
     case FixResult::kAccepted:
       ++camera.stats.accepted;

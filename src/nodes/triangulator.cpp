@@ -7,6 +7,7 @@
 #include "multicam_localization/geometry/marker_offset.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/param_checks.hpp"
+#include "multicam_localization/ros/time_offset_params.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
 #include "multicam_localization/ros/triangulator_settings.hpp"
 
@@ -36,6 +37,15 @@ class Triangulator {
     selector_.class_name = pnh.param<std::string>("class_name", "");
     if (const int label = pnh.param("label", -1); label >= 0) selector_.label = label;
     sync_.emplace(static_cast<int>(cameras.size()), pnh.param("window_s", 0.03), pnh.param("max_delay_s", 0.15));
+    // Free-running cameras: members of a group are moved to its instant (geometry::ObservationSynchronizer),
+    // their stamps first corrected by the offsets the localizer estimated (~time_offsets_file).
+    geometry::ObservationSynchronizer::Compensation compensation;
+    pnh.param("motion_compensation", compensation.enabled, compensation.enabled);
+    pnh.param("compensation_max_gap_s", compensation.max_gap_s, compensation.max_gap_s);
+    sync_->set_compensation(compensation);
+    const auto offsets = ros_glue::read_time_offset_params(pnh);
+    for (size_t i = 0; i < cameras.size(); ++i)
+      if (const auto it = offsets.find(cameras[i]); it != offsets.end()) sync_->set_time_offset(static_cast<int>(i), it->second);
     // The tunables (cfg/Triangulator.cfg): the server loads ~gate_chi2 etc. and calls reconfigure()
     // once now; a bad start-up value stops the node, a bad later one is refused.
     server_.emplace(pnh);
@@ -143,7 +153,7 @@ class Triangulator {
     ++fixes_;
     last_used_ = result.used_cameras.size();
     std::vector<double> used_stamps_s;
-    for (int c : result.used_cameras) used_stamps_s.push_back(sets[c]->stamp_s);
+    for (int c : result.used_cameras) used_stamps_s.push_back(group.member_stamps_s[c]);  // before compensation
     asynchrony_.add(used_stamps_s, options_.fixed_height_m.has_value(), result.chi2,
                     static_cast<int>(result.rejected_cameras.size()));
     const ros::Time stamp(group.stamp_s);
@@ -184,6 +194,7 @@ class Triangulator {
     stat.add("cameras used in last fix", last_used_);
     stat.add("stale observations dropped", sync_->stale_count());
     stat.add("missing camera slots", sync_->missing_count());
+    stat.add("members not motion-compensated (dropped)", sync_->uncompensated_count());
     stat.add("observations without camera_info or tf", unconfigured_);
     stat.add("bad camera_info messages", bad_camera_info_);
     stat.add("fixes over max_stamp_spread_s", asynchrony_.spread_fixes());

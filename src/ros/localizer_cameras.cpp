@@ -2,6 +2,7 @@
 
 #include "multicam_localization/camera/atomic_file.hpp"
 #include "multicam_localization/ros/conversions.hpp"
+#include "multicam_localization/ros/time_offset_params.hpp"
 
 #include <fstream>
 #include <sstream>
@@ -26,28 +27,13 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("marker_radius_m", o.marker_radius_m, o.marker_radius_m);
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
-  pnh.param<std::string>("time_offsets_file", o.time_offsets_file, o.time_offsets_file);
-  std::map<std::string, double> offsets;
-  if (pnh.getParam("time_offsets_s", offsets)) o.time_offsets_s = offsets;
+  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
     throw std::invalid_argument("~marker_radius_m must be in [0, 1) m, got " + std::to_string(o.marker_radius_m));
   if (!(o.default_pixel_sigma_px > 0.0 && o.default_pixel_sigma_px < 100.0))
     throw std::invalid_argument("~default_pixel_sigma_px must be in (0, 100) px");
   if (!(o.time_offset_std_s > 0.0 && o.time_offset_std_s <= 1.0))
     throw std::invalid_argument("~time_offset_std_s must be in (0, 1] s, got " + std::to_string(o.time_offset_std_s));
-  for (const auto& [name, value] : o.time_offsets_s)
-    if (!std::isfinite(value) || std::abs(value) > 10.0)
-      throw std::invalid_argument("~time_offsets_s/" + name + " must be finite and within 10 s");
-  // Saved estimates are the start values, unless a parameter names the camera.
-  if (!o.time_offsets_file.empty()) {
-    std::ifstream in(o.time_offsets_file);
-    if (in) {
-      std::stringstream text;
-      text << in.rdbuf();
-      for (const auto& [name, saved] : motion::parse_time_offsets_yaml(text.str()))
-        o.time_offsets_s.emplace(name, saved.time_offset_s);
-    }
-  }
   return o;
 }
 
@@ -163,6 +149,7 @@ void LocalizerCameras::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
     stat.add(n + " time_offset_ms", filter_.time_offset_s(c->index) * 1e3);
     stat.add(n + " time_offset_std_ms", filter_.time_offset_std_s(c->index) * 1e3);
     stat.add(n + " stamp_jitter_ms", filter_.stamp_jitter_s(c->index) * 1e3);
+    stat.add(n + " pixel_noise_scale", filter_.pixel_noise_scale(c->index));
     stat.add(n + " observations_accepted", st.accepted);
     stat.add(n + " observations_rejected_outlier", st.rejected_outlier);
     stat.add(n + " observations_rejected_too_old", st.rejected_too_old);

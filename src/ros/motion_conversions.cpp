@@ -113,6 +113,7 @@ void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config
       checked_double_param(pnh, "yaw_from_motion_baseline_m", config.yaw_from_motion_baseline_m, 0.0, 100.0);
   config.reinitialize_after_rejections =
       checked_int_param(pnh, "reinitialize_after_rejections", config.reinitialize_after_rejections, 0, 1000000);
+  pnh.param("adapt_pixel_noise", config.pixel_noise.adapt, config.pixel_noise.adapt);
 }
 
 motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg) {

@@ -169,6 +169,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     cj["time_offset_ms"] = est.time_offset_s * 1e3;
     cj["time_offset_std_ms"] = est.time_offset_std_s * 1e3;
     cj["stamp_jitter_ms"] = est.jitter_s * 1e3;
+    cj["pixel_noise_scale"] = est.pixel_noise_scale;
     cj["time_offset_truth_ms"] = number_or_null(truth_s * 1e3);
     cj["time_offset_error_ms"] = number_or_null((est.time_offset_s - truth_s) * 1e3);
     cj["accepted"] = est.stats.accepted;

@@ -275,3 +275,64 @@ TEST(StampJitterEstimator, RefusesBadConfigIgnoresAStillMarkerAndFindsTheJitter)
   }
   EXPECT_NEAR(sum / n, 0.012, 0.0015);
 }
+
+TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutliers) {
+  PixelNoiseConfig bad;
+  bad.min_scale = 0.0;
+  EXPECT_THROW(PixelNoiseScaleEstimator{bad}, std::invalid_argument);
+  // The detector claims 0.4 px per axis; the true noise is 0.2 px (scale 0.25). The state adds
+  // 0.1 px, the stamps 20 ms of jitter along u, and one innovation in 20 is a 10 px outlier.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> u01;
+  const Eigen::Matrix2d R = 0.16 * Eigen::Matrix2d::Identity();
+  const Eigen::Matrix2d S_state = 0.01 * Eigen::Matrix2d::Identity();
+  PixelNoiseScaleEstimator e;
+  EXPECT_DOUBLE_EQ(e.scale(), 1.0);
+  EXPECT_FALSE(e.update(Eigen::Vector2d(NAN, 0), S_state, R, Eigen::Vector2d(100, 0)));
+  double sum = 0.0;
+  int n = 0;
+  for (int i = 0; i < 4000; ++i) {
+    const double angle = 0.001 * i;
+    const Eigen::Vector2d u = 300.0 * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+    Eigen::Vector2d r = 0.2 * Eigen::Vector2d(n01(rng), n01(rng)) + 0.1 * Eigen::Vector2d(n01(rng), n01(rng)) -
+                        u * 0.02 * n01(rng);
+    if (u01(rng) < 0.05) r += Eigen::Vector2d(10.0, -10.0);
+    EXPECT_TRUE(e.update(r, S_state, R, u));
+    if (i >= 1000) {
+      sum += e.scale();
+      ++n;
+    }
+  }
+  EXPECT_NEAR(sum / n, 0.25, 0.05);
+  // Off: the detector's covariance as it comes.
+  PixelNoiseConfig off;
+  off.adapt = false;
+  PixelNoiseScaleEstimator fixed(off);
+  for (int i = 0; i < 100; ++i) fixed.update(Eigen::Vector2d(0.01, 0.01), S_state, R, Eigen::Vector2d(100, 0));
+  EXPECT_DOUBLE_EQ(fixed.scale(), 1.0);
+}
+
+TEST(CameraFusion, PixelNoiseScaleFollowsTheTrueNoise) {
+  // The observations carry 0.25 px of noise but claim 0.5 px: each camera's scale must come out
+  // near (0.25 / 0.5)^2, and the filter's covariance must stay honest (NEES per dof in [0.5, 2]).
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 4e-5;
+  const auto run = drive(robot, 40.0, 21);
+  std::vector<syn::CameraClock> clocks(4);
+  for (int c = 0; c < 4; ++c) clocks[c].phase_s = 0.025 * c;
+  auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.25, 22);
+  for (auto& ob : cams.observations) ob.cov_px2 *= 4.0;
+  FusionConfig cfg;
+  cfg.robot = robot;
+  EvaluationOptions options;
+  options.nees_skip_s = 15.0;
+  const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams), options);
+  for (const auto& c : ev.cameras) EXPECT_NEAR(c.pixel_noise_scale, 0.25, 0.08) << c.name;
+  EXPECT_GT(ev.nees_mean / 3.0, 0.5);
+  EXPECT_LT(ev.nees_mean / 3.0, 2.0);
+  cfg.pixel_noise.adapt = false;
+  const FusionEvaluation fixed = evaluate_fusion(cfg, inputs_of(run, cams), options);
+  for (const auto& c : fixed.cameras) EXPECT_DOUBLE_EQ(c.pixel_noise_scale, 1.0);
+  EXPECT_LT(fixed.nees_mean, ev.nees_mean) << "a covariance 4x too large makes the filter under-confident";
+}

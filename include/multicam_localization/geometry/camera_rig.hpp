@@ -71,14 +71,35 @@ TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraVie
 // contributed, or when a message newer than its stamp + max_delay_s arrives (then with the cameras
 // that are missing). A message older than the last released group's stamp arrived too late for
 // it: stale, discarded and counted.
+//
+// Cameras that do not expose together (free-running clocks) see a moving target at different
+// instants; triangulating those views as one instant puts the fix where no camera saw the target.
+// With motion compensation on (the default), every member later than the group's instant is moved
+// back to it: each of its observations is interpolated linearly in the image between that camera's
+// previous frame (at or before the instant, at most max_gap_s older) and this one, matched by label
+// and class to the nearest previous observation. A member that cannot be interpolated (no previous
+// frame, a gap, no match) leaves the group and is counted: views of different instants are never
+// combined uncompensated. Stamps are first corrected by each camera's time offset (stamp - exposure,
+// as the localizer estimates and saves it), so that the instants compared are exposures.
 class ObservationSynchronizer {
  public:
   struct Group {
-    double stamp_s = 0;  // stamp of the earliest member
-    std::vector<std::optional<detect::ObservationSet>> sets;  // one slot per camera
+    double stamp_s = 0;  // the group's instant: the earliest member's exposure
+    std::vector<std::optional<detect::ObservationSet>> sets;  // one slot per camera (at stamp_s when compensated)
+    std::vector<double> member_stamps_s;  // each member's own exposure, before compensation (NaN: none)
     int missing = 0;
+    int uncompensated = 0;  // members dropped because they could not be moved to stamp_s
+  };
+  struct Compensation {
+    bool enabled = true;
+    double tolerance_s = 1e-3;  // members this close to the group's instant are taken as they are
+    double max_gap_s = 0.25;    // longest interval to interpolate over (2.5 frames at 10 fps)
+    double max_match_px = 80.0; // farthest an observation moves between a camera's two frames
   };
   ObservationSynchronizer(int cameras, double window_s, double max_delay_s);
+  void set_compensation(const Compensation& compensation);
+  // Camera `camera`'s stamps are its exposures + offset_s (0 until set).
+  void set_time_offset(int camera, double offset_s);
   // Returns false (and counts it) when the message is stale or the camera index is invalid.
   bool push(int camera, const detect::ObservationSet& set);
   // Groups that are complete or timed out, oldest first.
@@ -90,9 +111,12 @@ class ObservationSynchronizer {
   void set_timing(double window_s, double max_delay_s);
   long stale_count() const { return stale_; }
   long missing_count() const { return missing_; }  // camera slots empty in released groups
+  long uncompensated_count() const { return uncompensated_; }
 
  private:
   std::optional<Group> next_group(bool force);
+  // `set` (camera c, later than t_s) moved to t_s from the camera's previous frame; nullopt when it cannot be.
+  std::optional<detect::ObservationSet> compensated(int camera, const detect::ObservationSet& set, double t_s) const;
   int cameras_;
   double window_s_, max_delay_s_;
   std::vector<std::deque<detect::ObservationSet>> pending_;
@@ -100,6 +124,10 @@ class ObservationSynchronizer {
   double last_released_s_ = -1e300;
   long stale_ = 0;
   long missing_ = 0;
+  long uncompensated_ = 0;
+  Compensation compensation_;
+  std::vector<double> offsets_s_;
+  std::vector<std::optional<detect::ObservationSet>> previous_;  // each camera's last released frame
 };
 
 }  // namespace mcl::geometry

@@ -84,6 +84,38 @@ class StampJitterEstimator {
   int samples_ = 0;
 };
 
+// How far a camera's pixel covariance, as its detector models it, is off: image noise, compression,
+// focus and lighting differ from camera to camera and from the conditions the model was fitted in.
+// The filter scales the detector's covariance by k, estimated from the innovations across the
+// marker's image motion (stamp jitter and time offset errors act only along it): k is moved until
+// half of the normalized squared innovations (n.r)^2 / (n^T (H P H^T + k R) n) lie above the median
+// of chi-square(1), 0.455 (a quantile tracker, as in stochastic approximation). A median, not a
+// mean: the outliers the gate rejects barely move it.
+struct PixelNoiseConfig {
+  bool adapt = true;          // false: k = 1, the detector's covariance as it comes
+  double min_scale = 0.05;    // bounds on k (variance ratio)
+  double max_scale = 20.0;
+  double step = 0.01;         // change of ln k per sample once settled (larger at the start)
+  // Throws std::invalid_argument naming the field and its valid range.
+  void validate() const;
+};
+
+class PixelNoiseScaleEstimator {
+ public:
+  explicit PixelNoiseScaleEstimator(const PixelNoiseConfig& config = {});
+  double scale() const { return scale_; }
+  int samples() const { return samples_; }
+  // Innovation r, the state's share of its covariance (H P H^T), the detector's covariance and the
+  // marker's image velocity u. Returns false when a value is not finite (nothing changes then).
+  bool update(const Eigen::Vector2d& innovation_px, const Eigen::Matrix2d& S_state_px2,
+              const Eigen::Matrix2d& R_detector_px2, const Eigen::Vector2d& u_px_per_s);
+
+ private:
+  PixelNoiseConfig config_;
+  double scale_ = 1.0;
+  int samples_ = 0;
+};
+
 }  // namespace mcl::motion
 
 namespace mcl::motion {

@@ -58,6 +58,7 @@ struct CameraEvaluation {
   std::string name;
   CameraFusionStats stats;
   double time_offset_s = 0.0, time_offset_std_s = 0.0, jitter_s = 0.0;
+  double pixel_noise_scale = 1.0;
 };
 
 struct FusionEvaluation {

@@ -67,6 +67,8 @@ struct FusionConfig {
   // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
   // 0: keep the guess.
   double yaw_from_motion_baseline_m = 0.1;
+  // Per camera: the scale on the detector's pixel covariance, estimated from the innovations.
+  PixelNoiseConfig pixel_noise;
 };
 
 // Per camera, for add_camera_observation.
@@ -133,6 +135,8 @@ class FusionFilter {
   double time_offset_s(int index) const;
   double time_offset_std_s(int index) const;
   double stamp_jitter_s(int index) const { return cameras_.at(static_cast<size_t>(index)).jitter.jitter_s(); }
+  // The scale the filter applies to camera `index`'s pixel covariances (1 until estimated).
+  double pixel_noise_scale(int index) const { return cameras_.at(static_cast<size_t>(index)).noise.scale(); }
   const CameraFusionStats& camera_stats(int index) const { return cameras_.at(static_cast<size_t>(index)).stats; }
   // For the node: the clock read now_s. A jump backwards beyond the tolerance resets the filter.
   // Returns true when it did.
@@ -169,6 +173,8 @@ class FusionFilter {
     double mahalanobis = 0.0;
     Eigen::Vector2d r_px = Eigen::Vector2d::Zero();   // kProjection
     Eigen::Matrix2d S_px2 = Eigen::Matrix2d::Zero();  // kProjection, without the jitter term
+    Eigen::Matrix2d S_state_px2 = Eigen::Matrix2d::Zero();   // H P H^T
+    Eigen::Matrix2d R_detector_px2 = Eigen::Matrix2d::Zero();  // the detector's, unscaled
     Eigen::Vector2d u_px_per_s = Eigen::Vector2d::Zero();
     bool projected = false;
   };
@@ -176,6 +182,7 @@ class FusionFilter {
     CameraModel model;
     TimeOffsetConfig timing;
     StampJitterEstimator jitter;
+    PixelNoiseScaleEstimator noise;
     CameraFusionStats stats;
   };
   struct Snapshot {
