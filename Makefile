@@ -7,6 +7,7 @@
 #   make test    build, run every gtest and rostest, summarize, check catkin_lint
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
 #   make fuzz    build the libFuzzer targets in fuzz/ with clang and run each FUZZ_SECONDS (600; 0: build only)
+#   make lint    catkin_lint, docs/nodes parameter tables vs the code, clang-format check
 SHELL := /bin/bash
 # Debian's python3 must come first: a pyenv python breaks catkin (no catkin_pkg).
 export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
@@ -50,8 +51,14 @@ test: build
 	@$(SETUP) && scripts/test-summary $(WS)/build/test_results $(WS)/run_tests.log
 	@$(MAKE) --no-print-directory lint
 
+# lint: catkin_lint, the parameter tables of docs/nodes against the code, clang-format on the
+# files listed in .clang-format-files (each step runs; any failure fails the target).
 lint:
-	@catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; status=$${PIPESTATUS[0]}; [ $$status -eq 0 ] && echo "catkin_lint: clean"; exit $$status
+	@status=0; \
+	catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; \
+	if [ $${PIPESTATUS[0]} -eq 0 ]; then echo "catkin_lint: clean"; else status=1; fi; \
+	scripts/check-node-docs $(ROOT) || status=1; \
+	exit $$status
 
 bench: build
 	@$(SETUP) && scripts/run-benchmarks $(WS)/devel/lib/multicam_localization
