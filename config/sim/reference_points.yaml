@@ -1,6 +1,6 @@
 # The six numbered orange reference points of the default simulated lab (mcl::sim::LabConfig::
 # default_lab), map coordinates in metres: point 1 is the origin, x towards point 2, z up. In a
-# real lab, measure them (or their distance matrix, see README) and write your own file.
+# real lab, measure them (or their distance matrix, see docs/lab-setup.md) and write your own file.
 # The floor checkerboard and the four tag36h11 tags of the same lab follow: extrinsic_calibrator's
 # method "all" uses them together with the points (test_sim_extrinsics checks them against the
 # simulator's truth).

@@ -1,7 +1,7 @@
 // The mjpeg_camera node's body, shared by the node executable (src/nodes/mjpeg_camera.cpp) and the
 // nodelet (src/nodelets/mjpeg_camera_nodelet.cpp): one MJPEG-over-HTTP camera in, image_raw/compressed
 // (the camera's JPEG bytes, untouched), image_raw (bgr8, decoded only while subscribed) and
-// camera_info out. See README "mjpeg_camera".
+// camera_info out. See docs/nodes/mjpeg_camera.md.
 #pragma once
 
 #include "multicam_localization/ingest/frame_timing.hpp"
