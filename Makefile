@@ -8,6 +8,7 @@
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
 #   make fuzz    build the libFuzzer targets in fuzz/ with clang and run each FUZZ_SECONDS (600; 0: build only)
 #   make lint    catkin_lint, docs/nodes parameter tables vs the code, clang-format check
+#   make docs    API reference from the public headers (Doxygen) in .ws/docs/html
 SHELL := /bin/bash
 # Debian's python3 must come first: a pyenv python breaks catkin (no catkin_pkg).
 export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
@@ -19,7 +20,7 @@ BUILD_TYPE ?= Release
 CATKIN_MAKE := cd $(WS) && catkin_make -j$(JOBS) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCATKIN_ENABLE_TESTING=ON
 SETUP := source $(WS)/devel/setup.bash
 
-.PHONY: all build demo record-demo test bench fuzz lint clean workspace
+.PHONY: all build demo record-demo test bench fuzz lint docs clean workspace
 
 all: build
 
@@ -52,13 +53,21 @@ test: build
 	@$(MAKE) --no-print-directory lint
 
 # lint: catkin_lint, the parameter tables of docs/nodes against the code, clang-format on the
-# files listed in .clang-format-files (each step runs; any failure fails the target).
+# files listed in .clang-format-files (a file joins the list once formatted; each step runs, any
+# failure fails the target).
 lint:
 	@status=0; \
 	catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; \
 	if [ $${PIPESTATUS[0]} -eq 0 ]; then echo "catkin_lint: clean"; else status=1; fi; \
 	scripts/check-node-docs $(ROOT) || status=1; \
+	if grep -v '^#' .clang-format-files | xargs clang-format --dry-run --Werror; then \
+	  echo "clang-format: $$(grep -vc '^#' .clang-format-files) files formatted"; else status=1; fi; \
 	exit $$status
+
+# docs: the API reference from the public headers (Doxygen) into .ws/docs/html.
+docs:
+	@mkdir -p $(WS)/docs && doxygen Doxyfile > $(WS)/docs/doxygen.log 2> $(WS)/docs/warnings.log; status=$$?; \
+	echo "docs: $(WS)/docs/html/index.html ($$(wc -l < $(WS)/docs/warnings.log) warnings in $(WS)/docs/warnings.log)"; exit $$status
 
 bench: build
 	@$(SETUP) && scripts/run-benchmarks $(WS)/devel/lib/multicam_localization
