@@ -12,7 +12,7 @@ TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   EXPECT_EQ(j.at("frames"), 6);
   EXPECT_EQ(j.at("fixes"), 6);  // the default loop keeps the marker in >= 2 cameras
   const double rms = j.at("rms_m"), crlb = j.at("crlb_rms_m"), ratio = j.at("ratio");
-  EXPECT_LT(rms, 0.005);  // issue 7: <= 5 mm at ~4 m range
+  EXPECT_LT(rms, 0.005);  // target: <= 5 mm at ~4 m range
   EXPECT_GT(crlb, 1e-4);
   EXPECT_GE(ratio, 0.7);  // no estimator beats the bound by much (6 frames: sampling slack)
   EXPECT_LT(ratio, 2.5);

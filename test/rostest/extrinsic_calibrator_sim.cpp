@@ -49,7 +49,7 @@ TEST(ExtrinsicCalibratorSim, TagsAndAllTargetsMatchTheSimulatorTruth) {
   tf2_ros::TransformListener listener(buffer);
 
   // method, joint refinement, centre tolerance (mm), rotation tolerance (deg): tags alone are 12-16
-  // corners (~1-4 mm), all targets together (the default) meet issue 6's 5 mm / 0.1 deg, with or
+  // corners (~1-4 mm), all targets together (the default) meet the 5 mm / 0.1 deg target, with or
   // without the joint refinement.
   const std::vector<std::tuple<std::string, bool, double, double>> cases{
       {"tags", false, 12.0, 0.15}, {"", false, 5.0, 0.1}, {"", true, 5.0, 0.1}};

@@ -2,7 +2,7 @@
 // the real mjpeg_camera executable (started here as a child process) must publish them on
 // image_raw/compressed (bytes unchanged), image_raw (bgr8) and camera_info with the right
 // frame_id and identical stamps taken from the server's X-Timestamp; then the server is killed and
-// restarted on the same port and the node must be back within 2 s (the requirement).
+// restarted on the same port and the node must be back within 2 s (the requirement).
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 

@@ -403,7 +403,7 @@ TEST(RealLab, InStepCamerasCalibrateAndLocalize) {
   EXPECT_GE(named, 6) << "expected the triangulator, the calibrator and the 4 cameras";
 }
 
-// The setup: four ffmpeg servers started separately, 3-4 frames apart, no X-Timestamp. The
+// A real lab's setup: four ffmpeg servers started separately, 3-4 frames apart, no X-Timestamp. The
 // calibration still works (the targets do not move) but the triangulator must say the fixes
 // combine frames of different times.
 TEST(RealLab, OutOfStepCamerasAreWarnedAbout) {

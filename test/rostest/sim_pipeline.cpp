@@ -161,7 +161,7 @@ struct Fixture {
 };
 Fixture* fx = nullptr;
 
-// Bounds. Fused: the 10 mm target at default settings; the demo measures ~4 mm
+// Bounds. Fused: the 10 mm target at default settings; the demo measures ~4 mm
 // (README), the benchmark's vision-only RMS is ~2-4 mm. Rates: the cameras stream 10 fps and the
 // odometry runs at 50 Hz; the lower bounds leave room for a loaded CI machine, not for a stage
 // that stalls.
