@@ -20,7 +20,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-set(MCL_CORE_MODULES camera ingest detect calib geometry motion stereo sim)
+set(MCL_CORE_MODULES io camera ingest detect calib geometry motion stereo sim)
 set(MCL_ROS_DEPS
   roscpp std_msgs std_srvs geometry_msgs sensor_msgs nav_msgs stereo_msgs diagnostic_msgs
   diagnostic_updater tf2 tf2_ros tf2_msgs tf2_geometry_msgs tf2_eigen message_filters cv_bridge
@@ -88,7 +88,8 @@ target_link_libraries(multicam_localization_core PUBLIC
 # Only src/ingest/mjpeg_server.cpp includes httplib.h; no public header exposes it.
 target_link_libraries(multicam_localization_core PRIVATE PkgConfig::CPPHTTPLIB)
 # The core must stay ROS-free: it gets neither catkin's include directories nor its libraries, and
-# test/tools/test_core_is_ros_free.cpp scans its sources for ROS includes.
+# test/tools/test_core_is_ros_free.cpp scans the sources of every module in MCL_CORE_MODULES for ROS
+# includes (Debian's ROS headers are in /usr/include, so the build alone cannot prove it).
 target_compile_definitions(multicam_localization_core PUBLIC
   MCL_VERSION="${multicam_localization_VERSION}")
 
@@ -136,16 +137,16 @@ target_link_libraries(mcloc multicam_localization_core)
 list(APPEND MCL_INSTALL_TARGETS mcloc)
 
 # ---------------------------------------------------------------- benchmarks
+# Each benchmark times ours and a peer interleaved in one run and prints the ratio (bench_common.hpp's
+# clocks); none is a Google Benchmark fixture, so the package does not depend on it.
 option(MCL_BUILD_BENCHMARKS "Build the benchmarks in bench/" ON)
 if(MCL_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
   file(GLOB MCL_BENCH_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/bench/*.cpp)
   list(SORT MCL_BENCH_SOURCES)
   foreach(bench_source ${MCL_BENCH_SOURCES})
     get_filename_component(bench ${bench_source} NAME_WE)
     add_executable(bench_${bench} ${bench_source})
     mcl_ros_target(bench_${bench})
-    target_link_libraries(bench_${bench} benchmark::benchmark)
     target_compile_definitions(bench_${bench} PRIVATE
       MCL_SOURCE_DIR="${PROJECT_SOURCE_DIR}" MCL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}")
   endforeach()
@@ -162,11 +163,14 @@ endif()
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   find_package(GTest REQUIRED)
+  # test_tools checks the core modules for ROS includes; it takes the list from here.
+  string(REPLACE ";" "," MCL_CORE_MODULES_CSV "${MCL_CORE_MODULES}")
   set(MCL_TEST_DEFINITIONS
     MCL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     MCL_BIN_DIR="${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION}"
     MCL_OPENCV_DATA_DIR="/usr/share/doc/opencv-doc/examples/data"
-    MCL_VISP_DATA_DIR="/usr/share/visp-images-data")
+    MCL_VISP_DATA_DIR="/usr/share/visp-images-data"
+    MCL_CORE_MODULES="${MCL_CORE_MODULES_CSV}")
   file(GLOB MCL_TEST_DIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/test/*)
   list(SORT MCL_TEST_DIRS)
   foreach(test_dir ${MCL_TEST_DIRS})

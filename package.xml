@@ -62,7 +62,6 @@
   <!-- test/rostest/real_lab: ffmpeg is the third-party MJPEG server; rosservice is the documented call -->
   <test_depend>ffmpeg</test_depend>
   <test_depend>rosservice</test_depend>
-  <test_depend>google-benchmark</test_depend>
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>

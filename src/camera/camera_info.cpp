@@ -1,6 +1,6 @@
 #include "multicam_localization/camera/camera_info.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <Eigen/LU>
 #include <yaml-cpp/yaml.h>
@@ -187,7 +187,7 @@ void write_camera_info_file(const std::string& path, const CameraCalibration& ca
   if (const std::string problem = calib.validate(); !problem.empty()) {
     throw std::runtime_error("refusing to write camera_info '" + path + "': " + problem);
   }
-  write_file_atomically(path, camera_info_to_yaml(calib));
+  io::write_file_atomically(path, camera_info_to_yaml(calib));
 }
 
 }  // namespace mcl::camera

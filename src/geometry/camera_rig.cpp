@@ -1,6 +1,6 @@
 #include "multicam_localization/geometry/camera_rig.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
@@ -129,7 +129,7 @@ std::string camera_rig_to_yaml(const std::vector<RigCamera>& rig) {
 }
 
 void write_camera_rig_file(const std::string& path, const std::vector<RigCamera>& rig) {
-  camera::write_file_atomically(path, camera_rig_to_yaml(rig));
+  io::write_file_atomically(path, camera_rig_to_yaml(rig));
 }
 
 std::vector<CameraView> views_of(const std::vector<RigCamera>& rig) {

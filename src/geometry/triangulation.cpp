@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 
 namespace mcl::geometry {
 namespace {
@@ -337,11 +338,13 @@ TriangulationResult refine_point(const std::vector<CameraView>& views, const std
   return res;
 }
 
-TriangulationResult triangulate(const std::vector<CameraView>& views, const std::vector<PixelObservation>& observations,
-                                const TriangulationOptions& options) {
-  const int min_cameras = std::max(2, options.min_cameras);
-  std::vector<PixelObservation> obs;
-  std::vector<int> rejected;
+namespace {
+
+// The observations that can be used (finite, undistortable), the cameras left out in `rejected`;
+// a failure when an observation names no configured camera or a camera has several.
+std::optional<TriangulationResult> usable_observations(const std::vector<CameraView>& views,
+                                                       const std::vector<PixelObservation>& observations,
+                                                       std::vector<PixelObservation>& obs, std::vector<int>& rejected) {
   std::vector<bool> seen(views.size(), false);
   for (const auto& o : observations) {
     if (!valid_index(views, o))
@@ -357,80 +360,77 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
     }
     obs.push_back(o);
   }
-  auto too_few = [&](const std::string& what) {
-    auto r = failure(what + ": " + std::to_string(obs.size()) + " camera(s) usable, at least " +
-                     std::to_string(min_cameras) + " needed (check that the target is visible and the cameras are publishing)");
-    r.rejected_cameras = rejected;
-    return r;
-  };
-  if (static_cast<int>(obs.size()) < min_cameras) return too_few("not enough cameras see the target");
+  return std::nullopt;
+}
 
-  std::vector<int> inliers(obs.size());
-  std::iota(inliers.begin(), inliers.end(), 0);
+// Whether every observation in idx passes the chi-square gate and the pixel cap at r's point.
+bool passes_gate(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                 const TriangulationOptions& options, const TriangulationResult& r, const std::vector<int>& idx) {
+  if (!r.ok) return false;
+  for (int i : idx) {
+    const auto& o = obs[i];
+    Eigen::Vector2d res;
+    Eigen::Matrix<double, 2, 3> J;
+    if (!residual_and_jacobian(views[o.camera], o, r.position_map, res, J)) return false;
+    const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, r.position_map, options));
+    if (!W || res.dot(*W * res) > options.gate_chi2 || res.norm() > options.max_reprojection_error_px) return false;
+  }
+  return true;
+}
 
-  // RANSAC over camera pairs (exhaustive: at most 28 pairs for 8 cameras). A pair's estimate
-  // predicts every other camera's pixel with covariance S + J C J^T; consistent cameras are inliers.
-  // First the fit on every camera: when all of them pass the gate it is already the largest
-  // consensus, and RANSAC (the costly part) is only run when something is inconsistent.
-  auto passes_gate = [&](const TriangulationResult& r, const std::vector<int>& idx) {
-    if (!r.ok) return false;
-    for (int i : idx) {
-      const auto& o = obs[i];
-      Eigen::Vector2d res;
-      Eigen::Matrix<double, 2, 3> J;
-      if (!residual_and_jacobian(views[o.camera], o, r.position_map, res, J)) return false;
-      const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, r.position_map, options));
-      if (!W || res.dot(*W * res) > options.gate_chi2 || res.norm() > options.max_reprojection_error_px) return false;
-    }
-    return true;
-  };
-  TriangulationResult res = fit(views, obs, options);
-  const bool consistent = passes_gate(res, inliers);
-  if (!consistent && options.ransac && static_cast<int>(obs.size()) >= std::max(3, options.ransac_min_cameras)) {
-    TriangulationOptions pair_options = options;
-    pair_options.max_iterations = 5;
-    std::vector<int> best;
-    double best_chi2 = kInf;
-    for (size_t a = 0; a < obs.size(); ++a) {
-      for (size_t b = a + 1; b < obs.size(); ++b) {
-        const std::vector<PixelObservation> pair{obs[a], obs[b]};
-        const TriangulationResult est = fit(views, pair, pair_options);
-        if (!est.ok || est.chi2 > options.gate_chi2) continue;
-        std::vector<int> support;
-        double chi2 = est.chi2;
-        for (size_t k = 0; k < obs.size(); ++k) {
-          if (k == a || k == b) {
-            support.push_back(static_cast<int>(k));
-            continue;
-          }
-          const double c = innovation_chi2(views[obs[k].camera], obs[k], est.position_map, est.covariance_m2, options);
-          if (c <= options.gate_chi2) {
-            support.push_back(static_cast<int>(k));
-            chi2 += c;
-          }
+// RANSAC over camera pairs (exhaustive: at most 28 pairs for 8 cameras). A pair's estimate
+// predicts every other camera's pixel with covariance S + J C J^T; consistent cameras are inliers.
+// Returns the largest consensus (lowest chi2 among equals), empty when no pair is consistent.
+std::vector<int> ransac_inliers(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                                const TriangulationOptions& options) {
+  TriangulationOptions pair_options = options;
+  pair_options.max_iterations = 5;
+  std::vector<int> best;
+  double best_chi2 = kInf;
+  for (size_t a = 0; a < obs.size(); ++a) {
+    for (size_t b = a + 1; b < obs.size(); ++b) {
+      const std::vector<PixelObservation> pair{obs[a], obs[b]};
+      const TriangulationResult est = fit(views, pair, pair_options);
+      if (!est.ok || est.chi2 > options.gate_chi2) continue;
+      std::vector<int> support;
+      double chi2 = est.chi2;
+      for (size_t k = 0; k < obs.size(); ++k) {
+        if (k == a || k == b) {
+          support.push_back(static_cast<int>(k));
+          continue;
         }
-        if (support.size() > best.size() || (support.size() == best.size() && chi2 < best_chi2)) {
-          best = support;
-          best_chi2 = chi2;
+        const double c = innovation_chi2(views[obs[k].camera], obs[k], est.position_map, est.covariance_m2, options);
+        if (c <= options.gate_chi2) {
+          support.push_back(static_cast<int>(k));
+          chi2 += c;
         }
       }
+      if (support.size() > best.size() || (support.size() == best.size() && chi2 < best_chi2)) {
+        best = support;
+        best_chi2 = chi2;
+      }
     }
-    if (best.size() >= 2) inliers = best;
   }
+  return best;
+}
 
-  // Refine on the inliers; while an observation fails the gate, drop the one whose removal best
-  // restores consistency (an outlier drags the estimate toward itself, so its own residual is not
-  // always the largest).
-  if (!consistent && inliers.size() != obs.size()) res = fit(views, select(obs, inliers), options);
+// While an observation of `inliers` fails the gate, drops the one whose removal best restores
+// consistency (an outlier drags the estimate toward itself, so its own residual is not always the
+// largest). Returns the fit on the remaining inliers, or a failure naming why; on the "cameras
+// disagree" failure the remaining inliers are added to `rejected`.
+TriangulationResult drop_outliers(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                                  const TriangulationOptions& options, int min_cameras, TriangulationResult res,
+                                  std::vector<int>& inliers, std::vector<int>& rejected, bool& disagree) {
+  disagree = false;
   while (true) {
-    if (!res.ok) break;
-    if (passes_gate(res, inliers)) break;
+    if (!res.ok) return res;
+    if (passes_gate(views, obs, options, res, inliers)) return res;
     if (static_cast<int>(inliers.size()) <= min_cameras) {
       auto r = failure("the cameras disagree: reprojection residuals fail the chi-square gate (chi2 " +
                        std::to_string(res.chi2) + ") and no consistent subset of " + std::to_string(min_cameras) +
                        " cameras remains; check the extrinsic calibration");
       for (int i : inliers) rejected.push_back(obs[i].camera);
-      r.rejected_cameras = rejected;
+      disagree = true;
       return r;
     }
     double best_chi2 = kInf;
@@ -446,12 +446,82 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
         best_fit = f;
       }
     }
-    if (!std::isfinite(best_chi2)) {
-      res = failure("no subset of the cameras gives a determined point");
-      break;
-    }
+    if (!std::isfinite(best_chi2)) return failure("no subset of the cameras gives a determined point");
     inliers.erase(inliers.begin() + static_cast<long>(drop));
     res = best_fit;
+  }
+}
+
+// SubsetPolicy other than AllWeighted: the subset of the inliers with the smallest predicted
+// variance (trace of the covariance), refitted; `res` when no subset qualifies or its fit fails.
+TriangulationResult best_subset(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                                const TriangulationOptions& options, int min_cameras, const std::vector<int>& inliers,
+                                const TriangulationResult& res) {
+  // Fisher information is additive: precompute each inlier's at the estimate, then search.
+  std::vector<Eigen::Matrix3d> info(inliers.size());
+  for (size_t i = 0; i < inliers.size(); ++i)
+    info[i] = fisher_information(views, {obs[inliers[i]]}, res.position_map, options);
+  const size_t m = inliers.size();
+  const size_t limit = options.subset == SubsetPolicy::BestPredictedPair
+                           ? 2
+                           : (options.max_cameras > 0 ? static_cast<size_t>(options.max_cameras) : m);
+  double best_trace = kInf;
+  unsigned best_mask = 0;
+  for (unsigned mask = 0; mask < (1u << m); ++mask) {
+    const size_t count = static_cast<size_t>(__builtin_popcount(mask));
+    if (count < 2 || count > limit || count < static_cast<size_t>(min_cameras)) continue;
+    if (options.subset == SubsetPolicy::BestPredictedPair && count != 2) continue;
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < m; ++i)
+      if (mask & (1u << i)) H += info[i];
+    const auto C = invert_information(H, options);
+    if (C && C->trace() < best_trace) {
+      best_trace = C->trace();
+      best_mask = mask;
+    }
+  }
+  if (best_mask == 0) return res;
+  std::vector<int> chosen;
+  for (size_t i = 0; i < m; ++i)
+    if (best_mask & (1u << i)) chosen.push_back(inliers[i]);
+  TriangulationResult sub = fit(views, select(obs, chosen), options);
+  return sub.ok ? sub : res;
+}
+
+}  // namespace
+
+// Usable observations -> one fit on all; when that fails the gate, RANSAC over pairs and the
+// refit on the consensus -> outliers dropped one at a time -> optionally the best subset.
+TriangulationResult triangulate(const std::vector<CameraView>& views, const std::vector<PixelObservation>& observations,
+                                const TriangulationOptions& options) {
+  const int min_cameras = std::max(2, options.min_cameras);
+  std::vector<PixelObservation> obs;
+  std::vector<int> rejected;
+  if (auto bad = usable_observations(views, observations, obs, rejected)) return *bad;
+  if (static_cast<int>(obs.size()) < min_cameras) {
+    auto r = failure("not enough cameras see the target: " + std::to_string(obs.size()) +
+                     " camera(s) usable, at least " + std::to_string(min_cameras) +
+                     " needed (check that the target is visible and the cameras are publishing)");
+    r.rejected_cameras = rejected;
+    return r;
+  }
+
+  std::vector<int> inliers(obs.size());
+  std::iota(inliers.begin(), inliers.end(), 0);
+  // First the fit on every camera: when all of them pass the gate it is already the largest
+  // consensus, and RANSAC (the costly part) is only run when something is inconsistent.
+  TriangulationResult res = fit(views, obs, options);
+  const bool consistent = passes_gate(views, obs, options, res, inliers);
+  if (!consistent && options.ransac && static_cast<int>(obs.size()) >= std::max(3, options.ransac_min_cameras)) {
+    const std::vector<int> best = ransac_inliers(views, obs, options);
+    if (best.size() >= 2) inliers = best;
+  }
+  if (!consistent && inliers.size() != obs.size()) res = fit(views, select(obs, inliers), options);
+  bool disagree = false;
+  res = drop_outliers(views, obs, options, min_cameras, res, inliers, rejected, disagree);
+  if (disagree) {
+    res.rejected_cameras = rejected;
+    return res;
   }
   for (size_t k = 0; k < obs.size(); ++k) {
     if (std::find(inliers.begin(), inliers.end(), static_cast<int>(k)) == inliers.end()) rejected.push_back(obs[k].camera);
@@ -460,39 +530,8 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
     res.rejected_cameras = rejected;
     return res;
   }
-
-  if (options.subset != SubsetPolicy::AllWeighted && inliers.size() > 2) {
-    // Fisher information is additive: precompute each inlier's at the estimate, then search.
-    std::vector<Eigen::Matrix3d> info(inliers.size());
-    for (size_t i = 0; i < inliers.size(); ++i)
-      info[i] = fisher_information(views, {obs[inliers[i]]}, res.position_map, options);
-    const size_t m = inliers.size();
-    const size_t limit = options.subset == SubsetPolicy::BestPredictedPair
-                             ? 2
-                             : (options.max_cameras > 0 ? static_cast<size_t>(options.max_cameras) : m);
-    double best_trace = kInf;
-    unsigned best_mask = 0;
-    for (unsigned mask = 0; mask < (1u << m); ++mask) {
-      const size_t count = static_cast<size_t>(__builtin_popcount(mask));
-      if (count < 2 || count > limit || count < static_cast<size_t>(min_cameras)) continue;
-      if (options.subset == SubsetPolicy::BestPredictedPair && count != 2) continue;
-      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-      for (size_t i = 0; i < m; ++i)
-        if (mask & (1u << i)) H += info[i];
-      const auto C = invert_information(H, options);
-      if (C && C->trace() < best_trace) {
-        best_trace = C->trace();
-        best_mask = mask;
-      }
-    }
-    if (best_mask != 0) {
-      std::vector<int> chosen;
-      for (size_t i = 0; i < m; ++i)
-        if (best_mask & (1u << i)) chosen.push_back(inliers[i]);
-      TriangulationResult sub = fit(views, select(obs, chosen), options);
-      if (sub.ok) res = sub;
-    }
-  }
+  if (options.subset != SubsetPolicy::AllWeighted && inliers.size() > 2)
+    res = best_subset(views, obs, options, min_cameras, inliers, res);
   res.rejected_cameras = rejected;
   return res;
 }

@@ -253,11 +253,8 @@ struct MjpegStreamClient::Impl {
     }
   }
 
-  // Runs one request to completion (or stall/stop). Returns true if it delivered a frame.
-  bool attempt() {
-    Transfer t;
-    transfer = &t;
-    char errbuf[CURL_ERROR_SIZE] = {0};
+  // An easy handle for one request to options.url, its callbacks on this Impl.
+  CURL* make_easy(char* errbuf) {
     CURL* easy = curl_easy_init();
     curl_easy_setopt(easy, CURLOPT_URL, options.url.c_str());
     curl_easy_setopt(easy, CURLOPT_NOSIGNAL, 1L);
@@ -277,23 +274,30 @@ struct MjpegStreamClient::Impl {
     curl_easy_setopt(easy, CURLOPT_WRITEDATA, this);
     curl_easy_setopt(easy, CURLOPT_ERRORBUFFER, errbuf);
     curl_easy_setopt(easy, CURLOPT_BUFFERSIZE, 256L * 1024);
-    curl_multi_add_handle(multi, easy);
+    return easy;
+  }
 
-    const double start = steady_now_s();
-    t.last_byte_steady_s = start;
+  // How a transfer ended: curl's result, or the watchdog's verdict.
+  struct TransferEnd {
+    CURLcode result = CURLE_OK;
     bool stalled = false;
-    std::string no_progress;
+    std::string no_progress;  // why bytes flowed without frames ("" = they did not)
+  };
+
+  // Drives the multi handle until the transfer ends, stalls, stops making frames, or stop().
+  TransferEnd run_transfer(Transfer& t) {
+    TransferEnd end;
+    t.last_byte_steady_s = steady_now_s();
     const uint64_t max_bytes_without_frame =
         options.max_bytes_without_frame ? options.max_bytes_without_frame : 4 * options.parser.max_frame_bytes;
-    CURLcode result = CURLE_OK;
-    bool done = false;
-    while (!done && !stopping) {
+    while (!stopping) {
       int running = 0;
       curl_multi_perform(multi, &running);
       int queued = 0;
+      bool done = false;
       while (CURLMsg* msg = curl_multi_info_read(multi, &queued)) {
         if (msg->msg == CURLMSG_DONE) {
-          result = msg->data.result;
+          end.result = msg->data.result;
           done = true;
         }
       }
@@ -301,7 +305,7 @@ struct MjpegStreamClient::Impl {
       // Stall: the connect phase has its own timeout; after it, the server must keep sending.
       const double silent = steady_now_s() - t.last_byte_steady_s;
       if (silent > options.stall_timeout_s + (t.status == 0 ? options.connect_timeout_s : 0.0)) {
-        stalled = true;
+        end.stalled = true;
         break;
       }
       // Progress: bytes that never make a frame (garbage, no boundary, endless parts) are a
@@ -311,60 +315,48 @@ struct MjpegStreamClient::Impl {
         const double frameless_s = steady_now_s() - t.progress_steady_s;
         const bool flowing = steady_now_s() - t.last_byte_steady_s < 0.5 * options.stall_timeout_s;
         if ((frameless_s > options.stall_timeout_s && flowing) || t.bytes_since_frame > max_bytes_without_frame) {
-          no_progress = no_progress_reason(t, frameless_s);
+          end.no_progress = no_progress_reason(t, frameless_s);
           break;
         }
       }
       curl_multi_poll(multi, nullptr, 0, 50, nullptr);
     }
-    long status_code = t.status;
-    curl_easy_getinfo(easy, CURLINFO_RESPONSE_CODE, &status_code);
-    curl_multi_remove_handle(multi, easy);
-    curl_easy_cleanup(easy);
+    return end;
+  }
 
-    if (t.mode == Transfer::Mode::snapshot && !stopping && result == CURLE_OK && !t.snapshot.empty()) {
-      MjpegFrame frame;
-      frame.data = std::move(t.snapshot);
-      frame.content_type = t.content_type;
-      frame.content_length = t.content_length;
-      frame.timestamp_s = t.timestamp_s;
-      frame.timestamp_monotonic_s = t.timestamp_monotonic_s;
-      frame.headers = t.headers;
-      // Complete means SOI..EOI (curl already refused a body shorter than its Content-Length).
-      const auto& d = frame.data;
-      const bool soi = d.size() >= 2 && d[0] == 0xFF && d[1] == 0xD8;
-      const bool eoi = d.size() >= 4 && d[d.size() - 2] == 0xFF && d[d.size() - 1] == 0xD9;
-      if (!options.parser.require_jpeg || (soi && eoi)) {
-        deliver(std::move(frame));
-      } else {
-        std::lock_guard<std::mutex> lock(stats_mutex);
-        ++(soi ? finished_parser_stats.missing_eoi_parts : finished_parser_stats.malformed_parts);
-      }
-    }
-    if (t.parser) finished_parser_stats += t.parser->stats();
-    transfer = nullptr;
-    update_parser_stats();
-    {
+  // A snapshot URL's body as one frame; a body that is not a complete JPEG (SOI..EOI) is counted.
+  void deliver_snapshot(Transfer& t) {
+    MjpegFrame frame;
+    frame.data = std::move(t.snapshot);
+    frame.content_type = t.content_type;
+    frame.content_length = t.content_length;
+    frame.timestamp_s = t.timestamp_s;
+    frame.timestamp_monotonic_s = t.timestamp_monotonic_s;
+    frame.headers = t.headers;
+    // Complete means SOI..EOI (curl already refused a body shorter than its Content-Length).
+    const auto& d = frame.data;
+    const bool soi = d.size() >= 2 && d[0] == 0xFF && d[1] == 0xD8;
+    const bool eoi = d.size() >= 4 && d[d.size() - 2] == 0xFF && d[d.size() - 1] == 0xD9;
+    if (!options.parser.require_jpeg || (soi && eoi)) {
+      deliver(std::move(frame));
+    } else {
       std::lock_guard<std::mutex> lock(stats_mutex);
-      stats.connected = false;
-      if (status_code) stats.last_http_status = status_code;
+      ++(soi ? finished_parser_stats.missing_eoi_parts : finished_parser_stats.malformed_parts);
     }
-    last_snapshot_ok = false;
-    snapshot_session = false;
-    if (stopping) return t.frames > 0;
+  }
 
-    last_snapshot_ok = t.mode == Transfer::Mode::snapshot && result == CURLE_OK && t.frames > 0;
-    if (last_snapshot_ok) return true;
+  // What a user reads about a transfer that ended without success (and the stall / no-frame counts).
+  std::string failure_reason(const Transfer& t, const TransferEnd& end, long status_code, const char* errbuf) {
     std::string reason;
-    if (stalled) {
+    if (end.stalled) {
       std::lock_guard<std::mutex> lock(stats_mutex);
       ++stats.stalls;
       reason = "no data from " + safe_url + " for " + std::to_string(options.stall_timeout_s) + " s (stalled)";
     }
-    if (reason.empty() && !no_progress.empty()) {
+    if (reason.empty() && !end.no_progress.empty()) {
       std::lock_guard<std::mutex> lock(stats_mutex);
       ++stats.no_frame_timeouts;
-      reason = no_progress;
+      reason = end.no_progress;
     }
     // An error status with an empty body (a bare 401 challenge, common for digest cameras) never
     // reached the body callback that sets error_body mode.
@@ -378,12 +370,45 @@ struct MjpegStreamClient::Impl {
       if (!body.empty() && body.size() < 200 && body.find('<') == std::string::npos) reason += " (" + body + ")";
     }
     if (reason.empty() && !t.abort_reason.empty()) reason = t.abort_reason;
-    if (reason.empty() && result != CURLE_OK) {
-      reason = std::string(curl_easy_strerror(result)) + " (" + safe_url + ")";
+    if (reason.empty() && end.result != CURLE_OK) {
+      reason = std::string(curl_easy_strerror(end.result)) + " (" + safe_url + ")";
       // errbuf may quote the host but never the password; still, redact any URL curl put in it.
       if (errbuf[0]) reason = redact_url(errbuf) + " (" + safe_url + ")";
     }
     if (reason.empty()) reason = "connection to " + safe_url + " closed by the server";
+    return reason;
+  }
+
+  // Runs one request to completion (or stall/stop). Returns true if it delivered a frame.
+  bool attempt() {
+    Transfer t;
+    transfer = &t;
+    char errbuf[CURL_ERROR_SIZE] = {0};
+    CURL* easy = make_easy(errbuf);
+    curl_multi_add_handle(multi, easy);
+    const TransferEnd end = run_transfer(t);
+    long status_code = t.status;
+    curl_easy_getinfo(easy, CURLINFO_RESPONSE_CODE, &status_code);
+    curl_multi_remove_handle(multi, easy);
+    curl_easy_cleanup(easy);
+
+    if (t.mode == Transfer::Mode::snapshot && !stopping && end.result == CURLE_OK && !t.snapshot.empty())
+      deliver_snapshot(t);
+    if (t.parser) finished_parser_stats += t.parser->stats();
+    transfer = nullptr;
+    update_parser_stats();
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex);
+      stats.connected = false;
+      if (status_code) stats.last_http_status = status_code;
+    }
+    last_snapshot_ok = false;
+    snapshot_session = false;
+    if (stopping) return t.frames > 0;
+
+    last_snapshot_ok = t.mode == Transfer::Mode::snapshot && end.result == CURLE_OK && t.frames > 0;
+    if (last_snapshot_ok) return true;
+    const std::string reason = failure_reason(t, end, status_code, errbuf);
     if (t.frames == 0) {
       std::lock_guard<std::mutex> lock(stats_mutex);
       ++stats.failed_attempts;

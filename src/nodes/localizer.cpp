@@ -60,7 +60,7 @@ class LocalizerNode {
     if (!filter_.initialized()) return;
     // map -> odom from the fused map -> base_link and odom -> base_link at the same stamp.
     const ros::Time stamp(filter_.time());
-    if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped(stamp, map_frame_, odom_frame_, filter_.map_odom()));
+    if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(filter_.map_odom(), stamp, map_frame_, odom_frame_));
     geometry_msgs::PoseWithCovarianceStamped pose;
     pose.header.stamp = stamp;
     pose.header.frame_id = map_frame_;

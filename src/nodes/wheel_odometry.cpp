@@ -58,7 +58,7 @@ class WheelOdometryNode {
                                                      odometry_.linear_velocity_mps(), odometry_.angular_velocity_radps(),
                                                      odometry_.linear_velocity_variance(),
                                                      odometry_.angular_velocity_variance()));
-    if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped(stamp, odom_frame_, base_frame_, pose));
+    if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(pose, stamp, odom_frame_, base_frame_));
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {

@@ -96,14 +96,19 @@ geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg) {
                                   Eigen::Vector3d(msg.translation.x, msg.translation.y, msg.translation.z));
 }
 
-geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
+geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry_msgs::Transform& T, const ros::Time& stamp,
                                                          const std::string& parent, const std::string& child) {
   geometry_msgs::TransformStamped t;
   t.header.stamp = stamp;
   t.header.frame_id = parent;
   t.child_frame_id = child;
-  t.transform = to_transform_msg(T);
+  t.transform = T;
   return t;
+}
+
+geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
+                                                         const std::string& parent, const std::string& child) {
+  return to_transform_stamped_msg(to_transform_msg(T), stamp, parent, child);
 }
 
 multicam_localization::Observations to_observations_msg(const detect::ObservationSet& set) {

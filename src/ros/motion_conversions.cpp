@@ -64,18 +64,15 @@ nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& fr
   return msg;
 }
 
-geometry_msgs::TransformStamped to_transform_stamped(const ros::Time& stamp, const std::string& parent,
-                                                     const std::string& child, const motion::Pose2D& pose) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = stamp;
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
+geometry_msgs::TransformStamped to_transform_stamped_msg(const motion::Pose2D& pose, const ros::Time& stamp,
+                                                         const std::string& parent, const std::string& child) {
   const geometry_msgs::Pose p = to_pose_msg(pose);
-  t.transform.translation.x = p.position.x;
-  t.transform.translation.y = p.position.y;
-  t.transform.translation.z = 0.0;
-  t.transform.rotation = p.orientation;
-  return t;
+  geometry_msgs::Transform t;
+  t.translation.x = p.position.x;
+  t.translation.y = p.position.y;
+  t.translation.z = 0.0;
+  t.rotation = p.orientation;
+  return to_transform_stamped_msg(t, stamp, parent, child);
 }
 
 PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& msg) {

@@ -1,6 +1,6 @@
 #include "multicam_localization/stereo/pfm.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -23,7 +23,7 @@ bool host_little_endian() {
 
 void write_pfm(const std::string& path, const cv::Mat& disparity) {
   if (disparity.type() != CV_32F || disparity.empty()) throw std::runtime_error("write_pfm: need a non-empty CV_32F image");
-  camera::write_file_atomically(path, [&](std::ostream& out) {
+  io::write_file_atomically(path, [&](std::ostream& out) {
     out << "Pf\n" << disparity.cols << " " << disparity.rows << "\n" << (host_little_endian() ? "-1.0" : "1.0") << "\n";
     std::vector<float> row(disparity.cols);
     const float inf = std::numeric_limits<float>::infinity();

@@ -20,13 +20,14 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   const auto& pos = args.positional();
   if (pos.size() != 2) throw mcl::tools::UsageError("expects two images: LEFT RIGHT");
   const std::string out_path = args.require("out");
+  // The defaults are MatcherParams{}'s, the stereo_avoidance node's (cfg/StereoAvoidance.cfg):
+  // 3WAY at half resolution with WLS, so the tool measures the pipeline the node runs.
   mcl::stereo::MatcherParams p;
-  const std::string method = args.get("method", "sgbm3way");
-  p.wls = args.flag("wls");
+  if (args.flag("wls") && args.flag("no-wls")) throw mcl::tools::UsageError("--wls and --no-wls: pick one");
+  if (args.flag("no-wls")) p.wls = false;
   try {
-    p.method = mcl::stereo::match_method_from_string(method);
-    // Plain matching defaults to full resolution; with --wls, to the library's default (half).
-    p.scale = mcl::stereo::match_scale_from_string(args.get("scale", p.wls ? mcl::stereo::to_string(p.scale) : "full"));
+    p.method = mcl::stereo::match_method_from_string(args.get("method", mcl::stereo::to_string(p.method)));
+    p.scale = mcl::stereo::match_scale_from_string(args.get("scale", mcl::stereo::to_string(p.scale)));
   } catch (const std::invalid_argument& e) {
     throw mcl::tools::UsageError(e.what());
   }
@@ -109,11 +110,12 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
 
 MCLOC_COMMAND({"disparity",
                "disparity of a stereo pair as PFM (pixels, invalid = +inf), its time and the avoidance grid",
-               "--method bm|sgbm|sgbm3way|hh|hh4 [--wls] [--scale full|half_right|half] [--num-disparities N] "
+               "[--method bm|sgbm|sgbm3way|hh|hh4] [--no-wls] [--scale full|half_right|half] [--num-disparities N] "
                "[--block-size B] [--calib stereo.yaml] [--ground-truth gt.png] --out disp.pfm [--json] LEFT RIGHT",
                {{"method", "name", "matcher: bm, sgbm, sgbm3way (default), hh, hh4"},
-                {"wls", "", "WLS filter with left-right confidence (ximgproc)"},
-                {"scale", "name", "matching resolution: full (default without --wls), half_right, half (default with --wls)"},
+                {"wls", "", "WLS filter with left-right confidence (ximgproc; the default)"},
+                {"no-wls", "", "no WLS filter: the matcher's own disparity"},
+                {"scale", "name", "matching resolution: full, half_right, half (default, WLS at full resolution)"},
                 {"num-disparities", "N", "search range in px, multiple of 16 (default 64)"},
                 {"min-disparity", "N", "smallest disparity searched (default 0)"},
                 {"block-size", "B", "odd block side (default 3; 7 for bm)"},

@@ -3,7 +3,7 @@
 #include "command.hpp"
 #include "motion_files.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/motion/fusion_evaluation.hpp"
 
 #include <cmath>
@@ -36,7 +36,7 @@ int run_fuse(const mcl::tools::ParsedArgs& args) {
       out << s.t << ',' << s.truth.x << ',' << s.truth.y << ',' << s.truth.yaw << ',' << s.fused.x << ',' << s.fused.y << ','
           << s.fused.yaw << ',' << s.odometry.x << ',' << s.odometry.y << ',' << s.odometry.yaw << ',' << s.fused_cov(0, 0)
           << ',' << s.fused_cov(1, 1) << ',' << s.fused_cov(2, 2) << '\n';
-    mcl::camera::write_file_atomically(args.get("trajectory"), out.str());
+    mcl::io::write_file_atomically(args.get("trajectory"), out.str());
   }
   nlohmann::json result = mcl::tools::fusion_evaluation_json(ev);
   result["ok"] = true;

@@ -2,7 +2,7 @@
 #include "command.hpp"
 #include "motion_files.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 
 #include <cmath>
@@ -31,7 +31,7 @@ int run_odometry(const mcl::tools::ParsedArgs& args) {
     traj << rows[i].t << ',' << p.x << ',' << p.y << ',' << p.yaw << ',' << odom.linear_velocity_mps() << ','
          << odom.angular_velocity_radps() << ',' << P(0, 0) << ',' << P(1, 1) << ',' << P(2, 2) << '\n';
   }
-  if (args.has("trajectory")) mcl::camera::write_file_atomically(args.get("trajectory"), traj.str());
+  if (args.has("trajectory")) mcl::io::write_file_atomically(args.get("trajectory"), traj.str());
   const auto& p = odom.pose();
   const auto& P = odom.covariance();
   mcl::tools::emit(args, {{"samples", rows.size()},

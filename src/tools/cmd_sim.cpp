@@ -3,7 +3,7 @@
 #include "command.hpp"
 #include "lab_args.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/sim/lab.hpp"
@@ -200,7 +200,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
     ticks.push_back({{"t_s", t}, {"left", w.left}, {"right", w.right}});
   }
   truth["wheel_ticks"] = ticks;
-  mcl::camera::write_file_atomically((out / "truth.json").string(), truth.dump(1));
+  mcl::io::write_file_atomically((out / "truth.json").string(), truth.dump(1));
   mcl::tools::emit(args, {{"out", out.string()},
                           {"cameras", lab.num_cameras()},
                           {"frames", frames},

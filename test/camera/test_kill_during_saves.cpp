@@ -4,7 +4,7 @@
 // file and its .bak (the previous version) must be whole documents: never partial, never empty,
 // never missing.
 #include "multicam_localization/calib/calib_files.hpp"
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/motion/camera_observation.hpp"
@@ -121,7 +121,7 @@ TEST(KillDuringSaves, TimeOffsets) {
       [&](int v) {
         std::map<std::string, mcl::motion::SavedTimeOffset> offsets;
         for (int i = 1; i <= 8; ++i) offsets["cam" + std::to_string(i)] = {0.001 * (v % 1000), 0.0006, 0.015};
-        mcl::camera::write_file_atomically(path, mcl::motion::time_offsets_to_yaml(offsets));
+        mcl::io::write_file_atomically(path, mcl::motion::time_offsets_to_yaml(offsets));
       },
       [](const std::string& text) {
         if (mcl::motion::parse_time_offsets_yaml(text).size() != 8) throw std::runtime_error("not 8 cameras");

@@ -6,6 +6,7 @@
 
 namespace {
 
+// Every field set to a value other than its default, so a field that a round trip drops fails.
 mcl::detect::ObservationSet sample() {
   mcl::detect::ObservationSet s;
   s.stamp_s = 1234.5;
@@ -14,6 +15,8 @@ mcl::detect::ObservationSet sample() {
   s.image_width = 1280;
   s.image_height = 720;
   s.detector = "apriltag";
+  s.board_cols = 9;
+  s.board_rows = 6;
   mcl::detect::Observation o;
   o.label = 17;
   o.class_name = "tag36h11";
@@ -21,7 +24,16 @@ mcl::detect::ObservationSet sample() {
   o.covariance_px2 << 0.04, 0.01, 0.01, 0.09;
   o.corners = {{600, 400}, {680, 400}, {680, 320}, {600, 320}};
   o.score = 0.8;
+  o.area_px2 = 6400.5;
   s.observations.push_back(o);
+  mcl::detect::Observation p;
+  p.label = 3;
+  p.class_name = "tag36h11";
+  p.pixel = {100.5, 200.125};
+  p.covariance_px2 << 0.25, -0.02, -0.02, 0.16;
+  p.score = 0.55;
+  p.area_px2 = 90.25;
+  s.observations.push_back(p);
   return s;
 }
 
@@ -30,16 +42,23 @@ void expect_same(const mcl::detect::ObservationSet& a, const mcl::detect::Observ
   EXPECT_EQ(a.frame_id, b.frame_id);
   EXPECT_EQ(a.camera_name, b.camera_name);
   EXPECT_EQ(a.image_width, b.image_width);
+  EXPECT_EQ(a.image_height, b.image_height);
   EXPECT_EQ(a.detector, b.detector);
+  EXPECT_EQ(a.board_cols, b.board_cols);
+  EXPECT_EQ(a.board_rows, b.board_rows);
   ASSERT_EQ(a.observations.size(), b.observations.size());
-  const auto &oa = a.observations[0], &ob = b.observations[0];
-  EXPECT_EQ(oa.label, ob.label);
-  EXPECT_EQ(oa.class_name, ob.class_name);
-  EXPECT_EQ(oa.pixel, ob.pixel);
-  EXPECT_EQ(oa.covariance_px2, ob.covariance_px2);
-  ASSERT_EQ(oa.corners.size(), ob.corners.size());
-  for (size_t i = 0; i < oa.corners.size(); ++i) EXPECT_EQ(oa.corners[i], ob.corners[i]);
-  EXPECT_EQ(oa.score, ob.score);
+  for (size_t k = 0; k < a.observations.size(); ++k) {
+    SCOPED_TRACE("observation " + std::to_string(k));
+    const auto &oa = a.observations[k], &ob = b.observations[k];
+    EXPECT_EQ(oa.label, ob.label);
+    EXPECT_EQ(oa.class_name, ob.class_name);
+    EXPECT_EQ(oa.pixel, ob.pixel);
+    EXPECT_EQ(oa.covariance_px2, ob.covariance_px2);
+    ASSERT_EQ(oa.corners.size(), ob.corners.size());
+    for (size_t i = 0; i < oa.corners.size(); ++i) EXPECT_EQ(oa.corners[i], ob.corners[i]);
+    EXPECT_EQ(oa.score, ob.score);
+    EXPECT_EQ(oa.area_px2, ob.area_px2);
+  }
 }
 
 }  // namespace

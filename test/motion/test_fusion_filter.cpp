@@ -151,7 +151,7 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   EXPECT_LE(res.stats.fixes_rejected_outlier, outliers + 3);
   EXPECT_LT(res.fused_rms_m, 0.015);  // the fixes alone: sigma 3 cm per axis (vision RMS includes the outliers)
 
-  // A single wrong fix leaves the state as it would be without it.
+  // A single wrong fix leaves the state as it would be without it: b got the same odometry, no fix.
   FusionConfig cfg;
   cfg.robot = robot;
   FusionFilter a(cfg), b(cfg);
@@ -162,10 +162,14 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   }
   EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(3.0, 1.0, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
             FusionFilter::FixResult::kRejectedOutlier);
-  b.add_odometry(0.1, Pose2D{0.02, 0, 0});  // b: same time reached without the fix
   EXPECT_GT(a.stats().last_mahalanobis, 4.0);
   EXPECT_NEAR(a.map_base().x, 1.02, 1e-9);
   EXPECT_EQ(a.stats().fixes_rejected_outlier, 1u);
+  EXPECT_DOUBLE_EQ(a.time(), b.time());
+  EXPECT_LT((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-12) << a.state().transpose() << " vs "
+                                                                  << b.state().transpose();
+  EXPECT_LT((a.covariance() - b.covariance()).cwiseAbs().maxCoeff(), 1e-15) << a.covariance() << "\nvs\n"
+                                                                            << b.covariance();
   // Malformed covariances are refused, not fused.
   EXPECT_EQ(a.add_position_fix(0.1, Eigen::Vector3d(1.02, 1.0, 1.65), -Eigen::Matrix3d::Identity()),
             FusionFilter::FixResult::kRejectedInvalid);

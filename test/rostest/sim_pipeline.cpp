@@ -60,6 +60,11 @@ class Recorder {
     std::lock_guard<std::mutex> lock(mutex_);
     return total_fused_;
   }
+  // Stamp of the first ground-truth pose (the sim's start), or NaN before one arrived.
+  double first_truth_s() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return first_truth_s_;
+  }
   // RMS and max horizontal error of the fused base_link in the window.
   std::pair<double, double> fused_error_m() {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -90,6 +95,7 @@ class Recorder {
   }
   void on_truth(const geometry_msgs::PoseStamped& msg) {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (std::isnan(first_truth_s_)) first_truth_s_ = msg.header.stamp.toSec();
     truth_.push_back({msg.header.stamp.toSec(), msg.pose.position.x, msg.pose.position.y});
     while (truth_.size() > 2000) truth_.pop_front();
     try_score();
@@ -134,6 +140,7 @@ class Recorder {
   std::map<std::string, diagnostic_msgs::DiagnosticStatus> diagnostics_;
   ros::Time window_start_;
   size_t total_fused_ = 0;
+  double first_truth_s_ = NAN;
 };
 
 bool wait_for(const std::function<bool()>& cond, double wall_s) {
@@ -161,8 +168,15 @@ struct Fixture {
 };
 Fixture* fx = nullptr;
 
+// Each test waits for the pipeline itself, so it passes or fails alone (--gtest_filter) as in the
+// suite: calibration at start-up and the first fused pose take up to a minute or two.
+void wait_for_pipeline() {
+  ASSERT_TRUE(wait_for([] { return fx->rec.fused_count() > 0; }, 150.0))
+      << "no fused pose on /localizer/pose: calibration at start-up or the triangulator failed";
+}
+
 // Bounds. Fused: the 10 mm target at default settings; the demo measures ~4 mm
-// (README), the benchmark's vision-only RMS is ~2-4 mm. Rates: the cameras stream 10 fps and the
+// (docs/benchmarks.md), the benchmark's vision-only RMS is ~2-4 mm. Rates: the cameras stream 10 fps and the
 // odometry runs at 50 Hz; the lower bounds leave room for a loaded CI machine, not for a stage
 // that stalls.
 constexpr double kFusedRmsBoundM = 0.010;
@@ -174,8 +188,14 @@ TEST(SimPipeline, FusedTrackTfTreeAndRates) {
   ros::NodeHandle pnh("~");
   const double warmup_s = pnh.param("warmup_s", 5.0);  // the start-up transient: yaw from the first 0.1 m
   const double window_s = pnh.param("window_s", 20.0);
-  ASSERT_TRUE(wait_for([] { return fx->rec.fused_count() > 0; }, 150.0))
-      << "no fused pose on /localizer/pose: calibration at start-up or the triangulator failed";
+  ASSERT_NO_FATAL_FAILURE(wait_for_pipeline());
+  // With a camera dropped mid-run (sim_pipeline.test), this window must end before the drop: every
+  // camera is expected to stream through it.
+  if (const double drop_after_s = pnh.param("drop_after_s", -1.0); drop_after_s > 0) {
+    const double ends_s = ros::Time::now().toSec() + warmup_s + window_s - fx->rec.first_truth_s();
+    ASSERT_LT(ends_s, drop_after_s) << "the window would end " << ends_s << " s after the sim's start, after the camera "
+                                    << "drop at " << drop_after_s << " s: raise drop_after_s in sim_pipeline.test";
+  }
   ros::WallDuration(warmup_s).sleep();
   fx->rec.start_window();
   ros::WallDuration(window_s).sleep();
@@ -222,8 +242,13 @@ TEST(SimPipeline, FusedTrackTfTreeAndRates) {
     EXPECT_TRUE(fx->tf.canTransform(parent, child, ros::Time(0))) << parent << " -> " << child;
   }
   const auto diags = fx->rec.diagnostics();
-  for (const auto& [name, s] : diags)
-    if (name.find("localizer") != std::string::npos) EXPECT_EQ(s.level, diagnostic_msgs::DiagnosticStatus::OK) << name << ": " << s.message;
+  size_t localizer_statuses = 0;
+  for (const auto& [name, s] : diags) {
+    if (name.find("localizer") == std::string::npos) continue;
+    ++localizer_statuses;
+    EXPECT_EQ(s.level, diagnostic_msgs::DiagnosticStatus::OK) << name << ": " << s.message;
+  }
+  EXPECT_GT(localizer_statuses, 0u) << "no localizer status on /diagnostics in the " << window_s << " s window";
 }
 
 // After drop_after_s the sim closes cam3's server (an unplugged IP camera): fixes go on from the
@@ -232,6 +257,7 @@ TEST(SimPipeline, CameraDroppedMidRun) {
   ros::NodeHandle pnh("~");
   const std::string dropped = pnh.param<std::string>("drop_camera", "cam3");
   const double drop_after_s = pnh.param("drop_after_s", 45.0);
+  ASSERT_NO_FATAL_FAILURE(wait_for_pipeline());
   // Wait for the triangulator to notice (it names cameras silent for 2 s).
   std::string triangulator_message;
   ASSERT_TRUE(wait_for(

@@ -1,7 +1,11 @@
 // The core library must build and run without ROS: no file under include/multicam_localization/
-// (except ros/) or src/<core module>/ may include a ROS header.
+// (except ros/) or src/<core module>/ may include a ROS header. The module list is CMake's
+// (MCL_CORE_MODULES, the one that builds libmulticam_localization_core). Debian installs the ROS
+// headers in /usr/include, so the compiler finds them without catkin's include directories: the
+// build alone cannot prove the core ROS-free, this scan does.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -12,7 +16,20 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::set<std::string> kCoreModules = {"camera", "ingest", "detect", "calib", "geometry", "motion", "stereo", "sim", "common"};
+// CMake passes the list comma-separated.
+std::vector<std::string> core_modules() {
+  std::vector<std::string> modules;
+  std::string list = MCL_CORE_MODULES;
+  for (size_t start = 0; start <= list.size();) {
+    const size_t end = std::min(list.find(',', start), list.size());
+    if (end > start) modules.push_back(list.substr(start, end - start));
+    start = end + 1;
+  }
+  return modules;
+}
+
+// Folders of src/ that are not core modules.
+const std::set<std::string> kNonCoreSourceDirs = {"ros", "nodes", "nodelets", "tools"};
 
 // Top-level include directories that belong to ROS packages (Debian installs them all in /usr/include).
 const std::set<std::string> kRosIncludeRoots = {
@@ -49,18 +66,41 @@ TEST(CoreIsRosFree, NoRosIncludesInCoreSources) {
   const fs::path root(MCL_SOURCE_DIR);
   std::vector<std::string> violations;
   size_t files = 0;
-  for (const auto& module : kCoreModules) {
+  const auto modules = core_modules();
+  ASSERT_GE(modules.size(), 8u) << "MCL_CORE_MODULES: " << MCL_CORE_MODULES;
+  for (const auto& module : modules) {
     for (const fs::path& dir : {root / "src" / module, root / "include" / "multicam_localization" / module}) {
-      if (!fs::exists(dir)) continue;
+      if (!fs::is_directory(dir)) {
+        ADD_FAILURE() << "core module " << module << " has no folder " << dir;
+        continue;
+      }
+      size_t in_dir = 0;
       for (const auto& entry : fs::recursive_directory_iterator(dir)) {
         if (!entry.is_regular_file()) continue;
-        ++files;
+        ++in_dir;
         for (auto& v : violations_in(entry.path())) violations.push_back(v);
       }
+      EXPECT_GT(in_dir, 0u) << dir << " is empty";
+      files += in_dir;
     }
   }
-  EXPECT_GT(files, 0u);
+  EXPECT_GT(files, modules.size());
   for (const auto& v : violations) ADD_FAILURE() << "ROS include in the core: " << v;
+}
+
+TEST(CoreIsRosFree, EverySourceFolderIsACoreModuleOrRosGlue) {
+  // A new folder in src/ is either in CMake's core list (and scanned above) or one of the ROS
+  // folders: it cannot escape the scan.
+  const auto modules = core_modules();
+  const std::set<std::string> core(modules.begin(), modules.end());
+  size_t folders = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(MCL_SOURCE_DIR) / "src")) {
+    if (!entry.is_directory()) continue;
+    ++folders;
+    const std::string name = entry.path().filename().string();
+    EXPECT_TRUE(core.count(name) || kNonCoreSourceDirs.count(name)) << "src/" << name << " is neither in MCL_CORE_MODULES nor a ROS folder";
+  }
+  EXPECT_EQ(folders, core.size() + kNonCoreSourceDirs.size());
 }
 
 TEST(CoreIsRosFree, DetectorCatchesARosInclude) {

@@ -21,7 +21,11 @@ camera::CameraCalibration camera_info_fields(const sensor_msgs::CameraInfo& msg)
 
 geometry_msgs::Transform to_transform_msg(const geometry::Transform& T);
 geometry::Transform from_transform_msg(const geometry_msgs::Transform& msg);
-// parent -> child as tf carries it: T is the child frame's pose in the parent frame.
+// parent -> child as tf carries it: T is the child frame's pose in the parent frame. Every
+// TransformStamped the package publishes is built by one of these overloads (same argument order;
+// motion_conversions.hpp adds the one for a planar motion::Pose2D).
+geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry_msgs::Transform& T, const ros::Time& stamp,
+                                                         const std::string& parent, const std::string& child);
 geometry_msgs::TransformStamped to_transform_stamped_msg(const geometry::Transform& T, const ros::Time& stamp,
                                                          const std::string& parent, const std::string& child);
 

@@ -5,6 +5,7 @@
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/motion/fusion_filter.hpp"
 #include "multicam_localization/motion/pose_request.hpp"
+#include "multicam_localization/ros/conversions.hpp"
 
 #include <geometry_msgs/Pose.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -33,8 +34,9 @@ Eigen::Matrix3d from_covariance6_xyyaw(const boost::array<double, 36>& in);
 nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& frame, const std::string& child,
                                    const motion::Pose2D& pose, const Eigen::Matrix3d& pose_cov, double v_mps,
                                    double w_radps, double var_v, double var_w);
-geometry_msgs::TransformStamped to_transform_stamped(const ros::Time& stamp, const std::string& parent,
-                                                     const std::string& child, const motion::Pose2D& pose);
+// The planar pose as tf carries it (z = 0), argument order as conversions.hpp's overloads.
+geometry_msgs::TransformStamped to_transform_stamped_msg(const motion::Pose2D& pose, const ros::Time& stamp,
+                                                         const std::string& parent, const std::string& child);
 
 // Orientation variances at or above this (rad^2, about (3.2 rad)^2) mean "no heading" (the triangulator
 // publishes 1e6 for position-only fixes).

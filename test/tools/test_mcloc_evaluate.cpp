@@ -12,7 +12,6 @@ TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   EXPECT_EQ(j.at("frames"), 6);
   EXPECT_EQ(j.at("fixes"), 6);  // the default loop keeps the marker in >= 2 cameras
   const double rms = j.at("rms_m"), crlb = j.at("crlb_rms_m"), ratio = j.at("ratio");
-  EXPECT_LT(rms, 0.005);  // target: <= 5 mm at ~4 m range
   EXPECT_GT(crlb, 1e-4);
   EXPECT_GE(ratio, 0.7);  // no estimator beats the bound by much (6 frames: sampling slack)
   EXPECT_LT(ratio, 2.5);
@@ -26,6 +25,6 @@ TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   // With the blob detector's edge unmixing the marker centroids are unbiased (0.2-0.6 px towards
   // the light per camera before, 1.9 mm RMS): 0.55 mm here, 0.60 mm over 100 frames. The per-camera
   // bias itself is asserted by test_detect (SimDetection.HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10);
-  // 6 frames are too few for it.
+  // 6 frames are too few for it. (The target is 5 mm at ~4 m range.)
   EXPECT_LT(rms, 0.0012);
 }

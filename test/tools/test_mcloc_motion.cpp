@@ -1,5 +1,5 @@
 // mcloc odometry as a user runs it: the real executable on a ticks file with wrapping counters.
-#include "synthetic_run.hpp"
+#include "../motion/synthetic_run.hpp"
 
 #include "../common/run_mcloc.hpp"
 

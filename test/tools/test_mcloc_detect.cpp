@@ -2,10 +2,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <array>
-#include <cstdio>
-#include <memory>
 #include <sstream>
+#include <string>
+#include <vector>
+
+#include "../common/run_mcloc.hpp"
 
 namespace {
 
@@ -15,15 +16,9 @@ struct Result {
 };
 
 Result mcloc(const std::string& args) {
-  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc " + args + " 2>/dev/null";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  Result r{WEXITSTATUS(status), {}};
-  std::stringstream ss(out);
+  const McLocRun run = run_mcloc(args);
+  Result r{run.exit_code, {}};
+  std::stringstream ss(run.out);
   std::string line;
   while (std::getline(ss, line))
     if (auto j = nlohmann::json::parse(line, nullptr, false); j.is_object()) r.lines.push_back(j);  // error text is pretty-printed

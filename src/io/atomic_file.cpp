@@ -1,4 +1,4 @@
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -10,7 +10,7 @@
 #include <fstream>
 #include <stdexcept>
 
-namespace mcl::camera {
+namespace mcl::io {
 namespace {
 
 std::runtime_error errno_error(const std::string& what, const std::string& path) {
@@ -84,4 +84,4 @@ void write_file_atomically(const std::string& path, const std::string& content) 
   write_file_atomically(path, [&content](std::ostream& out) { out.write(content.data(), static_cast<std::streamsize>(content.size())); });
 }
 
-}  // namespace mcl::camera
+}  // namespace mcl::io

@@ -1,5 +1,5 @@
 // The atomic writer survives being killed mid-write: the old file stays intact.
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <gtest/gtest.h>
 
@@ -29,28 +29,28 @@ std::string fresh_dir() {
 
 TEST(AtomicFile, WritesAndKeepsBackup) {
   const std::string path = fresh_dir() + "/calib.yaml";
-  mcl::camera::write_file_atomically(path, std::string("first\n"));
+  mcl::io::write_file_atomically(path, std::string("first\n"));
   EXPECT_EQ(slurp(path), "first\n");
-  mcl::camera::write_file_atomically(path, std::string("second\n"));
+  mcl::io::write_file_atomically(path, std::string("second\n"));
   EXPECT_EQ(slurp(path), "second\n");
   EXPECT_EQ(slurp(path + ".bak"), "first\n");
 }
 
 TEST(AtomicFile, WriterThatThrowsChangesNothing) {
   const std::string path = fresh_dir() + "/calib.yaml";
-  mcl::camera::write_file_atomically(path, std::string("good\n"));
-  EXPECT_THROW(mcl::camera::write_file_atomically(path,
-                                                  [](std::ostream& out) {
-                                                    out << "partial";
-                                                    throw std::runtime_error("calibration failed");
-                                                  }),
+  mcl::io::write_file_atomically(path, std::string("good\n"));
+  EXPECT_THROW(mcl::io::write_file_atomically(path,
+                                              [](std::ostream& out) {
+                                                out << "partial";
+                                                throw std::runtime_error("calibration failed");
+                                              }),
                std::runtime_error);
   EXPECT_EQ(slurp(path), "good\n");
 }
 
 TEST(AtomicFile, UnwritableDirectoryIsAClearError) {
   try {
-    mcl::camera::write_file_atomically("/nonexistent_dir/x.yaml", std::string("x"));
+    mcl::io::write_file_atomically("/nonexistent_dir/x.yaml", std::string("x"));
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent_dir/x.yaml"), std::string::npos);
@@ -61,7 +61,7 @@ TEST(AtomicFile, KilledWriterLeavesOldFileIntact) {
   const std::string dir = fresh_dir();
   const std::string path = dir + "/calib.yaml";
   const std::string old_content(100000, 'A');
-  mcl::camera::write_file_atomically(path, old_content);
+  mcl::io::write_file_atomically(path, old_content);
 
   int ready[2];
   ASSERT_EQ(pipe(ready), 0);
@@ -69,7 +69,7 @@ TEST(AtomicFile, KilledWriterLeavesOldFileIntact) {
   ASSERT_GE(child, 0);
   if (child == 0) {
     // The child writes a large new version slowly and announces when it is half way through.
-    mcl::camera::write_file_atomically(path, [&](std::ostream& out) {
+    mcl::io::write_file_atomically(path, [&](std::ostream& out) {
       for (int i = 0; i < 1000; ++i) {
         out << std::string(1000, 'B');
         out.flush();
@@ -93,7 +93,7 @@ TEST(AtomicFile, KilledWriterLeavesOldFileIntact) {
   close(ready[0]);
   close(ready[1]);
   // And a later write still succeeds (the stale temp file does not get in the way).
-  mcl::camera::write_file_atomically(path, std::string("new\n"));
+  mcl::io::write_file_atomically(path, std::string("new\n"));
   EXPECT_EQ(slurp(path), "new\n");
   EXPECT_EQ(slurp(path + ".bak"), old_content);
 }

@@ -11,6 +11,8 @@
 #include <set>
 #include <sys/wait.h>
 #include <unistd.h>
+
+#include "../common/run_mcloc.hpp"
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -19,7 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kMcloc = std::string(MCL_BIN_DIR) + "/mcloc";
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -32,9 +33,8 @@ TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
   const fs::path dir = fs::temp_directory_path() / ("mcl_sim_tool_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   // Synchronized cameras: every camera's frame f is exposed at f / fps, exactly.
-  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 3 --seed 9 --fps 5 --timing synchronized --json > " +
-                          (dir.string() + ".json");
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string args = "sim --out " + dir.string() + " --frames 3 --seed 9 --fps 5 --timing synchronized --json";
+  ASSERT_EQ(run_mcloc(args).exit_code, 0) << args;
   const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
   ASSERT_EQ(truth.at("frames").size(), 3u);
   ASSERT_EQ(truth.at("cameras").size(), 4u);
@@ -74,9 +74,8 @@ TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
 TEST(SimTool, FreeRunningFramesAreRenderedAtEachCamerasOwnExposure) {
   const fs::path dir = fs::temp_directory_path() / ("mcl_sim_tool_fr_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  const std::string cmd = kMcloc + " sim --out " + dir.string() + " --frames 4 --seed 3 --start 1.0 --speed-mps 0.5 --json > " +
-                          (dir.string() + ".json");
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const std::string args = "sim --out " + dir.string() + " --frames 4 --seed 3 --start 1.0 --speed-mps 0.5 --json";
+  ASSERT_EQ(run_mcloc(args).exit_code, 0) << args;
   const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
   EXPECT_EQ(truth.at("timing").get<std::string>(), "free-running");
   mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
@@ -111,15 +110,9 @@ TEST(SimTool, FreeRunningFramesAreRenderedAtEachCamerasOwnExposure) {
   fs::remove_all(dir);
   fs::remove(dir.string() + ".json");
   // A bad option value is a usage error (exit 2) with the valid values.
-  const std::string bad = kMcloc + " sim --out " + dir.string() + " --timing free_running 2>&1";
-  FILE* pipe = popen(bad.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string text;
-  char buf[512];
-  while (fgets(buf, sizeof(buf), pipe)) text += buf;
-  const int status = pclose(pipe);
-  EXPECT_EQ(WEXITSTATUS(status), 2);
-  EXPECT_NE(text.find("synchronized"), std::string::npos) << text;
+  const McLocRun bad = run_mcloc("sim --out " + dir.string() + " --timing free_running", McLocStderr::kMerge);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.out.find("synchronized"), std::string::npos) << bad.out;
   EXPECT_FALSE(fs::exists(dir));
 }
 
@@ -129,8 +122,7 @@ size_t on_data(char* data, size_t size, size_t n, void* user) {
 }
 
 TEST(SimTool, ServeAnswersSnapshotsOverHttp) {
-  const std::string cmd = kMcloc + " sim --serve --duration 6 --fps 5 --json";
-  FILE* pipe = popen(cmd.c_str(), "r");
+  FILE* pipe = start_mcloc("sim --serve --duration 6 --fps 5 --json");
   ASSERT_NE(pipe, nullptr);
   // The URLs come first, as one JSON object.
   std::string text;
