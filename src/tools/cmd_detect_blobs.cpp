@@ -32,6 +32,7 @@ int run_blobs(const ParsedArgs& args) {
   p.merge_distance_px = args.get_double("merge-distance", p.merge_distance_px);
   p.edge_sigma_px = args.get_double("edge-sigma", p.edge_sigma_px);
   p.half_resolution = args.flag("half");
+  p.reject_truncated = !args.flag("keep-truncated");
   for (const auto& r : args.get_all("roi")) p.rois.push_back(parse_roi(r));
   const mcl::detect::BlobDetector detector(p);
   return for_each_image(args, cv::IMREAD_COLOR, [&](const cv::Mat& img) { return detector.detect(img); });
@@ -40,7 +41,7 @@ int run_blobs(const ParsedArgs& args) {
 MCLOC_COMMAND(
     {"detect-blobs",
      "detect colour blobs (HSV classes, z-sigma refinement, circularity) in images",
-     "--classes classes.yaml [--z 2] [--t 0.75] [--min-area px2] [--half] [--roi x,y,w,h...] [--json] IMAGE...",
+     "--classes classes.yaml [--z 2] [--t 0.75] [--min-area px2] [--half] [--keep-truncated] [--roi x,y,w,h...] [--json] IMAGE...",
      {{"classes", "classes.yaml", "colour classes (config/blob_classes.yaml format)"},
       {"z", "Z", "refinement threshold in standard deviations (0 = off; default 2)"},
       {"t", "T", "circularity threshold (IoU with the equal-area disc; default 0.75)"},
@@ -49,6 +50,7 @@ MCLOC_COMMAND(
       {"merge-distance", "PX", "merge same-class centroids closer than this (default 4)"},
       {"edge-sigma", "PX", "boundary noise of the covariance model (default 3.4 = JPEG q10)"},
       {"half", "", "detect at half resolution (results in full-resolution pixels)"},
+      {"keep-truncated", "", "keep blobs cut off by the image or ROI border (their centroid is biased)"},
       {"roi", "x,y,w,h", "region of interest (repeatable)", true},
       draw_option()},
      run_blobs});
