@@ -10,9 +10,12 @@
   <arg name="duration_s" default="1e9"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="marker_radius_m" default="0.0" doc="spherical marker radius for the triangulator's centroid correction (0.06 for sim bags)"/>
+  <arg name="per_camera_fusion" default="true" doc="the localizer uses each camera's blobs at their own stamps (free-running cameras); false: the triangulator's fixes"/>
+  <arg name="time_offsets_file" default="" doc="per-camera time offsets the localizer starts from and saves"/>
   <param name="use_sim_time" value="true"/>
 
-  <node pkg="rosbag" type="play" name="player" required="true" output="screen"
+  <arg name="play" default="true" doc="false: something else plays the bag (a test that rewrites it first)"/>
+  <node if="$(arg play)" pkg="rosbag" type="play" name="player" required="true" output="screen"
         args="--clock --quiet --rate=$(arg rate) --delay=2 $(arg bag)"/>
 
   <group ns="cam1"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
@@ -30,6 +33,9 @@
   <include file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
+    <arg if="$(arg per_camera_fusion)" name="cameras" value="[cam1, cam2, cam3, cam4]"/>
+    <arg if="$(arg per_camera_fusion)" name="marker_radius_m" value="$(arg marker_radius_m)"/>
+    <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </include>
 
   <node if="$(arg report)" pkg="multicam_localization" type="demo_report.py" name="demo_report" output="screen">

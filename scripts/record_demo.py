@@ -21,7 +21,8 @@ def main():
     cameras = rospy.get_param("~cameras", ["cam1", "cam2", "cam3", "cam4"])
     topics = ["/wheel_ticks", "/tf_static", "/ground_truth/pose", "/ground_truth/marker"]
     for c in cameras:
-        topics += ["/%s/image_raw/compressed" % c, "/%s/camera_info" % c]
+        # frame_truth: each frame's true exposure, to score the replayed time offsets.
+        topics += ["/%s/image_raw/compressed" % c, "/%s/camera_info" % c, "/sim_lab/%s/frame_truth" % c]
     rospy.loginfo("record_demo: waiting for the first fix on /pose (calibration at start-up)")
     try:
         rospy.wait_for_message("/pose", PoseWithCovarianceStamped, timeout=180.0)
