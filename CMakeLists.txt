@@ -27,7 +27,7 @@ set(MCL_ROS_DEPS
   image_transport camera_info_manager camera_calibration_parsers dynamic_reconfigure nodelet roslib)
 
 find_package(catkin REQUIRED COMPONENTS ${MCL_ROS_DEPS} message_generation)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d ximgproc videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d ximgproc videoio aruco)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(apriltag REQUIRED)
