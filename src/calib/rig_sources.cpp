@@ -38,8 +38,12 @@ class FolderSource : public FrameSource {
         ++skipped_;
         continue;
       }
-      f.index = index;
-      f.stamp_s = stamp_from_file_name(path);
+      // Names that are plain frame numbers (000123.jpg, as mcloc sim writes them) give the index:
+      // a dropped frame then leaves a gap instead of shifting every later frame.
+      const std::string stem = fs::path(path).stem().string();
+      const bool frame_number = !stem.empty() && stem.size() < 10 && stem.find_first_not_of("0123456789") == std::string::npos;
+      f.index = frame_number ? std::stoi(stem) : index;
+      f.stamp_s = frame_number ? std::numeric_limits<double>::quiet_NaN() : stamp_from_file_name(path);
       f.image = img;
       return true;
     }
@@ -100,6 +104,7 @@ double stamp_from_file_name(const std::string& path) {
   }
   if (used != stem.size() || !std::isfinite(v)) return std::numeric_limits<double>::quiet_NaN();
   const bool integer = stem.find_first_not_of("0123456789") == std::string::npos;
+  if (integer && stem.size() < 10) return std::numeric_limits<double>::quiet_NaN();  // a frame number
   if (integer && stem.size() >= 16) return v * 1e-9;
   return v;
 }

@@ -5,6 +5,7 @@
 
 #include <opencv2/aruco.hpp>
 #include <opencv2/aruco/charuco.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -296,6 +297,25 @@ TargetView TargetDetector::detect(const cv::Mat& image) const {
     }
   }
   std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (spec_.kind == TargetKind::aprilgrid && found.size() >= 8) {
+    // Other tag36h11 tags in the scene (floor tags with the grid's ids) are not on the grid's plane
+    // where it is: keep the tags whose four corners fit one homography of the grid.
+    const auto object = spec_.object_points();
+    std::vector<cv::Point2f> board_xy, px;
+    for (const auto& [id, p] : found) board_xy.emplace_back(object[id].x, object[id].y), px.push_back(p);
+    double side_px = 0;
+    for (size_t i = 0; i + 1 < found.size(); i += 4) side_px += cv::norm(found[i].second - found[i + 1].second);
+    side_px /= static_cast<double>(found.size() / 4);
+    std::vector<uchar> inlier;
+    const cv::Mat H = cv::findHomography(board_xy, px, cv::RANSAC, std::max(2.0, 0.1 * side_px), inlier, 2000, 0.999);
+    if (!H.empty()) {
+      std::vector<std::pair<int, cv::Point2f>> kept;
+      for (size_t i = 0; i + 3 < found.size(); i += 4)
+        if (inlier[i] && inlier[i + 1] && inlier[i + 2] && inlier[i + 3])
+          for (size_t k = 0; k < 4; ++k) kept.push_back(found[i + k]);
+      found.swap(kept);
+    }
+  }
   TargetView view;
   if (static_cast<int>(found.size()) < min_corners_) return view;
   for (const auto& [id, px] : found) {

@@ -8,6 +8,7 @@
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/sim/lab.hpp"
 #include "multicam_localization/sim/truth.hpp"
+#include "multicam_localization/sim/waved_board.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -22,6 +23,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
+#include <Eigen/Geometry>
 
 namespace fs = std::filesystem;
 
@@ -119,6 +122,17 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   if (!args.has("out")) throw mcl::tools::UsageError("give --out DIR (or --serve)");
   const fs::path out = args.get("out");
   const mcl::sim::Lab lab(config_from_args(args, fps), static_cast<uint64_t>(seed));
+  std::optional<mcl::sim::WavedBoard> board;  // a person waving a calibration board (rig calibration)
+  if (args.has("waved-board")) {
+    mcl::sim::WavedBoardConfig bc;
+    if (args.get("waved-board") != "default") bc.target = args.get("waved-board");
+    try {
+      board.emplace(lab, bc);
+    } catch (const std::invalid_argument& e) {
+      throw mcl::tools::UsageError(std::string("--waved-board: ") + e.what());
+    }
+  }
+  std::string frame_times = "camera,frame,time_s\n";
   fs::create_directories(out);
   const bool png = args.flag("png");
 
@@ -172,7 +186,17 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
       if (!e.dropped) {  // a dropped frame never reaches the host: no file
         char stem[32];
         std::snprintf(stem, sizeof(stem), "%06ld", f);
-        const cv::Mat img = lab.render(i, e.exposure_s);
+        cv::Mat img = lab.render(i, e.exposure_s);
+        if (board) {
+          board->draw(i, e.exposure_s, img);
+          const auto T = board->T_map_board(e.exposure_s);
+          const Eigen::Quaterniond q(T.linear());
+          cf["T_map_board"] = {{"translation", {T.translation().x(), T.translation().y(), T.translation().z()}},
+                               {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+          char line[96];
+          std::snprintf(line, sizeof(line), "%s,%ld,%.6f\n", lab.camera_name(i).c_str(), f, e.exposure_s);
+          frame_times += line;
+        }
         const auto jpeg = lab.encode_jpeg(img);
         bytes += jpeg.size();
         ++written;
@@ -190,6 +214,10 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   }
   truth["fps"] = fps;
   truth["frames"] = frame_list;
+  if (board) {
+    truth["waved_board"] = board->target().to_string();
+    mcl::camera::write_file_atomically((out / "frame_times.csv").string(), frame_times);
+  }
   // Wheel ticks at 50 Hz over the frames' time span (as sim_lab publishes them).
   nlohmann::json ticks = nlohmann::json::array();
   const double end = std::max(start + static_cast<double>(frames - 1) / fps, last_exposure);
@@ -216,7 +244,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
 MCLOC_COMMAND({"sim",
                "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
                std::string("--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
-                           "[--undistorted] [--png] ") + mcl::tools::kLabArgsUsage +
+                           "[--undistorted] [--png] [--waved-board SPEC] ") + mcl::tools::kLabArgsUsage +
                    " [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S] [--timing NAME] [--speed-mps V]",
                mcl::tools::with_lab_args({{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg (frame N of each camera, at its own "
                                       "exposure; none for a dropped frame), <camera>.yaml, truth.json (with each frame's "
@@ -230,6 +258,8 @@ MCLOC_COMMAND({"sim",
                 {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
                 {"undistorted", "", "cameras without lens distortion"},
                 {"png", "", "also write lossless PNG copies of the frames"},
+                {"waved-board", "SPEC", "a person waves a calibration board (rig target SPEC, or 'default' for a 7x5 ChArUco) "
+                                        "through the room: its pose goes in truth.json, frame times in frame_times.csv"},
                 {"serve", "", "serve the cameras as MJPEG on 127.0.0.1 in real time (prints the URLs) instead of writing files"},
                 {"port", "P", "--serve: first port (camera i on P + i); default 0 = free ports"},
                 {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}}),

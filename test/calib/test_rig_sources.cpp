@@ -146,3 +146,18 @@ TEST(RigSources, WindowMatchingTakesOneFramePerCameraWithinTheWindow) {
   // Frames without stamps cannot be matched by window.
   EXPECT_THROW(match_frames({"a", "b"}, {{{0, NAN}}, {{0, 1.0}}}, SyncSpec::parse("window:0.01")), std::invalid_argument);
 }
+
+TEST(RigSources, FrameNumberedFolderImagesKeepTheirIndexAcrossGaps) {
+  const auto dir = temp_dir("numbered");
+  cv::Mat img(48, 64, CV_8UC3, cv::Scalar(10, 20, 30));
+  for (const char* name : {"000000.jpg", "000001.jpg", "000003.jpg"}) cv::imwrite((dir / name).string(), img);  // 2 dropped
+  auto source = open_frame_source(dir.string());
+  std::vector<int> idx;
+  SourceFrame f;
+  while (source->next(f)) {
+    idx.push_back(f.index);
+    EXPECT_TRUE(std::isnan(f.stamp_s));
+  }
+  EXPECT_EQ(idx, (std::vector<int>{0, 1, 3}));
+  fs::remove_all(dir);
+}

@@ -13,7 +13,7 @@
 namespace mcl::calib {
 
 struct SourceFrame {
-  int index = 0;          // 0-based position in the source
+  int index = 0;          // 0-based position in the source (a folder's frame-numbered names: that number)
   double stamp_s = 0.0;   // video: its presentation time; folder: the file name's number; NaN if none
   cv::Mat image;          // BGR
 };
@@ -30,9 +30,11 @@ class FrameSource {
   int skipped_ = 0;
 };
 
-// A directory: its .png/.jpg/.jpeg/.bmp/.tif/.tiff/.pgm/.ppm files in name order (a file named
-// like "1702.250.jpg" or "1702250000000.png" gives its stamp: seconds, or nanoseconds when the
-// integer has 16 digits or more). Anything else: a video file (mp4, mkv, avi, MJPEG ...) through
+// A directory: its .png/.jpg/.jpeg/.bmp/.tif/.tiff/.pgm/.ppm files in name order. A file named
+// like "1702000000.250.jpg" or "1702000000250000000.png" gives its stamp (seconds, or nanoseconds
+// when the integer has 16 digits or more); one named by a plain number of up to 9 digits
+// ("000123.jpg", as mcloc sim writes) gives its frame index (and no stamp); otherwise the index
+// is the position in name order. Anything else: a video file (mp4, mkv, avi, MJPEG ...) through
 // OpenCV's FFmpeg backend. Throws std::runtime_error naming the path when it cannot be opened.
 std::unique_ptr<FrameSource> open_frame_source(const std::string& path);
 
