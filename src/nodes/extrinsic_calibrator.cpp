@@ -5,6 +5,7 @@
 // then publishes tf_static map -> <camera>_optical and saves the rig file atomically. Any failure: success=false, nothing published or saved.
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/extrinsic_calibration.hpp"
+#include "multicam_localization/ros/rig_calibration.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -15,6 +16,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 
 namespace {
@@ -67,6 +69,9 @@ class ExtrinsicCalibratorNode {
       st.add("last_rms_px", last_rms_px_);
     });
     timer_ = nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_.update(); });
+    // Rig mode (~calibrate_rig): a waved board, all cameras at once.
+    rig_ = std::make_unique<mcl::ros_glue::RigCalibrationService>(
+        nh, pnh, mcl::ros_glue::rig_calibration_options_from_params(pnh, opt_), broadcaster_);
   }
 
  private:
@@ -158,6 +163,7 @@ class ExtrinsicCalibratorNode {
   int calibrations_ = 0;
   ros::ServiceServer service_;
   ros::WallTimer timer_;
+  std::unique_ptr<mcl::ros_glue::RigCalibrationService> rig_;
 };
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "multicam_localization/ros/triangulation_conversions.hpp"
 #include "multicam_localization/sim/command_watchdog.hpp"
 #include "multicam_localization/sim/lab.hpp"
+#include "multicam_localization/sim/waved_board.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/PointStamped.h>
@@ -39,6 +40,12 @@ class SimLabNode {
   SimLabNode(ros::NodeHandle& nh, ros::NodeHandle& pnh)
       : opt_(mcl::ros_glue::sim_lab_options_from_params(pnh)), watchdog_(opt_.cmd_vel_timeout_s), updater_(nh, pnh) {
     lab_ = std::make_unique<mcl::sim::Lab>(opt_.lab, opt_.seed);
+    // ~waved_board: a person waving a calibration board (rig target spec; "" = none).
+    if (const auto board = pnh.param<std::string>("waved_board", ""); !board.empty()) {
+      mcl::sim::WavedBoardConfig bc;
+      if (board != "default") bc.target = board;
+      board_ = std::make_unique<mcl::sim::WavedBoard>(*lab_, bc);
+    }
     const std::string& info_dir = opt_.camera_info_dir;
     if (!info_dir.empty()) std::filesystem::create_directories(info_dir);
     for (int i = 0; i < lab_->num_cameras(); ++i) {
@@ -130,7 +137,14 @@ class SimLabNode {
           continue;
         }
         const auto t0 = std::chrono::steady_clock::now();
-        const std::vector<uint8_t> jpeg = lab_->render_jpeg(c, e.exposure_s);
+        std::vector<uint8_t> jpeg;
+        if (board_) {
+          cv::Mat img = lab_->render(c, e.exposure_s);
+          board_->draw(c, e.exposure_s, img);
+          jpeg = lab_->encode_jpeg(img);
+        } else {
+          jpeg = lab_->render_jpeg(c, e.exposure_s);
+        }
         render_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         ++frames_;
         if (!sleep_until(e.arrival_s)) return;
@@ -202,6 +216,7 @@ class SimLabNode {
   const mcl::ros_glue::SimLabOptions opt_;
   mcl::sim::CommandWatchdog watchdog_;
   std::unique_ptr<mcl::sim::Lab> lab_;
+  std::unique_ptr<mcl::sim::WavedBoard> board_;
   std::vector<std::unique_ptr<mcl::ingest::MjpegServer>> servers_;
   std::unique_ptr<mcl::ros_glue::SimStereoPublisher> stereo_;
   std::string truth_base_frame_;
