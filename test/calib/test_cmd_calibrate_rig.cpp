@@ -3,6 +3,7 @@
 // the same pairs; the files it writes; a camera whose frames share no instant (CSV times).
 #include "../common/run_mcloc.hpp"
 
+#include "multicam_localization/calib/rig_sources.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 
@@ -11,7 +12,9 @@
 
 #include <Eigen/Geometry>
 
+#include <cmath>
 #include <filesystem>
+#include <set>
 #include <fstream>
 #include <unistd.h>
 
@@ -129,4 +132,36 @@ TEST(CmdCalibrateRig, BadUsageIsRefusedWithWhatToDo) {
   r = run_mcloc("calibrate-rig --target chessboard:9x6:0.02 --source a=/nonexistent.mp4 b=/nonexistent2.mp4 --json");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.out.find("does not exist"), std::string::npos) << r.out;
+}
+
+TEST(CmdCalibrateRig, RosbagTopicsBecomeStampedFoldersThatMatchByWindow) {
+  // scripts/bag_to_frames.py: the rosbag source of calibrate-rig (the core reads no bag itself).
+  const fs::path out = fs::temp_directory_path() / ("mcl_rig_bag_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string cmd = "/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " + MCL_SOURCE_DIR +
+                          "/test/data/sim_replay.bag " + out.string() +
+                          " cam1=/cam1/image_raw/compressed cam2=/cam2/image_raw/compressed > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::vector<std::vector<mcl::calib::FrameKey>> keys(2);
+  for (int c = 0; c < 2; ++c) {
+    auto source = mcl::calib::open_frame_source((out / ("cam" + std::to_string(c + 1))).string());
+    mcl::calib::SourceFrame f;
+    while (source->next(f)) {
+      ASSERT_TRUE(std::isfinite(f.stamp_s));
+      EXPECT_GT(f.stamp_s, 1.7e9);  // the bag's header stamps, from the nanosecond file names
+      keys[c].push_back({f.index, f.stamp_s});
+    }
+  }
+  EXPECT_EQ(keys[0].size(), 43u);  // rosbag info: 43 and 44 messages
+  EXPECT_EQ(keys[1].size(), 44u);
+  // The sim's cameras run free (up to one 100 ms period apart): a 60 ms window pairs most frames.
+  const auto inst = mcl::calib::match_frames({"cam1", "cam2"}, keys, mcl::calib::SyncSpec::parse("window:0.06"));
+  std::set<int> a(inst[0].begin(), inst[0].end());
+  int paired = 0;
+  for (int i : inst[1]) paired += a.count(i);
+  EXPECT_GE(paired, 20);
+  EXPECT_NE(std::system(("/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " + MCL_SOURCE_DIR +
+                         "/test/data/sim_replay.bag " + out.string() + " x=/no/such/topic 2>/dev/null").c_str()),
+            0);
+  fs::remove_all(out);
 }

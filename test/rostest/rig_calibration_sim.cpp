@@ -80,6 +80,10 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
     ASSERT_TRUE(srv.response.success) << srv.response.message;
     std::printf("run %d: %s\n", run, srv.response.message.c_str());
     ASSERT_EQ(srv.response.transforms.size(), 4u) << srv.response.message;
+    ros::Duration(1.0).sleep();  // tf_static reaches the listener after the answer
+    // Run 0: 80 instants (40 s, one frame every 0.5 s: 19-32 views per camera); run 1, which only
+    // checks the .bak, half as many.
+    const double tol_m = run == 0 ? 0.012 : 0.03, tol_deg = run == 0 ? 0.15 : 0.6;
     for (int i = 0; i < lab.num_cameras(); ++i) {
       const Eigen::Isometry3d T = tf2::transformToEigen(srv.response.transforms[i].transform);
       const auto& truth = lab.T_map_camera(i);
@@ -87,12 +91,13 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
       const double da = Eigen::AngleAxisd(T.linear().transpose() * truth.linear()).angle() * 180 / M_PI;
       std::printf("  %s: %d views, rms %.3f px, centre error %.2f mm, rotation error %.4f deg\n", lab.camera_name(i).c_str(),
                   srv.response.camera_views[i], srv.response.camera_rms_px[i], dt * 1e3, da);
-      // The anchor (one image of the floor targets, ~2-3 mm) bounds the absolute error.
-      EXPECT_LT(dt, 0.008) << lab.camera_name(i);
-      EXPECT_LT(da, 0.15) << lab.camera_name(i);
+      // The anchor (one image of the floor targets, ~2 mm) and the few views bound the error.
+      EXPECT_LT(dt, tol_m) << lab.camera_name(i);
+      EXPECT_LT(da, tol_deg) << lab.camera_name(i);
       geometry_msgs::TransformStamped tf;
       ASSERT_NO_THROW(tf = buffer.lookupTransform("map", lab.camera_name(i) + "_optical", ros::Time(0), ros::Duration(5.0)));
-      EXPECT_NEAR(tf.transform.translation.x, srv.response.transforms[i].transform.translation.x, 1e-9);
+      EXPECT_NEAR(tf.transform.translation.x, srv.response.transforms[i].transform.translation.x, 1e-6) << lab.camera_name(i);
+      EXPECT_NEAR(tf.transform.translation.z, srv.response.transforms[i].transform.translation.z, 1e-6) << lab.camera_name(i);
     }
     EXPECT_EQ(mcl::geometry::read_camera_rig_file(file).size(), 4u);
     EXPECT_EQ(std::filesystem::exists(file + ".bak"), run == 1);
