@@ -1,10 +1,12 @@
-// Rig calibration time: 4 simulated cameras x 100 frames of 1280x720 (JPEG quality 10) of a waved
-// chessboard, detection included, through calib::TargetDetector + calib::solve_rig, beside the
-// plain OpenCV chain on the same decoded frames: findChessboardCorners + cornerSubPix per frame,
-// calibrateCamera per camera, stereoCalibrate of every camera against the first. Both on the same
-// threads budget (the rig path detects one camera per core, the plain chain runs serially as
-// such scripts do; both CPU and wall times are printed).
-//   bench_rig_calibration [FRAMES]   (default 100)
+// Rig calibration time: 4 simulated cameras x FRAMES frames of 1280x720 (JPEG quality 10) of a
+// waved board, detection included, through calib::TargetDetector + calib::solve_rig, beside the
+// plain OpenCV chain on the same decoded frames: per frame detectMarkers + interpolateCornersCharuco
+// (or findChessboardCorners + cornerSubPix for a chessboard), calibrateCamera per camera,
+// stereoCalibrate of every camera against the first on their common corners. The rig path detects
+// one camera per core, the plain chain runs serially as such scripts do; CPU and wall times are
+// printed. A chessboard is slow to reject in these frames: the lab's floor board passes
+// findChessboardCorners' fast check in every one.
+//   bench_rig_calibration [FRAMES [SPEC]]   (default 100, the sim's default ChArUco)
 #include "bench_common.hpp"
 
 #include "multicam_localization/calib/rig_solver.hpp"
@@ -12,6 +14,7 @@
 #include "multicam_localization/sim/lab.hpp"
 #include "multicam_localization/sim/waved_board.hpp"
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -19,6 +22,7 @@
 #include <Eigen/Geometry>
 
 #include <atomic>
+#include <map>
 #include <cstdio>
 #include <cstdlib>
 #include <thread>
@@ -27,7 +31,7 @@ using namespace mcl;
 
 int main(int argc, char** argv) {
   const int frames = argc > 1 ? std::atoi(argv[1]) : 100;
-  const std::string spec_text = "chessboard:10x7:0.07";
+  const std::string spec_text = argc > 2 ? argv[2] : sim::WavedBoardConfig{}.target;
   auto cfg = sim::LabConfig::default_lab();
   cfg.render.jpeg_quality = 10;
   const sim::Lab lab(cfg, 1);
@@ -75,18 +79,36 @@ int main(int argc, char** argv) {
   // ---- plain OpenCV chain, serial
   wall0 = bench::steady_s(), cpu0 = bench::cpu_s();
   const cv::Size pattern(target.cols, target.rows);
-  std::vector<cv::Point3f> obj;
-  for (int r = 0; r < target.rows; ++r)
-    for (int c = 0; c < target.cols; ++c) obj.emplace_back(c * target.square_m, r * target.square_m, 0.f);
-  std::vector<std::vector<std::vector<cv::Point2f>>> corners(n, std::vector<std::vector<cv::Point2f>>(frames));
+  const auto all_obj = target.object_points();
+  // corners[c][f]: id -> pixel (empty: not found)
+  std::vector<std::vector<std::map<int, cv::Point2f>>> corners(n, std::vector<std::map<int, cv::Point2f>>(frames));
+  cv::Ptr<cv::aruco::Dictionary> dict;
+  cv::Ptr<cv::aruco::CharucoBoard> charuco;
+  if (target.kind == calib::TargetKind::charuco) {
+    dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_4X4_250);
+    if (target.dictionary != "DICT_4X4_250") std::printf("  (plain chain: only DICT_4X4_250 wired here)\n");
+    charuco = cv::aruco::CharucoBoard::create(target.cols, target.rows, static_cast<float>(target.square_m),
+                                              static_cast<float>(target.marker_m), dict);
+  }
   for (int c = 0; c < n; ++c)
     for (int f = 0; f < frames; ++f) {
       cv::Mat grey;
       cv::cvtColor(images[c][f], grey, cv::COLOR_BGR2GRAY);
+      if (charuco) {
+        std::vector<std::vector<cv::Point2f>> mc;
+        std::vector<int> mi, ids;
+        std::vector<cv::Point2f> pts;
+        cv::aruco::detectMarkers(grey, dict, mc, mi);
+        if (mi.empty()) continue;
+        cv::aruco::interpolateCornersCharuco(mc, mi, grey, charuco, pts, ids);
+        if (ids.size() >= 8)
+          for (size_t k = 0; k < ids.size(); ++k) corners[c][f][ids[k]] = pts[k];
+        continue;
+      }
       std::vector<cv::Point2f> pts;
       if (cv::findChessboardCorners(grey, pattern, pts, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK)) {
         cv::cornerSubPix(grey, pts, cv::Size(5, 5), cv::Size(-1, -1), cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
-        corners[c][f] = pts;
+        for (size_t k = 0; k < pts.size(); ++k) corners[c][f][static_cast<int>(k)] = pts[k];
       }
     }
   const double plain_detect_wall = bench::steady_s() - wall0;
@@ -95,8 +117,11 @@ int main(int argc, char** argv) {
   for (int c = 0; c < n; ++c) {
     std::vector<std::vector<cv::Point3f>> o;
     std::vector<std::vector<cv::Point2f>> p;
-    for (int f = 0; f < frames; ++f)
-      if (!corners[c][f].empty()) o.push_back(obj), p.push_back(corners[c][f]);
+    for (int f = 0; f < frames; ++f) {
+      if (corners[c][f].empty()) continue;
+      o.emplace_back(), p.emplace_back();
+      for (const auto& [id, px] : corners[c][f]) o.back().push_back(all_obj[id]), p.back().push_back(px);
+    }
     std::vector<cv::Mat> rv, tv;
     if (o.size() >= 4) mono_rms[c] = cv::calibrateCamera(o, p, images[c][0].size(), K[c], D[c], rv, tv, cv::CALIB_FIX_K3);
   }
@@ -105,8 +130,13 @@ int main(int argc, char** argv) {
   for (int c = 1; c < n; ++c) {
     std::vector<std::vector<cv::Point3f>> o;
     std::vector<std::vector<cv::Point2f>> a, b;
-    for (int f = 0; f < frames; ++f)
-      if (!corners[0][f].empty() && !corners[c][f].empty()) o.push_back(obj), a.push_back(corners[0][f]), b.push_back(corners[c][f]);
+    for (int f = 0; f < frames; ++f) {
+      std::vector<cv::Point3f> oo;
+      std::vector<cv::Point2f> aa, bb;
+      for (const auto& [id, px] : corners[0][f])
+        if (const auto it = corners[c][f].find(id); it != corners[c][f].end()) oo.push_back(all_obj[id]), aa.push_back(px), bb.push_back(it->second);
+      if (oo.size() >= 8) o.push_back(oo), a.push_back(aa), b.push_back(bb);
+    }
     stereo_pairs[c] = static_cast<int>(o.size());
     if (o.size() < 3 || K[0].empty() || K[c].empty()) continue;  // the plain chain links every camera to the first only
     cv::Mat R, T, E, F;
