@@ -31,7 +31,7 @@ RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle&
   }
   if (!(o.sync_window_s > 0)) throw std::invalid_argument("~rig_sync_window_s must be positive (seconds)");
   if (!(o.max_rate_hz > 0)) throw std::invalid_argument("~rig_max_rate_hz must be positive");
-  if (o.anchor && std::find(o.cameras.begin(), o.cameras.end(), o.anchor_camera) == o.cameras.end())
+  if (o.anchor && !o.cameras.empty() && std::find(o.cameras.begin(), o.cameras.end(), o.anchor_camera) == o.cameras.end())
     throw std::invalid_argument("~rig_anchor_camera '" + o.anchor_camera + "' is not one of ~cameras");
   return o;
 }
