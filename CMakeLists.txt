@@ -27,7 +27,7 @@ set(MCL_ROS_DEPS
   image_transport camera_info_manager camera_calibration_parsers dynamic_reconfigure nodelet roslib)
 
 find_package(catkin REQUIRED COMPONENTS ${MCL_ROS_DEPS} message_generation)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d ximgproc videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d ximgproc videoio aruco)
 find_package(Eigen3 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(apriltag REQUIRED)
@@ -219,7 +219,7 @@ install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION
 if(MCL_CFG_FILES)
   install(DIRECTORY cfg/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/cfg USE_SOURCE_PERMISSIONS)
 endif()
-catkin_install_python(PROGRAMS scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/bag_to_frames.py scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
 install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/run-benchmarks scripts/run-demo scripts/soak-cameras
   scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
