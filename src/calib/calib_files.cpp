@@ -1,6 +1,6 @@
 #include "multicam_localization/calib/calib_files.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -178,7 +178,7 @@ std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, cons
 
 void write_extrinsics_file(const std::string& path, const std::vector<geometry::RigCamera>& rig,
                            const std::vector<ExtrinsicReport>& report, const ReferenceFitReport& fit) {
-  camera::write_file_atomically(path, extrinsics_to_yaml(rig, report, fit));
+  io::write_file_atomically(path, extrinsics_to_yaml(rig, report, fit));
 }
 
 Association associate_reference_points(const std::vector<Eigen::Vector3d>& points_map,

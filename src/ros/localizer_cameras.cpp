@@ -1,6 +1,6 @@
 #include "multicam_localization/ros/localizer_cameras.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/time_offset_params.hpp"
 
@@ -167,7 +167,7 @@ std::string LocalizerCameras::save_time_offsets() const {
   }
   if (offsets.empty()) return "";
   try {
-    camera::write_file_atomically(options_.time_offsets_file, motion::time_offsets_to_yaml(offsets));
+    io::write_file_atomically(options_.time_offsets_file, motion::time_offsets_to_yaml(offsets));
   } catch (const std::exception& e) {
     return std::string("cannot save the time offsets: ") + e.what();
   }

@@ -216,7 +216,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   truth["frames"] = frame_list;
   if (board) {
     truth["waved_board"] = board->target().to_string();
-    mcl::camera::write_file_atomically((out / "frame_times.csv").string(), frame_times);
+    mcl::io::write_file_atomically((out / "frame_times.csv").string(), frame_times);
   }
   // Wheel ticks at 50 Hz over the frames' time span (as sim_lab publishes them).
   nlohmann::json ticks = nlohmann::json::array();
