@@ -11,6 +11,7 @@
 // thread (every detector here runs single-threaded), so other jobs on the machine do not skew
 // the ratios; wall time is printed too.
 #include "../test/detect/render.hpp"
+#include "../test/detect/small_tags.hpp"
 #include "multicam_localization/detect/apriltag_detector.hpp"
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/detect/checkerboard_detector.hpp"
@@ -161,6 +162,7 @@ int main() {
     cv::Mat tags = cv::imread(visp + "/benchmark/1920x1080/tag36_11_1920x1080.png", cv::IMREAD_GRAYSCALE);
     cv::resize(tags, tags, cv::Size(1280, 720), 0, 0, cv::INTER_AREA);
     mcl::detect::AprilTagParams p;  // decimate 2, 1 thread, refine_edges, sharpening 0.25, 2 bits
+    p.small_tag_pass = false;       // the wrapper's own cost; the second pass is measured below
     const mcl::detect::AprilTagDetector ours(p);
     apriltag_family_t* family = tag36h11_create();
     apriltag_detector_t* td = apriltag_detector_create();
@@ -185,6 +187,60 @@ int main() {
     std::printf("  (tags: ours %zu, direct %d)\n", n_ours, n_direct);
     apriltag_detector_destroy(td);
     tag36h11_destroy(family);
+  }
+
+  // ---------------------------------------------------------------- small AprilTags
+  // Recall and CPU of the default detector (decimate 2 + full-resolution second pass around small
+  // dark squares) against plain decimate 2 and plain decimate 1, in the same run.
+  {
+    struct Scene {
+      std::string name;
+      cv::Mat grey;
+      size_t tags;
+    };
+    std::vector<Scene> scenes;
+    for (auto [lo, hi] : {std::pair{12.0, 20.0}, {18.0, 30.0}, {25.0, 30.0}}) {
+      const auto s = render::render_small_tags(lo, hi, 11);
+      char name[64];
+      std::snprintf(name, sizeof name, "rendered %.0f-%.0f px x45", lo, hi);
+      scenes.push_back({name, s.grey, s.tags.size()});
+    }
+    const cv::Mat photo = cv::imread(visp + "/AprilTag.pgm", cv::IMREAD_GRAYSCALE);
+    for (double scale : {0.5, 0.4}) {
+      cv::Mat small;
+      cv::resize(photo, small, cv::Size(), scale, scale, cv::INTER_AREA);
+      char name[64];
+      std::snprintf(name, sizeof name, "AprilTag.pgm x%.1f (%dx%d)", scale, small.cols, small.rows);
+      scenes.push_back({name, small, 12});
+    }
+    cv::Mat big = cv::imread(visp + "/benchmark/1920x1080/tag36_11_1920x1080.png", cv::IMREAD_GRAYSCALE);
+    cv::resize(big, big, cv::Size(1280, 720), 0, 0, cv::INTER_AREA);
+    scenes.push_back({"tag36_11 benchmark 1280x720 (large tags)", big, 0});
+    mcl::detect::AprilTagParams plain2;
+    plain2.small_tag_pass = false;
+    auto plain1 = plain2;
+    plain1.decimate = 1.0;
+    const mcl::detect::AprilTagDetector d2(plain2), d1(plain1), two({});
+    std::printf("\nsmall tags: tags found and median CPU ms per frame (one thread)\n");
+    std::printf("%-42s %6s %12s %12s %12s %9s %9s\n", "scene", "tags", "decimate 2", "decimate 1", "two-pass",
+                "vs dec 2", "vs dec 1");
+    for (const auto& sc : scenes) {
+      size_t n2 = 0, n1 = 0, nt = 0;
+      const auto t = race({[&] { n2 = d2.detect(sc.grey).observations.size(); },
+                           [&] { n1 = d1.detect(sc.grey).observations.size(); },
+                           [&] { nt = two.detect(sc.grey).observations.size(); }},
+                          9);
+      char c2[32], c1[32], ct[32], truth[16];
+      std::snprintf(c2, sizeof c2, "%zu/%.1f", n2, t[0]);
+      std::snprintf(c1, sizeof c1, "%zu/%.1f", n1, t[1]);
+      std::snprintf(ct, sizeof ct, "%zu/%.1f", nt, t[2]);
+      if (sc.tags)
+        std::snprintf(truth, sizeof truth, "%zu", sc.tags);
+      else
+        std::snprintf(truth, sizeof truth, "-");
+      std::printf("%-42s %6s %12s %12s %12s %9.2f %9.2f\n", sc.name.c_str(), truth, c2, c1, ct, t[2] / t[0], t[2] / t[1]);
+    }
+    std::printf("  (cells: tags found / ms; ratios: two-pass CPU over plain decimate 2 and over decimate 1)\n");
   }
   return 0;
 }

@@ -75,6 +75,90 @@ void validate(const AprilTagParams& p) {
   if (!std::isfinite(p.blur_sigma) || !std::isfinite(p.decode_sharpening) || !(p.decode_sharpening >= 0))
     throw std::invalid_argument("apriltag detector: blur_sigma must be finite and decode_sharpening >= 0");
   if (!(p.corner_sigma_px >= 0)) throw std::invalid_argument("apriltag detector: corner_sigma_px must be >= 0");
+  if (!(p.small_tag_min_px >= 0) || !(p.small_tag_max_px >= 0) || !std::isfinite(p.small_tag_max_px))
+    throw std::invalid_argument("apriltag detector: small_tag_min_px and small_tag_max_px must be >= 0 (max 0: automatic)");
+  if (!(p.small_tag_max_area_fraction >= 0 && p.small_tag_max_area_fraction <= 1))
+    throw std::invalid_argument("apriltag detector: small_tag_max_area_fraction must lie in [0, 1]");
+}
+
+namespace {
+
+struct SmallTagBlob {
+  cv::Rect region;   // grown box, full-resolution pixels
+  cv::Point centre;  // blob centroid, full-resolution pixels
+};
+
+std::vector<SmallTagBlob> small_tag_blobs(const cv::Mat& grey, double decimate, double min_side_px,
+                                          double max_side_px) {
+  if (grey.empty() || grey.type() != CV_8UC1) throw std::invalid_argument("small_tag_regions: expected an 8-bit grey image");
+  if (!(decimate >= 1)) throw std::invalid_argument("small_tag_regions: decimate must be >= 1");
+  cv::Mat small;
+  if (decimate > 1)
+    cv::resize(grey, small, cv::Size(), 1 / decimate, 1 / decimate, cv::INTER_AREA);
+  else
+    small = grey;
+  // Dark against the local mean over a window twice the largest tag: a tag's black border and the
+  // black bits joined to it form one blob whose box is the tag's.
+  int block = 2 * static_cast<int>(std::ceil(max_side_px / decimate)) + 1;
+  block = std::max(block, 3);
+  cv::Mat dark, labels, stats, centroids;
+  cv::adaptiveThreshold(small, dark, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 10);
+  const int n = cv::connectedComponentsWithStats(dark, labels, stats, centroids, 8, CV_32S);
+  const cv::Rect frame(0, 0, grey.cols, grey.rows);
+  std::vector<SmallTagBlob> blobs;
+  for (int i = 1; i < n; ++i) {
+    const int w = stats.at<int>(i, cv::CC_STAT_WIDTH), h = stats.at<int>(i, cv::CC_STAT_HEIGHT);
+    const double side_px = std::max(w, h) * decimate;
+    // A tilted or foreshortened tag's box is up to ~1.4x its side, a blurred one smaller.
+    if (side_px < 0.7 * min_side_px || side_px > 1.5 * max_side_px) continue;
+    if (std::max(w, h) > 2.5 * std::min(w, h)) continue;
+    if (stats.at<int>(i, cv::CC_STAT_AREA) < 0.25 * w * h) continue;
+    cv::Rect box(static_cast<int>(stats.at<int>(i, cv::CC_STAT_LEFT) * decimate),
+                 static_cast<int>(stats.at<int>(i, cv::CC_STAT_TOP) * decimate), static_cast<int>(std::ceil(w * decimate)),
+                 static_cast<int>(std::ceil(h * decimate)));
+    // Room for the white border and the quad search around the tag.
+    const int margin = std::max(box.width, box.height) / 2 + 4;
+    box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) & frame;
+    if (box.area() > 0)
+      blobs.push_back({box, cv::Point(static_cast<int>(centroids.at<double>(i, 0) * decimate),
+                                      static_cast<int>(centroids.at<double>(i, 1) * decimate))});
+  }
+  return blobs;
+}
+
+// The blobs' regions whose centre lies in no box of `skip` (a found tag's box may overlap a tilted
+// neighbour's: the centre tells them apart), merged where they overlap so that no tag is searched
+// (and reported) twice.
+std::vector<cv::Rect> merge_regions(const std::vector<SmallTagBlob>& blobs, const std::vector<cv::Rect>& skip) {
+  std::vector<cv::Rect> regions;
+  for (const auto& b : blobs)
+    if (std::none_of(skip.begin(), skip.end(), [&](const cv::Rect& s) { return s.contains(b.centre); }))
+      regions.push_back(b.region);
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t a = 0; a < regions.size() && !merged; ++a)
+      for (size_t b = a + 1; b < regions.size(); ++b)
+        if ((regions[a] & regions[b]).area() > 0) {
+          regions[a] |= regions[b];
+          regions.erase(regions.begin() + static_cast<std::ptrdiff_t>(b));
+          merged = true;
+          break;
+        }
+  }
+  return regions;
+}
+
+double area_fraction(const std::vector<cv::Rect>& regions, const cv::Mat& image) {
+  double area = 0;
+  for (const auto& r : regions) area += r.area();
+  return area / (static_cast<double>(image.cols) * image.rows);
+}
+
+}  // namespace
+
+std::vector<cv::Rect> small_tag_regions(const cv::Mat& grey, double decimate, double min_side_px, double max_side_px,
+                                        const std::vector<cv::Rect>& skip) {
+  return merge_regions(small_tag_blobs(grey, decimate, min_side_px, max_side_px), skip);
 }
 
 struct AprilTagDetector::Impl {
@@ -103,6 +187,11 @@ AprilTagDetector::AprilTagDetector(AprilTagParams params) : params_(std::move(pa
 
 AprilTagDetector::~AprilTagDetector() = default;
 
+AprilTagDetector::PassStats AprilTagDetector::last_pass_stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
 ObservationSet AprilTagDetector::detect(const cv::Mat& image) const {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("apriltag detector: expected a non-empty 8-bit grey or BGR image");
@@ -111,15 +200,16 @@ ObservationSet AprilTagDetector::detect(const cv::Mat& image) const {
     cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
   else
     grey = image;  // libapriltag reads with a stride: no copy needed for a ROI or padded Mat
-  image_u8_t im{grey.cols, grey.rows, static_cast<int32_t>(grey.step[0]), grey.data};
 
   ObservationSet set;
   set.detector = "apriltag";
   set.image_width = image.cols;
   set.image_height = image.rows;
   const double centre_var = params_.corner_sigma_px * params_.corner_sigma_px / 4.0;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
+  // One libapriltag pass over `roi` of `grey`; detections in full-image coordinates.
+  auto run = [&](const cv::Rect& roi, std::vector<Observation>& out) {
+    const cv::Mat crop = grey(roi);
+    image_u8_t im{crop.cols, crop.rows, static_cast<int32_t>(crop.step[0]), crop.data};
     zarray_t* detections = apriltag_detector_detect(impl_->detector, &im);
     if (!detections) throw std::runtime_error("apriltag detector: libapriltag returned no result (out of memory?)");
     for (int i = 0; i < zarray_size(detections); ++i) {
@@ -131,13 +221,80 @@ ObservationSet AprilTagDetector::detect(const cv::Mat& image) const {
       o.class_name = params_.family;
       // libapriltag puts pixel centres at +0.5 (origin at the image's outer corner); ours, like
       // OpenCV's and CameraInfo's, are at integers (test_apriltag_detector measures this on renders).
-      o.pixel = Eigen::Vector2d(det->c[0] - 0.5, det->c[1] - 0.5);
+      o.pixel = Eigen::Vector2d(det->c[0] - 0.5 + roi.x, det->c[1] - 0.5 + roi.y);
       o.covariance_px2 = centre_var * Eigen::Matrix2d::Identity();
-      for (const auto& p : det->p) o.corners.emplace_back(p[0] - 0.5, p[1] - 0.5);
+      for (const auto& p : det->p) o.corners.emplace_back(p[0] - 0.5 + roi.x, p[1] - 0.5 + roi.y);
       o.score = std::clamp(det->decision_margin / 100.0, 0.0, 1.0);
-      set.observations.push_back(std::move(o));
+      out.push_back(std::move(o));
     }
     apriltag_detections_destroy(detections);
+  };
+  auto box_of = [&](const Observation& o) {
+    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+    for (const auto& c : o.corners)
+      x0 = std::min(x0, c.x()), y0 = std::min(y0, c.y()), x1 = std::max(x1, c.x()), y1 = std::max(y1, c.y());
+    return cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
+                    cv::Point(static_cast<int>(std::ceil(x1)) + 1, static_cast<int>(std::ceil(y1)) + 1));
+  };
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stats_ = PassStats{};
+    const cv::Rect frame(0, 0, grey.cols, grey.rows);
+    if (!params_.small_tag_pass || params_.decimate <= 1) {
+      run(frame, set.observations);
+    } else {
+      const double max_side_px = params_.small_tag_max_px > 0 ? params_.small_tag_max_px : 24 * params_.decimate;
+      const auto blobs = small_tag_blobs(grey, params_.decimate, params_.small_tag_min_px, max_side_px);
+      const auto all_regions = merge_regions(blobs, {});
+      const double all_fraction = area_fraction(all_regions, grey);
+      // Where the regions would cover most of the image, one full-resolution pass is cheaper than both.
+      struct DecimateGuard {
+        apriltag_detector_t* td;
+        float decimate;
+        ~DecimateGuard() { td->quad_decimate = decimate; }
+      } guard{impl_->detector, static_cast<float>(params_.decimate)};
+      if (all_fraction > params_.small_tag_max_area_fraction) {
+        stats_.full_image_fallback = true;
+        stats_.regions = all_regions.size();
+        stats_.region_area_fraction = all_fraction;
+        impl_->detector->quad_decimate = 1.0f;
+        run(frame, set.observations);
+      } else {
+        run(frame, set.observations);
+        // Small tags the first pass found are searched again too: its corners on them are poor
+        // (1.5 px on a 12 px tag, against 0.3 px at full resolution).
+        std::vector<cv::Rect> found;
+        for (const auto& o : set.observations) {
+          double twice_area = 0;  // shoelace: the tag's side is sqrt(area), whatever its rotation
+          for (size_t k = 0; k < o.corners.size(); ++k) {
+            const auto& p = o.corners[k];
+            const auto& q = o.corners[(k + 1) % o.corners.size()];
+            twice_area += p.x() * q.y() - q.x() * p.y();
+          }
+          if (std::sqrt(std::abs(twice_area) / 2) > 12 * params_.decimate) found.push_back(box_of(o));
+        }
+        const auto regions = merge_regions(blobs, found);
+        stats_.regions = regions.size();
+        stats_.region_area_fraction = area_fraction(regions, grey);
+        std::vector<Observation> second;
+        impl_->detector->quad_decimate = 1.0f;
+        for (const auto& r : regions) run(r, second);
+        // A tag of the first pass seen again (same id, centre within its own size) is kept once,
+        // with the full-resolution result.
+        for (auto& o : second) {
+          const auto known = std::find_if(set.observations.begin(), set.observations.end(), [&](const Observation& f) {
+            return f.label == o.label && (f.pixel - o.pixel).norm() < 0.5 * std::max(box_of(f).width, box_of(f).height);
+          });
+          if (known != set.observations.end()) {
+            *known = std::move(o);
+            ++stats_.refined_tags;
+            continue;
+          }
+          set.observations.push_back(std::move(o));
+          ++stats_.added_tags;
+        }
+      }
+    }
   }
   std::sort(set.observations.begin(), set.observations.end(),
             [](const Observation& a, const Observation& b) { return a.label < b.label; });

@@ -35,6 +35,9 @@ class AprilTagDetectorNodelet
       p.max_bits_corrected = c.max_bits_corrected;
       p.min_decision_margin = c.min_decision_margin;
       p.corner_sigma_px = c.corner_sigma_px;
+      p.small_tag_pass = c.small_tag_pass;
+      p.small_tag_min_px = c.small_tag_min_px;
+      p.small_tag_max_px = c.small_tag_max_px;
       return p;
     });
   }

@@ -103,6 +103,9 @@ int run_tags(const ParsedArgs& args) {
   p.decimate = args.get_double("decimate", p.decimate);
   p.threads = static_cast<int>(args.get_int("threads", p.threads));
   p.min_decision_margin = args.get_double("min-margin", p.min_decision_margin);
+  p.small_tag_pass = !args.flag("no-small-tag-pass");
+  p.small_tag_min_px = args.get_double("small-tag-min", p.small_tag_min_px);
+  p.small_tag_max_px = args.get_double("small-tag-max", p.small_tag_max_px);
   const mcl::detect::AprilTagDetector detector(p);
   const double tag_size_m = args.get_double("tag-size", 0.0);
   std::optional<mcl::camera::PinholeCamera> camera;
@@ -155,11 +158,14 @@ MCLOC_COMMAND({"detect-checkerboard",
 
 MCLOC_COMMAND({"detect-tags",
                "detect AprilTags (libapriltag) in images, optionally with their poses",
-               "[--family tag36h11] [--decimate 2] [--tag-size m --camera cam.yaml] [--json] IMAGE...",
+               "[--family tag36h11] [--decimate 2] [--no-small-tag-pass] [--tag-size m --camera cam.yaml] [--json] IMAGE...",
                {{"family", "NAME", "tag family (default tag36h11)"},
                 {"decimate", "D", "quad_decimate (default 2)"},
                 {"threads", "N", "detector threads (default 1)"},
                 {"min-margin", "M", "drop detections with a lower decision margin (default 0)"},
+                {"no-small-tag-pass", "", "no full-resolution second pass around small dark squares (decimate > 1)"},
+                {"small-tag-min", "PX", "smallest tag side the second pass looks for (default 8)"},
+                {"small-tag-max", "PX", "largest tag side the second pass looks for (default 24 x decimate)"},
                 {"tag-size", "M", "tag side in metres: adds each tag's pose (needs --camera)"},
                 {"camera", "cam.yaml", "camera_info YAML for the poses"},
                 kDraw},

@@ -2,6 +2,7 @@
 // truth) and on tags rendered here through a known camera pose.
 #include "multicam_localization/detect/apriltag_detector.hpp"
 #include "render.hpp"
+#include "small_tags.hpp"
 
 extern "C" {
 #include <apriltag/apriltag.h>
@@ -256,4 +257,129 @@ TEST(AprilTagDetector, NoTagsNoFalsePositivesAndBadParameters) {
   EXPECT_THROW(AprilTagDetector{p}, std::invalid_argument);
   EXPECT_THROW(detector.detect(cv::Mat()), std::invalid_argument);
   EXPECT_THROW(mcl::detect::estimate_tag_poses({}, mcl::camera::PinholeCamera(), 0.0), std::invalid_argument);
+}
+
+namespace {
+
+// Tags of `truth` found with the right id, centre within 1 px; worst corner error of those.
+struct Recall {
+  int found = 0;
+  double worst_corner_px = 0;
+};
+Recall recall(const mcl::detect::ObservationSet& set, const std::vector<render::RenderedTag>& truth) {
+  Recall r;
+  for (const auto& t : truth)
+    for (const auto& o : set.observations) {
+      if (o.label != t.id || (o.pixel - t.centre).norm() > 1.0) continue;
+      ++r.found;
+      for (const auto& c : o.corners) {
+        double best = 1e9;
+        for (const auto& tc : t.corners) best = std::min(best, (c - tc).norm());
+        r.worst_corner_px = std::max(r.worst_corner_px, best);
+      }
+      break;
+    }
+  return r;
+}
+
+}  // namespace
+
+TEST(AprilTagDetector, SmallTagPassKeepsDecimateOneRecallOnRenderedSmallTags) {
+  for (auto [lo, hi] : {std::pair{12.0, 20.0}, {18.0, 30.0}}) {
+    const auto scene = render::render_small_tags(lo, hi, 7);
+    AprilTagParams plain;
+    plain.small_tag_pass = false;  // decimate 2 alone
+    AprilTagParams full = plain;
+    full.decimate = 1.0;
+    const AprilTagDetector two_pass{AprilTagParams{}};
+    const auto r_plain = recall(AprilTagDetector(plain).detect(scene.grey), scene.tags);
+    const auto r_full = recall(AprilTagDetector(full).detect(scene.grey), scene.tags);
+    const auto set = two_pass.detect(scene.grey);
+    const auto r_two = recall(set, scene.tags);
+    const auto stats = two_pass.last_pass_stats();
+    std::printf("tags %.0f-%.0f px: decimate 2 %d, decimate 1 %d, two-pass %d of %zu (%zu regions, %.2f of the image)\n",
+                lo, hi, r_plain.found, r_full.found, r_two.found, scene.tags.size(), stats.regions,
+                stats.region_area_fraction);
+    EXPECT_GE(r_two.found, r_full.found) << lo << "-" << hi << " px";
+    EXPECT_GE(r_two.found, static_cast<int>(scene.tags.size()) - 1);
+    EXPECT_EQ(set.observations.size(), static_cast<size_t>(r_two.found)) << "no duplicate or false tag";
+    // Corners as good as decimate 1's (libapriltag's accuracy on a 12 px tag is ~1.5 px).
+    std::printf("  worst corner error: decimate 1 %.2f px, two-pass %.2f px\n", r_full.worst_corner_px,
+                r_two.worst_corner_px);
+    EXPECT_LE(r_two.worst_corner_px, r_full.worst_corner_px + 0.1);
+    EXPECT_LT(r_two.worst_corner_px, 0.15 * lo);
+    EXPECT_EQ(stats.added_tags, static_cast<size_t>(r_two.found - r_plain.found));
+  }
+}
+
+TEST(AprilTagDetector, SmallTagPassOnVispPhotoScaledDown) {
+  const cv::Mat img = cv::imread(kVisp + "/AprilTag.pgm", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(img.empty()) << "ViSP images not found in " << kVisp;
+  std::map<int, std::vector<Eigen::Vector2d>> truth;  // ours: pixel centres at integers
+  {
+    std::ifstream f(kVisp + "/ground_truth_detection.txt");
+    std::string tag;
+    while (f >> tag) {
+      const int id = std::stoi(tag.substr(tag.rfind('_') + 1));
+      for (int k = 0; k < 4; ++k) {
+        double v, u;
+        f >> v >> u;
+        truth[id].emplace_back(u - 0.5, v - 0.5);
+      }
+    }
+  }
+  for (double scale : {0.5, 0.4}) {
+    cv::Mat small;
+    cv::resize(img, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    AprilTagParams plain;
+    plain.small_tag_pass = false;
+    AprilTagParams full = plain;
+    full.decimate = 1.0;
+    const auto n_plain = AprilTagDetector(plain).detect(small).observations.size();
+    const auto set_full = AprilTagDetector(full).detect(small);
+    const auto set = AprilTagDetector(AprilTagParams{}).detect(small);
+    // Scaled truth: a pixel centre x maps to (x + 0.5) scale - 0.5.
+    auto worst_rms = [&](const mcl::detect::ObservationSet& found) {
+      double worst = 0;
+      for (const auto& o : found.observations) {
+        EXPECT_TRUE(truth.count(o.label)) << "false tag id " << o.label;
+        if (!truth.count(o.label)) continue;
+        std::vector<Eigen::Vector2d> t;
+        for (const auto& c : truth[o.label]) t.push_back((c.array() + 0.5) * scale - 0.5);
+        worst = std::max(worst, corner_rms(o.corners, t));
+      }
+      return worst;
+    };
+    const double worst = worst_rms(set), worst_full = worst_rms(set_full);
+    const size_t n_full = set_full.observations.size();
+    std::printf("AprilTag.pgm x %.1f: decimate 2 %zu, decimate 1 %zu, two-pass %zu of %zu; worst corner rms "
+                "decimate 1 %.2f px, two-pass %.2f px\n",
+                scale, n_plain, n_full, set.observations.size(), truth.size(), worst_full, worst);
+    EXPECT_GE(set.observations.size(), n_full);
+    EXPECT_EQ(set.observations.size(), truth.size());
+    EXPECT_LE(worst, worst_full + 0.1);
+  }
+}
+
+TEST(AprilTagDetector, SmallTagRegionsNoneOnBlankAndSkipFoundTags) {
+  const cv::Mat blank(720, 1280, CV_8U, cv::Scalar(128));
+  EXPECT_TRUE(mcl::detect::small_tag_regions(blank, 2, 8, 32).empty());
+  const auto scene = render::render_small_tags(14, 18, 3, 3, 2);
+  const auto regions = mcl::detect::small_tag_regions(scene.grey, 2, 8, 32);
+  // Every tag lies inside one region, and the regions do not overlap.
+  for (const auto& t : scene.tags)
+    EXPECT_TRUE(std::any_of(regions.begin(), regions.end(), [&](const cv::Rect& r) {
+      return std::all_of(t.corners.begin(), t.corners.end(),
+                         [&](const Eigen::Vector2d& c) { return r.contains(cv::Point(int(c.x()), int(c.y()))); });
+    })) << "tag " << t.id;
+  for (size_t a = 0; a < regions.size(); ++a)
+    for (size_t b = a + 1; b < regions.size(); ++b) EXPECT_EQ((regions[a] & regions[b]).area(), 0);
+  // Skipping the box of tag 0 drops its region.
+  const auto& c0 = scene.tags[0].centre;
+  const auto fewer =
+      mcl::detect::small_tag_regions(scene.grey, 2, 8, 32, {cv::Rect(int(c0.x()) - 5, int(c0.y()) - 5, 10, 10)});
+  EXPECT_EQ(std::count_if(fewer.begin(), fewer.end(), [&](const cv::Rect& r) { return r.contains(cv::Point(int(c0.x()), int(c0.y()))); }), 0);
+  AprilTagParams p;
+  p.small_tag_max_area_fraction = 1.5;
+  EXPECT_THROW(AprilTagDetector{p}, std::invalid_argument);
 }

@@ -29,9 +29,27 @@ struct AprilTagParams {
   // Assumed corner noise (px) for the covariance of the centre: sigma^2 / 4 per axis (the centre
   // averages the information of four corners).
   double corner_sigma_px = 0.3;
+  // Small tags: with decimate > 1, tags whose black square is under ~16 x decimate px (more when
+  // tilted) are often missed by the decimated quad search. The second pass finds dark, square-ish
+  // blobs of small_tag_min_px..small_tag_max_px (0: 24 x decimate) on the decimated image and runs
+  // the detector at full resolution on those regions only, except around tags the first pass found
+  // whose side is over 12 x decimate px. Where the regions would cover more than
+  // small_tag_max_area_fraction of the image, one full-resolution pass over the whole image
+  // replaces both.
+  bool small_tag_pass = true;
+  double small_tag_min_px = 8.0;
+  double small_tag_max_px = 0.0;
+  double small_tag_max_area_fraction = 0.5;
 };
 
 std::vector<std::string> apriltag_families();
+
+// The second pass's regions (full-resolution pixel boxes, merged where they overlap) for an 8-bit
+// grey image: dark blobs whose side on the image lies in [min_side_px, max_side_px], found on the
+// image decimated by `decimate`, each grown by half its side plus 4 px. Blobs overlapping `skip`
+// (boxes of tags already found) are left out: those whose centre lies in one.
+std::vector<cv::Rect> small_tag_regions(const cv::Mat& grey, double decimate, double min_side_px, double max_side_px,
+                                        const std::vector<cv::Rect>& skip = {});
 void validate(const AprilTagParams& params);
 
 class AprilTagDetector {
@@ -47,16 +65,31 @@ class AprilTagDetector {
   // in its canonical orientation), score = min(1, decision_margin / 100). Sorted by id.
   // Coordinates follow OpenCV/CameraInfo (pixel centres at integers): libapriltag's raw output,
   // whose pixel centres sit at +0.5, is shifted by -0.5 px.
+  // With small_tag_pass (see AprilTagParams) tags found only by the full-resolution second pass are
+  // added; a tag found by both passes is reported once, with the second pass's corners.
   // Safe to call from several threads (calls are serialized: libapriltag's detector is stateful).
   ObservationSet detect(const cv::Mat& image) const;
 
   const AprilTagParams& params() const { return params_; }
+
+  // What the last detect() did: regions of the second pass, their pixel share of the image,
+  // whether it fell back to a whole-image full-resolution pass, tags added by the second pass and
+  // first-pass tags it replaced with full-resolution corners.
+  struct PassStats {
+    size_t regions = 0;
+    double region_area_fraction = 0;
+    bool full_image_fallback = false;
+    size_t added_tags = 0;
+    size_t refined_tags = 0;
+  };
+  PassStats last_pass_stats() const;
 
  private:
   AprilTagParams params_;
   struct Impl;
   std::unique_ptr<Impl> impl_;
   mutable std::mutex mutex_;
+  mutable PassStats stats_;
 };
 
 struct TagPose {
