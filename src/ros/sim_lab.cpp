@@ -39,6 +39,13 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   if (pnh.param("undistorted", false)) {
     for (auto& c : cfg.cameras) c.D.assign(5, 0.0);
   }
+  // Appearance: clean (steady light, identical cameras) or lab (light, exposure, distractors,
+  // occluders, rolling shutter).
+  try {
+    cfg.set_appearance(sim::appearance_preset_from_name(pnh.param<std::string>("appearance", "clean")));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("~appearance: ") + e.what());
+  }
   o.map_frame = pnh.param<std::string>("map_frame", o.map_frame);
   o.base_frame = pnh.param<std::string>("base_frame", o.base_frame);
   o.cmd_vel_timeout_s = pnh.param("cmd_vel_timeout_s", o.cmd_vel_timeout_s);

@@ -101,6 +101,7 @@ struct Lab::Scene {
     Eigen::Vector3d lo, hi, bgr;
   };
   std::vector<Box> boxes;
+  std::vector<Cylinder> cylinders;  // the appearance's static distractors
   Eigen::Vector3d light;
   double ambient = 0.45, diffuse = 0.65;
   uint64_t seed = 0;
@@ -137,6 +138,14 @@ struct Lab::Scene {
         const Eigen::Vector3d p = ob + sh * db;  // texture coordinates on the face: the two other axes
         const double grain = value_noise(seed, p[(axis + 1) % 3], p[(axis + 2) % 3], 0.008);
         bgr = b.bgr * (ambient + diffuse * std::max(0.0, n.dot(light))) * (1.0 + 0.12 * grain);
+      }
+    }
+    for (const auto& c : cylinders) {
+      double sh, z;
+      Eigen::Vector3d n;
+      if (intersect_cylinder(c, o, d, sh, z, n) && sh < s) {
+        s = sh;
+        bgr = c.colour_at(z) * (ambient + diffuse * std::max(0.0, n.dot(light)));
       }
     }
     if (d.z() < 0.0) {
@@ -321,6 +330,7 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   sc.ambient = rc.ambient;
   sc.diffuse = rc.diffuse;
   sc.seed = seed;
+  sc.cylinders = config_.appearance.distractors;
   const int tw = static_cast<int>(std::ceil(config_.floor_size_m.x() / sc.texel));
   const int th = static_cast<int>(std::ceil(config_.floor_size_m.y() / sc.texel));
   cv::RNG rng(seed ^ 0x5eedf100ull);
@@ -569,7 +579,16 @@ bool Lab::marker_visible(int camera, double t, double margin_px) const {
   if (!uv || !c.pinhole.in_image(*uv, margin_px)) return false;
   const int u = std::clamp(static_cast<int>(std::lround(uv->x())), 0, c.cfg.width - 1);
   const int v = std::clamp(static_cast<int>(std::lround(uv->y())), 0, c.cfg.height - 1);
-  return c.depth.at<float>(v, u) > p_cam.z();
+  if (!(c.depth.at<float>(v, u) > p_cam.z())) return false;
+  // People walking between the camera and the marker.
+  const Eigen::Vector3d o = c.T_map_cam.translation(), d = robot_.marker_in_map(t) - o;
+  for (const auto& w : config_.appearance.walkers) {
+    Cylinder body = w.body;
+    double s, z;
+    Eigen::Vector3d n;
+    if (w.position(t, body.centre_m) && intersect_cylinder(body, o, d, s, z, n) && s < 1.0) return false;
+  }
+  return true;
 }
 
 // ------------------------------------------------------------------------------------------ robot
@@ -579,6 +598,7 @@ struct RobotGeometry {
   double hx, hy, hb, rm, zc, rs;
   Eigen::Vector3d base_bgr, top_bgr, mast_bgr, marker_bgr, light_b;
   double ambient, diffuse;
+  double specular = 0.0, shininess = 30.0;  // Phong highlight on the marker
 
   Hit cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
     Hit best;
@@ -594,7 +614,13 @@ struct RobotGeometry {
         if (s > 0.0 && s < best.s) {
           best.id = 3;
           best.s = s;
-          best.bgr = shade(marker_bgr, (oc + s * d) / rs);
+          const Eigen::Vector3d n = (oc + s * d) / rs;
+          best.bgr = shade(marker_bgr, n);
+          if (specular > 0.0) {
+            const Eigen::Vector3d r = 2.0 * n.dot(light_b) * n - light_b;  // the light's reflection
+            best.bgr += Eigen::Vector3d::Constant(255.0 * specular *
+                                                  std::pow(std::max(0.0, r.dot(-d.normalized())), shininess));
+          }
         }
       }
     }
@@ -633,7 +659,8 @@ struct RobotGeometry {
 
 }  // namespace
 
-void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth) const {
+void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo,
+                     int row_hi) const {
   const auto& rcfg = config_.robot;
   Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();
   T_map_base.linear() = Eigen::AngleAxisd(state.pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
@@ -655,6 +682,8 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   g.light_b = T_map_base.linear().transpose() * scene_->light;
   g.ambient = config_.render.ambient;
   g.diffuse = config_.render.diffuse;
+  g.specular = config_.appearance.specular;
+  g.shininess = config_.appearance.shininess;
 
   // Image bounding box of the robot's bounding box (plus a margin for lens curvature).
   const int W = c.cfg.width, H = c.cfg.height;
@@ -687,6 +716,8 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
     bu1 = std::min(W - 1, static_cast<int>(std::ceil(u1 + margin)));
     bv1 = std::min(H - 1, static_cast<int>(std::ceil(v1 + margin)));
   }
+  bv0 = std::max(bv0, row_lo);
+  bv1 = std::min(bv1, row_hi);
   if (bu0 > bu1 || bv0 > bv1) return;
 
   const Eigen::Vector3d o = T_base_cam.translation();
@@ -745,6 +776,87 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   }
 }
 
+void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& depth) const {
+  const auto& ap = config_.appearance;
+  const int W = c.cfg.width, H = c.cfg.height;
+  const Eigen::Vector3d o = c.T_map_cam.translation();
+  const Eigen::Matrix3d R = c.T_map_cam.linear();
+  const Eigen::Isometry3d T_cam_map = c.T_map_cam.inverse();
+  const double t1 = row_exposure_time(ap, t0, H, H);
+  const Scene& sc = *scene_;
+  for (const auto& w : ap.walkers) {
+    Eigen::Vector2d p0, p1;
+    const bool in0 = w.position(t0, p0), in1 = w.position(t1, p1);
+    if (!in0 && !in1) continue;
+    if (!in0) p0 = p1;
+    if (!in1) p1 = p0;
+    // Image box of the cylinder's bounding box over the frame's readout.
+    const double r = w.body.radius_m + (p1 - p0).norm();
+    const Eigen::Vector2d mid = (p0 + p1) / 2;
+    int bu0 = 0, bv0 = 0, bu1 = W - 1, bv1 = H - 1;
+    double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
+    bool full = false;
+    for (int k = 0; k < 8 && !full; ++k) {
+      const Eigen::Vector3d p_cam = T_cam_map * Eigen::Vector3d(mid.x() + ((k & 1) ? r : -r), mid.y() + ((k & 2) ? r : -r),
+                                                                (k & 4) ? w.body.height_m : 0.0);
+      const auto uv = p_cam.z() > 0.05 ? c.pinhole.project(p_cam) : std::nullopt;
+      if (!uv) {
+        full = true;
+        break;
+      }
+      u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
+    }
+    if (!full) {
+      const double margin = 4.0 + 0.05 * std::max(u1 - u0, v1 - v0);
+      if (u1 < -margin || v1 < -margin || u0 > W - 1 + margin || v0 > H - 1 + margin) continue;
+      bu0 = std::max(0, static_cast<int>(std::floor(u0 - margin)));
+      bv0 = std::max(0, static_cast<int>(std::floor(v0 - margin)));
+      bu1 = std::min(W - 1, static_cast<int>(std::ceil(u1 + margin)));
+      bv1 = std::min(H - 1, static_cast<int>(std::ceil(v1 + margin)));
+    }
+    cv::parallel_for_(cv::Range(bv0, bv1 + 1), [&](const cv::Range& rows) {
+      for (int v = rows.start; v < rows.end; ++v) {
+        Cylinder body = w.body;
+        if (!w.position(row_exposure_time(ap, t0, v, H), body.centre_m)) continue;
+        cv::Vec3b* row = out.ptr<cv::Vec3b>(v);
+        float* drow = depth.ptr<float>(v);
+        for (int u = bu0; u <= bu1; ++u) {
+          const Eigen::Vector2d xy = c.ray_at(u, v);
+          if (!xy.allFinite()) continue;
+          double s, z;
+          Eigen::Vector3d n;
+          if (!intersect_cylinder(body, o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0), s, z, n) || !(s < drow[u])) continue;
+          drow[u] = static_cast<float>(s);
+          row[u] = to_bgr8(body.colour_at(z) * (sc.ambient + sc.diffuse * std::max(0.0, n.dot(sc.light))));
+        }
+      }
+    });
+  }
+}
+
+void Lab::draw_dynamic(const CameraData& c, double t0, cv::Mat& out) const {
+  const auto& ap = config_.appearance;
+  const cv::Mat* depth = &c.depth;
+  cv::Mat walker_depth;
+  if (!ap.walkers.empty()) {
+    walker_depth = c.depth.clone();
+    draw_walkers(c, t0, out, walker_depth);
+    depth = &walker_depth;
+  }
+  const int H = c.cfg.height;
+  if (ap.rolling_shutter_readout_s <= 0.0) {
+    if (!config_.one_camera_stretch.blinds(c.cfg.name, t0)) draw_robot(c, robot_.state(t0), out, *depth);
+    return;
+  }
+  // Rolling shutter: bands of rows, each with the robot where it was when that band was exposed
+  // (4 rows of 720 at 30 ms: 0.17 ms, 0.17 mm at 1 m/s).
+  constexpr int kBand = 4;
+  for (int v = 0; v < H; v += kBand) {
+    const double tr = row_exposure_time(ap, t0, v + (kBand - 1) / 2.0, H);
+    if (!config_.one_camera_stretch.blinds(c.cfg.name, tr)) draw_robot(c, robot_.state(tr), out, *depth, v, v + kBand - 1);
+  }
+}
+
 cv::Mat Lab::render(int camera, double t) const {
   const auto& c = cam(camera);
   const auto& rc = config_.render;
@@ -754,13 +866,18 @@ cv::Mat Lab::render(int camera, double t) const {
     for (int k = 0; k < rc.motion_blur_samples; ++k) {
       const double ts = std::max(0.0, t + rc.exposure_s * ((k + 0.5) / rc.motion_blur_samples - 0.5));
       cv::Mat sub = c.image.clone();
-      if (!config_.one_camera_stretch.blinds(c.cfg.name, ts)) draw_robot(c, robot_.state(ts), sub, c.depth);
+      draw_dynamic(c, ts, sub);
       cv::accumulate(sub, acc);
     }
     acc.convertTo(out, CV_8UC3, 1.0 / rc.motion_blur_samples);
   } else {
     out = c.image.clone();
-    if (!config_.one_camera_stretch.blinds(c.cfg.name, t)) draw_robot(c, robot_.state(t), out, c.depth);
+    draw_dynamic(c, t, out);
+  }
+  if (config_.appearance.enabled()) {
+    // The camera's exposure and white balance on the room's light (clipped at 255, as a sensor saturates).
+    const Eigen::Vector3d g = camera_gain_bgr(config_.appearance, camera, t, seed_);
+    cv::multiply(out, cv::Scalar(g[0], g[1], g[2]), out);
   }
   if (rc.noise_sigma > 0.0) {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));

@@ -150,6 +150,7 @@ std::string LabConfig::validate() const {
   }
   if (render.light_dir_map.norm() < 1e-9) err << "render.light_dir_map must be non-zero; ";
   if (!(fps > 0.0 && fps <= 100.0)) err << "fps must be in (0, 100]; ";
+  err << appearance.validate();
   if (!camera_timing.empty() && camera_timing.size() != cameras.size())
     err << "camera_timing has " << camera_timing.size() << " entries for " << cameras.size() << " cameras; ";
   for (size_t i = 0; i < camera_timing.size() && i < cameras.size(); ++i) {

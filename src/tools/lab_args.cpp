@@ -4,13 +4,18 @@
 
 namespace mcl::tools {
 
-const char* const kLabArgsUsage = "[--timing NAME] [--speed-mps V] [--blind-all-but CAM [--blind-from S] [--blind-until S]]";
+const char* const kLabArgsUsage = "[--timing NAME] [--appearance clean|lab] [--speed-mps V] [--blind-all-but CAM [--blind-from S] [--blind-until S]]";
 
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
   try {
     if (args.has("timing")) config.timing = sim::timing_preset_from_name(args.get("timing"));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--timing: ") + e.what());
+  }
+  try {
+    if (args.has("appearance")) config.set_appearance(sim::appearance_preset_from_name(args.get("appearance")));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--appearance: ") + e.what());
   }
   try {
     if (args.has("speed-mps")) config.set_path_speed(args.get_double("speed-mps", 0.0));
@@ -41,6 +46,10 @@ std::vector<OptionSpec> lab_arg_specs() {
   return {{"timing", "NAME",
            "camera timing: free-running (default: own clocks and phases, 40 +- 15 ms latency, clocks off by up to "
            "+-50 ms, cam2 sends no timestamp, 1 % drops) or synchronized (one trigger, exact stamps)"},
+          {"appearance", "NAME",
+           "clean (one steady light, identical cameras) or lab (per-camera exposure and white balance with drift, a "
+           "light switched off at 20 s, daylight ramp, specular marker, objects and a walking person in the marker's "
+           "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default clean"},
           {"speed-mps", "V", "drive the scripted path with this top speed, (0, 1] m/s (default 0.16)"},
           {"blind-all-but", "CAM", "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
           {"blind-from", "S", "start of the one-camera stretch in s of sim time (default 20)"},

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -86,8 +87,8 @@ class Lab {
   Eigen::Vector3d marker_position(double t) const { return robot_.marker_in_map(t); }
   WheelTicks wheel_ticks(double t) const { return robot_.ticks(t); }
   // True when the marker's centre projects inside the image (with `margin_px`), the line of sight
-  // to it is not blocked by the static scene (obstacles) or the robot's own body, and the camera is
-  // not blinded by config().one_camera_stretch.
+  // to it is not blocked by the static scene (obstacles, static distractors), the robot's own body
+  // or a walker of config().appearance, and the camera is not blinded by config().one_camera_stretch.
   bool marker_visible(int camera, double t, double margin_px = 0.0) const;
 
   // ---- camera timing (config().camera_timing, resolved from config().timing at construction)
@@ -99,7 +100,9 @@ class Lab {
 
   // ---- rendering
   // BGR8 frame of `camera` exposed at time t (seconds since start); without the robot while the
-  // camera is blinded (config().one_camera_stretch). Deterministic in (config, seed, camera, t).
+  // camera is blinded (config().one_camera_stretch). With config().appearance: its walkers, the
+  // camera's gain and white balance at t, and a rolling shutter (row v exposed at
+  // row_exposure_time(appearance, t, v, height)). Deterministic in (config, seed, camera, t).
   // Thread-safe (const; the robot may be commanded concurrently).
   cv::Mat render(int camera, double t) const;
   std::vector<uint8_t> render_jpeg(int camera, double t) const;
@@ -117,7 +120,13 @@ class Lab {
   struct CameraData;
   struct Scene;
   const CameraData& cam(int camera) const;
-  void draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth) const;
+  // Rows row_lo..row_hi only (rolling shutter: each band at its own time).
+  void draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo = 0,
+                  int row_hi = std::numeric_limits<int>::max()) const;
+  // The appearance's walkers (into out, their depth into depth), then the robot, for a frame whose
+  // row 0 is exposed at t0 (later rows later with a rolling shutter).
+  void draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& depth) const;
+  void draw_dynamic(const CameraData& c, double t0, cv::Mat& out) const;
 
   LabConfig config_;
   uint64_t seed_;

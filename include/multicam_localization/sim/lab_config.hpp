@@ -7,6 +7,7 @@
 // z forward, x right, y down (REP-103 optical).
 #pragma once
 
+#include "multicam_localization/sim/appearance.hpp"
 #include "multicam_localization/sim/camera_timing.hpp"
 #include "multicam_localization/sim/robot.hpp"
 
@@ -133,6 +134,11 @@ struct LabConfig {
   double fps = 10.0;  // nominal capture rate of every camera
   std::vector<CameraTiming> camera_timing;
   OneCameraStretch one_camera_stretch;
+
+  // Appearance over time (light, exposure, distractors, occluders, rolling shutter): `clean` here;
+  // set_appearance() fills it from a preset for this lab.
+  AppearanceConfig appearance;
+  void set_appearance(AppearancePreset preset) { appearance = appearance_for_preset(preset, *this); }
 
   // Fills camera_timing from the preset when it is empty (no-op otherwise).
   void resolve_timing(uint64_t seed);
