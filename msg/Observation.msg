@@ -22,3 +22,7 @@ float64[] corners_px
 float64 score
 # Area of the blob in px^2 (0 for other detectors).
 float64 area_px2
+# When these pixels were exposed, in s after header.stamp: with a rolling shutter, the detection's
+# row y of an image read out in readout_s is exposed y / height x readout_s after row 0 (0: global
+# shutter, or unknown). Predict the marker at header.stamp + exposure_offset_s.
+float64 exposure_offset_s

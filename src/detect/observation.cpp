@@ -2,6 +2,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
 namespace mcl::detect {
 
 void to_json(nlohmann::json& j, const Observation& o) {
@@ -15,7 +19,8 @@ void to_json(nlohmann::json& j, const Observation& o) {
         {o.covariance_px2(0, 0), o.covariance_px2(0, 1), o.covariance_px2(1, 0), o.covariance_px2(1, 1)}},
        {"corners_px", corners},
        {"score", o.score},
-       {"area_px2", o.area_px2}};
+       {"area_px2", o.area_px2},
+       {"exposure_offset_s", o.exposure_offset_s}};
 }
 
 void from_json(const nlohmann::json& j, Observation& o) {
@@ -33,6 +38,7 @@ void from_json(const nlohmann::json& j, Observation& o) {
   }
   o.score = j.value("score", 0.0);
   o.area_px2 = j.value("area_px2", 0.0);
+  o.exposure_offset_s = j.value("exposure_offset_s", 0.0);
 }
 
 void to_json(nlohmann::json& j, const ObservationSet& s) {
@@ -52,6 +58,15 @@ void from_json(const nlohmann::json& j, ObservationSet& s) {
   if (j.contains("observations")) s.observations = j.at("observations").get<std::vector<Observation>>();
   s.board_cols = j.value("board_cols", 0);
   s.board_rows = j.value("board_rows", 0);
+}
+
+void set_rolling_shutter_offsets(ObservationSet& set, double readout_s) {
+  if (!(readout_s >= 0) || !std::isfinite(readout_s)) throw std::invalid_argument("rolling shutter: readout_s must be >= 0");
+  if (readout_s > 0 && set.image_height <= 0)
+    throw std::invalid_argument("rolling shutter: the observation set needs its image_height");
+  for (auto& o : set.observations)
+    o.exposure_offset_s =
+        readout_s > 0 ? std::clamp(o.pixel.y(), 0.0, static_cast<double>(set.image_height)) / set.image_height * readout_s : 0.0;
 }
 
 }  // namespace mcl::detect

@@ -57,6 +57,13 @@ class DetectorNodelet : public nodelet::Nodelet {
     pnh.param<std::string>("camera_name", camera_name_, ns.substr(ns.rfind('/') + 1));
     pnh.param<std::string>("frame_id", frame_id_, camera_name_ + "_optical");  // when the image has none
     pnh.param("compressed", compressed_, false);
+    // Rolling shutter readout time (s, top row to bottom row; 0 = global shutter): each observation
+    // then carries its row's exposure offset (msg/Observation exposure_offset_s).
+    pnh.param("rolling_shutter_readout_s", readout_s_, 0.0);
+    if (!(readout_s_ >= 0.0 && readout_s_ < 1.0)) {
+      NODELET_FATAL("%s: ~rolling_shutter_readout_s must be in [0, 1) s, got %g", getName().c_str(), readout_s_);
+      throw std::invalid_argument("~rolling_shutter_readout_s out of range");
+    }
     try {
       setup(nh, pnh);
     } catch (const std::exception& e) {
@@ -127,6 +134,7 @@ class DetectorNodelet : public nodelet::Nodelet {
     set.camera_name = camera_name_;
     set.frame_id = header.frame_id.empty() ? frame_id_ : header.frame_id;
     set.stamp_s = header.stamp.toSec();
+    if (readout_s_ > 0.0) detect::set_rolling_shutter_offsets(set, readout_s_);
     auto msg = boost::make_shared<multicam_localization::Observations>(ros_glue::to_observations_msg(set));
     msg->header.stamp = header.stamp;  // exact, not through a double
     pub_.publish(msg);
@@ -197,6 +205,7 @@ class DetectorNodelet : public nodelet::Nodelet {
   std::deque<ros::WallTime> stamps_;
   size_t frames_ = 0, drops_ = 0, last_detections_ = 0;
   double total_ms_ = 0, max_ms_ = 0;
+  double readout_s_ = 0.0;
   std::string last_error_;
 };
 

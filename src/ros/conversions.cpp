@@ -52,6 +52,7 @@ void copy_common_observation_fields(To& to, const From& from) {
   to.class_name = from.class_name;
   to.score = from.score;
   to.area_px2 = from.area_px2;
+  to.exposure_offset_s = from.exposure_offset_s;
 }
 
 }  // namespace

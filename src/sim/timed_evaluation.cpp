@@ -6,6 +6,7 @@
 #include "multicam_localization/sim/evaluation.hpp"
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <stdexcept>
 
@@ -69,6 +70,7 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
                                 std::to_string(lab.num_cameras()) + " cameras");
   if (!(options.duration_s > 0.0)) throw std::invalid_argument("observe_timed: duration_s must be > 0");
   const detect::BlobDetector detector(marker_blob_params(lab.config()));
+  const double readout_s = lab.config().appearance.rolling_shutter_readout_s;
   ingest::JpegDecoder decoder;
   std::vector<TimedFrame> frames;
   for (const FrameEvent& e : frame_schedule(timing, options.start_s, options.start_s + options.duration_s, options.timing_seed)) {
@@ -82,7 +84,9 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
     f.stamp_s = stamp.stamp_s;
     f.camera_stamp = stamp.from_server;
     f.truth_m = lab.marker_position(e.exposure_s);
-    const detect::ObservationSet set = detector.detect(decoder.decode(lab.render_jpeg(e.camera, e.exposure_s)));
+    detect::ObservationSet set = detector.detect(decoder.decode(lab.render_jpeg(e.camera, e.exposure_s)));
+    // The camera's readout time is on its data sheet: the detections carry their rows' exposure.
+    detect::set_rolling_shutter_offsets(set, readout_s);
     double best_area = -1.0;
     for (const auto& o : set.observations) {
       if (o.class_name != "marker" || o.area_px2 <= best_area) continue;
@@ -90,6 +94,19 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
       f.detected = true;
       f.pixel = o.pixel;
       f.covariance_px2 = o.covariance_px2.isZero() ? Eigen::Matrix2d::Identity() : o.covariance_px2;
+      f.exposure_offset_s = o.exposure_offset_s;
+    }
+    // Truth: the marker's projection at its own row's exposure (two fixed-point steps).
+    f.marker_visible = lab.marker_visible(e.camera, e.exposure_s);
+    if (f.detected) {
+      double t_row = e.exposure_s;
+      std::optional<Eigen::Vector2d> uv;
+      for (int k = 0; k < 2; ++k) {
+        uv = lab.project(e.camera, lab.marker_position(t_row));
+        if (!uv) break;
+        t_row = row_exposure_time(lab.config().appearance, e.exposure_s, uv->y(), lab.calibration(e.camera).height);
+      }
+      f.false_positive = !f.marker_visible || !uv || (f.pixel - *uv).norm() > options.false_positive_px;
     }
     frames.push_back(f);
   }
@@ -116,7 +133,9 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     per_camera.cameras.push_back(setup);
   }
   for (const auto& f : frames)
-    if (f.detected && f.arrival_s <= t1) per_camera.observations.push_back({f.camera, f.stamp_s, f.arrival_s, f.pixel, f.covariance_px2});
+    if (f.detected && f.arrival_s <= t1)
+      per_camera.observations.push_back({f.camera, f.stamp_s + (options.rolling_shutter_compensation ? f.exposure_offset_s : 0.0),
+                                         f.arrival_s, f.pixel, f.covariance_px2});
   motion::EvaluationOptions eval;
   const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);
 
@@ -129,6 +148,9 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
 
   nlohmann::json j;
   j["duration_s"] = options.duration_s;
+  j["appearance"] = name_of(lab.config().appearance.preset);
+  j["rolling_shutter_readout_s"] = lab.config().appearance.rolling_shutter_readout_s;
+  j["rolling_shutter_compensation"] = options.rolling_shutter_compensation;
   j["filter_slip_variance_m2_per_m"] = options.slip_variance_m2_per_m;
   j["fused_rms_m"] = number_or_null(ev.fused_rms_m);
   j["fused_max_m"] = number_or_null(ev.fused_max_m);
@@ -146,12 +168,14 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   nlohmann::json cams = nlohmann::json::array();
   nlohmann::json offsets_ms = nlohmann::json::object(), offset_errors_ms = nlohmann::json::object();
   for (int c = 0; c < n; ++c) {
-    int received = 0, detected = 0, settled = 0, camera_stamped = 0;
+    int received = 0, detected = 0, settled = 0, camera_stamped = 0, false_positives = 0, visible = 0;
     double offset_sum = 0.0;
     for (const auto& f : frames) {
       if (f.camera != c) continue;
       ++received;
       detected += f.detected ? 1 : 0;
+      false_positives += f.false_positive ? 1 : 0;
+      visible += f.marker_visible ? 1 : 0;
       camera_stamped += f.camera_stamp ? 1 : 0;
       if (f.exposure_s >= t0 + options.offset_settle_s) {
         offset_sum += f.stamp_s - f.exposure_s;
@@ -165,6 +189,10 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     cj["frames_received"] = received;
     cj["frames_detected"] = detected;
     cj["observation_rate_hz"] = detected / options.duration_s;
+    // Detections that are not the marker (distractors, occluders): the gating layer must reject them.
+    cj["frames_marker_visible"] = visible;
+    cj["false_positives"] = false_positives;
+    cj["false_positive_rate"] = number_or_null(detected ? static_cast<double>(false_positives) / detected : NAN);
     cj["stamps"] = camera_stamped * 2 > received ? "camera clock (X-Timestamp)" : "receipt time";
     cj["time_offset_ms"] = est.time_offset_s * 1e3;
     cj["time_offset_std_ms"] = est.time_offset_std_s * 1e3;

@@ -14,6 +14,9 @@ namespace {
 
 int run_evaluate(const mcl::tools::ParsedArgs& args) {
   mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  // A lab that looks like a lab unless --appearance clean: light, exposure, distractors, occluders,
+  // rolling shutter (docs/lab-appearance.md).
+  config.set_appearance(mcl::sim::AppearancePreset::kLab);
   const long quality = args.get_int("jpeg-quality", config.render.jpeg_quality);
   if (quality < 1 || quality > 100) throw mcl::tools::UsageError("--jpeg-quality must be 1..100");
   config.render.jpeg_quality = static_cast<int>(quality);
@@ -55,6 +58,7 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     timed.sphere_correction = options.sphere_correction;
     timed.timing_seed = lab.seed();
     timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
+    timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
     timed.slip_variance_m2_per_m = args.get_double("filter-slip-variance", timed.slip_variance_m2_per_m);
     if (!(timed.slip_variance_m2_per_m > 0.0 && timed.slip_variance_m2_per_m < 1.0))
       throw mcl::tools::UsageError("--filter-slip-variance must be in (0, 1) m^2/m");
@@ -109,6 +113,8 @@ MCLOC_COMMAND({"evaluate",
                                           "path segment (default 0.003)"},
                 {"filter-slip-variance", "V", "free-running timing: the filter's wheel noise, m^2 per m per wheel "
                                               "(robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+                {"no-rolling-shutter-compensation", "", "free-running timing: give the localizer each observation at "
+                 "its frame's stamp, not at its row's exposure (the lab appearance's 30 ms rolling shutter)"},
                 {"seed", "S", "simulation seed (sensor noise; default 1)"},
                 {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
                 {"period-s", "S", "time between frames (default 0.1)"},

@@ -49,7 +49,7 @@ std::vector<OptionSpec> lab_arg_specs() {
           {"appearance", "NAME",
            "clean (one steady light, identical cameras) or lab (per-camera exposure and white balance with drift, a "
            "light switched off at 20 s, daylight ramp, specular marker, objects and a walking person in the marker's "
-           "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default clean"},
+           "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default lab for mcloc evaluate, clean for mcloc sim"},
           {"speed-mps", "V", "drive the scripted path with this top speed, (0, 1] m/s (default 0.16)"},
           {"blind-all-but", "CAM", "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
           {"blind-from", "S", "start of the one-camera stretch in s of sim time (default 20)"},

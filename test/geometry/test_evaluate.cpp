@@ -6,7 +6,9 @@
 #include "../common/run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
-  const auto [exit_code, out] = run_mcloc("evaluate --timing synchronized --frames 6 --seed 3 --json");
+  // The clean appearance: this checks the estimator against the bound, not the detector against
+  // distractors (evaluate's default, the lab appearance, is measured in docs/lab-appearance.md).
+  const auto [exit_code, out] = run_mcloc("evaluate --timing synchronized --appearance clean --frames 6 --seed 3 --json");
   ASSERT_EQ(exit_code, 0) << out;
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j.at("frames"), 6);

@@ -29,6 +29,12 @@ struct TimedEvaluationOptions {
   bool sphere_correction = true;
   uint64_t timing_seed = 1;
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
+  // With the lab's rolling shutter: give the estimator each observation at stamp + its row's
+  // exposure offset (detect::exposure_time_s) rather than at the frame's stamp.
+  bool rolling_shutter_compensation = true;
+  // A detection farther than this from the marker's true projection (at its row's exposure) is a
+  // false positive (a distractor, an occluder's edge).
+  double false_positive_px = 8.0;
 };
 
 // One camera frame as the host sees it.
@@ -41,6 +47,9 @@ struct TimedFrame {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // the marker blob's centroid (raw)
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();
   Eigen::Vector3d truth_m = Eigen::Vector3d::Zero();  // marker at the exposure instant
+  double exposure_offset_s = 0.0;  // the detection's row exposure after exposure_s (rolling shutter)
+  bool marker_visible = false;     // truth: the camera sees the marker (not occluded, in the image)
+  bool false_positive = false;     // detected, but farther than false_positive_px from the truth
 };
 
 // Renders, encodes, decodes and detects every frame that arrives (dropped ones are skipped).
