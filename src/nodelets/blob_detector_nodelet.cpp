@@ -2,10 +2,16 @@
 #include "detector_nodelet.hpp"
 
 #include "multicam_localization/BlobDetectorConfig.h"
+#include "multicam_localization/LearnColour.h"
 #include "multicam_localization/detect/blob_detector.hpp"
+#include "multicam_localization/detect/colour_model.hpp"
 #include "multicam_localization/ros/detect_params.hpp"
 
 #include <pluginlib/class_list_macros.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
 
 namespace mcl::nodelets {
 
@@ -21,6 +27,58 @@ class BlobDetectorNodelet
     if (pnh.getParam("rois", value)) p.rois = ros_glue::rois_from_param(value);
     // The detector validates p: a bad config stops here.
     serve_reconfigure(pnh, p, [this](Config& c) { return reconfigured_params(c); });
+    pnh.param<std::string>("classes_file", classes_file_, "");
+    learn_srv_ = pnh.advertiseService("learn_colour", &BlobDetectorNodelet::on_learn_colour, this);
+  }
+
+  bool on_learn_colour(multicam_localization::LearnColour::Request& req, multicam_localization::LearnColour::Response& res) {
+    cv::Mat image;
+    {
+      std::lock_guard<std::mutex> lock(last_mutex_);
+      image = last_image_;
+    }
+    res.success = false;
+    if (image.empty()) {
+      res.message = "no full-resolution image received yet (or only half-resolution ones): wait for image_raw, "
+                    "with half_resolution off";
+      return true;
+    }
+    if (req.class_name.empty()) {
+      res.message = "class_name is empty: name the class (e.g. head)";
+      return true;
+    }
+    const std::string path = req.classes_file.empty() ? classes_file_ : req.classes_file;
+    try {
+      std::lock_guard<std::mutex> lock(mutex_);
+      detect::BlobDetectorParams p = detector_->params();
+      int label = -1;
+      for (const auto& c : p.classes) label = c.class_name == req.class_name ? c.label : label;
+      if (label < 0)
+        for (const auto& c : p.classes) label = std::max(label, c.label + 1);
+      auto learned = detect::learn_colour_class(image, cv::Rect(req.roi_x, req.roi_y, req.roi_width, req.roi_height), {},
+                                                req.class_name, std::max(label, 0));
+      bool replaced = false;
+      for (auto& c : p.classes)
+        if (c.class_name == req.class_name) {
+          learned.colour.circularity_min = c.circularity_min;
+          learned.colour.min_area_px2 = c.min_area_px2;
+          c = learned.colour;
+          replaced = true;
+        }
+      if (!replaced) p.classes.push_back(learned.colour);
+      auto detector = std::make_unique<detect::BlobDetector>(p);  // validates before anything changes
+      if (!path.empty()) detect::write_colour_classes_file(path, p.classes);
+      detector_ = std::move(detector);
+      const auto& c = learned.colour;
+      res.message = "class " + c.class_name + (replaced ? " replaced" : " added") + ": hue " + std::to_string(c.hue_min) +
+                    ".." + std::to_string(c.hue_max) + ", sat >= " + std::to_string(c.sat_min) + ", val >= " +
+                    std::to_string(c.val_min) + " from " + std::to_string(learned.sample_pixels) + " pixels" +
+                    (path.empty() ? " (not written: no classes_file)" : ", written to " + path);
+      res.success = true;
+    } catch (const std::exception& e) {
+      res.message = std::string("nothing changed: ") + e.what();
+    }
+    return true;
   }
 
   detect::BlobDetectorParams reconfigured_params(Config& c) {
@@ -51,6 +109,15 @@ class BlobDetectorNodelet
   }
 
   detect::ObservationSet run(const cv::Mat& image, int factor, cv::Size full) override {
+    if (factor == 1) {
+      // Kept for ~learn_colour, copied at most twice a second (the image may share the message's buffer).
+      const auto now = std::chrono::steady_clock::now();
+      std::lock_guard<std::mutex> lock(last_mutex_);
+      if (last_image_.empty() || now - last_copy_ > std::chrono::milliseconds(500)) {
+        image.copyTo(last_image_);
+        last_copy_ = now;
+      }
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     if (factor != 1) return detector_->detect_reduced(image, factor, full);
     return detector_->detect(image);
@@ -65,6 +132,11 @@ class BlobDetectorNodelet
 
   int class_index_ = 0;
   bool first_ = true;
+  std::string classes_file_;
+  ros::ServiceServer learn_srv_;
+  std::mutex last_mutex_;
+  cv::Mat last_image_;
+  std::chrono::steady_clock::time_point last_copy_;
 };
 
 }  // namespace mcl::nodelets
