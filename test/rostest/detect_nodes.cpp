@@ -1,7 +1,9 @@
 // The detector nodes as a user wires them: images published on <cam>/image_raw (raw) and
 // <cam>/image_raw/compressed (JPEG), Observations checked for content, stamp, frame, camera name.
 #include "../detect/render.hpp"
+#include "multicam_localization/LearnColour.h"
 #include "multicam_localization/Observations.h"
+#include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/geometry/triangulation.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 #include "multicam_localization/sim/lab.hpp"
@@ -13,6 +15,7 @@
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
 
+#include <filesystem>
 #include <map>
 #include <set>
 #include <mutex>
@@ -132,6 +135,68 @@ TEST(DetectNodes, ObservationsArriveWithTheImageStampFrameAndContent) {
     EXPECT_EQ(tags3.msgs.back().observations.size(), 12u);
     EXPECT_EQ(tags3.msgs.back().observations[0].corners_px.size(), 8u);
   }
+}
+
+// blob_detector's ~learn_colour: a class learned from a box around a disc of a new colour in the
+// last image, used at once (the disc then comes out under that class at its true centre), written
+// atomically; a box outside the image answers success=false and changes nothing.
+TEST(DetectNodes, LearnColourServiceLearnsAClassAndUsesIt) {
+  ros::NodeHandle nh;
+  Inbox blobs;
+  auto sub = nh.subscribe("/cam1/blobs", 10, &Inbox::cb, &blobs);
+  auto raw = nh.advertise<sensor_msgs::Image>("/cam1/image_raw", 2);
+  cv::Mat img = scene();
+  const double bx = 300.4, by = 420.6;
+  render::paint_disc(img, bx, by, 15, cv::Vec3b(200, 60, 30));  // blue: no class of blob_classes.yaml
+  auto client = nh.serviceClient<multicam_localization::LearnColour>("/cam1/blob_detector/learn_colour");
+  ASSERT_TRUE(client.waitForExistence(ros::Duration(30.0)));
+  const std::string file = (std::filesystem::temp_directory_path() / ("mcl_learn_" + std::to_string(::getpid()) + ".yaml")).string();
+  auto publish_until = [&](const std::function<bool()>& done) {
+    const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(20.0);
+    while (ros::ok() && ros::WallTime::now() < deadline && !done()) {
+      std_msgs::Header h;
+      h.stamp = ros::Time::now();
+      h.frame_id = "cam1_optical";
+      raw.publish(cv_bridge::CvImage(h, "bgr8", img).toImageMsg());
+      ros::Duration(0.1).sleep();
+    }
+  };
+  publish_until([&] { return blobs.size() >= 2; });
+  multicam_localization::LearnColour bad;
+  bad.request.class_name = "blue";
+  bad.request.roi_x = 630, bad.request.roi_y = 470, bad.request.roi_width = 40, bad.request.roi_height = 40;
+  bad.request.classes_file = file;
+  ASSERT_TRUE(client.call(bad));
+  EXPECT_FALSE(bad.response.success);
+  EXPECT_NE(bad.response.message.find("ROI"), std::string::npos) << bad.response.message;
+  EXPECT_FALSE(std::filesystem::exists(file)) << "a failed learn writes nothing";
+  multicam_localization::LearnColour srv;
+  srv.request.class_name = "blue";
+  srv.request.roi_x = 270, srv.request.roi_y = 390, srv.request.roi_width = 60, srv.request.roi_height = 60;
+  srv.request.classes_file = file;
+  ASSERT_TRUE(client.call(srv));
+  ASSERT_TRUE(srv.response.success) << srv.response.message;
+  auto has_blue = [&] {
+    std::lock_guard<std::mutex> l(blobs.m);
+    for (const auto& o : blobs.msgs.back().observations)
+      if (o.class_name == "blue") return true;
+    return false;
+  };
+  publish_until(has_blue);
+  ASSERT_TRUE(has_blue());
+  {
+    std::lock_guard<std::mutex> l(blobs.m);
+    for (const auto& o : blobs.msgs.back().observations) {
+      if (o.class_name != "blue") continue;
+      EXPECT_NEAR(o.x_px, bx, 0.3);
+      EXPECT_NEAR(o.y_px, by, 0.3);
+    }
+  }
+  const auto classes = mcl::detect::read_colour_classes_file(file);
+  ASSERT_EQ(classes.size(), 3u);  // orange, head, and the new class
+  EXPECT_EQ(classes.back().class_name, "blue");
+  std::filesystem::remove(file);
+  std::filesystem::remove(file + ".bak");
 }
 
 // The three detector nodes of detectors.launch on the simulated lab's camera 1 stream (JPEG q10, as
