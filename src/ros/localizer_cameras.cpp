@@ -4,6 +4,7 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/time_offset_params.hpp"
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -125,7 +126,10 @@ void LocalizerCameras::on_observations(Camera& camera, const multicam_localizati
   Eigen::Matrix2d cov;
   cov << best->covariance_px2[0], best->covariance_px2[1], best->covariance_px2[2], best->covariance_px2[3];
   if (cov.isZero()) cov = options_.default_pixel_sigma_px * options_.default_pixel_sigma_px * Eigen::Matrix2d::Identity();
-  const double stamp = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
+  // A rolling shutter exposes the marker's row exposure_offset_s after the frame's stamp (the
+  // detector's ~rolling_shutter_readout_s; 0 for a global shutter).
+  const double frame_stamp = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
+  const double stamp = frame_stamp + (std::isfinite(best->exposure_offset_s) ? best->exposure_offset_s : 0.0);
   const auto result = filter_.add_camera_observation(camera.index, stamp, Eigen::Vector2d(best->x_px, best->y_px), cov);
   if (result == motion::FusionFilter::FixResult::kAccepted || result == motion::FusionFilter::FixResult::kInitialized) {
     accepted_times_.push_back(ros::WallTime::now().toSec());
