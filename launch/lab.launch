@@ -90,6 +90,10 @@
     <param name="class_name" value="head"/>
     <!-- marker_radius_m (the triangulator's sphere correction) from robot.yaml; its other keys are unused here. -->
     <rosparam command="load" file="$(arg robot_config)"/>
+    <!-- One frame period: every camera's frame joins a group and is moved to its instant
+         (motion_compensation), stamps corrected by the localizer's saved offsets. -->
+    <param name="window_s" value="0.1"/>
+    <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </node>
 
   <!-- The localizer uses every camera's blobs at their own stamps (cameras on their own clocks),

@@ -153,7 +153,8 @@ class Triangulator {
     ++fixes_;
     last_used_ = result.used_cameras.size();
     std::vector<double> used_stamps_s;
-    for (int c : result.used_cameras) used_stamps_s.push_back(group.member_stamps_s[c]);  // before compensation
+    // Compensated members stand at the group's instant: only members taken as they are can be out of step.
+    for (int c : result.used_cameras) used_stamps_s.push_back(sets[c]->stamp_s);
     asynchrony_.add(used_stamps_s, options_.fixed_height_m.has_value(), result.chi2,
                     static_cast<int>(result.rejected_cameras.size()));
     const ros::Time stamp(group.stamp_s);
