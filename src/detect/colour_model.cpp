@@ -1,6 +1,6 @@
 #include "multicam_localization/detect/colour_model.hpp"
 
-#include "multicam_localization/camera/atomic_file.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -158,7 +158,7 @@ std::string colour_classes_yaml(const std::vector<ColourClass>& classes) {
 }
 
 void write_colour_classes_file(const std::string& path, const std::vector<ColourClass>& classes) {
-  camera::write_file_atomically(path, colour_classes_yaml(classes));
+  io::write_file_atomically(path, colour_classes_yaml(classes));
 }
 
 // ---------------------------------------------------------------------------------- tracker
