@@ -81,7 +81,8 @@
     <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
-    <param name="window_s" value="0.1" doc="one frame period: every camera's frame joins the group, moved to its instant (motion_compensation)"/>
+    <!-- One frame period: every camera's frame joins the group, moved to its instant (motion_compensation). -->
+    <param name="window_s" value="0.1"/>
     <param name="marker_radius_m" value="0.06" doc="the sim's head is a 6 cm sphere: its image centroid is corrected to the centre"/>
   </node>
 

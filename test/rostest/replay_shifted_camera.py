@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Replays test/data/sim_replay.bag with one camera's stamps shifted (+40 ms by default: a camera
+"""Replays test/data/sim_replay_free_running.bag with one camera's stamps shifted (+40 ms by default: a camera
 whose clock runs ahead) through replay.launch's detection and localizer, and checks that the
 localizer's online estimate of that camera's time offset (stamp - exposure, /diagnostics
 "<camera> time_offset_ms") moved by the shift relative to the other cameras, against the truth the
@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 import unittest
 
 import rosbag
@@ -61,14 +62,12 @@ class ReplayShiftedCamera(unittest.TestCase):
                         estimates[c] = (float(values[key]), float(values.get(c + " time_offset_std_ms", "nan")))
 
         rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
-        rospy.sleep(2.0)  # the nodes subscribe; then the clock starts with the bag
+        # Wall time: under use_sim_time there is no clock until the bag plays.
+        time.sleep(3.0)  # the nodes subscribe; then the clock starts with the bag
         rc = subprocess.call(["rosbag", "play", "--clock", "--quiet", shifted])
         self.assertEqual(rc, 0, "rosbag play failed")
         # The localizer publishes diagnostics on wall time: one more round after the last message.
-        deadline = rospy.Time.now()  # sim time stops with the bag; wait on the wall clock
-        import time
         time.sleep(3.0)
-        del deadline
         for c in cameras:
             self.assertIn(c, estimates, "no time_offset_ms of %s on /diagnostics" % c)
         others = [c for c in cameras if c != camera]
