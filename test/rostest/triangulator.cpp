@@ -105,7 +105,7 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
   auto publish_frame = [&](double t, size_t n_cameras) {
     for (size_t i = 0; i < n_cameras; ++i) {
       detect::ObservationSet set;
-      set.stamp_s = t + 0.004 * i;  // stamps jitter between cameras (within the 30 ms window)
+      set.stamp_s = t + 0.004 * i;  // the cameras expose 4 ms apart (within the 30 ms window)
       set.frame_id = names[i] + "_optical";
       set.camera_name = names[i];
       set.image_width = 1280;
@@ -113,7 +113,7 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
       set.detector = "blob";
       detect::Observation o;
       o.class_name = "orange";
-      o.pixel = *cams[i].project(geometry::invert(poses[i]) * truth_at(t));
+      o.pixel = *cams[i].project(geometry::invert(poses[i]) * truth_at(set.stamp_s));  // seen at its own instant
       o.covariance_px2 = Eigen::Matrix2d::Identity() * 0.25;
       set.observations.push_back(o);
       detect::Observation other = o;  // a blob of another colour: must be ignored
@@ -142,11 +142,12 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
       const auto it = truth_by_stamp.lower_bound(p.header.stamp.toSec() - 1e-6);
       ASSERT_NE(it, truth_by_stamp.end());
       ASSERT_NEAR(it->first, p.header.stamp.toSec(), 1e-6);
-      // The cameras' stamps differ by up to 8 ms while the marker moves at 0.25 m/s: the pixels
-      // are all generated from truth_at(t), so the fix must match it to numerical precision.
-      EXPECT_NEAR(p.point.x, it->second.x(), 1e-6);
-      EXPECT_NEAR(p.point.y, it->second.y(), 1e-6);
-      EXPECT_NEAR(p.point.z, it->second.z(), 1e-6);
+      // The cameras expose up to 8 ms apart while the marker moves at 0.25 m/s (2 mm): each later
+      // member is moved to the group's instant t from its previous frame (motion compensation), so
+      // the fix must match truth_at(t) up to the image-plane interpolation (perspective: ~1e-5 m).
+      EXPECT_NEAR(p.point.x, it->second.x(), 5e-5);
+      EXPECT_NEAR(p.point.y, it->second.y(), 5e-5);
+      EXPECT_NEAR(p.point.z, it->second.z(), 5e-5);
     }
     ASSERT_FALSE(rx.poses.empty());
     const auto& cov = rx.poses.back().pose.covariance;
@@ -157,7 +158,7 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
     EXPECT_EQ(cov[21], 1e6);  // orientation unknown
     EXPECT_EQ(rx.poses.back().pose.pose.orientation.w, 1.0);
     ASSERT_FALSE(rx.base_poses.empty());
-    EXPECT_NEAR(rx.base_poses.back().pose.pose.position.z, 0.3 - 0.25, 1e-6);
+    EXPECT_NEAR(rx.base_poses.back().pose.pose.position.z, 0.3 - 0.25, 5e-5);  // the fix's interpolation tolerance
     EXPECT_NEAR(rx.base_poses.back().pose.covariance[0] - rx.poses.back().pose.covariance[0], 0.05 * 0.05 / 2, 1e-9);
   }
 
