@@ -76,7 +76,8 @@ void validate(const AprilTagParams& p) {
     throw std::invalid_argument("apriltag detector: blur_sigma must be finite and decode_sharpening >= 0");
   if (!(p.corner_sigma_px >= 0)) throw std::invalid_argument("apriltag detector: corner_sigma_px must be >= 0");
   if (!(p.small_tag_min_px >= 0) || !(p.small_tag_max_px >= 0) || !std::isfinite(p.small_tag_max_px))
-    throw std::invalid_argument("apriltag detector: small_tag_min_px and small_tag_max_px must be >= 0 (max 0: automatic)");
+    throw std::invalid_argument(
+        "apriltag detector: small_tag_min_px and small_tag_max_px must be >= 0 (max 0: automatic)");
   if (!(p.small_tag_max_area_fraction >= 0 && p.small_tag_max_area_fraction <= 1))
     throw std::invalid_argument("apriltag detector: small_tag_max_area_fraction must lie in [0, 1]");
 }
@@ -90,7 +91,8 @@ struct SmallTagBlob {
 
 std::vector<SmallTagBlob> small_tag_blobs(const cv::Mat& grey, double decimate, double min_side_px,
                                           double max_side_px) {
-  if (grey.empty() || grey.type() != CV_8UC1) throw std::invalid_argument("small_tag_regions: expected an 8-bit grey image");
+  if (grey.empty() || grey.type() != CV_8UC1)
+    throw std::invalid_argument("small_tag_regions: expected an 8-bit grey image");
   if (!(decimate >= 1)) throw std::invalid_argument("small_tag_regions: decimate must be >= 1");
   cv::Mat small;
   if (decimate > 1)
@@ -114,8 +116,8 @@ std::vector<SmallTagBlob> small_tag_blobs(const cv::Mat& grey, double decimate, 
     if (std::max(w, h) > 2.5 * std::min(w, h)) continue;
     if (stats.at<int>(i, cv::CC_STAT_AREA) < 0.25 * w * h) continue;
     cv::Rect box(static_cast<int>(stats.at<int>(i, cv::CC_STAT_LEFT) * decimate),
-                 static_cast<int>(stats.at<int>(i, cv::CC_STAT_TOP) * decimate), static_cast<int>(std::ceil(w * decimate)),
-                 static_cast<int>(std::ceil(h * decimate)));
+                 static_cast<int>(stats.at<int>(i, cv::CC_STAT_TOP) * decimate),
+                 static_cast<int>(std::ceil(w * decimate)), static_cast<int>(std::ceil(h * decimate)));
     // Room for the white border and the quad search around the tag.
     const int margin = std::max(box.width, box.height) / 2 + 4;
     box = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) & frame;

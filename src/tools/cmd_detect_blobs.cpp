@@ -38,22 +38,22 @@ int run_blobs(const ParsedArgs& args) {
   return for_each_image(args, cv::IMREAD_COLOR, [&](const cv::Mat& img) { return detector.detect(img); });
 }
 
-MCLOC_COMMAND(
-    {"detect-blobs",
-     "detect colour blobs (HSV classes, z-sigma refinement, circularity) in images",
-     "--classes classes.yaml [--z 2] [--t 0.75] [--min-area px2] [--half] [--keep-truncated] [--roi x,y,w,h...] [--json] IMAGE...",
-     {{"classes", "classes.yaml", "colour classes (config/blob_classes.yaml format)"},
-      {"z", "Z", "refinement threshold in standard deviations (0 = off; default 2)"},
-      {"t", "T", "circularity threshold (IoU with the equal-area disc; default 0.75)"},
-      {"min-area", "PX2", "minimum blob area, full-resolution px^2 (default 20)"},
-      {"max-area", "PX2", "maximum blob area (default 0 = none)"},
-      {"merge-distance", "PX", "merge same-class centroids closer than this (default 4)"},
-      {"edge-sigma", "PX", "boundary noise of the covariance model (default 3.4 = JPEG q10)"},
-      {"half", "", "detect at half resolution (results in full-resolution pixels)"},
-      {"keep-truncated", "", "keep blobs cut off by the image or ROI border (their centroid is biased)"},
-      {"roi", "x,y,w,h", "region of interest (repeatable)", true},
-      draw_option()},
-     run_blobs});
+MCLOC_COMMAND({"detect-blobs",
+               "detect colour blobs (HSV classes, z-sigma refinement, circularity) in images",
+               "--classes classes.yaml [--z 2] [--t 0.75] [--min-area px2] [--half] [--keep-truncated] [--roi "
+               "x,y,w,h...] [--json] IMAGE...",
+               {{"classes", "classes.yaml", "colour classes (config/blob_classes.yaml format)"},
+                {"z", "Z", "refinement threshold in standard deviations (0 = off; default 2)"},
+                {"t", "T", "circularity threshold (IoU with the equal-area disc; default 0.75)"},
+                {"min-area", "PX2", "minimum blob area, full-resolution px^2 (default 20)"},
+                {"max-area", "PX2", "maximum blob area (default 0 = none)"},
+                {"merge-distance", "PX", "merge same-class centroids closer than this (default 4)"},
+                {"edge-sigma", "PX", "boundary noise of the covariance model (default 3.4 = JPEG q10)"},
+                {"half", "", "detect at half resolution (results in full-resolution pixels)"},
+                {"keep-truncated", "", "keep blobs cut off by the image or ROI border (their centroid is biased)"},
+                {"roi", "x,y,w,h", "region of interest (repeatable)", true},
+                draw_option()},
+               run_blobs});
 
 }  // namespace
 }  // namespace mcl::tools

@@ -46,20 +46,21 @@ int run_tags(const ParsedArgs& args) {
       args, cv::IMREAD_GRAYSCALE, [&](const cv::Mat& img) { return detector.detect(img); }, poses);
 }
 
-MCLOC_COMMAND({"detect-tags",
-               "detect AprilTags (libapriltag) in images, optionally with their poses",
-               "[--family tag36h11] [--decimate 2] [--no-small-tag-pass] [--tag-size m --camera cam.yaml] [--json] IMAGE...",
-               {{"family", "NAME", "tag family (default tag36h11)"},
-                {"decimate", "D", "quad_decimate (default 2)"},
-                {"threads", "N", "detector threads (default 1)"},
-                {"min-margin", "M", "drop detections with a lower decision margin (default 0)"},
-                {"no-small-tag-pass", "", "no full-resolution second pass around small dark squares (decimate > 1)"},
-                {"small-tag-min", "PX", "smallest tag side the second pass looks for (default 8)"},
-                {"small-tag-max", "PX", "largest tag side the second pass looks for (default 24 x decimate)"},
-                {"tag-size", "M", "tag side in metres: adds each tag's pose (needs --camera)"},
-                {"camera", "cam.yaml", "camera_info YAML for the poses"},
-                draw_option()},
-               run_tags});
+MCLOC_COMMAND(
+    {"detect-tags",
+     "detect AprilTags (libapriltag) in images, optionally with their poses",
+     "[--family tag36h11] [--decimate 2] [--no-small-tag-pass] [--tag-size m --camera cam.yaml] [--json] IMAGE...",
+     {{"family", "NAME", "tag family (default tag36h11)"},
+      {"decimate", "D", "quad_decimate (default 2)"},
+      {"threads", "N", "detector threads (default 1)"},
+      {"min-margin", "M", "drop detections with a lower decision margin (default 0)"},
+      {"no-small-tag-pass", "", "no full-resolution second pass around small dark squares (decimate > 1)"},
+      {"small-tag-min", "PX", "smallest tag side the second pass looks for (default 8)"},
+      {"small-tag-max", "PX", "largest tag side the second pass looks for (default 24 x decimate)"},
+      {"tag-size", "M", "tag side in metres: adds each tag's pose (needs --camera)"},
+      {"camera", "cam.yaml", "camera_info YAML for the poses"},
+      draw_option()},
+     run_tags});
 
 }  // namespace
 }  // namespace mcl::tools

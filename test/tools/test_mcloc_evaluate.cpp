@@ -8,7 +8,8 @@
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   // The clean appearance: this checks the estimator against the bound, not the detector against
   // distractors (evaluate's default, the lab appearance, is measured in docs/lab-appearance.md).
-  const auto [exit_code, out] = run_mcloc("evaluate --timing synchronized --appearance clean --frames 6 --seed 3 --json");
+  const auto [exit_code, out] =
+      run_mcloc("evaluate --timing synchronized --appearance clean --frames 6 --seed 3 --json");
   ASSERT_EQ(exit_code, 0) << out;
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j.at("frames"), 6);
