@@ -29,5 +29,8 @@
     <rosparam command="load" file="$(arg robot_config)"/>
     <param if="$(eval marker_radius_m != '')" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
+    <!-- Off in the launch files for now: with calibrated (not true) extrinsics the live pipeline's
+         error rose to 7-8 mm with it on (docs/time-sync.md); the offline figures use it. -->
+    <param name="adapt_pixel_noise" value="false"/>
   </node>
 </launch>
