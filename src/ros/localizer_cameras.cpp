@@ -5,8 +5,6 @@
 #include "multicam_localization/ros/time_offset_params.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 namespace mcl::ros_glue {
 
