@@ -4,7 +4,7 @@
 # (copies of every executable, "File system loop detected").
 #   make demo    build everything and run the simulated lab end to end
 #   make record-demo  record a replayable bag of the simulated lab (demo.bag; RECORD_S=30)
-#   make test    build, run every gtest and rostest, summarize, check catkin_lint
+#   make test    build, run every gtest and rostest, summarize, lint, a 20 s fuzz smoke run per target
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
 #   make fuzz    build the libFuzzer targets in fuzz/ with clang and run each FUZZ_SECONDS (600; 0: build only)
 #   make lint    catkin_lint, docs/nodes parameter tables vs the code, clang-format check
@@ -16,6 +16,7 @@ ROOT := $(CURDIR)
 WS := $(ROOT)/.ws
 PKG := $(WS)/src/multicam_localization
 JOBS ?= 2
+FUZZ_SMOKE_SECONDS ?= 20
 BUILD_TYPE ?= Release
 CATKIN_MAKE := cd $(WS) && catkin_make -j$(JOBS) -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DCATKIN_ENABLE_TESTING=ON
 SETUP := source $(WS)/devel/setup.bash
@@ -51,6 +52,11 @@ test: build
 	@$(SETUP) && cd $(WS) && catkin_make -j1 run_tests > $(WS)/run_tests.log 2>&1 || true
 	@$(SETUP) && scripts/test-summary $(WS)/build/test_results $(WS)/run_tests.log
 	@$(MAKE) --no-print-directory lint
+	@# Fuzz smoke run: each libFuzzer target for FUZZ_SMOKE_SECONDS on its seed corpus (a crash or a
+	@# violated property fails the target); `make fuzz` is the long run.
+	@FUZZ_SECONDS=$(FUZZ_SMOKE_SECONDS) scripts/build-fuzzers $(WS)/fuzz > $(WS)/fuzz_smoke.log 2>&1 \
+	  || { tail -40 $(WS)/fuzz_smoke.log; echo "fuzz smoke run failed (log: $(WS)/fuzz_smoke.log)"; exit 1; }
+	@grep -h "^stat::number_of_executed_units\|^Done" $(WS)/fuzz_smoke.log | sed 's/^/fuzz smoke: /'
 
 # lint: catkin_lint, the parameter tables of docs/nodes against the code, clang-format on the
 # files listed in .clang-format-files (a file joins the list once formatted; each step runs, any
