@@ -62,7 +62,7 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
                                     options.initial_yaw_std_rad * options.initial_yaw_std_rad).asDiagonal());
   const Eigen::Vector3d& o = config.robot.marker_offset_m;
   FusionEvaluation ev;
-  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0;
+  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0, nees_xy = 0.0, nees_yaw = 0.0;
   int vision_n = 0, nees_n = 0;
   size_t next_fix = 0, next_observation = 0;
   for (const auto& tk : ticks) {
@@ -97,6 +97,8 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
     const Eigen::Matrix3d P = filter.pose_covariance();
     if (tk.t - ticks.front().t >= options.nees_skip_s) {
       nees += e.dot(P.ldlt().solve(e));
+      nees_xy += e.head<2>().dot(P.topLeftCorner<2, 2>().ldlt().solve(e.head<2>()));
+      nees_yaw += e[2] * e[2] / P(2, 2);
       ++nees_n;
     }
     if (options.keep_trajectory) ev.trajectory.push_back({tk.t, tr, est, dead, P});
@@ -107,7 +109,11 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
   }
   ev.vision_rms_m = vision_n > 0 ? std::sqrt(vision2 / vision_n) : NAN;
   ev.nees_mean = nees_n > 0 ? nees / nees_n : NAN;
+  ev.nees_position_mean = nees_n > 0 ? nees_xy / nees_n : NAN;
+  ev.nees_yaw_mean = nees_n > 0 ? nees_yaw / nees_n : NAN;
   ev.stats = filter.stats();
+  ev.wheel_scale_errors = filter.wheel_scale_errors();
+  ev.wheel_scale_std = filter.wheel_scale_covariance().diagonal().cwiseSqrt();
   for (int c = 0; c < filter.num_cameras(); ++c) {
     ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c), filter.time_offset_std_s(c),
                           filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});

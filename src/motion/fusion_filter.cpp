@@ -30,8 +30,10 @@ bool finite_psd(const Eigen::Matrix2d& M) {
 
 }  // namespace
 
-FusionFilter::FusionFilter(const FusionConfig& config) : config_(config) {
+FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_noise_robot_(config.robot) {
   config_.robot.validate();
+  if (config_.estimate_wheel_scale)
+    step_noise_robot_.noise.slip_variance_m2_per_m = config_.robot.noise.random_slip_variance();
   config_.pixel_noise.validate();
   if (!(config_.history_length_s >= 0.0)) throw std::invalid_argument("history_length_s must be >= 0");
   if (!(config_.time_jump_tolerance_s >= 0.0)) throw std::invalid_argument("time_jump_tolerance_s must be >= 0");
@@ -333,27 +335,49 @@ void FusionFilter::prune() {
   while (history_.size() > 1 && history_[1].m.t < cutoff) history_.pop_front();
 }
 
-void FusionFilter::apply_step(Snapshot& s, const Pose2D& step, double dt) const {
+Pose2D FusionFilter::scaled_step(const Snapshot& s, const Pose2D& step, Eigen::Matrix<double, 3, 2>* J_scale) const {
+  // The wheel travels behind the step (an arc: the chord's length is the mean travel to first
+  // order), each lengthened by its scale error; the extra travel goes along the chord's direction.
+  const double L = config_.robot.axle_length_m;
+  const double d_left = step.x - 0.5 * L * step.yaw, d_right = step.x + 0.5 * L * step.yaw;
+  const double ch = std::cos(0.5 * step.yaw), sh = std::sin(0.5 * step.yaw);
+  if (J_scale) *J_scale << 0.5 * d_left * ch, 0.5 * d_right * ch, 0.5 * d_left * sh, 0.5 * d_right * sh, -d_left / L,
+      d_right / L;
+  const double extra_m = 0.5 * (s.x[kScaleLeft] * d_left + s.x[kScaleRight] * d_right);
+  const double extra_yaw = (s.x[kScaleRight] * d_right - s.x[kScaleLeft] * d_left) / L;
+  return {step.x + extra_m * ch, step.y + extra_m * sh, step.yaw + extra_yaw};
+}
+
+void FusionFilter::apply_step(Snapshot& s, const Pose2D& measured_step, double dt) const {
   const double yaw = s.x[2];
   const double c = std::cos(yaw), sn = std::sin(yaw);
   const long dim = s.x.size();
+  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
+  G.topLeftCorner<2, 2>() << c, -sn, sn, c;
   Eigen::MatrixXd F = Eigen::MatrixXd::Identity(dim, dim);
-  F(0, 2) = -sn * step.x - c * step.y;
-  F(1, 2) = c * step.x - sn * step.y;
   Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(dim, dim);
-  if (dt > 0.0) {  // extrapolation at constant (v, w): the step depends on them
+  Pose2D step = measured_step;
+  const double L = config_.robot.axle_length_m;
+  if (dt > 0.0) {  // extrapolation at constant (v, w): the step depends on them (already scaled)
     F(0, 3) = c * dt;
     F(1, 3) = sn * dt;
     F(2, 4) = dt;
     Q(3, 3) = config_.accel_noise_mps2 * config_.accel_noise_mps2 * dt;
     Q(4, 4) = config_.angular_accel_noise_radps2 * config_.angular_accel_noise_radps2 * dt;
+  } else if (config_.estimate_wheel_scale) {  // an odometry step: its wheel travels, scaled
+    Eigen::Matrix<double, 3, 2> J_scale;
+    step = scaled_step(s, measured_step, &J_scale);
+    F.block<3, 2>(0, kScaleLeft) = G * J_scale;
+    const double q = config_.robot.noise.scale_random_walk_per_sqrt_m;
+    Q(kScaleLeft, kScaleLeft) = q * q * std::abs(measured_step.x - 0.5 * L * measured_step.yaw);
+    Q(kScaleRight, kScaleRight) = q * q * std::abs(measured_step.x + 0.5 * L * measured_step.yaw);
   }
+  F(0, 2) = -sn * step.x - c * step.y;
+  F(1, 2) = c * step.x - sn * step.y;
   // Wheel noise of the step, from the wheel travels that produce it.
-  const double L = config_.robot.axle_length_m;
-  const Eigen::Matrix3d Qs = step_covariance(config_.robot, step.x - 0.5 * L * step.yaw, step.x + 0.5 * L * step.yaw) +
-                             config_.min_step_variance_m2 * Eigen::Matrix3d::Identity();
-  Eigen::Matrix3d G = Eigen::Matrix3d::Identity();
-  G.topLeftCorner<2, 2>() << c, -sn, sn, c;
+  const Eigen::Matrix3d Qs =
+      step_covariance(step_noise_robot_, step.x - 0.5 * L * step.yaw, step.x + 0.5 * L * step.yaw) +
+      config_.min_step_variance_m2 * Eigen::Matrix3d::Identity();
   Q.topLeftCorner<3, 3>() += G * Qs * G.transpose();
   s.P = F * s.P * F.transpose() + Q;
   s.x[0] += c * step.x - sn * step.y;
@@ -399,9 +423,10 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
     apply_step(s, relative(s.odom_ref, m.odom), 0.0);
     if (s.last_odom && m.t > s.last_odom->t) {
       const double dt = m.t - s.last_odom->t;
-      const Pose2D d = relative(s.last_odom->odom, m.odom);
+      const Pose2D measured = relative(s.last_odom->odom, m.odom);
+      const Pose2D d = config_.estimate_wheel_scale ? scaled_step(s, measured, nullptr) : measured;
       const double L = config_.robot.axle_length_m;
-      const Eigen::Matrix3d Qd = step_covariance(config_.robot, d.x - 0.5 * L * d.yaw, d.x + 0.5 * L * d.yaw);
+      const Eigen::Matrix3d Qd = step_covariance(step_noise_robot_, d.x - 0.5 * L * d.yaw, d.x + 0.5 * L * d.yaw);
       s.x[3] = d.x / dt;
       s.x[4] = d.yaw / dt;
       s.P.middleRows(3, 2).setZero();
@@ -481,7 +506,7 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
   const Eigen::Vector2d du_dw = projection->J_point * Eigen::Vector3d(-sn * o.x() - c * o.y(), c * o.x() - sn * o.y(), 0.0);
   const Eigen::Matrix2d cov_u = du_dv * du_dv.transpose() * s.P(3, 3) + du_dw * du_dw.transpose() * s.P(4, 4) +
                                 (du_dv * du_dw.transpose() + du_dw * du_dv.transpose()) * s.P(3, 4);
-  const long k = 5 + m.camera;
+  const long k = kFirstOffset + m.camera;
   H.setZero();
   H.leftCols<3>() = projection->J_pose;
   r = m.z.head<2>() - (projection->pixel - u * (s.x[k] - m.offset_at_insertion_s));
@@ -643,6 +668,15 @@ Vector5d FusionFilter::state() const {
   if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
   return history_.back().after.x.head<5>();
 }
+Eigen::Vector2d FusionFilter::wheel_scale_errors() const {
+  if (!initialized()) return Eigen::Vector2d::Zero();
+  return history_.back().after.x.segment<2>(kScaleLeft);
+}
+Eigen::Matrix2d FusionFilter::wheel_scale_covariance() const {
+  if (!initialized()) return std::pow(config_.estimate_wheel_scale ? config_.robot.noise.scale_std : 0.0, 2) *
+                             Eigen::Matrix2d::Identity();
+  return history_.back().after.P.block<2, 2>(kScaleLeft, kScaleLeft);
+}
 Matrix5d FusionFilter::covariance() const {
   if (!initialized()) throw std::logic_error("FusionFilter: not initialized (no fix or set_pose yet)");
   return history_.back().after.P.topLeftCorner<5, 5>();
@@ -651,29 +685,35 @@ Matrix5d FusionFilter::covariance() const {
 double FusionFilter::time_offset_s(int index) const {
   const CameraEntry& camera = cameras_.at(static_cast<size_t>(index));
   if (!initialized()) return camera.timing.initial_offset_s;
-  return history_.back().after.x[5 + index];
+  return history_.back().after.x[kFirstOffset + index];
 }
 
 double FusionFilter::time_offset_std_s(int index) const {
   const CameraEntry& camera = cameras_.at(static_cast<size_t>(index));
   if (!initialized()) return camera.timing.initial_std_s;
-  return std::sqrt(history_.back().after.P(5 + index, 5 + index));
+  return std::sqrt(history_.back().after.P(kFirstOffset + index, kFirstOffset + index));
 }
 
 FusionFilter::Snapshot FusionFilter::fresh_snapshot(double t) const {
   const long n = static_cast<long>(cameras_.size());
   Snapshot s;
   s.t = t;
-  s.x = Eigen::VectorXd::Zero(5 + n);
-  s.P = Eigen::MatrixXd::Zero(5 + n, 5 + n);
+  s.x = Eigen::VectorXd::Zero(kFirstOffset + n);
+  s.P = Eigen::MatrixXd::Zero(kFirstOffset + n, kFirstOffset + n);
+  // The wheel scales and the time offsets belong to the robot and the cameras, not to this start:
+  // a re-initialization keeps them.
+  const long kept = n + 2;
   if (initialized()) {
     const Snapshot& newest = history_.back().after;
-    s.x.tail(n) = newest.x.tail(n);
-    s.P.bottomRightCorner(n, n) = newest.P.bottomRightCorner(n, n);
+    s.x.tail(kept) = newest.x.tail(kept);
+    s.P.bottomRightCorner(kept, kept) = newest.P.bottomRightCorner(kept, kept);
   } else {
+    const double scale_var = config_.estimate_wheel_scale ? std::pow(config_.robot.noise.scale_std, 2) : 0.0;
+    s.P(kScaleLeft, kScaleLeft) = scale_var;
+    s.P(kScaleRight, kScaleRight) = scale_var;
     for (long c = 0; c < n; ++c) {
-      s.x[5 + c] = cameras_[c].timing.initial_offset_s;
-      s.P(5 + c, 5 + c) = cameras_[c].timing.initial_std_s * cameras_[c].timing.initial_std_s;
+      s.x[kFirstOffset + c] = cameras_[c].timing.initial_offset_s;
+      s.P(kFirstOffset + c, kFirstOffset + c) = cameras_[c].timing.initial_std_s * cameras_[c].timing.initial_std_s;
     }
   }
   return s;
@@ -683,7 +723,7 @@ void FusionFilter::diffuse_offsets(Snapshot& s, double dt) const {
   if (!(dt > 0.0)) return;
   for (size_t c = 0; c < cameras_.size(); ++c) {
     const double q = cameras_[c].timing.random_walk_s_per_sqrt_s;
-    s.P(5 + static_cast<long>(c), 5 + static_cast<long>(c)) += q * q * dt;
+    s.P(kFirstOffset + static_cast<long>(c), kFirstOffset + static_cast<long>(c)) += q * q * dt;
   }
 }
 Pose2D FusionFilter::map_base() const {

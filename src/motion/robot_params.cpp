@@ -20,6 +20,15 @@ void RobotParams::validate() const {
   if (!marker_offset_m.allFinite()) throw std::invalid_argument("marker offset must be finite");
   if (!(noise.slip_variance_m2_per_m >= 0.0) || !std::isfinite(noise.slip_variance_m2_per_m))
     throw std::invalid_argument("slip_variance_m2_per_m must be >= 0, got " + std::to_string(noise.slip_variance_m2_per_m));
+  const auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
+  if (!non_negative(noise.scale_std) || noise.scale_std > 0.5)
+    throw std::invalid_argument("wheel_scale_std must be in [0, 0.5], got " + std::to_string(noise.scale_std));
+  if (!non_negative(noise.scale_random_walk_per_sqrt_m) || noise.scale_random_walk_per_sqrt_m > 0.5)
+    throw std::invalid_argument("wheel_scale_random_walk_per_sqrt_m must be in [0, 0.5], got " +
+                                std::to_string(noise.scale_random_walk_per_sqrt_m));
+  if (!non_negative(noise.random_slip_variance()))
+    throw std::invalid_argument("random_slip_variance_m2_per_m must be >= 0, got " +
+                                std::to_string(noise.random_slip_variance()));
 }
 
 RobotParams read_robot_params_file(const std::string& path) {
@@ -46,6 +55,11 @@ RobotParams read_robot_params_file(const std::string& path) {
     if (root["marker_offset_x_m"]) p.marker_offset_m.x() = root["marker_offset_x_m"].as<double>();
     if (root["marker_offset_y_m"]) p.marker_offset_m.y() = root["marker_offset_y_m"].as<double>();
     if (root["slip_variance_m2_per_m"]) p.noise.slip_variance_m2_per_m = root["slip_variance_m2_per_m"].as<double>();
+    if (root["wheel_scale_std"]) p.noise.scale_std = root["wheel_scale_std"].as<double>();
+    if (root["wheel_scale_random_walk_per_sqrt_m"])
+      p.noise.scale_random_walk_per_sqrt_m = root["wheel_scale_random_walk_per_sqrt_m"].as<double>();
+    if (root["random_slip_variance_m2_per_m"])
+      p.noise.random_slip_variance_m2_per_m = root["random_slip_variance_m2_per_m"].as<double>();
   } catch (const YAML::Exception& e) {
     throw std::runtime_error("robot parameters '" + path + "': bad value: " + e.what());
   }

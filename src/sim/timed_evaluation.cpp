@@ -120,6 +120,9 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   const motion::FusionInputs run = lab_ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
   motion::FusionConfig config;
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
+  config.estimate_wheel_scale = options.estimate_wheel_scale;
+  config.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
+  config.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
 
   motion::FusionInputs per_camera;
   per_camera.ticks = run.ticks;
@@ -152,9 +155,18 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["rolling_shutter_readout_s"] = lab.config().appearance.rolling_shutter_readout_s;
   j["rolling_shutter_compensation"] = options.rolling_shutter_compensation;
   j["filter_slip_variance_m2_per_m"] = options.slip_variance_m2_per_m;
+  j["filter_estimates_wheel_scale"] = options.estimate_wheel_scale;
+  if (options.estimate_wheel_scale) {
+    j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
+    j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;
+    j["wheel_scale_errors"] = {{"left", ev.wheel_scale_errors.x()}, {"right", ev.wheel_scale_errors.y()},
+                               {"left_std", ev.wheel_scale_std.x()}, {"right_std", ev.wheel_scale_std.y()}};
+  }
   j["fused_rms_m"] = number_or_null(ev.fused_rms_m);
   j["fused_max_m"] = number_or_null(ev.fused_max_m);
   j["nees_per_dof"] = number_or_null(ev.nees_mean / 3.0);
+  j["nees_position_per_dof"] = number_or_null(ev.nees_position_mean / 2.0);
+  j["nees_yaw"] = number_or_null(ev.nees_yaw_mean);
   j["odometry_rms_m"] = number_or_null(ev.odometry_rms_m);
   j["vision_rms_m"] = number_or_null(vision_rms);
   j["fused_to_vision"] = number_or_null(ev.fused_rms_m / vision_rms);

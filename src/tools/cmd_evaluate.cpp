@@ -59,6 +59,14 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     timed.timing_seed = lab.seed();
     timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
     timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
+    timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
+    timed.random_slip_variance_m2_per_m =
+        args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
+    timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
+    if (!(timed.random_slip_variance_m2_per_m >= 0.0 && timed.random_slip_variance_m2_per_m < 1.0))
+      throw mcl::tools::UsageError("--filter-random-slip-variance must be in [0, 1) m^2/m");
+    if (!(timed.scale_random_walk_per_sqrt_m >= 0.0 && timed.scale_random_walk_per_sqrt_m <= 0.5))
+      throw mcl::tools::UsageError("--filter-scale-random-walk must be in [0, 0.5] per sqrt(m)");
     timed.slip_variance_m2_per_m = args.get_double("filter-slip-variance", timed.slip_variance_m2_per_m);
     if (!(timed.slip_variance_m2_per_m > 0.0 && timed.slip_variance_m2_per_m < 1.0))
       throw mcl::tools::UsageError("--filter-slip-variance must be in (0, 1) m^2/m");
@@ -111,8 +119,16 @@ MCLOC_COMMAND({"evaluate",
                                           "stamps of cameras without X-Timestamp (default 0)"},
                 {"wheel-slip-sigma", "K", "the simulated wheels' slip: each turns (1 + N(0, K)) x the ground motion per "
                                           "path segment (default 0.003)"},
-                {"filter-slip-variance", "V", "free-running timing: the filter's wheel noise, m^2 per m per wheel "
-                                              "(robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+                {"filter-slip-variance", "V", "free-running timing: the wheel noise without scale states, m^2 per m per "
+                                              "wheel (robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+                {"no-wheel-scale", "", "free-running timing: the filter without wheel scale states (the whole wheel "
+                                       "error, --filter-slip-variance, as random slip)"},
+                {"filter-random-slip-variance", "V", "free-running timing: the slip the filter adds besides the "
+                                                     "wheel scales, m^2 per m per wheel (robot.yaml "
+                                                     "random_slip_variance_m2_per_m; default 1e-6)"},
+                {"filter-scale-random-walk", "Q", "free-running timing: how fast the filter lets the wheel scales "
+                                                  "change, per sqrt(m) (robot.yaml wheel_scale_random_walk_per_sqrt_m; "
+                                                  "default 0.001)"},
                 {"no-rolling-shutter-compensation", "", "free-running timing: give the localizer each observation at "
                  "its frame's stamp, not at its row's exposure (the lab appearance's 30 ms rolling shutter)"},
                 {"seed", "S", "simulation seed (sensor noise; default 1)"},

@@ -47,6 +47,10 @@ struct RunConfig {
   double outlier_fraction = 0.0;   // fixes replaced by a wrong point 1-3 m away
   Pose2D start{1.0, 1.0, 0.3};
   unsigned seed = 1;
+  // Systematic wheel error: the ground travel is (1 + s) x the wheel rotation (left, right).
+  Eigen::Vector2d wheel_scale_errors = Eigen::Vector2d::Zero();
+  // Fixes whose capture time falls in [gap_from_s, gap_until_s) are not made (odometry alone).
+  double gap_from_s = -1.0, gap_until_s = -1.0;
 };
 
 inline Run simulate(const RobotParams& robot, const RunConfig& cfg) {
@@ -71,7 +75,7 @@ inline Run simulate(const RobotParams& robot, const RunConfig& cfg) {
     run.t.push_back(t);
     run.truth.push_back(pose);
     run.ticks.push_back({t, raw(left_cum_ticks), raw(right_cum_ticks)});
-    if (i % fix_every == 0) {
+    if (i % fix_every == 0 && !(t >= cfg.gap_from_s && t < cfg.gap_until_s)) {
       const Eigen::Vector3d& o = robot.marker_offset_m;
       const double c = std::cos(pose.yaw), s = std::sin(pose.yaw);
       const Eigen::Vector3d truth(pose.x + c * o.x() - s * o.y(), pose.y + s * o.x() + c * o.y(), o.z());
@@ -104,8 +108,8 @@ inline Run simulate(const RobotParams& robot, const RunConfig& cfg) {
     left_cum_ticks += dl_cmd / m * (robot.invert_left ? -1.0 : 1.0);
     right_cum_ticks += dr_cmd / m * (robot.invert_right ? -1.0 : 1.0);
     // The ground travel differs from the wheel rotation by the slip.
-    const double dl = dl_cmd + n01(rng) * std::sqrt(k * std::abs(dl_cmd));
-    const double dr = dr_cmd + n01(rng) * std::sqrt(k * std::abs(dr_cmd));
+    const double dl = dl_cmd * (1.0 + cfg.wheel_scale_errors.x()) + n01(rng) * std::sqrt(k * std::abs(dl_cmd));
+    const double dr = dr_cmd * (1.0 + cfg.wheel_scale_errors.y()) + n01(rng) * std::sqrt(k * std::abs(dr_cmd));
     pose = integrate_arc(pose, 0.5 * (dl + dr), (dr - dl) / L);
   }
   return run;

@@ -339,3 +339,49 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
     EXPECT_LT(std::hypot(last.truth.x - last.fused.x, last.truth.y - last.fused.y), 0.01) << "start yaw " << start_yaw;
   }
 }
+
+// Wheels 1.5 % long and 1 % short (a worn tyre, a load): the filter estimates both scales from the
+// fixes, and then bridges a 10 s stretch without fixes with a fraction of the drift of the filter
+// that takes the whole error as random slip.
+TEST(FusionFilter, EstimatesEachWheelsScaleErrorAndBridgesGapsWithIt) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 1e-6;  // the truth's random slip
+  syn::RunConfig rc;
+  rc.duration_s = 70.0;
+  rc.fix_sigma_xy_m = 0.003;
+  rc.wheel_scale_errors = Eigen::Vector2d(0.015, -0.010);
+  rc.gap_from_s = 60.0;
+  rc.gap_until_s = 80.0;
+  const auto run = syn::simulate(robot, rc);
+  const auto rec = syn::to_records(run);
+
+  auto run_filter = [&](bool estimate_scale, Eigen::Vector2d* scales, Eigen::Vector2d* scale_std) {
+    FusionConfig cfg;
+    cfg.robot = robot;
+    cfg.estimate_wheel_scale = estimate_scale;
+    cfg.robot.noise.scale_std = 0.02;
+    // Without scale states the random slip has to cover a scale error of ~1 %: 1e-4 m^2/m per
+    // wheel is (1 cm)^2 per metre, the drift a 1 % scale gives over 1 m.
+    if (!estimate_scale) cfg.robot.noise.slip_variance_m2_per_m = 1e-4;
+    EvaluationOptions opt;
+    opt.keep_trajectory = true;
+    const FusionEvaluation ev = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth, opt);
+    if (scales) *scales = ev.wheel_scale_errors;
+    if (scale_std) *scale_std = ev.wheel_scale_std;
+    return ev.trajectory.back();  // 10 s after the last fix
+  };
+  Eigen::Vector2d scales, scale_std;
+  const EvaluatedSample with = run_filter(true, &scales, &scale_std);
+  const EvaluatedSample without = run_filter(false, nullptr, nullptr);
+  const double err_with = std::hypot(with.truth.x - with.fused.x, with.truth.y - with.fused.y);
+  const double err_without = std::hypot(without.truth.x - without.fused.x, without.truth.y - without.fused.y);
+  std::cout << "wheel scales " << scales.transpose() << " (sd " << scale_std.transpose() << "), truth "
+            << rc.wheel_scale_errors.transpose() << "; 10 s without fixes: " << err_with << " m with the scales, "
+            << err_without << " m without" << std::endl;
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NEAR(scales[i], rc.wheel_scale_errors[i], 0.002) << "wheel " << i;
+    EXPECT_LT(std::abs(scales[i] - rc.wheel_scale_errors[i]), 3.0 * scale_std[i] + 1e-4) << "wheel " << i;
+    EXPECT_LT(scale_std[i], 0.005) << "wheel " << i;  // learnt, not the 0.02 prior
+  }
+  EXPECT_LT(err_with, 0.3 * err_without);
+}

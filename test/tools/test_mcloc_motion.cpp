@@ -89,7 +89,15 @@ TEST(McLocFuse, SimFramesAndTriangulatorFixes) {
   fixes.push_back({{"stamp_s", 3.0}, {"ok", false}, {"error", "too few cameras"}});  // skipped
   std::ofstream(temp_path("frames.json")) << nlohmann::json{{"frames", frames}}.dump();
   std::ofstream(temp_path("fixes.json")) << nlohmann::json{{"fixes", fixes}}.dump();
-  const std::string robot_yaml = std::string(MCL_SOURCE_DIR) + "/config/robot.yaml";
+  // The lab's robot.yaml, less its random_slip_variance_m2_per_m: the synthetic robot's wheel error
+  // is all random slip (slip_variance_m2_per_m), with no scale error beside it.
+  const std::string robot_yaml = temp_path("robot_random_slip.yaml");
+  {
+    std::ifstream in(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
+    std::ofstream out(robot_yaml);
+    for (std::string line; std::getline(in, line);)
+      if (line.rfind("random_slip_variance_m2_per_m", 0) != 0) out << line << "\n";
+  }
   const auto res = run("fuse --json --latency 0.15 --fixes " + temp_path("fixes.json") + " --truth " +
                        temp_path("frames.json") + " --robot " + robot_yaml);
   ASSERT_EQ(res.exit_code, 0) << res.out;

@@ -68,7 +68,11 @@ struct FusionEvaluation {
   double odometry_rms_m = 0.0;  // dead reckoning from the true start
   double odometry_final_m = 0.0;
   double nees_mean = 0.0;       // (x, y, yaw): 3 for a consistent filter
+  double nees_position_mean = 0.0;  // (x, y) alone: 2
+  double nees_yaw_mean = 0.0;       // yaw alone: 1
   int samples = 0;
+  Eigen::Vector2d wheel_scale_errors = Eigen::Vector2d::Zero();  // the filter's (left, right) at the end
+  Eigen::Vector2d wheel_scale_std = Eigen::Vector2d::Zero();
   FusionStats stats;
   std::vector<CameraEvaluation> cameras;  // with camera observations
   std::vector<EvaluatedSample> trajectory;

@@ -20,7 +20,15 @@
 // to the pixel covariance. While the yaw is unknown an observation becomes a single-view fix (the
 // ray meets the marker's height plane) for the start-up rules below.
 //
-// State: (x, y, yaw, v, w, offset_1 .. offset_N) for the N cameras added so far.
+// Wheel scales (estimate_wheel_scale): each odometry step is re-made from the wheel travels it
+// implies, each scaled by (1 + s_wheel); s_left and s_right are states (a random walk per metre of
+// wheel travel, RobotParams::noise), so the systematic part of the wheel error is estimated, as the
+// cameras see the robot drive, and only the random rest (random_slip_variance_m2_per_m) is process
+// noise. Without them the random-walk slip model has to cover a scale error that is constant over
+// metres: too much noise per short step (the fused covariance several times too large) and too
+// little over a stretch without cameras.
+//
+// State: (x, y, yaw, v, w, s_left, s_right, offset_1 .. offset_N) for the N cameras added so far.
 //
 // Late and out-of-order measurements (robot_localization's smooth_lagged_data): every measurement
 // is kept for history_length_s with the filter state after it; a measurement older than the
@@ -67,6 +75,9 @@ struct FusionConfig {
   // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
   // 0: keep the guess.
   double yaw_from_motion_baseline_m = 0.1;
+  // Estimate each wheel's scale error (see above); false: no scale states, and the whole wheel
+  // error (slip_variance_m2_per_m) is the random walk of the prediction.
+  bool estimate_wheel_scale = true;
   // Per camera: the scale on the detector's pixel covariance, estimated from the innovations.
   PixelNoiseConfig pixel_noise;
 };
@@ -143,6 +154,9 @@ class FusionFilter {
   bool check_clock(double now_s);
 
   bool initialized() const { return !history_.empty(); }
+  // The wheels' scale errors (s_left, s_right: travelled / measured - 1) and their covariance.
+  Eigen::Vector2d wheel_scale_errors() const;
+  Eigen::Matrix2d wheel_scale_covariance() const;
   // Time, state and covariance (of x, y, yaw, v, w) after the newest measurement.
   double time() const;
   Vector5d state() const;
@@ -187,7 +201,7 @@ class FusionFilter {
   };
   struct Snapshot {
     double t;
-    Eigen::VectorXd x;  // 5 + number of cameras
+    Eigen::VectorXd x;  // kFirstOffset + number of cameras
     Eigen::MatrixXd P;
     Pose2D odom_ref;                     // odom -> base_link at time t
     std::optional<Measurement> last_odom;  // newest odometry sample applied
@@ -228,7 +242,13 @@ class FusionFilter {
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
   void try_yaw_from_motion(const Measurement& fix);
 
+  // State layout: pose and velocities, the two wheel scales, then one time offset per camera.
+  static constexpr long kScaleLeft = 5, kScaleRight = 6, kFirstOffset = 7;
+  // The odometry step re-made with the wheel scales of s; its Jacobian on (s_left, s_right).
+  Pose2D scaled_step(const Snapshot& s, const Pose2D& step, Eigen::Matrix<double, 3, 2>* J_scale) const;
+
   FusionConfig config_;
+  RobotParams step_noise_robot_;  // config_.robot with the slip the prediction adds per step
   std::vector<CameraEntry> cameras_;
   Innovation last_innovation_;
   std::deque<Entry> history_;  // sorted by time; front is the base state

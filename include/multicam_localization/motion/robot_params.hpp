@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 
+#include <optional>
 #include <string>
 
 namespace mcl::motion {
@@ -13,9 +14,22 @@ namespace mcl::motion {
 //   var(d) = slip_variance_m2_per_m * |d| + quantization variance (one tick, uniform: step^2 / 12)
 // i.e. slip is a random walk in distance (it grows with the path, not with time), the classic
 // model of Chong & Kleeman / Siegwart ("k |d|").
+//
+// The fusion filter splits that error in two: a systematic part, each wheel's scale error (a wheel
+// a little larger than wheel_radius_m, a tyre under load; constant over metres, the error UMBmark
+// calibrates away), which it estimates as two states, and the random rest. The wheel odometry alone
+// cannot tell them apart and keeps the total, slip_variance_m2_per_m.
 struct WheelNoise {
-  double slip_variance_m2_per_m = 1e-5;  // (3.2 mm)^2 per metre travelled per wheel
+  double slip_variance_m2_per_m = 1e-5;  // (3.2 mm)^2 per metre travelled per wheel: all of the error
   bool include_quantization = true;
+  // Prior standard deviation of each wheel's scale error (travelled / measured - 1).
+  double scale_std = 0.005;
+  // How fast the scale error changes with the path (floor, load): its sd grows by this per sqrt(m).
+  double scale_random_walk_per_sqrt_m = 0.001;
+  // What slip is left once the scales are estimated, m^2 per metre per wheel; unset: all of
+  // slip_variance_m2_per_m (a robot whose error is only random slip).
+  std::optional<double> random_slip_variance_m2_per_m;
+  double random_slip_variance() const { return random_slip_variance_m2_per_m.value_or(slip_variance_m2_per_m); }
 };
 
 struct RobotParams {
@@ -35,7 +49,8 @@ struct RobotParams {
 
 // Reads robot.yaml: ticks_per_rev, wheel_radius_m, axle_length_m, invert_left, invert_right,
 // marker_height_m, optional marker_offset_x_m / marker_offset_y_m, optional
-// slip_variance_m2_per_m. Missing optional keys keep the defaults above; a missing required key or
+// slip_variance_m2_per_m, wheel_scale_std, wheel_scale_random_walk_per_sqrt_m,
+// random_slip_variance_m2_per_m. Missing optional keys keep the defaults above; a missing required key or
 // an invalid value throws std::runtime_error naming the file and the key.
 RobotParams read_robot_params_file(const std::string& path);
 

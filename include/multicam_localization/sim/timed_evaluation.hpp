@@ -29,6 +29,10 @@ struct TimedEvaluationOptions {
   bool sphere_correction = true;
   uint64_t timing_seed = 1;
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
+  bool estimate_wheel_scale = true;  // FusionConfig::estimate_wheel_scale of both estimators
+  // With it: the wheel noise the filter assumes besides the scales (config/robot.yaml's).
+  double random_slip_variance_m2_per_m = 1e-6;
+  double scale_random_walk_per_sqrt_m = motion::WheelNoise{}.scale_random_walk_per_sqrt_m;
   // With the lab's rolling shutter: give the estimator each observation at stamp + its row's
   // exposure offset (detect::exposure_time_s) rather than at the frame's stamp.
   bool rolling_shutter_compensation = true;
