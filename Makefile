@@ -36,8 +36,10 @@ workspace:
 build: workspace
 	@start=$$(date +%s) && $(CATKIN_MAKE) && echo "build: $$(( $$(date +%s) - start )) s"
 
+# DEMO_ARGS: roslaunch args for sim_lab.launch, e.g. DEMO_ARGS="blind_all_but:=cam1" (a one-camera
+# stretch from 20 to 26 s) or DEMO_ARGS="timing:=synchronized speed_mps:=0.5".
 demo: build
-	@$(SETUP) && scripts/run-demo
+	@$(SETUP) && scripts/run-demo $(DEMO_ARGS)
 
 # A replayable bag of the simulated lab (RECORD_S seconds, default 30) in demo.bag.
 RECORD_S ?= 30

@@ -60,6 +60,7 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
     timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
     timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
+    timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
     timed.random_slip_variance_m2_per_m =
         args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
     timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
@@ -121,6 +122,8 @@ MCLOC_COMMAND({"evaluate",
                                           "path segment (default 0.003)"},
                 {"filter-slip-variance", "V", "free-running timing: the wheel noise without scale states, m^2 per m per "
                                               "wheel (robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+                {"adapt-pixel-noise", "", "free-running timing: scale each camera's pixel covariance by a factor "
+                                          "estimated from its innovations (the localizer's ~adapt_pixel_noise)"},
                 {"no-wheel-scale", "", "free-running timing: the filter without wheel scale states (the whole wheel "
                                        "error, --filter-slip-variance, as random slip)"},
                 {"filter-random-slip-variance", "V", "free-running timing: the slip the filter adds besides the "

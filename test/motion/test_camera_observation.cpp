@@ -287,7 +287,9 @@ TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutli
   std::uniform_real_distribution<double> u01;
   const Eigen::Matrix2d R = 0.16 * Eigen::Matrix2d::Identity();
   const Eigen::Matrix2d S_state = 0.01 * Eigen::Matrix2d::Identity();
-  PixelNoiseScaleEstimator e;
+  PixelNoiseConfig on;
+  on.adapt = true;
+  PixelNoiseScaleEstimator e(on);
   EXPECT_DOUBLE_EQ(e.scale(), 1.0);
   EXPECT_FALSE(e.update(Eigen::Vector2d(NAN, 0), S_state, R, Eigen::Vector2d(100, 0)));
   double sum = 0.0;
@@ -325,6 +327,7 @@ TEST(CameraFusion, PixelNoiseScaleFollowsTheTrueNoise) {
   for (auto& ob : cams.observations) ob.cov_px2 *= 4.0;
   FusionConfig cfg;
   cfg.robot = robot;
+  cfg.pixel_noise.adapt = true;
   EvaluationOptions options;
   options.nees_skip_s = 15.0;
   const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams), options);

@@ -92,7 +92,10 @@ class StampJitterEstimator {
 // of chi-square(1), 0.455 (a quantile tracker, as in stochastic approximation). A median, not a
 // mean: the outliers the gate rejects barely move it.
 struct PixelNoiseConfig {
-  bool adapt = true;          // false: k = 1, the detector's covariance as it comes
+  // Off by default: with it the fused error grew, live (sim_pipeline.test 0.72 -> 8.0 mm) and offline
+  // (mcloc evaluate, free-running, 0.5 m/s: 0.87 -> 1.10 mm), though NEES came closer to 1. A smaller
+  // R lets errors the white pixel model does not hold (calibration, timing) through.
+  bool adapt = false;         // false: k = 1, the detector's covariance as it comes
   double min_scale = 0.05;    // bounds on k (variance ratio)
   double max_scale = 20.0;
   double step = 0.01;         // change of ln k per sample once settled (larger at the start)

@@ -30,6 +30,7 @@ struct TimedEvaluationOptions {
   uint64_t timing_seed = 1;
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
   bool estimate_wheel_scale = true;  // FusionConfig::estimate_wheel_scale of both estimators
+  bool adapt_pixel_noise = false;    // PixelNoiseConfig::adapt (the localizer's ~adapt_pixel_noise)
   // With it: the wheel noise the filter assumes besides the scales (config/robot.yaml's).
   double random_slip_variance_m2_per_m = 1e-6;
   double scale_random_walk_per_sqrt_m = motion::WheelNoise{}.scale_random_walk_per_sqrt_m;
