@@ -11,6 +11,7 @@
   <arg name="observations_topic" default="blobs"/>
   <arg name="class_name" default="head"/>
   <arg name="marker_radius_m" default="" doc="the marker is a sphere of this radius (its blob centroid offset is modelled); default: robot_config's marker_radius_m"/>
+  <arg name="estimate_wheel_scale" default="true" doc="estimate each wheel's scale error as filter states (docs/motion.md)"/>
   <arg name="time_offsets_file" default="" doc="per-camera time offsets, read at start and saved every 10 s (beside the extrinsics)"/>
 
   <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
@@ -29,8 +30,6 @@
     <rosparam command="load" file="$(arg robot_config)"/>
     <param if="$(eval marker_radius_m != '')" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
-    <!-- Off in the launch files for now: with calibrated (not true) extrinsics the live pipeline's
-         error rose to 7-8 mm with it on (docs/time-sync.md); the offline figures use it. -->
-    <param name="adapt_pixel_noise" value="false"/>
+    <param name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
   </node>
 </launch>

@@ -21,6 +21,7 @@
   <arg name="drop_after_s" default="0"/>
   <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
   <arg name="speed_mps" default="0.16" doc="top speed of the robot's scripted loop, (0, 1] m/s"/>
+  <arg name="estimate_wheel_scale" default="true" doc="the localizer estimates each wheel's scale error"/>
   <arg name="blind_all_but" default="" doc="one-camera stretch: only this camera sees the robot from blind_from_s to blind_until_s"/>
   <arg name="blind_from_s" default="20"/>
   <arg name="blind_until_s" default="26"/>
@@ -94,6 +95,7 @@
     <arg name="cameras" value="[cam1, cam2, cam3, cam4]"/>
     <arg name="marker_radius_m" value="0.06"/>
     <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
+    <arg name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
   </include>
 
 
