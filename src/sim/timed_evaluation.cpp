@@ -141,6 +141,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
       per_camera.observations.push_back({f.camera, f.stamp_s + (options.rolling_shutter_compensation ? f.exposure_offset_s : 0.0),
                                          f.arrival_s, f.pixel, f.covariance_px2});
   motion::EvaluationOptions eval;
+  eval.initialize_from_truth = options.initialize_from_truth;
   const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);
 
   double vision_rms = NAN;

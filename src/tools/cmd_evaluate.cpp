@@ -61,6 +61,7 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
     timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
     timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
+    timed.initialize_from_truth = !args.flag("start-from-cameras");
     timed.random_slip_variance_m2_per_m =
         args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
     timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
@@ -122,6 +123,8 @@ MCLOC_COMMAND({"evaluate",
                                           "path segment (default 0.003)"},
                 {"filter-slip-variance", "V", "free-running timing: the wheel noise without scale states, m^2 per m per "
                                               "wheel (robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+                {"start-from-cameras", "", "free-running timing: start the estimators from the first camera views "
+                                           "(yaw from the motion), as the localizer starts in a lab, not at the true pose"},
                 {"adapt-pixel-noise", "", "free-running timing: scale each camera's pixel covariance by a factor "
                                           "estimated from its innovations (the localizer's ~adapt_pixel_noise)"},
                 {"no-wheel-scale", "", "free-running timing: the filter without wheel scale states (the whole wheel "
