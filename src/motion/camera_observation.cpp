@@ -215,4 +215,17 @@ std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string
   return out;
 }
 
+int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px, const std::vector<MarkerCandidate>& candidates) {
+  int best = -1;
+  double best_score = 0.0;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const double score = predicted_px ? (candidates[i].pixel_px - *predicted_px).norm() : -candidates[i].area_px2;
+    if (best < 0 || score < best_score) {
+      best = static_cast<int>(i);
+      best_score = score;
+    }
+  }
+  return best;
+}
+
 }  // namespace mcl::motion

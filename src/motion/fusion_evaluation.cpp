@@ -68,7 +68,12 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
   for (const auto& tk : ticks) {
     while (next_observation < observations.size() && observations[next_observation].arrival_s <= tk.t) {
       const CameraObservationRecord& ob = observations[next_observation++];
-      filter.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+      if (ob.candidates.empty()) {
+        filter.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+      } else {
+        const auto& c = ob.candidates[pick_marker_candidate(filter.predicted_pixel(ob.camera), ob.candidates)];
+        filter.add_camera_observation(ob.camera, ob.stamp_s + c.exposure_offset_s, c.pixel_px, c.cov_px2);
+      }
     }
     while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t) {
       const FixRecord& f = fixes[next_fix++];

@@ -105,30 +105,31 @@ void LocalizerCameras::on_observations(Camera& camera, const multicam_localizati
     ++camera.without_tf;
     return;
   }
-  // The candidate of the class nearest the prediction (before initialization: the largest).
-  const auto predicted = filter_.predicted_pixel(camera.index);
-  const multicam_localization::Observation* best = nullptr;
-  double best_score = 1e300;
+  // The candidate of the class nearest the prediction (before initialization: the largest), by the
+  // rule the offline evaluation uses too.
+  std::vector<motion::MarkerCandidate> candidates;
   for (const auto& o : msg.observations) {
     if (!options_.class_name.empty() && o.class_name != options_.class_name) continue;
-    const double score = predicted ? std::hypot(o.x_px - predicted->x(), o.y_px - predicted->y()) : -o.area_px2;
-    if (score < best_score) {
-      best_score = score;
-      best = &o;
-    }
+    motion::MarkerCandidate c;
+    c.pixel_px = Eigen::Vector2d(o.x_px, o.y_px);
+    c.cov_px2 << o.covariance_px2[0], o.covariance_px2[1], o.covariance_px2[2], o.covariance_px2[3];
+    if (c.cov_px2.isZero())
+      c.cov_px2 = options_.default_pixel_sigma_px * options_.default_pixel_sigma_px * Eigen::Matrix2d::Identity();
+    c.area_px2 = o.area_px2;
+    // A rolling shutter exposes the marker's row exposure_offset_s after the frame's stamp (the
+    // detector's ~rolling_shutter_readout_s; 0 for a global shutter).
+    c.exposure_offset_s = std::isfinite(o.exposure_offset_s) ? o.exposure_offset_s : 0.0;
+    candidates.push_back(c);
   }
-  if (!best) {
+  const int picked = motion::pick_marker_candidate(filter_.predicted_pixel(camera.index), candidates);
+  if (picked < 0) {
     ++camera.without_marker;
     return;
   }
-  Eigen::Matrix2d cov;
-  cov << best->covariance_px2[0], best->covariance_px2[1], best->covariance_px2[2], best->covariance_px2[3];
-  if (cov.isZero()) cov = options_.default_pixel_sigma_px * options_.default_pixel_sigma_px * Eigen::Matrix2d::Identity();
-  // A rolling shutter exposes the marker's row exposure_offset_s after the frame's stamp (the
-  // detector's ~rolling_shutter_readout_s; 0 for a global shutter).
+  const motion::MarkerCandidate& best = candidates[static_cast<size_t>(picked)];
   const double frame_stamp = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
-  const double stamp = frame_stamp + (std::isfinite(best->exposure_offset_s) ? best->exposure_offset_s : 0.0);
-  const auto result = filter_.add_camera_observation(camera.index, stamp, Eigen::Vector2d(best->x_px, best->y_px), cov);
+  const double stamp = frame_stamp + best.exposure_offset_s;
+  const auto result = filter_.add_camera_observation(camera.index, stamp, best.pixel_px, best.cov_px2);
   if (result == motion::FusionFilter::FixResult::kAccepted || result == motion::FusionFilter::FixResult::kInitialized) {
     accepted_times_.push_back(ros::WallTime::now().toSec());
     if (on_accepted_) on_accepted_();

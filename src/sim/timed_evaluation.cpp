@@ -89,7 +89,10 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
     detect::set_rolling_shutter_offsets(set, readout_s);
     double best_area = -1.0;
     for (const auto& o : set.observations) {
-      if (o.class_name != "marker" || o.area_px2 <= best_area) continue;
+      if (o.class_name != "marker") continue;
+      f.candidates.push_back({o.pixel, o.covariance_px2.isZero() ? Eigen::Matrix2d::Identity() : o.covariance_px2,
+                              o.area_px2, o.exposure_offset_s});
+      if (o.area_px2 <= best_area) continue;
       best_area = o.area_px2;
       f.detected = true;
       f.pixel = o.pixel;
@@ -136,10 +139,13 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
     per_camera.cameras.push_back(setup);
   }
-  for (const auto& f : frames)
-    if (f.detected && f.arrival_s <= t1)
-      per_camera.observations.push_back({f.camera, f.stamp_s + (options.rolling_shutter_compensation ? f.exposure_offset_s : 0.0),
-                                         f.arrival_s, f.pixel, f.covariance_px2});
+  for (const auto& f : frames) {
+    if (!f.detected || f.arrival_s > t1) continue;
+    motion::CameraObservationRecord record{f.camera, f.stamp_s, f.arrival_s, f.pixel, f.covariance_px2, f.candidates};
+    if (!options.rolling_shutter_compensation)
+      for (auto& c : record.candidates) c.exposure_offset_s = 0.0;
+    per_camera.observations.push_back(record);
+  }
   motion::EvaluationOptions eval;
   eval.initialize_from_truth = options.initialize_from_truth;
   const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);

@@ -339,3 +339,19 @@ TEST(CameraFusion, PixelNoiseScaleFollowsTheTrueNoise) {
   for (const auto& c : fixed.cameras) EXPECT_DOUBLE_EQ(c.pixel_noise_scale, 1.0);
   EXPECT_LT(fixed.nees_mean, ev.nees_mean) << "a covariance 4x too large makes the filter under-confident";
 }
+
+// The localizer node and the offline evaluation pick the marker among same-coloured blobs by one
+// rule: nearest the prediction, or the largest while there is none.
+TEST(CameraFusion, MarkerCandidateNearestThePredictionElseTheLargest) {
+  std::vector<MarkerCandidate> candidates(3);
+  candidates[0].pixel_px = Eigen::Vector2d(100, 100);
+  candidates[0].area_px2 = 50;
+  candidates[1].pixel_px = Eigen::Vector2d(400, 300);
+  candidates[1].area_px2 = 900;  // a distractor, larger than the marker
+  candidates[2].pixel_px = Eigen::Vector2d(120, 90);
+  candidates[2].area_px2 = 10;
+  EXPECT_EQ(pick_marker_candidate(std::nullopt, candidates), 1);
+  EXPECT_EQ(pick_marker_candidate(Eigen::Vector2d(101, 99), candidates), 0);
+  EXPECT_EQ(pick_marker_candidate(Eigen::Vector2d(119, 91), candidates), 2);
+  EXPECT_EQ(pick_marker_candidate(Eigen::Vector2d(0, 0), {}), -1);
+}

@@ -13,6 +13,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace mcl::motion {
 
@@ -25,6 +26,17 @@ struct CameraModel {
   // ellipse (pushed outwards from the projected centre): the prediction includes that offset.
   double marker_radius_m = 0.0;
 };
+
+// One blob of the marker's class in a frame: several when something else shares its colour.
+struct MarkerCandidate {
+  Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d cov_px2 = Eigen::Matrix2d::Identity();
+  double area_px2 = 0.0;
+  double exposure_offset_s = 0.0;  // its row's exposure after the frame's stamp (rolling shutter)
+};
+// The candidate a localizer uses: the one nearest the predicted pixel, or before there is a
+// prediction the largest. -1 when there is none. (The gate then decides whether it is the marker.)
+int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px, const std::vector<MarkerCandidate>& candidates);
 
 struct MarkerProjection {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();            // predicted blob centroid

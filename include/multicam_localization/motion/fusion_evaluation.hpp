@@ -29,6 +29,10 @@ struct CameraObservationRecord {
   double arrival_s = 0.0;      // when the localizer gets it
   Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();
   Eigen::Matrix2d cov_px2 = Eigen::Matrix2d::Identity();
+  // Non-empty: every marker-coloured blob of the frame; the one used is picked when the filter gets
+  // it, as the localizer node does (pick_marker_candidate), and pixel_px / cov_px2 are ignored.
+  // Each is stamped stamp_s + its exposure_offset_s.
+  std::vector<MarkerCandidate> candidates;
 };
 struct CameraSetup {
   CameraModel model;

@@ -51,6 +51,9 @@ struct TimedFrame {
   int64_t index = 0;
   double exposure_s = 0.0, stamp_s = 0.0, arrival_s = 0.0;
   bool camera_stamp = false;  // stamped by the camera's clock (else the receipt time)
+  // Every marker-coloured blob: the localizer picks among them (pick_marker_candidate); the fields
+  // below describe the largest (the former pipeline's choice, and the false-positive count).
+  std::vector<motion::MarkerCandidate> candidates;
   bool detected = false;
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // the marker blob's centroid (raw)
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();
