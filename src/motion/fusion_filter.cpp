@@ -40,8 +40,6 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_n
   if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
     throw std::invalid_argument("acceleration noise must be >= 0");
   if (!(config_.initial_yaw_std_rad > 0.0)) throw std::invalid_argument("initial_yaw_std_rad must be positive");
-  if (!(config_.offset_settle_s >= 0.0) || !std::isfinite(config_.offset_settle_s))
-    throw std::invalid_argument("offset_settle_s must be a finite number of seconds >= 0");
   // NaN compares false everywhere: without this a NaN gate would reject (or pass) every fix unseen.
   if (!std::isfinite(config_.mahalanobis_threshold))
     throw std::invalid_argument("mahalanobis_threshold must be a finite number (<= 0: no gate)");
@@ -295,8 +293,6 @@ void FusionFilter::initialize_from_fix(const Measurement& m, double initial_yaw,
   const double yaw = wrap_angle(initial_yaw);
   const double c = std::cos(yaw), sn = std::sin(yaw);
   s = fresh_snapshot(m.t);
-  // Started from a camera fix (not an operator's pose): its position error must not become an offset.
-  s.hold_offsets_until_t = m.t + config_.offset_settle_s;
   s.x.head<5>() << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
   const Eigen::Vector2d J(sn * o.x() + c * o.y(), -c * o.x() + sn * o.y());  // d(base xy)/d(yaw)
   s.P.topLeftCorner<2, 2>() = m.R.topLeftCorner<2, 2>() + var_yaw * J * J.transpose();
@@ -516,15 +512,9 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
   r = m.z.head<2>() - (projection->pixel - u * (s.x[k] - m.offset_at_insertion_s));
   const Eigen::Matrix2d R_pixel = camera.noise.scale() * m.R.topLeftCorner<2, 2>();
   R = R_pixel + camera.jitter.pixel_covariance(u) + s.P(k, k) * cov_u;
-  Eigen::Matrix2d held_offset_px2 = Eigen::Matrix2d::Zero();
-  if (m.t >= s.hold_offsets_until_t) {
-    H.col(k) = -u;
-  } else {
-    held_offset_px2 = s.P(k, k) * u * u.transpose();  // held: its uncertainty is noise here
-    R += held_offset_px2;
-  }
+  H.col(k) = -u;
   innovation.r_px = r;
-  innovation.S_state_px2 = H * s.P * H.transpose() + held_offset_px2;
+  innovation.S_state_px2 = H * s.P * H.transpose();
   innovation.R_detector_px2 = m.R.topLeftCorner<2, 2>();
   innovation.S_px2 = innovation.S_state_px2 + R_pixel;
   innovation.u_px_per_s = u;

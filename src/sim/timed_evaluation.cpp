@@ -135,8 +135,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     motion::CameraSetup setup;
     setup.model.name = lab.camera_name(c);
     setup.model.camera = lab.calibration(c).pinhole();
-    const auto pose = options.estimator_camera_poses.find(lab.camera_name(c));
-    setup.model.T_map_camera = pose != options.estimator_camera_poses.end() ? pose->second : lab.T_map_camera(c);
+    setup.model.T_map_camera = lab.T_map_camera(c);
     setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
     per_camera.cameras.push_back(setup);
   }

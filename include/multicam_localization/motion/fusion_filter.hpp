@@ -75,11 +75,6 @@ struct FusionConfig {
   // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
   // 0: keep the guess.
   double yaw_from_motion_baseline_m = 0.1;
-  // For this long after a start or restart from a fix (not set_pose) the time offsets are held
-  // (their uncertainty goes into the observation's covariance instead): the start's position error
-  // would otherwise be taken for an offset, and the part all cameras share is only weakly
-  // observable (it shows where the velocity changes) and slow to leave again.
-  double offset_settle_s = 5.0;
   // Estimate each wheel's scale error (see above); false: no scale states, and the whole wheel
   // error (slip_variance_m2_per_m) is the random walk of the prediction.
   bool estimate_wheel_scale = true;
@@ -207,8 +202,6 @@ class FusionFilter {
   struct Snapshot {
     double t;
     Eigen::VectorXd x;  // kFirstOffset + number of cameras
-    // Started from a fix: the time offsets are held until then (offset_settle_s after the start).
-    double hold_offsets_until_t = -1e300;
     Eigen::MatrixXd P;
     Pose2D odom_ref;                     // odom -> base_link at time t
     std::optional<Measurement> last_odom;  // newest odometry sample applied

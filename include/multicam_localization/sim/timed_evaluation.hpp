@@ -15,8 +15,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include <map>
-#include <string>
 #include <vector>
 
 namespace mcl::sim {
@@ -36,9 +34,6 @@ struct TimedEvaluationOptions {
   // Start both estimators at the true pose (an operator's initialpose); false: from the first
   // camera views and the yaw from the motion, as the localizer starts in a lab.
   bool initialize_from_truth = true;
-  // The estimators' camera poses (map -> optical) by camera name, e.g. from a calibration; the
-  // cameras not in it keep their true pose. Empty: every camera's true pose.
-  std::map<std::string, geometry::Transform> estimator_camera_poses;
   // With it: the wheel noise the filter assumes besides the scales (config/robot.yaml's).
   double random_slip_variance_m2_per_m = 1e-6;
   double scale_random_walk_per_sqrt_m = motion::WheelNoise{}.scale_random_walk_per_sqrt_m;
