@@ -22,6 +22,12 @@ Pose2D interpolate(const Pose2D& a, const Pose2D& b, double alpha) {
   return compose(a, Pose2D{alpha * d.x, alpha * d.y, alpha * d.yaw});
 }
 
+// The wheel travels (left, right) behind a body-frame step of the odometry: their mean is the
+// chord's length and their difference over the axle the heading change, to first order.
+Eigen::Vector2d wheel_travels_m(const Pose2D& step, double axle_m) {
+  return {step.x - 0.5 * axle_m * step.yaw, step.x + 0.5 * axle_m * step.yaw};
+}
+
 bool finite_psd(const Eigen::Matrix2d& M) {
   if (!M.allFinite() || (M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + M.cwiseAbs().maxCoeff())) return false;
   Eigen::LLT<Eigen::Matrix2d> llt(M);
@@ -336,10 +342,11 @@ void FusionFilter::prune() {
 }
 
 Pose2D FusionFilter::scaled_step(const Snapshot& s, const Pose2D& step, Eigen::Matrix<double, 3, 2>* J_scale) const {
-  // The wheel travels behind the step (an arc: the chord's length is the mean travel to first
-  // order), each lengthened by its scale error; the extra travel goes along the chord's direction.
+  // The wheel travels behind the step, each lengthened by its scale error; the extra travel goes
+  // along the chord's direction.
   const double L = config_.robot.axle_length_m;
-  const double d_left = step.x - 0.5 * L * step.yaw, d_right = step.x + 0.5 * L * step.yaw;
+  const Eigen::Vector2d d = wheel_travels_m(step, L);
+  const double d_left = d.x(), d_right = d.y();
   const double ch = std::cos(0.5 * step.yaw), sh = std::sin(0.5 * step.yaw);
   if (J_scale) *J_scale << 0.5 * d_left * ch, 0.5 * d_right * ch, 0.5 * d_left * sh, 0.5 * d_right * sh, -d_left / L,
       d_right / L;
@@ -369,15 +376,16 @@ void FusionFilter::apply_step(Snapshot& s, const Pose2D& measured_step, double d
     step = scaled_step(s, measured_step, &J_scale);
     F.block<3, 2>(0, kScaleLeft) = G * J_scale;
     const double q = config_.robot.noise.scale_random_walk_per_sqrt_m;
-    Q(kScaleLeft, kScaleLeft) = q * q * std::abs(measured_step.x - 0.5 * L * measured_step.yaw);
-    Q(kScaleRight, kScaleRight) = q * q * std::abs(measured_step.x + 0.5 * L * measured_step.yaw);
+    const Eigen::Vector2d d = wheel_travels_m(measured_step, L);
+    Q(kScaleLeft, kScaleLeft) = q * q * std::abs(d.x());
+    Q(kScaleRight, kScaleRight) = q * q * std::abs(d.y());
   }
   F(0, 2) = -sn * step.x - c * step.y;
   F(1, 2) = c * step.x - sn * step.y;
   // Wheel noise of the step, from the wheel travels that produce it.
-  const Eigen::Matrix3d Qs =
-      step_covariance(step_noise_robot_, step.x - 0.5 * L * step.yaw, step.x + 0.5 * L * step.yaw) +
-      config_.min_step_variance_m2 * Eigen::Matrix3d::Identity();
+  const Eigen::Vector2d travels = wheel_travels_m(step, L);
+  const Eigen::Matrix3d Qs = step_covariance(step_noise_robot_, travels.x(), travels.y()) +
+                             config_.min_step_variance_m2 * Eigen::Matrix3d::Identity();
   Q.topLeftCorner<3, 3>() += G * Qs * G.transpose();
   s.P = F * s.P * F.transpose() + Q;
   s.x[0] += c * step.x - sn * step.y;
@@ -425,8 +433,8 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
       const double dt = m.t - s.last_odom->t;
       const Pose2D measured = relative(s.last_odom->odom, m.odom);
       const Pose2D d = config_.estimate_wheel_scale ? scaled_step(s, measured, nullptr) : measured;
-      const double L = config_.robot.axle_length_m;
-      const Eigen::Matrix3d Qd = step_covariance(step_noise_robot_, d.x - 0.5 * L * d.yaw, d.x + 0.5 * L * d.yaw);
+      const Eigen::Vector2d travels = wheel_travels_m(d, config_.robot.axle_length_m);
+      const Eigen::Matrix3d Qd = step_covariance(step_noise_robot_, travels.x(), travels.y());
       s.x[3] = d.x / dt;
       s.x[4] = d.yaw / dt;
       s.P.middleRows(3, 2).setZero();
