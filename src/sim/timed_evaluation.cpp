@@ -97,7 +97,6 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
       f.detected = true;
       f.pixel = o.pixel;
       f.covariance_px2 = o.covariance_px2.isZero() ? Eigen::Matrix2d::Identity() : o.covariance_px2;
-      f.exposure_offset_s = o.exposure_offset_s;
     }
     // Truth: the marker's projection at its own row's exposure (two fixed-point steps).
     f.marker_visible = lab.marker_visible(e.camera, e.exposure_s);

@@ -58,7 +58,6 @@ struct TimedFrame {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // the marker blob's centroid (raw)
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();
   Eigen::Vector3d truth_m = Eigen::Vector3d::Zero();  // marker at the exposure instant
-  double exposure_offset_s = 0.0;  // the detection's row exposure after exposure_s (rolling shutter)
   bool marker_visible = false;     // truth: the camera sees the marker (not occluded, in the image)
   bool false_positive = false;     // detected, but farther than false_positive_px from the truth
 };
