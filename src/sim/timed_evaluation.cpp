@@ -124,6 +124,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
   config.estimate_wheel_scale = options.estimate_wheel_scale;
   config.pixel_noise.adapt = options.adapt_pixel_noise;
+  config.shared_offset_hold_s = options.shared_offset_hold_s;
   config.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
   config.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
 
@@ -134,7 +135,8 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     motion::CameraSetup setup;
     setup.model.name = lab.camera_name(c);
     setup.model.camera = lab.calibration(c).pinhole();
-    setup.model.T_map_camera = lab.T_map_camera(c);
+    const auto pose = options.estimator_camera_poses.find(lab.camera_name(c));
+    setup.model.T_map_camera = pose != options.estimator_camera_poses.end() ? pose->second : lab.T_map_camera(c);
     setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
     per_camera.cameras.push_back(setup);
   }
@@ -164,6 +166,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["filter_slip_variance_m2_per_m"] = options.slip_variance_m2_per_m;
   j["filter_estimates_wheel_scale"] = options.estimate_wheel_scale;
   j["filter_adapts_pixel_noise"] = options.adapt_pixel_noise;
+  j["filter_shared_offset_hold_s"] = options.shared_offset_hold_s;
   if (options.estimate_wheel_scale) {
     j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
     j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;

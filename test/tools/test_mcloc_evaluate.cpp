@@ -3,6 +3,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <string>
+
 #include "../common/run_mcloc.hpp"
 
 TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
@@ -30,4 +35,55 @@ TEST(McLocEvaluate, FewFramesAgainstTruthAndBound) {
   // bias itself is asserted by test_detect (SimDetection.HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10);
   // 6 frames are too few for it. (The target is 5 mm at ~4 m range.)
   EXPECT_LT(rms, 0.0012);
+}
+
+namespace {
+
+struct OffsetErrors {
+  double shared_ms = 0.0, worst_ms = 0.0;
+};
+
+OffsetErrors offset_errors(const nlohmann::json& j) {
+  OffsetErrors e;
+  const auto& cams = j.at("cameras");
+  for (const auto& c : cams) {
+    const double err = c.at("time_offset_ms").get<double>() - c.at("time_offset_truth_ms").get<double>();
+    e.shared_ms += err / static_cast<double>(cams.size());
+    e.worst_ms = std::max(e.worst_ms, std::abs(err));
+  }
+  return e;
+}
+
+}  // namespace
+
+// Free-running cameras at the demo's 0.16 m/s, the localizer started from the cameras (no
+// operator pose) with the rig make demo's start-up calibration found (test/data, a few mm off the
+// sim's truth), against the sim's ground truth. The start's position error must not end up in the
+// offset all cameras share: with the shared offset held for the first seconds (the default),
+// every offset ends within 15 ms of its truth and fusion beats the fixes; with no hold the
+// offsets are 50-85 ms off, all to the same side, and fusion is worse than vision.
+TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
+  const std::string common =
+      "evaluate --fusion --timing free-running --appearance clean --speed-mps 0.16 "
+      "--frames 450 --start-from-cameras --camera-poses " MCL_SOURCE_DIR
+      "/test/data/sim_lab_calibrated_rig.yaml --json";
+  const auto [held_code, held_out] = run_mcloc(common);
+  ASSERT_EQ(held_code, 0) << held_out;
+  const auto held = nlohmann::json::parse(held_out);
+  const auto [free_code, free_out] = run_mcloc(common + " --shared-offset-hold-s 0");
+  ASSERT_EQ(free_code, 0) << free_out;
+  const auto free = nlohmann::json::parse(free_out);
+  EXPECT_EQ(held.at("filter_shared_offset_hold_s").get<double>(), 5.0);
+  EXPECT_EQ(free.at("filter_shared_offset_hold_s").get<double>(), 0.0);
+  const OffsetErrors h = offset_errors(held), f = offset_errors(free);
+  const double held_rms = held.at("fused_rms_m"), free_rms = free.at("fused_rms_m");
+  std::cout << "held: fused " << held_rms * 1000 << " mm, shared offset " << h.shared_ms << " ms off (worst "
+            << h.worst_ms << "); not held: " << free_rms * 1000 << " mm, " << f.shared_ms << " ms (worst " << f.worst_ms
+            << "); vision " << held.at("vision_rms_m").get<double>() * 1000 << " mm" << std::endl;
+  EXPECT_LT(h.worst_ms, 15.0);
+  EXPECT_LT(std::abs(h.shared_ms), 12.0);
+  EXPECT_LT(held_rms, 0.005);
+  EXPECT_LT(held_rms, 0.6 * held.at("vision_rms_m").get<double>());
+  EXPECT_GT(std::abs(f.shared_ms), 3.0 * std::abs(h.shared_ms));
+  EXPECT_GT(free_rms, 2.0 * held_rms);
 }

@@ -15,6 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <map>
+#include <string>
 #include <vector>
 
 namespace mcl::sim {
@@ -31,9 +33,13 @@ struct TimedEvaluationOptions {
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
   bool estimate_wheel_scale = true;  // FusionConfig::estimate_wheel_scale of both estimators
   bool adapt_pixel_noise = false;    // PixelNoiseConfig::adapt (the localizer's ~adapt_pixel_noise)
+  double shared_offset_hold_s = motion::FusionConfig{}.shared_offset_hold_s;  // ~shared_offset_hold_s
   // Start both estimators at the true pose (an operator's initialpose); false: from the first
   // camera views and the yaw from the motion, as the localizer starts in a lab.
   bool initialize_from_truth = true;
+  // The estimators' camera poses (map -> optical) by camera name, e.g. from a calibration; the
+  // cameras not in it keep their true pose. Empty: every camera's true pose.
+  std::map<std::string, geometry::Transform> estimator_camera_poses;
   // With it: the wheel noise the filter assumes besides the scales (config/robot.yaml's).
   double random_slip_variance_m2_per_m = 1e-6;
   double scale_random_walk_per_sqrt_m = motion::WheelNoise{}.scale_random_walk_per_sqrt_m;
