@@ -60,6 +60,10 @@ class LocalizerNode {
     if (!filter_.initialized()) return;
     // map -> odom from the fused map -> base_link and odom -> base_link at the same stamp.
     const ros::Time stamp(filter_.time());
+    // The filter's time stays put while its newest entry is a camera exposure past this odometry
+    // sample: publish each instant once (tf2 warns of repeated data, and the pose would repeat).
+    if (stamp == last_published_) return;
+    last_published_ = stamp;
     if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(filter_.map_odom(), stamp, map_frame_, odom_frame_));
     geometry_msgs::PoseWithCovarianceStamped pose;
     pose.header.stamp = stamp;
@@ -178,6 +182,7 @@ class LocalizerNode {
   FusionFilter filter_;
   mcl::ros_glue::LocalizerCameras cameras_;
   bool use_fixes_ = true;
+  ros::Time last_published_;
   uint64_t odometry_seen_ = 0;
   double odometry_wall_s_ = -1.0;
   std::string map_frame_, odom_frame_, base_frame_;
