@@ -124,7 +124,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
   config.estimate_wheel_scale = options.estimate_wheel_scale;
   config.pixel_noise.adapt = options.adapt_pixel_noise;
-  config.shared_offset_hold_s = options.shared_offset_hold_s;
+  config.offset_hold_s = options.time_offset_hold_s;
   config.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
   config.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
 
@@ -166,7 +166,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["filter_slip_variance_m2_per_m"] = options.slip_variance_m2_per_m;
   j["filter_estimates_wheel_scale"] = options.estimate_wheel_scale;
   j["filter_adapts_pixel_noise"] = options.adapt_pixel_noise;
-  j["filter_shared_offset_hold_s"] = options.shared_offset_hold_s;
+  j["filter_time_offset_hold_s"] = options.time_offset_hold_s;
   if (options.estimate_wheel_scale) {
     j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
     j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;

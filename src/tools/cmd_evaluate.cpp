@@ -61,7 +61,7 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
     timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
     timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
-    timed.shared_offset_hold_s = args.get_double("shared-offset-hold-s", timed.shared_offset_hold_s);
+    timed.time_offset_hold_s = args.get_double("time-offset-hold-s", timed.time_offset_hold_s);
     timed.initialize_from_truth = !args.flag("start-from-cameras");
     if (args.has("camera-poses"))
       for (const auto& cam : mcl::geometry::read_camera_rig_file(args.get("camera-poses", "")))
@@ -130,8 +130,8 @@ MCLOC_COMMAND({"evaluate",
                 {"camera-poses", "cams.yaml", "free-running timing: the localizer's camera poses from this rig file (e.g. "
                                               "the demo's calibration, ~/.ros/multicam_localization_sim_extrinsics.yaml) "
                                               "instead of the true ones"},
-                {"shared-offset-hold-s", "S", "free-running timing: after a start from the cameras the offsets' shared "
-                                              "part is held this long (the localizer's ~shared_offset_hold_s; default 5)"},
+                {"time-offset-hold-s", "S", "free-running timing: after a start from the cameras the time offsets are "
+                                            "held this long (the localizer's ~time_offset_hold_s; default 5)"},
                 {"start-from-cameras", "", "free-running timing: start the estimators from the first camera views "
                                            "(yaw from the motion), as the localizer starts in a lab, not at the true pose"},
                 {"adapt-pixel-noise", "", "free-running timing: scale each camera's pixel covariance by a factor "

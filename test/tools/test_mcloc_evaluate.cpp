@@ -59,7 +59,7 @@ OffsetErrors offset_errors(const nlohmann::json& j) {
 // Free-running cameras at the demo's 0.16 m/s, the localizer started from the cameras (no
 // operator pose) with the rig make demo's start-up calibration found (test/data, a few mm off the
 // sim's truth), against the sim's ground truth. The start's position error must not end up in the
-// offset all cameras share: with the shared offset held for the first seconds (the default),
+// offset all cameras share: with the offsets held for the first seconds (the default),
 // every offset ends within 15 ms of its truth and fusion beats the fixes; with no hold the
 // offsets are 50-85 ms off, all to the same side, and fusion is worse than vision.
 TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
@@ -70,11 +70,11 @@ TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
   const auto [held_code, held_out] = run_mcloc(common);
   ASSERT_EQ(held_code, 0) << held_out;
   const auto held = nlohmann::json::parse(held_out);
-  const auto [free_code, free_out] = run_mcloc(common + " --shared-offset-hold-s 0");
+  const auto [free_code, free_out] = run_mcloc(common + " --time-offset-hold-s 0");
   ASSERT_EQ(free_code, 0) << free_out;
   const auto free = nlohmann::json::parse(free_out);
-  EXPECT_EQ(held.at("filter_shared_offset_hold_s").get<double>(), 5.0);
-  EXPECT_EQ(free.at("filter_shared_offset_hold_s").get<double>(), 0.0);
+  EXPECT_EQ(held.at("filter_time_offset_hold_s").get<double>(), 5.0);
+  EXPECT_EQ(free.at("filter_time_offset_hold_s").get<double>(), 0.0);
   const OffsetErrors h = offset_errors(held), f = offset_errors(free);
   const double held_rms = held.at("fused_rms_m"), free_rms = free.at("fused_rms_m");
   std::cout << "held: fused " << held_rms * 1000 << " mm, shared offset " << h.shared_ms << " ms off (worst "

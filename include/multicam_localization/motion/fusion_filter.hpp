@@ -75,12 +75,13 @@ struct FusionConfig {
   // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
   // 0: keep the guess.
   double yaw_from_motion_baseline_m = 0.1;
-  // For this long after a start or restart from a fix (not set_pose) the offsets' mean is held (a
-  // consider state: updates may move the cameras' offsets apart, not together). The start's position
-  // error would otherwise be taken for an offset all cameras share, which is only weakly observable
-  // (it shows where the velocity changes) and slow to leave again; the relative offsets are not
-  // confused with a position error and are estimated from the first view.
-  double shared_offset_hold_s = 5.0;
+  // For this long after a start or restart from a fix (not set_pose) the time offsets are held (as
+  // consider states: used, not updated). The start's position error would otherwise be taken for an
+  // offset all cameras share, which is only weakly observable (it shows where the velocity changes)
+  // and slow to leave again. Holding only the offsets' mean is not enough: a receipt-stamped camera's
+  // offset has far to go from its prior (latency plus processing), and with the mean held the
+  // others moved the other way (docs/time-sync.md).
+  double offset_hold_s = 5.0;
   // Estimate each wheel's scale error (see above); false: no scale states, and the whole wheel
   // error (slip_variance_m2_per_m) is the random walk of the prediction.
   bool estimate_wheel_scale = true;
@@ -208,7 +209,7 @@ class FusionFilter {
   struct Snapshot {
     double t;
     Eigen::VectorXd x;  // kFirstOffset + number of cameras
-    // Started from a fix: the offsets' mean is held until then (shared_offset_hold_s after the start).
+    // Started from a fix: the time offsets are held until then (offset_hold_s after the start).
     double hold_offsets_until_t = -1e300;
     Eigen::MatrixXd P;
     Pose2D odom_ref;                     // odom -> base_link at time t
@@ -225,7 +226,7 @@ class FusionFilter {
   Snapshot fresh_snapshot(double t) const;
   // Random walk of the time offsets over dt.
   void diffuse_offsets(Snapshot& s, double dt) const;
-  void hold_shared_offset(Eigen::MatrixXd& K) const;
+  void hold_offsets(Eigen::MatrixXd& K) const;
   // The projection update's H (2x5), residual and covariances at snapshot s; false when the marker
   // is not in front of the camera.
   bool linearize_projection(const Measurement& m, const Snapshot& s, Eigen::MatrixXd& H, Eigen::VectorXd& r,
