@@ -45,7 +45,7 @@ demo: build
 RECORD_S ?= 30
 record-demo: build
 	@rm -f $(ROOT)/demo.bag.tmp.yaml
-	@$(SETUP) && roslaunch multicam_localization record_demo.launch output:=$(ROOT)/demo.bag duration_s:=$(RECORD_S) extrinsics_file:=$(ROOT)/demo.bag.tmp.yaml && rm -f $(ROOT)/demo.bag.tmp.yaml $(ROOT)/demo.bag.tmp.yaml.bak
+	@$(SETUP) && roslaunch multicam_localization record_demo.launch output:=$(ROOT)/demo.bag duration_s:=$(RECORD_S) extrinsics_file:=$(ROOT)/demo.bag.tmp.yaml && rm -f $(ROOT)/demo.bag.tmp.yaml $(ROOT)/demo.bag.tmp.yaml.bak $(ROOT)/demo.bag.tmp_time_offsets.yaml $(ROOT)/demo.bag.tmp_time_offsets.yaml.bak
 
 test: build
 	@rm -rf $(WS)/build/test_results

@@ -16,7 +16,9 @@
   <arg name="rviz" default="false"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
-  <arg name="time_offsets_file" default="$(env HOME)/.ros/multicam_localization_sim_time_offsets.yaml" doc="the localizer's per-camera time offsets"/>
+  <!-- Beside the extrinsics (as lab.launch keeps them): a test that puts its extrinsics in /tmp
+       then keeps its offsets there too, not in the demo's ~/.ros file. -->
+  <arg name="time_offsets_file" default="$(eval arg('extrinsics_file').rsplit('.', 1)[0] + '_time_offsets.yaml')" doc="the localizer's per-camera time offsets (read at start, saved every 10 s)"/>
   <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
   <arg name="drop_after_s" default="0"/>
   <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
