@@ -12,7 +12,7 @@
   <arg name="marker_radius_m" default="0.0" doc="spherical marker radius for the triangulator's centroid correction (0.06 for sim bags)"/>
   <arg name="per_camera_fusion" default="true" doc="the localizer uses each camera's blobs at their own stamps (free-running cameras); false: the triangulator's fixes"/>
   <arg name="time_offsets_file" default="" doc="per-camera time offsets the localizer starts from and saves"/>
-  <arg name="time_offset_hold_s" default="5.0" doc="the localizer holds the time offsets this long after its start"/>
+  <arg name="time_offset_hold_s" default="" doc="the localizer holds the time offsets this long after its start (s); default: the localizer's"/>
   <param name="use_sim_time" value="true"/>
 
   <arg name="play" default="true" doc="false: something else plays the bag (a test that rewrites it first)"/>

@@ -46,8 +46,8 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_n
   if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
     throw std::invalid_argument("acceleration noise must be >= 0");
   if (!(config_.initial_yaw_std_rad > 0.0)) throw std::invalid_argument("initial_yaw_std_rad must be positive");
-  if (!(config_.offset_hold_s >= 0.0) || !std::isfinite(config_.offset_hold_s))
-    throw std::invalid_argument("offset_hold_s must be a finite number of seconds >= 0");
+  if (!(config_.time_offset_hold_s >= 0.0) || !std::isfinite(config_.time_offset_hold_s))
+    throw std::invalid_argument("time_offset_hold_s must be a finite number of seconds >= 0");
   // NaN compares false everywhere: without this a NaN gate would reject (or pass) every fix unseen.
   if (!std::isfinite(config_.mahalanobis_threshold))
     throw std::invalid_argument("mahalanobis_threshold must be a finite number (<= 0: no gate)");
@@ -302,7 +302,7 @@ void FusionFilter::initialize_from_fix(const Measurement& m, double initial_yaw,
   const double c = std::cos(yaw), sn = std::sin(yaw);
   s = fresh_snapshot(m.t);
   // Started from a camera fix (not an operator's pose): its position error must not become an offset.
-  s.hold_offsets_until_t = m.t + config_.offset_hold_s;
+  s.hold_offsets_until_t = m.t + config_.time_offset_hold_s;
   s.x.head<5>() << m.z.x() - (c * o.x() - sn * o.y()), m.z.y() - (sn * o.x() + c * o.y()), yaw, 0.0, 0.0;
   const Eigen::Vector2d J(sn * o.x() + c * o.y(), -c * o.x() + sn * o.y());  // d(base xy)/d(yaw)
   s.P.topLeftCorner<2, 2>() = m.R.topLeftCorner<2, 2>() + var_yaw * J * J.transpose();

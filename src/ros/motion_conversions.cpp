@@ -112,7 +112,7 @@ void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config
       checked_int_param(pnh, "reinitialize_after_rejections", config.reinitialize_after_rejections, 0, 1000000);
   pnh.param("adapt_pixel_noise", config.pixel_noise.adapt, config.pixel_noise.adapt);
   pnh.param("estimate_wheel_scale", config.estimate_wheel_scale, config.estimate_wheel_scale);
-  config.offset_hold_s = checked_double_param(pnh, "time_offset_hold_s", config.offset_hold_s, 0.0, 3600.0);
+  config.time_offset_hold_s = checked_double_param(pnh, "time_offset_hold_s", config.time_offset_hold_s, 0.0, 3600.0);
 }
 
 motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg) {

@@ -124,7 +124,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
   config.estimate_wheel_scale = options.estimate_wheel_scale;
   config.pixel_noise.adapt = options.adapt_pixel_noise;
-  config.offset_hold_s = options.time_offset_hold_s;
+  config.time_offset_hold_s = options.time_offset_hold_s;
   config.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
   config.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
 

@@ -5,18 +5,23 @@ localizer, and checks them against the sim truth the bag carries: each camera-st
 (/diagnostics "<camera> time_offset_ms") against frame_truth's stamp - exposure, their mean error
 (the offset all cameras share, which a start-up error used to push 50-105 ms off), and
 /localizer/pose against /ground_truth/pose once the start-up is over."""
-import bisect
-import math
+import os
 import subprocess
 import sys
 import time
 import unittest
 
+import numpy as np
 import rosbag
+import rospkg
 import rospy
 import rostest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped
+
+# The truth and the error the way scripts/replay-fusion scores a replay.
+sys.path.insert(0, os.path.join(rospkg.RosPack().get_path("multicam_localization"), "scripts"))
+from score_fusion_replay import position_errors_m, read_truth  # noqa: E402
 
 
 class ReplayFusion(unittest.TestCase):
@@ -25,19 +30,13 @@ class ReplayFusion(unittest.TestCase):
         offset_tolerance_ms = rospy.get_param("~offset_tolerance_ms", 15.0)
         shared_tolerance_ms = rospy.get_param("~shared_tolerance_ms", 12.0)
         rms_bound_m = rospy.get_param("~rms_after_25s_bound_m", 0.003)
-        truth_ms, ground, topics = {}, [], ["/wheel_ticks", "/tf_static"]
+        truth_ms, ground = read_truth(bag)
+        topics = ["/wheel_ticks", "/tf_static"]
         with rosbag.Bag(bag) as b:
-            for topic, msg, _ in b.read_messages():
-                if topic == "/ground_truth/pose":
-                    ground.append((msg.header.stamp.to_sec(), msg.pose.position.x, msg.pose.position.y))
-                elif topic.endswith("/frame_truth") and not msg.dropped and msg.has_camera_stamp:
-                    truth_ms.setdefault(msg.camera, []).append((msg.camera_stamp - msg.exposure).to_sec() * 1e3)
-                elif topic.endswith("/blobs") or topic.endswith("/camera_info"):
-                    if topic not in topics:
-                        topics.append(topic)
+            topics += sorted(t for t in b.get_type_and_topic_info().topics
+                             if t.endswith("/blobs") or t.endswith("/camera_info"))
         self.assertGreater(len(truth_ms), 1, "the bag has no frame_truth of camera-stamped cameras: re-record it")
-        self.assertTrue(ground, "the bag has no /ground_truth/pose")
-        truth_ms = {c: sum(v) / len(v) for c, v in truth_ms.items()}
+        self.assertTrue(len(ground), "the bag has no /ground_truth/pose")
         estimates, fused = {}, []
 
         def on_diagnostics(msg):
@@ -62,19 +61,12 @@ class ReplayFusion(unittest.TestCase):
         report = ", ".join("%s %.1f ms (truth %.1f)" % (c, estimates[c], truth_ms[c]) for c in sorted(errors))
         shared = sum(errors.values()) / len(errors)
         self.assertGreater(len(fused), 1000, "too few fused poses: %d" % len(fused))
-        ground_t = [g[0] for g in ground]
-        t0 = fused[0][0]
-        squares = []
-        for t, x, y in fused:
-            if t < t0 + 25.0 or t > ground_t[-1]:
-                continue
-            i = max(1, min(len(ground) - 1, bisect.bisect_left(ground_t, t)))
-            (ta, xa, ya), (tb, xb, yb) = ground[i - 1], ground[i]
-            w = (t - ta) / (tb - ta) if tb > ta else 0.0
-            squares.append((x - (xa + w * (xb - xa))) ** 2 + (y - (ya + w * (yb - ya))) ** 2)
-        rms = math.sqrt(sum(squares) / len(squares))
+        fused = np.array(fused)
+        scored = (fused[:, 0] >= fused[0, 0] + 25.0) & (fused[:, 0] <= ground[-1, 0])
+        errors_m = position_errors_m(fused[scored], ground)
+        rms = float(np.sqrt(np.mean(errors_m ** 2)))
         print("offsets: %s; shared error %+.1f ms; fused RMS after 25 s %.2f mm over %d poses" %
-              (report, shared, rms * 1e3, len(squares)))
+              (report, shared, rms * 1e3, len(errors_m)))
         for cam, err in errors.items():
             self.assertLess(abs(err), offset_tolerance_ms, "%s: %s" % (cam, report))
         self.assertLess(abs(shared), shared_tolerance_ms, report)

@@ -81,7 +81,7 @@ struct FusionConfig {
   // and slow to leave again. Holding only the offsets' mean is not enough: a receipt-stamped camera's
   // offset has far to go from its prior (latency plus processing), and with the mean held the
   // others moved the other way (docs/time-sync.md).
-  double offset_hold_s = 5.0;
+  double time_offset_hold_s = 5.0;
   // Estimate each wheel's scale error (see above); false: no scale states, and the whole wheel
   // error (slip_variance_m2_per_m) is the random walk of the prediction.
   bool estimate_wheel_scale = true;
@@ -209,7 +209,7 @@ class FusionFilter {
   struct Snapshot {
     double t;
     Eigen::VectorXd x;  // kFirstOffset + number of cameras
-    // Started from a fix: the time offsets are held until then (offset_hold_s after the start).
+    // Started from a fix: the time offsets are held until then (time_offset_hold_s after the start).
     double hold_offsets_until_t = -1e300;
     Eigen::MatrixXd P;
     Pose2D odom_ref;                     // odom -> base_link at time t
