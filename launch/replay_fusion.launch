@@ -9,6 +9,7 @@
   <arg name="marker_radius_m" default="0.06" doc="the marker sphere's radius (the sim's: 0.06)"/>
   <arg name="estimate_wheel_scale" default="true"/>
   <arg name="time_offset_hold_s" default="" doc="s; default: the localizer's"/>
+  <arg name="time_offsets_file" default="" doc="per-camera time offsets the localizer starts from and saves (a warm start)"/>
   <arg name="record" default="" doc="also record /diagnostics and /localizer/pose to this bag"/>
   <arg name="play" default="true" doc="false: something else plays the bag (a test)"/>
   <arg name="rate" default="1.0"/>
@@ -21,6 +22,7 @@
     <arg name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <arg name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
     <arg name="time_offset_hold_s" value="$(arg time_offset_hold_s)"/>
+    <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
   </include>
   <node if="$(eval record != '')" pkg="rosbag" type="record" name="recorder"
         args="-O $(arg record) /diagnostics /localizer/pose"/>

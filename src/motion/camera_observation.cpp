@@ -228,4 +228,12 @@ int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px, co
   return best;
 }
 
+double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, double random_walk_s_per_sqrt_s,
+                                double max_std_s) {
+  // A file from the future (a clock set back) or without a std says nothing about the drift since.
+  if (!(age_s >= 0.0) || !(saved.std_s > 0.0)) return max_std_s;
+  const double variance = saved.std_s * saved.std_s + random_walk_s_per_sqrt_s * random_walk_s_per_sqrt_s * age_s;
+  return std::min(max_std_s, std::sqrt(variance));
+}
+
 }  // namespace mcl::motion

@@ -26,7 +26,7 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("marker_radius_m", o.marker_radius_m, o.marker_radius_m);
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
-  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file);
+  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_time_offsets_age_s);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
     throw std::invalid_argument("~marker_radius_m must be in [0, 1) m, got " + std::to_string(o.marker_radius_m));
   if (!(o.default_pixel_sigma_px > 0.0 && o.default_pixel_sigma_px < 100.0))
@@ -90,6 +90,10 @@ bool LocalizerCameras::refresh_model(Camera& camera, const std::string& frame_id
   const auto start = options_.time_offsets_s.find(camera.name);
   timing.initial_offset_s = start == options_.time_offsets_s.end() ? 0.0 : start->second;
   timing.initial_std_s = options_.time_offset_std_s;
+  const auto saved = options_.saved_time_offsets.find(camera.name);
+  if (saved != options_.saved_time_offsets.end())
+    timing.initial_std_s = motion::saved_offset_prior_std_s(saved->second, options_.saved_time_offsets_age_s,
+                                                            timing.random_walk_s_per_sqrt_s, options_.time_offset_std_s);
   camera.index = filter_.add_camera(model, timing);
   camera.has_tf = true;
   camera.frame_id = frame_id;

@@ -2,14 +2,19 @@
 
 #include "multicam_localization/motion/camera_observation.hpp"
 
+#include <sys/stat.h>
+
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 namespace mcl::ros_glue {
 
-std::map<std::string, double> read_time_offset_params(const ros::NodeHandle& pnh, std::string* file_out) {
+std::map<std::string, double> read_time_offset_params(const ros::NodeHandle& pnh, std::string* file_out,
+                                                      std::map<std::string, motion::SavedTimeOffset>* saved_out,
+                                                      double* saved_age_s_out) {
   std::map<std::string, double> offsets;
   pnh.getParam("time_offsets_s", offsets);
   for (const auto& [name, value] : offsets)
@@ -23,7 +28,11 @@ std::map<std::string, double> read_time_offset_params(const ros::NodeHandle& pnh
     if (in) {
       std::stringstream text;
       text << in.rdbuf();
-      for (const auto& [name, saved] : motion::parse_time_offsets_yaml(text.str())) offsets.emplace(name, saved.time_offset_s);
+      for (const auto& [name, saved] : motion::parse_time_offsets_yaml(text.str()))
+        if (offsets.emplace(name, saved.time_offset_s).second && saved_out) (*saved_out)[name] = saved;
+      struct stat info {};
+      if (saved_age_s_out && ::stat(file.c_str(), &info) == 0)
+        *saved_age_s_out = static_cast<double>(std::time(nullptr) - info.st_mtime);
     }
   }
   return offsets;

@@ -116,7 +116,7 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
 }
 
 nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
-                              const TimedEvaluationOptions& options) {
+                              const TimedEvaluationOptions& options, std::vector<motion::EvaluatedSample>* track) {
   const int n = lab.num_cameras();
   const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
   const motion::FusionInputs run = lab_ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
@@ -149,7 +149,10 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   }
   motion::EvaluationOptions eval;
   eval.initialize_from_truth = options.initialize_from_truth;
+  eval.keep_trajectory = track != nullptr;
   const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);
+  if (track) *track = ev.trajectory;
+  eval.keep_trajectory = false;
 
   double vision_rms = NAN;
   motion::FusionInputs former;

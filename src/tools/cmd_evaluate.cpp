@@ -79,7 +79,10 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     if (!(timed.receipt_latency_s >= 0.0 && timed.receipt_latency_s < 1.0))
       throw mcl::tools::UsageError("--receipt-latency-s must be in [0, 1)");
     const auto timed_frames = mcl::sim::observe_timed(lab, lab.camera_timing(), timed);
-    nlohmann::json summary = mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed);
+    std::vector<mcl::motion::EvaluatedSample> track;
+    nlohmann::json summary =
+        mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed, args.has("trajectory") ? &track : nullptr);
+    if (args.has("trajectory")) mcl::tools::write_trajectory_csv(args.get("trajectory"), track);
     summary["timing"] = mcl::sim::name_of(lab.config().timing);
     summary["frames_per_camera"] = options.frames;
     summary["path_speed_mps"] = lab.config().path_speed_mps();
@@ -132,6 +135,8 @@ MCLOC_COMMAND({"evaluate",
                                               "instead of the true ones"},
                 {"time-offset-hold-s", "S", "free-running timing: after a start from the cameras the time offsets are "
                                             "held this long (the localizer's ~time_offset_hold_s; default 5)"},
+                {"trajectory", "out.csv", "free-running timing: write the localizer's estimate per wheel tick beside the "
+                                          "truth and the odometry (as mcloc fuse --trajectory)"},
                 {"start-from-cameras", "", "free-running timing: start the estimators from the first camera views "
                                            "(yaw from the motion), as the localizer starts in a lab, not at the true pose"},
                 {"adapt-pixel-noise", "", "free-running timing: scale each camera's pixel covariance by a factor "

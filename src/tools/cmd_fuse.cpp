@@ -3,12 +3,9 @@
 #include "command.hpp"
 #include "motion_files.hpp"
 
-#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/motion/fusion_evaluation.hpp"
 
 #include <cmath>
-#include <iomanip>
-#include <sstream>
 
 namespace {
 
@@ -28,16 +25,7 @@ int run_fuse(const mcl::tools::ParsedArgs& args) {
   options.initialize_from_truth = !args.flag("init-from-fix");
   options.keep_trajectory = args.has("trajectory");
   const auto ev = mcl::motion::evaluate_fusion(config, ticks, fixes, truth, options);
-  if (args.has("trajectory")) {
-    std::ostringstream out;
-    out << std::setprecision(10)
-        << "t,truth_x,truth_y,truth_yaw,fused_x,fused_y,fused_yaw,odom_x,odom_y,odom_yaw,var_x,var_y,var_yaw\n";
-    for (const auto& s : ev.trajectory)
-      out << s.t << ',' << s.truth.x << ',' << s.truth.y << ',' << s.truth.yaw << ',' << s.fused.x << ',' << s.fused.y << ','
-          << s.fused.yaw << ',' << s.odometry.x << ',' << s.odometry.y << ',' << s.odometry.yaw << ',' << s.fused_cov(0, 0)
-          << ',' << s.fused_cov(1, 1) << ',' << s.fused_cov(2, 2) << '\n';
-    mcl::io::write_file_atomically(args.get("trajectory"), out.str());
-  }
+  if (args.has("trajectory")) mcl::tools::write_trajectory_csv(args.get("trajectory"), ev.trajectory);
   nlohmann::json result = mcl::tools::fusion_evaluation_json(ev);
   result["ok"] = true;
   result["ticks"] = ticks.size();

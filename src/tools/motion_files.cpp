@@ -2,8 +2,11 @@
 
 #include "command.hpp"
 
+#include "multicam_localization/io/atomic_file.hpp"
+
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 namespace mcl::tools {
@@ -163,6 +166,17 @@ nlohmann::json fusion_evaluation_json(const motion::FusionEvaluation& ev) {
           {"fixes_rejected_too_old", ev.stats.fixes_rejected_too_old},
           {"fixes_rejected_invalid", ev.stats.fixes_rejected_invalid},
           {"late_measurements", ev.stats.late_measurements}};
+}
+
+void write_trajectory_csv(const std::string& path, const std::vector<motion::EvaluatedSample>& trajectory) {
+  std::ostringstream out;
+  out << std::setprecision(10)
+      << "t,truth_x,truth_y,truth_yaw,fused_x,fused_y,fused_yaw,odom_x,odom_y,odom_yaw,var_x,var_y,var_yaw\n";
+  for (const auto& s : trajectory)
+    out << s.t << ',' << s.truth.x << ',' << s.truth.y << ',' << s.truth.yaw << ',' << s.fused.x << ',' << s.fused.y << ','
+        << s.fused.yaw << ',' << s.odometry.x << ',' << s.odometry.y << ',' << s.odometry.yaw << ',' << s.fused_cov(0, 0)
+        << ',' << s.fused_cov(1, 1) << ',' << s.fused_cov(2, 2) << '\n';
+  io::write_file_atomically(path, out.str());
 }
 
 }  // namespace mcl::tools

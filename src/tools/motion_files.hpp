@@ -24,6 +24,9 @@ std::vector<motion::TruthRecord> read_truth_file(const std::string& path);
 // The metrics of an offline fusion run as mcloc prints them (fused_rms_m, vision_rms_m,
 // odometry_rms_m, nees_mean, ...): the block `mcloc evaluate --fusion` adds to its JSON.
 nlohmann::json fusion_evaluation_json(const motion::FusionEvaluation& ev);
+// Writes an offline run's estimate per tick as CSV (atomically): t, truth, fused, odometry-only
+// (x, y, yaw each) and the fused variances. `mcloc fuse --trajectory`, `mcloc evaluate --trajectory`.
+void write_trajectory_csv(const std::string& path, const std::vector<motion::EvaluatedSample>& trajectory);
 
 // The list in a JSON document: the document itself if it is an array, else its first array member
 // among `keys`.

@@ -355,3 +355,17 @@ TEST(CameraFusion, MarkerCandidateNearestThePredictionElseTheLargest) {
   EXPECT_EQ(pick_marker_candidate(Eigen::Vector2d(119, 91), candidates), 2);
   EXPECT_EQ(pick_marker_candidate(Eigen::Vector2d(0, 0), {}), -1);
 }
+
+TEST(SavedTimeOffset, PriorStdGrowsWithTheClockDriftSinceTheSaveAndIsCapped) {
+  const SavedTimeOffset saved{0.04, 0.003, 0.0};
+  const double q = TimeOffsetConfig{}.random_walk_s_per_sqrt_s;  // 1e-4 s/sqrt(s)
+  // Just saved: the std it was saved with.
+  EXPECT_NEAR(saved_offset_prior_std_s(saved, 0.0, q, 0.1), 0.003, 1e-12);
+  // An hour later: sqrt(3^2 + (0.1 * 60)^2) ms = sqrt(45) ms.
+  EXPECT_NEAR(saved_offset_prior_std_s(saved, 3600.0, q, 0.1), std::sqrt(45.0) * 1e-3, 1e-9);
+  // A year later it says no more than no file at all.
+  EXPECT_DOUBLE_EQ(saved_offset_prior_std_s(saved, 3.2e7, q, 0.1), 0.1);
+  // A file from the future, or one without a std: the prior with no saved estimate.
+  EXPECT_DOUBLE_EQ(saved_offset_prior_std_s(saved, -5.0, q, 0.1), 0.1);
+  EXPECT_DOUBLE_EQ(saved_offset_prior_std_s(SavedTimeOffset{0.04, 0.0, 0.0}, 10.0, q, 0.1), 0.1);
+}

@@ -144,5 +144,10 @@ struct SavedTimeOffset {
 std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& offsets);
 // Throws std::invalid_argument naming the camera and key on a malformed or non-finite entry.
 std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string& text);
+// The prior std of an offset started from a saved estimate age_s old: its std when saved, grown by
+// the clock's random walk since (random_walk_s_per_sqrt_s, TimeOffsetConfig's), never above
+// max_std_s (the prior with no saved estimate).
+double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, double random_walk_s_per_sqrt_s,
+                                double max_std_s);
 
 }  // namespace mcl::motion

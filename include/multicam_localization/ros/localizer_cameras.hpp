@@ -31,6 +31,10 @@ struct LocalizerCameraOptions {
   double default_pixel_sigma_px = 1.0;    // for observations without a covariance
   std::map<std::string, double> time_offsets_s;  // ~time_offsets_s: {camera: seconds}, start values
   double time_offset_std_s = 0.1;
+  // The saved estimates the start values came from (~time_offsets_file) and the file's age: their
+  // std, grown by the clock drift since, is the prior instead of time_offset_std_s.
+  std::map<std::string, motion::SavedTimeOffset> saved_time_offsets;
+  double saved_time_offsets_age_s = -1.0;
   std::string time_offsets_file;          // "" = do not save; written atomically every 10 s and at exit
 };
 

@@ -72,8 +72,10 @@ struct TimedFrame {
 std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
                                       const TimedEvaluationOptions& options);
 
-// Both estimators on `frames`, odometry-only, per-camera offsets against truth, rates.
+// Both estimators on `frames`, odometry-only, per-camera offsets against truth, rates. track, when
+// given, receives the localizer's estimate against the truth at every wheel tick.
 nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
-                              const TimedEvaluationOptions& options);
+                              const TimedEvaluationOptions& options,
+                              std::vector<motion::EvaluatedSample>* track = nullptr);
 
 }  // namespace mcl::sim
