@@ -307,6 +307,143 @@ std::vector<uint8_t> encode_jpeg_bgr(const cv::Mat& bgr, int quality) {
   return encoder.encode(bgr, quality);
 }
 
+namespace {
+
+// The floor texture being painted: texel size, and the floor's corners (row 0 at fmax.y()).
+struct FloorCanvas {
+  cv::Mat& texture;
+  double texel;
+  Eigen::Vector2d fmin, fmax;
+};
+
+// Grey vinyl floor: low-frequency mottling, fine grain, tile joints every 0.6 m.
+void paint_floor(FloorCanvas& f, int tw, int th, cv::RNG& rng) {
+  cv::Mat low(std::max(2, th / 60), std::max(2, tw / 60), CV_8U);
+  rng.fill(low, cv::RNG::NORMAL, 128.0, 5.0);
+  cv::Mat mottle, mottle3;
+  cv::resize(low, mottle, cv::Size(tw, th), 0, 0, cv::INTER_CUBIC);
+  cv::cvtColor(mottle, mottle3, cv::COLOR_GRAY2BGR);
+  cv::add(mottle3, cv::Scalar(150 - 128, 156 - 128, 158 - 128), f.texture);
+  // Fine grain (grey, so colour thresholds are unaffected): what a real floor offers a stereo matcher.
+  cv::Mat grain(th, tw, CV_8U), grain3;
+  rng.fill(grain, cv::RNG::NORMAL, 128.0, 7.0);
+  cv::cvtColor(grain, grain3, cv::COLOR_GRAY2BGR);
+  cv::subtract(f.texture, cv::Scalar::all(128), f.texture);  // (the floor is > 128 everywhere here: no clipping)
+  cv::add(f.texture, grain3, f.texture);
+  const double tile = 0.6;
+  const int joint_px = std::max(1, static_cast<int>(std::lround(0.004 / f.texel)));
+  for (double x = std::ceil(f.fmin.x() / tile) * tile; x < f.fmax.x(); x += tile) {
+    const int c = static_cast<int>(std::lround((x - f.fmin.x()) / f.texel));
+    cv::line(f.texture, {c, 0}, {c, th - 1}, cv::Scalar(118, 122, 124), joint_px);
+  }
+  for (double y = std::ceil(f.fmin.y() / tile) * tile; y < f.fmax.y(); y += tile) {
+    const int r = static_cast<int>(std::lround((f.fmax.y() - y) / f.texel));
+    cv::line(f.texture, {0, r}, {tw - 1, r}, cv::Scalar(118, 122, 124), joint_px);
+  }
+}
+
+// A checkerboard: white paper with black squares.
+void paint_board(FloorCanvas& f, const CheckerboardConfig& b) {
+  const double s = b.square_size_m, m = b.margin_m;
+  const Eigen::Vector2d ex(std::cos(b.yaw_rad), std::sin(b.yaw_rad)), ey(-std::sin(b.yaw_rad), std::cos(b.yaw_rad));
+  const double bx0 = -s - m, bx1 = b.cols * s + m, by0 = -s - m, by1 = b.rows * s + m;
+  Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
+  for (double bx : {bx0, bx1}) {
+    for (double by : {by0, by1}) {
+      const Eigen::Vector2d p = b.origin_m + bx * ex + by * ey;
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+  }
+  paint_region(f.texture, f.texel, f.fmin, f.fmax.y(), lo, hi, [&](double x, double y, Eigen::Vector3d& col) {
+    const Eigen::Vector2d d = Eigen::Vector2d(x, y) - b.origin_m;
+    const double bx = d.dot(ex), by = d.dot(ey);
+    if (bx < bx0 || bx > bx1 || by < by0 || by > by1) return false;
+    const bool in_squares = bx >= -s && bx < b.cols * s && by >= -s && by < b.rows * s;
+    const bool black = in_squares && ((static_cast<long>(std::floor(bx / s)) + static_cast<long>(std::floor(by / s))) % 2 == 0);
+    col = black ? Eigen::Vector3d(28, 28, 28) : Eigen::Vector3d(236, 238, 238);
+    return true;
+  });
+}
+
+// AprilTags (tag36h11 bitmaps from libapriltag) on white paper with one extra cell of margin; returns
+// each tag's truth.
+std::vector<TagTruth> paint_tags(FloorCanvas& f, const std::vector<TagConfig>& tags) {
+  std::vector<TagTruth> truths;
+  if (tags.empty()) return truths;
+  apriltag_family_t* family = tag36h11_create();
+  for (const auto& t : tags) {
+    image_u8_t* bitmap = apriltag_to_image(family, static_cast<int>(t.id));
+    const int n = bitmap->width;  // 10 cells for tag36h11 (black square: 8 cells)
+    const double cell = t.size_m / family->width_at_border;
+    const double half_paper = (n / 2.0 + 1.0) * cell;
+    const Eigen::Vector2d ex(std::cos(t.yaw_rad), std::sin(t.yaw_rad)), ey(-std::sin(t.yaw_rad), std::cos(t.yaw_rad));
+    const Eigen::Vector2d lo = t.centre_m - Eigen::Vector2d::Constant(half_paper * 1.5);
+    const Eigen::Vector2d hi = t.centre_m + Eigen::Vector2d::Constant(half_paper * 1.5);
+    paint_region(f.texture, f.texel, f.fmin, f.fmax.y(), lo, hi, [&](double x, double y, Eigen::Vector3d& col) {
+      const Eigen::Vector2d d = Eigen::Vector2d(x, y) - t.centre_m;
+      const double tx = d.dot(ex), ty = d.dot(ey);
+      if (std::abs(tx) > half_paper || std::abs(ty) > half_paper) return false;
+      const int ci = static_cast<int>(std::floor(tx / cell + n / 2.0));
+      const int ri = static_cast<int>(std::floor(n / 2.0 - ty / cell));  // bitmap row 0 at +y_tag
+      uint8_t v = 255;
+      if (ci >= 0 && ci < n && ri >= 0 && ri < n) v = bitmap->buf[ri * bitmap->stride + ci];
+      col = v > 127 ? Eigen::Vector3d(236, 238, 238) : Eigen::Vector3d(28, 28, 28);
+      return true;
+    });
+    TagTruth truth;
+    truth.id = t.id;
+    truth.size_m = t.size_m;
+    truth.centre_m = Eigen::Vector3d(t.centre_m.x(), t.centre_m.y(), 0.0);
+    const double h = t.size_m / 2.0;
+    const Eigen::Vector2d corner_tag[4] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector2d p = t.centre_m + corner_tag[k].x() * ex + corner_tag[k].y() * ey;
+      truth.corners_m[k] = Eigen::Vector3d(p.x(), p.y(), 0.0);
+    }
+    truth.T_map_tag = Eigen::Isometry3d::Identity();
+    truth.T_map_tag.linear() = Eigen::AngleAxisd(t.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    truth.T_map_tag.translation() = truth.centre_m;
+    truths.push_back(truth);
+    // image_u8_destroy lives in libapriltag-utils, which the core does not link; it frees exactly these.
+    free(bitmap->buf);
+    free(bitmap);
+  }
+  tag36h11_destroy(family);
+  return truths;
+}
+
+// Reference points: orange discs with their number printed beside them, away from the room centre.
+void paint_reference_points(FloorCanvas& f, const LabConfig& config) {
+  const double r = config.reference_point_radius_m;
+  const Eigen::Vector3d& orange = config.reference_point_bgr;
+  const Eigen::Vector2d centre = config.floor_centre();
+  for (const auto& p : config.reference_points) {
+    const Eigen::Vector2d c = p.position_m.head<2>();
+    paint_region(f.texture, f.texel, f.fmin, f.fmax.y(), c - Eigen::Vector2d::Constant(r), c + Eigen::Vector2d::Constant(r),
+                 [&](double x, double y, Eigen::Vector3d& col) {
+                   if ((Eigen::Vector2d(x, y) - c).squaredNorm() > r * r) return false;
+                   col = orange;
+                   return true;
+                 });
+    if (config.draw_reference_numbers) {
+      Eigen::Vector2d out = c - centre;
+      out = out.norm() > 1e-6 ? out.normalized() : Eigen::Vector2d(1, 0);
+      const Eigen::Vector2d at = c + out * (r + 0.06);
+      const std::string text = std::to_string(p.id);
+      const double scale = 0.05 / f.texel / 22.0;  // ~5 cm tall digits
+      const int thickness = std::max(1, static_cast<int>(std::lround(0.006 / f.texel)));
+      int baseline = 0;
+      const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thickness, &baseline);
+      const cv::Point org(static_cast<int>(std::lround((at.x() - f.fmin.x()) / f.texel)) - ts.width / 2,
+                          static_cast<int>(std::lround((f.fmax.y() - at.y()) / f.texel)) + ts.height / 2);
+      cv::putText(f.texture, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(35, 35, 35), thickness, cv::LINE_AA);
+    }
+  }
+}
+
+}  // namespace
+
 // ------------------------------------------------------------------------------------------ lab
 Lab::~Lab() = default;
 
@@ -319,7 +456,6 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   if (!problem.empty()) throw std::invalid_argument("sim lab config: " + problem);
   const auto& rc = config_.render;
 
-  // ---- floor texture
   scene_ = std::make_unique<Scene>();
   Scene& sc = *scene_;
   sc.texel = rc.floor_texel_m;
@@ -333,127 +469,13 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   sc.cylinders = config_.appearance.distractors;
   const int tw = static_cast<int>(std::ceil(config_.floor_size_m.x() / sc.texel));
   const int th = static_cast<int>(std::ceil(config_.floor_size_m.y() / sc.texel));
+  // One generator, drawn in this order (floor, then the noise field): a seed gives one lab.
   cv::RNG rng(seed ^ 0x5eedf100ull);
-  {
-    // Grey vinyl floor: low-frequency mottling and tile joints every 0.6 m.
-    cv::Mat low(std::max(2, th / 60), std::max(2, tw / 60), CV_8U);
-    rng.fill(low, cv::RNG::NORMAL, 128.0, 5.0);
-    cv::Mat mottle, mottle3;
-    cv::resize(low, mottle, cv::Size(tw, th), 0, 0, cv::INTER_CUBIC);
-    cv::cvtColor(mottle, mottle3, cv::COLOR_GRAY2BGR);
-    cv::add(mottle3, cv::Scalar(150 - 128, 156 - 128, 158 - 128), sc.texture);
-    // Fine grain (grey, so colour thresholds are unaffected): what a real floor offers a stereo matcher.
-    cv::Mat grain(th, tw, CV_8U), grain3;
-    rng.fill(grain, cv::RNG::NORMAL, 128.0, 7.0);
-    cv::cvtColor(grain, grain3, cv::COLOR_GRAY2BGR);
-    cv::subtract(sc.texture, cv::Scalar::all(128), sc.texture);  // (the floor is > 128 everywhere here: no clipping)
-    cv::add(sc.texture, grain3, sc.texture);
-    const double tile = 0.6;
-    const int joint_px = std::max(1, static_cast<int>(std::lround(0.004 / sc.texel)));
-    for (double x = std::ceil(sc.fmin.x() / tile) * tile; x < sc.fmax.x(); x += tile) {
-      const int c = static_cast<int>(std::lround((x - sc.fmin.x()) / sc.texel));
-      cv::line(sc.texture, {c, 0}, {c, th - 1}, cv::Scalar(118, 122, 124), joint_px);
-    }
-    for (double y = std::ceil(sc.fmin.y() / tile) * tile; y < sc.fmax.y(); y += tile) {
-      const int r = static_cast<int>(std::lround((sc.fmax.y() - y) / sc.texel));
-      cv::line(sc.texture, {0, r}, {tw - 1, r}, cv::Scalar(118, 122, 124), joint_px);
-    }
-  }
-  const double fmax_y = sc.fmax.y();
-  // Checkerboard (white paper with black squares).
-  if (config_.board.enabled) {
-    const auto& b = config_.board;
-    const double s = b.square_size_m, m = b.margin_m;
-    const Eigen::Vector2d ex(std::cos(b.yaw_rad), std::sin(b.yaw_rad)), ey(-std::sin(b.yaw_rad), std::cos(b.yaw_rad));
-    const double bx0 = -s - m, bx1 = b.cols * s + m, by0 = -s - m, by1 = b.rows * s + m;
-    Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
-    for (double bx : {bx0, bx1}) {
-      for (double by : {by0, by1}) {
-        const Eigen::Vector2d p = b.origin_m + bx * ex + by * ey;
-        lo = lo.cwiseMin(p);
-        hi = hi.cwiseMax(p);
-      }
-    }
-    paint_region(sc.texture, sc.texel, sc.fmin, fmax_y, lo, hi, [&](double x, double y, Eigen::Vector3d& col) {
-      const Eigen::Vector2d d = Eigen::Vector2d(x, y) - b.origin_m;
-      const double bx = d.dot(ex), by = d.dot(ey);
-      if (bx < bx0 || bx > bx1 || by < by0 || by > by1) return false;
-      const bool in_squares = bx >= -s && bx < b.cols * s && by >= -s && by < b.rows * s;
-      const bool black = in_squares && ((static_cast<long>(std::floor(bx / s)) + static_cast<long>(std::floor(by / s))) % 2 == 0);
-      col = black ? Eigen::Vector3d(28, 28, 28) : Eigen::Vector3d(236, 238, 238);
-      return true;
-    });
-  }
-  // AprilTags (tag36h11 bitmaps from libapriltag) on white paper with one extra cell of margin.
-  if (!config_.tags.empty()) {
-    apriltag_family_t* family = tag36h11_create();
-    for (const auto& t : config_.tags) {
-      image_u8_t* bitmap = apriltag_to_image(family, static_cast<int>(t.id));
-      const int n = bitmap->width;  // 10 cells for tag36h11 (black square: 8 cells)
-      const double cell = t.size_m / family->width_at_border;
-      const double half_paper = (n / 2.0 + 1.0) * cell;
-      const Eigen::Vector2d ex(std::cos(t.yaw_rad), std::sin(t.yaw_rad)), ey(-std::sin(t.yaw_rad), std::cos(t.yaw_rad));
-      const Eigen::Vector2d lo = t.centre_m - Eigen::Vector2d::Constant(half_paper * 1.5);
-      const Eigen::Vector2d hi = t.centre_m + Eigen::Vector2d::Constant(half_paper * 1.5);
-      paint_region(sc.texture, sc.texel, sc.fmin, fmax_y, lo, hi, [&](double x, double y, Eigen::Vector3d& col) {
-        const Eigen::Vector2d d = Eigen::Vector2d(x, y) - t.centre_m;
-        const double tx = d.dot(ex), ty = d.dot(ey);
-        if (std::abs(tx) > half_paper || std::abs(ty) > half_paper) return false;
-        const int ci = static_cast<int>(std::floor(tx / cell + n / 2.0));
-        const int ri = static_cast<int>(std::floor(n / 2.0 - ty / cell));  // bitmap row 0 at +y_tag
-        uint8_t v = 255;
-        if (ci >= 0 && ci < n && ri >= 0 && ri < n) v = bitmap->buf[ri * bitmap->stride + ci];
-        col = v > 127 ? Eigen::Vector3d(236, 238, 238) : Eigen::Vector3d(28, 28, 28);
-        return true;
-      });
-      TagTruth truth;
-      truth.id = t.id;
-      truth.size_m = t.size_m;
-      truth.centre_m = Eigen::Vector3d(t.centre_m.x(), t.centre_m.y(), 0.0);
-      const double h = t.size_m / 2.0;
-      const Eigen::Vector2d corner_tag[4] = {{-h, -h}, {h, -h}, {h, h}, {-h, h}};
-      for (int k = 0; k < 4; ++k) {
-        const Eigen::Vector2d p = t.centre_m + corner_tag[k].x() * ex + corner_tag[k].y() * ey;
-        truth.corners_m[k] = Eigen::Vector3d(p.x(), p.y(), 0.0);
-      }
-      truth.T_map_tag = Eigen::Isometry3d::Identity();
-      truth.T_map_tag.linear() = Eigen::AngleAxisd(t.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-      truth.T_map_tag.translation() = truth.centre_m;
-      tags_.push_back(truth);
-      // image_u8_destroy lives in libapriltag-utils, which the core does not link; it frees exactly these.
-      free(bitmap->buf);
-      free(bitmap);
-    }
-    tag36h11_destroy(family);
-  }
-  // Reference points: orange discs with their number printed beside them, away from the room centre.
-  {
-    const double r = config_.reference_point_radius_m;
-    const Eigen::Vector3d& orange = config_.reference_point_bgr;
-    const Eigen::Vector2d centre = config_.floor_centre();
-    for (const auto& p : config_.reference_points) {
-      const Eigen::Vector2d c = p.position_m.head<2>();
-      paint_region(sc.texture, sc.texel, sc.fmin, fmax_y, c - Eigen::Vector2d::Constant(r), c + Eigen::Vector2d::Constant(r),
-                   [&](double x, double y, Eigen::Vector3d& col) {
-                     if ((Eigen::Vector2d(x, y) - c).squaredNorm() > r * r) return false;
-                     col = orange;
-                     return true;
-                   });
-      if (config_.draw_reference_numbers) {
-        Eigen::Vector2d out = c - centre;
-        out = out.norm() > 1e-6 ? out.normalized() : Eigen::Vector2d(1, 0);
-        const Eigen::Vector2d at = c + out * (r + 0.06);
-        const std::string text = std::to_string(p.id);
-        const double scale = 0.05 / sc.texel / 22.0;  // ~5 cm tall digits
-        const int thickness = std::max(1, static_cast<int>(std::lround(0.006 / sc.texel)));
-        int baseline = 0;
-        const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thickness, &baseline);
-        const cv::Point org(static_cast<int>(std::lround((at.x() - sc.fmin.x()) / sc.texel)) - ts.width / 2,
-                            static_cast<int>(std::lround((fmax_y - at.y()) / sc.texel)) + ts.height / 2);
-        cv::putText(sc.texture, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(35, 35, 35), thickness, cv::LINE_AA);
-      }
-    }
-  }
+  FloorCanvas floor{sc.texture, sc.texel, sc.fmin, sc.fmax};
+  paint_floor(floor, tw, th, rng);
+  if (config_.board.enabled) paint_board(floor, config_.board);
+  tags_ = paint_tags(floor, config_.tags);
+  paint_reference_points(floor, config_);
   for (const auto& b : config_.obstacles) {
     Scene::Box box;
     Eigen::Isometry3d T_map_box = Eigen::Isometry3d::Identity();
@@ -480,62 +502,66 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
     neg.convertTo(sc.noise_neg, CV_8UC3);
   }
 
-  // ---- cameras: rays, static image, static depth
-  for (const auto& cc : config_.cameras) {
-    auto data = std::make_unique<CameraData>();
-    CameraData& c = *data;
-    c.cfg = cc;
-    c.calib.camera_name = cc.name;
-    c.calib.width = cc.width;
-    c.calib.height = cc.height;
-    c.calib.K << cc.fx, 0.0, cc.cx, 0.0, cc.fy, cc.cy, 0.0, 0.0, 1.0;
-    c.calib.distortion_model = "plumb_bob";
-    c.calib.D = cc.D.empty() ? std::vector<double>(5, 0.0) : cc.D;
-    c.calib.set_monocular_projection();
-    c.pinhole = c.calib.pinhole();
-    c.T_map_cam = geometry::make_transform(look_at_rotation(cc.position_m, cc.look_at_m, cc.roll_rad), cc.position_m);
-    c.rays = compute_ray_map(c.pinhole);
-    c.image.create(cc.height, cc.width, CV_8UC3);
-    c.depth.create(cc.height, cc.width, CV_32F);
-    const int S = rc.supersampling;
-    const Eigen::Matrix3d R = c.T_map_cam.linear();
-    const Eigen::Vector3d o = c.T_map_cam.translation();
-    const double r_corner2 = std::pow(std::max(cc.cx, cc.width - cc.cx), 2) + std::pow(std::max(cc.cy, cc.height - cc.cy), 2);
-    cv::parallel_for_(cv::Range(0, cc.height), [&](const cv::Range& range) {
-      for (int v = range.start; v < range.end; ++v) {
-        cv::Vec3b* img = c.image.ptr<cv::Vec3b>(v);
-        float* dep = c.depth.ptr<float>(v);
-        for (int u = 0; u < cc.width; ++u) {
-          Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-          int n = 0;
-          for (int j = 0; j < S; ++j) {
-            for (int i = 0; i < S; ++i) {
-              const Eigen::Vector2d xy = c.ray_at(u + (i + 0.5) / S - 0.5, v + (j + 0.5) / S - 0.5);
-              if (!xy.allFinite()) continue;
-              Eigen::Vector3d col;
-              double s;
-              sc.shade(o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0), col, s);
-              if (std::isfinite(s)) {
-                acc += col;
-                ++n;
-              }
+  for (const auto& cc : config_.cameras) cameras_.push_back(render_static_camera(cc));
+}
+
+std::unique_ptr<Lab::CameraData> Lab::render_static_camera(const CameraConfig& cc) const {
+  // Rays, the static image (supersampled, vignetted) and the static depth of one camera.
+  const Scene& sc = *scene_;
+  const auto& rc = config_.render;
+  auto data = std::make_unique<CameraData>();
+  CameraData& c = *data;
+  c.cfg = cc;
+  c.calib.camera_name = cc.name;
+  c.calib.width = cc.width;
+  c.calib.height = cc.height;
+  c.calib.K << cc.fx, 0.0, cc.cx, 0.0, cc.fy, cc.cy, 0.0, 0.0, 1.0;
+  c.calib.distortion_model = "plumb_bob";
+  c.calib.D = cc.D.empty() ? std::vector<double>(5, 0.0) : cc.D;
+  c.calib.set_monocular_projection();
+  c.pinhole = c.calib.pinhole();
+  c.T_map_cam = geometry::make_transform(look_at_rotation(cc.position_m, cc.look_at_m, cc.roll_rad), cc.position_m);
+  c.rays = compute_ray_map(c.pinhole);
+  c.image.create(cc.height, cc.width, CV_8UC3);
+  c.depth.create(cc.height, cc.width, CV_32F);
+  const int S = rc.supersampling;
+  const Eigen::Matrix3d R = c.T_map_cam.linear();
+  const Eigen::Vector3d o = c.T_map_cam.translation();
+  const double r_corner2 = std::pow(std::max(cc.cx, cc.width - cc.cx), 2) + std::pow(std::max(cc.cy, cc.height - cc.cy), 2);
+  cv::parallel_for_(cv::Range(0, cc.height), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v) {
+      cv::Vec3b* img = c.image.ptr<cv::Vec3b>(v);
+      float* dep = c.depth.ptr<float>(v);
+      for (int u = 0; u < cc.width; ++u) {
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        int n = 0;
+        for (int j = 0; j < S; ++j) {
+          for (int i = 0; i < S; ++i) {
+            const Eigen::Vector2d xy = c.ray_at(u + (i + 0.5) / S - 0.5, v + (j + 0.5) / S - 0.5);
+            if (!xy.allFinite()) continue;
+            Eigen::Vector3d col;
+            double s;
+            sc.shade(o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0), col, s);
+            if (std::isfinite(s)) {
+              acc += col;
+              ++n;
             }
           }
-          const cv::Vec2f centre = c.rays.at<cv::Vec2f>(v + 1, u + 1);
-          double s = kInf;
-          if (std::isfinite(centre[0])) {
-            Eigen::Vector3d col;
-            sc.shade(o, R * Eigen::Vector3d(centre[0], centre[1], 1.0), col, s);
-          }
-          dep[u] = static_cast<float>(s);  // ray (x, y, 1): the parameter is the z-depth
-          const double r2 = (u - cc.cx) * (u - cc.cx) + (v - cc.cy) * (v - cc.cy);
-          const double gain = 1.0 - rc.vignetting * r2 / r_corner2;
-          img[u] = n > 0 ? to_bgr8(acc / n * gain) : cv::Vec3b(0, 0, 0);
         }
+        const cv::Vec2f centre = c.rays.at<cv::Vec2f>(v + 1, u + 1);
+        double s = kInf;
+        if (std::isfinite(centre[0])) {
+          Eigen::Vector3d col;
+          sc.shade(o, R * Eigen::Vector3d(centre[0], centre[1], 1.0), col, s);
+        }
+        dep[u] = static_cast<float>(s);  // ray (x, y, 1): the parameter is the z-depth
+        const double r2 = (u - cc.cx) * (u - cc.cx) + (v - cc.cy) * (v - cc.cy);
+        const double gain = 1.0 - rc.vignetting * r2 / r_corner2;
+        img[u] = n > 0 ? to_bgr8(acc / n * gain) : cv::Vec3b(0, 0, 0);
       }
-    });
-    cameras_.push_back(std::move(data));
-  }
+    }
+  });
+  return data;
 }
 
 const Lab::CameraData& Lab::cam(int camera) const {

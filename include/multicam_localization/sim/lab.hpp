@@ -120,6 +120,8 @@ class Lab {
   struct CameraData;
   struct Scene;
   const CameraData& cam(int camera) const;
+  // One camera's rays, static image and static depth, rendered from scene_.
+  std::unique_ptr<CameraData> render_static_camera(const CameraConfig& cc) const;
   // Rows row_lo..row_hi only (rolling shutter: each band at its own time).
   void draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo = 0,
                   int row_hi = std::numeric_limits<int>::max()) const;
