@@ -88,10 +88,9 @@ struct EdgeRefinement {
   Eigen::Vector2d centroid;  // working-image px (relative to the region `bgr`)
 };
 
-std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const cv::Mat& filled, cv::Point filled_tl,
-                                                      const Eigen::Vector2d& centroid, double band) {
-  // The blob's colour direction: mean BGR of its interior (shading scales, keeps the direction; the
-  // edge pixels, mixed with the background, are left out).
+// The blob's colour direction: mean BGR of its interior (shading scales it, keeps the direction;
+// the edge pixels, mixed with the background, are left out).
+std::optional<Eigen::Vector3d> blob_albedo(const cv::Mat& bgr, const cv::Mat& filled, cv::Point filled_tl) {
   cv::Mat interior;
   cv::erode(filled, interior, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
   if (cv::countNonZero(interior) < 5) interior = filled;
@@ -104,62 +103,95 @@ std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const 
       if (m[x]) mean += Eigen::Vector3d(px[x][0], px[x][1], px[x][2]), ++count;
   }
   if (count == 0 || mean.norm() <= 0) return std::nullopt;
-  const Eigen::Vector3d albedo = mean.normalized();
+  return mean.normalized();
+}
 
-  auto sample = [&](double x, double y, Eigen::Vector3d& out) {
-    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-    if (x0 < 0 || y0 < 0 || x0 + 1 >= bgr.cols || y0 + 1 >= bgr.rows) return false;
-    const double fx = x - x0, fy = y - y0;
-    const cv::Vec3b* r0 = bgr.ptr<cv::Vec3b>(y0) + x0;
-    const cv::Vec3b* r1 = bgr.ptr<cv::Vec3b>(y0 + 1) + x0;
-    for (int c = 0; c < 3; ++c)
-      out[c] = (1 - fy) * ((1 - fx) * r0[0][c] + fx * r0[1][c]) + fy * ((1 - fx) * r1[0][c] + fx * r1[1][c]);
-    return true;
-  };
-  // The mask's moment ellipse (a uniform ellipse has second moments a^2/4, b^2/4 on its axes): the
-  // first guess of the edge on each ray, smoother than the mask's jagged boundary.
+// Bilinear BGR at (x, y); false outside the image.
+bool sample_bgr(const cv::Mat& bgr, double x, double y, Eigen::Vector3d& out) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= bgr.cols || y0 + 1 >= bgr.rows) return false;
+  const double fx = x - x0, fy = y - y0;
+  const cv::Vec3b* r0 = bgr.ptr<cv::Vec3b>(y0) + x0;
+  const cv::Vec3b* r1 = bgr.ptr<cv::Vec3b>(y0 + 1) + x0;
+  for (int c = 0; c < 3; ++c)
+    out[c] = (1 - fy) * ((1 - fx) * r0[0][c] + fx * r0[1][c]) + fy * ((1 - fx) * r1[0][c] + fx * r1[1][c]);
+  return true;
+}
+
+// The mask's moment ellipse {p : (p - centre)^T Q (p - centre) <= 1} (a uniform ellipse has second
+// moments a^2/4, b^2/4 on its axes): the first guess of the edge on each ray, smoother than the
+// mask's jagged boundary.
+struct MomentEllipse {
+  Eigen::Vector2d centre;
+  Eigen::Matrix2d Q;
+};
+std::optional<MomentEllipse> moment_ellipse(const cv::Mat& filled, cv::Point filled_tl) {
   const cv::Moments mom = cv::moments(filled, true);
   if (!(mom.m00 > 0)) return std::nullopt;
-  const Eigen::Vector2d mask_centre(filled_tl.x + mom.m10 / mom.m00, filled_tl.y + mom.m01 / mom.m00);
+  const Eigen::Vector2d centre(filled_tl.x + mom.m10 / mom.m00, filled_tl.y + mom.m01 / mom.m00);
   Eigen::Matrix2d second;
   second << mom.mu20, mom.mu11, mom.mu11, mom.mu02;
   second /= mom.m00;
   if (!(second.determinant() > 1e-9)) return std::nullopt;
-  const Eigen::Matrix2d Q = (4.0 * second).inverse();
+  return MomentEllipse{centre, (4.0 * second).inverse()};
+}
 
+// Edge radius on the ray c + r dir by unmixing over [r0 - band, r0 + band] (see
+// refine_centroid_on_edge); nullopt when the ray cannot be unmixed.
+std::optional<double> unmix_edge(const cv::Mat& bgr, const Eigen::Vector3d& albedo, const Eigen::Vector2d& c,
+                                 const Eigen::Vector2d& dir, double r0, double band) {
+  const double ra = r0 - band, rb = r0 + band, step = 0.25;
+  if (ra < 0.5) return std::nullopt;
+  Eigen::Vector3d b = Eigen::Vector3d::Zero(), p;
+  int nb = 0;
+  for (double r = rb; r <= rb + 1.5 + 1e-9; r += step, ++nb) {
+    const Eigen::Vector2d q = c + r * dir;
+    if (!sample_bgr(bgr, q.x(), q.y(), p)) return std::nullopt;
+    b += p;
+  }
+  b /= nb;
+  // Unmixing needs the background's colour to differ from the blob's direction (and not black).
+  const double cos_ab = albedo.dot(b) / std::max(1e-9, b.norm());
+  if (b.norm() < 10.0 || 1.0 - cos_ab * cos_ab < 0.01) return std::nullopt;
+  Eigen::Matrix<double, 3, 2> M;
+  M.col(0) = albedo;
+  M.col(1) = -b;
+  const Eigen::Matrix2d normal = M.transpose() * M;
+  const Eigen::RowVector3d alpha_row = (normal.inverse() * M.transpose()).row(1);
+  double covered = 0;
+  for (double r = ra + step / 2; r < rb; r += step) {
+    const Eigen::Vector2d q = c + r * dir;
+    if (!sample_bgr(bgr, q.x(), q.y(), p)) return std::nullopt;
+    covered += alpha_row.dot(p - b) * step;
+  }
+  // A sane edge lies inside the band; otherwise (a neighbour, a highlight) the ray is not used.
+  if (!(covered > 0 && covered < 2 * band)) return std::nullopt;
+  return ra + covered;
+}
 
-  // Edge radius on the ray centre + r * dir by unmixing over [r0 - band, r0 + band] (see above);
-  // nullopt when the ray cannot be unmixed.
-  auto unmix_edge = [&](const Eigen::Vector2d& c, const Eigen::Vector2d& dir, double r0) -> std::optional<double> {
-    const double ra = r0 - band, rb = r0 + band, step = 0.25;
-    if (ra < 0.5) return std::nullopt;
-    Eigen::Vector3d b = Eigen::Vector3d::Zero(), p;
-    int nb = 0;
-    for (double r = rb; r <= rb + 1.5 + 1e-9; r += step, ++nb) {
-      const Eigen::Vector2d q = c + r * dir;
-      if (!sample(q.x(), q.y(), p)) return std::nullopt;
-      b += p;
-    }
-    b /= nb;
-    // Unmixing needs the background's colour to differ from the blob's direction (and not black).
-    const double cos_ab = albedo.dot(b) / std::max(1e-9, b.norm());
-    if (b.norm() < 10.0 || 1.0 - cos_ab * cos_ab < 0.01) return std::nullopt;
-    Eigen::Matrix<double, 3, 2> M;
-    M.col(0) = albedo;
-    M.col(1) = -b;
-    const Eigen::Matrix2d normal = M.transpose() * M;
-    const Eigen::RowVector3d alpha_row = (normal.inverse() * M.transpose()).row(1);
-    double covered = 0;
-    for (double r = ra + step / 2; r < rb; r += step) {
-      const Eigen::Vector2d q = c + r * dir;
-      if (!sample(q.x(), q.y(), p)) return std::nullopt;
-      covered += alpha_row.dot(p - b) * step;
-    }
-    // A sane edge lies inside the band; otherwise (a neighbour, a highlight) the ray is not used.
-    if (!(covered > 0 && covered < 2 * band)) return std::nullopt;
-    return ra + covered;
-  };
+// Area centroid of a closed polygon (shoelace); nullopt for a degenerate one.
+std::optional<Eigen::Vector2d> polygon_centroid(const std::vector<Eigen::Vector2d>& edge) {
+  const size_t n = edge.size();
+  double area2 = 0, cx = 0, cy = 0;  // twice the signed area and the centroid sums
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& a = edge[i];
+    const Eigen::Vector2d& b = edge[(i + 1) % n];
+    const double cross = a.x() * b.y() - b.x() * a.y();
+    area2 += cross;
+    cx += (a.x() + b.x()) * cross;
+    cy += (a.y() + b.y()) * cross;
+  }
+  if (!(std::abs(area2) > 0)) return std::nullopt;
+  return Eigen::Vector2d(cx / (3 * area2), cy / (3 * area2));
+}
 
+std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const cv::Mat& filled, cv::Point filled_tl,
+                                                      const Eigen::Vector2d& centroid, double band) {
+  const auto albedo = blob_albedo(bgr, filled, filled_tl);
+  if (!albedo) return std::nullopt;
+  const auto ellipse = moment_ellipse(filled, filled_tl);
+  if (!ellipse) return std::nullopt;
+  const Eigen::Matrix2d& Q = ellipse->Q;
   const double r_equiv = std::sqrt(static_cast<double>(cv::countNonZero(filled)) / kPi);
   const int n_rays = std::clamp(static_cast<int>(std::ceil(2 * kPi * r_equiv)), 32, 360);
   std::vector<Eigen::Vector2d> edge(n_rays);
@@ -167,7 +199,7 @@ std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const 
   for (int i = 0; i < n_rays; ++i) {
     const double th = 2 * kPi * i / n_rays, dx = std::cos(th), dy = std::sin(th);
     // The moment ellipse's edge on this ray.
-    const Eigen::Vector2d d(dx, dy), w = centroid - mask_centre;
+    const Eigen::Vector2d d(dx, dy), w = centroid - ellipse->centre;
     const double qa = d.dot(Q * d), qb = d.dot(Q * w), qc = w.dot(Q * w) - 1.0;
     if (!(qc < 0)) return std::nullopt;  // the ray origin is outside the blob
     const double r_mask = (-qb + std::sqrt(qb * qb - qa * qc)) / qa;
@@ -177,7 +209,7 @@ std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const 
     double r_edge = r_mask;
     bool unmixed_ray = false;
     for (int pass = 0; pass < 2; ++pass) {
-      const auto e = unmix_edge(centroid, d, pass == 0 ? r_mask : r_edge);
+      const auto e = unmix_edge(bgr, *albedo, centroid, d, pass == 0 ? r_mask : r_edge, band);
       if (!e) break;
       r_edge = *e;
       unmixed_ray = true;
@@ -186,17 +218,9 @@ std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const 
     edge[i] = centroid + r_edge * Eigen::Vector2d(dx, dy);
   }
   if (2 * unmixed < n_rays) return std::nullopt;
-  double area2 = 0, cx = 0, cy = 0;  // shoelace: twice the signed area and the centroid sums
-  for (int i = 0; i < n_rays; ++i) {
-    const Eigen::Vector2d& a = edge[i];
-    const Eigen::Vector2d& b = edge[(i + 1) % n_rays];
-    const double cross = a.x() * b.y() - b.x() * a.y();
-    area2 += cross;
-    cx += (a.x() + b.x()) * cross;
-    cy += (a.y() + b.y()) * cross;
-  }
-  if (!(std::abs(area2) > 0)) return std::nullopt;
-  return EdgeRefinement{Eigen::Vector2d(cx / (3 * area2), cy / (3 * area2))};
+  const auto c = polygon_centroid(edge);
+  if (!c) return std::nullopt;
+  return EdgeRefinement{*c};
 }
 
 // Detects the blobs of one class in `hsv` (a working image, possibly a ROI of a reduced image).
