@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <cmath>
 #include <limits>
@@ -683,17 +684,9 @@ struct RobotGeometry {
   }
 };
 
-}  // namespace
-
-void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo,
-                     int row_hi) const {
-  const auto& rcfg = config_.robot;
-  Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();
-  T_map_base.linear() = Eigen::AngleAxisd(state.pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T_map_base.translation() = Eigen::Vector3d(state.pose.x_m, state.pose.y_m, 0.0);
-  const Eigen::Isometry3d T_base_cam = T_map_base.inverse() * c.T_map_cam;
-  const Eigen::Isometry3d T_cam_map = c.T_map_cam.inverse();
-
+// The robot's shapes and colours in base_link; light_base: the light's direction in base_link.
+RobotGeometry robot_geometry(const RobotConfig& rcfg, const RenderConfig& render, const AppearanceConfig& appearance,
+                             const Eigen::Vector3d& light_base) {
   RobotGeometry g;
   g.hx = rcfg.base_length_m / 2;
   g.hy = rcfg.base_width_m / 2;
@@ -705,45 +698,89 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   g.top_bgr = rcfg.base_bgr * 1.3;
   g.mast_bgr = rcfg.mast_bgr;
   g.marker_bgr = rcfg.marker_bgr;
-  g.light_b = T_map_base.linear().transpose() * scene_->light;
-  g.ambient = config_.render.ambient;
-  g.diffuse = config_.render.diffuse;
-  g.specular = config_.appearance.specular;
-  g.shininess = config_.appearance.shininess;
+  g.light_b = light_base;
+  g.ambient = render.ambient;
+  g.diffuse = render.diffuse;
+  g.specular = appearance.specular;
+  g.shininess = appearance.shininess;
+  return g;
+}
 
-  // Image bounding box of the robot's bounding box (plus a margin for lens curvature).
-  const int W = c.cfg.width, H = c.cfg.height;
+// Pixel box (u0, v0, u1, v1, inclusive) of the image of the robot's bounding box, plus a margin for
+// lens curvature; the whole image when a corner is behind or beside the camera; nullopt when the
+// robot is out of the image.
+std::optional<std::array<int, 4>> robot_image_box(const camera::PinholeCamera& pinhole, int W, int H,
+                                                  const Eigen::Isometry3d& T_cam_map, const Eigen::Isometry3d& T_map_base,
+                                                  const RobotGeometry& g) {
   const double rxy = std::max({std::hypot(g.hx, g.hy), g.rs, g.rm});
   double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
-  bool full = false;
   for (int k = 0; k < 8; ++k) {
     const Eigen::Vector3d p_base((k & 1) ? rxy : -rxy, (k & 2) ? rxy : -rxy, (k & 4) ? g.zc + g.rs : 0.0);
     const Eigen::Vector3d p_cam = T_cam_map * (T_map_base * p_base);
-    if (p_cam.z() < 0.05) {
-      full = true;
-      break;
-    }
-    const auto uv = c.pinhole.project(p_cam);
-    if (!uv) {
-      full = true;
-      break;
-    }
+    if (p_cam.z() < 0.05) return std::array<int, 4>{0, 0, W - 1, H - 1};
+    const auto uv = pinhole.project(p_cam);
+    if (!uv) return std::array<int, 4>{0, 0, W - 1, H - 1};
     u0 = std::min(u0, uv->x());
     u1 = std::max(u1, uv->x());
     v0 = std::min(v0, uv->y());
     v1 = std::max(v1, uv->y());
   }
-  int bu0 = 0, bv0 = 0, bu1 = W - 1, bv1 = H - 1;
-  if (!full) {
-    const double margin = 4.0 + 0.02 * std::max(u1 - u0, v1 - v0);
-    if (u1 < -margin || v1 < -margin || u0 > W - 1 + margin || v0 > H - 1 + margin) return;
-    bu0 = std::max(0, static_cast<int>(std::floor(u0 - margin)));
-    bv0 = std::max(0, static_cast<int>(std::floor(v0 - margin)));
-    bu1 = std::min(W - 1, static_cast<int>(std::ceil(u1 + margin)));
-    bv1 = std::min(H - 1, static_cast<int>(std::ceil(v1 + margin)));
+  const double margin = 4.0 + 0.02 * std::max(u1 - u0, v1 - v0);
+  if (u1 < -margin || v1 < -margin || u0 > W - 1 + margin || v0 > H - 1 + margin) return std::nullopt;
+  return std::array<int, 4>{std::max(0, static_cast<int>(std::floor(u0 - margin))),
+                            std::max(0, static_cast<int>(std::floor(v0 - margin))),
+                            std::min(W - 1, static_cast<int>(std::ceil(u1 + margin))),
+                            std::min(H - 1, static_cast<int>(std::ceil(v1 + margin)))};
+}
+
+// One pixel (u, v) over the robot: h are its four corners' hits, zs the static scene's depth. A
+// pixel whose corners agree is filled from its centre ray; an edge is supersampled (S x S) over the
+// background. cast_at(u, v) casts the ray through (u, v).
+template <typename Cast>
+void composite_robot_pixel(const Hit* const h[4], double zs, int u, int v, int S, const Cast& cast_at, cv::Vec3b& px) {
+  bool any = false, same = true;
+  for (int k = 0; k < 4; ++k) {
+    const bool vis = h[k]->id != 0 && h[k]->s < zs;
+    any = any || vis;
+    same = same && vis && h[k]->id == h[0]->id;
   }
-  bv0 = std::max(bv0, row_lo);
-  bv1 = std::min(bv1, row_hi);
+  if (!any && h[0]->id == 0 && h[1]->id == 0 && h[2]->id == 0 && h[3]->id == 0) return;
+  if (same) {
+    const Hit centre = cast_at(u, v);
+    if (centre.id != 0 && centre.s < zs) {
+      px = to_bgr8(centre.bgr);
+      return;
+    }
+  }
+  const cv::Vec3b background = px;
+  Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+  for (int b = 0; b < S; ++b) {
+    for (int a = 0; a < S; ++a) {
+      const Hit x = cast_at(u + (a + 0.5) / S - 0.5, v + (b + 0.5) / S - 0.5);
+      if (x.id != 0 && x.s < zs) {
+        acc += x.bgr;
+      } else {
+        acc += Eigen::Vector3d(background[0], background[1], background[2]);
+      }
+    }
+  }
+  px = to_bgr8(acc / (S * S));
+}
+
+}  // namespace
+
+void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo,
+                     int row_hi) const {
+  Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();
+  T_map_base.linear() = Eigen::AngleAxisd(state.pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T_map_base.translation() = Eigen::Vector3d(state.pose.x_m, state.pose.y_m, 0.0);
+  const Eigen::Isometry3d T_base_cam = T_map_base.inverse() * c.T_map_cam;
+  const RobotGeometry g =
+      robot_geometry(config_.robot, config_.render, config_.appearance, T_map_base.linear().transpose() * scene_->light);
+  const auto box = robot_image_box(c.pinhole, c.cfg.width, c.cfg.height, c.T_map_cam.inverse(), T_map_base, g);
+  if (!box) return;
+  const int bu0 = (*box)[0], bu1 = (*box)[2];
+  const int bv0 = std::max((*box)[1], row_lo), bv1 = std::min((*box)[3], row_hi);
   if (bu0 > bu1 || bv0 > bv1) return;
 
   const Eigen::Vector3d o = T_base_cam.translation();
@@ -753,8 +790,7 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
     if (!xy.allFinite()) return Hit{};
     return g.cast(o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0));
   };
-  // Hits at pixel corners: a pixel whose four corners agree is filled from its centre ray, one whose
-  // corners differ (an edge) is supersampled.
+  // Hits at pixel corners, shared by the four pixels around each.
   const int bw = bu1 - bu0 + 1, bh = bv1 - bv0 + 1;
   std::vector<Hit> corners(static_cast<size_t>((bw + 1) * (bh + 1)));
   for (int j = 0; j <= bh; ++j) {
@@ -767,37 +803,10 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
     const float* drow = depth.ptr<float>(v);
     for (int i = 0; i < bw; ++i) {
       const int u = bu0 + i;
-      const double zs = drow[u];
       const Hit* h[4] = {&corners[static_cast<size_t>(j * (bw + 1) + i)], &corners[static_cast<size_t>(j * (bw + 1) + i + 1)],
                          &corners[static_cast<size_t>((j + 1) * (bw + 1) + i)],
                          &corners[static_cast<size_t>((j + 1) * (bw + 1) + i + 1)]};
-      bool any = false, same = true;
-      for (const Hit* x : h) {
-        const bool vis = x->id != 0 && x->s < zs;
-        any = any || vis;
-        same = same && vis && x->id == h[0]->id;
-      }
-      if (!any && h[0]->id == 0 && h[1]->id == 0 && h[2]->id == 0 && h[3]->id == 0) continue;
-      if (same) {
-        const Hit centre = cast_at(u, v);
-        if (centre.id != 0 && centre.s < zs) {
-          row[u] = to_bgr8(centre.bgr);
-          continue;
-        }
-      }
-      const cv::Vec3b background = row[u];
-      Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-      for (int b = 0; b < S; ++b) {
-        for (int a = 0; a < S; ++a) {
-          const Hit x = cast_at(u + (a + 0.5) / S - 0.5, v + (b + 0.5) / S - 0.5);
-          if (x.id != 0 && x.s < zs) {
-            acc += x.bgr;
-          } else {
-            acc += Eigen::Vector3d(background[0], background[1], background[2]);
-          }
-        }
-      }
-      row[u] = to_bgr8(acc / (S * S));
+      composite_robot_pixel(h, drow[u], u, v, S, cast_at, row[u]);
     }
   }
 }
