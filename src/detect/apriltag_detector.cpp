@@ -194,6 +194,102 @@ AprilTagDetector::PassStats AprilTagDetector::last_pass_stats() const {
   return stats_;
 }
 
+namespace {
+
+// The integer pixel box around a tag's corners (one pixel beyond the maximum).
+cv::Rect tag_box(const Observation& o) {
+  double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
+  for (const auto& c : o.corners)
+    x0 = std::min(x0, c.x()), y0 = std::min(y0, c.y()), x1 = std::max(x1, c.x()), y1 = std::max(y1, c.y());
+  return cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
+                  cv::Point(static_cast<int>(std::ceil(x1)) + 1, static_cast<int>(std::ceil(y1)) + 1));
+}
+
+// A tag's side in pixels: the square root of its corners' area (shoelace), whatever its rotation.
+double tag_side_px(const Observation& o) {
+  double twice_area = 0;
+  for (size_t k = 0; k < o.corners.size(); ++k) {
+    const auto& p = o.corners[k];
+    const auto& q = o.corners[(k + 1) % o.corners.size()];
+    twice_area += p.x() * q.y() - q.x() * p.y();
+  }
+  return std::sqrt(std::abs(twice_area) / 2);
+}
+
+}  // namespace
+
+void AprilTagDetector::run_pass(const cv::Mat& grey, const cv::Rect& roi, std::vector<Observation>& out) const {
+  const double centre_var = params_.corner_sigma_px * params_.corner_sigma_px / 4.0;
+  const cv::Mat crop = grey(roi);
+  image_u8_t im{crop.cols, crop.rows, static_cast<int32_t>(crop.step[0]), crop.data};
+  zarray_t* detections = apriltag_detector_detect(impl_->detector, &im);
+  if (!detections) throw std::runtime_error("apriltag detector: libapriltag returned no result (out of memory?)");
+  for (int i = 0; i < zarray_size(detections); ++i) {
+    apriltag_detection_t* det = nullptr;
+    zarray_get(detections, i, &det);
+    if (det->decision_margin < params_.min_decision_margin) continue;
+    Observation o;
+    o.label = det->id;
+    o.class_name = params_.family;
+    // libapriltag puts pixel centres at +0.5 (origin at the image's outer corner); ours, like
+    // OpenCV's and CameraInfo's, are at integers (test_apriltag_detector measures this on renders).
+    o.pixel = Eigen::Vector2d(det->c[0] - 0.5 + roi.x, det->c[1] - 0.5 + roi.y);
+    o.covariance_px2 = centre_var * Eigen::Matrix2d::Identity();
+    for (const auto& p : det->p) o.corners.emplace_back(p[0] - 0.5 + roi.x, p[1] - 0.5 + roi.y);
+    o.score = std::clamp(det->decision_margin / 100.0, 0.0, 1.0);
+    out.push_back(std::move(o));
+  }
+  apriltag_detections_destroy(detections);
+}
+
+void AprilTagDetector::detect_with_small_tag_pass(const cv::Mat& grey, std::vector<Observation>& observations) const {
+  const cv::Rect frame(0, 0, grey.cols, grey.rows);
+  const double max_side_px = params_.small_tag_max_px > 0 ? params_.small_tag_max_px : 24 * params_.decimate;
+  const auto blobs = small_tag_blobs(grey, params_.decimate, params_.small_tag_min_px, max_side_px);
+  const auto all_regions = merge_regions(blobs, {});
+  const double all_fraction = area_fraction(all_regions, grey);
+  struct DecimateGuard {
+    apriltag_detector_t* td;
+    float decimate;
+    ~DecimateGuard() { td->quad_decimate = decimate; }
+  } guard{impl_->detector, static_cast<float>(params_.decimate)};
+  // Where the regions would cover most of the image, one full-resolution pass is cheaper than both.
+  if (all_fraction > params_.small_tag_max_area_fraction) {
+    stats_.full_image_fallback = true;
+    stats_.regions = all_regions.size();
+    stats_.region_area_fraction = all_fraction;
+    impl_->detector->quad_decimate = 1.0f;
+    run_pass(grey, frame, observations);
+    return;
+  }
+  run_pass(grey, frame, observations);
+  // Small tags the first pass found are searched again too: its corners on them are poor (1.5 px
+  // on a 12 px tag, against 0.3 px at full resolution).
+  std::vector<cv::Rect> found;
+  for (const auto& o : observations)
+    if (tag_side_px(o) > 12 * params_.decimate) found.push_back(tag_box(o));
+  const auto regions = merge_regions(blobs, found);
+  stats_.regions = regions.size();
+  stats_.region_area_fraction = area_fraction(regions, grey);
+  std::vector<Observation> second;
+  impl_->detector->quad_decimate = 1.0f;
+  for (const auto& r : regions) run_pass(grey, r, second);
+  // A tag of the first pass seen again (same id, centre within its own size) is kept once, with the
+  // full-resolution result.
+  for (auto& o : second) {
+    const auto known = std::find_if(observations.begin(), observations.end(), [&](const Observation& f) {
+      return f.label == o.label && (f.pixel - o.pixel).norm() < 0.5 * std::max(tag_box(f).width, tag_box(f).height);
+    });
+    if (known != observations.end()) {
+      *known = std::move(o);
+      ++stats_.refined_tags;
+      continue;
+    }
+    observations.push_back(std::move(o));
+    ++stats_.added_tags;
+  }
+}
+
 ObservationSet AprilTagDetector::detect(const cv::Mat& image) const {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("apriltag detector: expected a non-empty 8-bit grey or BGR image");
@@ -207,96 +303,13 @@ ObservationSet AprilTagDetector::detect(const cv::Mat& image) const {
   set.detector = "apriltag";
   set.image_width = image.cols;
   set.image_height = image.rows;
-  const double centre_var = params_.corner_sigma_px * params_.corner_sigma_px / 4.0;
-  // One libapriltag pass over `roi` of `grey`; detections in full-image coordinates.
-  auto run = [&](const cv::Rect& roi, std::vector<Observation>& out) {
-    const cv::Mat crop = grey(roi);
-    image_u8_t im{crop.cols, crop.rows, static_cast<int32_t>(crop.step[0]), crop.data};
-    zarray_t* detections = apriltag_detector_detect(impl_->detector, &im);
-    if (!detections) throw std::runtime_error("apriltag detector: libapriltag returned no result (out of memory?)");
-    for (int i = 0; i < zarray_size(detections); ++i) {
-      apriltag_detection_t* det = nullptr;
-      zarray_get(detections, i, &det);
-      if (det->decision_margin < params_.min_decision_margin) continue;
-      Observation o;
-      o.label = det->id;
-      o.class_name = params_.family;
-      // libapriltag puts pixel centres at +0.5 (origin at the image's outer corner); ours, like
-      // OpenCV's and CameraInfo's, are at integers (test_apriltag_detector measures this on renders).
-      o.pixel = Eigen::Vector2d(det->c[0] - 0.5 + roi.x, det->c[1] - 0.5 + roi.y);
-      o.covariance_px2 = centre_var * Eigen::Matrix2d::Identity();
-      for (const auto& p : det->p) o.corners.emplace_back(p[0] - 0.5 + roi.x, p[1] - 0.5 + roi.y);
-      o.score = std::clamp(det->decision_margin / 100.0, 0.0, 1.0);
-      out.push_back(std::move(o));
-    }
-    apriltag_detections_destroy(detections);
-  };
-  auto box_of = [&](const Observation& o) {
-    double x0 = 1e18, y0 = 1e18, x1 = -1e18, y1 = -1e18;
-    for (const auto& c : o.corners)
-      x0 = std::min(x0, c.x()), y0 = std::min(y0, c.y()), x1 = std::max(x1, c.x()), y1 = std::max(y1, c.y());
-    return cv::Rect(cv::Point(static_cast<int>(std::floor(x0)), static_cast<int>(std::floor(y0))),
-                    cv::Point(static_cast<int>(std::ceil(x1)) + 1, static_cast<int>(std::ceil(y1)) + 1));
-  };
   {
     std::lock_guard<std::mutex> lock(mutex_);
     stats_ = PassStats{};
-    const cv::Rect frame(0, 0, grey.cols, grey.rows);
-    if (!params_.small_tag_pass || params_.decimate <= 1) {
-      run(frame, set.observations);
-    } else {
-      const double max_side_px = params_.small_tag_max_px > 0 ? params_.small_tag_max_px : 24 * params_.decimate;
-      const auto blobs = small_tag_blobs(grey, params_.decimate, params_.small_tag_min_px, max_side_px);
-      const auto all_regions = merge_regions(blobs, {});
-      const double all_fraction = area_fraction(all_regions, grey);
-      // Where the regions would cover most of the image, one full-resolution pass is cheaper than both.
-      struct DecimateGuard {
-        apriltag_detector_t* td;
-        float decimate;
-        ~DecimateGuard() { td->quad_decimate = decimate; }
-      } guard{impl_->detector, static_cast<float>(params_.decimate)};
-      if (all_fraction > params_.small_tag_max_area_fraction) {
-        stats_.full_image_fallback = true;
-        stats_.regions = all_regions.size();
-        stats_.region_area_fraction = all_fraction;
-        impl_->detector->quad_decimate = 1.0f;
-        run(frame, set.observations);
-      } else {
-        run(frame, set.observations);
-        // Small tags the first pass found are searched again too: its corners on them are poor
-        // (1.5 px on a 12 px tag, against 0.3 px at full resolution).
-        std::vector<cv::Rect> found;
-        for (const auto& o : set.observations) {
-          double twice_area = 0;  // shoelace: the tag's side is sqrt(area), whatever its rotation
-          for (size_t k = 0; k < o.corners.size(); ++k) {
-            const auto& p = o.corners[k];
-            const auto& q = o.corners[(k + 1) % o.corners.size()];
-            twice_area += p.x() * q.y() - q.x() * p.y();
-          }
-          if (std::sqrt(std::abs(twice_area) / 2) > 12 * params_.decimate) found.push_back(box_of(o));
-        }
-        const auto regions = merge_regions(blobs, found);
-        stats_.regions = regions.size();
-        stats_.region_area_fraction = area_fraction(regions, grey);
-        std::vector<Observation> second;
-        impl_->detector->quad_decimate = 1.0f;
-        for (const auto& r : regions) run(r, second);
-        // A tag of the first pass seen again (same id, centre within its own size) is kept once,
-        // with the full-resolution result.
-        for (auto& o : second) {
-          const auto known = std::find_if(set.observations.begin(), set.observations.end(), [&](const Observation& f) {
-            return f.label == o.label && (f.pixel - o.pixel).norm() < 0.5 * std::max(box_of(f).width, box_of(f).height);
-          });
-          if (known != set.observations.end()) {
-            *known = std::move(o);
-            ++stats_.refined_tags;
-            continue;
-          }
-          set.observations.push_back(std::move(o));
-          ++stats_.added_tags;
-        }
-      }
-    }
+    if (!params_.small_tag_pass || params_.decimate <= 1)
+      run_pass(grey, cv::Rect(0, 0, grey.cols, grey.rows), set.observations);
+    else
+      detect_with_small_tag_pass(grey, set.observations);
   }
   std::sort(set.observations.begin(), set.observations.end(),
             [](const Observation& a, const Observation& b) { return a.label < b.label; });

@@ -19,6 +19,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 namespace {
@@ -95,19 +96,8 @@ void detect_camera(CameraFrames& cam, const calib::TargetDetector& detector, std
             << (cam.wrong_size ? ", " + std::to_string(cam.wrong_size) + " of another size (ignored)" : "") << "\n";
 }
 
-int run(const ParsedArgs& args) {
-  calib::TargetSpec target;
-  try {
-    target = calib::TargetSpec::parse(args.require("target"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
-  calib::SyncSpec sync;
-  try {
-    sync = calib::SyncSpec::parse(args.get("sync", "index"));
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(e.what());
-  }
+// The --source cameras (at least two, each once) and the --intrinsics given for some of them.
+std::vector<CameraFrames> source_cameras(const ParsedArgs& args, std::map<std::string, mcl::camera::CameraCalibration>& given) {
   std::vector<CameraFrames> cams;
   for (const auto& s : args.get_all("source")) {
     const auto [name, path] = name_value(s, "source");
@@ -119,18 +109,17 @@ int run(const ParsedArgs& args) {
     cams.push_back(c);
   }
   if (cams.size() < 2) throw UsageError("--source: give at least two cameras (NAME=video-or-folder each)");
-  std::map<std::string, mcl::camera::CameraCalibration> given;
   for (const auto& s : args.get_all("intrinsics")) {
     const auto [name, path] = name_value(s, "intrinsics");
     if (std::none_of(cams.begin(), cams.end(), [&](const CameraFrames& c) { return c.name == name; }))
       throw UsageError("--intrinsics: no --source named '" + name + "'");
     given[name] = mcl::camera::read_camera_info_file(path);
   }
-  if (args.has("anchor") != args.has("anchor-image")) throw UsageError("--anchor and --anchor-image go together");
-  const std::string out_dir = args.get("out-dir", ".");
+  return cams;
+}
 
-  // Detection, one thread per camera (as many at once as there are cores).
-  const calib::TargetDetector detector(target);
+// Detection, one thread per camera (as many at once as there are cores); returns the seconds taken.
+double detect_cameras(std::vector<CameraFrames>& cams, const calib::TargetDetector& detector) {
   std::mutex log_mutex;
   const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(cams.size())));
   std::atomic<size_t> next{0};
@@ -144,8 +133,13 @@ int run(const ParsedArgs& args) {
   const double detect_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   for (const auto& c : cams)
     if (!c.error.empty()) throw std::runtime_error("camera '" + c.name + "': " + c.error);
+  return detect_s;
+}
 
-  // Frames to instants.
+// The solver's inputs: each camera with its given intrinsics (checked against its frames' size), and
+// every board view matched to an instant (sync).
+void rig_inputs(const std::vector<CameraFrames>& cams, const std::map<std::string, mcl::camera::CameraCalibration>& given,
+                const calib::SyncSpec& sync, std::vector<calib::RigCameraInput>& inputs, std::vector<calib::RigView>& views) {
   calib::FrameTimes times;
   if (sync.mode == calib::SyncSpec::Mode::times)
     times = calib::parse_frame_times_csv(mcl::tools::read_text_file(sync.times_file), sync.times_file);
@@ -153,12 +147,10 @@ int run(const ParsedArgs& args) {
   std::vector<std::vector<calib::FrameKey>> keys;
   for (const auto& c : cams) names.push_back(c.name), keys.push_back(c.keys);
   const auto instants = calib::match_frames(names, keys, sync, times);
-  std::vector<calib::RigCameraInput> inputs;
-  std::vector<calib::RigView> views;
   for (size_t c = 0; c < cams.size(); ++c) {
     calib::RigCameraInput in{cams[c].name, cams[c].size, std::nullopt};
-    if (given.count(cams[c].name)) {
-      const auto& g = given[cams[c].name];
+    if (const auto g_it = given.find(cams[c].name); g_it != given.end()) {
+      const auto& g = g_it->second;
       if (!cams[c].size.empty() && (g.width != cams[c].size.width || g.height != cams[c].size.height))
         throw std::runtime_error("--intrinsics " + cams[c].name + ": the camera_info is " + std::to_string(g.width) + "x" +
                                  std::to_string(g.height) + ", its source's frames are " + std::to_string(cams[c].size.width) +
@@ -169,46 +161,47 @@ int run(const ParsedArgs& args) {
     for (size_t k = 0; k < cams[c].views.size(); ++k)
       if (instants[c][k] >= 0) views.push_back({static_cast<int>(c), instants[c][k], cams[c].views[k]});
   }
+}
 
-  calib::RigSolveOptions opt;
-  opt.refine_intrinsics = args.flag("calibrate-intrinsics");
-  const auto t1 = std::chrono::steady_clock::now();
-  const auto sol = calib::solve_rig(inputs, views, target, opt);
-  const double solve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-  for (const auto& e : sol.errors) std::cerr << "mcloc calibrate-rig: error: " << e << "\n";
+// --anchor: T_map_ref from one solved camera's still image of the map's targets; nullopt without it.
+struct RigAnchor {
+  Transform T_map_ref;
+  nlohmann::json json;
+};
+std::optional<RigAnchor> anchor_rig(const ParsedArgs& args, const std::vector<CameraFrames>& cams,
+                                    const calib::RigSolution& sol) {
+  if (!args.has("anchor")) return std::nullopt;
+  const auto [name, image_path] = name_value(args.get("anchor-image"), "anchor-image");
+  int k = -1;
+  for (size_t c = 0; c < cams.size(); ++c)
+    if (cams[c].name == name) k = static_cast<int>(c);
+  if (k < 0) throw UsageError("--anchor-image: no --source named '" + name + "'");
+  if (!sol.cameras[k].solved) throw std::runtime_error("--anchor-image " + name + ": that camera was not solved, anchor with another");
+  const cv::Mat image = cv::imread(image_path, cv::IMREAD_COLOR);
+  if (image.empty()) throw std::runtime_error("--anchor-image '" + image_path + "' cannot be read as an image");
+  calib::ExtrinsicInputs in;
+  in.reference = calib::read_reference_points_file(args.get("anchor"));
+  in.blobs = calib::default_reference_blob_params();
+  in.tags = calib::default_tag_params();
+  const auto anchor = calib::solve_camera_from_image("all", image, sol.cameras[k].calibration, in);
+  return RigAnchor{anchor.pose.T_cam_map.inverse() * sol.cameras[k].T_ref_cam.inverse(),
+                   {{"camera", name},
+                    {"method", anchor.method},
+                    {"rms_px", anchor.pose.rms_px},
+                    {"centre_sd_m", std::sqrt(anchor.pose.centre_covariance.trace())},
+                    {"notes", anchor.notes}}};
+}
 
-  // Anchor: T_map_ref from one camera's still image of the map's targets.
-  Transform T_map_ref = Transform::Identity();
-  bool anchored = false;
-  nlohmann::json anchor_json;
-  if (args.has("anchor")) {
-    const auto [name, image_path] = name_value(args.get("anchor-image"), "anchor-image");
-    int k = -1;
-    for (size_t c = 0; c < cams.size(); ++c)
-      if (cams[c].name == name) k = static_cast<int>(c);
-    if (k < 0) throw UsageError("--anchor-image: no --source named '" + name + "'");
-    if (!sol.cameras[k].solved) throw std::runtime_error("--anchor-image " + name + ": that camera was not solved, anchor with another");
-    const cv::Mat image = cv::imread(image_path, cv::IMREAD_COLOR);
-    if (image.empty()) throw std::runtime_error("--anchor-image '" + image_path + "' cannot be read as an image");
-    calib::ExtrinsicInputs in;
-    in.reference = calib::read_reference_points_file(args.get("anchor"));
-    in.blobs = calib::default_reference_blob_params();
-    in.tags = calib::default_tag_params();
-    const auto anchor = calib::solve_camera_from_image("all", image, sol.cameras[k].calibration, in);
-    T_map_ref = anchor.pose.T_cam_map.inverse() * sol.cameras[k].T_ref_cam.inverse();
-    anchored = true;
-    anchor_json = {{"camera", name}, {"method", anchor.method}, {"rms_px", anchor.pose.rms_px},
-                   {"centre_sd_m", std::sqrt(anchor.pose.centre_covariance.trace())}, {"notes", anchor.notes}};
-  }
-
-  // Files: camera_info per solved camera, the extrinsics (map -> <camera>_optical) of all of them.
+// The files: camera_info per solved camera and the extrinsics (map -> <camera>_optical) of all of
+// them, in out_dir; returns the cameras' JSON and appends the paths written to files.
+nlohmann::json write_rig_files(const calib::RigSolution& sol, const calib::TargetSpec& target, bool refine_intrinsics,
+                               const Transform& T_map_ref, bool anchored, const std::string& out_dir,
+                               std::vector<std::string>& files) {
   std::filesystem::create_directories(out_dir);
   std::vector<mcl::geometry::RigCamera> rig;
   std::vector<calib::ExtrinsicReport> report;
   nlohmann::json cameras_json = nlohmann::json::array();
-  std::vector<std::string> files;
-  for (size_t c = 0; c < cams.size(); ++c) {
-    const auto& r = sol.cameras[c];
+  for (const auto& r : sol.cameras) {
     nlohmann::json cj = {{"name", r.name}, {"solved", r.solved}};
     if (!r.solved) {
       cj["error"] = r.error;
@@ -237,7 +230,7 @@ int run(const ParsedArgs& args) {
                {"T_ref_cam", transform_json(r.T_ref_cam)},
                {"translation_sd_m", {r.translation_sd_m.x(), r.translation_sd_m.y(), r.translation_sd_m.z()}},
                {"rotation_sd_deg", {r.rotation_sd_deg.x(), r.rotation_sd_deg.y(), r.rotation_sd_deg.z()}},
-               {"intrinsics", r.intrinsics_estimated ? "estimated" : (opt.refine_intrinsics ? "given+refined" : "given")},
+               {"intrinsics", r.intrinsics_estimated ? "estimated" : (refine_intrinsics ? "given+refined" : "given")},
                {"camera_info", camera_info_json(r.calibration)}});
     if (anchored) cj["T_map_cam"] = transform_json(rc.view.T_map_camera);
     cameras_json.push_back(cj);
@@ -245,6 +238,40 @@ int run(const ParsedArgs& args) {
   const std::string extrinsics_path = (std::filesystem::path(out_dir) / "extrinsics.yaml").string();
   calib::write_extrinsics_file(extrinsics_path, rig, report);
   files.push_back(extrinsics_path);
+  return cameras_json;
+}
+
+int run(const ParsedArgs& args) {
+  calib::TargetSpec target;
+  calib::SyncSpec sync;
+  try {
+    target = calib::TargetSpec::parse(args.require("target"));
+    sync = calib::SyncSpec::parse(args.get("sync", "index"));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  std::map<std::string, mcl::camera::CameraCalibration> given;
+  std::vector<CameraFrames> cams = source_cameras(args, given);
+  if (args.has("anchor") != args.has("anchor-image")) throw UsageError("--anchor and --anchor-image go together");
+  const std::string out_dir = args.get("out-dir", ".");
+
+  const calib::TargetDetector detector(target);
+  const double detect_s = detect_cameras(cams, detector);
+  std::vector<calib::RigCameraInput> inputs;
+  std::vector<calib::RigView> views;
+  rig_inputs(cams, given, sync, inputs, views);
+
+  calib::RigSolveOptions opt;
+  opt.refine_intrinsics = args.flag("calibrate-intrinsics");
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto sol = calib::solve_rig(inputs, views, target, opt);
+  const double solve_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  for (const auto& e : sol.errors) std::cerr << "mcloc calibrate-rig: error: " << e << "\n";
+
+  const std::optional<RigAnchor> anchor = anchor_rig(args, cams, sol);
+  const Transform T_map_ref = anchor ? anchor->T_map_ref : Transform::Identity();
+  std::vector<std::string> files;
+  const nlohmann::json cameras_json = write_rig_files(sol, target, opt.refine_intrinsics, T_map_ref, anchor.has_value(), out_dir, files);
 
   nlohmann::json out = {{"ok", sol.errors.empty()},
                         {"reference", cams[sol.reference].name},
@@ -253,11 +280,11 @@ int run(const ParsedArgs& args) {
                         {"views", sol.instants},
                         {"cameras", cameras_json},
                         {"errors", sol.errors},
-                        {"anchored", anchored},
+                        {"anchored", anchor.has_value()},
                         {"files", files},
                         {"detect_s", detect_s},
                         {"solve_s", solve_s}};
-  if (anchored) out["anchor"] = anchor_json, out["T_map_ref"] = transform_json(T_map_ref);
+  if (anchor) out["anchor"] = anchor->json, out["T_map_ref"] = transform_json(T_map_ref);
   else out["note"] = "not anchored: extrinsics.yaml's map is the reference camera's optical frame";
   mcl::tools::emit(args, out);
   return sol.errors.empty() ? 0 : 3;

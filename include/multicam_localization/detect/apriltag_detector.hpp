@@ -85,6 +85,13 @@ class AprilTagDetector {
   PassStats last_pass_stats() const;
 
  private:
+  // One libapriltag pass over roi of grey at the detector's current decimation; detections in
+  // full-image coordinates, appended to out. The caller holds mutex_.
+  void run_pass(const cv::Mat& grey, const cv::Rect& roi, std::vector<Observation>& out) const;
+  // The decimated pass plus full-resolution passes around candidate small tags (small_tag_pass),
+  // or one full-resolution pass where those regions would cover most of the image. Sets stats_;
+  // the caller holds mutex_.
+  void detect_with_small_tag_pass(const cv::Mat& grey, std::vector<Observation>& observations) const;
   AprilTagParams params_;
   struct Impl;
   std::unique_ptr<Impl> impl_;
