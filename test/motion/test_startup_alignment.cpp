@@ -1,8 +1,8 @@
 // StartupAlignment: the fit of marker fixes to the odometry's marker track before the yaw is known.
 #include "multicam_localization/motion/startup_alignment.hpp"
 
-#include <gtest/gtest.h>
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
