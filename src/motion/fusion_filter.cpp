@@ -66,7 +66,6 @@ void FusionFilter::reset() {
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
-  alignment_.reset();
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -85,7 +84,6 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
   yaw_anchor_.reset();
-  alignment_.reset();
   restart_history(m, s, odometry);
 }
 
@@ -129,37 +127,7 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   restart_from_fix(fix, yaw, var_yaw, odometry);
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
-  alignment_.reset();
   ++stats_.yaw_initializations;
-}
-
-std::optional<FusionFilter::StartupSeed> FusionFilter::startup_seed(const Measurement& fix) {
-  const std::vector<Measurement> odometry = odometry_samples();
-  std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
-  // A stamp ahead of the odometry (a camera clock ahead, a receipt stamp): extrapolate the newest
-  // motion a little rather than lose the view.
-  const size_t n = odometry.size();
-  if (!odom && n >= 2 && fix.t > odometry[n - 1].t && fix.t - odometry[n - 1].t <= kMaxOdometryExtrapolation_s &&
-      odometry[n - 1].t > odometry[n - 2].t)
-    odom = interpolate(odometry[n - 2].odom, odometry[n - 1].odom,
-                       (fix.t - odometry[n - 2].t) / (odometry[n - 1].t - odometry[n - 2].t));
-  if (!odom) return std::nullopt;
-  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
-  const double c = std::cos(odom->yaw), sn = std::sin(odom->yaw);
-  if (alignment_.size() == 0) alignment_yaw_guess_ = wrap_angle(config_.initial_yaw_rad - odom->yaw);
-  alignment_.add(fix.z.head<2>(), fix.R.topLeftCorner<2, 2>(),
-                 Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()));
-  const double var_guess = config_.initial_yaw_std_rad * config_.initial_yaw_std_rad;
-  const auto fit = alignment_.solve(alignment_yaw_guess_, var_guess);
-  if (!fit) return std::nullopt;
-  StartupSeed seed{fix, wrap_angle(fit->yaw_map_odom + odom->yaw), std::min(fit->var_yaw, var_guess)};
-  seed.fix.z.head<2>() = fit->marker_m;
-  // The fit takes the fixes as independent; the time offset's share of each is common to a camera's
-  // fixes and does not average out.
-  seed.fix.R.topLeftCorner<2, 2>() = fit->marker_cov_m2 + fix.shared_variance_m2 * Eigen::Matrix2d::Identity();
-  seed.fix.R.block<2, 1>(0, 2).setZero();
-  seed.fix.R.block<1, 2>(2, 0).setZero();
-  return seed;
 }
 
 void FusionFilter::restart_from_fix(const Measurement& fix, double yaw, double var_yaw,
@@ -257,10 +225,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     stats_.last_warning = "position fix with a non-finite value or a covariance that is not positive definite: dropped";
     return FixResult::kRejectedInvalid;
   }
-  return add_position(Measurement{Kind::kPosition, t, Pose2D{}, p, 0.5 * (R + R.transpose()), use_z});
-}
-
-FusionFilter::FixResult FusionFilter::add_position(const Measurement& m) {
+  Measurement m{Kind::kPosition, t, Pose2D{}, p, 0.5 * (R + R.transpose()), use_z};
   FixResult result;
   if (!initialized()) {
     restart_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
@@ -268,24 +233,17 @@ FusionFilter::FixResult FusionFilter::add_position(const Measurement& m) {
     pending_odom_.clear();
     yaw_from_motion_pending_ = true;
     yaw_anchor_.reset();
-    alignment_.reset();
-    startup_seed(m);
     try_yaw_from_motion(m);
     result = FixResult::kInitialized;
   } else if (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0) {
     // Yaw still unknown: an EKF update with a wrong yaw would make that yaw confident and steer
-    // the odometry off. Until the motion gives the yaw (try_yaw_from_motion), each fix re-seeds the
-    // position and the odometry only bridges the gaps between fixes.
-    // The re-seed is the fit of every fix so far to the odometry (StartupAlignment): the views of
-    // all cameras count, not the newest single view alone.
+    // the odometry off. Until the motion gives the yaw, each fix re-seeds the position (the yaw
+    // kept is the guess plus the odometry's rotation; no update has touched it) and the odometry
+    // only bridges the gaps between fixes.
     const uint64_t before = stats_.yaw_initializations;
-    const std::optional<StartupSeed> seed = startup_seed(m);
     try_yaw_from_motion(m);
     if (stats_.yaw_initializations != before) {
       result = FixResult::kInitialized;
-    } else if (seed) {
-      restart_from_fix(seed->fix, seed->yaw, seed->var_yaw, odometry_samples());
-      result = FixResult::kAccepted;
     } else {
       const double yaw = history_.back().after.x[2];
       restart_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
@@ -302,7 +260,6 @@ FusionFilter::FixResult FusionFilter::add_position(const Measurement& m) {
       const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
       restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
       yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
-      alignment_.reset();
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
@@ -646,9 +603,7 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
   const double spread_m = speed_mps * time_offset_std_s(camera);
   Eigen::Matrix3d cov = fix->cov_m2;
   cov.topLeftCorner<2, 2>() += spread_m * spread_m * Eigen::Matrix2d::Identity();
-  Measurement m{Kind::kPosition, t, Pose2D{}, fix->p_map, cov, false};
-  m.shared_variance_m2 = spread_m * spread_m;
-  return m;
+  return Measurement{Kind::kPosition, t, Pose2D{}, fix->p_map, cov, false};
 }
 
 FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double stamp_s, const Eigen::Vector2d& pixel,
@@ -666,14 +621,11 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
   if (!initialized() || (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0)) {
     // Start-up rules work on position fixes: give them this view's ray at the marker's height.
     const auto fix = single_view_fix(index, t, pixel, covariance_px2);
-    if (!fix || !fix->R.allFinite() || !finite_psd(fix->R.topLeftCorner<2, 2>())) {
+    if (!fix) {
       ++camera.stats.rejected_invalid;
       return FixResult::kRejectedInvalid;
     }
-    ++stats_.fixes_received;
-    Measurement m = *fix;
-    m.R = 0.5 * (fix->R + fix->R.transpose());
-    const FixResult result = add_position(m);
+    const FixResult result = add_position_fix(t, fix->z, fix->R, false);
     if (result == FixResult::kAccepted || result == FixResult::kInitialized) ++camera.stats.accepted;
     if (result == FixResult::kRejectedOutlier) ++camera.stats.rejected_outlier;
     if (result == FixResult::kRejectedTooOld) ++camera.stats.rejected_too_old;
@@ -703,7 +655,6 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
           const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
           restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
           yaw_from_motion_pending_ = true;
-          alignment_.reset();
           ++stats_.reinitializations;
           stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                                 " camera observations in a row failed the gate: position re-initialized from camera '" +

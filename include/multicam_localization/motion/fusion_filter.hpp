@@ -39,7 +39,6 @@
 #include "multicam_localization/motion/camera_observation.hpp"
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/motion/robot_params.hpp"
-#include "multicam_localization/motion/startup_alignment.hpp"
 
 #include <Eigen/Core>
 
@@ -189,9 +188,6 @@ class FusionFilter {
     bool use_z = true;
     int camera = -1;           // kProjection
     double offset_at_insertion_s = 0.0;  // kProjection: t = stamp - this
-    // kPosition from a single view: the part of R (per axis) that the camera's time offset adds,
-    // the same in every fix of that camera, so averaging fixes does not shrink it.
-    double shared_variance_m2 = 0.0;
   };
   // What apply() saw of a measurement: for the gate's statistics and the time offsets.
   struct Innovation {
@@ -255,21 +251,9 @@ class FusionFilter {
   static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
   void try_yaw_from_motion(const Measurement& fix);
-  // While the yaw is unknown: adds the fix to alignment_ and returns the re-seed the fit of all
-  // fixes so far gives (position, and yaw with its variance); nullopt when the odometry does not
-  // reach the fix's time.
-  struct StartupSeed {
-    Measurement fix;
-    double yaw, var_yaw;
-  };
-  std::optional<StartupSeed> startup_seed(const Measurement& fix);
-  // add_position_fix after its checks (fixes_received counted).
-  FixResult add_position(const Measurement& m);
 
   // State layout: pose and velocities, the two wheel scales, then one time offset per camera.
   static constexpr long kScaleLeft = 5, kScaleRight = 6, kFirstOffset = 7;
-  // How far past the newest odometry sample a start-up fix may be placed by extrapolation.
-  static constexpr double kMaxOdometryExtrapolation_s = 0.25;
   // The odometry step re-made with the wheel scales of s; its Jacobian on (s_left, s_right).
   Pose2D scaled_step(const Snapshot& s, const Pose2D& step, Eigen::Matrix<double, 3, 2>* J_scale) const;
 
@@ -290,8 +274,6 @@ class FusionFilter {
   };
   bool yaw_from_motion_pending_ = false;
   std::optional<YawAnchor> yaw_anchor_;
-  StartupAlignment alignment_;        // every fix while the yaw is unknown
-  double alignment_yaw_guess_ = 0.0;  // the map <- odom rotation initial_yaw_rad gives
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
