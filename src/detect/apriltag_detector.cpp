@@ -278,7 +278,9 @@ void AprilTagDetector::detect_with_small_tag_pass(const cv::Mat& grey, std::vect
   // full-resolution result.
   for (auto& o : second) {
     const auto known = std::find_if(observations.begin(), observations.end(), [&](const Observation& f) {
-      return f.label == o.label && (f.pixel - o.pixel).norm() < 0.5 * std::max(tag_box(f).width, tag_box(f).height);
+      if (f.label != o.label) return false;
+      const cv::Rect box = tag_box(f);
+      return (f.pixel - o.pixel).norm() < 0.5 * std::max(box.width, box.height);
     });
     if (known != observations.end()) {
       *known = std::move(o);

@@ -31,10 +31,9 @@ struct LocalizerCameraOptions {
   double default_pixel_sigma_px = 1.0;    // for observations without a covariance
   std::map<std::string, double> time_offsets_s;  // ~time_offsets_s: {camera: seconds}, start values
   double time_offset_std_s = 0.1;
-  // The saved estimates the start values came from (~time_offsets_file) and the file's age: their
-  // std, grown by the clock drift since, is the prior instead of time_offset_std_s.
-  std::map<std::string, motion::SavedTimeOffset> saved_time_offsets;
-  double saved_time_offsets_age_s = -1.0;
+  // Cameras that start from ~time_offsets_file: the prior std of their offset (the saved std grown
+  // by the clock drift since the file was written) instead of time_offset_std_s.
+  std::map<std::string, double> time_offset_start_std_s;
   std::string time_offsets_file;          // "" = do not save; written atomically every 10 s and at exit
 };
 
