@@ -9,8 +9,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 
@@ -35,8 +35,8 @@ Eigen::Matrix3d look_at_rotation(const Eigen::Vector3d& position, const Eigen::V
 }
 
 // Ray/box intersection in the box frame (axis-aligned, centred, half extents h, z from 0 to 2 h.z()).
-bool intersect_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi,
-                   double& s_hit, int& axis_hit, double& sign_hit) {
+bool intersect_box(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& lo,
+                   const Eigen::Vector3d& hi, double& s_hit, int& axis_hit, double& sign_hit) {
   double t0 = 0.0, t1 = kInf;
   int axis = -1;
   double sign = 0.0;
@@ -82,7 +82,8 @@ double value_noise(uint64_t seed, double a, double b, double cell) {
     return 2.0 * detail::uniform01(detail::hash(seed, 0x77u, static_cast<uint64_t>(i), static_cast<uint64_t>(j))) - 1.0;
   };
   const double tx = x - fx, ty = y - fy;
-  return (1 - ty) * ((1 - tx) * at(ix, iy) + tx * at(ix + 1, iy)) + ty * ((1 - tx) * at(ix, iy + 1) + tx * at(ix + 1, iy + 1));
+  return (1 - ty) * ((1 - tx) * at(ix, iy) + tx * at(ix + 1, iy)) +
+         ty * ((1 - tx) * at(ix, iy + 1) + tx * at(ix + 1, iy + 1));
 }
 
 cv::Vec3b to_bgr8(const Eigen::Vector3d& c) {
@@ -107,6 +108,22 @@ struct Lab::Scene {
   double ambient = 0.45, diffuse = 0.65;
   uint64_t seed = 0;
   cv::Mat noise_pos, noise_neg;  // CV_8UC3 noise field, added / subtracted with a per-frame offset
+
+  // Adds the noise field's crop at the offset drawn from hash h; `mirrored` takes it point-mirrored.
+  void add_noise(uint64_t h, bool mirrored, cv::Mat& img) const {
+    const cv::Rect roi(static_cast<int>(h % kNoiseMargin), static_cast<int>((h >> 20) % kNoiseMargin), img.cols,
+                       img.rows);
+    if (!mirrored) {
+      cv::add(img, noise_pos(roi), img);
+      cv::subtract(img, noise_neg(roi), img);
+      return;
+    }
+    cv::Mat flipped;
+    cv::flip(noise_pos(roi), flipped, -1);
+    cv::add(img, flipped, img);
+    cv::flip(noise_neg(roi), flipped, -1);
+    cv::subtract(img, flipped, img);
+  }
 
   Eigen::Vector3d floor_colour(double x, double y) const {
     const double tx = std::clamp((x - fmin.x()) / texel - 0.5, 0.0, texture.cols - 1.001);
@@ -191,7 +208,7 @@ struct Lab::Scene {
         const double along = (wall < 2) ? o.y() + sw * d.y() : o.x() + sw * d.x();
         if (std::abs(z - 1.0) < 0.02) bgr *= 0.85;                       // a rail at 1 m
         if (std::fmod(std::abs(along) + 10.0, 1.5) < 0.02) bgr *= 0.92;  // panel seams
-        bgr *= 1.0 + 0.05 * value_noise(seed, along, z, 0.01);          // paint texture
+        bgr *= 1.0 + 0.05 * value_noise(seed, along, z, 0.01);           // paint texture
       }
     }
   }
@@ -215,7 +232,8 @@ struct Lab::CameraData {
     const cv::Vec2f* r1 = rays.ptr<cv::Vec2f>(iy + 1);
     Eigen::Vector2d out;
     for (int k = 0; k < 2; ++k) {
-      out[k] = (1 - fy) * ((1 - fx) * r0[ix][k] + fx * r0[ix + 1][k]) + fy * ((1 - fx) * r1[ix][k] + fx * r1[ix + 1][k]);
+      out[k] =
+          (1 - fy) * ((1 - fx) * r0[ix][k] + fx * r0[ix + 1][k]) + fy * ((1 - fx) * r1[ix][k] + fx * r1[ix + 1][k]);
     }
     return out;
   }
@@ -301,7 +319,8 @@ void paint_region(cv::Mat& tex, double texel, const Eigen::Vector2d& fmin, doubl
 
 // ------------------------------------------------------------------------------------------ encode
 std::vector<uint8_t> encode_jpeg_bgr(const cv::Mat& bgr, int quality) {
-  if (bgr.empty() || bgr.type() != CV_8UC3) throw std::invalid_argument("encode_jpeg_bgr: expected a non-empty BGR8 image");
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw std::invalid_argument("encode_jpeg_bgr: expected a non-empty BGR8 image");
   // One encoder per thread: a TurboJPEG handle is not thread-safe, and creating one per frame costs
   // more than encoding a small frame.
   thread_local ingest::JpegEncoder encoder;
@@ -361,7 +380,8 @@ void paint_board(FloorCanvas& f, const CheckerboardConfig& b) {
     const double bx = d.dot(ex), by = d.dot(ey);
     if (bx < bx0 || bx > bx1 || by < by0 || by > by1) return false;
     const bool in_squares = bx >= -s && bx < b.cols * s && by >= -s && by < b.rows * s;
-    const bool black = in_squares && ((static_cast<long>(std::floor(bx / s)) + static_cast<long>(std::floor(by / s))) % 2 == 0);
+    const bool black =
+        in_squares && ((static_cast<long>(std::floor(bx / s)) + static_cast<long>(std::floor(by / s))) % 2 == 0);
     col = black ? Eigen::Vector3d(28, 28, 28) : Eigen::Vector3d(236, 238, 238);
     return true;
   });
@@ -421,8 +441,8 @@ void paint_reference_points(FloorCanvas& f, const LabConfig& config) {
   const Eigen::Vector2d centre = config.floor_centre();
   for (const auto& p : config.reference_points) {
     const Eigen::Vector2d c = p.position_m.head<2>();
-    paint_region(f.texture, f.texel, f.fmin, f.fmax.y(), c - Eigen::Vector2d::Constant(r), c + Eigen::Vector2d::Constant(r),
-                 [&](double x, double y, Eigen::Vector3d& col) {
+    paint_region(f.texture, f.texel, f.fmin, f.fmax.y(), c - Eigen::Vector2d::Constant(r),
+                 c + Eigen::Vector2d::Constant(r), [&](double x, double y, Eigen::Vector3d& col) {
                    if ((Eigen::Vector2d(x, y) - c).squaredNorm() > r * r) return false;
                    col = orange;
                    return true;
@@ -438,7 +458,8 @@ void paint_reference_points(FloorCanvas& f, const LabConfig& config) {
       const cv::Size ts = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thickness, &baseline);
       const cv::Point org(static_cast<int>(std::lround((at.x() - f.fmin.x()) / f.texel)) - ts.width / 2,
                           static_cast<int>(std::lround((f.fmax.y() - at.y()) / f.texel)) + ts.height / 2);
-      cv::putText(f.texture, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(35, 35, 35), thickness, cv::LINE_AA);
+      cv::putText(f.texture, text, org, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(35, 35, 35), thickness,
+                  cv::LINE_AA);
     }
   }
 }
@@ -490,7 +511,8 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   }
 
   // ---- sensor noise field
-  int max_w = config_.stereo.enabled ? config_.stereo.width : 16, max_h = config_.stereo.enabled ? config_.stereo.height : 16;
+  int max_w = config_.stereo.enabled ? config_.stereo.width : 16,
+      max_h = config_.stereo.enabled ? config_.stereo.height : 16;
   for (const auto& c : config_.cameras) {
     max_w = std::max(max_w, c.width);
     max_h = std::max(max_h, c.height);
@@ -528,7 +550,8 @@ std::unique_ptr<Lab::CameraData> Lab::render_static_camera(const CameraConfig& c
   const int S = rc.supersampling;
   const Eigen::Matrix3d R = c.T_map_cam.linear();
   const Eigen::Vector3d o = c.T_map_cam.translation();
-  const double r_corner2 = std::pow(std::max(cc.cx, cc.width - cc.cx), 2) + std::pow(std::max(cc.cy, cc.height - cc.cy), 2);
+  const double r_corner2 =
+      std::pow(std::max(cc.cx, cc.width - cc.cx), 2) + std::pow(std::max(cc.cy, cc.height - cc.cy), 2);
   cv::parallel_for_(cv::Range(0, cc.height), [&](const cv::Range& range) {
     for (int v = range.start; v < range.end; ++v) {
       cv::Vec3b* img = c.image.ptr<cv::Vec3b>(v);
@@ -672,7 +695,8 @@ struct RobotGeometry {
       double s;
       int axis;
       double sign;
-      if (intersect_box(o, d, Eigen::Vector3d(-hx, -hy, 0.0), Eigen::Vector3d(hx, hy, hb), s, axis, sign) && s < best.s) {
+      if (intersect_box(o, d, Eigen::Vector3d(-hx, -hy, 0.0), Eigen::Vector3d(hx, hy, hb), s, axis, sign) &&
+          s < best.s) {
         best.id = 1;
         best.s = s;
         Eigen::Vector3d n = Eigen::Vector3d::Zero();
@@ -710,8 +734,8 @@ RobotGeometry robot_geometry(const RobotConfig& rcfg, const RenderConfig& render
 // lens curvature; the whole image when a corner is behind or beside the camera; nullopt when the
 // robot is out of the image.
 std::optional<std::array<int, 4>> robot_image_box(const camera::PinholeCamera& pinhole, int W, int H,
-                                                  const Eigen::Isometry3d& T_cam_map, const Eigen::Isometry3d& T_map_base,
-                                                  const RobotGeometry& g) {
+                                                  const Eigen::Isometry3d& T_cam_map,
+                                                  const Eigen::Isometry3d& T_map_base, const RobotGeometry& g) {
   const double rxy = std::max({std::hypot(g.hx, g.hy), g.rs, g.rm});
   double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
   for (int k = 0; k < 8; ++k) {
@@ -775,8 +799,8 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   T_map_base.linear() = Eigen::AngleAxisd(state.pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T_map_base.translation() = Eigen::Vector3d(state.pose.x_m, state.pose.y_m, 0.0);
   const Eigen::Isometry3d T_base_cam = T_map_base.inverse() * c.T_map_cam;
-  const RobotGeometry g =
-      robot_geometry(config_.robot, config_.render, config_.appearance, T_map_base.linear().transpose() * scene_->light);
+  const RobotGeometry g = robot_geometry(config_.robot, config_.render, config_.appearance,
+                                         T_map_base.linear().transpose() * scene_->light);
   const auto box = robot_image_box(c.pinhole, c.cfg.width, c.cfg.height, c.T_map_cam.inverse(), T_map_base, g);
   if (!box) return;
   const int bu0 = (*box)[0], bu1 = (*box)[2];
@@ -794,7 +818,8 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   const int bw = bu1 - bu0 + 1, bh = bv1 - bv0 + 1;
   std::vector<Hit> corners(static_cast<size_t>((bw + 1) * (bh + 1)));
   for (int j = 0; j <= bh; ++j) {
-    for (int i = 0; i <= bw; ++i) corners[static_cast<size_t>(j * (bw + 1) + i)] = cast_at(bu0 + i - 0.5, bv0 + j - 0.5);
+    for (int i = 0; i <= bw; ++i)
+      corners[static_cast<size_t>(j * (bw + 1) + i)] = cast_at(bu0 + i - 0.5, bv0 + j - 0.5);
   }
   const int S = config_.render.robot_supersampling;
   for (int j = 0; j < bh; ++j) {
@@ -803,7 +828,8 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
     const float* drow = depth.ptr<float>(v);
     for (int i = 0; i < bw; ++i) {
       const int u = bu0 + i;
-      const Hit* h[4] = {&corners[static_cast<size_t>(j * (bw + 1) + i)], &corners[static_cast<size_t>(j * (bw + 1) + i + 1)],
+      const Hit* h[4] = {&corners[static_cast<size_t>(j * (bw + 1) + i)],
+                         &corners[static_cast<size_t>(j * (bw + 1) + i + 1)],
                          &corners[static_cast<size_t>((j + 1) * (bw + 1) + i)],
                          &corners[static_cast<size_t>((j + 1) * (bw + 1) + i + 1)]};
       composite_robot_pixel(h, drow[u], u, v, S, cast_at, row[u]);
@@ -832,8 +858,9 @@ void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& de
     double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
     bool full = false;
     for (int k = 0; k < 8 && !full; ++k) {
-      const Eigen::Vector3d p_cam = T_cam_map * Eigen::Vector3d(mid.x() + ((k & 1) ? r : -r), mid.y() + ((k & 2) ? r : -r),
-                                                                (k & 4) ? w.body.height_m : 0.0);
+      const Eigen::Vector3d p_cam =
+          T_cam_map *
+          Eigen::Vector3d(mid.x() + ((k & 1) ? r : -r), mid.y() + ((k & 2) ? r : -r), (k & 4) ? w.body.height_m : 0.0);
       const auto uv = p_cam.z() > 0.05 ? c.pinhole.project(p_cam) : std::nullopt;
       if (!uv) {
         full = true;
@@ -860,7 +887,8 @@ void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& de
           if (!xy.allFinite()) continue;
           double s, z;
           Eigen::Vector3d n;
-          if (!intersect_cylinder(body, o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0), s, z, n) || !(s < drow[u])) continue;
+          if (!intersect_cylinder(body, o, R * Eigen::Vector3d(xy.x(), xy.y(), 1.0), s, z, n) || !(s < drow[u]))
+            continue;
           drow[u] = static_cast<float>(s);
           row[u] = to_bgr8(body.colour_at(z) * (sc.ambient + sc.diffuse * std::max(0.0, n.dot(sc.light))));
         }
@@ -888,7 +916,8 @@ void Lab::draw_dynamic(const CameraData& c, double t0, cv::Mat& out) const {
   constexpr int kBand = 4;
   for (int v = 0; v < H; v += kBand) {
     const double tr = row_exposure_time(ap, t0, v + (kBand - 1) / 2.0, H);
-    if (!config_.one_camera_stretch.blinds(c.cfg.name, tr)) draw_robot(c, robot_.state(tr), out, *depth, v, v + kBand - 1);
+    if (!config_.one_camera_stretch.blinds(c.cfg.name, tr))
+      draw_robot(c, robot_.state(tr), out, *depth, v, v + kBand - 1);
   }
 }
 
@@ -916,10 +945,7 @@ cv::Mat Lab::render(int camera, double t) const {
   }
   if (rc.noise_sigma > 0.0) {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));
-    const uint64_t h = detail::hash(seed_, 0x4eu, static_cast<uint64_t>(camera), t_us);
-    const cv::Rect roi(static_cast<int>(h % kNoiseMargin), static_cast<int>((h >> 20) % kNoiseMargin), out.cols, out.rows);
-    cv::add(out, scene_->noise_pos(roi), out);
-    cv::subtract(out, scene_->noise_neg(roi), out);
+    scene_->add_noise(detail::hash(seed_, 0x4eu, static_cast<uint64_t>(camera), t_us), false, out);
   }
   return out;
 }
@@ -953,10 +979,12 @@ StereoFrame Lab::render_stereo(double t, bool with_depth) const {
   // Optical frame looking along base_link's x: z_opt = x_base, x_opt = -y_base, y_opt = -z_base.
   Eigen::Matrix3d R_base_opt;
   R_base_opt << 0, 0, 1, -1, 0, 0, 0, -1, 0;
-  f.T_base_left_optical = geometry::make_transform(R_base_opt, Eigen::Vector3d(st.forward_m, st.baseline_m / 2.0, st.height_m));
+  f.T_base_left_optical =
+      geometry::make_transform(R_base_opt, Eigen::Vector3d(st.forward_m, st.baseline_m / 2.0, st.height_m));
   const Eigen::Isometry3d T_map_base = robot_.T_map_base(t);
   f.T_map_left_optical = T_map_base * f.T_base_left_optical;
-  const Eigen::Isometry3d T_left_right = geometry::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(st.baseline_m, 0, 0));
+  const Eigen::Isometry3d T_left_right =
+      geometry::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(st.baseline_m, 0, 0));
   const Eigen::Isometry3d T_map_right = f.T_map_left_optical * T_left_right;
   if (with_depth) f.left_depth_m.create(st.height, st.width, CV_32F);
   const Scene& sc = *scene_;
@@ -1001,10 +1029,10 @@ StereoFrame Lab::render_stereo(double t, bool with_depth) const {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));
     for (int k = 0; k < 2; ++k) {
       cv::Mat& img = k == 0 ? f.left_bgr : f.right_bgr;
-      const uint64_t h = detail::hash(seed_, 0x5eu, static_cast<uint64_t>(k), t_us);
-      const cv::Rect roi(static_cast<int>(h % kNoiseMargin), static_cast<int>((h >> 20) % kNoiseMargin), img.cols, img.rows);
-      cv::add(img, scene_->noise_pos(roi), img);
-      cv::subtract(img, scene_->noise_neg(roi), img);
+      // The right view's noise is the field point-mirrored: two crops of one field at offsets
+      // (dx, dy) would make the noise itself a texture that matches at disparity dx wherever
+      // the scene is uniform (a real pair's sensor noise is independent).
+      scene_->add_noise(detail::hash(seed_, 0x5eu, static_cast<uint64_t>(k), t_us), k == 1, img);
     }
   }
   return f;

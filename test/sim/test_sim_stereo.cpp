@@ -60,6 +60,52 @@ TEST(SimStereo, DepthIsGeometricAndSgbmFindsTheImpliedDisparity) {
   EXPECT_LT(errors[errors.size() / 2], 0.5) << "median |SGBM - truth| disparity in px";
 }
 
+// A real pair's sensor noise is independent between the views. The sim's noise is one pre-drawn
+// field cropped at a per-frame offset; two crops of it at offsets (dx, dy) apart used to make the
+// noise a texture of its own that matches at disparity dx wherever the scene is uniform: sim_stereo
+// read the wall's dark skirting at 0.8 m instead of 1.3 m at t = 3.7948 s (seed 1: crops 78 px, 2
+// rows apart) and failed now and then. Measured as the correlation of the two views' noise (frame
+// minus the same frame rendered without noise) at every shift the matcher searches.
+TEST(SimStereo, TheTwoViewsNoiseIsUncorrelatedAtEveryDisparity) {
+  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  cfg.cameras.resize(1);
+  cfg.render.supersampling = 1;
+  mcl::sim::LabConfig clean_cfg = cfg;
+  clean_cfg.render.noise_sigma = 0.0;
+  const mcl::sim::Lab lab(cfg, 1), clean(clean_cfg, 1);
+  for (const double t : {3.7948, 4.0704}) {  // the old crops were 78 and 56 px, 2 and 1 rows apart
+    const auto f = lab.render_stereo(t, false), g = clean.render_stereo(t, false);
+    cv::Mat nl, nr;
+    auto noise_of = [](const cv::Mat& noisy, const cv::Mat& plain, cv::Mat& out) {
+      cv::Mat a, b;
+      cv::cvtColor(noisy, a, cv::COLOR_BGR2GRAY);
+      cv::cvtColor(plain, b, cv::COLOR_BGR2GRAY);
+      a.convertTo(a, CV_32F);
+      b.convertTo(b, CV_32F);
+      out = a - b;
+    };
+    noise_of(f.left_bgr, g.left_bgr, nl);
+    noise_of(f.right_bgr, g.right_bgr, nr);
+    double worst = 0;
+    int worst_dx = 0, worst_dy = 0;
+    for (int dy = -2; dy <= 2; ++dy) {
+      for (int dx = 0; dx < 96; ++dx) {  // left pixel u matches right pixel u - dx
+        const cv::Rect l(dx, std::max(0, dy), nl.cols - dx, nl.rows - std::abs(dy));
+        const cv::Rect r(0, std::max(0, -dy), nl.cols - dx, nl.rows - std::abs(dy));
+        cv::Scalar ml, sl, mr, sr;
+        cv::meanStdDev(nl(l), ml, sl);
+        cv::meanStdDev(nr(r), mr, sr);
+        const double cov = cv::mean((nl(l) - ml[0]).mul(nr(r) - mr[0]))[0];
+        const double rho = std::abs(cov / (sl[0] * sr[0]));
+        if (rho > worst) worst = rho, worst_dx = dx, worst_dy = dy;
+      }
+    }
+    // Independent noise over ~280k pixels: |rho| ~ 1/sqrt(n) = 0.002 at most a few times that.
+    EXPECT_LT(worst, 0.03) << "t " << t << ": the views' noise correlates at disparity " << worst_dx << " px, "
+                           << worst_dy << " rows";
+  }
+}
+
 TEST(SimStereo, DisabledStereoIsALogicError) {
   mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
   cfg.cameras.resize(1);
