@@ -47,6 +47,38 @@ std::string AppearanceConfig::validate() const {
   return err.str();
 }
 
+const std::vector<std::string>& appearance_part_names() {
+  static const std::vector<std::string> names = {"exposure", "light",     "specular",       "distractors",
+                                                 "person",   "occluders", "rolling-shutter"};
+  return names;
+}
+
+void remove_appearance_parts(AppearanceConfig& a, const std::vector<std::string>& parts) {
+  const auto& valid = appearance_part_names();
+  for (const auto& p : parts) {
+    if (std::find(valid.begin(), valid.end(), p) != valid.end()) continue;
+    std::string list;
+    for (const auto& v : valid) list += (list.empty() ? "" : ", ") + v;
+    throw std::invalid_argument("unknown appearance part '" + p + "' (valid: " + list + ")");
+  }
+  auto has = [&](const char* name) { return std::find(parts.begin(), parts.end(), name) != parts.end(); };
+  if (has("exposure")) {
+    a.exposure_gain_sd = a.white_balance_sd = a.ae_drift_amplitude = a.ae_compensation = 0.0;
+  }
+  if (has("light")) {
+    a.light_step_s = -1.0;
+    a.light_step_factor = 1.0;
+    a.daylight_ramp_per_s = 0.0;
+  }
+  if (has("specular")) a.specular = 0.0;
+  if (has("distractors")) a.distractors.clear();
+  const bool person = has("person"), occluders = has("occluders");
+  a.walkers.erase(std::remove_if(a.walkers.begin(), a.walkers.end(),
+                                 [&](const Walker& w) { return w.occluder ? occluders : person; }),
+                  a.walkers.end());
+  if (has("rolling-shutter")) a.rolling_shutter_readout_s = 0.0;
+}
+
 AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig& lab) {
   AppearanceConfig a;
   a.preset = preset;

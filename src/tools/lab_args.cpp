@@ -1,10 +1,14 @@
 #include "lab_args.hpp"
 
+#include <algorithm>
 #include <stdexcept>
+#include <string>
 
 namespace mcl::tools {
 
-const char* const kLabArgsUsage = "[--timing NAME] [--appearance clean|lab] [--speed-mps V] [--blind-all-but CAM [--blind-from S] [--blind-until S]]";
+const char* const kLabArgsUsage =
+    "[--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] [--speed-mps V] [--blind-all-but CAM "
+    "[--blind-from S] [--blind-until S]]";
 
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
   try {
@@ -16,6 +20,21 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
     if (args.has("appearance")) config.set_appearance(sim::appearance_preset_from_name(args.get("appearance")));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--appearance: ") + e.what());
+  }
+  if (args.has("appearance-without")) {
+    if (!config.appearance.enabled()) throw UsageError("--appearance-without: needs --appearance lab");
+    std::vector<std::string> parts;
+    std::string list = args.get("appearance-without");
+    for (size_t start = 0; start <= list.size();) {
+      const size_t comma = std::min(list.find(',', start), list.size());
+      if (comma > start) parts.push_back(list.substr(start, comma - start));
+      start = comma + 1;
+    }
+    try {
+      sim::remove_appearance_parts(config.appearance, parts);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--appearance-without: ") + e.what());
+    }
   }
   try {
     if (args.has("speed-mps")) config.set_path_speed(args.get_double("speed-mps", 0.0));
@@ -32,8 +51,11 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
       names += (names.empty() ? "" : ", ") + c.name;
       found = found || c.name == config.one_camera_stretch.camera;
     }
-    if (!found) throw UsageError("--blind-all-but: '" + config.one_camera_stretch.camera + "' is not a camera of the lab (" + names + ")");
-    if (!(config.one_camera_stretch.end_s > config.one_camera_stretch.start_s && config.one_camera_stretch.start_s >= 0.0))
+    if (!found)
+      throw UsageError("--blind-all-but: '" + config.one_camera_stretch.camera + "' is not a camera of the lab (" +
+                       names + ")");
+    if (!(config.one_camera_stretch.end_s > config.one_camera_stretch.start_s &&
+          config.one_camera_stretch.start_s >= 0.0))
       throw UsageError("--blind-from / --blind-until: need 0 <= from < until");
   } else if (args.has("blind-from") || args.has("blind-until")) {
     throw UsageError("--blind-from / --blind-until need --blind-all-but CAM");
@@ -49,9 +71,14 @@ std::vector<OptionSpec> lab_arg_specs() {
           {"appearance", "NAME",
            "clean (one steady light, identical cameras) or lab (per-camera exposure and white balance with drift, a "
            "light switched off at 20 s, daylight ramp, specular marker, objects and a walking person in the marker's "
-           "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default lab for mcloc evaluate, clean for mcloc sim"},
+           "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default lab for mcloc evaluate, clean "
+           "for mcloc sim"},
+          {"appearance-without", "PART,...",
+           "the lab appearance without these parts, to see what each costs: exposure, light, specular, distractors, "
+           "person (the walker in the marker's colour), occluders, rolling-shutter"},
           {"speed-mps", "V", "drive the scripted path with this top speed, (0, 1] m/s (default 0.16)"},
-          {"blind-all-but", "CAM", "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
+          {"blind-all-but", "CAM",
+           "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
           {"blind-from", "S", "start of the one-camera stretch in s of sim time (default 20)"},
           {"blind-until", "S", "end of the one-camera stretch (default 26)"}};
 }

@@ -119,7 +119,8 @@ TEST(SimAppearance, CameraGainAndWhiteBalanceScaleTheStaticScene) {
 TEST(SimAppearance, LightStepDimsEveryCameraAndAutoExposureRecoversPartly) {
   const auto& a = lab_no_walkers().config().appearance;
   ASSERT_GT(a.light_step_s, 0);
-  const double before = a.light_step_s - 0.05, after = a.light_step_s + 0.05, settled = a.light_step_s + 5 * a.ae_time_constant_s;
+  const double before = a.light_step_s - 0.05, after = a.light_step_s + 0.05,
+               settled = a.light_step_s + 5 * a.ae_time_constant_s;
   for (int cam = 0; cam < lab_no_walkers().num_cameras(); ++cam) {
     // The mean of the static scene scales with the camera's gain, measured on the rendered frames.
     auto mean_green = [&](double t) { return cv::mean(lab_no_walkers().render(cam, t))[1]; };
@@ -136,7 +137,8 @@ TEST(SimAppearance, LightStepDimsEveryCameraAndAutoExposureRecoversPartly) {
     EXPECT_GT(recovered, step + 0.1);
   }
   EXPECT_DOUBLE_EQ(mcl::sim::light_level(a, 0.0), 1.0);
-  EXPECT_NEAR(mcl::sim::light_level(a, 60.0) / mcl::sim::light_level(a, 30.0), (1 + 60 * a.daylight_ramp_per_s) / (1 + 30 * a.daylight_ramp_per_s), 1e-12);
+  EXPECT_NEAR(mcl::sim::light_level(a, 60.0) / mcl::sim::light_level(a, 30.0),
+              (1 + 60 * a.daylight_ramp_per_s) / (1 + 30 * a.daylight_ramp_per_s), 1e-12);
 }
 
 TEST(SimAppearance, SpecularHighlightOnTheMarker) {
@@ -198,7 +200,8 @@ TEST(SimAppearance, DistractorsAndTheWalkingPersonWearTheMarkersColourWhereTheTr
     const auto& person = a.walkers[0];
     Eigen::Vector2d at;
     ASSERT_TRUE(person.position(t, at));
-    const auto uv = lab_lab().project(cam, Eigen::Vector3d(at.x(), at.y(), (person.body.band_lo_m + person.body.band_hi_m) / 2));
+    const auto uv =
+        lab_lab().project(cam, Eigen::Vector3d(at.x(), at.y(), (person.body.band_lo_m + person.body.band_hi_m) / 2));
     if (uv && uv->x() > 5 && uv->y() > 5 && uv->x() < 1274 && uv->y() < 714) {
       EXPECT_TRUE(marker_hue_at(img, *uv)) << "camera " << cam << ": the jacket where the truth puts the person";
       ++seen_person;
@@ -285,9 +288,57 @@ TEST(SimAppearance, RollingShutterExposesEachRowAtItsOwnTime) {
     }
   }
   ASSERT_GE(checked, 4);
-  std::printf("rolling shutter at 1 m/s: centroid vs truth at the row's time: worst %.2f px; at the stamp: %.2f..%.2f px\n",
-              worst_row_time, best_stamp, worst_stamp);
+  std::printf(
+      "rolling shutter at 1 m/s: centroid vs truth at the row's time: worst %.2f px; at the stamp: %.2f..%.2f px\n",
+      worst_row_time, best_stamp, worst_stamp);
   EXPECT_LT(worst_row_time, 0.5);
   EXPECT_GT(worst_stamp, 1.0);
   EXPECT_GT(worst_stamp, 3 * worst_row_time);
+}
+
+// An ablation takes out one part and leaves the rest: without "person" the jacket is gone from the
+// pixels where the truth puts it (and the occluders and the static distractors stay); unknown names
+// are refused with the valid ones listed.
+TEST(SimAppearance, PartsCanBeRemovedOneByOne) {
+  LabConfig cfg = quiet(AppearancePreset::kLab);
+  const auto full = cfg.appearance;
+  mcl::sim::remove_appearance_parts(cfg.appearance, {"person", "rolling-shutter"});
+  ASSERT_EQ(cfg.appearance.walkers.size() + 1, full.walkers.size());
+  for (const auto& w : cfg.appearance.walkers) EXPECT_TRUE(w.occluder);
+  EXPECT_EQ(cfg.appearance.distractors.size(), full.distractors.size());
+  EXPECT_EQ(cfg.appearance.rolling_shutter_readout_s, 0.0);
+  EXPECT_EQ(cfg.appearance.specular, full.specular);
+  EXPECT_EQ(cfg.appearance.light_step_s, full.light_step_s);
+  const Lab without(cfg, 3);
+  const auto& person = full.walkers[0];
+  ASSERT_FALSE(person.occluder);
+  Eigen::Vector2d at;
+  ASSERT_TRUE(person.position(4.0, at));
+  int checked = 0;
+  for (int cam = 0; cam < 4; ++cam) {
+    const auto uv =
+        lab_lab().project(cam, Eigen::Vector3d(at.x(), at.y(), (person.body.band_lo_m + person.body.band_hi_m) / 2));
+    if (!uv || uv->x() < 5 || uv->y() < 5 || uv->x() > 1274 || uv->y() > 714) continue;
+    EXPECT_TRUE(marker_hue_at(lab_lab().render(cam, 4.0), *uv)) << "camera " << cam;
+    EXPECT_FALSE(marker_hue_at(without.render(cam, 4.0), *uv)) << "camera " << cam;
+    ++checked;
+  }
+  EXPECT_GE(checked, 2);
+  for (const char* part : {"exposure", "light", "specular", "distractors", "occluders"}) {
+    auto a = full;
+    mcl::sim::remove_appearance_parts(a, {part});
+    EXPECT_TRUE(a.validate().empty()) << part << ": " << a.validate();
+  }
+  auto a = full;
+  mcl::sim::remove_appearance_parts(a, {"exposure", "light", "specular"});
+  EXPECT_EQ(a.specular, 0.0);
+  EXPECT_EQ(a.exposure_gain_sd, 0.0);
+  EXPECT_EQ(mcl::sim::light_level(a, 30.0), 1.0);
+  try {
+    mcl::sim::remove_appearance_parts(a, {"jacket"});
+    FAIL() << "an unknown part is accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'jacket'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("occluders"), std::string::npos) << e.what();
+  }
 }

@@ -79,6 +79,14 @@ struct AppearanceConfig {
 // The preset for `lab` (its cameras, floor, robot and marker colour size and place the objects).
 AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig& lab);
 
+// The lab preset's parts, by name, for an ablation (which part costs how much): "exposure" (per-camera
+// gains, white balance, drift, auto-exposure), "light" (the switched light and the daylight ramp),
+// "specular", "distractors" (the static objects), "person" (the walker in the marker's colour),
+// "occluders" (the people walking past cameras) and "rolling-shutter".
+const std::vector<std::string>& appearance_part_names();
+// Removes each named part from `a`. Throws std::invalid_argument naming an unknown one and the valid names.
+void remove_appearance_parts(AppearanceConfig& a, const std::vector<std::string>& parts);
+
 // The room's light level at t (1 at t = 0).
 double light_level(const AppearanceConfig& a, double t);
 // Per-channel (B, G, R) factor the camera applies to the scene's radiance at t: its fixed gain and
