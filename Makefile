@@ -60,16 +60,15 @@ test: build
 	  || { tail -40 $(WS)/fuzz_smoke.log; echo "fuzz smoke run failed (log: $(WS)/fuzz_smoke.log)"; exit 1; }
 	@grep -h "^stat::number_of_executed_units\|^Done" $(WS)/fuzz_smoke.log | sed 's/^/fuzz smoke: /'
 
-# lint: catkin_lint, the parameter tables of docs/nodes against the code, clang-format on the
-# files listed in .clang-format-files (a file joins the list once formatted; each step runs, any
-# failure fails the target).
+# lint: catkin_lint, the parameter tables of docs/nodes against the code, clang-format on every
+# C++ file git tracks (each step runs, any failure fails the target).
 lint:
 	@status=0; \
 	catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; \
 	if [ $${PIPESTATUS[0]} -eq 0 ]; then echo "catkin_lint: clean"; else status=1; fi; \
 	scripts/check-node-docs $(ROOT) || status=1; \
-	if grep -v '^#' .clang-format-files | xargs clang-format --dry-run --Werror; then \
-	  echo "clang-format: $$(grep -vc '^#' .clang-format-files) files formatted"; else status=1; fi; \
+	if git ls-files '*.cpp' '*.hpp' '*.h' '*.c' '*.cc' | xargs clang-format --dry-run --Werror; then \
+	  echo "clang-format: $$(git ls-files '*.cpp' '*.hpp' '*.h' '*.c' '*.cc' | wc -l) files formatted"; else status=1; fi; \
 	exit $$status
 
 # docs: the API reference from the public headers (Doxygen) into .ws/docs/html.

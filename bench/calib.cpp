@@ -92,7 +92,7 @@ int main() {
   ref["avg_reprojection_error"] >> rms_ref;
   const double fx_ref = K_ref.at<double>(0, 0);
 
-  ours(paths, {});  // warm-up (page cache, OpenCV's lazy init)
+  ours(paths, {});                          // warm-up (page cache, OpenCV's lazy init)
   const Run same = ours(paths, {11, 0.1});  // the reference's corner refinement
   const Run def = ours(paths, {});          // our default refinement window
 
@@ -109,9 +109,10 @@ int main() {
   std::system(("cd " + dir.string() + " && tar czf left.tar.gz" + names).c_str());
   const std::string out_file = (dir / "ros.txt").string();
   const auto t0 = Clock::now();
-  const int status = std::system(("PATH=/usr/bin:/bin /usr/bin/python3 /usr/lib/camera_calibration/tarfile_calibration.py " +
-                                  tarball + " --mono -s 9x6 -q 0.025 --fix-aspect-ratio -k 3 > " + out_file + " 2>&1")
-                                     .c_str());
+  const int status =
+      std::system(("PATH=/usr/bin:/bin /usr/bin/python3 /usr/lib/camera_calibration/tarfile_calibration.py " + tarball +
+                   " --mono -s 9x6 -q 0.025 --fix-aspect-ratio -k 3 > " + out_file + " 2>&1")
+                      .c_str());
   const double ros_s = seconds_since(t0);
   double ros_fx = 0, ros_rms = 0;
   {
@@ -152,26 +153,35 @@ int main() {
   const double reject_ms = seconds_since(t1) * 1e3 / reps;
   t1 = Clock::now();
   std::vector<cv::Point2f> corners;
-  for (int i = 0; i < 3; ++i) found += cv::findChessboardCorners(frame, {9, 6}, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+  for (int i = 0; i < 3; ++i)
+    found +=
+        cv::findChessboardCorners(frame, {9, 6}, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
   const double naive_ms = seconds_since(t1) * 1e3 / 3;
 
-  std::printf("intrinsic calibration, opencv-doc left01..14 (%zu images, 9x6, 25 mm, CALIB_FIX_ASPECT_RATIO)\n", paths.size());
+  std::printf("intrinsic calibration, opencv-doc left01..14 (%zu images, 9x6, 25 mm, CALIB_FIX_ASPECT_RATIO)\n",
+              paths.size());
   std::printf("%-44s %9s %9s %10s %9s\n", "", "time_s", "rms_px", "fx_px", "fx_vs_ref");
   std::printf("%-44s %9s %9.4f %10.3f %9s\n", "OpenCV reference (left_intrinsics.yml)", "-", rms_ref, fx_ref, "-");
-  std::printf("%-44s %9.3f %9.4f %10.3f %+8.3f%%\n", "ours, reference refinement (11 px, eps 0.1)", same.seconds, same.rms,
-              same.fx, 100 * (same.fx / fx_ref - 1));
+  std::printf("%-44s %9.3f %9.4f %10.3f %+8.3f%%\n", "ours, reference refinement (11 px, eps 0.1)", same.seconds,
+              same.rms, same.fx, 100 * (same.fx / fx_ref - 1));
   std::printf("%-44s %9.3f %9.4f %10.3f %+8.3f%%\n", "ours, default refinement", def.seconds, def.rms, def.fx,
               100 * (def.fx / fx_ref - 1));
   if (ros_fx > 0) {
-    std::printf("%-44s %9.3f %9.4f %10.3f %+8.3f%%\n", "ROS tarfile_calibration.py (rms on our corners)", ros_s, ros_rms,
-                ros_fx, 100 * (ros_fx / fx_ref - 1));
+    std::printf("%-44s %9.3f %9.4f %10.3f %+8.3f%%\n", "ROS tarfile_calibration.py (rms on our corners)", ros_s,
+                ros_rms, ros_fx, 100 * (ros_fx / fx_ref - 1));
     std::printf("time ratio ROS / ours (default): %.1fx\n", ros_s / def.seconds);
   } else {
-    std::printf("ROS tarfile_calibration.py failed (status %d): install ros-camera-calibration python3-image-geometry\n", status);
+    std::printf(
+        "ROS tarfile_calibration.py failed (status %d): install ros-camera-calibration python3-image-geometry\n",
+        status);
   }
-  std::printf("ours vs reference: rms %+.2f%% (target within 2%%), fx %+.3f%% (target within 0.5%%), total %.3f s (target <= 1.5 s)\n",
-              100 * (same.rms / rms_ref - 1), 100 * (same.fx / fx_ref - 1), same.seconds);
-  std::printf("no-board frame 1280x720: ours %.1f ms (target <= 50 ms), full-res findChessboardCorners %.1f ms, ratio %.1fx%s\n",
-              reject_ms, naive_ms, naive_ms / reject_ms, found ? " (a board was found?!)" : "");
+  std::printf(
+      "ours vs reference: rms %+.2f%% (target within 2%%), fx %+.3f%% (target within 0.5%%), total %.3f s (target <= "
+      "1.5 s)\n",
+      100 * (same.rms / rms_ref - 1), 100 * (same.fx / fx_ref - 1), same.seconds);
+  std::printf(
+      "no-board frame 1280x720: ours %.1f ms (target <= 50 ms), full-res findChessboardCorners %.1f ms, ratio "
+      "%.1fx%s\n",
+      reject_ms, naive_ms, naive_ms / reject_ms, found ? " (a board was found?!)" : "");
   return 0;
 }

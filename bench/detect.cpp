@@ -31,8 +31,8 @@ extern "C" {
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <random>
 #include <vector>
@@ -78,17 +78,16 @@ int main() {
     mcl::ingest::DecodeOptions full_opt, half_opt;
     half_opt.scale_denominator = 2;
     size_t n_full = 0, n_half = 0;
-    const auto t = race({[&] { n_full = full.detect(img).observations.size(); },
-                         [&] { n_half = half.detect(img).observations.size(); },
-                         [&] { full.detect(dec.decode(jpeg, full_opt)); },
-                         [&] { half.detect_reduced(dec.decode(jpeg, half_opt), 2, img.size()); },
-                         [&] { mask_only.detect(img); }},
-                        30);
+    const auto t =
+        race({[&] { n_full = full.detect(img).observations.size(); },
+              [&] { n_half = half.detect(img).observations.size(); }, [&] { full.detect(dec.decode(jpeg, full_opt)); },
+              [&] { half.detect_reduced(dec.decode(jpeg, half_opt), 2, img.size()); }, [&] { mask_only.detect(img); }},
+             30);
     std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: full res with edge refinement vs mask centroids", t[0], t[4],
                 t[0] / t[4]);
     std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: half res (resize) vs full res", t[1], t[0], t[1] / t[0]);
-    std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: JPEG q10 1/2 decode + detect vs full decode + detect", t[3], t[2],
-                t[3] / t[2]);
+    std::printf("%-62s %10.2f %10.2f %8.2f\n", "blobs: JPEG q10 1/2 decode + detect vs full decode + detect", t[3],
+                t[2], t[3] / t[2]);
     std::printf("  (blobs found: full %zu, half %zu, of 7)\n", n_full, n_half);
   }
 
@@ -103,24 +102,26 @@ int main() {
     bool peer_found = true;
     const auto t = race({[&] { ours.detect(no_board); },
                          [&] {
-                           peer_found = cv::findChessboardCorners(no_board, cv::Size(9, 6), corners,
-                                                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+                           peer_found =
+                               cv::findChessboardCorners(no_board, cv::Size(9, 6), corners,
+                                                         cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
                          }},
                         5);
     std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: no-board frame vs full-res no FAST_CHECK", t[0], t[1],
                 t[0] / t[1]);
     size_t found = 0;
-    const auto tb = race({[&] { found = ours.detect(board).observations.size(); },
-                          [&] {
-                            cv::findChessboardCorners(board, cv::Size(9, 6), corners,
-                                                      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
-                            cv::Mat g = board;
-                            cv::cornerSubPix(g, corners, cv::Size(11, 11), cv::Size(-1, -1),
-                                             cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
-                          }},
-                         5);
-    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: board frame (left01 upscaled) vs full-res + subpix", tb[0],
-                tb[1], tb[0] / tb[1]);
+    const auto tb =
+        race({[&] { found = ours.detect(board).observations.size(); },
+              [&] {
+                cv::findChessboardCorners(board, cv::Size(9, 6), corners,
+                                          cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE);
+                cv::Mat g = board;
+                cv::cornerSubPix(g, corners, cv::Size(11, 11), cv::Size(-1, -1),
+                                 cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
+              }},
+             5);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: board frame (left01 upscaled) vs full-res + subpix",
+                tb[0], tb[1], tb[0] / tb[1]);
     std::printf("  (board corners found: %zu of 54; peer false positive on no-board frame: %s)\n", found,
                 peer_found ? "yes" : "no");
   }
@@ -144,13 +145,13 @@ int main() {
     std::vector<cv::Point2f> corners;
     const auto t = race({[&] { found = with_fallback.detect(grey).observations.size(); },
                          [&] {
-                           peer_found = cv::findChessboardCornersSB(grey, pattern, corners,
-                                                                    cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
+                           peer_found = cv::findChessboardCornersSB(
+                               grey, pattern, corners, cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE);
                          },
                          [&] { found_without = without_fallback.detect(grey).observations.size(); }},
                         3);
-    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: sim floor board, sb_fallback vs SB alone",
-                t[0], t[1], t[0] / t[1]);
+    std::printf("%-62s %10.2f %10.2f %8.3f\n", "checkerboard: sim floor board, sb_fallback vs SB alone", t[0], t[1],
+                t[0] / t[1]);
     std::printf("%-62s %10.2f\n", "checkerboard: same frame, no sb_fallback (not found)", t[2]);
     std::printf("  (sim cam1 board corners: %zu with the fallback, %zu without; SB alone found it: %s)\n", found,
                 found_without, peer_found ? "yes" : "no");
@@ -226,10 +227,10 @@ int main() {
                 "vs dec 2", "vs dec 1");
     for (const auto& sc : scenes) {
       size_t n2 = 0, n1 = 0, nt = 0;
-      const auto t = race({[&] { n2 = d2.detect(sc.grey).observations.size(); },
-                           [&] { n1 = d1.detect(sc.grey).observations.size(); },
-                           [&] { nt = two.detect(sc.grey).observations.size(); }},
-                          9);
+      const auto t = race(
+          {[&] { n2 = d2.detect(sc.grey).observations.size(); }, [&] { n1 = d1.detect(sc.grey).observations.size(); },
+           [&] { nt = two.detect(sc.grey).observations.size(); }},
+          9);
       char c2[32], c1[32], ct[32], truth[16];
       std::snprintf(c2, sizeof c2, "%zu/%.1f", n2, t[0]);
       std::snprintf(c1, sizeof c1, "%zu/%.1f", n1, t[1]);
@@ -238,7 +239,8 @@ int main() {
         std::snprintf(truth, sizeof truth, "%zu", sc.tags);
       else
         std::snprintf(truth, sizeof truth, "-");
-      std::printf("%-42s %6s %12s %12s %12s %9.2f %9.2f\n", sc.name.c_str(), truth, c2, c1, ct, t[2] / t[0], t[2] / t[1]);
+      std::printf("%-42s %6s %12s %12s %12s %9.2f %9.2f\n", sc.name.c_str(), truth, c2, c1, ct, t[2] / t[0],
+                  t[2] / t[1]);
     }
     std::printf("  (cells: tags found / ms; ratios: two-pass CPU over plain decimate 2 and over decimate 1)\n");
   }

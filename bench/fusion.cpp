@@ -53,9 +53,10 @@ int main() {
   const RobotParams robot = read_robot_params_file(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
   FusionConfig cfg;
   cfg.robot = robot;
-  std::printf("bench_fusion: 60 s synthetic drive, config/robot.yaml (slip %.1e m^2/m), ticks 50 Hz,\n"
-              "fixes 10 Hz sigma 3 cm delivered 0.15 s late\n\n",
-              robot.noise.slip_variance_m2_per_m);
+  std::printf(
+      "bench_fusion: 60 s synthetic drive, config/robot.yaml (slip %.1e m^2/m), ticks 50 Hz,\n"
+      "fixes 10 Hz sigma 3 cm delivered 0.15 s late\n\n",
+      robot.noise.slip_variance_m2_per_m);
 
   // ---------------------------------------------------------------- accuracy (several seeds)
   std::printf("%-6s %12s %13s %15s %8s %12s %s\n", "seed", "fused_rms_m", "vision_rms_m", "odometry_rms_m", "nees",
@@ -80,9 +81,10 @@ int main() {
     syn::RunConfig rc;
     rc.duration_s = 120.0;
     const auto a = evaluate(c2, syn::simulate(slippery, rc));
-    std::printf("slippery floor (16x slip), 120 s: fused %.4f m (max %.4f), vision %.4f m, odometry-only %.4f m "
-                "(final %.3f m), NEES %.2f\n\n",
-                a.fused_rms_m, a.fused_max_m, a.vision_rms_m, a.odometry_rms_m, a.odometry_final_m, a.nees_mean);
+    std::printf(
+        "slippery floor (16x slip), 120 s: fused %.4f m (max %.4f), vision %.4f m, odometry-only %.4f m "
+        "(final %.3f m), NEES %.2f\n\n",
+        a.fused_rms_m, a.fused_max_m, a.vision_rms_m, a.odometry_rms_m, a.odometry_final_m, a.nees_mean);
   }
 
   // ---------------------------------------------------------------- cost
@@ -201,15 +203,16 @@ int main() {
     ours_camera = std::chrono::duration<double, std::micro>(t_ours).count() / ncamera;
   }
   std::printf("%-44s %10s %10s %8s\n", "operation", "ours_us", "peer_us", "ratio");
-  std::printf("%-44s %10.3f %10.3f %8.2f   (peer: bare fixed-size Eigen EKF predict)\n", "predict (odometry sample, history kept)",
-              ours_predict, peer_predict, ours_predict / peer_predict);
-  std::printf("%-44s %10.3f %10.3f %8.2f   (peer: textbook MatrixXd Kalman update)\n", "update (in-order fix, gated, Joseph)",
-              ours_update, peer_update, ours_update / peer_update);
+  std::printf("%-44s %10.3f %10.3f %8.2f   (peer: bare fixed-size Eigen EKF predict)\n",
+              "predict (odometry sample, history kept)", ours_predict, peer_predict, ours_predict / peer_predict);
+  std::printf("%-44s %10.3f %10.3f %8.2f   (peer: textbook MatrixXd Kalman update)\n",
+              "update (in-order fix, gated, Joseph)", ours_update, peer_update, ours_update / peer_update);
   std::printf("%-44s %10.3f %10.3f %8.4f   (peer: recompute the run so far, mean over the run)\n",
               "late fix (0.15 s, re-applied history)", ours_late, peer_late, ours_late / peer_late);
   std::printf("%-44s %10.3f %10.3f %8.2f   (peer: the late position fix above, one per 4-camera group)\n",
               "camera observation (projection, 40 ms late)", ours_camera, ours_late, ours_camera / ours_late);
-  std::printf("localizer CPU per second of 4 cameras at 10 Hz: %.1f us (camera path) vs %.1f us (one fix per group at 10 Hz)\n",
-              40.0 * ours_camera, 10.0 * ours_late);
+  std::printf(
+      "localizer CPU per second of 4 cameras at 10 Hz: %.1f us (camera path) vs %.1f us (one fix per group at 10 Hz)\n",
+      40.0 * ours_camera, 10.0 * ours_late);
   return 0;
 }

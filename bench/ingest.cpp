@@ -94,8 +94,10 @@ Child spawn_servers(const std::vector<uint8_t>& frame, int cameras, double fps) 
       for (auto& s : servers) s->publish(frame.data(), frame.size(), wall_s());
       next += period;
       const double delay = next - steady_s();
-      if (delay > 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay));
-      else next = steady_s();
+      if (delay > 0)
+        std::this_thread::sleep_for(std::chrono::duration<double>(delay));
+      else
+        next = steady_s();
     }
   }
   close(fds[1]);
@@ -274,7 +276,8 @@ int main(int argc, char** argv) {
   const Result vc = read_videocapture(url, frames);
   kill_child(fast);
 
-  std::printf("\n%-44s %10s %14s %16s\n", "reader (same stream, same run)", "frames/s", "CPU ms/frame", "vs VideoCapture");
+  std::printf("\n%-44s %10s %14s %16s\n", "reader (same stream, same run)", "frames/s", "CPU ms/frame",
+              "vs VideoCapture");
   auto row = [&](const char* name, const Result& r) {
     std::printf("%-44s %10.1f %14.3f %15.2fx\n", name, r.fps, r.cpu_ms, vc.cpu_ms > 0 ? r.cpu_ms / vc.cpu_ms : 0.0);
   };
@@ -304,7 +307,8 @@ int main(int argc, char** argv) {
 #endif
     for (auto& d : decoders) d();  // first calls allocate
     const std::vector<double> t = bench::race(decoders, static_cast<int>(std::max(50L, frames)));
-    std::printf("\n%-44s %10s %14s %16s\n", "decode alone, from memory (no I/O)", "", "CPU ms/frame", "vs VideoCapture");
+    std::printf("\n%-44s %10s %14s %16s\n", "decode alone, from memory (no I/O)", "", "CPU ms/frame",
+                "vs VideoCapture");
     auto decode_row = [&](const char* name, double ms) {
       std::printf("%-44s %10s %14.3f %15.2fx\n", name, "", ms, vc.cpu_ms > 0 ? ms / vc.cpu_ms : 0.0);
     };
@@ -333,9 +337,10 @@ int main(int argc, char** argv) {
   for (int p : four.ports) urls.push_back(url_of(p));
   const Result quad = read_ours(urls, 300, 1, 30);
   kill_child(four);
-  std::printf("4 cameras x 30 fps decoded: %ld/%d frames in the window, %.1f frames/s total (%.1f per camera), "
-              "%.2f CPU ms/frame = %.0f%% of one core; latency p50 %.2f ms, p95 %.2f ms\n",
-              quad.frames, 4 * 300, quad.fps, quad.fps / 4, quad.cpu_ms, quad.cpu_ms * quad.fps / 10.0,
-              percentile(quad.latency_ms, 50), percentile(quad.latency_ms, 95));
+  std::printf(
+      "4 cameras x 30 fps decoded: %ld/%d frames in the window, %.1f frames/s total (%.1f per camera), "
+      "%.2f CPU ms/frame = %.0f%% of one core; latency p50 %.2f ms, p95 %.2f ms\n",
+      quad.frames, 4 * 300, quad.fps, quad.fps / 4, quad.cpu_ms, quad.cpu_ms * quad.fps / 10.0,
+      percentile(quad.latency_ms, 50), percentile(quad.latency_ms, 95));
   return 0;
 }

@@ -22,9 +22,9 @@
 #include <Eigen/Geometry>
 
 #include <atomic>
-#include <map>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <thread>
 
 using namespace mcl;
@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
       board.draw(c, t, img);
       images[c].push_back(cv::imdecode(lab.encode_jpeg(img), cv::IMREAD_COLOR));
     }
-  std::printf("rig calibration: %d cameras x %d frames of %dx%d, JPEG q%d, %s\n", n, frames, images[0][0].cols, images[0][0].rows,
-              cfg.render.jpeg_quality, spec_text.c_str());
+  std::printf("rig calibration: %d cameras x %d frames of %dx%d, JPEG q%d, %s\n", n, frames, images[0][0].cols,
+              images[0][0].rows, cfg.render.jpeg_quality, spec_text.c_str());
   const auto target = calib::TargetSpec::parse(spec_text);
 
   // ---- calib::solve_rig (detection one camera per core, as mcloc calibrate-rig does)
@@ -106,8 +106,11 @@ int main(int argc, char** argv) {
         continue;
       }
       std::vector<cv::Point2f> pts;
-      if (cv::findChessboardCorners(grey, pattern, pts, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK)) {
-        cv::cornerSubPix(grey, pts, cv::Size(5, 5), cv::Size(-1, -1), cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
+      if (cv::findChessboardCorners(
+              grey, pattern, pts,
+              cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK)) {
+        cv::cornerSubPix(grey, pts, cv::Size(5, 5), cv::Size(-1, -1),
+                         cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 30, 0.01));
         for (size_t k = 0; k < pts.size(); ++k) corners[c][f][static_cast<int>(k)] = pts[k];
       }
     }
@@ -123,7 +126,8 @@ int main(int argc, char** argv) {
       for (const auto& [id, px] : corners[c][f]) o.back().push_back(all_obj[id]), p.back().push_back(px);
     }
     std::vector<cv::Mat> rv, tv;
-    if (o.size() >= 4) mono_rms[c] = cv::calibrateCamera(o, p, images[c][0].size(), K[c], D[c], rv, tv, cv::CALIB_FIX_K3);
+    if (o.size() >= 4)
+      mono_rms[c] = cv::calibrateCamera(o, p, images[c][0].size(), K[c], D[c], rv, tv, cv::CALIB_FIX_K3);
   }
   std::vector<double> stereo_rms(n, 0);
   std::vector<int> stereo_pairs(n, 0);
@@ -134,20 +138,24 @@ int main(int argc, char** argv) {
       std::vector<cv::Point3f> oo;
       std::vector<cv::Point2f> aa, bb;
       for (const auto& [id, px] : corners[0][f])
-        if (const auto it = corners[c][f].find(id); it != corners[c][f].end()) oo.push_back(all_obj[id]), aa.push_back(px), bb.push_back(it->second);
+        if (const auto it = corners[c][f].find(id); it != corners[c][f].end())
+          oo.push_back(all_obj[id]), aa.push_back(px), bb.push_back(it->second);
       if (oo.size() >= 8) o.push_back(oo), a.push_back(aa), b.push_back(bb);
     }
     stereo_pairs[c] = static_cast<int>(o.size());
     if (o.size() < 3 || K[0].empty() || K[c].empty()) continue;  // the plain chain links every camera to the first only
     cv::Mat R, T, E, F;
-    stereo_rms[c] = cv::stereoCalibrate(o, a, b, K[0], D[0], K[c], D[c], images[0][0].size(), R, T, E, F, cv::CALIB_FIX_INTRINSIC);
+    stereo_rms[c] =
+        cv::stereoCalibrate(o, a, b, K[0], D[0], K[c], D[c], images[0][0].size(), R, T, E, F, cv::CALIB_FIX_INTRINSIC);
   }
   const double plain_wall = bench::steady_s() - wall0, plain_cpu = bench::cpu_s() - cpu0;
 
-  std::printf("  solve_rig:  %.2f s wall (%.2f s detection), %.2f s CPU; rms %.3f px, %d instants", rig_wall, rig_detect_wall, rig_cpu,
-              sol.rms_px, sol.instants);
-  for (const auto& c : sol.cameras) std::printf("; %s %s %d views", c.name.c_str(), c.solved ? "solved" : "UNSOLVED", c.views);
-  std::printf("\n  plain OpenCV chain: %.2f s wall (%.2f s detection), %.2f s CPU;", plain_wall, plain_detect_wall, plain_cpu);
+  std::printf("  solve_rig:  %.2f s wall (%.2f s detection), %.2f s CPU; rms %.3f px, %d instants", rig_wall,
+              rig_detect_wall, rig_cpu, sol.rms_px, sol.instants);
+  for (const auto& c : sol.cameras)
+    std::printf("; %s %s %d views", c.name.c_str(), c.solved ? "solved" : "UNSOLVED", c.views);
+  std::printf("\n  plain OpenCV chain: %.2f s wall (%.2f s detection), %.2f s CPU;", plain_wall, plain_detect_wall,
+              plain_cpu);
   for (int c = 1; c < n; ++c)
     std::printf(" cam1-%s %d pairs rms %.3f%s;", lab.camera_name(c).c_str(), stereo_pairs[c], stereo_rms[c],
                 stereo_pairs[c] < 3 ? " (not linked)" : "");

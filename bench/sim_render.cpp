@@ -31,7 +31,8 @@ int main() {
   size_t jpeg_bytes = 0;
   for (int i = 0; i < n; ++i) frames[static_cast<size_t>(i)] = lab.render(i % cams, (i / cams) / fps);  // also warms up
   const double render_ms = per_call(n, [&](int i) { cv::Mat frame = lab.render(i % cams, (i / cams) / fps); });
-  const double encode_ms = per_call(n, [&](int i) { jpeg_bytes += lab.encode_jpeg(frames[static_cast<size_t>(i)]).size(); });
+  const double encode_ms =
+      per_call(n, [&](int i) { jpeg_bytes += lab.encode_jpeg(frames[static_cast<size_t>(i)]).size(); });
   const double both_ms = per_call(n, [&](int i) { lab.render_jpeg(i % cams, (i / cams) / fps); });
   std::vector<uint8_t> buf;
   const double imencode_ms = per_call(n, [&](int i) {
@@ -44,11 +45,12 @@ int main() {
       mapy.at<float>(v, u) = static_cast<float>(v * 0.97 + 5.0);
     }
   }
-  const double remap_ms = per_call(n, [&](int i) { cv::remap(frames[static_cast<size_t>(i)], remapped, mapx, mapy, cv::INTER_LINEAR); });
+  const double remap_ms =
+      per_call(n, [&](int i) { cv::remap(frames[static_cast<size_t>(i)], remapped, mapx, mapy, cv::INTER_LINEAR); });
 
   const double per_second = cams * fps;  // frames per second over all cameras
-  std::printf("sim_render: %d cameras 1280x720 at %.0f fps, JPEG quality %d, %d frames, mean JPEG %.1f kB\n", cams, fps, quality, n,
-              jpeg_bytes / 1e3 / n);
+  std::printf("sim_render: %d cameras 1280x720 at %.0f fps, JPEG quality %d, %d frames, mean JPEG %.1f kB\n", cams, fps,
+              quality, n, jpeg_bytes / 1e3 / n);
   std::printf("%-34s %12s %17s %9s\n", "step", "CPU-ms/frame", "core share @40/s", "ratio");
   auto row = [&](const char* name, double ms) {
     std::printf("%-34s %12.2f %16.1f%% %8.2fx\n", name, ms, ms * per_second / 10.0, ms / both_ms);
@@ -58,7 +60,9 @@ int main() {
   row("  encode only (TurboJPEG)", encode_ms);
   row("peer: cv::imencode, same frames", imencode_ms);
   row("peer: cv::remap 1280x720 BGR", remap_ms);
-  std::printf("the sim's 4 cameras at 10 fps use %.2f of one core (target < 1.0); ratios are against the sim's render + encode\n",
-              both_ms * per_second / 1000.0);
+  std::printf(
+      "the sim's 4 cameras at 10 fps use %.2f of one core (target < 1.0); ratios are against the sim's render + "
+      "encode\n",
+      both_ms * per_second / 1000.0);
   return 0;
 }

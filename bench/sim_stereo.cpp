@@ -76,8 +76,9 @@ int main(int argc, char** argv) {
   row("render pair, 2x2 rays (stereo_supersampling 2)", ss2_ms);
   row("consumer: default matcher, 96 disparities", match_ms);
   row("one fixed camera 1280x720 render + JPEG", cam_ms);
-  std::printf("default matcher vs truth (f*B/Z), valid ROI: 1x1 rays bad-1 %.1f%% bad-2 %.1f%% density %.1f%%; "
-              "2x2 rays bad-1 %.1f%% bad-2 %.1f%% density %.1f%%\n",
-              100 * q1.bad1, 100 * q1.bad2, 100 * q1.density, 100 * q2.bad1, 100 * q2.bad2, 100 * q2.density);
+  std::printf(
+      "default matcher vs truth (f*B/Z), valid ROI: 1x1 rays bad-1 %.1f%% bad-2 %.1f%% density %.1f%%; "
+      "2x2 rays bad-1 %.1f%% bad-2 %.1f%% density %.1f%%\n",
+      100 * q1.bad1, 100 * q1.bad2, 100 * q1.density, 100 * q2.bad1, 100 * q2.bad2, 100 * q2.density);
   return 0;
 }

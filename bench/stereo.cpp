@@ -55,8 +55,9 @@ double time_ms(int frames, const std::function<void()>& fn) {
 // The peer, written with OpenCV calls only: opencv_contrib's disparity_filtering sample
 // (SGBM 3WAY, WLS lambda 8000 sigma 1.5, left and right matched at full resolution).
 cv::Mat opencv_sgbm3way_wls(const cv::Mat& left, const cv::Mat& right, int num_disparities, int block_size) {
-  auto left_matcher = cv::StereoSGBM::create(0, num_disparities, block_size, 8 * block_size * block_size,
-                                             32 * block_size * block_size, 1, 63, 10, 100, 32, cv::StereoSGBM::MODE_SGBM_3WAY);
+  auto left_matcher =
+      cv::StereoSGBM::create(0, num_disparities, block_size, 8 * block_size * block_size, 32 * block_size * block_size,
+                             1, 63, 10, 100, 32, cv::StereoSGBM::MODE_SGBM_3WAY);
   auto right_matcher = cv::ximgproc::createRightMatcher(left_matcher);
   auto wls = cv::ximgproc::createDisparityWLSFilter(left_matcher);
   wls->setLambda(8000.0);
@@ -90,14 +91,17 @@ int main(int argc, char** argv) {
   int frames = 15;
   int threads = -1;
   for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc)
+      frames = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc)
+      threads = std::atoi(argv[++i]);
   }
   if (threads >= 0) cv::setNumThreads(threads);
   const std::string data = "/usr/share/doc/opencv-doc/examples/data/";
   std::vector<Frame> set;
   {
-    cv::Mat l = cv::imread(data + "aloeL.jpg", cv::IMREAD_GRAYSCALE), r = cv::imread(data + "aloeR.jpg", cv::IMREAD_GRAYSCALE);
+    cv::Mat l = cv::imread(data + "aloeL.jpg", cv::IMREAD_GRAYSCALE),
+            r = cv::imread(data + "aloeR.jpg", cv::IMREAD_GRAYSCALE);
     if (l.empty() || r.empty()) {
       std::fprintf(stderr, "bench_stereo: opencv-doc's aloe pair is missing (%s): install opencv-doc\n", data.c_str());
       return 1;
@@ -112,7 +116,8 @@ int main(int argc, char** argv) {
     set.push_back({"aloe 1282x1110", l, r, gt_full, 224});
   }
   {
-    const auto g = mcl::stereo::rectified_geometry(mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
+    const auto g = mcl::stereo::rectified_geometry(
+        mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
     // Background at 4 m (15 px), a box at 1.2 m (50 px) in the lower left: the range needs 64.
     auto pair = mcl::stereo::render_synthetic_pair(g, {{4.0}, {1.2, -0.6, -0.1, 0.0, 0.5}});
     set.push_back({"synthetic 640", pair.left, pair.right, pair.disparity, 64});
@@ -121,14 +126,16 @@ int main(int argc, char** argv) {
   std::printf("bench_stereo: median of %d frames, cv::getNumThreads() = %d, %u hardware threads\n", frames,
               cv::getNumThreads(), std::thread::hardware_concurrency());
   std::printf("bad-N: share of ground-truth pixels (x >= num_disparities) off by > N px or invalid\n\n");
-  std::printf("%-14s %-34s %8s %7s %8s %7s %7s %7s\n", "frame", "pipeline", "ms", "fps", "speedup", "bad1%", "bad2%", "dens%");
+  std::printf("%-14s %-34s %8s %7s %8s %7s %7s %7s\n", "frame", "pipeline", "ms", "fps", "speedup", "bad1%", "bad2%",
+              "dens%");
   for (const auto& f : set) {
     // The full-size pair has ~4x the pixels and twice the range: fewer runs keep the bench short.
     const int n = f.name.find("1282") != std::string::npos ? std::max(1, frames / 5) : frames;
     const cv::Rect roi = eval_roi(f);
     cv::Mat peer_out;
     const double peer_ms = time_ms(n, [&] { peer_out = opencv_sgbm3way_wls(f.left, f.right, f.num_disparities, 3); });
-    row(f.name.c_str(), "OpenCV SGBM_3WAY+WLS (peer)", peer_ms, peer_ms, mcl::stereo::bad_pixel_stats(peer_out, f.gt, roi));
+    row(f.name.c_str(), "OpenCV SGBM_3WAY+WLS (peer)", peer_ms, peer_ms,
+        mcl::stereo::bad_pixel_stats(peer_out, f.gt, roi));
 
     MatcherParams plain;
     plain.num_disparities = f.num_disparities;
@@ -137,7 +144,8 @@ int main(int argc, char** argv) {
       plain.method = method;
       cv::Mat out;
       const double ms = time_ms(n, [&] { out = mcl::stereo::opencv_disparity(plain, f.left, f.right); });
-      const std::string name = "OpenCV " + std::string(method == mcl::stereo::MatchMethod::SGBM ? "SGBM" : "SGBM_3WAY") + " plain";
+      const std::string name =
+          "OpenCV " + std::string(method == mcl::stereo::MatchMethod::SGBM ? "SGBM" : "SGBM_3WAY") + " plain";
       row(f.name.c_str(), name.c_str(), ms, peer_ms, mcl::stereo::bad_pixel_stats(out, f.gt, roi));
     }
 
@@ -149,10 +157,22 @@ int main(int argc, char** argv) {
         {"ours default (3WAY half, WLS full)", [](MatcherParams&) {}},
         {"ours half, right view in parallel", [](MatcherParams& p) { p.parallel_views = true; }},
         {"ours half_right (left full-res)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; }},
-        {"ours half_right, right in parallel", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; p.parallel_views = true; }},
+        {"ours half_right, right in parallel",
+         [](MatcherParams& p) {
+           p.scale = mcl::stereo::MatchScale::HalfRight;
+           p.parallel_views = true;
+         }},
         {"ours full (tuned WLS)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::Full; }},
-        {"ours half, WLS 8000/1.5 (source's)", [](MatcherParams& p) { p.wls_lambda = 8000; p.wls_sigma = 1.5; }},
-        {"ours half, BM 5x5", [](MatcherParams& p) { p.method = mcl::stereo::MatchMethod::BM; p.block_size = 5; }},
+        {"ours half, WLS 8000/1.5 (source's)",
+         [](MatcherParams& p) {
+           p.wls_lambda = 8000;
+           p.wls_sigma = 1.5;
+         }},
+        {"ours half, BM 5x5",
+         [](MatcherParams& p) {
+           p.method = mcl::stereo::MatchMethod::BM;
+           p.block_size = 5;
+         }},
     };
     for (const auto& v : variants) {
       MatcherParams p;
@@ -161,7 +181,8 @@ int main(int argc, char** argv) {
       mcl::stereo::DisparityMatcher matcher(p);
       std::vector<mcl::stereo::StageTimes> stages;
       const double ms = time_ms(n, [&] { stages.push_back(matcher.compute(f.left, f.right).times); });
-      row(f.name.c_str(), v.name, ms, peer_ms, mcl::stereo::bad_pixel_stats(matcher.compute(f.left, f.right).disparity, f.gt, roi));
+      row(f.name.c_str(), v.name, ms, peer_ms,
+          mcl::stereo::bad_pixel_stats(matcher.compute(f.left, f.right).disparity, f.gt, roi));
       if (v.name == variants.front().name) {
         std::vector<double> ds, l, r, w, c;
         for (const auto& s : stages) {
@@ -171,8 +192,9 @@ int main(int argc, char** argv) {
           w.push_back(s.wls_ms);
           c.push_back(s.convert_ms);
         }
-        std::printf("%-14s   stages (median ms): downscale %.1f, left %.1f, right %.1f, wls %.1f, to-float+confidence %.1f\n",
-                    "", median(ds), median(l), median(r), median(w), median(c));
+        std::printf(
+            "%-14s   stages (median ms): downscale %.1f, left %.1f, right %.1f, wls %.1f, to-float+confidence %.1f\n",
+            "", median(ds), median(l), median(r), median(w), median(c));
       }
     }
     std::printf("\n");
@@ -193,15 +215,16 @@ int main(int argc, char** argv) {
       cv::remap(l, lr, m1, m2, cv::INTER_LINEAR);
       cv::remap(r, rr, n1, n2, cv::INTER_LINEAR);
     });
-    std::printf("rectify both views 640x480: fixed-point maps %.2f ms, float maps %.2f ms (%.2fx)\n", fixed_ms, float_ms,
-                float_ms / fixed_ms);
+    std::printf("rectify both views 640x480: fixed-point maps %.2f ms, float maps %.2f ms (%.2fx)\n", fixed_ms,
+                float_ms, float_ms / fixed_ms);
   }
   {
     mcl::stereo::MatcherParams p;
     p.num_disparities = 64;
     mcl::stereo::DisparityMatcher matcher(p);
     const auto& d = matcher.compute(set[2].left, set[2].right);
-    const auto g = mcl::stereo::rectified_geometry(mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
+    const auto g = mcl::stereo::rectified_geometry(
+        mcl::stereo::rectified_pair_calibration(640, 480, 500, 319.5, 239.5, 0.12, 319.5));
     mcl::stereo::AvoidanceGrid grid(g);
     const double ms = time_ms(frames * 3, [&] { (void)grid.update(d.disparity, d.valid_roi); });
     std::printf("avoidance grid 640x480: %.2f ms\n", ms);

@@ -62,7 +62,8 @@ int main() {
       for (int c = 0; c < n; ++c) {
         PixelObservation o;
         o.camera = c;
-        o.pixel = *views[c].camera.project(invert(views[c].T_map_camera) * truth[s]) + sigma * Eigen::Vector2d(n01(rng), n01(rng));
+        o.pixel = *views[c].camera.project(invert(views[c].T_map_camera) * truth[s]) +
+                  sigma * Eigen::Vector2d(n01(rng), n01(rng));
         o.covariance_px2 = Eigen::Matrix2d::Identity() * sigma * sigma;
         obs[s].push_back(o);
       }
@@ -97,8 +98,10 @@ int main() {
         // shared camera model, timed here as part of the peer).
         const auto a = views[0].camera.undistort_pixel(o[0].pixel), b = views[1].camera.undistort_pixel(o[1].pixel);
         cv::Mat X;
-        cv::triangulatePoints(P[0], P[1], cv::Mat(cv::Matx21d(a->x(), a->y())), cv::Mat(cv::Matx21d(b->x(), b->y())), X);
-        const Eigen::Vector3d p(X.at<double>(0) / X.at<double>(3), X.at<double>(1) / X.at<double>(3), X.at<double>(2) / X.at<double>(3));
+        cv::triangulatePoints(P[0], P[1], cv::Mat(cv::Matx21d(a->x(), a->y())), cv::Mat(cv::Matx21d(b->x(), b->y())),
+                              X);
+        const Eigen::Vector3d p(X.at<double>(0) / X.at<double>(3), X.at<double>(1) / X.at<double>(3),
+                                X.at<double>(2) / X.at<double>(3));
         sink = sink + p.x();
         if (i < sets) sq_cv += (p - truth[i]).squaredNorm();
       });
@@ -109,19 +112,22 @@ int main() {
                 n == 2 ? std::to_string(std::sqrt(sq_cv / sets / crlb)).substr(0, 5).c_str() : "-");
     ok = ok && r_ours < 1.15;
   }
-  std::printf("rig: n cameras on a 3.8 m circle, 0.9 m above a marker at 1.65 m, 1280x720 f=1255 px with distortion, "
-              "sigma %.1f px; ours = RANSAC (n >= 4) + gate + weighted LM + covariance\n", sigma);
+  std::printf(
+      "rig: n cameras on a 3.8 m circle, 0.9 m above a marker at 1.65 m, 1280x720 f=1255 px with distortion, "
+      "sigma %.1f px; ours = RANSAC (n >= 4) + gate + weighted LM + covariance\n",
+      sigma);
   // The whole pipeline on the simulated default lab at JPEG quality 10 (render -> JPEG -> decode ->
   // blob -> triangulation), against the Cramer-Rao bound of the same rig and measured pixel noise.
   const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
   mcl::sim::EvaluationOptions eval;
   eval.frames = 30;
   const auto summary = mcl::sim::summarize_evaluation(lab, mcl::sim::run_evaluation(lab, eval), eval);
-  std::printf("sim default lab, JPEG q%d, %d frames: rms %.2f mm, CRLB %.2f mm, ratio %.2f (target <= 1.3), max %.2f mm "
-              "(target <= 5 mm); all-cameras DLT %.2f mm, oracle best pair %.2f mm\n",
-              summary["jpeg_quality"].get<int>(), eval.frames, 1e3 * summary["rms_m"].get<double>(),
-              1e3 * summary["crlb_rms_m"].get<double>(), summary["ratio"].get<double>(), 1e3 * summary["max_m"].get<double>(),
-              1e3 * summary["comparison"]["all_cameras_dlt_rms_m"].get<double>(),
-              1e3 * summary["comparison"]["oracle_best_pair"]["rms_m"].get<double>());
+  std::printf(
+      "sim default lab, JPEG q%d, %d frames: rms %.2f mm, CRLB %.2f mm, ratio %.2f (target <= 1.3), max %.2f mm "
+      "(target <= 5 mm); all-cameras DLT %.2f mm, oracle best pair %.2f mm\n",
+      summary["jpeg_quality"].get<int>(), eval.frames, 1e3 * summary["rms_m"].get<double>(),
+      1e3 * summary["crlb_rms_m"].get<double>(), summary["ratio"].get<double>(), 1e3 * summary["max_m"].get<double>(),
+      1e3 * summary["comparison"]["all_cameras_dlt_rms_m"].get<double>(),
+      1e3 * summary["comparison"]["oracle_best_pair"]["rms_m"].get<double>());
   return ok ? 0 : 1;
 }

@@ -68,8 +68,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!same(expected, frames)) {
     std::fprintf(stderr, "whole: %zu frames, chunked: %zu frames\n", expected.size(), frames.size());
     for (size_t i = 0; i < std::max(expected.size(), frames.size()); ++i) {
-      std::fprintf(stderr, "  %zu: whole %zu bytes, chunked %zu bytes\n", i, i < expected.size() ? expected[i].data.size() : 0,
-                   i < frames.size() ? frames[i].data.size() : 0);
+      std::fprintf(stderr, "  %zu: whole %zu bytes, chunked %zu bytes\n", i,
+                   i < expected.size() ? expected[i].data.size() : 0, i < frames.size() ? frames[i].data.size() : 0);
     }
     check(false, "chunking changes the frames");
   }

@@ -48,7 +48,8 @@ std::vector<cv::Point3f> board_object_points(const BoardSpec& board) {
   points.reserve(board.corner_count());
   for (int r = 0; r < board.rows; ++r) {
     for (int c = 0; c < board.cols; ++c) {
-      points.emplace_back(static_cast<float>(c * board.square_size_m), static_cast<float>(r * board.square_size_m), 0.f);
+      points.emplace_back(static_cast<float>(c * board.square_size_m), static_cast<float>(r * board.square_size_m),
+                          0.f);
     }
   }
   return points;
@@ -80,7 +81,8 @@ std::optional<std::vector<cv::Point2f>> find_board_corners(const cv::Mat& image,
   if (static_cast<int>(set.observations.size()) != board.corner_count()) return std::nullopt;
   std::vector<cv::Point2f> corners;
   corners.reserve(set.observations.size());
-  for (const auto& o : set.observations) corners.emplace_back(static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()));
+  for (const auto& o : set.observations)
+    corners.emplace_back(static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()));
   return corners;
 }
 

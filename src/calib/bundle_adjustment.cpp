@@ -16,7 +16,8 @@ constexpr int kIntrinsics = 12;
 
 struct ReprojectionResidual {
   // Residuals in pixels divided by the observation's sigma (whitened).
-  explicit ReprojectionResidual(const Eigen::Vector2d& px, double sigma_px = 1.0) : px_(px), inv_sigma_(1.0 / sigma_px) {}
+  explicit ReprojectionResidual(const Eigen::Vector2d& px, double sigma_px = 1.0)
+      : px_(px), inv_sigma_(1.0 / sigma_px) {}
   template <typename T>
   bool operator()(const T* pose, const T* intr, const T* point, T* r) const {
     T p[3];
@@ -26,8 +27,8 @@ struct ReprojectionResidual {
     p[2] += pose[5];
     const T x = p[0] / p[2], y = p[1] / p[2];
     const T r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
-    const T radial = (T(1) + intr[4] * r2 + intr[5] * r4 + intr[8] * r6) /
-                     (T(1) + intr[9] * r2 + intr[10] * r4 + intr[11] * r6);
+    const T radial =
+        (T(1) + intr[4] * r2 + intr[5] * r4 + intr[8] * r6) / (T(1) + intr[9] * r2 + intr[10] * r4 + intr[11] * r6);
     const T xd = x * radial + T(2) * intr[6] * x * y + intr[7] * (r2 + T(2) * x * x);
     const T yd = y * radial + intr[6] * (r2 + T(2) * y * y) + T(2) * intr[7] * x * y;
     r[0] = (intr[0] * xd + intr[2] - T(px_.x())) * T(inv_sigma_);
@@ -81,8 +82,9 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
     }
   }
   if (!any_fixed) {
-    throw std::invalid_argument("joint refinement: no observed fixed reference point, so the map frame is free: keep"
-                                " the surveyed reference points fixed");
+    throw std::invalid_argument(
+        "joint refinement: no observed fixed reference point, so the map frame is free: keep"
+        " the surveyed reference points fixed");
   }
   for (int i = 0; i < nc; ++i) {
     if (per_camera[i] < 4) {
@@ -117,8 +119,8 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
         new ReprojectionResidual(o.pixel, o.sigma_px));
     // The loss turns linear at huber_px pixels whatever the observation's sigma.
     ceres::LossFunction* loss = options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px / o.sigma_px) : nullptr;
-    blocks.push_back(problem.AddResidualBlock(cost, loss, poses[o.camera].data(), intr[o.camera].data(),
-                                              pts[o.point].data()));
+    blocks.push_back(
+        problem.AddResidualBlock(cost, loss, poses[o.camera].data(), intr[o.camera].data(), pts[o.point].data()));
   }
   for (int j = 0; j < np; ++j) {
     if (per_point[j] > 0 && points[j].fixed) problem.SetParameterBlockConstant(pts[j].data());

@@ -166,8 +166,8 @@ std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, cons
     out << "\n# rms_px: reprojection RMS; centre_sd_m: predicted standard deviation of the camera centre\n";
     out << "calibration_report:\n";
     for (const auto& r : report) {
-      out << "  - {camera: \"" << r.camera << "\", rms_px: " << r.rms_px << ", points: " << r.points
-          << ", method: \"" << r.method << "\", centre_sd_m: " << r.centre_sd_m << "}\n";
+      out << "  - {camera: \"" << r.camera << "\", rms_px: " << r.rms_px << ", points: " << r.points << ", method: \""
+          << r.method << "\", centre_sd_m: " << r.centre_sd_m << "}\n";
     }
   }
   out << "# RMS / largest residual of the measured distances against the reconstructed reference points\n";
@@ -185,7 +185,8 @@ Association associate_reference_points(const std::vector<Eigen::Vector3d>& point
                                        const std::vector<Eigen::Vector2d>& blobs,
                                        const camera::CameraCalibration& calib, double max_rms_px) {
   const size_t n = points_map.size(), m = blobs.size();
-  if (n < 4) throw std::invalid_argument("need at least 4 reference points to number the blobs, got " + std::to_string(n));
+  if (n < 4)
+    throw std::invalid_argument("need at least 4 reference points to number the blobs, got " + std::to_string(n));
   if (m < n) {
     throw std::invalid_argument("only " + std::to_string(m) + " blobs detected for " + std::to_string(n) +
                                 " reference points: make every point visible or check the colour range");
@@ -223,8 +224,8 @@ Association associate_reference_points(const std::vector<Eigen::Vector3d>& point
   } while (std::next_permutation(perm.begin(), perm.end()));
   if (best_assign.empty()) throw std::runtime_error("no assignment of blobs to reference points gives a pose");
   if (best > max_rms_px) {
-    throw std::runtime_error("the best numbering of the blobs reprojects at " + std::to_string(best) +
-                             " px (limit " + std::to_string(max_rms_px) +
+    throw std::runtime_error("the best numbering of the blobs reprojects at " + std::to_string(best) + " px (limit " +
+                             std::to_string(max_rms_px) +
                              "): a blob is missing or spurious, or the intrinsics are wrong");
   }
   if (second < std::max(3.0 * best, best + 2.0)) {

@@ -19,9 +19,7 @@ PnpMethod pnp_method_from_name(const std::string& name) {
   throw std::invalid_argument("unknown PnP method '" + name + "': use auto, sqpnp, epnp, ippe or iterative");
 }
 
-Eigen::Vector3d PnpResult::camera_centre() const {
-  return -T_cam_map.linear().transpose() * T_cam_map.translation();
-}
+Eigen::Vector3d PnpResult::camera_centre() const { return -T_cam_map.linear().transpose() * T_cam_map.translation(); }
 
 namespace {
 
@@ -32,8 +30,9 @@ struct CvCamera {
 CvCamera to_cv(const camera::CameraCalibration& calib) {
   if (calib.distortion_model != "plumb_bob" && calib.distortion_model != "rational_polynomial" &&
       calib.distortion_model != "none" && !calib.distortion_model.empty()) {
-    throw std::invalid_argument("extrinsic calibration needs a pinhole camera (plumb_bob or rational_polynomial), not '" +
-                                calib.distortion_model + "'");
+    throw std::invalid_argument(
+        "extrinsic calibration needs a pinhole camera (plumb_bob or rational_polynomial), not '" +
+        calib.distortion_model + "'");
   }
   CvCamera c;
   cv::eigen2cv(calib.K, c.K);
@@ -99,8 +98,9 @@ int check_pnp_input(const std::vector<Eigen::Vector3d>& points_map, const std::v
   }
   const int rank = point_rank(points_map);
   if (rank == 0) {
-    throw std::invalid_argument("PnP: the reference points are collinear (degenerate geometry): use points that span"
-                                " a plane, not a line");
+    throw std::invalid_argument(
+        "PnP: the reference points are collinear (degenerate geometry): use points that span"
+        " a plane, not a line");
   }
   return rank;
 }
@@ -139,10 +139,22 @@ void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOption
   }
   int flag = cv::SOLVEPNP_SQPNP;
   switch (method) {
-    case PnpMethod::Epnp: flag = cv::SOLVEPNP_EPNP; result.method = "epnp"; break;
-    case PnpMethod::Ippe: flag = cv::SOLVEPNP_IPPE; result.method = "ippe"; break;
-    case PnpMethod::Iterative: flag = cv::SOLVEPNP_ITERATIVE; result.method = "iterative"; break;
-    default: flag = cv::SOLVEPNP_SQPNP; result.method = "sqpnp"; break;
+    case PnpMethod::Epnp:
+      flag = cv::SOLVEPNP_EPNP;
+      result.method = "epnp";
+      break;
+    case PnpMethod::Ippe:
+      flag = cv::SOLVEPNP_IPPE;
+      result.method = "ippe";
+      break;
+    case PnpMethod::Iterative:
+      flag = cv::SOLVEPNP_ITERATIVE;
+      result.method = "iterative";
+      break;
+    default:
+      flag = cv::SOLVEPNP_SQPNP;
+      result.method = "sqpnp";
+      break;
   }
   if (options.ransac) result.method = "ransac+" + result.method;
   // solvePnPGeneric returns every candidate (IPPE gives two for planar targets): keep the best.
@@ -160,7 +172,8 @@ void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOption
   }
   rvec = rvecs[best];
   tvec = tvecs[best];
-  if (flag == cv::SOLVEPNP_ITERATIVE) cv::solvePnP(points.obj, points.img, cam.K, cam.D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+  if (flag == cv::SOLVEPNP_ITERATIVE)
+    cv::solvePnP(points.obj, points.img, cam.K, cam.D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
   if (options.refine_lm) {
     cv::solvePnPRefineLM(points.obj, points.img, cam.K, cam.D, rvec, tvec,
                          cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-12));
@@ -279,8 +292,9 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
     const Eigen::Matrix<double, 6, 6> JtJ = Je.transpose() * w.asDiagonal() * Je;
     Eigen::JacobiSVD<Eigen::Matrix<double, 6, 6>> svd(JtJ, Eigen::ComputeFullU | Eigen::ComputeFullV);
     if (svd.singularValues()(5) <= svd.singularValues()(0) * 1e-14) {
-      throw std::invalid_argument("PnP: the pose is not determined by these points (degenerate geometry): spread the"
-                                  " reference points over the field of view");
+      throw std::invalid_argument(
+          "PnP: the pose is not determined by these points (degenerate geometry): spread the"
+          " reference points over the field of view");
     }
     const double sigma2 = dof > 0 ? res.dot(w.asDiagonal() * res) / dof : 0.0;
     result.covariance = sigma2 * JtJ.inverse();

@@ -58,7 +58,8 @@ void add(CameraSolution& out, const Eigen::Vector3d& p, const Eigen::Vector2d& p
 // a corner of the room is foreshortened 2-3x and strongly in perspective, where the classic
 // detector (on a downscaled copy or not) fails on every sim camera.
 // `roi` (empty = the whole image) limits the search, which at full resolution takes ~1-2 s.
-std::optional<std::vector<cv::Point2f>> find_floor_board(const cv::Mat& bgr, const BoardSpec& board, cv::Rect roi = {}) {
+std::optional<std::vector<cv::Point2f>> find_floor_board(const cv::Mat& bgr, const BoardSpec& board,
+                                                         cv::Rect roi = {}) {
   roi = roi.area() > 0 ? (roi & cv::Rect(0, 0, bgr.cols, bgr.rows)) : cv::Rect(0, 0, bgr.cols, bgr.rows);
   if (roi.area() == 0) return std::nullopt;
   detect::CheckerboardParams params;
@@ -81,7 +82,8 @@ std::string board_name(const BoardSpec& b) { return std::to_string(b.cols) + "x"
 void add_tags(const cv::Mat& bgr, const ExtrinsicInputs& in, CameraSolution& out) {
   const auto set = detect::AprilTagDetector(in.tags).detect(bgr);
   for (const auto& o : set.observations) {
-    const auto it = std::find_if(in.reference.tags.begin(), in.reference.tags.end(), [&](const TagPose& t) { return t.id == o.label; });
+    const auto it = std::find_if(in.reference.tags.begin(), in.reference.tags.end(),
+                                 [&](const TagPose& t) { return t.id == o.label; });
     if (it == in.reference.tags.end() || o.corners.size() != 4) continue;
     const auto corners_map = tag_corners_map(*it);
     for (int k = 0; k < 4; ++k) add(out, corners_map[k], o.corners[k], in.tag_corner_sigma_px);
@@ -120,7 +122,8 @@ CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& 
     throw std::runtime_error("found " + std::to_string(blobs.size()) +
                              " reference blobs; the board needs points 1, 2, 3 visible to be numbered");
   }
-  const auto map_points = floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
+  const auto map_points =
+      floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
   const std::vector<Eigen::Vector3d> p123{in.reference.point(1), in.reference.point(2), in.reference.point(3)};
   // Each symmetry of the detected grid numbers the board differently, and each gives an equally
   // good board-only PnP (the board rotated 180 degrees is seen from the opposite side of the room):
@@ -153,12 +156,14 @@ CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& 
   }
   if (best_px.empty() || !(best <= in.max_numbering_rms_px)) {
     throw std::runtime_error("no numbering of the board puts reference points 1, 2, 3 on blobs (best " +
-                             std::to_string(best) + " px): check the board section (size, first_corner_offset_m)"
+                             std::to_string(best) +
+                             " px): check the board section (size, first_corner_offset_m)"
                              " and that points 1, 2, 3 are visible");
   }
   if (!(second > 2.0 * best)) {
-    throw std::runtime_error("the board's numbering is ambiguous (two orientations put points 1, 2, 3 on blobs):"
-                             " place the points so they are not symmetric about the board");
+    throw std::runtime_error(
+        "the board's numbering is ambiguous (two orientations put points 1, 2, 3 on blobs):"
+        " place the points so they are not symmetric about the board");
   }
   for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], best_px[i], in.board_corner_sigma_px);
   out.board_corners_used = static_cast<int>(map_points.size());
@@ -167,14 +172,15 @@ CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& 
 
 CameraSolution solve_tags(const cv::Mat& bgr, const camera::CameraCalibration& calib, const ExtrinsicInputs& in) {
   if (in.reference.tags.empty()) {
-    throw std::invalid_argument("method tags needs a 'tags' section (id, size_m, position, rpy) in the reference points"
-                                " file or a tags file");
+    throw std::invalid_argument(
+        "method tags needs a 'tags' section (id, size_m, position, rpy) in the reference points"
+        " file or a tags file");
   }
   CameraSolution out;
   add_tags(bgr, in, out);
   if (out.tag_corners_used == 0) {
-    throw std::runtime_error("none of the " + std::to_string(in.reference.tags.size()) + " configured " + in.tags.family +
-                             " tags is visible: check the tag family, ids and lighting");
+    throw std::runtime_error("none of the " + std::to_string(in.reference.tags.size()) + " configured " +
+                             in.tags.family + " tags is visible: check the tag family, ids and lighting");
   }
   out.pose = solve_pnp(out.points_map, out.pixels, calib, in.pnp);
   return out;
@@ -220,7 +226,8 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
   }
   if (in.reference.has_board) {
     const auto& fb = in.reference.board;
-    const auto map_points = floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
+    const auto map_points =
+        floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
     // Search where the first pose puts the board (its outer squares and margin included).
     const auto cam = calib.pinhole();
     std::vector<cv::Point2f> predicted;
@@ -235,12 +242,15 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
     }
     if (const auto corners = find_floor_board(bgr, fb.board, roi)) {
       double rms = 0;
-      if (const auto px = number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_cam_map, &rms)) {
+      if (const auto px =
+              number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_cam_map, &rms)) {
         for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], (*px)[i], in.board_corner_sigma_px);
         out.board_corners_used = static_cast<int>(map_points.size());
       } else {
-        out.notes.push_back("the " + board_name(fb.board) + " board was found but does not match its configured place"
-                            " (first pose predicts it " + std::to_string(rms) + " px away): check the board section");
+        out.notes.push_back("the " + board_name(fb.board) +
+                            " board was found but does not match its configured place"
+                            " (first pose predicts it " +
+                            std::to_string(rms) + " px away): check the board section");
       }
     } else {
       out.notes.push_back("no " + board_name(fb.board) + " board found");
@@ -252,8 +262,8 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
 
 }  // namespace
 
-std::vector<std::vector<Eigen::Vector2d>> board_grid_symmetries(const std::vector<cv::Point2f>& detected, int dc, int dr,
-                                                               const BoardSpec& board) {
+std::vector<std::vector<Eigen::Vector2d>> board_grid_symmetries(const std::vector<cv::Point2f>& detected, int dc,
+                                                                int dr, const BoardSpec& board) {
   const int cols = board.cols, rows = board.rows;
   if (static_cast<int>(detected.size()) != dc * dr) {
     throw std::invalid_argument("board numbering: the detected grid does not hold its corner count");
@@ -276,11 +286,12 @@ std::vector<std::vector<Eigen::Vector2d>> board_grid_symmetries(const std::vecto
   return out;
 }
 
-std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(const std::vector<cv::Point2f>& detected, int dc, int dr,
-                                                                 const FloorBoard& board,
+std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(const std::vector<cv::Point2f>& detected, int dc,
+                                                                 int dr, const FloorBoard& board,
                                                                  const std::vector<Eigen::Vector3d>& map_points,
                                                                  const camera::CameraCalibration& calib,
-                                                                 const geometry::Transform& T_cam_map, double* rms_out) {
+                                                                 const geometry::Transform& T_cam_map,
+                                                                 double* rms_out) {
   const int cols = board.board.cols, rows = board.board.rows;
   if (static_cast<int>(detected.size()) != dc * dr || static_cast<int>(map_points.size()) != cols * rows) {
     throw std::invalid_argument("board numbering: corner counts do not match the board size");

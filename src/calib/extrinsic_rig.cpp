@@ -84,7 +84,8 @@ std::string fixed(double v, int decimals) {
 std::string RigCalibration::rms_problem(const CalibrationBounds& bounds) const {
   for (const auto& r : report) {
     if (!(r.rms_px <= bounds.max_rms_px)) {
-      return r.camera + ": reprojection RMS " + fixed(r.rms_px, 3) + " px exceeds ~max_rms_px " + fixed(bounds.max_rms_px, 3) +
+      return r.camera + ": reprojection RMS " + fixed(r.rms_px, 3) + " px exceeds ~max_rms_px " +
+             fixed(bounds.max_rms_px, 3) +
              " px: check its intrinsics (camera_info) and the reference point coordinates; the floor board or"
              " AprilTags (method all) give sharper targets than colour blobs";
     }
@@ -96,16 +97,18 @@ std::vector<std::string> RigCalibration::quality_warnings(const CalibrationBound
   std::vector<std::string> out;
   for (const auto& r : report) {
     if (r.centre_sd_m > bounds.max_centre_sd_m) {
-      out.push_back(r.camera + ": centre sd " + fixed(r.centre_sd_m * 1e3, 1) + " mm exceeds ~max_centre_sd_m " +
-                    fixed(bounds.max_centre_sd_m * 1e3, 1) + " mm (" + std::to_string(r.points) + " points by " +
-                    r.method + "): fixes through it will be off by about as much; add the floor board or AprilTags"
-                    " this camera sees to the reference file (method all), or more reference points spread over its view");
+      out.push_back(
+          r.camera + ": centre sd " + fixed(r.centre_sd_m * 1e3, 1) + " mm exceeds ~max_centre_sd_m " +
+          fixed(bounds.max_centre_sd_m * 1e3, 1) + " mm (" + std::to_string(r.points) + " points by " + r.method +
+          "): fixes through it will be off by about as much; add the floor board or AprilTags"
+          " this camera sees to the reference file (method all), or more reference points spread over its view");
     }
   }
   if (reference_fit.from_distances && reference_fit.rms_m > bounds.max_reference_fit_m) {
     out.push_back("the distance matrix fits the reference points to " + fixed(reference_fit.rms_m * 1e3, 1) +
                   " mm RMS (largest " + fixed(reference_fit.max_m * 1e3, 1) + " mm), over ~max_reference_fit_m " +
-                  fixed(bounds.max_reference_fit_m * 1e3, 1) + " mm: re-measure the distances of the row that stands out");
+                  fixed(bounds.max_reference_fit_m * 1e3, 1) +
+                  " mm: re-measure the distances of the row that stands out");
   }
   return out;
 }

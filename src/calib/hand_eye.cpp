@@ -55,8 +55,9 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
     }
   }
   if (!spread) {
-    throw std::invalid_argument("hand-eye: the gripper motions rotate about parallel axes (degenerate): rotate about"
-                                " at least two different axes");
+    throw std::invalid_argument(
+        "hand-eye: the gripper motions rotate about parallel axes (degenerate): rotate about"
+        " at least two different axes");
   }
   cv::Mat R, t;
   try {

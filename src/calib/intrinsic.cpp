@@ -229,8 +229,9 @@ IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>
   std::sort(result.rejected_views.begin(), result.rejected_views.end());
 
   if (!std::isfinite(pass.rms) || !cv::checkRange(pass.K) || !cv::checkRange(pass.D)) {
-    throw std::runtime_error("calibration returned non-finite values: the views are degenerate (all boards parallel?);"
-                             " tilt the board and cover the image");
+    throw std::runtime_error(
+        "calibration returned non-finite values: the views are degenerate (all boards parallel?);"
+        " tilt the board and cover the image");
   }
   result.rms_px = pass.rms;
   result.used_views = used;

@@ -36,13 +36,15 @@ void align_2d(std::vector<Eigen::Vector2d>& p, double scale) {
       return;
     }
   }
-  throw std::invalid_argument("reference points are collinear (degenerate geometry): place at least one point off"
-                              " the line through points 1 and 2");
+  throw std::invalid_argument(
+      "reference points are collinear (degenerate geometry): place at least one point off"
+      " the line through points 1 and 2");
 }
 
 }  // namespace
 
-ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m, const std::vector<double>& heights_m) {
+ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m,
+                                              const std::vector<double>& heights_m) {
   const int n = static_cast<int>(distances_m.rows());
   if (n < 3 || distances_m.cols() != n) {
     throw std::invalid_argument("distance matrix must be square with at least 3 points, got " +
@@ -95,9 +97,9 @@ ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m
     for (int i = 0; i < n; ++i) problem.AddParameterBlock(p[i].data(), 2);
     for (int i = 0; i < n; ++i) {
       for (int j = i + 1; j < n; ++j) {
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<DistanceResidual, 1, 2, 2>(
-                                     new DistanceResidual(std::sqrt(H2(i, j)))),
-                                 nullptr, p[i].data(), p[j].data());
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<DistanceResidual, 1, 2, 2>(new DistanceResidual(std::sqrt(H2(i, j)))),
+            nullptr, p[i].data(), p[j].data());
       }
     }
     problem.SetParameterBlockConstant(p[0].data());  // gauge: point 1 at the origin
@@ -179,9 +181,10 @@ std::vector<cv::Point2f> number_board_corners(const std::vector<cv::Point2f>& de
   const bool cols_first = along_cols.dot(to2) >= along_rows.dot(to2);
   const cv::Point2f first = cols_first ? along_cols : along_rows, second = cols_first ? along_rows : along_cols;
   if (first.dot(to2) < 0.5 || second.dot(to3) < 0.3) {
-    throw std::invalid_argument("the board reference points do not match the detected board's corners (point 2 must"
-                                " lie along one board edge from point 1, point 3 along the other): check the point"
-                                " numbering");
+    throw std::invalid_argument(
+        "the board reference points do not match the detected board's corners (point 2 must"
+        " lie along one board edge from point 1, point 3 along the other): check the point"
+        " numbering");
   }
   const int n_first = cols_first ? dc : dr, n_second = cols_first ? dr : dc;
   if (n_first != board.cols || n_second != board.rows) {

@@ -17,13 +17,15 @@ RigCollector::RigCollector(TargetSpec target, std::vector<std::string> cameras, 
 }
 
 bool RigCollector::add_frame(int camera, double stamp_s, const cv::Mat& image) {
-  if (camera < 0 || camera >= static_cast<int>(cameras_.size())) throw std::invalid_argument("add_frame: no such camera");
+  if (camera < 0 || camera >= static_cast<int>(cameras_.size()))
+    throw std::invalid_argument("add_frame: no such camera");
   auto view = detector_.detect(image);  // outside the lock: detection is the slow part
   std::lock_guard<std::mutex> lock(mutex_);
   if (sizes_[camera].empty()) sizes_[camera] = image.size();
   if (image.size() != sizes_[camera] || view.empty()) return false;
   for (const auto& p : view.pixels) {
-    const int cx = std::clamp(static_cast<int>(4 * p.x / image.cols), 0, 3), cy = std::clamp(static_cast<int>(4 * p.y / image.rows), 0, 3);
+    const int cx = std::clamp(static_cast<int>(4 * p.x / image.cols), 0, 3),
+              cy = std::clamp(static_cast<int>(4 * p.y / image.rows), 0, 3);
     cells_[camera][cy * 4 + cx] = true;
   }
   keys_[camera].push_back({static_cast<int>(keys_[camera].size()), stamp_s});

@@ -8,9 +8,9 @@
 #include <opencv2/core/eigen.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cmath>
 #include <map>
 #include <numeric>
 #include <set>
@@ -62,13 +62,12 @@ Transform from_params(const double* p) {
   return T;
 }
 
-double rotation_angle_deg(const Eigen::Matrix3d& R) {
-  return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI;
-}
+double rotation_angle_deg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI; }
 
 // Board point -> pixel through T_ref_board, T_ref_cam and the camera's intrinsics.
 struct Reprojection {
-  Reprojection(const cv::Point3f& object, const cv::Point2f& pixel) : X(object.x), Y(object.y), Z(object.z), u(pixel.x), v(pixel.y) {}
+  Reprojection(const cv::Point3f& object, const cv::Point2f& pixel)
+      : X(object.x), Y(object.y), Z(object.z), u(pixel.x), v(pixel.y) {}
   template <typename T>
   bool operator()(const T* cam, const T* board, const T* k, T* residual) const {
     const T obj[3] = {T(X), T(Y), T(Z)};
@@ -105,7 +104,7 @@ void from_intrinsics(const std::array<double, kIntrinsics>& k, camera::CameraCal
 
 struct WorkView {
   int camera, instant;
-  TargetView view;                  // ids as used (turned for a chessboard when needed)
+  TargetView view;                          // ids as used (turned for a chessboard when needed)
   std::optional<Transform> T_cam_board[2];  // as detected, and turned by 180 degrees
   bool rejected = false;
 };
@@ -125,8 +124,8 @@ double view_rms(const TargetView& v, const std::vector<cv::Point3f>& object, con
   std::vector<cv::Point2f> proj;
   const Eigen::AngleAxisd aa(T_cam_board.linear());
   const Eigen::Vector3d r = aa.angle() * aa.axis(), t = T_cam_board.translation();
-  cv::projectPoints(view_object_points(v, object), cv::Vec3d(r.x(), r.y(), r.z()), cv::Vec3d(t.x(), t.y(), t.z()), cv_K(c),
-                    c.D, proj);
+  cv::projectPoints(view_object_points(v, object), cv::Vec3d(r.x(), r.y(), r.z()), cv::Vec3d(t.x(), t.y(), t.z()),
+                    cv_K(c), c.D, proj);
   double s = 0;
   for (size_t i = 0; i < proj.size(); ++i) s += std::pow(cv::norm(proj[i] - v.pixels[i]), 2);
   return std::sqrt(s / std::max<size_t>(1, proj.size()));
@@ -138,7 +137,8 @@ std::optional<Transform> consensus(const std::vector<Transform>& candidates, int
   int best = -1, best_support = 0;
   auto agrees = [](const Transform& a, const Transform& b) {
     const double tol = 0.02 + 0.02 * a.translation().norm();
-    return rotation_angle_deg(a.linear().transpose() * b.linear()) < 2.0 && (a.translation() - b.translation()).norm() < tol;
+    return rotation_angle_deg(a.linear().transpose() * b.linear()) < 2.0 &&
+           (a.translation() - b.translation()).norm() < tol;
   };
   for (size_t i = 0; i < candidates.size(); ++i) {
     int s = 0;
@@ -165,7 +165,8 @@ std::optional<Transform> consensus(const std::vector<Transform>& candidates, int
 
 }  // namespace
 
-std::optional<Transform> board_pose(const TargetView& view, const TargetSpec& target, const camera::CameraCalibration& c) {
+std::optional<Transform> board_pose(const TargetView& view, const TargetSpec& target,
+                                    const camera::CameraCalibration& c) {
   if (view.ids.size() < 4) return std::nullopt;
   const auto object = view_object_points(view, target.object_points());
   cv::Vec3d r, t;
@@ -190,9 +191,11 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
 
   std::vector<WorkView> views;
   for (const auto& v : input_views) {
-    if (v.camera < 0 || v.camera >= n) throw std::invalid_argument("a view names camera index " + std::to_string(v.camera));
+    if (v.camera < 0 || v.camera >= n)
+      throw std::invalid_argument("a view names camera index " + std::to_string(v.camera));
     for (int id : v.view.ids)
-      if (id < 0 || id >= target.corner_count()) throw std::invalid_argument("a view has corner id " + std::to_string(id) + " outside the target");
+      if (id < 0 || id >= target.corner_count())
+        throw std::invalid_argument("a view has corner id " + std::to_string(id) + " outside the target");
     if (static_cast<int>(v.view.ids.size()) < options.min_corners) continue;
     views.push_back({v.camera, v.instant, v.view, {}, false});
   }
@@ -213,13 +216,16 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
       res.calibration = *cameras[c].intrinsics;
       const auto& model = res.calibration.distortion_model;
       if (model != "plumb_bob" && model != "rational_polynomial" && !(model == "none" || model.empty())) {
-        fail(c, "its camera_info uses distortion model '" + model + "'; rig calibration supports plumb_bob and rational_polynomial");
+        fail(c, "its camera_info uses distortion model '" + model +
+                    "'; rig calibration supports plumb_bob and rational_polynomial");
         usable[c] = false;
         continue;
       }
     } else {
       if (mine.size() < 4) {
-        fail(c, "only " + std::to_string(mine.size()) + " board views (at least 4 are needed to estimate its intrinsics; give --intrinsics or wave the board in its view)");
+        fail(c, "only " + std::to_string(mine.size()) +
+                    " board views (at least 4 are needed to estimate its intrinsics; give --intrinsics or wave the "
+                    "board in its view)");
         usable[c] = false;
         continue;
       }
@@ -260,7 +266,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     v.T_cam_board[0] = board_pose(v.view, target, cal);
     if (target.ambiguous_orientation()) v.T_cam_board[1] = board_pose(turned(v.view, target), target, cal);
   }
-  views.erase(std::remove_if(views.begin(), views.end(), [&](const WorkView& v) { return !usable[v.camera] || !v.T_cam_board[0]; }),
+  views.erase(std::remove_if(views.begin(), views.end(),
+                             [&](const WorkView& v) { return !usable[v.camera] || !v.T_cam_board[0]; }),
               views.end());
 
   // 3. Camera graph: shared instants per pair.
@@ -294,7 +301,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     if (component[c] >= 0 && (ref < 0 || size[component[c]] > size[component[ref]])) ref = c;
   if (ref < 0 || size[component[ref]] < 2) {
     for (int c = 0; c < n; ++c)
-      if (usable[c]) fail(c, "shares no board instant with any other camera (wave the board where two cameras see it at once)");
+      if (usable[c])
+        fail(c, "shares no board instant with any other camera (wave the board where two cameras see it at once)");
     throw std::invalid_argument("no two cameras saw the board at the same instant: " +
                                 (sol.errors.empty() ? std::string("no usable views") : sol.errors.front()));
   }
@@ -315,7 +323,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     int best_a = -1, best_b = -1;
     for (int a : order)
       for (int b = 0; b < n; ++b)
-        if (usable[b] && !T_ref_cam[b] && shared[a][b] > 0 && (best_a < 0 || shared[a][b] > shared[best_a][best_b])) best_a = a, best_b = b;
+        if (usable[b] && !T_ref_cam[b] && shared[a][b] > 0 && (best_a < 0 || shared[a][b] > shared[best_a][best_b]))
+          best_a = a, best_b = b;
     if (best_a < 0) break;
     std::vector<Transform> candidates;  // T_a_b
     for (const auto& [instant, vs] : by_instant)
@@ -335,7 +344,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
   for (auto& [instant, vs] : by_instant) {
     int anchor = -1;
     for (int v : vs)
-      if (usable[views[v].camera] && (anchor < 0 || views[v].view.ids.size() > views[anchor].view.ids.size())) anchor = v;
+      if (usable[views[v].camera] && (anchor < 0 || views[v].view.ids.size() > views[anchor].view.ids.size()))
+        anchor = v;
     int usable_views = 0;
     for (int v : vs) usable_views += usable[views[v].camera];
     if (anchor < 0 || usable_views < 1) continue;
@@ -381,7 +391,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
         std::vector<int> fixed;
         const size_t nd = sol.cameras[c].calibration.D.size();
         for (int k = 4 + static_cast<int>(std::min<size_t>(nd, 8)); k < kIntrinsics; ++k) fixed.push_back(k);
-        if (sol.cameras[c].calibration.distortion_model == "plumb_bob") fixed.push_back(8);  // k3 as estimated (fixed at 0)
+        if (sol.cameras[c].calibration.distortion_model == "plumb_bob")
+          fixed.push_back(8);  // k3 as estimated (fixed at 0)
         std::sort(fixed.begin(), fixed.end());
         fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
         if (!fixed.empty()) problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kIntrinsics, fixed));
@@ -401,7 +412,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
       if (!usable[w.camera] || !board_params.count(w.instant)) continue;
       camera::CameraCalibration cal = sol.cameras[w.camera].calibration;
       from_intrinsics(intr[w.camera], cal);
-      const Transform T_cam_board = from_params(cam_params[w.camera].data()).inverse() * from_params(board_params[w.instant].data());
+      const Transform T_cam_board =
+          from_params(cam_params[w.camera].data()).inverse() * from_params(board_params[w.instant].data());
       view_rms_px[k] = view_rms(w.view, object, cal, T_cam_board);
       if (!w.rejected) used_rms.push_back(view_rms_px[k]);
     }
@@ -421,7 +433,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
   for (size_t k = 0; k < views.size(); ++k) {
     const auto& w = views[k];
     if (!usable[w.camera] || !board_params.count(w.instant)) continue;
-    sol.view_residuals.push_back({w.camera, w.instant, static_cast<int>(w.view.ids.size()), view_rms_px[k], w.rejected});
+    sol.view_residuals.push_back(
+        {w.camera, w.instant, static_cast<int>(w.view.ids.size()), view_rms_px[k], w.rejected});
     auto& res = sol.cameras[w.camera];
     if (w.rejected) {
       res.rejected_views++;
@@ -459,7 +472,8 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
       for (size_t i = 0; i < w.view.ids.size(); ++i)
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Reprojection, 2, 6, 6, kIntrinsics>(
                                      new Reprojection(object[w.view.ids[i]], w.view.pixels[i])),
-                                 nullptr, cam_params[w.camera].data(), board_params[w.instant].data(), intr[w.camera].data());
+                                 nullptr, cam_params[w.camera].data(), board_params[w.instant].data(),
+                                 intr[w.camera].data());
     }
     std::vector<std::pair<const double*, const double*>> blocks;
     for (int c = 0; c < n; ++c) {
@@ -470,9 +484,11 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
         problem.SetParameterBlockConstant(intr[c].data());
       } else {
         std::vector<int> fixed;
-        for (int k = 4 + static_cast<int>(std::min<size_t>(sol.cameras[c].calibration.D.size(), 8)); k < kIntrinsics; ++k)
+        for (int k = 4 + static_cast<int>(std::min<size_t>(sol.cameras[c].calibration.D.size(), 8)); k < kIntrinsics;
+             ++k)
           fixed.push_back(k);
-        if (sol.cameras[c].calibration.distortion_model == "plumb_bob" && std::find(fixed.begin(), fixed.end(), 8) == fixed.end())
+        if (sol.cameras[c].calibration.distortion_model == "plumb_bob" &&
+            std::find(fixed.begin(), fixed.end(), 8) == fixed.end())
           fixed.push_back(8);
         std::sort(fixed.begin(), fixed.end());
         if (!fixed.empty()) problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kIntrinsics, fixed));

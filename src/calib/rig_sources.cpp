@@ -27,7 +27,8 @@ class FolderSource : public FrameSource {
       if (e.is_regular_file() && exts.count(ext)) files_.push_back(e.path().string());
     }
     std::sort(files_.begin(), files_.end());
-    if (files_.empty()) throw std::runtime_error("image folder '" + dir + "' holds no images (png, jpg, bmp, tif, pgm, ppm)");
+    if (files_.empty())
+      throw std::runtime_error("image folder '" + dir + "' holds no images (png, jpg, bmp, tif, pgm, ppm)");
   }
   bool next(SourceFrame& f) override {
     while (pos_ < files_.size()) {
@@ -41,7 +42,8 @@ class FolderSource : public FrameSource {
       // Names that are plain frame numbers (000123.jpg, as mcloc sim writes them) give the index:
       // a dropped frame then leaves a gap instead of shifting every later frame.
       const std::string stem = fs::path(path).stem().string();
-      const bool frame_number = !stem.empty() && stem.size() < 10 && stem.find_first_not_of("0123456789") == std::string::npos;
+      const bool frame_number =
+          !stem.empty() && stem.size() < 10 && stem.find_first_not_of("0123456789") == std::string::npos;
       f.index = frame_number ? std::stoi(stem) : index;
       f.stamp_s = frame_number ? std::numeric_limits<double>::quiet_NaN() : stamp_from_file_name(path);
       f.image = img;
@@ -49,7 +51,9 @@ class FolderSource : public FrameSource {
     }
     return false;
   }
-  std::string describe() const override { return "folder '" + dir_ + "' (" + std::to_string(files_.size()) + " images)"; }
+  std::string describe() const override {
+    return "folder '" + dir_ + "' (" + std::to_string(files_.size()) + " images)";
+  }
 
  private:
   std::string dir_;
@@ -62,7 +66,8 @@ class VideoSource : public FrameSource {
   explicit VideoSource(const std::string& path) : path_(path) {
     if (!fs::exists(path)) throw std::runtime_error("source '" + path + "' does not exist");
     if (!cap_.open(path, cv::CAP_FFMPEG))
-      throw std::runtime_error("video '" + path + "' cannot be opened with OpenCV's FFmpeg backend (not a video, or a codec FFmpeg lacks)");
+      throw std::runtime_error(
+          "video '" + path + "' cannot be opened with OpenCV's FFmpeg backend (not a video, or a codec FFmpeg lacks)");
   }
   bool next(SourceFrame& f) override {
     // A frame FFmpeg cannot decode ends read(); grab() moves past it.
@@ -126,7 +131,8 @@ SyncSpec SyncSpec::parse(const std::string& text) {
       used = 0;
     }
     if (used == 0 || used != text.size() - 7 || !(s.window_s > 0))
-      throw std::invalid_argument("--sync '" + text + "': window:S needs a positive number of seconds (e.g. window:0.01)");
+      throw std::invalid_argument("--sync '" + text +
+                                  "': window:S needs a positive number of seconds (e.g. window:0.01)");
     return s;
   }
   if (text.rfind("times:", 0) == 0 && text.size() > 6) {
@@ -154,7 +160,8 @@ FrameTimes parse_frame_times_csv(const std::string& text, const std::string& whe
       part.erase(part.find_last_not_of(" \t") + 1);
       f.push_back(part);
     }
-    if (f.size() != 3) throw std::runtime_error(where + ": line " + std::to_string(n) + ": expected camera,frame,time_s");
+    if (f.size() != 3)
+      throw std::runtime_error(where + ": line " + std::to_string(n) + ": expected camera,frame,time_s");
     size_t a = 0, b = 0;
     int frame = 0;
     double t = 0;
@@ -169,14 +176,16 @@ FrameTimes parse_frame_times_csv(const std::string& text, const std::string& whe
       throw std::runtime_error(where + ": line " + std::to_string(n) + ": '" + line + "' is not camera,frame,time_s");
     }
     if (!times[f[0]].emplace(frame, t).second)
-      throw std::runtime_error(where + ": line " + std::to_string(n) + ": frame " + f[1] + " of '" + f[0] + "' listed twice");
+      throw std::runtime_error(where + ": line " + std::to_string(n) + ": frame " + f[1] + " of '" + f[0] +
+                               "' listed twice");
   }
   if (times.empty()) throw std::runtime_error(where + ": no frame times");
   return times;
 }
 
-std::vector<std::vector<int>> match_frames(const std::vector<std::string>& cameras, const std::vector<std::vector<FrameKey>>& frames,
-                                           const SyncSpec& sync, const FrameTimes& times) {
+std::vector<std::vector<int>> match_frames(const std::vector<std::string>& cameras,
+                                           const std::vector<std::vector<FrameKey>>& frames, const SyncSpec& sync,
+                                           const FrameTimes& times) {
   if (cameras.size() != frames.size()) throw std::invalid_argument("match_frames: one frame list per camera");
   std::vector<std::vector<int>> instant(frames.size());
   for (size_t c = 0; c < frames.size(); ++c) instant[c].assign(frames[c].size(), -1);
@@ -206,13 +215,15 @@ std::vector<std::vector<int>> match_frames(const std::vector<std::string>& camer
         if (it == cam_times->end()) continue;
         t = it->second;
       } else if (!std::isfinite(t)) {
-        throw std::invalid_argument("camera '" + cameras[c] + "' frame " + std::to_string(frames[c][k].index) +
-                                    " has no stamp (name folder images by their time, or use --sync index or times:FILE.csv)");
+        throw std::invalid_argument(
+            "camera '" + cameras[c] + "' frame " + std::to_string(frames[c][k].index) +
+            " has no stamp (name folder images by their time, or use --sync index or times:FILE.csv)");
       }
       entries.push_back({t, static_cast<int>(c), static_cast<int>(k)});
     }
   }
-  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) { return a.t < b.t || (a.t == b.t && a.camera < b.camera); });
+  std::sort(entries.begin(), entries.end(),
+            [](const Entry& a, const Entry& b) { return a.t < b.t || (a.t == b.t && a.camera < b.camera); });
   const double window = sync.mode == SyncSpec::Mode::window ? sync.window_s : 1e-3;
   std::vector<bool> used(entries.size(), false);
   int next_instant = 0;

@@ -53,17 +53,24 @@ void parse_grid(const std::string& text, const std::string& spec, int& cols, int
 }
 
 const std::map<std::string, int>& aruco_dictionaries() {
-  static const std::map<std::string, int> names = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},           {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},         {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},           {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},         {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},           {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},         {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},           {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},         {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-      {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11}};
+  static const std::map<std::string, int> names = {{"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+                                                   {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+                                                   {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+                                                   {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+                                                   {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+                                                   {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+                                                   {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+                                                   {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+                                                   {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+                                                   {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+                                                   {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+                                                   {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+                                                   {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+                                                   {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+                                                   {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+                                                   {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+                                                   {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
+                                                   {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11}};
   return names;
 }
 
@@ -86,14 +93,17 @@ TargetSpec TargetSpec::parse(const std::string& text) {
     s.kind = TargetKind::chessboard;
     parse_grid(parts[1], text, s.cols, s.rows);
     s.square_m = positive_number(parts[2], "square size", text);
-    if (s.cols < 2 || s.rows < 2) throw std::invalid_argument("target '" + text + "': a chessboard needs at least 2x2 inner corners");
+    if (s.cols < 2 || s.rows < 2)
+      throw std::invalid_argument("target '" + text + "': a chessboard needs at least 2x2 inner corners");
     if (s.cols == s.rows)
-      throw std::invalid_argument("target '" + text +
-                                  "': a square chessboard's orientation cannot be told apart in rig calibration; use one "
-                                  "with different column and row counts (e.g. 9x6)");
+      throw std::invalid_argument(
+          "target '" + text +
+          "': a square chessboard's orientation cannot be told apart in rig calibration; use one "
+          "with different column and row counts (e.g. 9x6)");
   } else if (kind == "charuco") {
     if (parts.size() != 5 && parts.size() != 6)
-      throw std::invalid_argument("target '" + text + "': expected charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted]");
+      throw std::invalid_argument("target '" + text +
+                                  "': expected charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted]");
     s.kind = TargetKind::charuco;
     parse_grid(parts[1], text, s.cols, s.rows);
     s.square_m = positive_number(parts[2], "square size", text);
@@ -102,21 +112,26 @@ TargetSpec TargetSpec::parse(const std::string& text) {
     if (!aruco_dictionaries().count(s.dictionary)) {
       std::string known;
       for (const auto& [name, id] : aruco_dictionaries()) known += (known.empty() ? "" : ", ") + name;
-      throw std::invalid_argument("target '" + text + "': unknown aruco dictionary '" + s.dictionary + "' (known: " + known + ")");
+      throw std::invalid_argument("target '" + text + "': unknown aruco dictionary '" + s.dictionary +
+                                  "' (known: " + known + ")");
     }
     if (parts.size() == 6) {
-      if (parts[5] != "inverted") throw std::invalid_argument("target '" + text + "': the 6th field may only be 'inverted'");
+      if (parts[5] != "inverted")
+        throw std::invalid_argument("target '" + text + "': the 6th field may only be 'inverted'");
       s.inverted = true;
     }
-    if (s.cols < 2 || s.rows < 2) throw std::invalid_argument("target '" + text + "': a ChArUco board needs at least 2x2 squares");
-    if (s.marker_m >= s.square_m) throw std::invalid_argument("target '" + text + "': the marker must be smaller than the square");
+    if (s.cols < 2 || s.rows < 2)
+      throw std::invalid_argument("target '" + text + "': a ChArUco board needs at least 2x2 squares");
+    if (s.marker_m >= s.square_m)
+      throw std::invalid_argument("target '" + text + "': the marker must be smaller than the square");
     const int markers = (s.cols * s.rows) / 2;
     const auto dict = cv::aruco::getPredefinedDictionary(aruco_dictionaries().at(s.dictionary));
     if (markers > dict->bytesList.rows)
       throw std::invalid_argument("target '" + text + "': the board needs " + std::to_string(markers) + " markers, " +
                                   s.dictionary + " has " + std::to_string(dict->bytesList.rows));
   } else if (kind == "aprilgrid") {
-    if (parts.size() != 4) throw std::invalid_argument("target '" + text + "': expected aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO");
+    if (parts.size() != 4)
+      throw std::invalid_argument("target '" + text + "': expected aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO");
     s.kind = TargetKind::aprilgrid;
     parse_grid(parts[1], text, s.cols, s.rows);
     s.square_m = positive_number(parts[2], "tag size", text);
@@ -124,11 +139,13 @@ TargetSpec TargetSpec::parse(const std::string& text) {
     if (s.cols < 1 || s.rows < 1 || s.cols * s.rows > 587)
       throw std::invalid_argument("target '" + text + "': an AprilGrid has 1..587 tags (tag36h11)");
     // Each tag needs its one-cell white border (1/8 of the tag) on both sides of a gap.
-    if (s.spacing_ratio < 0.25) throw std::invalid_argument("target '" + text + "': the spacing ratio must be at least 0.25");
+    if (s.spacing_ratio < 0.25)
+      throw std::invalid_argument("target '" + text + "': the spacing ratio must be at least 0.25");
   } else {
-    throw std::invalid_argument("target '" + text +
-                                "': unknown kind (expected chessboard:COLSxROWS:SQUARE_M, "
-                                "charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted] or aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO)");
+    throw std::invalid_argument(
+        "target '" + text +
+        "': unknown kind (expected chessboard:COLSxROWS:SQUARE_M, "
+        "charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted] or aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO)");
   }
   return s;
 }
@@ -136,19 +153,25 @@ TargetSpec TargetSpec::parse(const std::string& text) {
 std::string TargetSpec::to_string() const {
   const std::string grid = std::to_string(cols) + "x" + std::to_string(rows);
   switch (kind) {
-    case TargetKind::chessboard: return "chessboard:" + grid + ":" + fmt(square_m);
+    case TargetKind::chessboard:
+      return "chessboard:" + grid + ":" + fmt(square_m);
     case TargetKind::charuco:
-      return "charuco:" + grid + ":" + fmt(square_m) + ":" + fmt(marker_m) + ":" + dictionary + (inverted ? ":inverted" : "");
-    case TargetKind::aprilgrid: return "aprilgrid:" + grid + ":" + fmt(square_m) + ":" + fmt(spacing_ratio);
+      return "charuco:" + grid + ":" + fmt(square_m) + ":" + fmt(marker_m) + ":" + dictionary +
+             (inverted ? ":inverted" : "");
+    case TargetKind::aprilgrid:
+      return "aprilgrid:" + grid + ":" + fmt(square_m) + ":" + fmt(spacing_ratio);
   }
   return "";
 }
 
 int TargetSpec::corner_count() const {
   switch (kind) {
-    case TargetKind::chessboard: return cols * rows;
-    case TargetKind::charuco: return (cols - 1) * (rows - 1);
-    case TargetKind::aprilgrid: return 4 * cols * rows;
+    case TargetKind::chessboard:
+      return cols * rows;
+    case TargetKind::charuco:
+      return (cols - 1) * (rows - 1);
+    case TargetKind::aprilgrid:
+      return 4 * cols * rows;
   }
   return 0;
 }
@@ -190,8 +213,10 @@ std::vector<int> TargetSpec::rotated_ids() const {
 
 cv::Size2d TargetSpec::board_size_m() const {
   switch (kind) {
-    case TargetKind::chessboard: return {(cols + 1) * square_m, (rows + 1) * square_m};
-    case TargetKind::charuco: return {cols * square_m, rows * square_m};
+    case TargetKind::chessboard:
+      return {(cols + 1) * square_m, (rows + 1) * square_m};
+    case TargetKind::charuco:
+      return {cols * square_m, rows * square_m};
     case TargetKind::aprilgrid: {
       const double g = aprilgrid_gap(*this);
       return {cols * square_m + (cols + 1) * g, rows * square_m + (rows + 1) * g};
@@ -202,8 +227,10 @@ cv::Size2d TargetSpec::board_size_m() const {
 
 cv::Point2d TargetSpec::texture_m(const cv::Point3f& p) const {
   switch (kind) {
-    case TargetKind::chessboard: return {p.x + square_m, p.y + square_m};
-    case TargetKind::charuco: return {p.x, p.y};
+    case TargetKind::chessboard:
+      return {p.x + square_m, p.y + square_m};
+    case TargetKind::charuco:
+      return {p.x, p.y};
     case TargetKind::aprilgrid: {
       const double g = aprilgrid_gap(*this);
       return {p.x + g, board_size_m().height - g - p.y};  // y up on the board, down on the texture
@@ -291,7 +318,8 @@ TargetView TargetDetector::detect(const cv::Mat& image) const {
         // libapriltag's corners run bottom-left, bottom-right, top-right, top-left of the printed
         // tag, as our ids do (test_rig_target checks it on a rendered grid).
         for (int k = 0; k < 4; ++k)
-          found.emplace_back(4 * o.label + k, cv::Point2f(static_cast<float>(o.corners[k].x()), static_cast<float>(o.corners[k].y())));
+          found.emplace_back(4 * o.label + k,
+                             cv::Point2f(static_cast<float>(o.corners[k].x()), static_cast<float>(o.corners[k].y())));
       }
       break;
     }
@@ -328,7 +356,8 @@ TargetView TargetDetector::detect(const cv::Mat& image) const {
 
 cv::Mat render_target(const TargetSpec& spec, double px_per_m, int margin_px) {
   const cv::Size2d size_m = spec.board_size_m();
-  const cv::Size inner(static_cast<int>(std::lround(size_m.width * px_per_m)), static_cast<int>(std::lround(size_m.height * px_per_m)));
+  const cv::Size inner(static_cast<int>(std::lround(size_m.width * px_per_m)),
+                       static_cast<int>(std::lround(size_m.height * px_per_m)));
   cv::Mat out(inner.height + 2 * margin_px, inner.width + 2 * margin_px, CV_8UC1, cv::Scalar(255));
   // Black coverage per pixel: rectangles never overlap, so their exact area coverages add up.
   cv::Mat black(out.size(), CV_32F, cv::Scalar(0));
@@ -336,9 +365,11 @@ cv::Mat render_target(const TargetSpec& spec, double px_per_m, int margin_px) {
   auto fill_rect = [&](double x0_m, double y0_m, double x1_m, double y1_m) {
     const double ax = margin_px + x0_m * px_per_m - 0.5, bx = margin_px + x1_m * px_per_m - 0.5;
     const double ay = margin_px + y0_m * px_per_m - 0.5, by = margin_px + y1_m * px_per_m - 0.5;
-    for (int y = std::max(0, static_cast<int>(std::floor(ay))); y <= std::min(out.rows - 1, static_cast<int>(std::ceil(by))); ++y) {
+    for (int y = std::max(0, static_cast<int>(std::floor(ay)));
+         y <= std::min(out.rows - 1, static_cast<int>(std::ceil(by))); ++y) {
       const double cy = std::clamp(std::min(by, y + 0.5) - std::max(ay, y - 0.5), 0.0, 1.0);
-      for (int x = std::max(0, static_cast<int>(std::floor(ax))); x <= std::min(out.cols - 1, static_cast<int>(std::ceil(bx))); ++x) {
+      for (int x = std::max(0, static_cast<int>(std::floor(ax)));
+           x <= std::min(out.cols - 1, static_cast<int>(std::ceil(bx))); ++x) {
         const double cx = std::clamp(std::min(bx, x + 0.5) - std::max(ax, x - 0.5), 0.0, 1.0);
         const double a = cx * cy;
         if (a <= 0) continue;
@@ -350,7 +381,8 @@ cv::Mat render_target(const TargetSpec& spec, double px_per_m, int margin_px) {
     case TargetKind::chessboard:
       for (int r = 0; r <= spec.rows; ++r)
         for (int c = 0; c <= spec.cols; ++c)
-          if (((r + c) & 1) == 0) fill_rect(c * spec.square_m, r * spec.square_m, (c + 1) * spec.square_m, (r + 1) * spec.square_m);
+          if (((r + c) & 1) == 0)
+            fill_rect(c * spec.square_m, r * spec.square_m, (c + 1) * spec.square_m, (r + 1) * spec.square_m);
       break;
     case TargetKind::charuco: {
       const auto dict = cv::aruco::getPredefinedDictionary(aruco_dictionaries().at(spec.dictionary));
@@ -360,7 +392,8 @@ cv::Mat render_target(const TargetSpec& spec, double px_per_m, int margin_px) {
       // cell so that every pixel's coverage is exact.
       for (int r = 0; r < spec.rows; ++r)
         for (int c = 0; c < spec.cols; ++c)
-          if (((r + c) & 1) == 0) fill_rect(c * spec.square_m, r * spec.square_m, (c + 1) * spec.square_m, (r + 1) * spec.square_m);
+          if (((r + c) & 1) == 0)
+            fill_rect(c * spec.square_m, r * spec.square_m, (c + 1) * spec.square_m, (r + 1) * spec.square_m);
       const int cells = dict->markerSize + 2;
       const double cell_m = spec.marker_m / cells;
       for (size_t i = 0; i < board->ids.size(); ++i) {
@@ -390,7 +423,8 @@ cv::Mat render_target(const TargetSpec& spec, double px_per_m, int margin_px) {
         const cv::Point2d tl = spec.texture_m(pts[4 * id + 3]);  // the tag's top-left corner
         for (int v = 0; v < cells; ++v)
           for (int u = 0; u < cells; ++u)
-            if (bits.at<uchar>(v, u) < 128) fill_rect(tl.x + u * cell_m, tl.y + v * cell_m, tl.x + (u + 1) * cell_m, tl.y + (v + 1) * cell_m);
+            if (bits.at<uchar>(v, u) < 128)
+              fill_rect(tl.x + u * cell_m, tl.y + v * cell_m, tl.x + (u + 1) * cell_m, tl.y + (v + 1) * cell_m);
       }
       break;
     }

@@ -12,7 +12,8 @@ std::vector<cv::Point2f> align_grid_order(const std::vector<cv::Point2f>& left, 
   const int cols = board.cols, rows = board.rows;
   const auto dirs = [&](const std::vector<cv::Point2f>& g) {
     const cv::Point2f row = g[cols - 1] - g[0], col = g[(rows - 1) * cols] - g[0];
-    return std::make_pair(row * (1.0f / static_cast<float>(cv::norm(row))), col * (1.0f / static_cast<float>(cv::norm(col))));
+    return std::make_pair(row * (1.0f / static_cast<float>(cv::norm(row))),
+                          col * (1.0f / static_cast<float>(cv::norm(col))));
   };
   const auto [lr, lc] = dirs(left);
   std::vector<std::vector<cv::Point2f>> candidates{right, std::vector<cv::Point2f>(right.rbegin(), right.rend())};
@@ -53,7 +54,8 @@ StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_
     if (static_cast<int>(left_views[i].size()) != board.corner_count() ||
         static_cast<int>(right_views[i].size()) != board.corner_count()) {
       throw std::invalid_argument("stereo pair " + std::to_string(i) + " does not hold " +
-                                  std::to_string(board.corner_count()) + " corners on both sides: check the board size");
+                                  std::to_string(board.corner_count()) +
+                                  " corners on both sides: check the board size");
     }
     l.push_back(left_views[i]);
     r.push_back(align_grid_order(left_views[i], right_views[i], board));
@@ -71,8 +73,8 @@ StereoResult calibrate_stereo(const std::vector<std::vector<cv::Point2f>>& left_
   const std::vector<std::vector<cv::Point3f>> object(l.size(), board_object_points(board));
   cv::Mat R, T, E, F, per_view;
   int flags = options.refine_intrinsics ? cv::CALIB_USE_INTRINSIC_GUESS : cv::CALIB_FIX_INTRINSIC;
-  flags |= mono.opencv_flags() & (cv::CALIB_RATIONAL_MODEL | cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3 |
-                                  cv::CALIB_FIX_ASPECT_RATIO);
+  flags |= mono.opencv_flags() &
+           (cv::CALIB_RATIONAL_MODEL | cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3 | cv::CALIB_FIX_ASPECT_RATIO);
   StereoResult out;
   cv::Mat R1, R2, P1, P2, Q;
   try {

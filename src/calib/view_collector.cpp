@@ -6,12 +6,18 @@ namespace mcl::calib {
 
 const char* verdict_name(FrameVerdict v) {
   switch (v) {
-    case FrameVerdict::Added: return "added";
-    case FrameVerdict::NoBoard: return "no_board";
-    case FrameVerdict::Blurred: return "blurred";
-    case FrameVerdict::Duplicate: return "duplicate";
-    case FrameVerdict::Full: return "full";
-    case FrameVerdict::WrongSize: return "wrong_size";
+    case FrameVerdict::Added:
+      return "added";
+    case FrameVerdict::NoBoard:
+      return "no_board";
+    case FrameVerdict::Blurred:
+      return "blurred";
+    case FrameVerdict::Duplicate:
+      return "duplicate";
+    case FrameVerdict::Full:
+      return "full";
+    case FrameVerdict::WrongSize:
+      return "wrong_size";
   }
   return "?";
 }
@@ -33,7 +39,8 @@ FrameVerdict ViewCollector::add_frame(const cv::Mat& image) {
   return add_corners(*corners, image.size(), sharpness);
 }
 
-FrameVerdict ViewCollector::add_corners(const std::vector<cv::Point2f>& corners, cv::Size image_size, double sharpness) {
+FrameVerdict ViewCollector::add_corners(const std::vector<cv::Point2f>& corners, cv::Size image_size,
+                                        double sharpness) {
   ++progress_.frames;
   if (size_.area() != 0 && image_size != size_) {
     ++progress_.wrong_size;
@@ -73,7 +80,8 @@ FrameVerdict ViewCollector::add_corners(const std::vector<cv::Point2f>& corners,
 IntrinsicResult ViewCollector::calibrate(const std::string& camera_name) const {
   if (views_.empty()) {
     throw std::invalid_argument("no board views collected yet: show the " + std::to_string(board_.cols) + "x" +
-                                std::to_string(board_.rows) + " board to the camera (check ~board if it is never found)");
+                                std::to_string(board_.rows) +
+                                " board to the camera (check ~board if it is never found)");
   }
   return calibrate_intrinsics(views_, size_, board_, options_, camera_name);
 }

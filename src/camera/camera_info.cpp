@@ -2,8 +2,8 @@
 
 #include "multicam_localization/io/atomic_file.hpp"
 
-#include <Eigen/LU>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/LU>
 
 #include <cmath>
 #include <fstream>
@@ -61,7 +61,8 @@ PinholeCamera CameraCalibration::pinhole() const {
 
 std::string CameraCalibration::validate() const {
   if (width <= 0 || height <= 0) return "image_width and image_height must be positive";
-  if (!K.allFinite() || !R.allFinite() || !P.allFinite()) return "camera_matrix, rectification_matrix and projection_matrix must be finite";
+  if (!K.allFinite() || !R.allFinite() || !P.allFinite())
+    return "camera_matrix, rectification_matrix and projection_matrix must be finite";
   if (K(0, 0) <= 0 || K(1, 1) <= 0 || K(2, 2) != 1.0) return "camera_matrix must have fx, fy > 0 and K[2][2] = 1";
   try {
     (void)pinhole();
@@ -88,7 +89,8 @@ CameraCalibration parse_camera_info_yaml(const std::string& yaml_text) {
     c.height = root["image_height"].as<int>();
     if (root["camera_name"]) c.camera_name = root["camera_name"].as<std::string>();
     c.K = to_matrix<3, 3>(read_matrix(root, "camera_matrix", 3, 3));
-    c.distortion_model = root["distortion_model"] ? root["distortion_model"].as<std::string>() : std::string("plumb_bob");
+    c.distortion_model =
+        root["distortion_model"] ? root["distortion_model"].as<std::string>() : std::string("plumb_bob");
     c.D = root["distortion_coefficients"] ? read_matrix(root, "distortion_coefficients", 1, -1) : std::vector<double>{};
     c.R = root["rectification_matrix"] ? to_matrix<3, 3>(read_matrix(root, "rectification_matrix", 3, 3))
                                        : Eigen::Matrix3d::Identity();
@@ -154,10 +156,12 @@ std::string check_calibration_to_save(const CameraCalibration& c, double margin)
   }
   const double cx = c.K(0, 2), cy = c.K(1, 2);
   if (cx < -margin * c.width || cx > (1 + margin) * c.width) {
-    return "camera_matrix cx = " + num(cx) + ": the principal point must lie in the image (0.." + std::to_string(c.width) + ")";
+    return "camera_matrix cx = " + num(cx) + ": the principal point must lie in the image (0.." +
+           std::to_string(c.width) + ")";
   }
   if (cy < -margin * c.height || cy > (1 + margin) * c.height) {
-    return "camera_matrix cy = " + num(cy) + ": the principal point must lie in the image (0.." + std::to_string(c.height) + ")";
+    return "camera_matrix cy = " + num(cy) + ": the principal point must lie in the image (0.." +
+           std::to_string(c.height) + ")";
   }
   size_t expected = 0;
   if (c.distortion_model == "plumb_bob") {
@@ -165,20 +169,24 @@ std::string check_calibration_to_save(const CameraCalibration& c, double margin)
   } else if (c.distortion_model == "rational_polynomial") {
     expected = 8;
   } else {
-    return "distortion_model '" + c.distortion_model + "' is not supported: use plumb_bob (5 coefficients) or rational_polynomial (8)";
+    return "distortion_model '" + c.distortion_model +
+           "' is not supported: use plumb_bob (5 coefficients) or rational_polynomial (8)";
   }
   if (c.D.size() != expected) {
-    return "distortion_coefficients: " + c.distortion_model + " takes " + std::to_string(expected) + ", got " + std::to_string(c.D.size());
+    return "distortion_coefficients: " + c.distortion_model + " takes " + std::to_string(expected) + ", got " +
+           std::to_string(c.D.size());
   }
   for (size_t i = 0; i < c.D.size(); ++i) {
     if (!std::isfinite(c.D[i])) return "distortion_coefficients[" + std::to_string(i) + "] is not finite";
   }
   if (!c.R.allFinite()) return "rectification_matrix is not finite";
-  if (!((c.R.transpose() * c.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6) || !(c.R.determinant() > 0)) {
+  if (!((c.R.transpose() * c.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-6) ||
+      !(c.R.determinant() > 0)) {
     return "rectification_matrix is not a rotation (identity for a monocular camera)";
   }
   if (!c.P.allFinite()) return "projection_matrix is not finite";
-  if (!(c.P(0, 0) > 0) || !(c.P(1, 1) > 0)) return "projection_matrix: P[0][0] and P[1][1] must be > 0 (P = [K | 0] for a monocular camera)";
+  if (!(c.P(0, 0) > 0) || !(c.P(1, 1) > 0))
+    return "projection_matrix: P[0][0] and P[1][1] must be > 0 (P = [K | 0] for a monocular camera)";
   if (const std::string problem = c.validate(); !problem.empty()) return problem;
   return "";
 }

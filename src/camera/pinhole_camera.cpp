@@ -56,7 +56,8 @@ Distortion Distortion::from_vector(DistortionModel model, const std::vector<doub
     }
   }
   for (size_t i = 0; i < std::min(d.size(), max_size); ++i) {
-    if (!std::isfinite(d[i])) throw std::invalid_argument("distortion coefficient " + std::to_string(i) + " is not finite");
+    if (!std::isfinite(d[i]))
+      throw std::invalid_argument("distortion coefficient " + std::to_string(i) + " is not finite");
     out.coeffs[i] = d[i];
   }
   return out;
@@ -83,9 +84,9 @@ bool Distortion::is_zero() const {
 
 PinholeCamera::PinholeCamera(const Eigen::Matrix3d& K, const Distortion& distortion, int width, int height)
     : K_(K), distortion_(distortion), width_(width), height_(height) {
-  if (!K.allFinite() || K(0, 0) <= 0 || K(1, 1) <= 0 || K(2, 2) != 1.0 || K(1, 0) != 0 || K(2, 0) != 0 || K(2, 1) != 0) {
-    throw std::invalid_argument(
-        "camera matrix must be [fx s cx; 0 fy cy; 0 0 1] with fx, fy > 0 and finite entries");
+  if (!K.allFinite() || K(0, 0) <= 0 || K(1, 1) <= 0 || K(2, 2) != 1.0 || K(1, 0) != 0 || K(2, 0) != 0 ||
+      K(2, 1) != 0) {
+    throw std::invalid_argument("camera matrix must be [fx s cx; 0 fy cy; 0 0 1] with fx, fy > 0 and finite entries");
   }
   if (width < 0 || height < 0) throw std::invalid_argument("image size must not be negative");
 }

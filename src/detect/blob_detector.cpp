@@ -275,8 +275,8 @@ void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls
       const cv::Rect cbox = cv::boundingRect(contours[c]);
       // Filled contour: holes (a specular highlight the refinement removed) count as blob.
       cv::Mat filled = cv::Mat::zeros(cbox.size(), CV_8U);
-      cv::drawContours(filled, contours, static_cast<int>(c), cv::Scalar(255), cv::FILLED, cv::LINE_8,
-                       cv::noArray(), 0, -cbox.tl());
+      cv::drawContours(filled, contours, static_cast<int>(c), cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(), 0,
+                       -cbox.tl());
       const cv::Moments m = cv::moments(filled, true);
       const double area = m.m00;
       if (area < min_area || (max_area > 0 && area > max_area)) continue;
@@ -317,8 +317,7 @@ std::vector<Blob> merge_duplicates(std::vector<Blob> blobs, double distance) {
     std::vector<size_t> group{i};
     used[i] = true;
     for (size_t j = i + 1; j < blobs.size(); ++j) {
-      if (!used[j] && blobs[j].label == blobs[i].label &&
-          (blobs[j].centroid - blobs[i].centroid).norm() < distance) {
+      if (!used[j] && blobs[j].label == blobs[i].label && (blobs[j].centroid - blobs[i].centroid).norm() < distance) {
         group.push_back(j);
         used[j] = true;
       }
@@ -358,7 +357,8 @@ void validate(const BlobDetectorParams& p) {
       throw std::invalid_argument(who + "value bounds must satisfy 0 <= val_min <= val_max <= 255");
     if (c.min_area_px2 >= 0 && c.min_area_px2 < 1)
       throw std::invalid_argument(who + "min_area_px2 must be >= 1 (or < 0: the detector's)");
-    if (!(c.circularity_min <= 1)) throw std::invalid_argument(who + "circularity_min must be <= 1 (< 0: the detector's)");
+    if (!(c.circularity_min <= 1))
+      throw std::invalid_argument(who + "circularity_min must be <= 1 (< 0: the detector's)");
   }
   if (!(p.min_area_px2 >= 1)) throw std::invalid_argument("blob detector: min_area_px2 must be >= 1");
   if (p.max_area_px2 < 0 || (p.max_area_px2 > 0 && p.max_area_px2 < p.min_area_px2))

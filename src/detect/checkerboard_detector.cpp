@@ -15,9 +15,11 @@ void validate(const CheckerboardParams& p) {
   if (p.cols < 2 || p.rows < 2)
     throw std::invalid_argument("checkerboard detector: cols and rows (inner corners) must both be >= 2");
   if (p.detect_max_width_px < 0) throw std::invalid_argument("checkerboard detector: detect_max_width_px must be >= 0");
-  if (p.subpix_half_window_px < 0) throw std::invalid_argument("checkerboard detector: subpix_half_window_px must be >= 0");
+  if (p.subpix_half_window_px < 0)
+    throw std::invalid_argument("checkerboard detector: subpix_half_window_px must be >= 0");
   if (!(p.subpix_epsilon_px > 0)) throw std::invalid_argument("checkerboard detector: subpix_epsilon_px must be > 0");
-  if (!(p.corner_variance_px2 >= 0)) throw std::invalid_argument("checkerboard detector: corner_variance_px2 must be >= 0");
+  if (!(p.corner_variance_px2 >= 0))
+    throw std::invalid_argument("checkerboard detector: corner_variance_px2 must be >= 0");
 }
 
 CheckerboardDetector::CheckerboardDetector(CheckerboardParams params) : params_(params) { validate(params_); }
@@ -34,13 +36,11 @@ std::vector<cv::Point2f> canonical_corner_order(const std::vector<cv::Point2f>& 
   std::vector<Candidate> candidates;
   for (int flip = 0; flip < 4; ++flip) {
     const bool flip_r = flip & 1, flip_c = flip & 2;
-    candidates.push_back({cols, rows, [=](int r, int c) {
-                            return (flip_r ? rows - 1 - r : r) * cols + (flip_c ? cols - 1 - c : c);
-                          }});
+    candidates.push_back(
+        {cols, rows, [=](int r, int c) { return (flip_r ? rows - 1 - r : r) * cols + (flip_c ? cols - 1 - c : c); }});
     if (cols == rows)
-      candidates.push_back({cols, rows, [=](int r, int c) {
-                              return (flip_r ? rows - 1 - c : c) * cols + (flip_c ? cols - 1 - r : r);
-                            }});
+      candidates.push_back(
+          {cols, rows, [=](int r, int c) { return (flip_r ? rows - 1 - c : c) * cols + (flip_c ? cols - 1 - r : r); }});
   }
   const Candidate* best = nullptr;
   double best_key = std::numeric_limits<double>::infinity();
@@ -114,8 +114,9 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
       // Small-image pixel centre u maps to full-resolution (u + 0.5) / scale - 0.5.
       const float sx = static_cast<float>(grey.cols) / small.cols, sy = static_cast<float>(grey.rows) / small.rows;
       for (auto& c : corners) c = cv::Point2f((c.x + 0.5f) * sx - 0.5f, (c.y + 0.5f) * sy - 0.5f);
-    } else if (!params_.sb_fallback || !cv::findChessboardCornersSB(grey, pattern, corners,
-                                                                    cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE)) {
+    } else if (!params_.sb_fallback ||
+               !cv::findChessboardCornersSB(grey, pattern, corners,
+                                            cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_EXHAUSTIVE)) {
       return set;
     }
     // Both starts end with the same cornerSubPix (the sector-based corners are ~0.3-0.6 px from it
@@ -126,8 +127,10 @@ ObservationSet CheckerboardDetector::detect(const cv::Mat& image) const {
       for (int r = 0; r < params_.rows; ++r)
         for (int c = 0; c < params_.cols; ++c) {
           const cv::Point2f p = corners[r * params_.cols + c];
-          if (c + 1 < params_.cols) spacing = std::min<double>(spacing, cv::norm(corners[r * params_.cols + c + 1] - p));
-          if (r + 1 < params_.rows) spacing = std::min<double>(spacing, cv::norm(corners[(r + 1) * params_.cols + c] - p));
+          if (c + 1 < params_.cols)
+            spacing = std::min<double>(spacing, cv::norm(corners[r * params_.cols + c + 1] - p));
+          if (r + 1 < params_.rows)
+            spacing = std::min<double>(spacing, cv::norm(corners[(r + 1) * params_.cols + c] - p));
         }
       half = std::clamp(static_cast<int>(0.3 * spacing), 2, 11);
     }

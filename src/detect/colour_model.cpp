@@ -31,7 +31,8 @@ double percentile(std::vector<int> v, double q) {
 }
 
 cv::Mat to_hsv(const cv::Mat& bgr) {
-  if (bgr.empty() || bgr.type() != CV_8UC3) throw std::invalid_argument("colour model: expected a non-empty BGR8 image");
+  if (bgr.empty() || bgr.type() != CV_8UC3)
+    throw std::invalid_argument("colour model: expected a non-empty BGR8 image");
   cv::Mat hsv;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
   return hsv;
@@ -82,7 +83,8 @@ LearnedColour learn_colour_class(const cv::Mat& bgr, const cv::Rect& roi, const 
   ColourClass& c = out.colour;
   c.class_name = class_name;
   c.label = label;
-  int lo = static_cast<int>(percentile(dh, 0.02)) - o.hue_margin, hi = static_cast<int>(percentile(dh, 0.98)) + o.hue_margin;
+  int lo = static_cast<int>(percentile(dh, 0.02)) - o.hue_margin,
+      hi = static_cast<int>(percentile(dh, 0.98)) + o.hue_margin;
   c.sat_min = std::max(20, static_cast<int>(percentile(s, 0.05) * o.sat_floor_factor));
   c.val_min = std::max(20, static_cast<int>(percentile(v, 0.05) * o.value_floor_factor));
   auto set_hue = [&] {
@@ -100,7 +102,9 @@ LearnedColour learn_colour_class(const cv::Mat& bgr, const cv::Rect& roi, const 
   }
   auto sample_recall = [&] {
     size_t k = 0;
-    for (size_t i = 0; i < dh.size(); ++i) k += in_class(cv::Vec3b(static_cast<uchar>(wrap_hue(peak + dh[i])), static_cast<uchar>(s[i]), static_cast<uchar>(v[i])), c);
+    for (size_t i = 0; i < dh.size(); ++i)
+      k += in_class(
+          cv::Vec3b(static_cast<uchar>(wrap_hue(peak + dh[i])), static_cast<uchar>(s[i]), static_cast<uchar>(v[i])), c);
     return dh.empty() ? 0.0 : static_cast<double>(k) / dh.size();
   };
   auto negative_count = [&] {
@@ -110,7 +114,8 @@ LearnedColour learn_colour_class(const cv::Mat& bgr, const cv::Rect& roi, const 
   };
   size_t neg = negative_count();
   const int sat_cap = static_cast<int>(percentile(s, 0.25));
-  for (int step = 0; neg_total > 0 && static_cast<double>(neg) / neg_total > o.max_negative_fraction && step < 40; ++step) {
+  for (int step = 0; neg_total > 0 && static_cast<double>(neg) / neg_total > o.max_negative_fraction && step < 40;
+       ++step) {
     ColourClass before = c;
     if (step % 2 == 0 && c.sat_min + 5 <= sat_cap)
       c.sat_min += 5;
@@ -166,8 +171,8 @@ ColourTracker::ColourTracker(ColourClass learned, ColourTrackerParams params)
     : learned_(std::move(learned)), current_(learned_), params_(params) {
   const auto& p = params_;
   if (!(p.rate > 0 && p.rate <= 1) || p.max_hue_shift < 0 || !(p.min_floor_factor > 0 && p.min_floor_factor <= 1) ||
-      !(p.min_sat_factor > 0 && p.min_sat_factor <= 1) ||
-      !(p.max_floor_factor >= 1) || !(p.widen_factor > 0 && p.widen_factor < 1) || p.misses_before_widening < 0 ||
+      !(p.min_sat_factor > 0 && p.min_sat_factor <= 1) || !(p.max_floor_factor >= 1) ||
+      !(p.widen_factor > 0 && p.widen_factor < 1) || p.misses_before_widening < 0 ||
       !(p.value_margin > 0 && p.value_margin <= 1) || !(p.sat_margin > 0 && p.sat_margin <= 1))
     throw std::invalid_argument(
         "colour tracker: need rate in (0, 1], max_hue_shift >= 0, min_floor_factor and min_sat_factor in (0, 1], "
@@ -213,8 +218,10 @@ void ColourTracker::missed() {
 void ColourTracker::clamp_to_limits() {
   const double shift = params_.max_hue_shift;
   hue_offset_ = std::clamp(hue_offset_, -shift, shift);
-  val_min_ = std::clamp(val_min_, learned_.val_min * params_.min_floor_factor, learned_.val_min * params_.max_floor_factor);
-  sat_min_ = std::clamp(sat_min_, learned_.sat_min * params_.min_sat_factor, learned_.sat_min * params_.max_floor_factor);
+  val_min_ =
+      std::clamp(val_min_, learned_.val_min * params_.min_floor_factor, learned_.val_min * params_.max_floor_factor);
+  sat_min_ =
+      std::clamp(sat_min_, learned_.sat_min * params_.min_sat_factor, learned_.sat_min * params_.max_floor_factor);
   const int off = static_cast<int>(std::lround(hue_offset_));
   current_.hue_min = wrap_hue(learned_.hue_min + off);
   current_.hue_max = wrap_hue(learned_.hue_max + off);
@@ -222,7 +229,8 @@ void ColourTracker::clamp_to_limits() {
   current_.sat_min = static_cast<int>(std::lround(sat_min_));
 }
 
-std::vector<cv::Vec3b> blob_pixels(const cv::Mat& bgr, const ColourClass& colour, const cv::Point& pixel, int radius_px) {
+std::vector<cv::Vec3b> blob_pixels(const cv::Mat& bgr, const ColourClass& colour, const cv::Point& pixel,
+                                   int radius_px) {
   const cv::Rect frame(0, 0, bgr.cols, bgr.rows);
   const cv::Rect box = cv::Rect(pixel.x - radius_px, pixel.y - radius_px, 2 * radius_px + 1, 2 * radius_px + 1) & frame;
   std::vector<cv::Vec3b> out;

@@ -10,7 +10,8 @@ namespace mcl::detect {
 
 namespace {
 cv::Point2f pt(const Eigen::Vector2d& p) { return {static_cast<float>(p.x()), static_cast<float>(p.y())}; }
-const cv::Scalar kPalette[] = {{0, 255, 255}, {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {255, 128, 0}, {128, 255, 0}};
+const cv::Scalar kPalette[] = {{0, 255, 255}, {255, 0, 255}, {255, 255, 0},
+                               {0, 128, 255}, {255, 128, 0}, {128, 255, 0}};
 }  // namespace
 
 void draw_observations(cv::Mat& image, const ObservationSet& set) {
@@ -28,7 +29,8 @@ void draw_observations(cv::Mat& image, const ObservationSet& set) {
     const cv::Scalar colour = kPalette[(o.label % 6 + 6) % 6];
     const cv::Point2f c = pt(o.pixel);
     if (o.corners.size() == 4) {
-      for (int k = 0; k < 4; ++k) cv::line(image, pt(o.corners[k]), pt(o.corners[(k + 1) % 4]), colour, thickness, cv::LINE_AA);
+      for (int k = 0; k < 4; ++k)
+        cv::line(image, pt(o.corners[k]), pt(o.corners[(k + 1) % 4]), colour, thickness, cv::LINE_AA);
       cv::circle(image, pt(o.corners[0]), 4 * thickness, {0, 0, 255}, cv::FILLED, cv::LINE_AA);
     } else {
       const double r = o.area_px2 > 0 ? std::sqrt(o.area_px2 / M_PI) : 5.0;

@@ -30,7 +30,8 @@ void from_json(const nlohmann::json& j, Observation& o) {
   o.pixel = {j.at("x_px").get<double>(), j.at("y_px").get<double>()};
   if (j.contains("covariance_px2")) {
     const auto& c = j.at("covariance_px2");
-    if (!c.is_array() || c.size() != 4) throw nlohmann::json::other_error::create(501, "covariance_px2 must have 4 numbers", &j);
+    if (!c.is_array() || c.size() != 4)
+      throw nlohmann::json::other_error::create(501, "covariance_px2 must have 4 numbers", &j);
     o.covariance_px2 << c[0].get<double>(), c[1].get<double>(), c[2].get<double>(), c[3].get<double>();
   }
   if (j.contains("corners_px")) {
@@ -42,9 +43,9 @@ void from_json(const nlohmann::json& j, Observation& o) {
 }
 
 void to_json(nlohmann::json& j, const ObservationSet& s) {
-  j = {{"camera_name", s.camera_name}, {"frame_id", s.frame_id},       {"stamp_s", s.stamp_s},
-       {"image_width", s.image_width}, {"image_height", s.image_height}, {"detector", s.detector},
-       {"observations", s.observations}, {"board_cols", s.board_cols}, {"board_rows", s.board_rows}};
+  j = {{"camera_name", s.camera_name},   {"frame_id", s.frame_id},         {"stamp_s", s.stamp_s},
+       {"image_width", s.image_width},   {"image_height", s.image_height}, {"detector", s.detector},
+       {"observations", s.observations}, {"board_cols", s.board_cols},     {"board_rows", s.board_rows}};
 }
 
 void from_json(const nlohmann::json& j, ObservationSet& s) {
@@ -61,12 +62,14 @@ void from_json(const nlohmann::json& j, ObservationSet& s) {
 }
 
 void set_rolling_shutter_offsets(ObservationSet& set, double readout_s) {
-  if (!(readout_s >= 0) || !std::isfinite(readout_s)) throw std::invalid_argument("rolling shutter: readout_s must be >= 0");
+  if (!(readout_s >= 0) || !std::isfinite(readout_s))
+    throw std::invalid_argument("rolling shutter: readout_s must be >= 0");
   if (readout_s > 0 && set.image_height <= 0)
     throw std::invalid_argument("rolling shutter: the observation set needs its image_height");
   for (auto& o : set.observations)
-    o.exposure_offset_s =
-        readout_s > 0 ? std::clamp(o.pixel.y(), 0.0, static_cast<double>(set.image_height)) / set.image_height * readout_s : 0.0;
+    o.exposure_offset_s = readout_s > 0 ? std::clamp(o.pixel.y(), 0.0, static_cast<double>(set.image_height)) /
+                                              set.image_height * readout_s
+                                        : 0.0;
 }
 
 }  // namespace mcl::detect

@@ -2,13 +2,13 @@
 
 #include "multicam_localization/io/atomic_file.hpp"
 
-#include <Eigen/Geometry>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Geometry>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -78,7 +78,8 @@ std::vector<RigCamera> parse_camera_rig_yaml(const std::string& yaml_text, const
       const auto t = numbers(pose["translation"], "translation", 3);
       const auto q = numbers(pose["rotation"], "rotation (quaternion x y z w)", 4);
       Eigen::Quaterniond quat(q[3], q[0], q[1], q[2]);
-      if (std::abs(quat.norm() - 1.0) > 1e-3) throw std::runtime_error("rotation quaternion is not unit (norm " + std::to_string(quat.norm()) + ")");
+      if (std::abs(quat.norm() - 1.0) > 1e-3)
+        throw std::runtime_error("rotation quaternion is not unit (norm " + std::to_string(quat.norm()) + ")");
       rc.view.T_map_camera = make_transform(quat.normalized().toRotationMatrix(), {t[0], t[1], t[2]});
       if (c["pose_covariance"]) {
         const auto cov = numbers(c["pose_covariance"], "pose_covariance", 36);
@@ -181,8 +182,12 @@ TriangulationResult fix_from_observation_sets(const std::vector<CameraView>& vie
 }
 
 ObservationSynchronizer::ObservationSynchronizer(int cameras, double window_s, double max_delay_s)
-    : cameras_(cameras), window_s_(window_s), max_delay_s_(max_delay_s), pending_(std::max(0, cameras)),
-      offsets_s_(std::max(0, cameras), 0.0), previous_(std::max(0, cameras)) {
+    : cameras_(cameras),
+      window_s_(window_s),
+      max_delay_s_(max_delay_s),
+      pending_(std::max(0, cameras)),
+      offsets_s_(std::max(0, cameras), 0.0),
+      previous_(std::max(0, cameras)) {
   if (cameras <= 0) throw std::invalid_argument("ObservationSynchronizer needs at least one camera");
   if (!(window_s >= 0) || !(max_delay_s >= 0))
     throw std::invalid_argument("ObservationSynchronizer: window_s and max_delay_s must be >= 0");
@@ -197,7 +202,8 @@ void ObservationSynchronizer::set_timing(double window_s, double max_delay_s) {
 
 void ObservationSynchronizer::set_compensation(const Compensation& c) {
   if (!(c.tolerance_s >= 0.0) || !(c.max_gap_s > 0.0) || !(c.max_match_px > 0.0))
-    throw std::invalid_argument("ObservationSynchronizer: compensation needs tolerance_s >= 0, max_gap_s > 0, max_match_px > 0");
+    throw std::invalid_argument(
+        "ObservationSynchronizer: compensation needs tolerance_s >= 0, max_gap_s > 0, max_match_px > 0");
   compensation_ = c;
 }
 
@@ -228,7 +234,8 @@ bool ObservationSynchronizer::push(int camera, const detect::ObservationSet& set
   return true;
 }
 
-std::optional<detect::ObservationSet> ObservationSynchronizer::compensated(int camera, const detect::ObservationSet& set,
+std::optional<detect::ObservationSet> ObservationSynchronizer::compensated(int camera,
+                                                                           const detect::ObservationSet& set,
                                                                            double t_s) const {
   const auto& prev = previous_[camera];
   if (!prev || prev->stamp_s > t_s || set.stamp_s - prev->stamp_s > compensation_.max_gap_s ||
@@ -309,8 +316,9 @@ std::vector<ObservationSynchronizer::Group> ObservationSynchronizer::flush() {
 
 TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraView>& views,
                                                      const std::vector<std::optional<detect::ObservationSet>>& sets,
-                                                     const TargetSelector& selector, const TriangulationOptions& options,
-                                                     double radius_m, TriangulationResult* uncorrected) {
+                                                     const TargetSelector& selector,
+                                                     const TriangulationOptions& options, double radius_m,
+                                                     TriangulationResult* uncorrected) {
   const TriangulationResult first = fix_from_observation_sets(views, sets, selector, options);
   if (uncorrected) *uncorrected = first;
   if (!(radius_m > 0) || !first.ok) return first;

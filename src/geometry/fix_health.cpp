@@ -5,7 +5,9 @@
 namespace mcl::geometry {
 
 FixHealth::FixHealth(std::vector<std::string> cameras, double silent_after_s, double now_s)
-    : cameras_(std::move(cameras)), last_seen_s_(cameras_.size(), 0.0), silent_after_s_(silent_after_s),
+    : cameras_(std::move(cameras)),
+      last_seen_s_(cameras_.size(), 0.0),
+      silent_after_s_(silent_after_s),
       last_report_s_(now_s) {}
 
 void FixHealth::observed(size_t camera, double now_s) {
@@ -81,7 +83,8 @@ namespace {
 // Q(x; 2) = exp(-x / 2), Q(x; k + 2) = Q(x; k) + (x / 2)^(k / 2) exp(-x / 2) / Gamma(k / 2 + 1).
 double chi2_survival(double x, int dof) {
   double q = dof % 2 ? std::erfc(std::sqrt(x / 2.0)) : std::exp(-x / 2.0);
-  for (int k = dof % 2 ? 1 : 2; k + 2 <= dof; k += 2) q += std::exp((k / 2.0) * std::log(x / 2.0) - x / 2.0 - std::lgamma(k / 2.0 + 1.0));
+  for (int k = dof % 2 ? 1 : 2; k + 2 <= dof; k += 2)
+    q += std::exp((k / 2.0) * std::log(x / 2.0) - x / 2.0 - std::lgamma(k / 2.0 + 1.0));
   return q;
 }
 }  // namespace
@@ -141,11 +144,12 @@ std::string AsynchronyMonitor::warning() const {
     return buf;
   }
   if (static_cast<double>(inconsistent) > limit) {
-    std::snprintf(buf, sizeof(buf),
-                  "cameras out of step?: in %zu of the last %zu fixes tried the cameras' rays disagree beyond their noise"
-                  " (a camera rejected, or chi2 over its 99.9 %% quantile): frames taken at different times look like"
-                  " this; stamp frames at capture (X-Timestamp) or synchronize the cameras, else check the extrinsics",
-                  inconsistent, filled_);
+    std::snprintf(
+        buf, sizeof(buf),
+        "cameras out of step?: in %zu of the last %zu fixes tried the cameras' rays disagree beyond their noise"
+        " (a camera rejected, or chi2 over its 99.9 %% quantile): frames taken at different times look like"
+        " this; stamp frames at capture (X-Timestamp) or synchronize the cameras, else check the extrinsics",
+        inconsistent, filled_);
     return buf;
   }
   return "";

@@ -76,10 +76,10 @@ Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& M) {
   return svd.matrixU() * D * svd.matrixV().transpose();
 }
 
-
 Transform look_at(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, const Eigen::Vector3d& up) {
   const Eigen::Vector3d forward = target - eye;
-  if (!(forward.norm() > 0)) throw std::invalid_argument("look_at: eye and target coincide; place the camera away from the target");
+  if (!(forward.norm() > 0))
+    throw std::invalid_argument("look_at: eye and target coincide; place the camera away from the target");
   const Eigen::Vector3d z = forward.normalized();
   const Eigen::Vector3d x_raw = z.cross(up);
   if (!(x_raw.norm() > 1e-9 * up.norm()))

@@ -176,8 +176,8 @@ std::optional<Eigen::Vector3d> triangulate_dlt_fixed_height(const std::vector<Ca
   return Eigen::Vector3d(xy.x(), xy.y(), height_m);
 }
 
-Eigen::Matrix2d effective_covariance_px2(const CameraView& view, const PixelObservation& o,
-                                         const Eigen::Vector3d& X, const TriangulationOptions& options) {
+Eigen::Matrix2d effective_covariance_px2(const CameraView& view, const PixelObservation& o, const Eigen::Vector3d& X,
+                                         const TriangulationOptions& options) {
   Eigen::Matrix2d S = o.covariance_px2;
   if (S.isZero(0.0) || !S.allFinite()) {
     S = Eigen::Matrix2d::Identity() * options.default_pixel_sigma_px * options.default_pixel_sigma_px;
@@ -255,10 +255,12 @@ TriangulationResult refine_point(const std::vector<CameraView>& views, const std
   // cost a plain weighted least-squares problem that LM decreases monotonically.
   std::vector<Eigen::Matrix2d> W(obs.size());
   for (size_t i = 0; i < obs.size(); ++i) {
-    if (!valid_index(views, obs[i])) return failure("observation refers to camera " + std::to_string(obs[i].camera) +
-                                                    " but only " + std::to_string(views.size()) + " are configured");
+    if (!valid_index(views, obs[i]))
+      return failure("observation refers to camera " + std::to_string(obs[i].camera) + " but only " +
+                     std::to_string(views.size()) + " are configured");
     const auto w = safe_inverse2(effective_covariance_px2(views[obs[i].camera], obs[i], X, options));
-    if (!w) return failure("observation covariance of camera " + std::to_string(obs[i].camera) + " is not positive definite");
+    if (!w)
+      return failure("observation covariance of camera " + std::to_string(obs[i].camera) + " is not positive definite");
     W[i] = *w;
   }
 
@@ -524,7 +526,8 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
     return res;
   }
   for (size_t k = 0; k < obs.size(); ++k) {
-    if (std::find(inliers.begin(), inliers.end(), static_cast<int>(k)) == inliers.end()) rejected.push_back(obs[k].camera);
+    if (std::find(inliers.begin(), inliers.end(), static_cast<int>(k)) == inliers.end())
+      rejected.push_back(obs[k].camera);
   }
   if (!res.ok) {
     res.rejected_cameras = rejected;
@@ -583,7 +586,8 @@ std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
   return best;
 }
 
-Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& c, double radius_m) {
+Eigen::Vector2d sphere_centroid_offset_px(const camera::PinholeCamera& camera, const Eigen::Vector3d& c,
+                                          double radius_m) {
   const double d = c.norm();
   if (!(d > radius_m) || !(c.z() > 0)) return Eigen::Vector2d::Zero();
   const double lateral = c.head<2>().norm();

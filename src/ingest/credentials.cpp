@@ -10,7 +10,8 @@ namespace mcl::ingest {
 
 Credentials read_credentials_file(const std::string& path) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw std::runtime_error("credentials_file '" + path + "' cannot be read (missing?)");
+  if (::stat(path.c_str(), &st) != 0)
+    throw std::runtime_error("credentials_file '" + path + "' cannot be read (missing?)");
   if (!S_ISREG(st.st_mode)) throw std::runtime_error("credentials_file '" + path + "' is not a regular file");
   if (st.st_mode & (S_IRWXG | S_IRWXO)) {
     char mode[8];
@@ -20,7 +21,8 @@ Credentials read_credentials_file(const std::string& path) {
   }
   std::ifstream in(path);
   std::string line;
-  if (!in || !std::getline(in, line)) throw std::runtime_error("credentials_file '" + path + "' is empty: write user:password in it");
+  if (!in || !std::getline(in, line))
+    throw std::runtime_error("credentials_file '" + path + "' is empty: write user:password in it");
   while (!line.empty() && (line.back() == '\r' || line.back() == '\n' || line.back() == ' ')) line.pop_back();
   const size_t colon = line.find(':');
   if (colon == std::string::npos || colon == 0) {

@@ -10,13 +10,20 @@ namespace {
 
 std::string subsampling_name(int subsamp) {
   switch (subsamp) {
-    case TJSAMP_444: return "4:4:4";
-    case TJSAMP_422: return "4:2:2";
-    case TJSAMP_420: return "4:2:0";
-    case TJSAMP_GRAY: return "gray";
-    case TJSAMP_440: return "4:4:0";
-    case TJSAMP_411: return "4:1:1";
-    default: return "unknown";
+    case TJSAMP_444:
+      return "4:4:4";
+    case TJSAMP_422:
+      return "4:2:2";
+    case TJSAMP_420:
+      return "4:2:0";
+    case TJSAMP_GRAY:
+      return "gray";
+    case TJSAMP_440:
+      return "4:4:0";
+    case TJSAMP_411:
+      return "4:1:1";
+    default:
+      return "unknown";
   }
 }
 
@@ -24,7 +31,8 @@ std::string tj_error(void* handle) { return tjGetErrorStr2(static_cast<tjhandle>
 
 tjhandle new_decompressor() {
   tjhandle handle = tjInitDecompress();
-  if (!handle) throw std::runtime_error(std::string("TurboJPEG: cannot create a decompressor: ") + tjGetErrorStr2(nullptr));
+  if (!handle)
+    throw std::runtime_error(std::string("TurboJPEG: cannot create a decompressor: ") + tjGetErrorStr2(nullptr));
   return handle;
 }
 
@@ -51,7 +59,8 @@ JpegDecoder::~JpegDecoder() {
 }
 
 JpegDecoder::JpegDecoder(JpegDecoder&& other) noexcept
-    : handle_(std::exchange(other.handle_, nullptr)), max_pixels_(other.max_pixels_),
+    : handle_(std::exchange(other.handle_, nullptr)),
+      max_pixels_(other.max_pixels_),
       last_warning_(std::move(other.last_warning_)) {}
 
 JpegDecoder& JpegDecoder::operator=(JpegDecoder&& other) noexcept {
@@ -100,15 +109,15 @@ void JpegDecoder::decode_into(const uint8_t* data, size_t size, cv::Mat& out, co
   const cv::Size out_size = scaled_size(header.width, header.height, options.scale_denominator);
   const bool mono = options.format == PixelFormat::mono8;
   const int type = mono ? CV_8UC1 : CV_8UC3;
-  out.create(out_size, type);  // no-op when size and type already match
+  out.create(out_size, type);     // no-op when size and type already match
   int flags = TJFLAG_LIMITSCANS;  // refuse progressive "scan bombs" (CPU exhaustion on hostile input)
   if (options.fast_dct) flags |= TJFLAG_FASTDCT;
   if (options.fast_upsample) flags |= TJFLAG_FASTUPSAMPLE;
   if (options.strict) flags |= TJFLAG_STOPONWARNING;
   last_warning_.clear();
-  const int rc = tjDecompress2(static_cast<tjhandle>(handle_), data, static_cast<unsigned long>(size), out.data,
-                               out_size.width, static_cast<int>(out.step[0]), out_size.height,
-                               mono ? TJPF_GRAY : TJPF_BGR, flags);
+  const int rc =
+      tjDecompress2(static_cast<tjhandle>(handle_), data, static_cast<unsigned long>(size), out.data, out_size.width,
+                    static_cast<int>(out.step[0]), out_size.height, mono ? TJPF_GRAY : TJPF_BGR, flags);
   if (rc != 0) {
     if (!options.strict && tjGetErrorCode(static_cast<tjhandle>(handle_)) == TJERR_WARNING) {
       last_warning_ = tj_error(handle_);
@@ -126,7 +135,8 @@ cv::Mat JpegDecoder::decode(const uint8_t* data, size_t size, const DecodeOption
 }
 
 JpegEncoder::JpegEncoder() : handle_(tjInitCompress()) {
-  if (!handle_) throw std::runtime_error(std::string("TurboJPEG: cannot create a compressor: ") + tjGetErrorStr2(nullptr));
+  if (!handle_)
+    throw std::runtime_error(std::string("TurboJPEG: cannot create a compressor: ") + tjGetErrorStr2(nullptr));
 }
 
 JpegEncoder::~JpegEncoder() {
@@ -137,13 +147,15 @@ std::vector<uint8_t> JpegEncoder::encode(const cv::Mat& image, int quality) {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
     throw std::invalid_argument("JPEG encode needs a non-empty 8-bit BGR or grayscale image");
   }
-  if (quality < 1 || quality > 100) throw std::invalid_argument("JPEG quality must be 1..100, got " + std::to_string(quality));
+  if (quality < 1 || quality > 100)
+    throw std::invalid_argument("JPEG quality must be 1..100, got " + std::to_string(quality));
   const cv::Mat src = image.isContinuous() ? image : image.clone();
   const bool mono = src.channels() == 1;
   unsigned char* buffer = nullptr;
   unsigned long size = 0;
-  const int rc = tjCompress2(static_cast<tjhandle>(handle_), src.data, src.cols, static_cast<int>(src.step[0]), src.rows,
-                             mono ? TJPF_GRAY : TJPF_BGR, &buffer, &size, mono ? TJSAMP_GRAY : TJSAMP_420, quality, 0);
+  const int rc =
+      tjCompress2(static_cast<tjhandle>(handle_), src.data, src.cols, static_cast<int>(src.step[0]), src.rows,
+                  mono ? TJPF_GRAY : TJPF_BGR, &buffer, &size, mono ? TJSAMP_GRAY : TJSAMP_420, quality, 0);
   if (rc != 0) {
     if (buffer) tjFree(buffer);
     throw std::runtime_error("JPEG encode failed: " + tj_error(handle_));

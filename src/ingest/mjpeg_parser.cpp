@@ -126,11 +126,21 @@ void MjpegParser::run(const FrameCallback& on_frame) {
   for (;;) {
     bool progressed = false;
     switch (state_) {
-      case State::learn_boundary: progressed = step_learn(); break;
-      case State::seek_boundary: progressed = step_seek(); break;
-      case State::boundary_line: progressed = step_boundary_line(); break;
-      case State::headers: progressed = step_headers(); break;
-      case State::body: progressed = step_body(on_frame); break;
+      case State::learn_boundary:
+        progressed = step_learn();
+        break;
+      case State::seek_boundary:
+        progressed = step_seek();
+        break;
+      case State::boundary_line:
+        progressed = step_boundary_line();
+        break;
+      case State::headers:
+        progressed = step_headers();
+        break;
+      case State::body:
+        progressed = step_body(on_frame);
+        break;
     }
     if (!progressed) return;
   }
@@ -197,7 +207,7 @@ bool MjpegParser::step_boundary_line() {
   const auto found = std::find(begin, limit, '\n');
   if (found == limit) {
     if (buffer_.size() - pos_ < kMaxBoundaryLine) return false;  // wait for the rest of the line
-    state_ = State::seek_boundary;  // no line end: not a real delimiter
+    state_ = State::seek_boundary;                               // no line end: not a real delimiter
     return true;
   }
   const auto nl = found;
@@ -370,7 +380,8 @@ void MjpegParser::finish_part(size_t begin, size_t end, bool trim_whitespace, co
     ++stats_.missing_eoi_parts;
     return;
   }
-  part_.data.assign(buffer_.begin() + static_cast<std::ptrdiff_t>(begin), buffer_.begin() + static_cast<std::ptrdiff_t>(end));
+  part_.data.assign(buffer_.begin() + static_cast<std::ptrdiff_t>(begin),
+                    buffer_.begin() + static_cast<std::ptrdiff_t>(end));
   ++stats_.frames;
   MjpegFrame frame = std::move(part_);
   part_ = MjpegFrame{};

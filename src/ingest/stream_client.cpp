@@ -4,12 +4,12 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
-#include <condition_variable>
 #include <mutex>
 #include <optional>
 #include <stdexcept>
@@ -228,7 +228,8 @@ struct MjpegStreamClient::Impl {
     switch (t.mode) {
       case Transfer::Mode::multipart:
         try {
-          t.parser->feed(reinterpret_cast<const uint8_t*>(data), n, [self](MjpegFrame&& f) { self->deliver(std::move(f)); });
+          t.parser->feed(reinterpret_cast<const uint8_t*>(data), n,
+                         [self](MjpegFrame&& f) { self->deliver(std::move(f)); });
         } catch (const std::exception& e) {  // a throwing frame callback must not unwind through curl
           t.abort_reason = std::string("frame callback failed: ") + e.what();
           return 0;
@@ -237,7 +238,8 @@ struct MjpegStreamClient::Impl {
         return n;
       case Transfer::Mode::snapshot:
         if (t.snapshot.size() + n > self->options.parser.max_frame_bytes) {
-          t.abort_reason = "snapshot larger than max_frame_bytes (" + std::to_string(self->options.parser.max_frame_bytes) + ")";
+          t.abort_reason =
+              "snapshot larger than max_frame_bytes (" + std::to_string(self->options.parser.max_frame_bytes) + ")";
           std::lock_guard<std::mutex> lock(self->stats_mutex);
           ++self->stats.parser.oversize_parts;
           ++self->finished_parser_stats.oversize_parts;
@@ -363,9 +365,12 @@ struct MjpegStreamClient::Impl {
     const bool http_error = t.mode == Transfer::Mode::error_body || (status_code >= 400 && t.frames == 0);
     if (reason.empty() && http_error) {
       reason = "HTTP " + std::to_string(status_code) + " from " + safe_url;
-      if (status_code == 401) reason += ": wrong or missing credentials (set them in the URL or the username/password parameters)";
-      else if (status_code == 403) reason += ": forbidden";
-      else if (status_code == 404) reason += ": no stream at this path (mjpg-streamer: /?action=stream)";
+      if (status_code == 401)
+        reason += ": wrong or missing credentials (set them in the URL or the username/password parameters)";
+      else if (status_code == 403)
+        reason += ": forbidden";
+      else if (status_code == 404)
+        reason += ": no stream at this path (mjpg-streamer: /?action=stream)";
       const std::string body = trim(t.error_body);
       if (!body.empty() && body.size() < 200 && body.find('<') == std::string::npos) reason += " (" + body + ")";
     }
@@ -458,9 +463,11 @@ struct MjpegStreamClient::Impl {
 MjpegStreamClient::MjpegStreamClient(StreamClientOptions options, FrameCallback on_frame, StatusCallback on_status)
     : impl_(std::make_unique<Impl>()) {
   global_init();
-  const std::string scheme = lower(options.url.substr(0, options.url.find("://") == std::string::npos ? 0 : options.url.find("://")));
+  const std::string scheme =
+      lower(options.url.substr(0, options.url.find("://") == std::string::npos ? 0 : options.url.find("://")));
   if (scheme != "http" && scheme != "https") {
-    throw std::invalid_argument("stream URL must start with http:// or https://, got '" + redact_url(options.url) + "'");
+    throw std::invalid_argument("stream URL must start with http:// or https://, got '" + redact_url(options.url) +
+                                "'");
   }
   if (!(options.connect_timeout_s > 0) || !(options.stall_timeout_s > 0)) {
     throw std::invalid_argument("connect_timeout_s and stall_timeout_s must be > 0");

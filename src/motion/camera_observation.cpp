@@ -2,8 +2,8 @@
 
 #include "multicam_localization/geometry/triangulation.hpp"
 
-#include <Eigen/LU>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/LU>
 
 #include <algorithm>
 #include <cmath>
@@ -23,7 +23,8 @@ std::optional<Eigen::Vector2d> centroid_of(const CameraModel& camera, const Eige
   return *pixel + geometry::sphere_centroid_offset_px(camera.camera, p_cam, camera.marker_radius_m);
 }
 
-std::optional<Eigen::Vector3d> ray_meets_plane(const CameraModel& camera, const Eigen::Vector2d& pixel, double height_m) {
+std::optional<Eigen::Vector3d> ray_meets_plane(const CameraModel& camera, const Eigen::Vector2d& pixel,
+                                               double height_m) {
   const auto ray_cam = camera.camera.unproject(pixel);
   if (!ray_cam) return std::nullopt;
   const Eigen::Vector3d ray = camera.T_map_camera.linear() * *ray_cam;
@@ -85,7 +86,8 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
     J.col(k) = (*a - *b) / (2.0 * h);
   }
   // A height error moves the point along the ray: d p / d height = ray / ray_z.
-  const Eigen::Vector3d along = (*p - camera.T_map_camera.translation()) / (height_m - camera.T_map_camera.translation().z());
+  const Eigen::Vector3d along =
+      (*p - camera.T_map_camera.translation()) / (height_m - camera.T_map_camera.translation().z());
   SingleViewFix fix;
   fix.p_map = *p;
   fix.cov_m2 = J * covariance_px2 * J.transpose() + height_variance_m2 * along * along.transpose();
@@ -96,13 +98,16 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
 void TimeOffsetConfig::validate() const {
   if (!std::isfinite(initial_offset_s) || std::abs(initial_offset_s) > 10.0)
     throw std::invalid_argument("time offset: initial_offset_s must be finite and within 10 s");
-  if (!(initial_std_s > 0.0 && initial_std_s <= 10.0)) throw std::invalid_argument("time offset: initial_std_s must be in (0, 10] s");
+  if (!(initial_std_s > 0.0 && initial_std_s <= 10.0))
+    throw std::invalid_argument("time offset: initial_std_s must be in (0, 10] s");
   if (!(random_walk_s_per_sqrt_s >= 0.0 && random_walk_s_per_sqrt_s < 1.0))
     throw std::invalid_argument("time offset: random_walk_s_per_sqrt_s must be in [0, 1)");
-  if (!(min_image_speed_px_per_s >= 0.0)) throw std::invalid_argument("time offset: min_image_speed_px_per_s must be >= 0");
+  if (!(min_image_speed_px_per_s >= 0.0))
+    throw std::invalid_argument("time offset: min_image_speed_px_per_s must be >= 0");
   if (!(jitter_forgetting > 0.0 && jitter_forgetting <= 1.0))
     throw std::invalid_argument("time offset: jitter_forgetting must be in (0, 1]");
-  if (!(max_jitter_s >= 0.0 && max_jitter_s <= 1.0)) throw std::invalid_argument("time offset: max_jitter_s must be in [0, 1] s");
+  if (!(max_jitter_s >= 0.0 && max_jitter_s <= 1.0))
+    throw std::invalid_argument("time offset: max_jitter_s must be in [0, 1] s");
 }
 
 StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config) : config_(config) { config_.validate(); }
@@ -130,14 +135,17 @@ bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2
 
 void PixelNoiseConfig::validate() const {
   if (!(min_scale > 0.0 && min_scale <= 1.0)) throw std::invalid_argument("pixel noise: min_scale must be in (0, 1]");
-  if (!(max_scale >= 1.0 && max_scale <= 1e4)) throw std::invalid_argument("pixel noise: max_scale must be in [1, 1e4]");
+  if (!(max_scale >= 1.0 && max_scale <= 1e4))
+    throw std::invalid_argument("pixel noise: max_scale must be in [1, 1e4]");
   if (!(step > 0.0 && step <= 1.0)) throw std::invalid_argument("pixel noise: step must be in (0, 1]");
 }
 
-PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseConfig& config) : config_(config) { config_.validate(); }
+PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseConfig& config) : config_(config) {
+  config_.validate();
+}
 
-bool PixelNoiseScaleEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2d& S_state, const Eigen::Matrix2d& R,
-                                      const Eigen::Vector2d& u) {
+bool PixelNoiseScaleEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2d& S_state,
+                                      const Eigen::Matrix2d& R, const Eigen::Vector2d& u) {
   if (!config_.adapt) return false;
   if (!r.allFinite() || !S_state.allFinite() || !R.allFinite() || !u.allFinite()) return false;
   // Across u; along both axes (their sum: chi-square(2), median 1.386) when the marker stands still.
@@ -175,8 +183,8 @@ std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& o
          "# Read back as start values (~time_offsets_file).\ncameras:\n";
   if (offsets.empty()) out << "  {}\n";
   for (const auto& [name, o] : offsets)
-    out << "  " << name << ": {time_offset_s: " << o.time_offset_s << ", std_s: " << o.std_s << ", jitter_s: " << o.jitter_s
-        << "}\n";
+    out << "  " << name << ": {time_offset_s: " << o.time_offset_s << ", std_s: " << o.std_s
+        << ", jitter_s: " << o.jitter_s << "}\n";
   return out.str();
 }
 
@@ -205,7 +213,8 @@ std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string
         throw std::invalid_argument("time offsets YAML: camera '" + name + "': " + key + " is not a number");
       }
       if (!std::isfinite(value) || std::abs(value) > 10.0)
-        throw std::invalid_argument("time offsets YAML: camera '" + name + "': " + key + " must be finite and within 10 s");
+        throw std::invalid_argument("time offsets YAML: camera '" + name + "': " + key +
+                                    " must be finite and within 10 s");
     };
     read("time_offset_s", o.time_offset_s, true);
     read("std_s", o.std_s, false);
@@ -215,7 +224,8 @@ std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string
   return out;
 }
 
-int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px, const std::vector<MarkerCandidate>& candidates) {
+int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px,
+                          const std::vector<MarkerCandidate>& candidates) {
   int best = -1;
   double best_score = 0.0;
   for (size_t i = 0; i < candidates.size(); ++i) {

@@ -72,9 +72,7 @@ void arc_jacobians(const Pose2D& start, double ds, double dth, Eigen::Matrix3d* 
     (*F_start)(1, 2) = ds * s * ca;
   }
   if (F_step) {
-    *F_step << s * ca, 0.5 * ds * (sp * ca - s * sa),
-               s * sa, 0.5 * ds * (sp * sa + s * ca),
-               0.0, 1.0;
+    *F_step << s * ca, 0.5 * ds * (sp * ca - s * sa), s * sa, 0.5 * ds * (sp * sa + s * ca), 0.0, 1.0;
   }
 }
 

@@ -12,7 +12,8 @@ Pose2D interpolate_truth(const std::vector<TruthRecord>& truth, double t) {
   if (truth.empty()) throw std::invalid_argument("interpolate_truth: no truth samples");
   if (t <= truth.front().t) return truth.front().map_base;
   if (t >= truth.back().t) return truth.back().map_base;
-  const auto it = std::upper_bound(truth.begin(), truth.end(), t, [](double v, const TruthRecord& r) { return v < r.t; });
+  const auto it =
+      std::upper_bound(truth.begin(), truth.end(), t, [](double v, const TruthRecord& r) { return v < r.t; });
   const TruthRecord& b = *it;
   const TruthRecord& a = *(it - 1);
   const double alpha = (t - a.t) / (b.t - a.t);
@@ -30,7 +31,8 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<T
   return evaluate_fusion(config, inputs, options);
 }
 
-FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs, const EvaluationOptions& options) {
+FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs,
+                                 const EvaluationOptions& options) {
   const auto& ticks = inputs.ticks;
   const auto& truth = inputs.truth;
   const auto& fixes_in = inputs.fixes;
@@ -43,23 +45,27 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
   std::vector<FixRecord> fixes = fixes_in;
   for (auto& f : fixes)
     if (!std::isfinite(f.arrival_t)) f.arrival_t = f.t;
-  std::stable_sort(fixes.begin(), fixes.end(), [](const FixRecord& a, const FixRecord& b) { return a.arrival_t < b.arrival_t; });
+  std::stable_sort(fixes.begin(), fixes.end(),
+                   [](const FixRecord& a, const FixRecord& b) { return a.arrival_t < b.arrival_t; });
   std::vector<CameraObservationRecord> observations = inputs.observations;
   for (const auto& ob : observations)
     if (ob.camera < 0 || ob.camera >= static_cast<int>(inputs.cameras.size()))
       throw std::invalid_argument("evaluate_fusion: an observation names camera " + std::to_string(ob.camera) +
                                   ", beyond the " + std::to_string(inputs.cameras.size()) + " cameras given");
-  std::stable_sort(observations.begin(), observations.end(),
-                   [](const CameraObservationRecord& a, const CameraObservationRecord& b) { return a.arrival_s < b.arrival_s; });
+  std::stable_sort(
+      observations.begin(), observations.end(),
+      [](const CameraObservationRecord& a, const CameraObservationRecord& b) { return a.arrival_s < b.arrival_s; });
 
   FusionFilter filter(config);
   for (const auto& c : inputs.cameras) filter.add_camera(c.model, c.timing);
   DiffDriveOdometry odom(config.robot);
   const Pose2D start = interpolate_truth(truth, ticks.front().t);
   if (options.initialize_from_truth)
-    filter.set_pose(ticks.front().t, start,
-                    Eigen::Vector3d(options.initial_std_m * options.initial_std_m, options.initial_std_m * options.initial_std_m,
-                                    options.initial_yaw_std_rad * options.initial_yaw_std_rad).asDiagonal());
+    filter.set_pose(
+        ticks.front().t, start,
+        Eigen::Vector3d(options.initial_std_m * options.initial_std_m, options.initial_std_m * options.initial_std_m,
+                        options.initial_yaw_std_rad * options.initial_yaw_std_rad)
+            .asDiagonal());
   const Eigen::Vector3d& o = config.robot.marker_offset_m;
   FusionEvaluation ev;
   double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0, nees_xy = 0.0, nees_yaw = 0.0;
@@ -120,8 +126,8 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs&
   ev.wheel_scale_errors = filter.wheel_scale_errors();
   ev.wheel_scale_std = filter.wheel_scale_covariance().diagonal().cwiseSqrt();
   for (int c = 0; c < filter.num_cameras(); ++c) {
-    ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c), filter.time_offset_std_s(c),
-                          filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});
+    ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c),
+                          filter.time_offset_std_s(c), filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});
   }
   return ev;
 }

@@ -29,7 +29,8 @@ Eigen::Vector2d wheel_travels_m(const Pose2D& step, double axle_m) {
 }
 
 bool finite_psd(const Eigen::Matrix2d& M) {
-  if (!M.allFinite() || (M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + M.cwiseAbs().maxCoeff())) return false;
+  if (!M.allFinite() || (M - M.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + M.cwiseAbs().maxCoeff()))
+    return false;
   Eigen::LLT<Eigen::Matrix2d> llt(M);
   return llt.info() == Eigen::Success && M(0, 0) > 0.0 && M(1, 1) > 0.0;
 }
@@ -217,7 +218,7 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
 }
 
 FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Vector3d& p, const Eigen::Matrix3d& R,
-                                                        bool use_z) {
+                                                       bool use_z) {
   ++stats_.fixes_received;
   use_z = use_z && R(2, 2) >= config_.min_height_variance_m2;
   if (!std::isfinite(t) || !p.allFinite() || !finite_psd(R.topLeftCorner<2, 2>()) || !R.allFinite()) {
@@ -268,13 +269,19 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
   }
   switch (result) {
     case FixResult::kAccepted:
-    case FixResult::kInitialized: ++stats_.fixes_accepted; break;
-    case FixResult::kRejectedOutlier: ++stats_.fixes_rejected_outlier; break;
+    case FixResult::kInitialized:
+      ++stats_.fixes_accepted;
+      break;
+    case FixResult::kRejectedOutlier:
+      ++stats_.fixes_rejected_outlier;
+      break;
     case FixResult::kRejectedTooOld:
       ++stats_.fixes_rejected_too_old;
       stats_.last_warning = "position fix older than the history (history_length_s): dropped";
       break;
-    case FixResult::kRejectedInvalid: ++stats_.fixes_rejected_invalid; break;
+    case FixResult::kRejectedInvalid:
+      ++stats_.fixes_rejected_invalid;
+      break;
   }
   return result;
 }
@@ -315,8 +322,7 @@ void FusionFilter::initialize_from_fix(const Measurement& m, double initial_yaw,
 
 FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {
   // First entry with a time after m: m goes before it (equal times keep arrival order).
-  auto it = std::upper_bound(history_.begin(), history_.end(), m.t,
-                             [](double t, const Entry& e) { return t < e.m.t; });
+  auto it = std::upper_bound(history_.begin(), history_.end(), m.t, [](double t, const Entry& e) { return t < e.m.t; });
   if (it == history_.begin()) return FixResult::kRejectedTooOld;
   const size_t index = static_cast<size_t>(it - history_.begin());
   Snapshot s = history_[index - 1].after;
@@ -352,8 +358,8 @@ Pose2D FusionFilter::scaled_step(const Snapshot& s, const Pose2D& step, Eigen::M
   const Eigen::Vector2d d = wheel_travels_m(step, L);
   const double d_left = d.x(), d_right = d.y();
   const double ch = std::cos(0.5 * step.yaw), sh = std::sin(0.5 * step.yaw);
-  if (J_scale) *J_scale << 0.5 * d_left * ch, 0.5 * d_right * ch, 0.5 * d_left * sh, 0.5 * d_right * sh, -d_left / L,
-      d_right / L;
+  if (J_scale)
+    *J_scale << 0.5 * d_left * ch, 0.5 * d_right * ch, 0.5 * d_left * sh, 0.5 * d_right * sh, -d_left / L, d_right / L;
   const double extra_m = 0.5 * (s.x[kScaleLeft] * d_left + s.x[kScaleRight] * d_right);
   const double extra_yaw = (s.x[kScaleRight] * d_right - s.x[kScaleLeft] * d_left) / L;
   return {step.x + extra_m * ch, step.y + extra_m * sh, step.yaw + extra_yaw};
@@ -423,7 +429,7 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
 }
 
 FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
-                                           Innovation* innovation) const {
+                                            Innovation* innovation) const {
   if (m.kind == Kind::kOdometry) {
     if (!s.last_odom) {
       // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
@@ -516,7 +522,8 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
   // dt then moves the image by (u + du) dt. That second-order part goes into R (E[u u^T] =
   // u u^T + cov(u)); without it a first frame seen at v = 0 pinned the pose instead of the offset.
   const Eigen::Vector2d du_dv = projection->J_point * Eigen::Vector3d(c, sn, 0.0);
-  const Eigen::Vector2d du_dw = projection->J_point * Eigen::Vector3d(-sn * o.x() - c * o.y(), c * o.x() - sn * o.y(), 0.0);
+  const Eigen::Vector2d du_dw =
+      projection->J_point * Eigen::Vector3d(-sn * o.x() - c * o.y(), c * o.x() - sn * o.y(), 0.0);
   const Eigen::Matrix2d cov_u = du_dv * du_dv.transpose() * s.P(3, 3) + du_dw * du_dw.transpose() * s.P(4, 4) +
                                 (du_dv * du_dw.transpose() + du_dw * du_dv.transpose()) * s.P(3, 4);
   const long k = kFirstOffset + m.camera;
@@ -536,7 +543,8 @@ bool FusionFilter::linearize_projection(const Measurement& m, const Snapshot& s,
 }
 
 int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& timing) {
-  if (model.camera.width() <= 0 || model.camera.height() <= 0 || !(model.camera.fx() > 0.0) || !(model.camera.fy() > 0.0))
+  if (model.camera.width() <= 0 || model.camera.height() <= 0 || !(model.camera.fx() > 0.0) ||
+      !(model.camera.fy() > 0.0))
     throw std::invalid_argument("camera '" + model.name + "': needs a calibrated camera (size > 0, fx, fy > 0)");
   if (!model.T_map_camera.matrix().allFinite())
     throw std::invalid_argument("camera '" + model.name + "': T_map_camera is not finite");
@@ -564,7 +572,8 @@ int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& t
 std::optional<Eigen::Vector2d> FusionFilter::predicted_pixel(int index) const {
   if (!initialized()) return std::nullopt;
   const Vector5d& x = state();
-  const auto p = project_marker(cameras_.at(static_cast<size_t>(index)).model, config_.robot.marker_offset_m, x[0], x[1], x[2]);
+  const auto p =
+      project_marker(cameras_.at(static_cast<size_t>(index)).model, config_.robot.marker_offset_m, x[0], x[1], x[2]);
   if (!p) return std::nullopt;
   return p->pixel;
 }
@@ -575,7 +584,8 @@ int FusionFilter::camera_index(const std::string& name) const {
   return -1;
 }
 
-std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camera, double t, const Eigen::Vector2d& pixel,
+std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camera, double t,
+                                                                       const Eigen::Vector2d& pixel,
                                                                        const Eigen::Matrix2d& covariance_px2) const {
   const CameraModel& model = cameras_.at(static_cast<size_t>(camera)).model;
   // The sphere's centroid offset at the marker's distance: close enough for a start-up fix.
@@ -585,7 +595,8 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
   if (model.marker_radius_m > 0.0) {
     const Eigen::Vector3d p_cam = model.T_map_camera.inverse() * fix->p_map;
     const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(model.camera, p_cam, model.marker_radius_m);
-    if (const auto corrected = marker_from_single_view(model, pixel - offset, cov_px2, config_.robot.marker_offset_m.z()))
+    if (const auto corrected =
+            marker_from_single_view(model, pixel - offset, cov_px2, config_.robot.marker_offset_m.z()))
       fix = corrected;
   }
   // The fix stands at stamp - offset, but the offset is known only to its sd: the marker moved by
@@ -613,7 +624,8 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
   ++camera.stats.received;
   if (!std::isfinite(stamp_s) || !pixel.allFinite() || !finite_psd(covariance_px2)) {
     ++camera.stats.rejected_invalid;
-    stats_.last_warning = "camera '" + camera.model.name + "': observation with a non-finite value or a bad covariance: dropped";
+    stats_.last_warning =
+        "camera '" + camera.model.name + "': observation with a non-finite value or a bad covariance: dropped";
     return FixResult::kRejectedInvalid;
   }
   const double offset_s = time_offset_s(index);
@@ -632,8 +644,8 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
     if (result == FixResult::kRejectedInvalid) ++camera.stats.rejected_invalid;
     return result;
   }
-  Measurement m{Kind::kProjection, t, Pose2D{}, Eigen::Vector3d(pixel.x(), pixel.y(), 0.0), Eigen::Matrix3d::Zero(), false,
-                index, offset_s};
+  Measurement m{Kind::kProjection,       t,     Pose2D{}, Eigen::Vector3d(pixel.x(), pixel.y(), 0.0),
+                Eigen::Matrix3d::Zero(), false, index,    offset_s};
   m.R.topLeftCorner<2, 2>() = 0.5 * (covariance_px2 + covariance_px2.transpose());
   FixResult result = insert(m);
   camera.stats.last_mahalanobis = last_innovation_.mahalanobis;
@@ -649,7 +661,8 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
       break;
     case FixResult::kRejectedOutlier:
       ++camera.stats.rejected_outlier;
-      if (config_.reinitialize_after_rejections > 0 && ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
+      if (config_.reinitialize_after_rejections > 0 &&
+          ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
         if (const auto fix = single_view_fix(index, t, pixel, covariance_px2)) {
           const Snapshot& newest = history_.back().after;
           const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
@@ -663,12 +676,17 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
         }
       }
       break;
-    case FixResult::kRejectedTooOld: ++camera.stats.rejected_too_old; break;
+    case FixResult::kRejectedTooOld:
+      ++camera.stats.rejected_too_old;
+      break;
     case FixResult::kRejectedInvalid:
       ++camera.stats.rejected_invalid;
-      stats_.last_warning = "camera '" + camera.model.name + "': the marker predicted behind the camera: observation dropped";
+      stats_.last_warning =
+          "camera '" + camera.model.name + "': the marker predicted behind the camera: observation dropped";
       break;
-    case FixResult::kInitialized: ++camera.stats.accepted; break;
+    case FixResult::kInitialized:
+      ++camera.stats.accepted;
+      break;
   }
   return result;
 }
@@ -686,8 +704,9 @@ Eigen::Vector2d FusionFilter::wheel_scale_errors() const {
   return history_.back().after.x.segment<2>(kScaleLeft);
 }
 Eigen::Matrix2d FusionFilter::wheel_scale_covariance() const {
-  if (!initialized()) return std::pow(config_.estimate_wheel_scale ? config_.robot.noise.scale_std : 0.0, 2) *
-                             Eigen::Matrix2d::Identity();
+  if (!initialized())
+    return std::pow(config_.estimate_wheel_scale ? config_.robot.noise.scale_std : 0.0, 2) *
+           Eigen::Matrix2d::Identity();
   return history_.back().after.P.block<2, 2>(kScaleLeft, kScaleLeft);
 }
 Matrix5d FusionFilter::covariance() const {

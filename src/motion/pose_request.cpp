@@ -23,8 +23,8 @@ std::string check_pose_request(const PoseRequest& r, double now_s, const PoseReq
   }
   for (int i = 0; i < 2; ++i) {
     if (std::abs(position[i]) > limits.max_abs_xy_m) {
-      return std::string(position_names[i]) + " = " + num(position[i]) + " m is beyond the map (|x|, |y| <= " +
-             num(limits.max_abs_xy_m) + " m)";
+      return std::string(position_names[i]) + " = " + num(position[i]) +
+             " m is beyond the map (|x|, |y| <= " + num(limits.max_abs_xy_m) + " m)";
     }
   }
   const double q[4] = {r.qx, r.qy, r.qz, r.qw};
@@ -33,7 +33,8 @@ std::string check_pose_request(const PoseRequest& r, double now_s, const PoseReq
   }
   const double norm = std::sqrt(r.qx * r.qx + r.qy * r.qy + r.qz * r.qz + r.qw * r.qw);
   if (std::abs(norm - 1.0) > limits.quaternion_norm_tolerance) {
-    return "orientation quaternion has norm " + num(norm) + ": it must be a unit quaternion (yaw only: z = sin(yaw/2), w = cos(yaw/2))";
+    return "orientation quaternion has norm " + num(norm) +
+           ": it must be a unit quaternion (yaw only: z = sin(yaw/2), w = cos(yaw/2))";
   }
   Eigen::Matrix<double, 6, 6> c;
   for (int i = 0; i < 36; ++i) {

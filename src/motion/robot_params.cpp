@@ -14,12 +14,15 @@ void RobotParams::validate() const {
     throw std::invalid_argument("ticks_per_rev must be positive (22016 for 512 pulses x 43:1), got " +
                                 std::to_string(ticks_per_rev));
   if (!(wheel_radius_m > 0.0) || !std::isfinite(wheel_radius_m))
-    throw std::invalid_argument("wheel_radius_m must be a positive number of metres, got " + std::to_string(wheel_radius_m));
+    throw std::invalid_argument("wheel_radius_m must be a positive number of metres, got " +
+                                std::to_string(wheel_radius_m));
   if (!(axle_length_m > 0.0) || !std::isfinite(axle_length_m))
-    throw std::invalid_argument("axle_length_m must be a positive number of metres, got " + std::to_string(axle_length_m));
+    throw std::invalid_argument("axle_length_m must be a positive number of metres, got " +
+                                std::to_string(axle_length_m));
   if (!marker_offset_m.allFinite()) throw std::invalid_argument("marker offset must be finite");
   if (!(noise.slip_variance_m2_per_m >= 0.0) || !std::isfinite(noise.slip_variance_m2_per_m))
-    throw std::invalid_argument("slip_variance_m2_per_m must be >= 0, got " + std::to_string(noise.slip_variance_m2_per_m));
+    throw std::invalid_argument("slip_variance_m2_per_m must be >= 0, got " +
+                                std::to_string(noise.slip_variance_m2_per_m));
   const auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
   if (!non_negative(noise.scale_std) || noise.scale_std > 0.5)
     throw std::invalid_argument("wheel_scale_std must be in [0, 0.5], got " + std::to_string(noise.scale_std));

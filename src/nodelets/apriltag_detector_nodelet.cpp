@@ -7,17 +7,16 @@
 #include "multicam_localization/detect/apriltag_detector.hpp"
 
 #include <geometry_msgs/TransformStamped.h>
-#include <pluginlib/class_list_macros.hpp>
 #include <sensor_msgs/CameraInfo.h>
 #include <tf2_ros/transform_broadcaster.h>
+#include <pluginlib/class_list_macros.hpp>
 
 #include <optional>
 
 namespace mcl::nodelets {
 
-class AprilTagDetectorNodelet
-    : public ReconfigurableDetectorNodelet<detect::AprilTagDetector, detect::AprilTagParams,
-                                           multicam_localization::AprilTagDetectorConfig> {
+class AprilTagDetectorNodelet : public ReconfigurableDetectorNodelet<detect::AprilTagDetector, detect::AprilTagParams,
+                                                                     multicam_localization::AprilTagDetectorConfig> {
   void setup(ros::NodeHandle& nh, ros::NodeHandle& pnh) override {
     pnh.param("tag_size_m", tag_size_m_, 0.0);
     if (tag_size_m_ > 0) {

@@ -15,9 +15,8 @@
 
 namespace mcl::nodelets {
 
-class BlobDetectorNodelet
-    : public ReconfigurableDetectorNodelet<detect::BlobDetector, detect::BlobDetectorParams,
-                                           multicam_localization::BlobDetectorConfig> {
+class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDetector, detect::BlobDetectorParams,
+                                                                 multicam_localization::BlobDetectorConfig> {
   void setup(ros::NodeHandle& nh, ros::NodeHandle& pnh) override {
     detect::BlobDetectorParams p;
     XmlRpc::XmlRpcValue value;
@@ -31,7 +30,8 @@ class BlobDetectorNodelet
     learn_srv_ = pnh.advertiseService("learn_colour", &BlobDetectorNodelet::on_learn_colour, this);
   }
 
-  bool on_learn_colour(multicam_localization::LearnColour::Request& req, multicam_localization::LearnColour::Response& res) {
+  bool on_learn_colour(multicam_localization::LearnColour::Request& req,
+                       multicam_localization::LearnColour::Response& res) {
     cv::Mat image;
     {
       std::lock_guard<std::mutex> lock(last_mutex_);
@@ -39,8 +39,9 @@ class BlobDetectorNodelet
     }
     res.success = false;
     if (image.empty()) {
-      res.message = "no full-resolution image received yet (or only half-resolution ones): wait for image_raw, "
-                    "with half_resolution off";
+      res.message =
+          "no full-resolution image received yet (or only half-resolution ones): wait for image_raw, "
+          "with half_resolution off";
       return true;
     }
     if (req.class_name.empty()) {
@@ -55,8 +56,8 @@ class BlobDetectorNodelet
       for (const auto& c : p.classes) label = c.class_name == req.class_name ? c.label : label;
       if (label < 0)
         for (const auto& c : p.classes) label = std::max(label, c.label + 1);
-      auto learned = detect::learn_colour_class(image, cv::Rect(req.roi_x, req.roi_y, req.roi_width, req.roi_height), {},
-                                                req.class_name, std::max(label, 0));
+      auto learned = detect::learn_colour_class(image, cv::Rect(req.roi_x, req.roi_y, req.roi_width, req.roi_height),
+                                                {}, req.class_name, std::max(label, 0));
       bool replaced = false;
       for (auto& c : p.classes)
         if (c.class_name == req.class_name) {
@@ -70,9 +71,10 @@ class BlobDetectorNodelet
       if (!path.empty()) detect::write_colour_classes_file(path, p.classes);
       detector_ = std::move(detector);
       const auto& c = learned.colour;
-      res.message = "class " + c.class_name + (replaced ? " replaced" : " added") + ": hue " + std::to_string(c.hue_min) +
-                    ".." + std::to_string(c.hue_max) + ", sat >= " + std::to_string(c.sat_min) + ", val >= " +
-                    std::to_string(c.val_min) + " from " + std::to_string(learned.sample_pixels) + " pixels" +
+      res.message = "class " + c.class_name + (replaced ? " replaced" : " added") + ": hue " +
+                    std::to_string(c.hue_min) + ".." + std::to_string(c.hue_max) +
+                    ", sat >= " + std::to_string(c.sat_min) + ", val >= " + std::to_string(c.val_min) + " from " +
+                    std::to_string(learned.sample_pixels) + " pixels" +
                     (path.empty() ? " (not written: no classes_file)" : ", written to " + path);
       res.success = true;
     } catch (const std::exception& e) {

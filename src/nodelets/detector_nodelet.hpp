@@ -83,7 +83,8 @@ class DetectorNodelet : public nodelet::Nodelet {
     updater_ = std::make_unique<diagnostic_updater::Updater>(nh, pnh, getName());
     updater_->setHardwareID(camera_name_);
     updater_->add(output_topic() + " detector", this, &DetectorNodelet::diagnose);
-    diag_timer_ = nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->update(); });
+    diag_timer_ =
+        nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->update(); });
     NODELET_INFO("%s: %s -> %s (camera %s)", getName().c_str(),
                  compressed_ ? nh.resolveName("image_raw/compressed").c_str() : nh.resolveName("image_raw").c_str(),
                  nh.resolveName(output_topic()).c_str(), camera_name_.c_str());
@@ -110,7 +111,7 @@ class DetectorNodelet : public nodelet::Nodelet {
       ingest::DecodeOptions options;
       options.scale_denominator = scale;
       options.format = wanted_encoding() == sensor_msgs::image_encodings::MONO8 ? ingest::PixelFormat::mono8
-                                                                                 : ingest::PixelFormat::bgr8;
+                                                                                : ingest::PixelFormat::bgr8;
       image = jpeg_.decode(msg->data.data(), msg->data.size(), options);
     } catch (const std::exception& e) {
       drop(std::string("cannot decode JPEG: ") + e.what());

@@ -10,9 +10,7 @@
 namespace mcl::nodelets {
 
 class MjpegCameraNodelet : public nodelet::Nodelet {
-  void onInit() override {
-    camera_ = std::make_unique<ros_glue::MjpegCamera>(getNodeHandle(), getPrivateNodeHandle());
-  }
+  void onInit() override { camera_ = std::make_unique<ros_glue::MjpegCamera>(getNodeHandle(), getPrivateNodeHandle()); }
   std::unique_ptr<ros_glue::MjpegCamera> camera_;
 };
 

@@ -9,7 +9,9 @@
 namespace mcl::nodelets {
 
 class StereoAvoidanceNodelet : public nodelet::Nodelet {
-  void onInit() override { node_ = std::make_unique<ros_glue::StereoAvoidance>(getNodeHandle(), getPrivateNodeHandle()); }
+  void onInit() override {
+    node_ = std::make_unique<ros_glue::StereoAvoidance>(getNodeHandle(), getPrivateNodeHandle());
+  }
   std::unique_ptr<ros_glue::StereoAvoidance> node_;
 };
 

@@ -8,7 +8,9 @@ int main(int argc, char** argv) {
   nodelet::Loader loader(false);
   const nodelet::M_string remappings(ros::names::getRemappings());
   if (!loader.load(ros::this_node::getName(), "multicam_localization/BlobDetector", remappings, nodelet::V_string())) {
-    ROS_FATAL("blob_detector: could not load the multicam_localization/BlobDetector nodelet (a FATAL above says why; else: is the workspace sourced?)");
+    ROS_FATAL(
+        "blob_detector: could not load the multicam_localization/BlobDetector nodelet (a FATAL above says why; else: "
+        "is the workspace sourced?)");
     return 1;
   }
   ros::spin();

@@ -2,7 +2,8 @@
 // ~calibrate detects the reference points, the floor board and/or the AprilTags of the reference
 // file (method points, board, tags or all), solves PnP, refines all cameras jointly (when they
 // share targets, or asked to), refuses a camera over ~max_rms_px, warns about an uncertain one,
-// then publishes tf_static map -> <camera>_optical and saves the rig file atomically. Any failure: success=false, nothing published or saved.
+// then publishes tf_static map -> <camera>_optical and saves the rig file atomically. Any failure: success=false,
+// nothing published or saved.
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/extrinsic_calibration.hpp"
 #include "multicam_localization/ros/rig_calibration.hpp"
@@ -35,20 +36,23 @@ class ExtrinsicCalibratorNode {
     for (size_t i = 0; i < cameras_.size(); ++i) {
       auto& c = cameras_[i];
       const std::string& name = opt_.cameras[i];
-      c.image_sub = nh.subscribe<sensor_msgs::Image>(name + "/image_raw", 1, [this, i](const sensor_msgs::ImageConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        cameras_[i].image = m;
-      });
-      c.info_sub = nh.subscribe<sensor_msgs::CameraInfo>(name + "/camera_info", 1, [this, i](const sensor_msgs::CameraInfoConstPtr& m) {
-        std::lock_guard<std::mutex> lock(mutex_);
-        cameras_[i].info = m;
-      });
+      c.image_sub =
+          nh.subscribe<sensor_msgs::Image>(name + "/image_raw", 1, [this, i](const sensor_msgs::ImageConstPtr& m) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            cameras_[i].image = m;
+          });
+      c.info_sub = nh.subscribe<sensor_msgs::CameraInfo>(name + "/camera_info", 1,
+                                                         [this, i](const sensor_msgs::CameraInfoConstPtr& m) {
+                                                           std::lock_guard<std::mutex> lock(mutex_);
+                                                           cameras_[i].info = m;
+                                                         });
     }
     // The previous calibration stays in effect until a new one succeeds.
     const std::string& file = opt_.extrinsics_file;
     if (std::filesystem::exists(file)) {
       try {
-        broadcaster_.sendTransform(mcl::ros_glue::to_map_transforms(mcl::geometry::read_camera_rig_file(file), ros::Time::now()));
+        broadcaster_.sendTransform(
+            mcl::ros_glue::to_map_transforms(mcl::geometry::read_camera_rig_file(file), ros::Time::now()));
         ROS_INFO("extrinsic_calibrator: published the saved calibration %s", file.c_str());
       } catch (const std::exception& e) {
         ROS_WARN("extrinsic_calibrator: cannot load %s: %s", file.c_str(), e.what());
@@ -110,9 +114,11 @@ class ExtrinsicCalibratorNode {
         const auto calib = mcl::ros_glue::from_camera_info_msg(*info);
         const cv::Mat bgr = cv_bridge::toCvShare(image, "bgr8")->image;
         auto sol = mcl::calib::solve_camera_from_image(method, bgr, calib, inputs);
-        ROS_INFO("extrinsic_calibrator: %s by %s: %d points, %d board corners, %d tag corners, RMS %.3f px, centre sd %.1f mm",
-                 name.c_str(), method.c_str(), sol.reference_points_used, sol.board_corners_used, sol.tag_corners_used,
-                 sol.pose.rms_px, std::sqrt(sol.pose.centre_covariance.trace()) * 1e3);
+        ROS_INFO(
+            "extrinsic_calibrator: %s by %s: %d points, %d board corners, %d tag corners, RMS %.3f px, centre sd %.1f "
+            "mm",
+            name.c_str(), method.c_str(), sol.reference_points_used, sol.board_corners_used, sol.tag_corners_used,
+            sol.pose.rms_px, std::sqrt(sol.pose.centre_covariance.trace()) * 1e3);
         for (const auto& note : sol.notes) ROS_WARN("extrinsic_calibrator: %s: %s", name.c_str(), note.c_str());
         cal.add(name, info->header.frame_id.empty() ? name + "_optical" : info->header.frame_id, calib, std::move(sol));
       } catch (const std::exception& e) {

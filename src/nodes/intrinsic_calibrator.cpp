@@ -24,8 +24,8 @@ namespace {
 class IntrinsicCalibratorNode {
  public:
   IntrinsicCalibratorNode(ros::NodeHandle& nh, ros::NodeHandle& pnh) : updater_(nh, pnh) {
-    const auto board = mcl::calib::BoardSpec::parse(pnh.param<std::string>("board", "9x6"),
-                                                    pnh.param("square_size_m", 0.025));
+    const auto board =
+        mcl::calib::BoardSpec::parse(pnh.param<std::string>("board", "9x6"), pnh.param("square_size_m", 0.025));
     camera_name_ = pnh.param<std::string>("camera_name", "camera");
     collector_ = std::make_unique<mcl::calib::ViewCollector>(board, mcl::calib::IntrinsicOptions{});
     // Calls reconfigure() at once with the private parameters (or the .cfg defaults).

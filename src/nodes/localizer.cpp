@@ -64,7 +64,8 @@ class LocalizerNode {
     // sample: publish each instant once (tf2 warns of repeated data, and the pose would repeat).
     if (stamp == last_published_) return;
     last_published_ = stamp;
-    if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(filter_.map_odom(), stamp, map_frame_, odom_frame_));
+    if (publish_tf_)
+      tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(filter_.map_odom(), stamp, map_frame_, odom_frame_));
     geometry_msgs::PoseWithCovarianceStamped pose;
     pose.header.stamp = stamp;
     pose.header.frame_id = map_frame_;
@@ -110,7 +111,8 @@ class LocalizerNode {
     if (!msg.header.frame_id.empty() && msg.header.frame_id != map_frame_)
       return "pose must be given in the map frame '" + map_frame_ + "', not '" + msg.header.frame_id + "'";
     const double t = msg.header.stamp.isZero() ? ros::Time::now().toSec() : msg.header.stamp.toSec();
-    if (const std::string bad = mcl::motion::check_pose_request(mcl::ros_glue::to_pose_request(msg), ros::Time::now().toSec());
+    if (const std::string bad =
+            mcl::motion::check_pose_request(mcl::ros_glue::to_pose_request(msg), ros::Time::now().toSec());
         !bad.empty())
       return "refused, pose unchanged: " + bad;
     try {
@@ -151,8 +153,9 @@ class LocalizerNode {
                        " s (is wheel_odometry receiving wheel_ticks?): nothing is published; without wheels,"
                        " use the triangulator's pose (lab.launch fusion:=false)");
     else if (!filter_.initialized())
-      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, s.resets ? "reset (" + s.last_warning + "): waiting for a fix"
-                                                                     : "waiting for the first fix or set_pose");
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, s.resets
+                                                                ? "reset (" + s.last_warning + "): waiting for a fix"
+                                                                : "waiting for the first fix or set_pose");
     else if (fix_rate == 0.0)
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "no accepted fix in 5 s: odometry only");
     else

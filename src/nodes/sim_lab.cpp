@@ -5,11 +5,11 @@
 // the robot's forward stereo pair under stereo/ (SimStereoPublisher: ~stereo, ~stereo_rate_hz,
 // ~stereo_supersampling). Cameras follow the lab's timing model (~timing: free-running or
 // synchronized). Time is ROS time, so use_sim_time works: sim time = now - start.
+#include "multicam_localization/ros/sim_lab.hpp"
 #include "multicam_localization/WheelTicks.h"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
 #include "multicam_localization/ros/conversions.hpp"
-#include "multicam_localization/ros/sim_lab.hpp"
 #include "multicam_localization/ros/sim_stereo_publisher.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
 #include "multicam_localization/sim/command_watchdog.hpp"
@@ -25,9 +25,9 @@
 #include <tf2_ros/static_transform_broadcaster.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <algorithm>
 #include <filesystem>
 #include <memory>
 #include <mutex>
@@ -74,7 +74,8 @@ class SimLabNode {
     marker_pub_ = nh.advertise<geometry_msgs::PointStamped>("ground_truth/marker", 10);
     cmd_sub_ = nh.subscribe("cmd_vel", 10, &SimLabNode::on_cmd_vel, this);
     for (int i = 0; i < lab_->num_cameras(); ++i)
-      truth_pubs_.push_back(pnh.advertise<multicam_localization::SimFrameTruth>(lab_->camera_name(i) + "/frame_truth", 50));
+      truth_pubs_.push_back(
+          pnh.advertise<multicam_localization::SimFrameTruth>(lab_->camera_name(i) + "/frame_truth", 50));
     mcl::ros_glue::set_timing_params(pnh, *lab_);
     tick_timer_ = nh.createTimer(ros::Duration(1.0 / opt_.tick_rate_hz), &SimLabNode::on_tick, this);
     updater_.setHardwareID("sim_lab");
@@ -133,7 +134,8 @@ class SimLabNode {
       try {
         if (e.dropped) {
           ++frames_dropped_;
-          truth_pubs_[static_cast<size_t>(c)].publish(mcl::ros_glue::to_frame_truth_msg(e, start_, name, ros::Time::now()));
+          truth_pubs_[static_cast<size_t>(c)].publish(
+              mcl::ros_glue::to_frame_truth_msg(e, start_, name, ros::Time::now()));
           continue;
         }
         const auto t0 = std::chrono::steady_clock::now();
@@ -183,7 +185,8 @@ class SimLabNode {
     tm.right = ticks.right;
     ticks_pub_.publish(tm);
     // The truth as tf (map -> truth/base_link) and as the same pose on ground_truth/pose.
-    const auto tf = mcl::ros_glue::to_transform_stamped_msg(lab_->T_map_base(t), now, opt_.map_frame, truth_base_frame_);
+    const auto tf =
+        mcl::ros_glue::to_transform_stamped_msg(lab_->T_map_base(t), now, opt_.map_frame, truth_base_frame_);
     pose_pub_.publish(mcl::ros_glue::to_pose_stamped_msg(tf));
     marker_pub_.publish(mcl::ros_glue::to_point_msg(lab_->marker_position(t), now, opt_.map_frame));
     tf_.sendTransform(tf);

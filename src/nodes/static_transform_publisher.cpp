@@ -34,8 +34,9 @@ int main(int argc, char** argv) {
     }
   }
   if (args.size() != 8 && args.size() != 9) {
-    ROS_FATAL("usage: static_transform_publisher x y z yaw pitch roll parent child  (or x y z qx qy qz qw parent child,"
-              " or parent child _robot_config:=robot.yaml for the marker offset)");
+    ROS_FATAL(
+        "usage: static_transform_publisher x y z yaw pitch roll parent child  (or x y z qx qy qz qw parent child,"
+        " or parent child _robot_config:=robot.yaml for the marker offset)");
     return 2;
   }
   std::vector<double> v;

@@ -7,10 +7,10 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <image_transport/image_transport.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/image_encodings.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "stereo_pair_publisher");
@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   const std::string frame_id = pnh.param<std::string>("frame_id", "stereo_left_optical");
   cv::Mat left = cv::imread(left_path, cv::IMREAD_COLOR), right = cv::imread(right_path, cv::IMREAD_COLOR);
   if (left.empty() || right.empty()) {
-    ROS_FATAL("stereo_pair_publisher: cannot read ~left_image '%s' or ~right_image '%s'", left_path.c_str(), right_path.c_str());
+    ROS_FATAL("stereo_pair_publisher: cannot read ~left_image '%s' or ~right_image '%s'", left_path.c_str(),
+              right_path.c_str());
     return 1;
   }
   mcl::stereo::StereoCalibration calib;
@@ -31,8 +32,8 @@ int main(int argc, char** argv) {
     calib = mcl::stereo::read_stereo_calibration_file(calib_path);
     if (calib.left.width != left.cols || calib.left.height != left.rows) {
       throw std::runtime_error("the calibration is for " + std::to_string(calib.left.width) + "x" +
-                               std::to_string(calib.left.height) + " images, the files are " + std::to_string(left.cols) +
-                               "x" + std::to_string(left.rows));
+                               std::to_string(calib.left.height) + " images, the files are " +
+                               std::to_string(left.cols) + "x" + std::to_string(left.rows));
     }
     if (scale != 1.0) {
       calib = mcl::stereo::scale_calibration(calib, scale);
@@ -47,7 +48,8 @@ int main(int argc, char** argv) {
   auto left_pub = it.advertise("left/image_raw", 1), right_pub = it.advertise("right/image_raw", 1);
   auto left_info_pub = nh.advertise<sensor_msgs::CameraInfo>("left/camera_info", 1);
   auto right_info_pub = nh.advertise<sensor_msgs::CameraInfo>("right/camera_info", 1);
-  auto left_info = mcl::ros_glue::to_camera_info_msg(calib.left), right_info = mcl::ros_glue::to_camera_info_msg(calib.right);
+  auto left_info = mcl::ros_glue::to_camera_info_msg(calib.left),
+       right_info = mcl::ros_glue::to_camera_info_msg(calib.right);
   std_msgs::Header header;
   header.frame_id = frame_id;
   auto left_msg = cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8, left).toImageMsg();

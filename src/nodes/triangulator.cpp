@@ -28,7 +28,8 @@ class Triangulator {
   Triangulator(ros::NodeHandle& nh, ros::NodeHandle& pnh) : listener_(tf_buffer_) {
     std::vector<std::string> cameras;
     pnh.getParam("cameras", cameras);
-    if (cameras.empty()) throw std::invalid_argument("~cameras is empty: list the camera namespaces, e.g. [cam1, cam2]");
+    if (cameras.empty())
+      throw std::invalid_argument("~cameras is empty: list the camera namespaces, e.g. [cam1, cam2]");
     ros_glue::check_params_against_cfg<Config>(pnh);  // type and range of each cfg parameter, by name
     const std::string obs_topic = pnh.param<std::string>("observations_topic", "blobs");
     map_frame_ = pnh.param<std::string>("map_frame", "map");
@@ -45,7 +46,8 @@ class Triangulator {
     sync_->set_compensation(compensation);
     const auto offsets = ros_glue::read_time_offset_params(pnh);
     for (size_t i = 0; i < cameras.size(); ++i)
-      if (const auto it = offsets.find(cameras[i]); it != offsets.end()) sync_->set_time_offset(static_cast<int>(i), it->second);
+      if (const auto it = offsets.find(cameras[i]); it != offsets.end())
+        sync_->set_time_offset(static_cast<int>(i), it->second);
     // The tunables (cfg/Triangulator.cfg): the server loads ~gate_chi2 etc. and calls reconfigure()
     // once now; a bad start-up value stops the node, a bad later one is refused.
     server_.emplace(pnh);
@@ -174,8 +176,8 @@ class Triangulator {
     }
     const Eigen::Vector3d t(tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z);
     const auto base = geometry::base_below_marker(result.position_map, result.covariance_m2, t);
-    base_pub_.publish(ros_glue::to_position_pose_msg(base.position_m, base.covariance_m2, stamp, map_frame_,
-                                                     fixed_height_variance_));
+    base_pub_.publish(
+        ros_glue::to_position_pose_msg(base.position_m, base.covariance_m2, stamp, map_frame_, fixed_height_variance_));
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {

@@ -50,14 +50,15 @@ class WheelOdometryNode {
     }
     if (status == Status::kImplausibleJump) {
       ++glitches_;
-      ROS_WARN_THROTTLE(5.0, "wheel_odometry: counter jump faster than max_wheel_speed_mps (encoder reset?): step dropped");
+      ROS_WARN_THROTTLE(5.0,
+                        "wheel_odometry: counter jump faster than max_wheel_speed_mps (encoder reset?): step dropped");
       return;
     }
     const auto& pose = odometry_.pose();
-    odom_pub_.publish(mcl::ros_glue::to_odometry_msg(stamp, odom_frame_, base_frame_, pose, odometry_.covariance(),
-                                                     odometry_.linear_velocity_mps(), odometry_.angular_velocity_radps(),
-                                                     odometry_.linear_velocity_variance(),
-                                                     odometry_.angular_velocity_variance()));
+    odom_pub_.publish(
+        mcl::ros_glue::to_odometry_msg(stamp, odom_frame_, base_frame_, pose, odometry_.covariance(),
+                                       odometry_.linear_velocity_mps(), odometry_.angular_velocity_radps(),
+                                       odometry_.linear_velocity_variance(), odometry_.angular_velocity_variance()));
     if (publish_tf_) tf_.sendTransform(mcl::ros_glue::to_transform_stamped_msg(pose, stamp, odom_frame_, base_frame_));
   }
 

@@ -31,16 +31,17 @@ CameraInfoStore::CameraInfoStore(ros::NodeHandle nh, const std::string& camera_n
     : camera_name_(camera_name), path_(camera_info_url_path(url, camera_name)) {
   if (path_.empty()) {
     load_error_ = "not a file:// or package:// URL of an installed package";
-    ROS_ERROR("%s: camera_info_url '%s' is not a file:// or package:// URL of an installed package; publishing an "
-              "uncalibrated camera_info, and set_camera_info will refuse to save",
-              camera_name_.c_str(), url.c_str());
+    ROS_ERROR(
+        "%s: camera_info_url '%s' is not a file:// or package:// URL of an installed package; publishing an "
+        "uncalibrated camera_info, and set_camera_info will refuse to save",
+        camera_name_.c_str(), url.c_str());
   } else if (!url.empty()) {
     try {
       info_ = to_camera_info_msg(camera::read_camera_info_file(path_));
     } catch (const std::exception& e) {
       load_error_ = e.what();
-      ROS_ERROR("%s: cannot load camera_info_url '%s': %s; publishing an uncalibrated camera_info", camera_name_.c_str(),
-                url.c_str(), e.what());
+      ROS_ERROR("%s: cannot load camera_info_url '%s': %s; publishing an uncalibrated camera_info",
+                camera_name_.c_str(), url.c_str(), e.what());
     }
   }
   service_ = nh.advertiseService("set_camera_info", &CameraInfoStore::on_set, this);
@@ -82,7 +83,8 @@ bool CameraInfoStore::set(const sensor_msgs::CameraInfo& info, std::string& mess
   return true;
 }
 
-bool CameraInfoStore::on_set(sensor_msgs::SetCameraInfo::Request& request, sensor_msgs::SetCameraInfo::Response& response) {
+bool CameraInfoStore::on_set(sensor_msgs::SetCameraInfo::Request& request,
+                             sensor_msgs::SetCameraInfo::Response& response) {
   response.success = set(request.camera_info, response.status_message);
   if (response.success) {
     ROS_INFO("%s: set_camera_info: %s", camera_name_.c_str(), response.status_message.c_str());

@@ -145,7 +145,8 @@ detect::ObservationSet from_observations_msg(const multicam_localization::Observ
     copy_common_observation_fields(o, m);
     o.pixel = {m.x_px, m.y_px};
     o.covariance_px2 << m.covariance_px2[0], m.covariance_px2[1], m.covariance_px2[2], m.covariance_px2[3];
-    for (size_t i = 0; i + 1 < m.corners_px.size(); i += 2) o.corners.emplace_back(m.corners_px[i], m.corners_px[i + 1]);
+    for (size_t i = 0; i + 1 < m.corners_px.size(); i += 2)
+      o.corners.emplace_back(m.corners_px[i], m.corners_px[i + 1]);
     set.observations.push_back(std::move(o));
   }
   return set;

@@ -48,11 +48,11 @@ LocalizerCameras::LocalizerCameras(ros::NodeHandle& nh, const LocalizerCameraOpt
     auto camera = std::make_unique<Camera>();
     camera->name = name;
     Camera* c = camera.get();
-    camera->info_sub = nh.subscribe<sensor_msgs::CameraInfo>(
-        name + "/camera_info", 1, [c](const sensor_msgs::CameraInfoConstPtr& msg) {
-          c->info = *msg;
-          c->has_info = msg->K[0] > 0.0 && msg->width > 0;
-        });
+    camera->info_sub = nh.subscribe<sensor_msgs::CameraInfo>(name + "/camera_info", 1,
+                                                             [c](const sensor_msgs::CameraInfoConstPtr& msg) {
+                                                               c->info = *msg;
+                                                               c->has_info = msg->K[0] > 0.0 && msg->width > 0;
+                                                             });
     camera->observations_sub = nh.subscribe<multicam_localization::Observations>(
         name + "/" + options_.observations_topic, 20,
         [this, c](const multicam_localization::ObservationsConstPtr& msg) { on_observations(*c, *msg); });
@@ -152,7 +152,9 @@ void LocalizerCameras::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
   for (const auto& c : cameras_) {
     const std::string& n = c->name;
     if (c->index < 0) {
-      stat.add(n + " state", !c->has_info ? "no camera_info yet" : "no tf " + options_.map_frame + " -> its optical frame (calibrate the extrinsics)");
+      stat.add(n + " state", !c->has_info
+                                 ? "no camera_info yet"
+                                 : "no tf " + options_.map_frame + " -> its optical frame (calibrate the extrinsics)");
       continue;
     }
     const auto& st = filter_.camera_stats(c->index);
@@ -173,7 +175,8 @@ std::string LocalizerCameras::save_time_offsets() const {
   std::map<std::string, motion::SavedTimeOffset> offsets;
   for (const auto& c : cameras_) {
     if (c->index < 0 || filter_.camera_stats(c->index).accepted == 0) continue;
-    offsets[c->name] = {filter_.time_offset_s(c->index), filter_.time_offset_std_s(c->index), filter_.stamp_jitter_s(c->index)};
+    offsets[c->name] = {filter_.time_offset_s(c->index), filter_.time_offset_std_s(c->index),
+                        filter_.stamp_jitter_s(c->index)};
   }
   if (offsets.empty()) return "";
   try {

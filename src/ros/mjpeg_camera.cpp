@@ -59,7 +59,8 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
     std::lock_guard<std::mutex> lock(mutex_);
     if (const std::string bad = non_finite_field(config); !bad.empty()) {
       // Refused: the server answers with (and keeps) the settings in force.
-      ROS_ERROR("%s: reconfigure refused: %s is not a finite number; settings unchanged", camera_name_.c_str(), bad.c_str());
+      ROS_ERROR("%s: reconfigure refused: %s is not a finite number; settings unchanged", camera_name_.c_str(),
+                bad.c_str());
       config = applied_config_;
       return;
     }
@@ -79,7 +80,8 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh
   // in place and saves anything).
   info_store_ = std::make_unique<CameraInfoStore>(nh_, camera_name_, camera_info_url);
   if (!info_store_->load_error().empty()) {
-    info_problem_ = "camera_info_url '" + camera_info_url + "' does not load: uncalibrated camera_info (calibrate the"
+    info_problem_ = "camera_info_url '" + camera_info_url +
+                    "' does not load: uncalibrated camera_info (calibrate the"
                     " intrinsics, whose first save writes that file, or fix the URL)";
   }
 
@@ -107,7 +109,8 @@ void MjpegCamera::read_credentials(ingest::StreamClientOptions& options) {
   pnh_.param<std::string>("username", username, "");
   pnh_.param<std::string>("password", password, "");
   if (!credentials_file.empty()) {
-    const ingest::Credentials c = ingest::read_credentials_file(credentials_file);  // throws, never quoting the password
+    const ingest::Credentials c =
+        ingest::read_credentials_file(credentials_file);  // throws, never quoting the password
     options.username = c.username;
     options.password = c.password;
     if (!password.empty()) ROS_WARN("%s: ~password ignored: ~credentials_file is set", camera_name_.c_str());
@@ -117,10 +120,11 @@ void MjpegCamera::read_credentials(ingest::StreamClientOptions& options) {
   options.password = password;
   const std::string redacted = ingest::MjpegStreamClient::redact_url(options.url);
   if (!password.empty() || redacted != options.url) {
-    ROS_WARN("%s: the camera password is in a ROS parameter (~password or ~url), readable with rosparam get "
-             "and roslaunch --dump-params; put user:password in a file only you can read (chmod 600) and set "
-             "~credentials_file instead",
-             camera_name_.c_str());
+    ROS_WARN(
+        "%s: the camera password is in a ROS parameter (~password or ~url), readable with rosparam get "
+        "and roslaunch --dump-params; put user:password in a file only you can read (chmod 600) and set "
+        "~credentials_file instead",
+        camera_name_.c_str());
   }
 }
 
@@ -209,7 +213,8 @@ void MjpegCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) 
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR,
                    "no frame yet" + (s.last_error.empty() ? std::string() : ": " + s.last_error));
   } else if (since_last > stall_timeout_s_) {
-    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR,
+                   "no frame for " + std::to_string(since_last) + " s: " + s.last_error);
   } else if (!info_problem_.empty() && !info_store_->calibrated()) {
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "streaming, but " + info_problem_);
   } else if (drop_fraction > warn_drop_fraction_) {

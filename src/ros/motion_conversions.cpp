@@ -84,8 +84,7 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
     for (int k = 0; k < 3; ++k) fix.cov_m2(r, k) = c[r * 6 + k];
   const double yaw_var = c[35];
   const auto& q = msg.pose.pose.orientation;
-  if (yaw_var > 0.0 && yaw_var < kMaxUsableYawVariance &&
-      (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) > 1e-12) {
+  if (yaw_var > 0.0 && yaw_var < kMaxUsableYawVariance && (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w) > 1e-12) {
     fix.has_yaw = true;
     fix.yaw_rad = to_pose2d(msg.pose.pose).yaw;
     fix.yaw_var_rad2 = yaw_var;
@@ -96,9 +95,10 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
 void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config) {
   // Each checked by name against its range (ros::param would take NaN or "fast" silently).
   config.history_length_s = checked_double_param(pnh, "history_length_s", config.history_length_s, 0.0, 60.0);
-  config.mahalanobis_threshold = checked_double_param(pnh, "mahalanobis_threshold", config.mahalanobis_threshold, 0.0,
-                                                      1e6, "0: no gate");
-  config.time_jump_tolerance_s = checked_double_param(pnh, "time_jump_tolerance_s", config.time_jump_tolerance_s, 0.0, 3600.0);
+  config.mahalanobis_threshold =
+      checked_double_param(pnh, "mahalanobis_threshold", config.mahalanobis_threshold, 0.0, 1e6, "0: no gate");
+  config.time_jump_tolerance_s =
+      checked_double_param(pnh, "time_jump_tolerance_s", config.time_jump_tolerance_s, 0.0, 3600.0);
   config.accel_noise_mps2 = checked_double_param(pnh, "accel_noise_mps2", config.accel_noise_mps2, 0.0, 100.0);
   config.angular_accel_noise_radps2 =
       checked_double_param(pnh, "angular_accel_noise_radps2", config.angular_accel_noise_radps2, 0.0, 100.0);

@@ -29,9 +29,7 @@ std::string shown(XmlRpc::XmlRpcValue& v) {
   return v.toXml();
 }
 
-std::string full_name(const ros::NodeHandle& pnh, const std::string& name) {
-  return pnh.resolveName(name);
-}
+std::string full_name(const ros::NodeHandle& pnh, const std::string& name) { return pnh.resolveName(name); }
 
 }  // namespace
 
@@ -51,8 +49,8 @@ double checked_double_param(const ros::NodeHandle& pnh, const std::string& name,
   } else if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
     value = static_cast<int>(v);
   } else {
-    throw std::invalid_argument(full_name(pnh, name) + " must be a number, got '" + shown(v) + "': " +
-                                range_text(min, max, meaning));
+    throw std::invalid_argument(full_name(pnh, name) + " must be a number, got '" + shown(v) +
+                                "': " + range_text(min, max, meaning));
   }
   check_param_range(full_name(pnh, name), value, min, max, meaning);
   return value;
@@ -63,8 +61,8 @@ int checked_int_param(const ros::NodeHandle& pnh, const std::string& name, int f
   XmlRpc::XmlRpcValue v;
   if (!pnh.getParam(name, v)) return fallback;
   if (v.getType() != XmlRpc::XmlRpcValue::TypeInt) {
-    throw std::invalid_argument(full_name(pnh, name) + " must be an integer, got '" + shown(v) + "': " +
-                                range_text(min, max, meaning));
+    throw std::invalid_argument(full_name(pnh, name) + " must be an integer, got '" + shown(v) +
+                                "': " + range_text(min, max, meaning));
   }
   const int value = static_cast<int>(v);
   check_param_range(full_name(pnh, name), value, min, max, meaning);

@@ -11,7 +11,8 @@
 
 namespace mcl::ros_glue {
 
-RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle& pnh, const ExtrinsicCalibratorOptions& base) {
+RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle& pnh,
+                                                          const ExtrinsicCalibratorOptions& base) {
   RigCalibrationOptions o;
   o.cameras = base.cameras;
   o.extrinsics_file = base.extrinsics_file;
@@ -31,7 +32,8 @@ RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle&
   }
   if (!(o.sync_window_s > 0)) throw std::invalid_argument("~rig_sync_window_s must be positive (seconds)");
   if (!(o.max_rate_hz > 0)) throw std::invalid_argument("~rig_max_rate_hz must be positive");
-  if (o.anchor && !o.cameras.empty() && std::find(o.cameras.begin(), o.cameras.end(), o.anchor_camera) == o.cameras.end())
+  if (o.anchor && !o.cameras.empty() &&
+      std::find(o.cameras.begin(), o.cameras.end(), o.anchor_camera) == o.cameras.end())
     throw std::invalid_argument("~rig_anchor_camera '" + o.anchor_camera + "' is not one of ~cameras");
   return o;
 }
@@ -60,7 +62,9 @@ void RigCalibrationService::on_image(size_t camera, const sensor_msgs::ImageCons
     latest_[camera] = msg;
     if (!collector_) return;
     // Searched at most max_rate_hz per camera: detection is the costly part.
-    if (!last_searched_[camera].isZero() && (msg->header.stamp - last_searched_[camera]).toSec() < 1.0 / opt_.max_rate_hz) return;
+    if (!last_searched_[camera].isZero() &&
+        (msg->header.stamp - last_searched_[camera]).toSec() < 1.0 / opt_.max_rate_hz)
+      return;
     last_searched_[camera] = msg->header.stamp;
   }
   try {
@@ -100,13 +104,14 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
   if (req.command == "start") {
     std::lock_guard<std::mutex> lock(mutex_);
     if (collector_) return fail(res, "already collecting: call with 'stop' to solve or 'cancel'");
-    collector_ = std::make_unique<calib::RigCollector>(calib::TargetSpec::parse(opt_.target), opt_.cameras, opt_.sync_window_s);
+    collector_ =
+        std::make_unique<calib::RigCollector>(calib::TargetSpec::parse(opt_.target), opt_.cameras, opt_.sync_window_s);
     started_ = ros::Time::now();
     std::fill(last_searched_.begin(), last_searched_.end(), ros::Time());
     image_subs_.clear();
     for (size_t i = 0; i < opt_.cameras.size(); ++i)
-      image_subs_.push_back(nh_.subscribe<sensor_msgs::Image>(opt_.cameras[i] + "/image_raw", 10,
-                                                              [this, i](const sensor_msgs::ImageConstPtr& m) { on_image(i, m); }));
+      image_subs_.push_back(nh_.subscribe<sensor_msgs::Image>(
+          opt_.cameras[i] + "/image_raw", 10, [this, i](const sensor_msgs::ImageConstPtr& m) { on_image(i, m); }));
     res.success = true;
     res.message = "collecting board views (" + opt_.target + ") from " + std::to_string(opt_.cameras.size()) +
                   " cameras: wave the board where cameras see it together, then call 'stop'";
@@ -133,7 +138,8 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     collector = std::move(collector_);
     image_subs_.clear();
     for (size_t i = 0; i < opt_.cameras.size(); ++i) {
-      intrinsics.push_back(infos_[i] ? std::optional<camera::CameraCalibration>(from_camera_info_msg(*infos_[i])) : std::nullopt);
+      intrinsics.push_back(infos_[i] ? std::optional<camera::CameraCalibration>(from_camera_info_msg(*infos_[i]))
+                                     : std::nullopt);
       if (opt_.cameras[i] == opt_.anchor_camera) anchor_image = latest_[i], anchor_info = infos_[i];
     }
   }
@@ -151,7 +157,8 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     if (opt_.cameras[i] == opt_.anchor_camera) anchor_index = static_cast<int>(i);
   if (opt_.anchor) {
     if (anchor_index < 0 || !sol.cameras[anchor_index].solved)
-      return fail(res, "anchor camera '" + opt_.anchor_camera + "' was not solved: set ~rig_anchor_camera to a solved one");
+      return fail(res,
+                  "anchor camera '" + opt_.anchor_camera + "' was not solved: set ~rig_anchor_camera to a solved one");
     if (!anchor_image) return fail(res, "no image from the anchor camera '" + opt_.anchor_camera + "'");
     try {
       auto inputs = opt_.inputs;
@@ -160,7 +167,8 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
       const auto a = calib::solve_camera_from_image("all", bgr, sol.cameras[anchor_index].calibration, inputs);
       T_map_ref = a.pose.T_cam_map.inverse() * sol.cameras[anchor_index].T_ref_cam.inverse();
     } catch (const std::exception& e) {
-      return fail(res, "anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() + " (nothing published or saved)");
+      return fail(res, "anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() +
+                           " (nothing published or saved)");
     }
   }
   std::vector<geometry::RigCamera> rig;
@@ -179,7 +187,8 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     const Eigen::Vector3d rot = r.rotation_sd_deg * M_PI / 180.0;
     rc.view.pose_covariance.block<3, 3>(3, 3) = R * rot.cwiseAbs2().asDiagonal() * R.transpose();
     rig.push_back(rc);
-    report.push_back({r.name, r.rms_px, r.views, "rig:" + opt_.target + (opt_.anchor ? "+anchor" : ""), r.translation_sd_m.norm()});
+    report.push_back(
+        {r.name, r.rms_px, r.views, "rig:" + opt_.target + (opt_.anchor ? "+anchor" : ""), r.translation_sd_m.norm()});
     res.camera_names.push_back(r.name);
     res.camera_views.push_back(r.views);
     res.camera_rms_px.push_back(r.rms_px);
@@ -196,8 +205,10 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
   res.rms_px = sol.rms_px;
   res.success = true;
   std::ostringstream m;
-  m << "calibrated " << rig.size() << " of " << sol.cameras.size() << " cameras from " << sol.instants << " board instants, RMS "
-    << sol.rms_px << " px" << (opt_.anchor ? ", anchored by " + opt_.anchor_camera : ", not anchored (map = " + opt_.cameras[sol.reference] + "'s optical frame)")
+  m << "calibrated " << rig.size() << " of " << sol.cameras.size() << " cameras from " << sol.instants
+    << " board instants, RMS " << sol.rms_px << " px"
+    << (opt_.anchor ? ", anchored by " + opt_.anchor_camera
+                    : ", not anchored (map = " + opt_.cameras[sol.reference] + "'s optical frame)")
     << "; saved " << opt_.extrinsics_file;
   for (const auto& e : sol.errors) m << "; ERROR " << e;
   res.message = m.str();

@@ -11,7 +11,8 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   auto& cfg = o.lab;
   const int seed = pnh.param("seed", 1);
   o.fps = pnh.param("fps", o.fps);
-  if (!(o.fps >= 1.0 && o.fps <= 30.0)) throw std::invalid_argument("~fps must be in [1, 30], got " + std::to_string(o.fps));
+  if (!(o.fps >= 1.0 && o.fps <= 30.0))
+    throw std::invalid_argument("~fps must be in [1, 30], got " + std::to_string(o.fps));
   cfg.fps = o.fps;
   // Camera timing: free-running (own clocks, latency, drops) unless a test needs exact stamps.
   try {
@@ -50,7 +51,8 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   o.base_frame = pnh.param<std::string>("base_frame", o.base_frame);
   o.cmd_vel_timeout_s = pnh.param("cmd_vel_timeout_s", o.cmd_vel_timeout_s);
   o.tick_rate_hz = pnh.param("tick_rate_hz", o.tick_rate_hz);
-  if (!(o.tick_rate_hz > 0.0 && o.tick_rate_hz <= 1000.0)) throw std::invalid_argument("~tick_rate_hz must be in (0, 1000]");
+  if (!(o.tick_rate_hz > 0.0 && o.tick_rate_hz <= 1000.0))
+    throw std::invalid_argument("~tick_rate_hz must be in (0, 1000]");
   if (seed < 0) throw std::invalid_argument("~seed must be >= 0");
   o.seed = static_cast<uint64_t>(seed);
   cfg.stereo.enabled = pnh.param("stereo", true);
@@ -63,9 +65,11 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   o.drop_after_s = pnh.param("drop_after_s", o.drop_after_s);
   for (size_t i = 0; i < cfg.cameras.size(); ++i)
     if (cfg.cameras[i].name == drop) o.drop_camera = static_cast<int>(i);
-  if (!drop.empty() && o.drop_camera < 0) throw std::invalid_argument("~drop_camera '" + drop + "' is not a camera of the lab");
+  if (!drop.empty() && o.drop_camera < 0)
+    throw std::invalid_argument("~drop_camera '" + drop + "' is not a camera of the lab");
   const std::string problem = cfg.validate();
-  if (!problem.empty()) throw std::invalid_argument("sim_lab parameters (~blind_all_but, ~blind_from_s, ~blind_until_s, ...): " + problem);
+  if (!problem.empty())
+    throw std::invalid_argument("sim_lab parameters (~blind_all_but, ~blind_from_s, ~blind_until_s, ...): " + problem);
   return o;
 }
 

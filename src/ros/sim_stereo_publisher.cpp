@@ -17,7 +17,8 @@ namespace mcl::ros_glue {
 SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, const sim::Lab& lab, ros::Time start,
                                        const std::string& base_frame, diagnostic_updater::Updater& updater)
     : lab_(lab), start_(start) {
-  if (!lab.config().stereo.enabled) throw std::invalid_argument("sim stereo: the lab has no stereo pair (config.stereo.enabled)");
+  if (!lab.config().stereo.enabled)
+    throw std::invalid_argument("sim stereo: the lab has no stereo pair (config.stereo.enabled)");
   rate_hz_ = pnh.param("stereo_rate_hz", 10.0);
   if (!(rate_hz_ >= 0.5 && rate_hz_ <= 30.0)) {
     throw std::invalid_argument("~stereo_rate_hz must be in [0.5, 30], got " + std::to_string(rate_hz_));
@@ -41,8 +42,9 @@ SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, 
               to_transform_stamped_msg(f0.T_base_left_optical * T_left_right, ros::Time(), base_frame, right_frame_)};
   for (auto& tf : statics_) tf.header.stamp = start;
   updater.add("stereo", this, &SimStereoPublisher::diagnose);
-  ROS_INFO("sim_lab: stereo pair %dx%d, baseline %.3f m, %.1f Hz on %s/{left,right}/image_raw (rendered while subscribed)",
-           st.width, st.height, st.baseline_m, rate_hz_, snh.getNamespace().c_str());
+  ROS_INFO(
+      "sim_lab: stereo pair %dx%d, baseline %.3f m, %.1f Hz on %s/{left,right}/image_raw (rendered while subscribed)",
+      st.width, st.height, st.baseline_m, rate_hz_, snh.getNamespace().c_str());
   thread_ = std::thread([this] { loop(); });
 }
 

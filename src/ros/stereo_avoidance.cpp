@@ -41,10 +41,12 @@ StereoAvoidance::StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh)
 
   diagnostics_.setHardwareID("stereo_avoidance");
   rate_ = std::make_unique<diagnostic_updater::HeaderlessTopicDiagnostic>(
-      "disparity", diagnostics_, diagnostic_updater::FrequencyStatusParam(&expected_rate_min_hz_, &expected_rate_max_hz_, 0.1, 10));
+      "disparity", diagnostics_,
+      diagnostic_updater::FrequencyStatusParam(&expected_rate_min_hz_, &expected_rate_max_hz_, 0.1, 10));
   diagnostics_.add("stereo", this, &StereoAvoidance::diagnose);
 
-  const image_transport::TransportHints hints(pnh_.param<std::string>("image_transport", "raw"), ros::TransportHints(), pnh_);
+  const image_transport::TransportHints hints(pnh_.param<std::string>("image_transport", "raw"), ros::TransportHints(),
+                                              pnh_);
   left_sub_.subscribe(it_, "left/image_raw", 2, hints);
   right_sub_.subscribe(it_, "right/image_raw", 2, hints);
   left_info_sub_.subscribe(nh_, "left/camera_info", 2);
@@ -59,8 +61,8 @@ StereoAvoidance::StereoAvoidance(ros::NodeHandle nh, ros::NodeHandle pnh)
     ++right_seen_;
     last_right_stamp_ = m->header.stamp;
   });
-  sync_ = std::make_unique<message_filters::Synchronizer<Policy>>(Policy(queue_size), left_sub_, left_info_sub_, right_sub_,
-                                                                  right_info_sub_);
+  sync_ = std::make_unique<message_filters::Synchronizer<Policy>>(Policy(queue_size), left_sub_, left_info_sub_,
+                                                                  right_sub_, right_info_sub_);
   sync_->setMaxIntervalDuration(ros::Duration(slop_s_));
   sync_->registerCallback(&StereoAvoidance::on_frames, this);
   sync_timer_ = nh_.createWallTimer(ros::WallDuration(5.0), &StereoAvoidance::check_sync, this);
@@ -117,8 +119,8 @@ void StereoAvoidance::update_calibration(const sensor_msgs::CameraInfo& left, co
     matcher_ = std::make_unique<stereo::DisparityMatcher>(p);
     matcher_params_ = p;
   }
-  ROS_INFO("stereo_avoidance: calibration %dx%d, f %.1f px, baseline %.4f m, %s; disparities %d..%d",
-           g.width, g.height, g.fx, g.baseline_m, rectifier_->is_identity() ? "already rectified" : "rectifying",
+  ROS_INFO("stereo_avoidance: calibration %dx%d, f %.1f px, baseline %.4f m, %s; disparities %d..%d", g.width, g.height,
+           g.fx, g.baseline_m, rectifier_->is_identity() ? "already rectified" : "rectifying",
            matcher_params_.min_disparity, matcher_params_.min_disparity + matcher_params_.num_disparities - 1);
 }
 
@@ -142,8 +144,10 @@ void StereoAvoidance::update_ground_plane(const std::string& camera_frame) {
   }
 }
 
-void StereoAvoidance::on_frames(const sensor_msgs::ImageConstPtr& left, const sensor_msgs::CameraInfoConstPtr& left_info,
-                                const sensor_msgs::ImageConstPtr& right, const sensor_msgs::CameraInfoConstPtr& right_info) {
+void StereoAvoidance::on_frames(const sensor_msgs::ImageConstPtr& left,
+                                const sensor_msgs::CameraInfoConstPtr& left_info,
+                                const sensor_msgs::ImageConstPtr& right,
+                                const sensor_msgs::CameraInfoConstPtr& right_info) {
   std::lock_guard<std::mutex> lock(mutex_);
   ++synced_;
   try {
@@ -167,7 +171,8 @@ void StereoAvoidance::on_frames(const sensor_msgs::ImageConstPtr& left, const se
     if (debug_pub_.getNumSubscribers() > 0) {
       const float max_d = static_cast<float>(matcher_params_.min_disparity + matcher_params_.num_disparities);
       debug_pub_.publish(cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8,
-                                            stereo::draw_avoidance(result.disparity, avoid, max_d)).toImageMsg());
+                                            stereo::draw_avoidance(result.disparity, avoid, max_d))
+                             .toImageMsg());
     }
     rate_->tick();
     ++processed_;
@@ -199,7 +204,7 @@ void StereoAvoidance::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat
   status.add("match right ms", last_times_.right_ms);
   status.add("wls ms", last_times_.wls_ms);
   status.add("disparity total ms", last_times_.total_ms);
-  status.add("floor removal", ground_frame_.empty() ? std::string("off")
+  status.add("floor removal", ground_frame_.empty()            ? std::string("off")
                               : grid_ && grid_->ground_plane() ? "on (" + ground_frame_ + ")"
                                                                : "waiting for tf " + ground_frame_);
 }

@@ -7,7 +7,8 @@
 
 namespace mcl::ros_glue {
 
-stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header, const stereo::DisparityResult& result,
+stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header,
+                                                   const stereo::DisparityResult& result,
                                                    const stereo::RectifiedGeometry& geometry,
                                                    const stereo::MatcherParams& params) {
   stereo_msgs::DisparityImage msg;

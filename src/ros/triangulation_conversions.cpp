@@ -2,7 +2,8 @@
 
 namespace mcl::ros_glue {
 
-geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Time& stamp, const std::string& frame_id) {
+geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Time& stamp,
+                                         const std::string& frame_id) {
   geometry_msgs::PointStamped msg;
   msg.header.stamp = stamp;
   msg.header.frame_id = frame_id;
@@ -12,7 +13,8 @@ geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Ti
   return msg;
 }
 
-geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vector3d& p, const Eigen::Matrix3d& covariance_m2,
+geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vector3d& p,
+                                                              const Eigen::Matrix3d& covariance_m2,
                                                               const ros::Time& stamp, const std::string& frame_id,
                                                               double fixed_height_variance_m2) {
   geometry_msgs::PoseWithCovarianceStamped msg;

@@ -14,7 +14,8 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   if (const std::string bad = non_finite_field(c); !bad.empty()) {
     throw std::invalid_argument("~" + bad + " must be a finite number: previous settings kept");
   }
-  if (c.min_cameras < 2) throw std::invalid_argument("~min_cameras must be >= 2 (two rays make a fix): previous settings kept");
+  if (c.min_cameras < 2)
+    throw std::invalid_argument("~min_cameras must be >= 2 (two rays make a fix): previous settings kept");
   TriangulatorSettings s;
   auto& o = s.options;
   o = base;

@@ -116,17 +116,20 @@ FrameEvent frame_event(const std::vector<CameraTiming>& timing, int camera, int6
     }
   }
   e.arrival_s = e.exposure_s + latency;
-  e.dropped = t.drop_probability > 0.0 && detail::uniform01(detail::hash(seed, kDropStream, cam, idx)) < t.drop_probability;
+  e.dropped =
+      t.drop_probability > 0.0 && detail::uniform01(detail::hash(seed, kDropStream, cam, idx)) < t.drop_probability;
   return e;
 }
 
-std::vector<FrameEvent> frame_schedule(const std::vector<CameraTiming>& timing, double t0_s, double t1_s, uint64_t seed) {
+std::vector<FrameEvent> frame_schedule(const std::vector<CameraTiming>& timing, double t0_s, double t1_s,
+                                       uint64_t seed) {
   std::vector<FrameEvent> events;
   for (int c = 0; c < static_cast<int>(timing.size()); ++c) {
     const CameraTiming& t = timing[static_cast<size_t>(c)];
     const std::string problem = t.validate();
     if (!problem.empty()) throw std::invalid_argument("frame_schedule: camera " + std::to_string(c) + ": " + problem);
-    for (int64_t i = first_frame_at_or_after(t, t0_s); t.exposure_s(i) < t1_s; ++i) events.push_back(frame_event(timing, c, i, seed));
+    for (int64_t i = first_frame_at_or_after(t, t0_s); t.exposure_s(i) < t1_s; ++i)
+      events.push_back(frame_event(timing, c, i, seed));
   }
   std::sort(events.begin(), events.end(), [](const FrameEvent& a, const FrameEvent& b) {
     if (a.arrival_s != b.arrival_s) return a.arrival_s < b.arrival_s;

@@ -130,7 +130,8 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
 
     const auto t0 = std::chrono::steady_clock::now();
     const double r = options.sphere_correction ? radius : 0.0;
-    f.fix = geometry::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
+    f.fix =
+        geometry::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
     f.fix_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     for (int c = 0; c < n; ++c)
       if (f.cameras[c].detected && options.sphere_correction && f.fix_uncorrected.ok)
@@ -225,7 +226,8 @@ nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResul
     }
     time_us += f.fix_time_us;
     if (f.fix_uncorrected.ok) sq_uncorrected.push_back((f.fix_uncorrected.position_map - f.truth_m).squaredNorm());
-    if (f.fix_fixed_height.ok) sq_fixed_xy.push_back((f.fix_fixed_height.position_map - f.truth_m).head<2>().squaredNorm());
+    if (f.fix_fixed_height.ok)
+      sq_fixed_xy.push_back((f.fix_fixed_height.position_map - f.truth_m).head<2>().squaredNorm());
     if (f.fix_best_pair.ok) sq_pair.push_back((f.fix_best_pair.position_map - f.truth_m).squaredNorm());
     if (f.fix_all_dlt) sq_dlt.push_back((*f.fix_all_dlt - f.truth_m).squaredNorm());
     for (size_t p = 0; p < f.pair_dlt.size(); ++p)
@@ -275,14 +277,16 @@ nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResul
       {"z_rms_m", number_or_null(rms(sq_z))},
       {"us_per_fix", frames.empty() ? 0.0 : time_us / frames.size()},
       {"predicted_rms_m", number_or_null(rms(pred_trace))},
-      {"mean_nees", nees.empty() ? nlohmann::json(nullptr) : nlohmann::json(std::accumulate(nees.begin(), nees.end(), 0.0) / nees.size())},
+      {"mean_nees", nees.empty() ? nlohmann::json(nullptr)
+                                 : nlohmann::json(std::accumulate(nees.begin(), nees.end(), 0.0) / nees.size())},
       {"mean_cameras_used", fixes ? used / fixes : 0.0},
       {"rejected_observations", rejected},
       {"sphere_correction",
        {{"enabled", options.sphere_correction},
         {"offset_rms_px", number_or_null(rms(raw_offset_sq))},
         {"rms_m_uncorrected", number_or_null(rms(sq_uncorrected))}}},
-      {"fixed_height", {{"height_m", lab.config().robot.marker_height_m}, {"xy_rms_m", number_or_null(rms(sq_fixed_xy))}}},
+      {"fixed_height",
+       {{"height_m", lab.config().robot.marker_height_m}, {"xy_rms_m", number_or_null(rms(sq_fixed_xy))}}},
       {"comparison",
        {{"subset_choice_rms_m", number_or_null(rms_m)},
         {"all_cameras_dlt_rms_m", number_or_null(rms(sq_dlt))},

@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 
 namespace mcl::sim {
 
@@ -63,8 +63,8 @@ LabConfig LabConfig::default_lab() {
     cam.cx = m.cx;
     cam.cy = m.cy;
     cam.D = {m.k1, m.k2, m.p1, m.p2, m.k3};
-    cam.position_m = {c.x() + m.sx * (lab.floor_size_m.x() / 2.0 - inset), c.y() + m.sy * (lab.floor_size_m.y() / 2.0 - inset),
-                      m.height};
+    cam.position_m = {c.x() + m.sx * (lab.floor_size_m.x() / 2.0 - inset),
+                      c.y() + m.sy * (lab.floor_size_m.y() / 2.0 - inset), m.height};
     cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, 0.6};
     cam.roll_rad = m.roll_deg * M_PI / 180.0;
     lab.cameras.push_back(cam);
@@ -130,20 +130,26 @@ std::string LabConfig::validate() const {
   if (cameras.empty()) err << "no cameras: give at least one; ";
   std::set<std::string> names;
   for (const auto& c : cameras) {
-    if (c.name.empty() || !names.insert(c.name).second) err << "camera names must be unique and non-empty ('" << c.name << "'); ";
-    if (c.width < 16 || c.height < 16 || !(c.fx > 0.0) || !(c.fy > 0.0)) err << "camera " << c.name << " needs size >= 16 px and fx, fy > 0; ";
-    if (c.D.size() != 5 && !c.D.empty()) err << "camera " << c.name << ": D must hold 5 plumb_bob coefficients (or none); ";
+    if (c.name.empty() || !names.insert(c.name).second)
+      err << "camera names must be unique and non-empty ('" << c.name << "'); ";
+    if (c.width < 16 || c.height < 16 || !(c.fx > 0.0) || !(c.fy > 0.0))
+      err << "camera " << c.name << " needs size >= 16 px and fx, fy > 0; ";
+    if (c.D.size() != 5 && !c.D.empty())
+      err << "camera " << c.name << ": D must hold 5 plumb_bob coefficients (or none); ";
     if ((c.look_at_m - c.position_m).norm() < 1e-6) err << "camera " << c.name << ": look_at_m equals position_m; ";
     const Eigen::Vector2d xy = c.position_m.head<2>() - floor_min_m;
-    if (xy.x() <= 0.0 || xy.y() <= 0.0 || xy.x() >= floor_size_m.x() || xy.y() >= floor_size_m.y() || c.position_m.z() <= 0.0 ||
-        c.position_m.z() >= wall_height_m) {
+    if (xy.x() <= 0.0 || xy.y() <= 0.0 || xy.x() >= floor_size_m.x() || xy.y() >= floor_size_m.y() ||
+        c.position_m.z() <= 0.0 || c.position_m.z() >= wall_height_m) {
       err << "camera " << c.name << " must be inside the room (above the floor rectangle, below wall_height_m); ";
     }
   }
   if (render.supersampling < 1 || render.supersampling > 8) err << "render.supersampling must be 1..8; ";
-  if (render.robot_supersampling < 1 || render.robot_supersampling > 8) err << "render.robot_supersampling must be 1..8; ";
-  if (render.noise_sigma < 0.0 || render.vignetting < 0.0 || render.vignetting >= 1.0) err << "render.noise_sigma must be >= 0 and vignetting in [0, 1); ";
-  if (render.exposure_s < 0.0 || render.motion_blur_samples < 1) err << "render.exposure_s must be >= 0 and motion_blur_samples >= 1; ";
+  if (render.robot_supersampling < 1 || render.robot_supersampling > 8)
+    err << "render.robot_supersampling must be 1..8; ";
+  if (render.noise_sigma < 0.0 || render.vignetting < 0.0 || render.vignetting >= 1.0)
+    err << "render.noise_sigma must be >= 0 and vignetting in [0, 1); ";
+  if (render.exposure_s < 0.0 || render.motion_blur_samples < 1)
+    err << "render.exposure_s must be >= 0 and motion_blur_samples >= 1; ";
   if (render.jpeg_quality < 1 || render.jpeg_quality > 100) err << "render.jpeg_quality must be 1..100; ";
   if (!(render.floor_texel_m > 0.0) || floor_size_m.maxCoeff() / render.floor_texel_m > 16000.0) {
     err << "render.floor_texel_m must be > 0 and give at most 16000 texels per side; ";

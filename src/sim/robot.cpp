@@ -18,7 +18,8 @@ double wrap_angle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 // p_world of `rel` applied after `base` (SE(2) composition).
 Pose2D compose(const Pose2D& base, const Pose2D& rel) {
   const double c = std::cos(base.yaw_rad), s = std::sin(base.yaw_rad);
-  return {base.x_m + c * rel.x_m - s * rel.y_m, base.y_m + s * rel.x_m + c * rel.y_m, wrap_angle(base.yaw_rad + rel.yaw_rad)};
+  return {base.x_m + c * rel.x_m - s * rel.y_m, base.y_m + s * rel.x_m + c * rel.y_m,
+          wrap_angle(base.yaw_rad + rel.yaw_rad)};
 }
 
 Pose2D relative(const Pose2D& from, const Pose2D& to) {
@@ -123,7 +124,8 @@ DiffDriveRobot::DiffDriveRobot(RobotConfig config, uint64_t seed) : config_(std:
   if (!(c.marker_radius_m > 0.0) || !(c.marker_height_m > c.base_height_m)) {
     throw std::invalid_argument("robot: marker_radius_m must be positive and marker_height_m above base_height_m");
   }
-  if (c.wheel_slip_sigma < 0.0 || c.tick_noise < 0) throw std::invalid_argument("robot: wheel_slip_sigma and tick_noise must be >= 0");
+  if (c.wheel_slip_sigma < 0.0 || c.tick_noise < 0)
+    throw std::invalid_argument("robot: wheel_slip_sigma and tick_noise must be >= 0");
   if (c.path.empty()) throw std::invalid_argument("robot: the scripted path is empty; give at least one segment");
   const double half_axle = c.axle_length_m / 2.0;
   RobotState state;
@@ -156,7 +158,10 @@ DiffDriveRobot::DiffDriveRobot(RobotConfig config, uint64_t seed) : config_(std:
 }
 
 DiffDriveRobot::DiffDriveRobot(const DiffDriveRobot& other)
-    : config_(other.config_), seed_(other.seed_), loop_period_s_(other.loop_period_s_), loop_(other.loop_),
+    : config_(other.config_),
+      seed_(other.seed_),
+      loop_period_s_(other.loop_period_s_),
+      loop_(other.loop_),
       loop_delta_(other.loop_delta_) {
   std::lock_guard<std::mutex> lock(other.mutex_);
   commanded_ = other.commanded_;
@@ -212,10 +217,13 @@ RobotState DiffDriveRobot::state(double t) const {
   if (!(t >= 0.0) || !std::isfinite(t)) throw std::invalid_argument("robot: time must be finite and >= 0");
   std::lock_guard<std::mutex> lock(mutex_);
   if (commanded_.empty() || t < commanded_.front().t0) {
-    if (pruned_) throw std::invalid_argument("robot: t=" + std::to_string(t) + " s is older than the kept command history (600 s)");
+    if (pruned_)
+      throw std::invalid_argument("robot: t=" + std::to_string(t) +
+                                  " s is older than the kept command history (600 s)");
     return scripted_state(t);
   }
-  auto it = std::upper_bound(commanded_.begin(), commanded_.end(), t, [](double v, const Piece& p) { return v < p.t0; });
+  auto it =
+      std::upper_bound(commanded_.begin(), commanded_.end(), t, [](double v, const Piece& p) { return v < p.t0; });
   const Piece& piece = *(it - 1);
   return advance(piece, t - piece.t0, config_.axle_length_m / 2.0, config_.wheel_radius_m);
 }

@@ -6,8 +6,8 @@
 #include "multicam_localization/sim/evaluation.hpp"
 
 #include <algorithm>
-#include <optional>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 namespace mcl::sim {
@@ -20,9 +20,11 @@ std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<T
   std::vector<const TimedFrame*> detected;
   for (const auto& f : frames)
     if (f.detected) detected.push_back(&f);
-  std::sort(detected.begin(), detected.end(), [](const TimedFrame* a, const TimedFrame* b) { return a->stamp_s < b->stamp_s; });
+  std::sort(detected.begin(), detected.end(),
+            [](const TimedFrame* a, const TimedFrame* b) { return a->stamp_s < b->stamp_s; });
   std::vector<geometry::CameraView> views;
-  for (int c = 0; c < lab.num_cameras(); ++c) views.push_back({lab.camera_name(c), lab.calibration(c).pinhole(), lab.T_map_camera(c)});
+  for (int c = 0; c < lab.num_cameras(); ++c)
+    views.push_back({lab.camera_name(c), lab.calibration(c).pinhole(), lab.T_map_camera(c)});
   geometry::TargetSelector selector;
   selector.class_name = "marker";
   const double radius = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
@@ -73,7 +75,8 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
   const double readout_s = lab.config().appearance.rolling_shutter_readout_s;
   ingest::JpegDecoder decoder;
   std::vector<TimedFrame> frames;
-  for (const FrameEvent& e : frame_schedule(timing, options.start_s, options.start_s + options.duration_s, options.timing_seed)) {
+  for (const FrameEvent& e :
+       frame_schedule(timing, options.start_s, options.start_s + options.duration_s, options.timing_seed)) {
     if (e.dropped) continue;
     TimedFrame f;
     f.camera = e.camera;
@@ -115,8 +118,9 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
   return frames;
 }
 
-nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
-                              const TimedEvaluationOptions& options, std::vector<motion::EvaluatedSample>* track) {
+nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
+                              const std::vector<TimedFrame>& frames, const TimedEvaluationOptions& options,
+                              std::vector<motion::EvaluatedSample>* track) {
   const int n = lab.num_cameras();
   const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
   const motion::FusionInputs run = lab_ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
@@ -173,8 +177,10 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   if (options.estimate_wheel_scale) {
     j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
     j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;
-    j["wheel_scale_errors"] = {{"left", ev.wheel_scale_errors.x()}, {"right", ev.wheel_scale_errors.y()},
-                               {"left_std", ev.wheel_scale_std.x()}, {"right_std", ev.wheel_scale_std.y()}};
+    j["wheel_scale_errors"] = {{"left", ev.wheel_scale_errors.x()},
+                               {"right", ev.wheel_scale_errors.y()},
+                               {"left_std", ev.wheel_scale_std.x()},
+                               {"right_std", ev.wheel_scale_std.y()}};
   }
   j["fused_rms_m"] = number_or_null(ev.fused_rms_m);
   j["fused_max_m"] = number_or_null(ev.fused_max_m);

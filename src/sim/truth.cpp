@@ -44,17 +44,24 @@ nlohmann::json static_truth_json(const Lab& lab) {
   for (const auto& t : lab.tags()) {
     nlohmann::json tc = nlohmann::json::array();
     for (const auto& c : t.corners_m) tc.push_back(vec(c));
-    tags.push_back({{"id", t.id}, {"family", "tag36h11"}, {"size_m", t.size_m}, {"centre_m", vec(t.centre_m)}, {"corners_m", tc},
+    tags.push_back({{"id", t.id},
+                    {"family", "tag36h11"},
+                    {"size_m", t.size_m},
+                    {"centre_m", vec(t.centre_m)},
+                    {"corners_m", tc},
                     {"T_map_tag", transform_json(t.T_map_tag)}});
   }
   nlohmann::json boxes = nlohmann::json::array();
   for (const auto& b : cfg.obstacles) {
-    boxes.push_back({{"centre_m", {b.centre_m.x(), b.centre_m.y()}}, {"yaw_rad", b.yaw_rad}, {"size_m", vec(b.size_m)}});
+    boxes.push_back(
+        {{"centre_m", {b.centre_m.x(), b.centre_m.y()}}, {"yaw_rad", b.yaw_rad}, {"size_m", vec(b.size_m)}});
   }
   const auto& r = cfg.robot;
   return {{"seed", lab.seed()},
           {"frame", "map"},
-          {"floor", {{"min_m", {cfg.floor_min_m.x(), cfg.floor_min_m.y()}}, {"size_m", {cfg.floor_size_m.x(), cfg.floor_size_m.y()}}}},
+          {"floor",
+           {{"min_m", {cfg.floor_min_m.x(), cfg.floor_min_m.y()}},
+            {"size_m", {cfg.floor_size_m.x(), cfg.floor_size_m.y()}}}},
           {"cameras", cams},
           {"reference_points", refs},
           {"reference_point_radius_m", cfg.reference_point_radius_m},

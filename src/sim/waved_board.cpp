@@ -26,7 +26,8 @@ float sample(const cv::Mat& tex, double x, double y) {
 
 WavedBoard::WavedBoard(const Lab& lab, WavedBoardConfig config)
     : lab_(lab), config_(std::move(config)), target_(calib::TargetSpec::parse(config_.target)) {
-  if (config_.supersampling < 1 || config_.supersampling > 8) throw std::invalid_argument("waved board: supersampling must be 1..8");
+  if (config_.supersampling < 1 || config_.supersampling > 8)
+    throw std::invalid_argument("waved board: supersampling must be 1..8");
   margin_px_ = static_cast<int>(std::ceil(0.02 * config_.px_per_m));  // 2 cm of plain border
   cv::Mat tex8 = calib::render_target(target_, config_.px_per_m, margin_px_);
   cv::Mat level;
@@ -56,7 +57,8 @@ geometry::Transform WavedBoard::T_map_board(double t) const {
   const Eigen::Vector2d centre = lab_.config().floor_centre();
   const double w = 2 * M_PI / c.path_period_s;
   // A figure-of-eight-like loop at person height around the room centre.
-  const Eigen::Vector3d p(centre.x() + c.path_radius_m * std::sin(w * t), centre.y() + 0.8 * c.path_radius_m * std::sin(2 * w * t + 0.7),
+  const Eigen::Vector3d p(centre.x() + c.path_radius_m * std::sin(w * t),
+                          centre.y() + 0.8 * c.path_radius_m * std::sin(2 * w * t + 0.7),
                           c.height_m + c.height_swing_m * std::sin(2 * M_PI * t / 7.3));
   // Facing: the printed side turns through every direction; tilted back and forth.
   const double yaw = 2 * M_PI * t / c.turn_period_s;
@@ -65,7 +67,7 @@ geometry::Transform WavedBoard::T_map_board(double t) const {
   // Printed side facing +x of the carrier frame (horizontal facing direction at yaw), board upright.
   const Eigen::Vector3d facing(std::cos(yaw), std::sin(yaw), 0.0);
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  Eigen::Matrix3d R;  // columns: board x, y, z in map
+  Eigen::Matrix3d R;                                            // columns: board x, y, z in map
   const Eigen::Vector3d right = up.cross(facing).normalized();  // board x to the right of a viewer facing the print
   if (target_.kind == calib::TargetKind::aprilgrid) {
     R.col(0) = right, R.col(1) = up, R.col(2) = facing;  // y up, z out of the printed side
@@ -99,7 +101,8 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
   const double margin_m = margin_px_ / ppm;
   double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
   for (int k = 0; k < 4; ++k) {
-    const Eigen::Vector2d tex((k & 1) ? size.width + margin_m : -margin_m, (k & 2) ? size.height + margin_m : -margin_m);
+    const Eigen::Vector2d tex((k & 1) ? size.width + margin_m : -margin_m,
+                              (k & 2) ? size.height + margin_m : -margin_m);
     const Eigen::Vector2d b = Ainv * (tex - Eigen::Vector2d(o.x, o.y));
     const Eigen::Vector3d p_cam = T_cam_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
     if (p_cam.z() < 0.1) return;  // a board this close to or behind the camera: not drawn
@@ -107,8 +110,10 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
     if (!uv) return;
     u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
   }
-  const int bu0 = std::max(0, static_cast<int>(std::floor(u0)) - 3), bv0 = std::max(0, static_cast<int>(std::floor(v0)) - 3);
-  const int bu1 = std::min(cal.width - 1, static_cast<int>(std::ceil(u1)) + 3), bv1 = std::min(cal.height - 1, static_cast<int>(std::ceil(v1)) + 3);
+  const int bu0 = std::max(0, static_cast<int>(std::floor(u0)) - 3),
+            bv0 = std::max(0, static_cast<int>(std::floor(v0)) - 3);
+  const int bu1 = std::min(cal.width - 1, static_cast<int>(std::ceil(u1)) + 3),
+            bv1 = std::min(cal.height - 1, static_cast<int>(std::ceil(v1)) + 3);
   if (bu0 > bu1 || bv0 > bv1) return;
   // Plane in the camera frame: n . p = d.
   const Eigen::Vector3d n = T_cam_board.linear().col(2);
@@ -119,7 +124,9 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
   // Texture level: about one texel per sample.
   const double image_px_per_m = std::hypot(u1 - u0, v1 - v0) / std::hypot(size.width, size.height);
   int level = 0;
-  while (level + 1 < static_cast<int>(texture_levels_.size()) && ppm / (1 << (level + 1)) >= image_px_per_m * config_.supersampling) ++level;
+  while (level + 1 < static_cast<int>(texture_levels_.size()) &&
+         ppm / (1 << (level + 1)) >= image_px_per_m * config_.supersampling)
+    ++level;
   const cv::Mat& tex = texture_levels_[level];
   const double scale = 1.0 / (1 << level);
   const Eigen::Matrix3d R_bc = T_cam_board.linear().transpose();
@@ -163,9 +170,10 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
       if (!hits) continue;
       const int total = S * S;
       cv::Vec3b& p = row[u];
-      const double n_add = noise > 0 ? noise * detail::gaussian(lab_.seed(), 0x77u ^ static_cast<uint64_t>(camera), t_us,
-                                                              static_cast<uint64_t>(v) * 4096u + static_cast<uint64_t>(u))
-                                     : 0.0;
+      const double n_add = noise > 0
+                               ? noise * detail::gaussian(lab_.seed(), 0x77u ^ static_cast<uint64_t>(camera), t_us,
+                                                          static_cast<uint64_t>(v) * 4096u + static_cast<uint64_t>(u))
+                               : 0.0;
       for (int ch = 0; ch < 3; ++ch)
         p[ch] = cv::saturate_cast<uchar>((acc + (total - hits) * p[ch]) / total + n_add * hits / total);
     }

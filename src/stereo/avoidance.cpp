@@ -3,8 +3,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 
@@ -66,7 +66,8 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
   const cv::Rect image(0, 0, disparity.cols, disparity.rows);
   if (area.area() == 0) area = image;
   area &= image;
-  if (area.width < 3 || area.height < 3) throw std::invalid_argument("avoidance grid: the grid area is smaller than 3x3 pixels");
+  if (area.width < 3 || area.height < 3)
+    throw std::invalid_argument("avoidance grid: the grid area is smaller than 3x3 pixels");
 
   AvoidanceResult r;
   r.threat_distance_m = params_.threat_distance_m;
@@ -122,9 +123,10 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
     r.valid_fraction[i] = static_cast<float>(valid) / static_cast<float>(total);
     r.occupancy[i] = valid ? static_cast<float>(near) / static_cast<float>(valid) : 0.0f;
     r.ground_fraction[i] = valid ? static_cast<float>(ground) / static_cast<float>(valid) : 0.0f;
-    r.nearest_m[i] = valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d))
-                                             : std::numeric_limits<float>::infinity();
-    if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold) r.threat = true;
+    r.nearest_m[i] =
+        valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d)) : std::numeric_limits<float>::infinity();
+    if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold)
+      r.threat = true;
   }
 
   // Least occupied known cell; ties go to the cell nearest the centre (the smallest manoeuvre).

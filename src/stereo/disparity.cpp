@@ -13,9 +13,7 @@ namespace mcl::stereo {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 int round_up16(int n) { return ((n + 15) / 16) * 16; }
 
@@ -34,10 +32,17 @@ cv::Ptr<cv::StereoMatcher> make_matcher(const MatcherParams& p, int min_disparit
   }
   int mode = cv::StereoSGBM::MODE_SGBM_3WAY;
   switch (p.method) {
-    case MatchMethod::SGBM: mode = cv::StereoSGBM::MODE_SGBM; break;
-    case MatchMethod::HH: mode = cv::StereoSGBM::MODE_HH; break;
-    case MatchMethod::HH4: mode = cv::StereoSGBM::MODE_HH4; break;
-    default: break;
+    case MatchMethod::SGBM:
+      mode = cv::StereoSGBM::MODE_SGBM;
+      break;
+    case MatchMethod::HH:
+      mode = cv::StereoSGBM::MODE_HH;
+      break;
+    case MatchMethod::HH4:
+      mode = cv::StereoSGBM::MODE_HH4;
+      break;
+    default:
+      break;
   }
   const int area = p.block_size * p.block_size;  // grey images: one channel
   return cv::StereoSGBM::create(min_disparity, num_disparities, p.block_size, p.p1 > 0 ? p.p1 : 8 * area,
@@ -81,11 +86,16 @@ cv::Rect matcher_roi(cv::Size size, int min_disparity, int num_disparities, int 
 
 std::string to_string(MatchMethod method) {
   switch (method) {
-    case MatchMethod::BM: return "bm";
-    case MatchMethod::SGBM: return "sgbm";
-    case MatchMethod::SGBM_3WAY: return "sgbm3way";
-    case MatchMethod::HH: return "hh";
-    case MatchMethod::HH4: return "hh4";
+    case MatchMethod::BM:
+      return "bm";
+    case MatchMethod::SGBM:
+      return "sgbm";
+    case MatchMethod::SGBM_3WAY:
+      return "sgbm3way";
+    case MatchMethod::HH:
+      return "hh";
+    case MatchMethod::HH4:
+      return "hh4";
   }
   return "?";
 }
@@ -101,9 +111,12 @@ MatchMethod match_method_from_string(const std::string& name) {
 
 std::string to_string(MatchScale scale) {
   switch (scale) {
-    case MatchScale::Full: return "full";
-    case MatchScale::HalfRight: return "half_right";
-    case MatchScale::Half: return "half";
+    case MatchScale::Full:
+      return "full";
+    case MatchScale::HalfRight:
+      return "half_right";
+    case MatchScale::Half:
+      return "half";
   }
   return "?";
 }
@@ -130,8 +143,10 @@ std::string MatcherParams::validate() const {
   if (num_disparities <= 0 || num_disparities % 16 != 0) {
     return "num_disparities must be a positive multiple of 16 (got " + std::to_string(num_disparities) + ")";
   }
-  if (block_size < 1 || block_size % 2 == 0) return "block_size must be odd and positive (got " + std::to_string(block_size) + ")";
-  if (method == MatchMethod::BM && (block_size < 5 || block_size > 255)) return "StereoBM needs block_size between 5 and 255";
+  if (block_size < 1 || block_size % 2 == 0)
+    return "block_size must be odd and positive (got " + std::to_string(block_size) + ")";
+  if (method == MatchMethod::BM && (block_size < 5 || block_size > 255))
+    return "StereoBM needs block_size between 5 and 255";
   if (method == MatchMethod::BM && (bm_prefilter_size < 5 || bm_prefilter_size > 255 || bm_prefilter_size % 2 == 0)) {
     return "bm_prefilter_size must be odd between 5 and 255";
   }
@@ -186,7 +201,8 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
   const cv::Size size = left.size();
   if (size.width <= p.min_disparity + p.num_disparities + p.block_size) {
     throw std::invalid_argument("disparity: image width " + std::to_string(size.width) +
-                                " px leaves nothing to match with num_disparities " + std::to_string(p.num_disparities));
+                                " px leaves nothing to match with num_disparities " +
+                                std::to_string(p.num_disparities));
   }
   StageTimes times;
   const auto t_start = Clock::now();
@@ -220,7 +236,10 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
     times.left_ms = ms_since(t0);
   }
   if (p.wls) {
-    if (right_job.valid()) right_job.get(); else run_right();
+    if (right_job.valid())
+      right_job.get();
+    else
+      run_right();
   }
 
   const cv::Rect roi = matcher_roi(size, p.min_disparity, p.num_disparities, p.block_size);

@@ -22,7 +22,8 @@ bool host_little_endian() {
 }  // namespace
 
 void write_pfm(const std::string& path, const cv::Mat& disparity) {
-  if (disparity.type() != CV_32F || disparity.empty()) throw std::runtime_error("write_pfm: need a non-empty CV_32F image");
+  if (disparity.type() != CV_32F || disparity.empty())
+    throw std::runtime_error("write_pfm: need a non-empty CV_32F image");
   io::write_file_atomically(path, [&](std::ostream& out) {
     out << "Pf\n" << disparity.cols << " " << disparity.rows << "\n" << (host_little_endian() ? "-1.0" : "1.0") << "\n";
     std::vector<float> row(disparity.cols);

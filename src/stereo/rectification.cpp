@@ -1,8 +1,8 @@
 #include "multicam_localization/stereo/rectification.hpp"
 
+#include <yaml-cpp/yaml.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
-#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <fstream>
@@ -27,7 +27,8 @@ std::string dir_of(const std::string& path) {
 
 camera::CameraCalibration load_view(const YAML::Node& root, const std::string& key, const std::string& base_dir) {
   const YAML::Node node = root[key];
-  if (!node) throw std::runtime_error("stereo calibration: missing key '" + key + "' (a camera_info file path or its content)");
+  if (!node)
+    throw std::runtime_error("stereo calibration: missing key '" + key + "' (a camera_info file path or its content)");
   try {
     if (node.IsScalar()) {
       std::string path = node.as<std::string>();
@@ -42,7 +43,8 @@ camera::CameraCalibration load_view(const YAML::Node& root, const std::string& k
   } catch (const std::exception& e) {
     throw std::runtime_error("stereo calibration '" + key + "': " + e.what());
   }
-  throw std::runtime_error("stereo calibration: '" + key + "' must be a camera_info file path or a camera_info mapping");
+  throw std::runtime_error("stereo calibration: '" + key +
+                           "' must be a camera_info file path or a camera_info mapping");
 }
 
 }  // namespace
@@ -71,17 +73,21 @@ RectifiedGeometry rectified_geometry(const StereoCalibration& calib) {
     if (!why.empty()) throw std::invalid_argument("stereo calibration (" + view->camera_name + "): " + why);
   }
   if (!(Pl(0, 0) > 0) || !(Pl(1, 1) > 0)) {
-    throw std::invalid_argument("stereo calibration: the left projection_matrix is empty; run a stereo calibration "
-                                "(camera_calibration or cv::stereoRectify) so that P holds the rectified camera");
+    throw std::invalid_argument(
+        "stereo calibration: the left projection_matrix is empty; run a stereo calibration "
+        "(camera_calibration or cv::stereoRectify) so that P holds the rectified camera");
   }
   const double tol = 1e-6 * Pl(0, 0);
-  if (std::abs(Pl(0, 0) - Pr(0, 0)) > tol || std::abs(Pl(1, 1) - Pr(1, 1)) > tol || std::abs(Pl(1, 2) - Pr(1, 2)) > tol) {
-    throw std::invalid_argument("stereo calibration: left and right projection matrices differ in fx, fy or cy; "
-                                "this is not a horizontally rectified pair (vertical rigs are not supported)");
+  if (std::abs(Pl(0, 0) - Pr(0, 0)) > tol || std::abs(Pl(1, 1) - Pr(1, 1)) > tol ||
+      std::abs(Pl(1, 2) - Pr(1, 2)) > tol) {
+    throw std::invalid_argument(
+        "stereo calibration: left and right projection matrices differ in fx, fy or cy; "
+        "this is not a horizontally rectified pair (vertical rigs are not supported)");
   }
   if (std::abs(Pr(1, 3)) > tol * 1e3) {
-    throw std::invalid_argument("stereo calibration: P_right(1,3) is not zero: the pair is rectified vertically, "
-                                "which this matcher does not support");
+    throw std::invalid_argument(
+        "stereo calibration: P_right(1,3) is not zero: the pair is rectified vertically, "
+        "which this matcher does not support");
   }
   RectifiedGeometry g;
   g.width = calib.left.width;
@@ -94,8 +100,10 @@ RectifiedGeometry rectified_geometry(const StereoCalibration& calib) {
   // P_right(0,3) = -fx * Tx with Tx the right camera's x position in the left rectified frame.
   g.baseline_m = -(Pr(0, 3) - Pl(0, 3)) / Pr(0, 0);
   if (!(g.baseline_m > 0)) {
-    throw std::invalid_argument("stereo calibration: P_right(0,3) must be -fx * baseline < 0 (right camera to the right "
-                                "of the left one); got baseline " + std::to_string(g.baseline_m) + " m. Are left and right swapped?");
+    throw std::invalid_argument(
+        "stereo calibration: P_right(0,3) must be -fx * baseline < 0 (right camera to the right "
+        "of the left one); got baseline " +
+        std::to_string(g.baseline_m) + " m. Are left and right swapped?");
   }
   return g;
 }

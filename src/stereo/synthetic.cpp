@@ -31,7 +31,8 @@ class SurfaceTexture {
     const double fx = std::floor(tx), fy = std::floor(ty);
     const double ax = tx - fx, ay = ty - fy;
     auto at = [&](long x, long y) {
-      return tile_.at<float>(static_cast<int>(((y % kSize) + kSize) % kSize), static_cast<int>(((x % kSize) + kSize) % kSize));
+      return tile_.at<float>(static_cast<int>(((y % kSize) + kSize) % kSize),
+                             static_cast<int>(((x % kSize) + kSize) % kSize));
     };
     const long x0 = static_cast<long>(fx), y0 = static_cast<long>(fy);
     return static_cast<float>((1 - ay) * ((1 - ax) * at(x0, y0) + ax * at(x0 + 1, y0)) +
@@ -46,7 +47,8 @@ class SurfaceTexture {
 
 }  // namespace
 
-SyntheticPair render_synthetic_pair(const RectifiedGeometry& g, const std::vector<SyntheticRectangle>& scene, unsigned seed) {
+SyntheticPair render_synthetic_pair(const RectifiedGeometry& g, const std::vector<SyntheticRectangle>& scene,
+                                    unsigned seed) {
   if (!(g.baseline_m > 0) || !(g.fx > 0) || g.width <= 0 || g.height <= 0) {
     throw std::invalid_argument("render_synthetic_pair: geometry needs a size, fx > 0 and a positive baseline");
   }

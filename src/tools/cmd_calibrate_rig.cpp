@@ -42,8 +42,14 @@ nlohmann::json camera_info_json(const mcl::camera::CameraCalibration& c) {
     for (int k = 0; k < 3; ++k) K.push_back(c.K(r, k)), R.push_back(c.R(r, k));
   for (int r = 0; r < 3; ++r)
     for (int k = 0; k < 4; ++k) P.push_back(c.P(r, k));
-  return {{"camera_name", c.camera_name}, {"width", c.width}, {"height", c.height}, {"distortion_model", c.distortion_model},
-          {"K", K}, {"D", c.D}, {"R", R}, {"P", P}};
+  return {{"camera_name", c.camera_name},
+          {"width", c.width},
+          {"height", c.height},
+          {"distortion_model", c.distortion_model},
+          {"K", K},
+          {"D", c.D},
+          {"R", R},
+          {"P", P}};
 }
 
 nlohmann::json transform_json(const Transform& T) {
@@ -55,8 +61,8 @@ nlohmann::json transform_json(const Transform& T) {
 struct CameraFrames {
   std::string name, path;
   cv::Size size;
-  std::vector<calib::FrameKey> keys;         // frames with a view
-  std::vector<calib::TargetView> views;      // same order
+  std::vector<calib::FrameKey> keys;     // frames with a view
+  std::vector<calib::TargetView> views;  // same order
   int frames = 0, skipped = 0, wrong_size = 0;
   std::string error;
 };
@@ -83,7 +89,8 @@ void detect_camera(CameraFrames& cam, const calib::TargetDetector& detector, std
       if (now - last > std::chrono::seconds(2)) {
         last = now;
         std::lock_guard<std::mutex> lock(log_mutex);
-        std::cerr << "calibrate-rig: " << cam.name << ": " << cam.frames << " frames, " << cam.views.size() << " board views\n";
+        std::cerr << "calibrate-rig: " << cam.name << ": " << cam.frames << " frames, " << cam.views.size()
+                  << " board views\n";
       }
     }
     cam.skipped = source->skipped();
@@ -91,13 +98,14 @@ void detect_camera(CameraFrames& cam, const calib::TargetDetector& detector, std
     cam.error = e.what();
   }
   std::lock_guard<std::mutex> lock(log_mutex);
-  std::cerr << "calibrate-rig: " << cam.name << ": done, " << cam.frames << " frames, " << cam.views.size() << " board views"
-            << (cam.skipped ? ", " + std::to_string(cam.skipped) + " undecodable" : "")
+  std::cerr << "calibrate-rig: " << cam.name << ": done, " << cam.frames << " frames, " << cam.views.size()
+            << " board views" << (cam.skipped ? ", " + std::to_string(cam.skipped) + " undecodable" : "")
             << (cam.wrong_size ? ", " + std::to_string(cam.wrong_size) + " of another size (ignored)" : "") << "\n";
 }
 
 // The --source cameras (at least two, each once) and the --intrinsics given for some of them.
-std::vector<CameraFrames> source_cameras(const ParsedArgs& args, std::map<std::string, mcl::camera::CameraCalibration>& given) {
+std::vector<CameraFrames> source_cameras(const ParsedArgs& args,
+                                         std::map<std::string, mcl::camera::CameraCalibration>& given) {
   std::vector<CameraFrames> cams;
   for (const auto& s : args.get_all("source")) {
     const auto [name, path] = name_value(s, "source");
@@ -121,7 +129,8 @@ std::vector<CameraFrames> source_cameras(const ParsedArgs& args, std::map<std::s
 // Detection, one thread per camera (as many at once as there are cores); returns the seconds taken.
 double detect_cameras(std::vector<CameraFrames>& cams, const calib::TargetDetector& detector) {
   std::mutex log_mutex;
-  const unsigned workers = std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(cams.size())));
+  const unsigned workers =
+      std::max(1u, std::min<unsigned>(std::thread::hardware_concurrency(), static_cast<unsigned>(cams.size())));
   std::atomic<size_t> next{0};
   std::vector<std::thread> pool;
   const auto t0 = std::chrono::steady_clock::now();
@@ -138,8 +147,9 @@ double detect_cameras(std::vector<CameraFrames>& cams, const calib::TargetDetect
 
 // The solver's inputs: each camera with its given intrinsics (checked against its frames' size), and
 // every board view matched to an instant (sync).
-void rig_inputs(const std::vector<CameraFrames>& cams, const std::map<std::string, mcl::camera::CameraCalibration>& given,
-                const calib::SyncSpec& sync, std::vector<calib::RigCameraInput>& inputs, std::vector<calib::RigView>& views) {
+void rig_inputs(const std::vector<CameraFrames>& cams,
+                const std::map<std::string, mcl::camera::CameraCalibration>& given, const calib::SyncSpec& sync,
+                std::vector<calib::RigCameraInput>& inputs, std::vector<calib::RigView>& views) {
   calib::FrameTimes times;
   if (sync.mode == calib::SyncSpec::Mode::times)
     times = calib::parse_frame_times_csv(mcl::tools::read_text_file(sync.times_file), sync.times_file);
@@ -152,9 +162,9 @@ void rig_inputs(const std::vector<CameraFrames>& cams, const std::map<std::strin
     if (const auto g_it = given.find(cams[c].name); g_it != given.end()) {
       const auto& g = g_it->second;
       if (!cams[c].size.empty() && (g.width != cams[c].size.width || g.height != cams[c].size.height))
-        throw std::runtime_error("--intrinsics " + cams[c].name + ": the camera_info is " + std::to_string(g.width) + "x" +
-                                 std::to_string(g.height) + ", its source's frames are " + std::to_string(cams[c].size.width) +
-                                 "x" + std::to_string(cams[c].size.height));
+        throw std::runtime_error("--intrinsics " + cams[c].name + ": the camera_info is " + std::to_string(g.width) +
+                                 "x" + std::to_string(g.height) + ", its source's frames are " +
+                                 std::to_string(cams[c].size.width) + "x" + std::to_string(cams[c].size.height));
       in.intrinsics = g;
     }
     inputs.push_back(in);
@@ -176,7 +186,8 @@ std::optional<RigAnchor> anchor_rig(const ParsedArgs& args, const std::vector<Ca
   for (size_t c = 0; c < cams.size(); ++c)
     if (cams[c].name == name) k = static_cast<int>(c);
   if (k < 0) throw UsageError("--anchor-image: no --source named '" + name + "'");
-  if (!sol.cameras[k].solved) throw std::runtime_error("--anchor-image " + name + ": that camera was not solved, anchor with another");
+  if (!sol.cameras[k].solved)
+    throw std::runtime_error("--anchor-image " + name + ": that camera was not solved, anchor with another");
   const cv::Mat image = cv::imread(image_path, cv::IMREAD_COLOR);
   if (image.empty()) throw std::runtime_error("--anchor-image '" + image_path + "' cannot be read as an image");
   calib::ExtrinsicInputs in;
@@ -271,7 +282,8 @@ int run(const ParsedArgs& args) {
   const std::optional<RigAnchor> anchor = anchor_rig(args, cams, sol);
   const Transform T_map_ref = anchor ? anchor->T_map_ref : Transform::Identity();
   std::vector<std::string> files;
-  const nlohmann::json cameras_json = write_rig_files(sol, target, opt.refine_intrinsics, T_map_ref, anchor.has_value(), out_dir, files);
+  const nlohmann::json cameras_json =
+      write_rig_files(sol, target, opt.refine_intrinsics, T_map_ref, anchor.has_value(), out_dir, files);
 
   nlohmann::json out = {{"ok", sol.errors.empty()},
                         {"reference", cams[sol.reference].name},
@@ -284,29 +296,32 @@ int run(const ParsedArgs& args) {
                         {"files", files},
                         {"detect_s", detect_s},
                         {"solve_s", solve_s}};
-  if (anchor) out["anchor"] = anchor->json, out["T_map_ref"] = transform_json(T_map_ref);
-  else out["note"] = "not anchored: extrinsics.yaml's map is the reference camera's optical frame";
+  if (anchor)
+    out["anchor"] = anchor->json, out["T_map_ref"] = transform_json(T_map_ref);
+  else
+    out["note"] = "not anchored: extrinsics.yaml's map is the reference camera's optical frame";
   mcl::tools::emit(args, out);
   return sol.errors.empty() ? 0 : 3;
 }
 
 }  // namespace
 
-MCLOC_COMMAND({"calibrate-rig",
-               "every camera's intrinsics and pose from a board waved through the room (chessboard, ChArUco, AprilGrid)",
-               "--target SPEC --source NAME=PATH ... [--intrinsics NAME=cam.yaml ...] [--sync index|window:S|times:FILE.csv] "
-               "[--calibrate-intrinsics] [--anchor points.yaml --anchor-image NAME=img] [--out-dir DIR] [--json]\n"
-               "  SPEC: chessboard:COLSxROWS:SQUARE_M | charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted] |\n"
-               "        aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO\n"
-               "  PATH: a video file (FFmpeg: mp4, mjpeg, ...) or a folder of images\n"
-               "  Writes DIR/<NAME>.yaml (camera_info) per solved camera and DIR/extrinsics.yaml (lab.launch's\n"
-               "  extrinsics_file). Exit 3 when some camera could not be solved (the others are written).",
-               {{"target", "SPEC", "the waved board"},
-                {"source", "NAME=PATH", "a camera's video file or image folder", true},
-                {"intrinsics", "NAME=cam.yaml", "a camera's camera_info (otherwise estimated from its views)", true},
-                {"sync", "MODE", "index (default), window:S (stamps within S seconds) or times:FILE.csv (camera,frame,time_s)"},
-                {"calibrate-intrinsics", "", "refine every camera's intrinsics in the bundle adjustment"},
-                {"anchor", "points.yaml", "reference points / floor board / tags file that defines map"},
-                {"anchor-image", "NAME=img", "a still image of the anchor targets from camera NAME"},
-                {"out-dir", "DIR", "where the files go (default .)"}},
-               run});
+MCLOC_COMMAND(
+    {"calibrate-rig",
+     "every camera's intrinsics and pose from a board waved through the room (chessboard, ChArUco, AprilGrid)",
+     "--target SPEC --source NAME=PATH ... [--intrinsics NAME=cam.yaml ...] [--sync index|window:S|times:FILE.csv] "
+     "[--calibrate-intrinsics] [--anchor points.yaml --anchor-image NAME=img] [--out-dir DIR] [--json]\n"
+     "  SPEC: chessboard:COLSxROWS:SQUARE_M | charuco:COLSxROWS:SQUARE_M:MARKER_M:DICT[:inverted] |\n"
+     "        aprilgrid:COLSxROWS:TAG_M:SPACING_RATIO\n"
+     "  PATH: a video file (FFmpeg: mp4, mjpeg, ...) or a folder of images\n"
+     "  Writes DIR/<NAME>.yaml (camera_info) per solved camera and DIR/extrinsics.yaml (lab.launch's\n"
+     "  extrinsics_file). Exit 3 when some camera could not be solved (the others are written).",
+     {{"target", "SPEC", "the waved board"},
+      {"source", "NAME=PATH", "a camera's video file or image folder", true},
+      {"intrinsics", "NAME=cam.yaml", "a camera's camera_info (otherwise estimated from its views)", true},
+      {"sync", "MODE", "index (default), window:S (stamps within S seconds) or times:FILE.csv (camera,frame,time_s)"},
+      {"calibrate-intrinsics", "", "refine every camera's intrinsics in the bundle adjustment"},
+      {"anchor", "points.yaml", "reference points / floor board / tags file that defines map"},
+      {"anchor-image", "NAME=img", "a still image of the anchor targets from camera NAME"},
+      {"out-dir", "DIR", "where the files go (default .)"}},
+     run});

@@ -33,20 +33,23 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   }
   p.num_disparities = static_cast<int>(args.get_int("num-disparities", p.num_disparities));
   p.min_disparity = static_cast<int>(args.get_int("min-disparity", p.min_disparity));
-  p.block_size = static_cast<int>(args.get_int("block-size", p.method == mcl::stereo::MatchMethod::BM ? 7 : p.block_size));
+  p.block_size =
+      static_cast<int>(args.get_int("block-size", p.method == mcl::stereo::MatchMethod::BM ? 7 : p.block_size));
   p.wls_lambda = args.get_double("lambda", p.wls_lambda);
   p.wls_sigma = args.get_double("sigma", p.wls_sigma);
   if (const std::string why = p.validate(); !why.empty()) throw mcl::tools::UsageError(why);
 
-  const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED), right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
+  const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED),
+                right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
   if (left_raw.empty()) throw std::runtime_error("cannot read left image '" + pos[0] + "'");
   if (right_raw.empty()) throw std::runtime_error("cannot read right image '" + pos[1] + "'");
   if (left_raw.size() != right_raw.size()) throw std::runtime_error("left and right images differ in size");
   // Without a calibration the pair is taken as rectified, with a nominal geometry for the grid.
   mcl::stereo::StereoCalibration calib =
-      args.has("calib") ? mcl::stereo::read_stereo_calibration_file(args.get("calib"))
-                        : mcl::stereo::rectified_pair_calibration(left_raw.cols, left_raw.rows, 1.0, (left_raw.cols - 1) / 2.0,
-                                                                  (left_raw.rows - 1) / 2.0, 1.0, (left_raw.cols - 1) / 2.0);
+      args.has("calib")
+          ? mcl::stereo::read_stereo_calibration_file(args.get("calib"))
+          : mcl::stereo::rectified_pair_calibration(left_raw.cols, left_raw.rows, 1.0, (left_raw.cols - 1) / 2.0,
+                                                    (left_raw.rows - 1) / 2.0, 1.0, (left_raw.cols - 1) / 2.0);
   mcl::stereo::Rectifier rectifier(calib);
   mcl::stereo::DisparityMatcher matcher(p);
   cv::Mat left, right;
@@ -67,12 +70,13 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
                         {"num_disparities", p.num_disparities},
                         {"block_size", p.block_size},
                         {"remapped", !rectifier.is_identity()},
-                        {"time_ms", {{"rectify", rectify_ms},
-                                     {"left", result.times.left_ms},
-                                     {"right", result.times.right_ms},
-                                     {"wls", result.times.wls_ms},
-                                     {"disparity_total", result.times.total_ms},
-                                     {"total", rectify_ms + result.times.total_ms}}}};
+                        {"time_ms",
+                         {{"rectify", rectify_ms},
+                          {"left", result.times.left_ms},
+                          {"right", result.times.right_ms},
+                          {"wls", result.times.wls_ms},
+                          {"disparity_total", result.times.total_ms},
+                          {"total", rectify_ms + result.times.total_ms}}}};
   long valid = 0;
   for (int y = 0; y < result.disparity.rows; ++y)
     for (int x = 0; x < result.disparity.cols; ++x) valid += std::isfinite(result.disparity.at<float>(y, x));
@@ -81,7 +85,10 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
     const auto s = mcl::stereo::bad_pixel_stats(
         result.disparity, mcl::stereo::read_ground_truth_disparity(args.get("ground-truth")),
         cv::Rect(p.min_disparity + p.num_disparities, 0, left.cols - p.min_disparity - p.num_disparities, left.rows));
-    out["ground_truth"] = {{"bad1", s.bad1}, {"bad2", s.bad2}, {"density", s.density}, {"mean_abs_error_px", s.mean_abs_error_px},
+    out["ground_truth"] = {{"bad1", s.bad1},
+                           {"bad2", s.bad2},
+                           {"density", s.density},
+                           {"mean_abs_error_px", s.mean_abs_error_px},
                            {"evaluated", s.evaluated}};
   }
   if (args.has("calib")) {

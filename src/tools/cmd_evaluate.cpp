@@ -68,7 +68,8 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
         timed.estimator_camera_poses[cam.view.name] = cam.view.T_map_camera;
     timed.random_slip_variance_m2_per_m =
         args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
-    timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
+    timed.scale_random_walk_per_sqrt_m =
+        args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
     if (!(timed.random_slip_variance_m2_per_m >= 0.0 && timed.random_slip_variance_m2_per_m < 1.0))
       throw mcl::tools::UsageError("--filter-random-slip-variance must be in [0, 1) m^2/m");
     if (!(timed.scale_random_walk_per_sqrt_m >= 0.0 && timed.scale_random_walk_per_sqrt_m <= 0.5))
@@ -80,8 +81,8 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
       throw mcl::tools::UsageError("--receipt-latency-s must be in [0, 1)");
     const auto timed_frames = mcl::sim::observe_timed(lab, lab.camera_timing(), timed);
     std::vector<mcl::motion::EvaluatedSample> track;
-    nlohmann::json summary =
-        mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed, args.has("trajectory") ? &track : nullptr);
+    nlohmann::json summary = mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed,
+                                                      args.has("trajectory") ? &track : nullptr);
     if (args.has("trajectory")) mcl::tools::write_trajectory_csv(args.get("trajectory"), track);
     summary["timing"] = mcl::sim::name_of(lab.config().timing);
     summary["frames_per_camera"] = options.frames;
@@ -111,7 +112,8 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
     const double t_end = options.start_s + (options.frames - 1) * options.frame_period_s;
     const auto ev = mcl::tools::evaluate_fusion_on_lab(lab, fixes, options.start_s, t_end, fusion);
     summary["fusion"] = mcl::tools::fusion_evaluation_json(ev);
-    for (const char* key : {"fused_rms_m", "vision_rms_m", "odometry_rms_m", "nees_mean"}) summary[key] = summary["fusion"][key];
+    for (const char* key : {"fused_rms_m", "vision_rms_m", "odometry_rms_m", "nees_mean"})
+      summary[key] = summary["fusion"][key];
   }
   const bool ok = summary.at("ok").get<bool>();
   if (!ok) summary["error"] = "no frame gave a fix: check that at least 2 cameras see the marker";
@@ -119,47 +121,62 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   return ok ? 0 : 1;
 }
 
-MCLOC_COMMAND({"evaluate",
-               "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
-               std::string("[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] "
-                           "[--fusion] ") + mcl::tools::kLabArgsUsage + " [--json]",
-               mcl::tools::with_lab_args({{"frames", "N", "frames to evaluate (per camera; default 100, 10 per simulated second)"},
-                {"receipt-latency-s", "S", "free-running timing: mjpeg_camera's ~latency_s, subtracted from the receipt "
-                                          "stamps of cameras without X-Timestamp (default 0)"},
-                {"wheel-slip-sigma", "K", "the simulated wheels' slip: each turns (1 + N(0, K)) x the ground motion per "
-                                          "path segment (default 0.003)"},
-                {"filter-slip-variance", "V", "free-running timing: the wheel noise without scale states, m^2 per m per "
-                                              "wheel (robot.yaml slip_variance_m2_per_m; default 1e-5)"},
-                {"camera-poses", "cams.yaml", "free-running timing: the localizer's camera poses from this rig file (e.g. "
-                                              "the demo's calibration, ~/.ros/multicam_localization_sim_extrinsics.yaml) "
-                                              "instead of the true ones"},
-                {"time-offset-hold-s", "S", "free-running timing: after a start from the cameras the time offsets are "
-                                            "held this long (the localizer's ~time_offset_hold_s; default 5)"},
-                {"trajectory", "out.csv", "free-running timing: write the localizer's estimate per wheel tick beside the "
-                                          "truth and the odometry (as mcloc fuse --trajectory)"},
-                {"start-from-cameras", "", "free-running timing: start the estimators from the first camera views "
-                                           "(yaw from the motion), as the localizer starts in a lab, not at the true pose"},
-                {"adapt-pixel-noise", "", "free-running timing: scale each camera's pixel covariance by a factor "
-                                          "estimated from its innovations (the localizer's ~adapt_pixel_noise)"},
-                {"no-wheel-scale", "", "free-running timing: the filter without wheel scale states (the whole wheel "
-                                       "error, --filter-slip-variance, as random slip)"},
-                {"filter-random-slip-variance", "V", "free-running timing: the slip the filter adds besides the "
-                                                     "wheel scales, m^2 per m per wheel (robot.yaml "
-                                                     "random_slip_variance_m2_per_m; default 1e-6)"},
-                {"filter-scale-random-walk", "Q", "free-running timing: how fast the filter lets the wheel scales "
-                                                  "change, per sqrt(m) (robot.yaml wheel_scale_random_walk_per_sqrt_m; "
-                                                  "default 0.001)"},
-                {"no-rolling-shutter-compensation", "", "free-running timing: give the localizer each observation at "
-                 "its frame's stamp, not at its row's exposure (the lab appearance's 30 ms rolling shutter)"},
-                {"seed", "S", "simulation seed (sensor noise; default 1)"},
-                {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
-                {"period-s", "S", "time between frames (default 0.1)"},
-                {"start-s", "S", "simulated time of the first frame (default 0)"},
-                {"no-sphere-correction", "", "use raw blob centroids (the sphere's ellipse centre is biased)"},
-                {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"},
-                {"fusion", "", "also fuse the fixes with the lab's wheel ticks (odometry + EKF): fused_rms_m, "
-                               "vision_rms_m, odometry_rms_m, nees_mean"},
-                {"fusion-latency", "S", "with --fusion: fixes reach the filter S s after their stamp (default 0.15)"}}),
-               run_evaluate});
+MCLOC_COMMAND(
+    {"evaluate", "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
+     std::string("[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] "
+                 "[--fusion] ") +
+         mcl::tools::kLabArgsUsage + " [--json]",
+     mcl::tools::with_lab_args(
+         {{"frames", "N", "frames to evaluate (per camera; default 100, 10 per simulated second)"},
+          {"receipt-latency-s", "S",
+           "free-running timing: mjpeg_camera's ~latency_s, subtracted from the receipt "
+           "stamps of cameras without X-Timestamp (default 0)"},
+          {"wheel-slip-sigma", "K",
+           "the simulated wheels' slip: each turns (1 + N(0, K)) x the ground motion per "
+           "path segment (default 0.003)"},
+          {"filter-slip-variance", "V",
+           "free-running timing: the wheel noise without scale states, m^2 per m per "
+           "wheel (robot.yaml slip_variance_m2_per_m; default 1e-5)"},
+          {"camera-poses", "cams.yaml",
+           "free-running timing: the localizer's camera poses from this rig file (e.g. "
+           "the demo's calibration, ~/.ros/multicam_localization_sim_extrinsics.yaml) "
+           "instead of the true ones"},
+          {"time-offset-hold-s", "S",
+           "free-running timing: after a start from the cameras the time offsets are "
+           "held this long (the localizer's ~time_offset_hold_s; default 5)"},
+          {"trajectory", "out.csv",
+           "free-running timing: write the localizer's estimate per wheel tick beside the "
+           "truth and the odometry (as mcloc fuse --trajectory)"},
+          {"start-from-cameras", "",
+           "free-running timing: start the estimators from the first camera views "
+           "(yaw from the motion), as the localizer starts in a lab, not at the true pose"},
+          {"adapt-pixel-noise", "",
+           "free-running timing: scale each camera's pixel covariance by a factor "
+           "estimated from its innovations (the localizer's ~adapt_pixel_noise)"},
+          {"no-wheel-scale", "",
+           "free-running timing: the filter without wheel scale states (the whole wheel "
+           "error, --filter-slip-variance, as random slip)"},
+          {"filter-random-slip-variance", "V",
+           "free-running timing: the slip the filter adds besides the "
+           "wheel scales, m^2 per m per wheel (robot.yaml "
+           "random_slip_variance_m2_per_m; default 1e-6)"},
+          {"filter-scale-random-walk", "Q",
+           "free-running timing: how fast the filter lets the wheel scales "
+           "change, per sqrt(m) (robot.yaml wheel_scale_random_walk_per_sqrt_m; "
+           "default 0.001)"},
+          {"no-rolling-shutter-compensation", "",
+           "free-running timing: give the localizer each observation at "
+           "its frame's stamp, not at its row's exposure (the lab appearance's 30 ms rolling shutter)"},
+          {"seed", "S", "simulation seed (sensor noise; default 1)"},
+          {"jpeg-quality", "Q", "JPEG quality of the rendered streams (default 10, as in the lab)"},
+          {"period-s", "S", "time between frames (default 0.1)"},
+          {"start-s", "S", "simulated time of the first frame (default 0)"},
+          {"no-sphere-correction", "", "use raw blob centroids (the sphere's ellipse centre is biased)"},
+          {"write-cameras", "cams.yaml", "also write the true rig as a cams.yaml for mcloc triangulate"},
+          {"fusion", "",
+           "also fuse the fixes with the lab's wheel ticks (odometry + EKF): fused_rms_m, "
+           "vision_rms_m, odometry_rms_m, nees_mean"},
+          {"fusion-latency", "S", "with --fusion: fixes reach the filter S s after their stamp (default 0.15)"}}),
+     run_evaluate});
 
 }  // namespace

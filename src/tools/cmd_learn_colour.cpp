@@ -85,15 +85,16 @@ int run_learn_colour(const ParsedArgs& args) {
   return 0;
 }
 
-MCLOC_COMMAND({"learn-colour",
-               "learn a colour class (HSV bounds) from a region around the marker, optionally against negatives",
-               "--image IMG --roi x,y,w,h [--negatives IMG...] [--name head] [--label N] [--out blob_classes.yaml] [--json]",
-               {{"image", "IMG", "an image showing the marker"},
-                {"roi", "x,y,w,h", "a box around the marker (pixels); background inside it is left out by hue"},
-                {"negatives", "IMG", "images without the marker: the class is tightened while their pixels pass", true},
-                {"name", "NAME", "class_name (default head, the robot's marker)"},
-                {"label", "N", "label (default: the replaced class's, else the next free one)"},
-                {"out", "FILE", "write the class into this blob_classes.yaml (atomic, previous as .bak; other classes kept)"}},
-               run_learn_colour});
+MCLOC_COMMAND(
+    {"learn-colour",
+     "learn a colour class (HSV bounds) from a region around the marker, optionally against negatives",
+     "--image IMG --roi x,y,w,h [--negatives IMG...] [--name head] [--label N] [--out blob_classes.yaml] [--json]",
+     {{"image", "IMG", "an image showing the marker"},
+      {"roi", "x,y,w,h", "a box around the marker (pixels); background inside it is left out by hue"},
+      {"negatives", "IMG", "images without the marker: the class is tightened while their pixels pass", true},
+      {"name", "NAME", "class_name (default head, the robot's marker)"},
+      {"label", "N", "label (default: the replaced class's, else the next free one)"},
+      {"out", "FILE", "write the class into this blob_classes.yaml (atomic, previous as .bak; other classes kept)"}},
+     run_learn_colour});
 
 }  // namespace

@@ -23,7 +23,8 @@ Eigen::Vector3d parse_vec3(const std::string& text, const std::string& option) {
       throw mcl::tools::UsageError("--" + option + " expects x,y,z numbers, got '" + text + "'");
     }
   }
-  if (i != 3) throw mcl::tools::UsageError("--" + option + " expects three comma-separated numbers, got '" + text + "'");
+  if (i != 3)
+    throw mcl::tools::UsageError("--" + option + " expects three comma-separated numbers, got '" + text + "'");
   return v;
 }
 
@@ -32,7 +33,8 @@ int run_project(const mcl::tools::ParsedArgs& args) {
   const auto camera = calib.pinhole();
   const nlohmann::json input = mcl::tools::read_json_file(args.require("points"));
   const nlohmann::json& points = input.is_object() ? input.at("points") : input;
-  if (!points.is_array()) throw std::runtime_error("points file must hold an array of [x, y, z] (or {\"points\": [...]})");
+  if (!points.is_array())
+    throw std::runtime_error("points file must hold an array of [x, y, z] (or {\"points\": [...]})");
 
   // p_camera = R(rvec) * p_world + tvec, OpenCV's convention for cv::projectPoints.
   const Eigen::Vector3d rvec = args.has("rvec") ? parse_vec3(args.get("rvec"), "rvec") : Eigen::Vector3d::Zero();
@@ -44,7 +46,8 @@ int run_project(const mcl::tools::ParsedArgs& args) {
   for (size_t i = 0; i < points.size(); ++i) {
     const auto& p = points[i];
     if (!p.is_array() || p.size() != 3) throw std::runtime_error("point " + std::to_string(i) + " is not [x, y, z]");
-    const Eigen::Vector3d p_cam = T_cam_world * Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+    const Eigen::Vector3d p_cam =
+        T_cam_world * Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
     const auto uv = camera.project(p_cam);
     nlohmann::json entry;
     if (uv) {
@@ -56,10 +59,8 @@ int run_project(const mcl::tools::ParsedArgs& args) {
     }
     pixels.push_back(entry);
   }
-  mcl::tools::emit(args, {{"camera_name", calib.camera_name},
-                          {"points", points.size()},
-                          {"in_image", visible},
-                          {"pixels", pixels}});
+  mcl::tools::emit(
+      args, {{"camera_name", calib.camera_name}, {"points", points.size()}, {"in_image", visible}, {"pixels", pixels}});
   return 0;
 }
 

@@ -3,28 +3,28 @@
 #include "command.hpp"
 #include "lab_args.hpp"
 
-#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/ingest/mjpeg_server.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/sim/lab.hpp"
 #include "multicam_localization/sim/truth.hpp"
 #include "multicam_localization/sim/waved_board.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
-#include <iostream>
-#include <memory>
-#include <thread>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
-#include <Eigen/Geometry>
+#include <thread>
 
 namespace fs = std::filesystem;
 
@@ -56,7 +56,8 @@ void on_signal(int) { g_stop = true; }
 int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double fps) {
   const long base_port = args.get_int("port", 0);
   const double duration = args.get_double("duration", 0.0);
-  if (base_port < 0 || base_port > 65535 - lab.num_cameras()) throw mcl::tools::UsageError("--port must be 0 (free ports) or a port number");
+  if (base_port < 0 || base_port > 65535 - lab.num_cameras())
+    throw mcl::tools::UsageError("--port must be 0 (free ports) or a port number");
   std::vector<std::unique_ptr<mcl::ingest::MjpegServer>> servers;
   nlohmann::json streams = nlohmann::json::array();
   for (int i = 0; i < lab.num_cameras(); ++i) {
@@ -83,7 +84,8 @@ int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double f
     if (duration > 0.0 && t > duration) break;
     if (!pending.empty() && pending.begin()->first <= t) {
       const auto& [e, jpeg] = pending.begin()->second;
-      servers[static_cast<size_t>(e.camera)]->publish(jpeg, e.camera_stamp_s ? *e.camera_stamp_s : mcl::ingest::kNoTimestamp);
+      servers[static_cast<size_t>(e.camera)]->publish(jpeg,
+                                                      e.camera_stamp_s ? *e.camera_stamp_s : mcl::ingest::kNoTimestamp);
       pending.erase(pending.begin());
       continue;
     }
@@ -174,15 +176,16 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
       const mcl::sim::FrameEvent e = lab.frame_event(i, first_index[static_cast<size_t>(i)] + f);
       last_exposure = std::max(last_exposure, e.exposure_s);
       const Eigen::Vector3d marker = lab.marker_position(e.exposure_s);
-      nlohmann::json cf = {{"camera", lab.camera_name(i)},
-                           {"index", e.index},
-                           {"exposure_s", e.exposure_s},
-                           {"arrival_s", e.arrival_s},
-                           {"camera_stamp_s", e.camera_stamp_s ? nlohmann::json(*e.camera_stamp_s) : nlohmann::json(nullptr)},
-                           {"dropped", e.dropped},
-                           {"marker_m", {marker.x(), marker.y(), marker.z()}},
-                           {"marker_visible", lab.marker_visible(i, e.exposure_s)},
-                           {"image", nullptr}};
+      nlohmann::json cf = {
+          {"camera", lab.camera_name(i)},
+          {"index", e.index},
+          {"exposure_s", e.exposure_s},
+          {"arrival_s", e.arrival_s},
+          {"camera_stamp_s", e.camera_stamp_s ? nlohmann::json(*e.camera_stamp_s) : nlohmann::json(nullptr)},
+          {"dropped", e.dropped},
+          {"marker_m", {marker.x(), marker.y(), marker.z()}},
+          {"marker_visible", lab.marker_visible(i, e.exposure_s)},
+          {"image", nullptr}};
       if (!e.dropped) {  // a dropped frame never reaches the host: no file
         char stem[32];
         std::snprintf(stem, sizeof(stem), "%06ld", f);
@@ -229,40 +232,46 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   }
   truth["wheel_ticks"] = ticks;
   mcl::io::write_file_atomically((out / "truth.json").string(), truth.dump(1));
-  mcl::tools::emit(args, {{"out", out.string()},
-                          {"cameras", lab.num_cameras()},
-                          {"frames", frames},
-                          {"seed", seed},
-                          {"fps", fps},
-                          {"timing", mcl::sim::name_of(lab.config().timing)},
-                          {"frames_dropped", static_cast<size_t>(frames * lab.num_cameras()) - written},
-                          {"jpeg_bytes_mean", written ? static_cast<double>(bytes) / static_cast<double>(written) : 0.0},
-                          {"truth", (out / "truth.json").string()}});
+  mcl::tools::emit(args,
+                   {{"out", out.string()},
+                    {"cameras", lab.num_cameras()},
+                    {"frames", frames},
+                    {"seed", seed},
+                    {"fps", fps},
+                    {"timing", mcl::sim::name_of(lab.config().timing)},
+                    {"frames_dropped", static_cast<size_t>(frames * lab.num_cameras()) - written},
+                    {"jpeg_bytes_mean", written ? static_cast<double>(bytes) / static_cast<double>(written) : 0.0},
+                    {"truth", (out / "truth.json").string()}});
   return 0;
 }
 
-MCLOC_COMMAND({"sim",
-               "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
-               std::string("--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
-                           "[--undistorted] [--png] [--waved-board SPEC] ") + mcl::tools::kLabArgsUsage +
-                   " [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S] [--timing NAME] [--speed-mps V]",
-               mcl::tools::with_lab_args({{"out", "DIR", "output directory (created): <camera>/NNNNNN.jpg (frame N of each camera, at its own "
-                                      "exposure; none for a dropped frame), <camera>.yaml, truth.json (with each frame's "
-                                      "exposure_s, arrival_s, camera_stamp_s, dropped under frames[].camera_frames)"},
-                {"frames", "N", "frames per camera (default 10)"},
-                {"seed", "S", "random seed (default 1); the same seed gives byte-identical frames"},
-                {"fps", "F", "frame rate, sets the frame times (default 10)"},
-                {"start", "T", "time of the first frame in s (default 0): each camera's first frame exposed at or after T"},
-                {"quality", "Q", "JPEG quality 1..100 (default 10, as in the lab)"},
-                {"noise", "SIGMA", "sensor noise sigma in grey levels (default 2; 0 = none)"},
-                {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
-                {"undistorted", "", "cameras without lens distortion"},
-                {"png", "", "also write lossless PNG copies of the frames"},
-                {"waved-board", "SPEC", "a person waves a calibration board (rig target SPEC, or 'default' for a 7x5 ChArUco) "
-                                        "through the room: its pose goes in truth.json, frame times in frame_times.csv"},
-                {"serve", "", "serve the cameras as MJPEG on 127.0.0.1 in real time (prints the URLs) instead of writing files"},
-                {"port", "P", "--serve: first port (camera i on P + i); default 0 = free ports"},
-                {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}}),
-               run_sim});
+MCLOC_COMMAND(
+    {"sim", "render the simulated lab to JPEG files + truth.json (or serve it as MJPEG with --serve)",
+     std::string("--out DIR [--frames N] [--seed S] [--fps F] [--start T] [--quality Q] [--noise SIGMA] [--exposure S] "
+                 "[--undistorted] [--png] [--waved-board SPEC] ") +
+         mcl::tools::kLabArgsUsage +
+         " [--json]  |  --serve [--port P] [--duration S] [--fps F] [--seed S] [--timing NAME] [--speed-mps V]",
+     mcl::tools::with_lab_args(
+         {{"out", "DIR",
+           "output directory (created): <camera>/NNNNNN.jpg (frame N of each camera, at its own "
+           "exposure; none for a dropped frame), <camera>.yaml, truth.json (with each frame's "
+           "exposure_s, arrival_s, camera_stamp_s, dropped under frames[].camera_frames)"},
+          {"frames", "N", "frames per camera (default 10)"},
+          {"seed", "S", "random seed (default 1); the same seed gives byte-identical frames"},
+          {"fps", "F", "frame rate, sets the frame times (default 10)"},
+          {"start", "T", "time of the first frame in s (default 0): each camera's first frame exposed at or after T"},
+          {"quality", "Q", "JPEG quality 1..100 (default 10, as in the lab)"},
+          {"noise", "SIGMA", "sensor noise sigma in grey levels (default 2; 0 = none)"},
+          {"exposure", "S", "motion blur exposure time in s (default 0 = none)"},
+          {"undistorted", "", "cameras without lens distortion"},
+          {"png", "", "also write lossless PNG copies of the frames"},
+          {"waved-board", "SPEC",
+           "a person waves a calibration board (rig target SPEC, or 'default' for a 7x5 ChArUco) "
+           "through the room: its pose goes in truth.json, frame times in frame_times.csv"},
+          {"serve", "",
+           "serve the cameras as MJPEG on 127.0.0.1 in real time (prints the URLs) instead of writing files"},
+          {"port", "P", "--serve: first port (camera i on P + i); default 0 = free ports"},
+          {"duration", "S", "--serve: stop after S seconds (default: run until Ctrl-C)"}}),
+     run_sim});
 
 }  // namespace

@@ -29,7 +29,8 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
   // The observations file: --observations OBS.json or positional (mcloc triangulate --json OBS.json).
   std::string obs_path = args.get("observations", "");
   if (obs_path.empty() && !args.positional().empty()) obs_path = args.positional().front();
-  if (obs_path.empty()) throw mcl::tools::UsageError("give the observations file: --observations OBS.json (or as argument)");
+  if (obs_path.empty())
+    throw mcl::tools::UsageError("give the observations file: --observations OBS.json (or as argument)");
   const nlohmann::json input = mcl::tools::read_json_file(obs_path);
   const nlohmann::json& list = input.is_array() ? input : nlohmann::json::array({input});
 
@@ -73,7 +74,9 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
   int ok = 0;
   for (const auto& group : sync.flush()) {
     const TriangulationResult r = fix_from_observation_sets(views, group.sets, selector, options);
-    nlohmann::json f = {{"stamp_s", group.stamp_s}, {"ok", r.ok}, {"missing_cameras", group.missing},
+    nlohmann::json f = {{"stamp_s", group.stamp_s},
+                        {"ok", r.ok},
+                        {"missing_cameras", group.missing},
                         {"rejected_cameras", names(rig, r.rejected_cameras)}};
     if (r.ok) {
       ++ok;
@@ -81,7 +84,8 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
       f["covariance_m2"] = nlohmann::json::array();
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) f["covariance_m2"].push_back(r.covariance_m2(i, j));
-      f["sigma_m"] = {std::sqrt(r.covariance_m2(0, 0)), std::sqrt(r.covariance_m2(1, 1)), std::sqrt(r.covariance_m2(2, 2))};
+      f["sigma_m"] = {std::sqrt(r.covariance_m2(0, 0)), std::sqrt(r.covariance_m2(1, 1)),
+                      std::sqrt(r.covariance_m2(2, 2))};
       f["used_cameras"] = names(rig, r.used_cameras);
       f["residuals_px"] = r.residuals_px;
       f["chi2"] = r.chi2;

@@ -15,7 +15,7 @@ int run_version(const mcl::tools::ParsedArgs& args) {
   return 0;
 }
 
-MCLOC_COMMAND({"version", "print the version of mcloc and of the libraries it was built with", "[--json]", {},
-               run_version});
+MCLOC_COMMAND(
+    {"version", "print the version of mcloc and of the libraries it was built with", "[--json]", {}, run_version});
 
 }  // namespace

@@ -22,7 +22,7 @@ struct OptionSpec {
   std::string name;        // without the leading "--"
   std::string value_name;  // empty: a flag without value
   std::string help;
-  bool multi = false;      // takes every following token up to the next "--option"
+  bool multi = false;  // takes every following token up to the next "--option"
 };
 
 class ParsedArgs {

@@ -15,7 +15,8 @@ namespace {
 
 int32_t as_counter(long long v, size_t row) {
   if (v < -2147483648LL || v > 4294967295LL)
-    throw std::runtime_error("ticks row " + std::to_string(row) + ": counter " + std::to_string(v) + " is not a 32-bit value");
+    throw std::runtime_error("ticks row " + std::to_string(row) + ": counter " + std::to_string(v) +
+                             " is not a 32-bit value");
   return static_cast<int32_t>(static_cast<uint32_t>(static_cast<uint64_t>(v)));
 }
 
@@ -60,9 +61,12 @@ std::vector<motion::TickRecord> read_ticks_file(const std::string& path) {
     for (size_t i = 0; i < list.size(); ++i) {
       const auto& e = list[i];
       const nlohmann::json& w = e.contains("wheel_ticks") ? e["wheel_ticks"] : e;
-      if (!w.contains("left") || !w.contains("right") || !w["left"].is_number_integer() || !w["right"].is_number_integer())
-        throw std::runtime_error("ticks entry " + std::to_string(i) + " of '" + path + "' needs integer left and right");
-      rows.push_back({time_of(e, "ticks", i), as_counter(w["left"].get<long long>(), i), as_counter(w["right"].get<long long>(), i)});
+      if (!w.contains("left") || !w.contains("right") || !w["left"].is_number_integer() ||
+          !w["right"].is_number_integer())
+        throw std::runtime_error("ticks entry " + std::to_string(i) + " of '" + path +
+                                 "' needs integer left and right");
+      rows.push_back({time_of(e, "ticks", i), as_counter(w["left"].get<long long>(), i),
+                      as_counter(w["right"].get<long long>(), i)});
     }
     return rows;
   }
@@ -95,11 +99,13 @@ std::vector<motion::TickRecord> read_ticks_file(const std::string& path) {
     if (static_cast<int>(cells.size()) <= std::max({it, il, ir}))
       throw std::runtime_error("ticks CSV '" + path + "' line " + std::to_string(line_no) + ": too few columns");
     try {
-      rows.push_back({std::stod(cells[it]), as_counter(std::stoll(cells[il]), line_no), as_counter(std::stoll(cells[ir]), line_no)});
+      rows.push_back({std::stod(cells[it]), as_counter(std::stoll(cells[il]), line_no),
+                      as_counter(std::stoll(cells[ir]), line_no)});
     } catch (const std::invalid_argument&) {
       throw std::runtime_error("ticks CSV '" + path + "' line " + std::to_string(line_no) + ": not numbers: " + line);
     } catch (const std::out_of_range&) {
-      throw std::runtime_error("ticks CSV '" + path + "' line " + std::to_string(line_no) + ": number out of range: " + line);
+      throw std::runtime_error("ticks CSV '" + path + "' line " + std::to_string(line_no) +
+                               ": number out of range: " + line);
     }
   }
   return rows;
@@ -173,9 +179,9 @@ void write_trajectory_csv(const std::string& path, const std::vector<motion::Eva
   out << std::setprecision(10)
       << "t,truth_x,truth_y,truth_yaw,fused_x,fused_y,fused_yaw,odom_x,odom_y,odom_yaw,var_x,var_y,var_yaw\n";
   for (const auto& s : trajectory)
-    out << s.t << ',' << s.truth.x << ',' << s.truth.y << ',' << s.truth.yaw << ',' << s.fused.x << ',' << s.fused.y << ','
-        << s.fused.yaw << ',' << s.odometry.x << ',' << s.odometry.y << ',' << s.odometry.yaw << ',' << s.fused_cov(0, 0)
-        << ',' << s.fused_cov(1, 1) << ',' << s.fused_cov(2, 2) << '\n';
+    out << s.t << ',' << s.truth.x << ',' << s.truth.y << ',' << s.truth.yaw << ',' << s.fused.x << ',' << s.fused.y
+        << ',' << s.fused.yaw << ',' << s.odometry.x << ',' << s.odometry.y << ',' << s.odometry.yaw << ','
+        << s.fused_cov(0, 0) << ',' << s.fused_cov(1, 1) << ',' << s.fused_cov(2, 2) << '\n';
   io::write_file_atomically(path, out.str());
 }
 

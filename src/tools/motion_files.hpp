@@ -30,6 +30,7 @@ void write_trajectory_csv(const std::string& path, const std::vector<motion::Eva
 
 // The list in a JSON document: the document itself if it is an array, else its first array member
 // among `keys`.
-const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path, const std::vector<std::string>& keys);
+const nlohmann::json& json_list(const nlohmann::json& doc, const std::string& path,
+                                const std::vector<std::string>& keys);
 
 }  // namespace mcl::tools

@@ -12,11 +12,11 @@
 
 #include <Eigen/Geometry>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
-#include <set>
 #include <fstream>
-#include <unistd.h>
+#include <set>
 
 namespace fs = std::filesystem;
 
@@ -38,8 +38,10 @@ Folders make_folders(const std::string& tag) {
   for (const auto& i : kPairs)
     for (const std::string side : {"left", "right"}) {
       const fs::path src = fs::path(MCL_OPENCV_DATA_DIR) / (side + i + ".jpg");
-      if (!fs::exists(src)) f.ok = false;
-      else fs::create_symlink(src, f.root / side / (side + i + ".jpg"));
+      if (!fs::exists(src))
+        f.ok = false;
+      else
+        fs::create_symlink(src, f.root / side / (side + i + ".jpg"));
     }
   return f;
 }
@@ -62,7 +64,8 @@ TEST(CmdCalibrateRig, OpenCvPairsAgreeWithCalibrateStereo) {
     left_list += " " + (f.root / "left" / ("left" + i + ".jpg")).string();
     right_list += " " + (f.root / "right" / ("right" + i + ".jpg")).string();
   }
-  const auto st = run_mcloc("calibrate-stereo --board 9x6 --square 0.025 --left" + left_list + " --right" + right_list + " --json");
+  const auto st =
+      run_mcloc("calibrate-stereo --board 9x6 --square 0.025 --left" + left_list + " --right" + right_list + " --json");
   ASSERT_EQ(st.exit_code, 0) << st.out;
   const auto s = nlohmann::json::parse(st.out);
   // calibrate-stereo: p_right = R p_left + T. calibrate-rig: p_left = T_ref_cam p_right.
@@ -77,9 +80,10 @@ TEST(CmdCalibrateRig, OpenCvPairsAgreeWithCalibrateStereo) {
                              tj["rotation_xyzw"][1].get<double>(), tj["rotation_xyzw"][2].get<double>());
   const Eigen::Vector3d t_stereo = -R.transpose() * T;  // right's centre in left
   const double angle_deg = Eigen::AngleAxisd(q.toRotationMatrix() * R).angle() * 180 / M_PI;
-  std::printf("baseline rig %.5f m, stereo %.5f m; |dt| %.3f mm; rotation difference %.4f deg; rms left %.3f right %.3f px\n",
-              t.norm(), T.norm(), (t - t_stereo).norm() * 1e3, angle_deg, j["cameras"][0]["rms_px"].get<double>(),
-              right["rms_px"].get<double>());
+  std::printf(
+      "baseline rig %.5f m, stereo %.5f m; |dt| %.3f mm; rotation difference %.4f deg; rms left %.3f right %.3f px\n",
+      t.norm(), T.norm(), (t - t_stereo).norm() * 1e3, angle_deg, j["cameras"][0]["rms_px"].get<double>(),
+      right["rms_px"].get<double>());
   EXPECT_NEAR(t.norm(), T.norm(), 0.5e-3);
   EXPECT_LT((t - t_stereo).norm(), 0.5e-3);
   EXPECT_LT(angle_deg, 0.05);
@@ -103,14 +107,16 @@ TEST(CmdCalibrateRig, ACameraSharingNoInstantIsNamedAndTheOthersAreWritten) {
   std::ofstream csv(f.root / "times.csv");
   csv << "camera,frame,time_s\n";
   for (size_t k = 0; k < kPairs.size(); ++k) {
-    fs::create_symlink(fs::path(MCL_OPENCV_DATA_DIR) / ("right" + kPairs[k] + ".jpg"), f.root / "other" / ("o" + kPairs[k] + ".jpg"));
+    fs::create_symlink(fs::path(MCL_OPENCV_DATA_DIR) / ("right" + kPairs[k] + ".jpg"),
+                       f.root / "other" / ("o" + kPairs[k] + ".jpg"));
     csv << "left," << k << "," << k << "\nright," << k << "," << k << "\nother," << k << "," << k + 0.5 << "\n";
   }
   csv.close();
   const auto out = f.root / "out";
-  const auto r = run_mcloc("calibrate-rig --target chessboard:9x6:0.025 --source left=" + (f.root / "left").string() +
-                           " right=" + (f.root / "right").string() + " other=" + (f.root / "other").string() +
-                           " --sync times:" + (f.root / "times.csv").string() + " --out-dir " + out.string() + " --json");
+  const auto r =
+      run_mcloc("calibrate-rig --target chessboard:9x6:0.025 --source left=" + (f.root / "left").string() +
+                " right=" + (f.root / "right").string() + " other=" + (f.root / "other").string() +
+                " --sync times:" + (f.root / "times.csv").string() + " --out-dir " + out.string() + " --json");
   EXPECT_EQ(r.exit_code, 3) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["errors"].size(), 1u);
@@ -138,8 +144,8 @@ TEST(CmdCalibrateRig, RosbagTopicsBecomeStampedFoldersThatMatchByWindow) {
   // scripts/bag_to_frames.py: the rosbag source of calibrate-rig (the core reads no bag itself).
   const fs::path out = fs::temp_directory_path() / ("mcl_rig_bag_" + std::to_string(::getpid()));
   fs::remove_all(out);
-  const std::string cmd = "/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " + MCL_SOURCE_DIR +
-                          "/test/data/sim_replay.bag " + out.string() +
+  const std::string cmd = "/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " +
+                          MCL_SOURCE_DIR + "/test/data/sim_replay.bag " + out.string() +
                           " cam1=/cam1/image_raw/compressed cam2=/cam2/image_raw/compressed > /dev/null";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   std::vector<std::vector<mcl::calib::FrameKey>> keys(2);
@@ -160,8 +166,9 @@ TEST(CmdCalibrateRig, RosbagTopicsBecomeStampedFoldersThatMatchByWindow) {
   int paired = 0;
   for (int i : inst[1]) paired += a.count(i);
   EXPECT_GE(paired, 20);
-  EXPECT_NE(std::system(("/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " + MCL_SOURCE_DIR +
-                         "/test/data/sim_replay.bag " + out.string() + " x=/no/such/topic 2>/dev/null").c_str()),
+  EXPECT_NE(std::system(("/usr/bin/python3 " + std::string(MCL_SOURCE_DIR) + "/scripts/bag_to_frames.py " +
+                         MCL_SOURCE_DIR + "/test/data/sim_replay.bag " + out.string() + " x=/no/such/topic 2>/dev/null")
+                            .c_str()),
             0);
   fs::remove_all(out);
 }

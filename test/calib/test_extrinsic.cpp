@@ -205,7 +205,8 @@ TEST(FloorBoard, NumberingIsTheSameFromEveryCamera) {
       EXPECT_LT(cv::norm(numbered[i] - cv::Point2f(px[i].x(), px[i].y())), 1e-3) << i;
     }
     // A 7x5 board configured as 6x5: refused.
-    EXPECT_THROW(number_board_corners(detected, 5, 7, BoardSpec{6, 5, 0.1}, q(p1), q(p2), q(p3)), std::invalid_argument);
+    EXPECT_THROW(number_board_corners(detected, 5, 7, BoardSpec{6, 5, 0.1}, q(p1), q(p2), q(p3)),
+                 std::invalid_argument);
   }
 }
 
@@ -249,7 +250,8 @@ TEST(JointRefinement, SharedTargetsImproveAllCameras) {
   std::vector<BaCamera> cams;
   for (size_t i = 0; i < truth.size(); ++i) {
     const auto px_points = project_all(cam, truth[i], floor_points(), 0.3, 20 + i);
-    for (size_t j = 0; j < px_points.size(); ++j) obs.push_back({static_cast<int>(i), static_cast<int>(j), px_points[j]});
+    for (size_t j = 0; j < px_points.size(); ++j)
+      obs.push_back({static_cast<int>(i), static_cast<int>(j), px_points[j]});
     const auto px_targets = project_all(cam, truth[i], target_truth, 0.3, 40 + i);
     for (size_t j = 0; j < px_targets.size(); ++j) {
       obs.push_back({static_cast<int>(i), static_cast<int>(floor_points().size() + j), px_targets[j]});
@@ -287,8 +289,10 @@ TEST(HandEye, TsaiLenzRecoversCameraOnGripperSeed003Q2) {
                                                Eigen::Vector3d(-0.1, -0.2, 0.5));  // T_gripper_cam
   const geo::Transform T_base_target = geo::make_transform(geo::rotation_x(M_PI), Eigen::Vector3d(1.0, 0.3, 0.0));
   std::vector<geo::Transform> G, C;
-  const std::vector<std::pair<Eigen::Vector3d, double>> motions{
-      {{0, 0, 1}, 0.0}, {{0, 0, 1}, 60 * M_PI / 180}, {{1, 0.3, 0}, 30 * M_PI / 180}, {{0.2, 1, 0.4}, -40 * M_PI / 180}};
+  const std::vector<std::pair<Eigen::Vector3d, double>> motions{{{0, 0, 1}, 0.0},
+                                                                {{0, 0, 1}, 60 * M_PI / 180},
+                                                                {{1, 0.3, 0}, 30 * M_PI / 180},
+                                                                {{0.2, 1, 0.4}, -40 * M_PI / 180}};
   for (size_t i = 0; i < motions.size(); ++i) {
     const geo::Transform g = geo::make_transform(geo::rotation_from_angle_axis(motions[i].first, motions[i].second),
                                                  Eigen::Vector3d(0.1 * i, -0.05 * i, 0.8 + 0.02 * i));
@@ -330,7 +334,8 @@ TEST(Pnp, WeightsByPixelSigma) {
   const auto plain = solve_pnp(pts, project_all(cam, T, pts, 0.5, 3), cam);
   const auto equal = solve_pnp(pts, project_all(cam, T, pts, 0.5, 3), cam, {}, std::vector<double>(pts.size(), 0.7));
   EXPECT_LT((plain.camera_centre() - equal.camera_centre()).norm(), 1e-7);
-  EXPECT_NEAR(plain.centre_covariance(0, 0), equal.centre_covariance(0, 0), 1e-9 + 1e-6 * plain.centre_covariance(0, 0));
+  EXPECT_NEAR(plain.centre_covariance(0, 0), equal.centre_covariance(0, 0),
+              1e-9 + 1e-6 * plain.centre_covariance(0, 0));
 
   auto px_outlier = project_all(cam, T, pts, 0.2, 4);
   px_outlier.back() += Eigen::Vector2d(40, -25);
@@ -354,7 +359,8 @@ TEST(Pnp, WeightsByPixelSigma) {
     predicted += w.centre_covariance.trace();
   }
   std::printf("centre rms error: plain %.2f mm, weighted %.2f mm (predicted %.2f mm)\n",
-              std::sqrt(ss_plain / trials) * 1e3, std::sqrt(ss_weighted / trials) * 1e3, std::sqrt(predicted / trials) * 1e3);
+              std::sqrt(ss_plain / trials) * 1e3, std::sqrt(ss_weighted / trials) * 1e3,
+              std::sqrt(predicted / trials) * 1e3);
   EXPECT_LT(ss_weighted, 0.5 * ss_plain);
   EXPECT_NEAR(std::sqrt(ss_weighted / predicted), 1.0, 0.35);
   EXPECT_THROW(solve_pnp(pts, px_exact, cam, {}, std::vector<double>(3, 1.0)), std::invalid_argument);
@@ -482,7 +488,8 @@ TEST(RigCalibration, QualityReportAndWarnings) {
   EXPECT_NE(yaml.find("camera_name: cam1"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("camera_name: cam2"), std::string::npos) << yaml;
   EXPECT_EQ(yaml.find("camera_name: camera"), std::string::npos) << yaml;
-  EXPECT_NE(yaml.find("reference_fit: {from_distances: true, rms_m: 0.0021, max_m: 0.0043}"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("reference_fit: {from_distances: true, rms_m: 0.0021, max_m: 0.0043}"), std::string::npos)
+      << yaml;
   EXPECT_NE(yaml.find("centre_sd_m: "), std::string::npos) << yaml;
   const auto back = geo::parse_camera_rig_yaml(yaml, ".");
   ASSERT_EQ(back.size(), 2u);

@@ -129,8 +129,8 @@ TEST(Intrinsic, RejectsNoBoardImageAndWrongBoardSize) {
 namespace {
 
 // Synthetic views of a board seen by a known camera.
-std::vector<std::vector<cv::Point2f>> synthetic_views(const cv::Mat& K, const cv::Mat& D, const BoardSpec& board,
-                                                      int n, double noise_px, bool fisheye = false) {
+std::vector<std::vector<cv::Point2f>> synthetic_views(const cv::Mat& K, const cv::Mat& D, const BoardSpec& board, int n,
+                                                      double noise_px, bool fisheye = false) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> ang(-0.5, 0.5), off(-0.12, 0.12), depth(0.35, 0.6);
   std::normal_distribution<double> noise(0.0, noise_px);
@@ -292,7 +292,7 @@ cv::Mat render_board(const cv::Mat& undistorted, const BoardSpec& board, const c
           const cv::Vec2f xy = undistorted.at<cv::Vec2f>(v * s + j, u * s + i);
           const cv::Vec3d ray(xy[0], xy[1], 1.0);
           const double t = d / n.dot(ray);
-          const cv::Vec3d b = R.t() * (t * ray - tvec);  // board coordinates
+          const cv::Vec3d b = R.t() * (t * ray - tvec);         // board coordinates
           const double bx = b[0] / sq + 1, by = b[1] / sq + 1;  // squares from the outer corner
           double value = 200;                                   // white margin and white squares
           if (bx >= 0 && by >= 0 && bx < board.cols + 1 && by < board.rows + 1 &&
@@ -365,10 +365,11 @@ TEST(Intrinsic, CornerRefinementAgainstRenderedTruth) {
     const auto with_def = calibrate_intrinsics(default_views, {640, 480}, board, opt);
     const double err_ref = 100 * (with_ref.calibration.K(0, 0) / 536.0 - 1);
     const double err_def = 100 * (with_def.calibration.K(0, 0) / 536.0 - 1);
-    std::printf("rendered opencv-doc setup at %.2f-%.2f m (fx 536): reference refinement fx %.3f (%+.3f%%, rms %.3f px),"
-                " default fx %.3f (%+.3f%%, rms %.3f px)\n",
-                depth_min, depth_max, with_ref.calibration.K(0, 0), err_ref, with_ref.rms_px, with_def.calibration.K(0, 0),
-                err_def, with_def.rms_px);
+    std::printf(
+        "rendered opencv-doc setup at %.2f-%.2f m (fx 536): reference refinement fx %.3f (%+.3f%%, rms %.3f px),"
+        " default fx %.3f (%+.3f%%, rms %.3f px)\n",
+        depth_min, depth_max, with_ref.calibration.K(0, 0), err_ref, with_ref.rms_px, with_def.calibration.K(0, 0),
+        err_def, with_def.rms_px);
     return std::make_pair(err_ref, err_def);
   };
   const auto [ref_near, def_near] = fx_errors(0.3, 0.5);
@@ -409,5 +410,6 @@ TEST(IntrinsicReport, ProgressLineAndRejection) {
   r.focal_check.checked = true;
   r.focal_check.ok = false;
   r.focal_check.message = "fx 900 px, expected 1255 px";
-  EXPECT_EQ(mcl::calib::intrinsic_rejection(r, 1.0), "focal length check failed, nothing saved: fx 900 px, expected 1255 px");
+  EXPECT_EQ(mcl::calib::intrinsic_rejection(r, 1.0),
+            "focal length check failed, nothing saved: fx 900 px, expected 1255 px");
 }

@@ -74,7 +74,8 @@ Scenario make_scenario(const TargetSpec& target, int count, int instants, double
   for (int k = 0; k < instants; ++k) {
     // Board centre on a person-height path, facing a random camera with a random tilt.
     const double phase = 2 * M_PI * k / instants;
-    const Eigen::Vector3d centre(0.9 * std::cos(phase) + 0.3 * uni(rng), 0.9 * std::sin(2 * phase) + 0.3 * uni(rng), 1.3 + 0.4 * uni(rng));
+    const Eigen::Vector3d centre(0.9 * std::cos(phase) + 0.3 * uni(rng), 0.9 * std::sin(2 * phase) + 0.3 * uni(rng),
+                                 1.3 + 0.4 * uni(rng));
     const int facing = k % count;
     const Eigen::Vector3d to_cam = (T_world_cam[facing].translation() - centre).normalized();
     // Board z: into the board for chessboard/ChArUco (away from the viewer), out of it for AprilGrid.
@@ -157,9 +158,11 @@ TEST(RigSolver, BundleAdjustmentRecoversAPerturbedRig) {
     const double dt = (r.T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
     const double dt_fixed = (fixed.cameras[c].T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
     const double da = angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam);
-    std::printf("%s: %d views, rms %.3f px, |dt| %.3f mm (sd %.3f %.3f %.3f mm; %.1f mm unrefined), angle %.4f deg, fx %.2f (true %.2f)\n",
-                r.name.c_str(), r.views, r.rms_px, dt * 1e3, r.translation_sd_m.x() * 1e3, r.translation_sd_m.y() * 1e3,
-                r.translation_sd_m.z() * 1e3, dt_fixed * 1e3, da, r.calibration.K(0, 0), s.truth[c].calib.K(0, 0));
+    std::printf(
+        "%s: %d views, rms %.3f px, |dt| %.3f mm (sd %.3f %.3f %.3f mm; %.1f mm unrefined), angle %.4f deg, fx %.2f "
+        "(true %.2f)\n",
+        r.name.c_str(), r.views, r.rms_px, dt * 1e3, r.translation_sd_m.x() * 1e3, r.translation_sd_m.y() * 1e3,
+        r.translation_sd_m.z() * 1e3, dt_fixed * 1e3, da, r.calibration.K(0, 0), s.truth[c].calib.K(0, 0));
     // ... refined, the focal length is back within 0.2 % and the principal point within 3 px;
     // what remains of the pose error is the intrinsics' own uncertainty (sd below).
     EXPECT_NEAR(r.calibration.K(0, 0) / s.truth[c].calib.K(0, 0), 1.0, 0.002) << r.name;
@@ -172,7 +175,8 @@ TEST(RigSolver, BundleAdjustmentRecoversAPerturbedRig) {
     // The stated uncertainty is honest: the error is within 4 sd on each axis (and sd > 0).
     for (int i = 0; i < 3; ++i) {
       EXPECT_GT(r.translation_sd_m[i], 0.0);
-      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]), 4 * r.translation_sd_m[i] + 1e-5)
+      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]),
+                4 * r.translation_sd_m[i] + 1e-5)
           << r.name << " axis " << i;
     }
   }
@@ -249,12 +253,14 @@ TEST(RigSolver, WithTheTrueIntrinsicsThePosesAreWithinTheirUncertainty) {
     const auto& r = sol.cameras[c];
     ASSERT_TRUE(r.solved) << r.error;
     const double dt = (r.T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
-    std::printf("%s exact intrinsics: |dt| %.3f mm (sd %.3f %.3f %.3f mm), angle %.4f deg (sd %.4f %.4f %.4f)\n", r.name.c_str(), dt * 1e3,
-                r.translation_sd_m.x() * 1e3, r.translation_sd_m.y() * 1e3, r.translation_sd_m.z() * 1e3,
-                angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), r.rotation_sd_deg.x(), r.rotation_sd_deg.y(), r.rotation_sd_deg.z());
+    std::printf("%s exact intrinsics: |dt| %.3f mm (sd %.3f %.3f %.3f mm), angle %.4f deg (sd %.4f %.4f %.4f)\n",
+                r.name.c_str(), dt * 1e3, r.translation_sd_m.x() * 1e3, r.translation_sd_m.y() * 1e3,
+                r.translation_sd_m.z() * 1e3, angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), r.rotation_sd_deg.x(),
+                r.rotation_sd_deg.y(), r.rotation_sd_deg.z());
     EXPECT_LT(dt, 1e-3);
     EXPECT_LT(angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), 0.02);
     for (int i = 0; i < 3; ++i)
-      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]), 4 * r.translation_sd_m[i] + 1e-5);
+      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]),
+                4 * r.translation_sd_m[i] + 1e-5);
   }
 }

@@ -9,11 +9,11 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <unistd.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <set>
-#include <unistd.h>
 
 using namespace mcl::calib;
 namespace fs = std::filesystem;
@@ -43,8 +43,9 @@ TEST(RigSources, VideoFilesAreReadFrameByFrameWithStampsAndTheBoardFound) {
   const cv::Mat texture = render_target(spec, 2000, 10);  // 500 x 340 px
   const TargetDetector detector(spec);
   const auto dir = temp_dir("video");
-  for (const auto& [name, fourcc] : std::vector<std::pair<std::string, int>>{
-           {"board.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G')}, {"board.mp4", cv::VideoWriter::fourcc('m', 'p', '4', 'v')}}) {
+  for (const auto& [name, fourcc] :
+       std::vector<std::pair<std::string, int>>{{"board.avi", cv::VideoWriter::fourcc('M', 'J', 'P', 'G')},
+                                                {"board.mp4", cv::VideoWriter::fourcc('m', 'p', '4', 'v')}}) {
     const std::string path = (dir / name).string();
     cv::VideoWriter writer(path, cv::CAP_FFMPEG, fourcc, 10.0, cv::Size(640, 480));
     ASSERT_TRUE(writer.isOpened()) << name;
@@ -93,7 +94,8 @@ TEST(RigSources, SyncSpecs) {
   EXPECT_EQ(SyncSpec::parse("index").mode, SyncSpec::Mode::index);
   EXPECT_DOUBLE_EQ(SyncSpec::parse("window:0.02").window_s, 0.02);
   EXPECT_EQ(SyncSpec::parse("times:t.csv").times_file, "t.csv");
-  for (const char* bad : {"window:", "window:-1", "window:1s", "times:", "stamps"}) EXPECT_THROW(SyncSpec::parse(bad), std::invalid_argument) << bad;
+  for (const char* bad : {"window:", "window:-1", "window:1s", "times:", "stamps"})
+    EXPECT_THROW(SyncSpec::parse(bad), std::invalid_argument) << bad;
 }
 
 TEST(RigSources, CsvTimesMatchFramesOfCamerasThatStartedAtDifferentTimes) {
@@ -144,13 +146,15 @@ TEST(RigSources, WindowMatchingTakesOneFramePerCameraWithinTheWindow) {
   const auto none = match_frames({"a", "b"}, frames, SyncSpec::parse("window:0.0001"));
   for (int k = 0; k < 20; ++k) EXPECT_NE(none[0][k], none[1][k]) << k;
   // Frames without stamps cannot be matched by window.
-  EXPECT_THROW(match_frames({"a", "b"}, {{{0, NAN}}, {{0, 1.0}}}, SyncSpec::parse("window:0.01")), std::invalid_argument);
+  EXPECT_THROW(match_frames({"a", "b"}, {{{0, NAN}}, {{0, 1.0}}}, SyncSpec::parse("window:0.01")),
+               std::invalid_argument);
 }
 
 TEST(RigSources, FrameNumberedFolderImagesKeepTheirIndexAcrossGaps) {
   const auto dir = temp_dir("numbered");
   cv::Mat img(48, 64, CV_8UC3, cv::Scalar(10, 20, 30));
-  for (const char* name : {"000000.jpg", "000001.jpg", "000003.jpg"}) cv::imwrite((dir / name).string(), img);  // 2 dropped
+  for (const char* name : {"000000.jpg", "000001.jpg", "000003.jpg"})
+    cv::imwrite((dir / name).string(), img);  // 2 dropped
   auto source = open_frame_source(dir.string());
   std::vector<int> idx;
   SourceFrame f;

@@ -28,7 +28,8 @@ Scene render_scene(const TargetSpec& spec, const cv::Vec3d& rvec, const cv::Vec3
   // Texture pixel -> board point: the inverse of the affine map texture_m() (exact, so from 3 points).
   const cv::Point2d o = spec.texture_m({0, 0, 0}), ex = spec.texture_m({1, 0, 0}), ey = spec.texture_m({0, 1, 0});
   const cv::Matx33d tex_from_board(px_per_m * (ex.x - o.x), px_per_m * (ey.x - o.x), margin + px_per_m * o.x - 0.5,
-                                   px_per_m * (ex.y - o.y), px_per_m * (ey.y - o.y), margin + px_per_m * o.y - 0.5, 0, 0, 1);
+                                   px_per_m * (ex.y - o.y), px_per_m * (ey.y - o.y), margin + px_per_m * o.y - 0.5, 0,
+                                   0, 1);
   cv::Matx33d R;
   cv::Rodrigues(rvec, R);
   const cv::Matx33d Rt(R(0, 0), R(0, 1), tvec[0], R(1, 0), R(1, 1), tvec[1], R(2, 0), R(2, 1), tvec[2]);
@@ -38,10 +39,12 @@ Scene render_scene(const TargetSpec& spec, const cv::Vec3d& rvec, const cv::Vec3
   const cv::Matx33d S4(4, 0, 1.5, 0, 4, 1.5, 0, 0, 1);
   Scene s;
   cv::Mat big;
-  cv::warpPerspective(texture, big, cv::Mat(S4 * H), cv::Size(4 * 1280, 4 * 720), cv::INTER_LINEAR, cv::BORDER_CONSTANT, 128);
+  cv::warpPerspective(texture, big, cv::Mat(S4 * H), cv::Size(4 * 1280, 4 * 720), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                      128);
   cv::resize(big, s.image, cv::Size(1280, 720), 0, 0, cv::INTER_AREA);
   cv::GaussianBlur(s.image, s.image, cv::Size(0, 0), 0.5);
-  if (std::getenv("MCL_DUMP_RIG_TARGET")) cv::imwrite(std::string(std::getenv("MCL_DUMP_RIG_TARGET")) + spec.to_string() + ".png", s.image);
+  if (std::getenv("MCL_DUMP_RIG_TARGET"))
+    cv::imwrite(std::string(std::getenv("MCL_DUMP_RIG_TARGET")) + spec.to_string() + ".png", s.image);
   cv::projectPoints(spec.object_points(), rvec, tvec, kK, cv::noArray(), s.truth);
   return s;
 }
@@ -61,9 +64,11 @@ Errors errors(const TargetView& v, const Scene& s) {
     cv::Point2f mean(0, 0);
     for (size_t i = 0; i < v.ids.size(); ++i) mean += v.pixels[i] - s.truth.at(v.ids[i]);
     for (size_t i = 0; i < v.ids.size() && i < 4; ++i)
-      std::printf("  id %d at (%.1f %.1f), truth of ids 0..3: (%.1f %.1f) (%.1f %.1f) (%.1f %.1f) (%.1f %.1f)\n", v.ids[i], v.pixels[i].x,
-                  v.pixels[i].y, s.truth[0].x, s.truth[0].y, s.truth[1].x, s.truth[1].y, s.truth[2].x, s.truth[2].y, s.truth[3].x, s.truth[3].y);
-    std::printf("%zu corners, rms %.3f max %.3f, mean error (%.3f, %.3f) px\n", v.ids.size(), e.rms, e.max, mean.x / v.ids.size(), mean.y / v.ids.size());
+      std::printf("  id %d at (%.1f %.1f), truth of ids 0..3: (%.1f %.1f) (%.1f %.1f) (%.1f %.1f) (%.1f %.1f)\n",
+                  v.ids[i], v.pixels[i].x, v.pixels[i].y, s.truth[0].x, s.truth[0].y, s.truth[1].x, s.truth[1].y,
+                  s.truth[2].x, s.truth[2].y, s.truth[3].x, s.truth[3].y);
+    std::printf("%zu corners, rms %.3f max %.3f, mean error (%.3f, %.3f) px\n", v.ids.size(), e.rms, e.max,
+                mean.x / v.ids.size(), mean.y / v.ids.size());
   }
   return e;
 }
@@ -94,9 +99,10 @@ TEST(RigTarget, ParsesTheIssueSpecsAndRejectsBadOnes) {
   // Kalibr's layout: tag 1 right of tag 0 by tag + gap, tag 6 above tag 0.
   EXPECT_NEAR(a.object_points()[4].x, 0.088 * 1.3, 1e-6);
   EXPECT_NEAR(a.object_points()[24].y, 0.088 * 1.3, 1e-6);
-  for (const char* bad : {"chessboard:9x6", "chessboard:6x6:0.02", "chessboard:9y6:0.02", "charuco:5x4:0.04:0.05:DICT_4X4_50",
-                          "charuco:5x4:0.04:0.03:DICT_NOPE", "charuco:20x20:0.04:0.03:DICT_4X4_50", "aprilgrid:6x6:0.088:0.1",
-                          "aprilgrid:6x6:-1:0.3", "grid:1x1:1"})
+  for (const char* bad :
+       {"chessboard:9x6", "chessboard:6x6:0.02", "chessboard:9y6:0.02", "charuco:5x4:0.04:0.05:DICT_4X4_50",
+        "charuco:5x4:0.04:0.03:DICT_NOPE", "charuco:20x20:0.04:0.03:DICT_4X4_50", "aprilgrid:6x6:0.088:0.1",
+        "aprilgrid:6x6:-1:0.3", "grid:1x1:1"})
     EXPECT_THROW(TargetSpec::parse(bad), std::invalid_argument) << bad;
 }
 
@@ -129,7 +135,8 @@ TEST(RigTarget, CharucoCornersMatchTheRenderedTruthWholeAndPartlyHidden) {
     // Hide everything left of corner 2's column: only the corners right of it remain, still right.
     hide_left_of(s.image, (s.truth[19] + s.truth[20]) / 2, (s.truth[1] + s.truth[2]) / 2);
     const auto part = detector.detect(s.image);
-    if (std::getenv("MCL_DUMP_RIG_TARGET")) cv::imwrite(std::string(std::getenv("MCL_DUMP_RIG_TARGET")) + "part.png", s.image);
+    if (std::getenv("MCL_DUMP_RIG_TARGET"))
+      cv::imwrite(std::string(std::getenv("MCL_DUMP_RIG_TARGET")) + "part.png", s.image);
     EXPECT_GE(part.ids.size(), 10u) << text;
     EXPECT_LT(part.ids.size(), 24u) << text;
     for (size_t i = 0; i < part.ids.size(); ++i) EXPECT_GE(part.ids[i] % 6, 2) << text << " id " << part.ids[i];

@@ -56,10 +56,11 @@ class SimExtrinsics : public ::testing::Test {
   }
   static void print(const char* method, int i, const CameraSolution& sol) {
     const auto e = errors(i, sol);
-    std::printf("%s %-6s: %d points + %d board corners + %d tag corners, rms %.3f px, centre error %.2f mm"
-                " (predicted sd %.2f mm), rotation error %.4f deg\n",
-                lab_->camera_name(i).c_str(), method, sol.reference_points_used, sol.board_corners_used,
-                sol.tag_corners_used, sol.pose.rms_px, e.centre_mm, e.centre_sd_mm, e.rotation_deg);
+    std::printf(
+        "%s %-6s: %d points + %d board corners + %d tag corners, rms %.3f px, centre error %.2f mm"
+        " (predicted sd %.2f mm), rotation error %.4f deg\n",
+        lab_->camera_name(i).c_str(), method, sol.reference_points_used, sol.board_corners_used, sol.tag_corners_used,
+        sol.pose.rms_px, e.centre_mm, e.centre_sd_mm, e.rotation_deg);
   }
 
   static std::unique_ptr<mcl::sim::Lab> lab_;
@@ -73,18 +74,20 @@ std::vector<cv::Mat> SimExtrinsics::frames_;
 TEST_F(SimExtrinsics, ShippedTargetsFileMatchesTheLab) {
   const auto in = inputs();
   ASSERT_TRUE(in.reference.has_board);
-  const auto board = floor_board_points_map(in.reference.board, in.reference.point(1), in.reference.point(2),
-                                            in.reference.point(3));
+  const auto board =
+      floor_board_points_map(in.reference.board, in.reference.point(1), in.reference.point(2), in.reference.point(3));
   const auto truth = lab_->board_corners();
   ASSERT_EQ(board.size(), truth.size());
   for (size_t k = 0; k < board.size(); ++k) EXPECT_LT((board[k] - truth[k]).norm(), 1e-9) << "board corner " << k;
   ASSERT_EQ(in.reference.tags.size(), lab_->tags().size());
   for (const auto& t : lab_->tags()) {
-    const auto it = std::find_if(in.reference.tags.begin(), in.reference.tags.end(), [&](const TagPose& p) { return p.id == t.id; });
+    const auto it = std::find_if(in.reference.tags.begin(), in.reference.tags.end(),
+                                 [&](const TagPose& p) { return p.id == t.id; });
     ASSERT_NE(it, in.reference.tags.end()) << "tag " << t.id;
     EXPECT_DOUBLE_EQ(it->size_m, t.size_m);
     const auto corners = tag_corners_map(*it);
-    for (int k = 0; k < 4; ++k) EXPECT_LT((corners[k] - t.corners_m[k]).norm(), 1e-9) << "tag " << t.id << " corner " << k;
+    for (int k = 0; k < 4; ++k)
+      EXPECT_LT((corners[k] - t.corners_m[k]).norm(), 1e-9) << "tag " << t.id << " corner " << k;
   }
 }
 
@@ -235,9 +238,10 @@ TEST_F(SimExtrinsics, ReferenceDiscErrorIsTheJpegNotTheGeometry) {
       ++n;
     }
   }
-  std::printf("reference discs over 4 cameras: ellipse-centroid bias <= %.3f px; blob centroid error <= %.3f px on the"
-              " noise-free render, <= %.2f px (rms %.2f px) on the quality-10 JPEG\n",
-              worst_bias, worst_clean, worst_jpeg, std::sqrt(ss_jpeg / n));
+  std::printf(
+      "reference discs over 4 cameras: ellipse-centroid bias <= %.3f px; blob centroid error <= %.3f px on the"
+      " noise-free render, <= %.2f px (rms %.2f px) on the quality-10 JPEG\n",
+      worst_bias, worst_clean, worst_jpeg, std::sqrt(ss_jpeg / n));
   EXPECT_LT(worst_bias, 0.1);
   EXPECT_LT(worst_clean, 0.25);
   EXPECT_LT(worst_jpeg, 5.0);  // still numbered: the gate of method all is 2 x max_numbering_rms_px

@@ -4,9 +4,9 @@
 // file and its .bak (the previous version) must be whole documents: never partial, never empty,
 // never missing.
 #include "multicam_localization/calib/calib_files.hpp"
-#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
+#include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/motion/camera_observation.hpp"
 
 #include <gtest/gtest.h>
@@ -109,9 +109,14 @@ TEST(KillDuringSaves, ExtrinsicsAndCameraRig) {
     if (rig.size() != 4) throw std::runtime_error("not 4 cameras");
   };
   kill_while_saving(
-      path, [&](int v) { mcl::calib::write_extrinsics_file(path, rig_of(v), {{"cam1", 0.3, 12, "all"}}); }, parse, kKills);
+      path,
+      [&](int v) {
+        mcl::calib::write_extrinsics_file(path, rig_of(v), {{"cam1", 0.3, 12, "all"}});
+      },
+      parse, kKills);
   const std::string rig_path = dir + "/cams.yaml";
-  kill_while_saving(rig_path, [&](int v) { mcl::geometry::write_camera_rig_file(rig_path, rig_of(v)); }, parse, kKills);
+  kill_while_saving(
+      rig_path, [&](int v) { mcl::geometry::write_camera_rig_file(rig_path, rig_of(v)); }, parse, kKills);
 }
 
 TEST(KillDuringSaves, TimeOffsets) {

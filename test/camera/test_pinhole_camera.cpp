@@ -34,7 +34,8 @@ RandomCamera random_camera(std::mt19937& rng, DistortionModel model) {
     d.push_back(k_small(rng));
     d.push_back(k_small(rng));
   }
-  RandomCamera out{PinholeCamera(K, Distortion::from_vector(model, d), 1280, 720), cv::Mat(3, 3, CV_64F), cv::Mat(d, true)};
+  RandomCamera out{PinholeCamera(K, Distortion::from_vector(model, d), 1280, 720), cv::Mat(3, 3, CV_64F),
+                   cv::Mat(d, true)};
   for (int r = 0; r < 3; ++r)
     for (int col = 0; col < 3; ++col) out.K.at<double>(r, col) = K(r, col);
   return out;
@@ -56,7 +57,7 @@ void check_against_opencv(DistortionModel model, unsigned seed) {
     // converge so both sides compute the same exact inverse.
     std::vector<cv::Point2d> cv_normalized;
     cv::undistortPoints(cv_pixels, cv_normalized, cam.K, cam.D, cv::noArray(), cv::noArray(),
-                            cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000, 1e-15));
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 1000, 1e-15));
     for (size_t i = 0; i < points.size(); ++i) {
       const Eigen::Vector3d p(points[i].x, points[i].y, points[i].z);
       const auto uv = cam.camera.project(p);

@@ -52,7 +52,8 @@ inline SmallTagScene render_small_tags(double min_side_px, double max_side_px, u
       image_u8_t* bitmap = apriltag_to_image(family, id);
       const int n = bitmap->width;  // 10: the black square is cells 1..8
       const double cell = s / 8, reach = 0.75 * s;
-      for (int y = std::max(0, static_cast<int>(cy - reach)); y < std::min(g.rows, static_cast<int>(cy + reach) + 2); ++y)
+      for (int y = std::max(0, static_cast<int>(cy - reach)); y < std::min(g.rows, static_cast<int>(cy + reach) + 2);
+           ++y)
         for (int x = std::max(0, static_cast<int>(cx - reach)); x < std::min(g.cols, static_cast<int>(cx + reach) + 2);
              ++x) {
           double sum = 0;
@@ -60,7 +61,8 @@ inline SmallTagScene render_small_tags(double min_side_px, double max_side_px, u
             for (int i = 0; i < ss; ++i) {
               const double dx = x - 0.5 + (i + 0.5) / ss - cx, dy = y - 0.5 + (j + 0.5) / ss - cy;
               const double u = ca * dx + sa * dy, v = -sa * dx + ca * dy;
-              const int c = static_cast<int>(std::floor(u / cell + n / 2.0)), r = static_cast<int>(std::floor(v / cell + n / 2.0));
+              const int c = static_cast<int>(std::floor(u / cell + n / 2.0)),
+                        r = static_cast<int>(std::floor(v / cell + n / 2.0));
               if (c < 0 || r < 0 || c >= n || r >= n)
                 sum += g.at<uchar>(y, x);
               else

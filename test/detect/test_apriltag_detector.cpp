@@ -50,16 +50,19 @@ cv::Mat render_tag(int id, const Eigen::Matrix3d& K, const Eigen::Isometry3d& T_
   auto shade = [&](double x, double y, bool want_white) {
     const Eigen::Vector3d p = Hinv * Eigen::Vector3d(x, y, 1);
     const double X = p.x() / p.z(), Y = p.y() / p.z();
-    const int c = static_cast<int>(std::floor(X / cell + n / 2.0)), r = static_cast<int>(std::floor(Y / cell + n / 2.0));
+    const int c = static_cast<int>(std::floor(X / cell + n / 2.0)),
+              r = static_cast<int>(std::floor(Y / cell + n / 2.0));
     if (c < 0 || r < 0 || c >= n || r >= n) return false;
     const bool white = bitmap->buf[r * bitmap->stride + c] > 127;
     return white == want_white;
   };
   // Two passes of coverage painting: black cells, then white cells.
-  render::paint(img, [&](double x, double y) { return shade(x, y, false); }, cv::Vec3b(15, 15, 15), 0, 0, size.width,
-                size.height, 4);
-  render::paint(img, [&](double x, double y) { return shade(x, y, true); }, cv::Vec3b(240, 240, 240), 0, 0,
-                size.width, size.height, 4);
+  render::paint(
+      img, [&](double x, double y) { return shade(x, y, false); }, cv::Vec3b(15, 15, 15), 0, 0, size.width, size.height,
+      4);
+  render::paint(
+      img, [&](double x, double y) { return shade(x, y, true); }, cv::Vec3b(240, 240, 240), 0, 0, size.width,
+      size.height, 4);
   free(bitmap->buf);  // image_u8_destroy is not exported by Debian's libapriltag
   free(bitmap);
   tag36h11_destroy(family);
@@ -137,16 +140,17 @@ TEST(AprilTagDetector, RealPhotoMatchesVispGroundTruthCornersAndPoses) {
     worst_normal_deg = std::max(worst_normal_deg, std::acos(std::min(1.0, c)) * 180 / M_PI);
     EXPECT_LT(pose.reprojection_rms_px, 1.0);
   }
-  std::printf("ViSP poses: worst translation error %.4f m, worst normal error %.2f deg\n", worst_t,
-              worst_normal_deg);
+  std::printf("ViSP poses: worst translation error %.4f m, worst normal error %.2f deg\n", worst_t, worst_normal_deg);
   EXPECT_LT(worst_t, 0.005);  // ViSP's own tolerance
   EXPECT_LT(worst_normal_deg, 5.0);
 }
 
 TEST(AprilTagDetector, VispBenchmarkFamiliesMatchPublishedCorners) {
-  const std::vector<std::pair<std::string, std::string>> families = {
-      {"tag36h11", "tag36_11"}, {"tag25h9", "tag25_09"}, {"tag16h5", "tag16_05"}, {"tagCircle21h7", "tag21_07"},
-      {"tagStandard41h12", "tag41_12"}};
+  const std::vector<std::pair<std::string, std::string>> families = {{"tag36h11", "tag36_11"},
+                                                                     {"tag25h9", "tag25_09"},
+                                                                     {"tag16h5", "tag16_05"},
+                                                                     {"tagCircle21h7", "tag21_07"},
+                                                                     {"tagStandard41h12", "tag41_12"}};
   for (const auto& [family, stem] : families) {
     const cv::Mat img = cv::imread(kVisp + "/benchmark/640x480/" + stem + "_640x480.png", cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(img.empty()) << stem;
@@ -182,11 +186,11 @@ TEST(AprilTagDetector, RenderedTagCornersCentreAndPose) {
   AprilTagParams p;  // defaults: decimate 2
   const AprilTagDetector detector(p);
   int k = 0;
-  for (const Eigen::Vector3d& rvec : {Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(-0.5, 0.3, 2.5),
-                                      Eigen::Vector3d(0.7, -0.2, -1.0)}) {
+  for (const Eigen::Vector3d& rvec :
+       {Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(-0.5, 0.3, 2.5), Eigen::Vector3d(0.7, -0.2, -1.0)}) {
     const int id = 3 + 11 * k++;
-    const auto T = mcl::geometry::make_transform(mcl::geometry::rotation_from_rodrigues(rvec),
-                                                 Eigen::Vector3d(0.05, -0.03, 1.2));
+    const auto T =
+        mcl::geometry::make_transform(mcl::geometry::rotation_from_rodrigues(rvec), Eigen::Vector3d(0.05, -0.03, 1.2));
     const cv::Mat img = render_tag(id, K, T, size_m, cv::Size(1280, 720));
     const auto set = detector.detect(img);
     ASSERT_EQ(set.observations.size(), 1u) << "id " << id;
@@ -297,9 +301,9 @@ TEST(AprilTagDetector, SmallTagPassKeepsDecimateOneRecallOnRenderedSmallTags) {
     const auto set = two_pass.detect(scene.grey);
     const auto r_two = recall(set, scene.tags);
     const auto stats = two_pass.last_pass_stats();
-    std::printf("tags %.0f-%.0f px: decimate 2 %d, decimate 1 %d, two-pass %d of %zu (%zu regions, %.2f of the image)\n",
-                lo, hi, r_plain.found, r_full.found, r_two.found, scene.tags.size(), stats.regions,
-                stats.region_area_fraction);
+    std::printf(
+        "tags %.0f-%.0f px: decimate 2 %d, decimate 1 %d, two-pass %d of %zu (%zu regions, %.2f of the image)\n", lo,
+        hi, r_plain.found, r_full.found, r_two.found, scene.tags.size(), stats.regions, stats.region_area_fraction);
     EXPECT_GE(r_two.found, r_full.found) << lo << "-" << hi << " px";
     EXPECT_GE(r_two.found, static_cast<int>(scene.tags.size()) - 1);
     EXPECT_EQ(set.observations.size(), static_cast<size_t>(r_two.found)) << "no duplicate or false tag";
@@ -352,9 +356,10 @@ TEST(AprilTagDetector, SmallTagPassOnVispPhotoScaledDown) {
     };
     const double worst = worst_rms(set), worst_full = worst_rms(set_full);
     const size_t n_full = set_full.observations.size();
-    std::printf("AprilTag.pgm x %.1f: decimate 2 %zu, decimate 1 %zu, two-pass %zu of %zu; worst corner rms "
-                "decimate 1 %.2f px, two-pass %.2f px\n",
-                scale, n_plain, n_full, set.observations.size(), truth.size(), worst_full, worst);
+    std::printf(
+        "AprilTag.pgm x %.1f: decimate 2 %zu, decimate 1 %zu, two-pass %zu of %zu; worst corner rms "
+        "decimate 1 %.2f px, two-pass %.2f px\n",
+        scale, n_plain, n_full, set.observations.size(), truth.size(), worst_full, worst);
     EXPECT_GE(set.observations.size(), n_full);
     EXPECT_EQ(set.observations.size(), truth.size());
     EXPECT_LE(worst, worst_full + 0.1);
@@ -368,17 +373,22 @@ TEST(AprilTagDetector, SmallTagRegionsNoneOnBlankAndSkipFoundTags) {
   const auto regions = mcl::detect::small_tag_regions(scene.grey, 2, 8, 32);
   // Every tag lies inside one region, and the regions do not overlap.
   for (const auto& t : scene.tags)
-    EXPECT_TRUE(std::any_of(regions.begin(), regions.end(), [&](const cv::Rect& r) {
-      return std::all_of(t.corners.begin(), t.corners.end(),
-                         [&](const Eigen::Vector2d& c) { return r.contains(cv::Point(int(c.x()), int(c.y()))); });
-    })) << "tag " << t.id;
+    EXPECT_TRUE(std::any_of(regions.begin(), regions.end(),
+                            [&](const cv::Rect& r) {
+                              return std::all_of(t.corners.begin(), t.corners.end(), [&](const Eigen::Vector2d& c) {
+                                return r.contains(cv::Point(int(c.x()), int(c.y())));
+                              });
+                            }))
+        << "tag " << t.id;
   for (size_t a = 0; a < regions.size(); ++a)
     for (size_t b = a + 1; b < regions.size(); ++b) EXPECT_EQ((regions[a] & regions[b]).area(), 0);
   // Skipping the box of tag 0 drops its region.
   const auto& c0 = scene.tags[0].centre;
   const auto fewer =
       mcl::detect::small_tag_regions(scene.grey, 2, 8, 32, {cv::Rect(int(c0.x()) - 5, int(c0.y()) - 5, 10, 10)});
-  EXPECT_EQ(std::count_if(fewer.begin(), fewer.end(), [&](const cv::Rect& r) { return r.contains(cv::Point(int(c0.x()), int(c0.y()))); }), 0);
+  EXPECT_EQ(std::count_if(fewer.begin(), fewer.end(),
+                          [&](const cv::Rect& r) { return r.contains(cv::Point(int(c0.x()), int(c0.y()))); }),
+            0);
   AprilTagParams p;
   p.small_tag_max_area_fraction = 1.5;
   EXPECT_THROW(AprilTagDetector{p}, std::invalid_argument);

@@ -80,8 +80,8 @@ TEST(BlobDetector, SeveralClassesAtOnceIncludingHueWrapAround) {
 TEST(BlobDetector, CircularityRejectsSquaresAndEllipses) {
   cv::Mat img = background();
   render::paint_disc(img, 100, 100, 12, kOrange);
-  render::paint_square(img, 300, 100, 11, kOrange);                 // score ~0.83
-  render::paint_ellipse(img, 500, 100, 20, 10, 0.3, kOrange);       // 2:1, score ~0.67
+  render::paint_square(img, 300, 100, 11, kOrange);            // score ~0.83
+  render::paint_ellipse(img, 500, 100, 20, 10, 0.3, kOrange);  // 2:1, score ~0.67
   auto p = params({orange()});
   p.circularity_min = 0.9;
   auto set = BlobDetector(p).detect(img);
@@ -262,8 +262,10 @@ TEST(BlobDetector, CovarianceModelMatchesQuantizationScatter) {
   for (double r : {5.0, 10.0, 20.0}) {
     const Scatter s = centroid_scatter(r, 0.0, 0, 0.0, 300, false);
     const double ratio = s.empirical.trace() / s.predicted.trace();
-    std::printf("radius %.0f px, noise-free, mask centroid: empirical sd %.4f px, predicted sd %.4f px, ratio of variances %.2f\n",
-                r, std::sqrt(s.empirical.trace() / 2), std::sqrt(s.predicted.trace() / 2), ratio);
+    std::printf(
+        "radius %.0f px, noise-free, mask centroid: empirical sd %.4f px, predicted sd %.4f px, ratio of variances "
+        "%.2f\n",
+        r, std::sqrt(s.empirical.trace() / 2), std::sqrt(s.predicted.trace() / 2), ratio);
     EXPECT_GT(ratio, 0.5) << "radius " << r;
     EXPECT_LT(ratio, 2.0) << "radius " << r;
     EXPECT_LT(s.bias.norm(), 0.02);
@@ -295,10 +297,11 @@ TEST(BlobDetector, CovarianceModelWithNoiseAndJpeg) {
     for (double r : {6.0, 16.0}) {
       const Scatter s = centroid_scatter(r, 3.0, q, sigma, 150, refined);
       const double ratio = s.empirical.trace() / s.predicted.trace();
-      std::printf("radius %.0f px, noise 3, JPEG q%d, %s, edge_sigma %.2f: empirical sd %.3f px, predicted %.3f px, "
-                  "variance ratio %.2f, bias (%.3f, %.3f)\n",
-                  r, q, refined ? "edge refinement" : "mask centroid", sigma, std::sqrt(s.empirical.trace() / 2),
-                  std::sqrt(s.predicted.trace() / 2), ratio, s.bias.x(), s.bias.y());
+      std::printf(
+          "radius %.0f px, noise 3, JPEG q%d, %s, edge_sigma %.2f: empirical sd %.3f px, predicted %.3f px, "
+          "variance ratio %.2f, bias (%.3f, %.3f)\n",
+          r, q, refined ? "edge refinement" : "mask centroid", sigma, std::sqrt(s.empirical.trace() / 2),
+          std::sqrt(s.predicted.trace() / 2), ratio, s.bias.x(), s.bias.y());
       EXPECT_GT(ratio, 0.5) << "q " << q << " r " << r;
       EXPECT_LT(ratio, 2.0) << "q " << q << " r " << r;
       EXPECT_LT(s.bias.norm(), 0.1);
@@ -373,8 +376,8 @@ TEST(BlobDetector, BlobsCutOffByTheImageOrRoiBorderAreDropped) {
   // the true centre (the bias the border rule removes), a disc 2 px inside the border is whole.
   const double r = 12.0;
   cv::Mat img = background();
-  render::paint_disc(img, 300.3, 4.0, r, kOrange);        // cut off at y = 0
-  render::paint_disc(img, 100.6, 240.2, r, kOrange);      // whole
+  render::paint_disc(img, 300.3, 4.0, r, kOrange);            // cut off at y = 0
+  render::paint_disc(img, 100.6, 240.2, r, kOrange);          // whole
   render::paint_disc(img, 640 - r - 2.0, 300.4, r, kOrange);  // whole, 2 px from the right border
   const auto set = BlobDetector(params({orange()})).detect(img);
   ASSERT_EQ(set.observations.size(), 2u);

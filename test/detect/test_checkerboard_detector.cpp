@@ -170,7 +170,8 @@ TEST(CheckerboardDetector, DownscaledCoarseSearchOnRealBoards) {
     // CALIB_CB_ACCURACY) agrees with it within 0.5 px: on left02 the 11x11 cornerSubPix of the
     // classic pipeline drifts 4-7 px on the board's outer column, where ours agrees with the SB one.
     std::vector<cv::Point2f> sb;
-    ASSERT_TRUE(cv::findChessboardCornersSB(img, cv::Size(9, 6), sb, cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE));
+    ASSERT_TRUE(
+        cv::findChessboardCornersSB(img, cv::Size(9, 6), sb, cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE));
     sb = canonical_corner_order(sb, 9, 6);
     double sum = 0, worst = 0;
     int n = 0;
@@ -179,8 +180,9 @@ TEST(CheckerboardDetector, DownscaledCoarseSearchOnRealBoards) {
       const double e = std::hypot(set.observations[k].pixel.x() - ref[k].x, set.observations[k].pixel.y() - ref[k].y);
       sum += e, worst = std::max(worst, e), ++n;
     }
-    std::printf("%s: mean %.3f max %.3f px from OpenCV's full-size pipeline (%d corners where both OpenCV detectors agree)\n",
-                f.c_str(), sum / std::max(1, n), worst, n);
+    std::printf(
+        "%s: mean %.3f max %.3f px from OpenCV's full-size pipeline (%d corners where both OpenCV detectors agree)\n",
+        f.c_str(), sum / std::max(1, n), worst, n);
     EXPECT_GE(n, 40) << f;
     EXPECT_LT(sum / std::max(1, n), 0.25) << f;  // a coarser start; cornerSubPix windows differ too
   }

@@ -155,11 +155,14 @@ TEST(ColourModel, TrackerRecoversWithinOneSecondOfALightStepTheLearnedClassDoesN
     if (std::getenv("MCL_DEBUG_TRACKER")) {
       bp.classes = {tracker.current()};
       double nearest = 1e9;
-      for (const auto& o : mcl::detect::BlobDetector(bp).detect(img).observations) nearest = std::min(nearest, (o.pixel - uv).norm());
-      std::printf("t %.1f cam %d found %d v>=%d s>=%d nearest %.1f\n", t, cam, found, tracker.current().val_min, tracker.current().sat_min, nearest);
+      for (const auto& o : mcl::detect::BlobDetector(bp).detect(img).observations)
+        nearest = std::min(nearest, (o.pixel - uv).norm());
+      std::printf("t %.1f cam %d found %d v>=%d s>=%d nearest %.1f\n", t, cam, found, tracker.current().val_min,
+                  tracker.current().sat_min, nearest);
     }
     if (found)
-      tracker.accepted(mcl::detect::blob_pixels(img, tracker.current(), cv::Point(static_cast<int>(uv.x()), static_cast<int>(uv.y()))));
+      tracker.accepted(mcl::detect::blob_pixels(img, tracker.current(),
+                                                cv::Point(static_cast<int>(uv.x()), static_cast<int>(uv.y()))));
     else
       tracker.missed();
     if (t >= a.light_step_s) {
@@ -170,9 +173,10 @@ TEST(ColourModel, TrackerRecoversWithinOneSecondOfALightStepTheLearnedClassDoesN
       EXPECT_TRUE(found) << "t " << t << ": before the step the learned class finds the marker";
     }
   }
-  std::printf("light x%.2f at %.1f s: tracker back after %.1f s (val_min %d -> %d); learned class alone: %.0f of %d frames\n",
-              a.light_step_factor, a.light_step_s, first_found_after_step, learned.colour.val_min,
-              tracker.current().val_min, fixed_found_after_step, fixed_frames_after);
+  std::printf(
+      "light x%.2f at %.1f s: tracker back after %.1f s (val_min %d -> %d); learned class alone: %.0f of %d frames\n",
+      a.light_step_factor, a.light_step_s, first_found_after_step, learned.colour.val_min, tracker.current().val_min,
+      fixed_found_after_step, fixed_frames_after);
   EXPECT_LT(fixed_found_after_step, 0.2 * fixed_frames_after) << "the step must defeat the learned class";
   ASSERT_GE(first_found_after_step, 0.0);
   EXPECT_LE(first_found_after_step, 1.0);

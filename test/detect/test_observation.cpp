@@ -81,9 +81,9 @@ TEST(Observation, RosMessageRoundTrip) {
 TEST(Observation, MalformedJsonThrows) {
   EXPECT_THROW(nlohmann::json::parse(R"({"observations": [{"label": 1}]})").get<mcl::detect::ObservationSet>(),
                nlohmann::json::exception);
-  EXPECT_THROW(
-      nlohmann::json::parse(R"({"observations": [{"x_px": 1, "y_px": 2, "covariance_px2": [1]}]})").get<mcl::detect::ObservationSet>(),
-      nlohmann::json::exception);
+  EXPECT_THROW(nlohmann::json::parse(R"({"observations": [{"x_px": 1, "y_px": 2, "covariance_px2": [1]}]})")
+                   .get<mcl::detect::ObservationSet>(),
+               nlohmann::json::exception);
 }
 
 TEST(Observation, RollingShutterOffsetFromTheRowAndThroughJsonAndMessage) {
@@ -96,8 +96,9 @@ TEST(Observation, RollingShutterOffsetFromTheRowAndThroughJsonAndMessage) {
   EXPECT_NEAR(mcl::detect::exposure_time_s(s, s.observations[0]), s.stamp_s + 0.015, 1e-12);
   const nlohmann::json j = s;
   EXPECT_NEAR(j.get<mcl::detect::ObservationSet>().observations[0].exposure_offset_s, 0.015, 1e-12);
-  EXPECT_NEAR(mcl::ros_glue::from_observations_msg(mcl::ros_glue::to_observations_msg(s)).observations[0].exposure_offset_s,
-              0.015, 1e-12);
+  EXPECT_NEAR(
+      mcl::ros_glue::from_observations_msg(mcl::ros_glue::to_observations_msg(s)).observations[0].exposure_offset_s,
+      0.015, 1e-12);
   mcl::detect::set_rolling_shutter_offsets(s, 0.0);
   EXPECT_EQ(s.observations[0].exposure_offset_s, 0.0);
   EXPECT_THROW(mcl::detect::set_rolling_shutter_offsets(s, -0.01), std::invalid_argument);

@@ -42,12 +42,15 @@ struct Stats {
     double rms = 0;
     for (double x : e) rms += x * x;
     rms = e.empty() ? 0 : std::sqrt(rms / e.size());
-    std::printf("%-34s found %d/%d (%.1f%%), false positives %d, error px: mean %.3f rms %.3f median %.3f p95 %.3f max %.3f\n",
-                what, found, expected, expected ? 100.0 * found / expected : 0.0, false_positives, mean, rms,
-                e.empty() ? 0 : e[e.size() / 2], e.empty() ? 0 : e[std::min(e.size() - 1, e.size() * 95 / 100)],
-                e.empty() ? 0 : e.back());
+    std::printf(
+        "%-34s found %d/%d (%.1f%%), false positives %d, error px: mean %.3f rms %.3f median %.3f p95 %.3f max %.3f\n",
+        what, found, expected, expected ? 100.0 * found / expected : 0.0, false_positives, mean, rms,
+        e.empty() ? 0 : e[e.size() / 2], e.empty() ? 0 : e[std::min(e.size() - 1, e.size() * 95 / 100)],
+        e.empty() ? 0 : e.back());
   }
-  double mean() const { return errors.empty() ? 0 : std::accumulate(errors.begin(), errors.end(), 0.0) / errors.size(); }
+  double mean() const {
+    return errors.empty() ? 0 : std::accumulate(errors.begin(), errors.end(), 0.0) / errors.size();
+  }
   double max() const { return errors.empty() ? 0 : *std::max_element(errors.begin(), errors.end()); }
 };
 
@@ -127,10 +130,11 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
   ref_half.print("reference points, half res");
   head.print("robot head, full res");
   head_half.print("robot head, half res");
-  std::printf("predicted ellipse-centre bias (|ellipse centre - projected centre|): floor discs mean %.3f max %.3f px "
-              "(%d), head sphere mean %.3f max %.3f px (%d)\n",
-              disc_bias_sum / std::max(1, n_disc), disc_bias_max, n_disc, sphere_bias_sum / std::max(1, n_sphere),
-              sphere_bias_max, n_sphere);
+  std::printf(
+      "predicted ellipse-centre bias (|ellipse centre - projected centre|): floor discs mean %.3f max %.3f px "
+      "(%d), head sphere mean %.3f max %.3f px (%d)\n",
+      disc_bias_sum / std::max(1, n_disc), disc_bias_max, n_disc, sphere_bias_sum / std::max(1, n_sphere),
+      sphere_bias_max, n_sphere);
   ASSERT_GT(ref.expected, 20);
   ASSERT_GT(head.expected, 5);
   EXPECT_GE(head.found, 0.95 * head.expected);
@@ -217,8 +221,8 @@ TEST(SimDetection, NoFalsePositivesOnFramesWithoutTargets) {
       board_fp += !board.detect(img).observations.empty();
       tag_fp += tags.detect(img).observations.size();
     }
-  std::printf("sim frames without targets: %d frames, false positives: blobs %d, boards %d, tags %d\n", frames,
-              blob_fp, board_fp, tag_fp);
+  std::printf("sim frames without targets: %d frames, false positives: blobs %d, boards %d, tags %d\n", frames, blob_fp,
+              board_fp, tag_fp);
   EXPECT_EQ(blob_fp, 0);  // the brown obstacle boxes (hue in the orange range) stay out
   EXPECT_EQ(board_fp, 0);
   EXPECT_EQ(tag_fp, 0);

@@ -1,12 +1,12 @@
 // cams.yaml round trip and errors, ObservationSet -> fix, the approximate-time synchronizer, and
 // `mcloc triangulate` run as a user runs it.
+#include "../common/run_mcloc.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
-#include "../common/run_mcloc.hpp"
 
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -107,7 +107,8 @@ TEST(CameraRig, ErrorsNameTheCameraAndTheKey) {
   };
   expect_error("cameras: []", "non-empty list 'cameras'");
   expect_error("cameras:\n  - camera_info: x.yaml", "missing 'name'");
-  expect_error("cameras:\n  - name: a\n    T_map_camera: {translation: [0,0,0], rotation: [0,0,0,1]}", "(a): needs 'camera_info'");
+  expect_error("cameras:\n  - name: a\n    T_map_camera: {translation: [0,0,0], rotation: [0,0,0,1]}",
+               "(a): needs 'camera_info'");
   expect_error("cameras:\n  - name: b\n    camera_info: /nonexistent/b.yaml", "(b)");
   const std::string calib = camera_rig_to_yaml({lab_rig(1)[0]});
   std::string bad_q = calib;
@@ -255,7 +256,8 @@ TEST(McLocTriangulate, FixesMatchTheTruthAndReportTooFewCameras) {
   sets.push_back(observe(rig[0], truth[0], 0.5));  // a lone camera: no fix
   std::ofstream(dir / "obs.json") << sets.dump();
 
-  const auto r = run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --json " + (dir / "obs.json").string());
+  const auto r =
+      run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --json " + (dir / "obs.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j.at("fixes").size(), 4u);
@@ -273,13 +275,14 @@ TEST(McLocTriangulate, FixesMatchTheTruthAndReportTooFewCameras) {
 
   // Fixed height: z is the given value.
   const auto h = run_mcloc("triangulate --cameras " + (dir / "cams.yaml").string() + " --observations " +
-                       (dir / "obs.json").string() + " --fixed-height 0.3 --json");
+                           (dir / "obs.json").string() + " --fixed-height 0.3 --json");
   ASSERT_EQ(h.exit_code, 0);
   EXPECT_DOUBLE_EQ(nlohmann::json::parse(h.out)["fixes"][0]["position_m"][2].get<double>(), 0.3);
 
   // Bad rig file: exit 1 with a JSON error naming the problem.
   std::ofstream(dir / "bad.yaml") << "cameras: 3\n";
-  const auto bad = run_mcloc("triangulate --cameras " + (dir / "bad.yaml").string() + " --json " + (dir / "obs.json").string());
+  const auto bad =
+      run_mcloc("triangulate --cameras " + (dir / "bad.yaml").string() + " --json " + (dir / "obs.json").string());
   EXPECT_EQ(bad.exit_code, 1);
   const auto bj = nlohmann::json::parse(bad.out);
   EXPECT_FALSE(bj.at("ok").get<bool>());

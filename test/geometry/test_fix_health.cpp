@@ -44,9 +44,11 @@ TEST(FixHealth, SilentCamerasRateAndSummary) {
 // The real cause first: missing tf (not calibrated) and missing camera_info, then the fix's error.
 TEST(FixHealth, NoFixReasonNamesMissingTfAndCameraInfo) {
   using mcl::geometry::no_fix_reason;
-  EXPECT_EQ(no_fix_reason({}, {}, "map", "not enough cameras see the target"), "no fix: not enough cameras see the target");
+  EXPECT_EQ(no_fix_reason({}, {}, "map", "not enough cameras see the target"),
+            "no fix: not enough cameras see the target");
   const std::string tf = no_fix_reason({}, {"cam1_optical", "cam2_optical"}, "map", "fewer than 2 cameras");
-  EXPECT_EQ(tf.rfind("no fix: no tf map -> cam1_optical, cam2_optical (the cameras are not calibrated yet", 0), 0u) << tf;
+  EXPECT_EQ(tf.rfind("no fix: no tf map -> cam1_optical, cam2_optical (the cameras are not calibrated yet", 0), 0u)
+      << tf;
   EXPECT_NE(tf.find("/extrinsic_calibrator/calibrate"), std::string::npos) << tf;
   EXPECT_NE(tf.find("; so: fewer than 2 cameras"), std::string::npos) << tf;
   const std::string info = no_fix_reason({"cam3 (K is zero)"}, {}, "map", "x");
@@ -56,7 +58,8 @@ TEST(FixHealth, NoFixReasonNamesMissingTfAndCameraInfo) {
 
 // Tabulated 99.9 % quantiles of chi-square (NIST/SEMATECH e-Handbook, table 1.3.6.7.4).
 TEST(AsynchronyMonitor, Chi2QuantileMatchesTable) {
-  const std::vector<std::pair<int, double>> table{{1, 10.828}, {2, 13.816}, {3, 16.266}, {5, 20.515}, {9, 27.877}, {10, 29.588}};
+  const std::vector<std::pair<int, double>> table{{1, 10.828}, {2, 13.816}, {3, 16.266},
+                                                  {5, 20.515}, {9, 27.877}, {10, 29.588}};
   for (const auto& [dof, q] : table) EXPECT_NEAR(mcl::geometry::chi2_quantile_999(dof), q, 0.001) << dof;
 }
 
@@ -72,7 +75,8 @@ TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {
   m.add({1.0, 1.1}, false, 0.5, 0);
   EXPECT_EQ(m.warning(), "");
   m.add({1.0, 1.1}, false, 0.5, 0);
-  EXPECT_NE(m.warning().find("3 of the last 10 fixes tried combine frames stamped more than 0.050 s apart"), std::string::npos)
+  EXPECT_NE(m.warning().find("3 of the last 10 fixes tried combine frames stamped more than 0.050 s apart"),
+            std::string::npos)
       << m.warning();
   EXPECT_EQ(m.spread_fixes(), 3);
   // The window forgets: ten good fixes later it is quiet again.
@@ -80,7 +84,8 @@ TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {
   EXPECT_EQ(m.warning(), "");
   // Same stamps but rays that disagree: chi2 far over the quantile, or a rejected camera.
   for (int k = 0; k < 3; ++k) m.add({3.0, 3.0, 3.0, 3.0}, false, 40.0, 0);
-  EXPECT_NE(m.warning().find("in 3 of the last 10 fixes tried the cameras' rays disagree"), std::string::npos) << m.warning();
+  EXPECT_NE(m.warning().find("in 3 of the last 10 fixes tried the cameras' rays disagree"), std::string::npos)
+      << m.warning();
   for (int k = 0; k < 10; ++k) m.add({4.0, 4.0, 4.0}, false, 16.0, 0);  // 3 dof: 16.0 < 16.27
   EXPECT_EQ(m.warning(), "");
   for (int k = 0; k < 2; ++k) m.add({5.0, 5.0, 5.0}, false, 1.0, 1);

@@ -5,8 +5,8 @@
 #include "multicam_localization/detect/blob_detector.hpp"
 #include "multicam_localization/geometry/triangulation.hpp"
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include <cmath>
 
@@ -59,7 +59,8 @@ TEST(ImageCentre, SphereMatchesTheTangentConeClosedForm) {
       EXPECT_NEAR(e.y(), 0.0, 1e-9);
     }
   // Undefined (the camera inside the sphere): no offset.
-  EXPECT_EQ(mcl::geometry::sphere_centroid_offset_px(ideal(K), Eigen::Vector3d(0, 0, 0.1), 0.2), Eigen::Vector2d::Zero());
+  EXPECT_EQ(mcl::geometry::sphere_centroid_offset_px(ideal(K), Eigen::Vector3d(0, 0, 0.1), 0.2),
+            Eigen::Vector2d::Zero());
 }
 
 TEST(ImageCentre, RenderedSphereCentroidIsTheEllipseCentreNotTheProjectedCentre) {
@@ -83,10 +84,11 @@ TEST(ImageCentre, RenderedSphereCentroidIsTheEllipseCentreNotTheProjectedCentre)
   const auto set = orange_detector().detect(img);
   ASSERT_EQ(set.observations.size(), 1u);
   const Eigen::Vector2d centroid = set.observations[0].pixel, ellipse = sphere_image_centre(K, c, r);
-  std::printf("sphere r %.2f m at (%.2f %.2f %.2f): centroid - projected centre = (%.2f, %.2f) px, centroid - "
-              "ellipse centre = (%.3f, %.3f) px\n",
-              r, c.x(), c.y(), c.z(), centroid.x() - proj.x(), centroid.y() - proj.y(), centroid.x() - ellipse.x(),
-              centroid.y() - ellipse.y());
+  std::printf(
+      "sphere r %.2f m at (%.2f %.2f %.2f): centroid - projected centre = (%.2f, %.2f) px, centroid - "
+      "ellipse centre = (%.3f, %.3f) px\n",
+      r, c.x(), c.y(), c.z(), centroid.x() - proj.x(), centroid.y() - proj.y(), centroid.x() - ellipse.x(),
+      centroid.y() - ellipse.y());
   EXPECT_GT((centroid - proj).norm(), 1.5);
   EXPECT_LT((centroid - ellipse).norm(), 0.05);
 }
@@ -110,9 +112,10 @@ TEST(ImageCentre, RenderedTiltedCircleCentroidIsTheEllipseCentre) {
   const auto set = orange_detector().detect(img);
   ASSERT_EQ(set.observations.size(), 1u);
   const Eigen::Vector2d centroid = set.observations[0].pixel, ellipse = circle_image_centre(K, c, n, r);
-  std::printf("tilted circle r %.2f m: centroid - projected centre = (%.2f, %.2f) px, centroid - ellipse centre = "
-              "(%.3f, %.3f) px\n",
-              r, centroid.x() - proj.x(), centroid.y() - proj.y(), centroid.x() - ellipse.x(), centroid.y() - ellipse.y());
+  std::printf(
+      "tilted circle r %.2f m: centroid - projected centre = (%.2f, %.2f) px, centroid - ellipse centre = "
+      "(%.3f, %.3f) px\n",
+      r, centroid.x() - proj.x(), centroid.y() - proj.y(), centroid.x() - ellipse.x(), centroid.y() - ellipse.y());
   EXPECT_GT((centroid - proj).norm(), 1.0);
   EXPECT_LT((centroid - ellipse).norm(), 0.05);
 }
@@ -140,8 +143,9 @@ TEST(ImageCentre, BiasTableForTheLabTargets) {
   EXPECT_LT(worst, 2.0);  // 1.6 px at 2 m and 40 deg off-axis
   // Floor disc seen from a camera 2.5 m up, looking down 30 deg, target 3 m ahead on the floor.
   const double tilt = 30 * M_PI / 180;
-  const Eigen::Matrix3d R_cam_map = (Eigen::Matrix3d() << 1, 0, 0, 0, -std::sin(tilt), -std::cos(tilt), 0,
-                                     std::cos(tilt), -std::sin(tilt)).finished();
+  const Eigen::Matrix3d R_cam_map =
+      (Eigen::Matrix3d() << 1, 0, 0, 0, -std::sin(tilt), -std::cos(tilt), 0, std::cos(tilt), -std::sin(tilt))
+          .finished();
   for (double ahead : {2.0, 4.0, 6.0}) {
     const Eigen::Vector3d p_map(0.5, ahead, 0), cam(0, 0, 2.5);
     const Eigen::Vector3d c = R_cam_map * (p_map - cam), n = R_cam_map * Eigen::Vector3d(0, 0, 1);

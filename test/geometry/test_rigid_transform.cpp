@@ -17,7 +17,8 @@ Eigen::Matrix3d rodrigues_closed_form(Eigen::Vector3d n, double theta) {
   n.normalize();
   Eigen::Matrix3d N;
   N << 0, -n.z(), n.y(), n.z(), 0, -n.x(), -n.y(), n.x(), 0;
-  return std::cos(theta) * Eigen::Matrix3d::Identity() + std::sin(theta) * N + (1 - std::cos(theta)) * n * n.transpose();
+  return std::cos(theta) * Eigen::Matrix3d::Identity() + std::sin(theta) * N +
+         (1 - std::cos(theta)) * n * n.transpose();
 }
 }  // namespace
 

@@ -69,7 +69,7 @@ Eigen::Matrix3d empirical_covariance(const std::vector<Eigen::Vector3d>& errors)
 
 TEST(LookAt, OpticalAxesPointAtTarget) {
   const Transform T = look_at({0, 0, 2}, {4, 0, 2});
-  EXPECT_NEAR((T.linear().col(2) - Eigen::Vector3d(1, 0, 0)).norm(), 0, 1e-15);  // z forward
+  EXPECT_NEAR((T.linear().col(2) - Eigen::Vector3d(1, 0, 0)).norm(), 0, 1e-15);   // z forward
   EXPECT_NEAR((T.linear().col(1) - Eigen::Vector3d(0, 0, -1)).norm(), 0, 1e-15);  // y down
   EXPECT_NEAR((T.linear().col(0) - Eigen::Vector3d(0, -1, 0)).norm(), 0, 1e-15);  // x right (looking +x, right is -y)
   EXPECT_THROW(look_at({0, 0, 2}, {0, 0, 0}), std::invalid_argument);
@@ -171,8 +171,8 @@ TEST(Triangulation, PoseUncertaintyInPredictedCovarianceMatchesMonteCarlo) {
     for (auto& v : truth) {
       const Eigen::Vector3d dc(2e-3 * n01(rng), 2e-3 * n01(rng), 2e-3 * n01(rng));
       const Eigen::Vector3d dtheta(1e-3 * n01(rng), 1e-3 * n01(rng), 1e-3 * n01(rng));
-      v.T_map_camera = make_transform(rotation_from_rodrigues(dtheta) * v.T_map_camera.linear(),
-                                      v.T_map_camera.translation() + dc);
+      v.T_map_camera =
+          make_transform(rotation_from_rodrigues(dtheta) * v.T_map_camera.linear(), v.T_map_camera.translation() + dc);
     }
     const auto obs = observe(truth, X, sigma, &rng);
     const auto res = triangulate(nominal, obs);
@@ -409,7 +409,8 @@ TEST(SphereCentroid, OffsetMatchesTracedSilhouetteCentroid) {
     C /= A;
     const Eigen::Vector2d expected = C - *cam.project(c);
     const Eigen::Vector2d offset = sphere_centroid_offset_px(cam, c, r);
-    EXPECT_LT((offset - expected).norm(), 1e-4) << c.transpose() << ": " << offset.transpose() << " vs " << expected.transpose();
+    EXPECT_LT((offset - expected).norm(), 1e-4)
+        << c.transpose() << ": " << offset.transpose() << " vs " << expected.transpose();
     if (c.head<2>().norm() > 0) {
       EXPECT_GT(offset.dot(c.head<2>()), 0) << "pushed outwards";
     } else {

@@ -170,10 +170,11 @@ TEST(DigestAuth, RightCredentialsStreamFromTheUrlOrTheOptions) {
     auto o = options_for(camera.url());
     o.username = "admin";
     o.password = "digest-pass-42";
-    EXPECT_GE(run_client(o, c, [&] {
-                std::lock_guard<std::mutex> lock(c.mutex);
-                return c.frames >= 5;
-              }),
+    EXPECT_GE(run_client(o, c,
+                         [&] {
+                           std::lock_guard<std::mutex> lock(c.mutex);
+                           return c.frames >= 5;
+                         }),
               5u)
         << c.messages;
   }

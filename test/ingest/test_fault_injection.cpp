@@ -104,7 +104,8 @@ TEST(FaultInjection, ABoundaryThatNeverComesIsAbandoned) {
   HostileServer server([&](int fd, int) {
     read_request(fd);
     if (!send_all(fd, multipart_response_header("frame"))) return;
-    for (int k = 0; !server.stopping() && send_all(fd, mjpeg_part(good(k), std::nullopt, true, "other")); ++k) sleep_ms(5);
+    for (int k = 0; !server.stopping() && send_all(fd, mjpeg_part(good(k), std::nullopt, true, "other")); ++k)
+      sleep_ms(5);
   });
   Sink sink;
   auto o = fast_client_options(server.url());
@@ -342,5 +343,6 @@ TEST(FaultInjection, AnEndlessPartIsCutAtTheByteBound) {
   expect_stops(client);
   EXPECT_GE(client.stats().no_frame_timeouts, 1u);
   EXPECT_GE(client.stats().parser.oversize_parts, 1u);
-  std::printf("[ measured ] the server had sent %.1f MB over all connections when the client gave up twice\n", sent / 1e6);
+  std::printf("[ measured ] the server had sent %.1f MB over all connections when the client gave up twice\n",
+              sent / 1e6);
 }

@@ -69,8 +69,8 @@ TEST(JpegDecoder, FullDecodeMatchesOpenCv) {
 TEST(JpegDecoder, ScaledDecodeMatchesOpenCvReducedModes) {
   JpegDecoder decoder;
   const auto jpeg = read_bytes(kFruits);
-  const std::pair<int, int> modes[] = {{2, cv::IMREAD_REDUCED_COLOR_2}, {4, cv::IMREAD_REDUCED_COLOR_4},
-                                       {8, cv::IMREAD_REDUCED_COLOR_8}};
+  const std::pair<int, int> modes[] = {
+      {2, cv::IMREAD_REDUCED_COLOR_2}, {4, cv::IMREAD_REDUCED_COLOR_4}, {8, cv::IMREAD_REDUCED_COLOR_8}};
   for (const auto& [denominator, mode] : modes) {
     DecodeOptions options;
     options.scale_denominator = denominator;

@@ -48,7 +48,9 @@ std::string part(const Bytes& jpeg, const PartStyle& s = {}) {
 
 Bytes bytes(const std::string& s) { return Bytes(s.begin(), s.end()); }
 
-std::vector<MjpegFrame> feed_all(MjpegParser& parser, const Bytes& stream) { return parser.feed(stream.data(), stream.size()); }
+std::vector<MjpegFrame> feed_all(MjpegParser& parser, const Bytes& stream) {
+  return parser.feed(stream.data(), stream.size());
+}
 
 // Feeds `stream` split at every offset (two chunks) and one byte at a time; each must give `expected`.
 void expect_same_at_every_split(const std::string& boundary, const Bytes& stream, const std::vector<Bytes>& expected,
@@ -195,8 +197,7 @@ TEST(MjpegParser, GarbageBetweenPartsIsSkippedAndCounted) {
     s.content_length = with_length;
     // Without Content-Length, bytes after a body are indistinguishable from the body's tail: there
     // garbage can only be recognised before the first part.
-    const std::string stream =
-        garbage + part(a, s) + (with_length ? garbage : "") + part(b, s) + "--frame\r\n";
+    const std::string stream = garbage + part(a, s) + (with_length ? garbage : "") + part(b, s) + "--frame\r\n";
     expect_same_at_every_split("frame", bytes(stream), {a, b});
     MjpegParser parser("frame");
     feed_all(parser, bytes(stream));

@@ -4,8 +4,8 @@
 
 #include "fake_jpeg.hpp"
 
-#include <gtest/gtest.h>
 #include <curl/curl.h>
+#include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
@@ -135,7 +135,8 @@ TEST(MjpegServer, NonFiniteStampSendsNoTimestampHeader) {
   MjpegServer server;
   const auto jpeg = fake_jpeg(4000, 0x6b);
   server.publish(jpeg, mcl::ingest::kNoTimestamp);
-  std::string expected = "--mclframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) + "\r\n\r\n";
+  std::string expected =
+      "--mclframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) + "\r\n\r\n";
   expected.append(jpeg.begin(), jpeg.end());
   expected += "\r\n";
   const Fetch f = fetch(server.stream_url(), expected.size());
@@ -159,7 +160,8 @@ TEST(MjpegServer, ConsecutivePartsCarryEachPublishedFrame) {
   std::string collected;
   std::thread reader([&] { collected = fetch(server.stream_url(), 2 * part(a, "1.000000", false).size()).body; });
   // Publish the second frame once the first has gone out.
-  for (int i = 0; i < 200 && server.stats().parts_sent == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 200 && server.stats().parts_sent == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   const auto b = fake_jpeg(300, 0xB2);
   server.publish(b, 2.0);
   reader.join();
@@ -212,7 +214,8 @@ TEST(MjpegServer, StopEndsStreamsAndFreesThePort) {
   server->publish(jpeg, 1.0);
   Fetch result;
   std::thread reader([&] { result = fetch(server->stream_url(), 0, 10000); });
-  for (int i = 0; i < 200 && server->stats().parts_sent == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  for (int i = 0; i < 200 && server->stats().parts_sent == 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
   const auto t0 = std::chrono::steady_clock::now();
   server->stop();
   reader.join();

@@ -33,7 +33,8 @@ TEST(SimCameraFiles, MatchTheDefaultLab) {
 
 TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
   const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
-  const auto points = mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/sim/reference_points.yaml");
+  const auto points =
+      mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/sim/reference_points.yaml");
   ASSERT_EQ(points.ids.size(), config.reference_points.size());
   for (const auto& truth : config.reference_points) {
     EXPECT_LT((points.point(truth.id) - truth.position_m).norm(), 1e-9) << "point " << truth.id;
@@ -44,7 +45,8 @@ TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
 // measured to the millimetre: it reconstructs the points within the rounding.
 TEST(SimCameraFiles, LabDistanceMatrixExampleReconstructsThePoints) {
   const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
-  const auto points = mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/reference_points.yaml");
+  const auto points =
+      mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/reference_points.yaml");
   ASSERT_TRUE(points.from_distances);
   ASSERT_EQ(points.ids.size(), config.reference_points.size());
   EXPECT_LT(points.fit_rms_m, 0.001);
@@ -57,11 +59,10 @@ TEST(SimCameraFiles, LabDistanceMatrixExampleReconstructsThePoints) {
 // every $(find), $(arg), $(eval), include and rosparam file) in an environment like CI's
 // (no USER variable).
 TEST(LaunchFiles, AllParse) {
-  const std::map<std::string, std::string> required_args{
-      {"replay.launch", "bag:=/tmp/none.bag"},
-      {"sim_camera.launch", "camera:=cam1 port:=18181"},
-      {"lab_camera.launch", "camera:=cam1"},
-      {"replay_camera.launch", ""}};
+  const std::map<std::string, std::string> required_args{{"replay.launch", "bag:=/tmp/none.bag"},
+                                                         {"sim_camera.launch", "camera:=cam1 port:=18181"},
+                                                         {"lab_camera.launch", "camera:=cam1"},
+                                                         {"replay_camera.launch", ""}};
   int checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(std::string(MCL_SOURCE_DIR) + "/launch")) {
     if (entry.path().extension() != ".launch") continue;

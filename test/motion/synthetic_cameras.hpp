@@ -36,8 +36,10 @@ inline std::vector<CameraSetup> cameras_around(const Run& run, const RobotParams
   }
   const double margin = 2.0;
   const Eigen::Vector3d centre(0.5 * (x0 + x1), 0.5 * (y0 + y1), robot.marker_offset_m.z());
-  const Eigen::Vector3d corners[4] = {{x0 - margin, y0 - margin, 4.0}, {x1 + margin, y0 - margin, 4.0},
-                                      {x1 + margin, y1 + margin, 4.0}, {x0 - margin, y1 + margin, 4.0}};
+  const Eigen::Vector3d corners[4] = {{x0 - margin, y0 - margin, 4.0},
+                                      {x1 + margin, y0 - margin, 4.0},
+                                      {x1 + margin, y1 + margin, 4.0},
+                                      {x0 - margin, y1 + margin, 4.0}};
   Eigen::Matrix3d K;
   K << 700.0, 0.0, 640.0, 0.0, 700.0, 360.0, 0.0, 0.0, 1.0;
   camera::Distortion d = camera::Distortion::from_vector({-0.12, 0.05, 0.0005, -0.0003, 0.0});

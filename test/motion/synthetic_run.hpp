@@ -24,15 +24,15 @@ struct TickSample {
   int32_t left, right;
 };
 struct Fix {
-  double t;            // capture stamp
-  double arrival_t;    // when the localizer receives it
-  Eigen::Vector3d p;   // marker position in map
+  double t;           // capture stamp
+  double arrival_t;   // when the localizer receives it
+  Eigen::Vector3d p;  // marker position in map
   Eigen::Matrix3d cov;
   bool outlier = false;
 };
 struct Run {
-  std::vector<double> t;          // odometry sample times
-  std::vector<Pose2D> truth;      // map -> base_link at t
+  std::vector<double> t;      // odometry sample times
+  std::vector<Pose2D> truth;  // map -> base_link at t
   std::vector<TickSample> ticks;
   std::vector<Fix> fixes;
 };
@@ -44,7 +44,7 @@ struct RunConfig {
   double latency_s = 0.15;
   double fix_sigma_xy_m = 0.03;
   double fix_sigma_z_m = 0.05;
-  double outlier_fraction = 0.0;   // fixes replaced by a wrong point 1-3 m away
+  double outlier_fraction = 0.0;  // fixes replaced by a wrong point 1-3 m away
   Pose2D start{1.0, 1.0, 0.3};
   unsigned seed = 1;
   // Systematic wheel error: the ground travel is (1 + s) x the wheel rotation (left, right).

@@ -23,7 +23,8 @@ CameraModel test_camera(double radius_m) {
   K << 900.0, 0.0, 630.0, 0.0, 905.0, 370.0, 0.0, 0.0, 1.0;
   CameraModel m;
   m.name = "cam";
-  m.camera = mcl::camera::PinholeCamera(K, mcl::camera::Distortion::from_vector({-0.2, 0.08, 0.001, -0.0005, -0.01}), 1280, 720);
+  m.camera = mcl::camera::PinholeCamera(K, mcl::camera::Distortion::from_vector({-0.2, 0.08, 0.001, -0.0005, -0.01}),
+                                        1280, 720);
   m.T_map_camera = mcl::geometry::look_at(Eigen::Vector3d(-1.5, -2.0, 3.0), Eigen::Vector3d(1.0, 0.5, 1.0));
   m.marker_radius_m = radius_m;
   return m;
@@ -52,8 +53,8 @@ TEST(ProjectMarker, JacobianMatchesFiniteDifferences) {
   const Eigen::Vector3d offset(0.05, -0.03, 1.2);
   for (const double radius : {0.0, 0.06}) {
     const CameraModel cam = test_camera(radius);
-    for (const Eigen::Vector3d pose : {Eigen::Vector3d(1.0, 0.5, 0.3), Eigen::Vector3d(0.2, 1.4, -2.0),
-                                       Eigen::Vector3d(2.0, -0.3, 3.0)}) {
+    for (const Eigen::Vector3d pose :
+         {Eigen::Vector3d(1.0, 0.5, 0.3), Eigen::Vector3d(0.2, 1.4, -2.0), Eigen::Vector3d(2.0, -0.3, 3.0)}) {
       const auto p = project_marker(cam, offset, pose.x(), pose.y(), pose.z());
       ASSERT_TRUE(p);
       ASSERT_TRUE(cam.camera.in_image(p->pixel));
@@ -297,8 +298,8 @@ TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutli
   for (int i = 0; i < 4000; ++i) {
     const double angle = 0.001 * i;
     const Eigen::Vector2d u = 300.0 * Eigen::Vector2d(std::cos(angle), std::sin(angle));
-    Eigen::Vector2d r = 0.2 * Eigen::Vector2d(n01(rng), n01(rng)) + 0.1 * Eigen::Vector2d(n01(rng), n01(rng)) -
-                        u * 0.02 * n01(rng);
+    Eigen::Vector2d r =
+        0.2 * Eigen::Vector2d(n01(rng), n01(rng)) + 0.1 * Eigen::Vector2d(n01(rng), n01(rng)) - u * 0.02 * n01(rng);
     if (u01(rng) < 0.05) r += Eigen::Vector2d(10.0, -10.0);
     EXPECT_TRUE(e.update(r, S_state, R, u));
     if (i >= 1000) {

@@ -29,8 +29,10 @@ struct Driver {
   }
   DiffDriveOdometry::Status step(int64_t dl_ticks, int64_t dr_ticks, double dt = 0.02) {
     const auto& p = odom.params();
-    left_raw = static_cast<int32_t>(static_cast<uint32_t>(left_raw) + static_cast<uint32_t>((p.invert_left ? -1 : 1) * dl_ticks));
-    right_raw = static_cast<int32_t>(static_cast<uint32_t>(right_raw) + static_cast<uint32_t>((p.invert_right ? -1 : 1) * dr_ticks));
+    left_raw = static_cast<int32_t>(static_cast<uint32_t>(left_raw) +
+                                    static_cast<uint32_t>((p.invert_left ? -1 : 1) * dl_ticks));
+    right_raw = static_cast<int32_t>(static_cast<uint32_t>(right_raw) +
+                                     static_cast<uint32_t>((p.invert_right ? -1 : 1) * dr_ticks));
     t += dt;
     return odom.update(t, left_raw, right_raw);
   }
@@ -61,7 +63,7 @@ TEST(DiffDriveOdometry, StraightLineAcrossCounterOverflowAndUnderflow) {
   EXPECT_NEAR(d.odom.pose().x, expected, 1e-12);
   EXPECT_NEAR(d.odom.pose().y, 0.0, 1e-12);
   EXPECT_NEAR(d.odom.pose().yaw, 0.0, 1e-12);
-  EXPECT_LT(d.left_raw, 0);   // really wrapped
+  EXPECT_LT(d.left_raw, 0);  // really wrapped
   EXPECT_GT(d.right_raw, 0);
   // And back again through the same boundaries.
   for (int i = 0; i < 50; ++i) d.step(-100, -100);
@@ -111,8 +113,11 @@ TEST(DiffDriveOdometry, PureRotationTurnsOnTheSpot) {
 TEST(DiffDriveOdometry, ArcsMatchTheClosedFormForAnyStepSize) {
   const RobotParams p = lab_robot();
   const double m = p.metres_per_tick(), L = p.axle_length_m;
-  for (const auto& [dl, dr, steps] : {std::tuple<int, int, int>{300, 500, 200}, {500, 300, 200},
-                                      {4000, 9000, 7}, {-300, -200, 300}, {100, 101, 1000}}) {
+  for (const auto& [dl, dr, steps] : {std::tuple<int, int, int>{300, 500, 200},
+                                      {500, 300, 200},
+                                      {4000, 9000, 7},
+                                      {-300, -200, 300},
+                                      {100, 101, 1000}}) {
     Driver d(p);
     for (int i = 0; i < steps; ++i) d.step(dl, dr);
     const double R = 0.5 * L * (dl + dr) / double(dr - dl);
@@ -151,10 +156,13 @@ TEST(IntegrateArc, JacobiansMatchFiniteDifferences) {
     const double h = 1e-6;
     auto vec = [](const Pose2D& p) { return Eigen::Vector3d(p.x, p.y, p.yaw); };
     const Eigen::Vector3d num_yaw = (vec(integrate_arc({start.x, start.y, start.yaw + h}, ds, dth)) -
-                                     vec(integrate_arc({start.x, start.y, start.yaw - h}, ds, dth))) / (2 * h);
-    const Eigen::Vector3d num_ds = (vec(integrate_arc(start, ds + h, dth)) - vec(integrate_arc(start, ds - h, dth))) / (2 * h);
+                                     vec(integrate_arc({start.x, start.y, start.yaw - h}, ds, dth))) /
+                                    (2 * h);
+    const Eigen::Vector3d num_ds =
+        (vec(integrate_arc(start, ds + h, dth)) - vec(integrate_arc(start, ds - h, dth))) / (2 * h);
     const double hd = 1e-4;  // larger step: R (sin th1 - sin th0) cancels near the threshold
-    const Eigen::Vector3d num_dth = (vec(integrate_arc(start, ds, dth + hd)) - vec(integrate_arc(start, ds, dth - hd))) / (2 * hd);
+    const Eigen::Vector3d num_dth =
+        (vec(integrate_arc(start, ds, dth + hd)) - vec(integrate_arc(start, ds, dth - hd))) / (2 * hd);
     EXPECT_LT((F.col(2) - num_yaw).norm(), 1e-6) << dth;
     EXPECT_LT((G.col(0) - num_ds).norm(), 1e-6) << dth;
     EXPECT_LT((G.col(1) - num_dth).norm(), 1e-5) << dth;
@@ -171,7 +179,8 @@ TEST(DiffDriveOdometry, StraightLineAlongTrackVarianceMatchesTheModel) {
   // var(ds) per step = (k|dl| + k|dr|)/4 = k ds / 2, summed along the line.
   EXPECT_NEAR(d.odom.covariance()(0, 0), 0.5 * p.noise.slip_variance_m2_per_m * D, 1e-12);
   // Heading: var(dth) = 2 k ds / L^2 per step, a random walk.
-  EXPECT_NEAR(d.odom.covariance()(2, 2), 2.0 * p.noise.slip_variance_m2_per_m * D / (p.axle_length_m * p.axle_length_m), 1e-12);
+  EXPECT_NEAR(d.odom.covariance()(2, 2), 2.0 * p.noise.slip_variance_m2_per_m * D / (p.axle_length_m * p.axle_length_m),
+              1e-12);
   EXPECT_GT(d.odom.covariance()(1, 1), 0.0);
 }
 
@@ -199,7 +208,8 @@ TEST(DiffDriveOdometry, CovarianceMatchesMonteCarloOnAnArc) {
         Eigen::Matrix3d F;
         arc_jacobians(nominal, 0.5 * (dl + dr), (dr - dl) / p.axle_length_m, &F, nullptr);
         Eigen::Matrix3d Rot = Eigen::Matrix3d::Identity();
-        Rot.topLeftCorner<2, 2>() << std::cos(nominal.yaw), -std::sin(nominal.yaw), std::sin(nominal.yaw), std::cos(nominal.yaw);
+        Rot.topLeftCorner<2, 2>() << std::cos(nominal.yaw), -std::sin(nominal.yaw), std::sin(nominal.yaw),
+            std::cos(nominal.yaw);
         P = F * P * F.transpose() + Rot * step_covariance(p, dl, dr) * Rot.transpose();
         nominal = integrate_arc(nominal, 0.5 * (dl + dr), (dr - dl) / p.axle_length_m);
       }

@@ -55,8 +55,8 @@ TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
   }
   const double mean = sum / runs;
   std::cout << "NEES mean over " << runs << " runs: " << mean << std::endl;
-  const double n = 3.0;                       // (x, y, yaw)
-  const double N = seconds;                   // independent samples
+  const double n = 3.0;      // (x, y, yaw)
+  const double N = seconds;  // independent samples
   const double half_band = 1.96 * std::sqrt(2.0 * n / N);
   EXPECT_GT(mean, n - half_band) << "NEES mean " << mean;
   EXPECT_LT(mean, n + half_band) << "NEES mean " << mean;
@@ -143,7 +143,8 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   rc.outlier_fraction = 0.1;
   rc.seed = 11;
   const auto run = syn::simulate(robot, rc);
-  const size_t outliers = std::count_if(run.fixes.begin(), run.fixes.end(), [](const syn::Fix& f) { return f.outlier; });
+  const size_t outliers =
+      std::count_if(run.fixes.begin(), run.fixes.end(), [](const syn::Fix& f) { return f.outlier; });
   ASSERT_GT(outliers, 20u);
   const FusionEvaluation res = play(robot, run, FusionConfig{});
   // Every outlier (1-3 m off, sigma 3 cm) is gated; at threshold 4 almost no good fix is.
@@ -166,8 +167,8 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   EXPECT_NEAR(a.map_base().x, 1.02, 1e-9);
   EXPECT_EQ(a.stats().fixes_rejected_outlier, 1u);
   EXPECT_DOUBLE_EQ(a.time(), b.time());
-  EXPECT_LT((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-12) << a.state().transpose() << " vs "
-                                                                  << b.state().transpose();
+  EXPECT_LT((a.state() - b.state()).cwiseAbs().maxCoeff(), 1e-12)
+      << a.state().transpose() << " vs " << b.state().transpose();
   EXPECT_LT((a.covariance() - b.covariance()).cwiseAbs().maxCoeff(), 1e-15) << a.covariance() << "\nvs\n"
                                                                             << b.covariance();
   // Malformed covariances are refused, not fused.
@@ -329,8 +330,9 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
     const FusionEvaluation res = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth, opt);
     ASSERT_FALSE(res.trajectory.empty());
     const auto& last = res.trajectory.back();
-    std::cout << "start yaw " << start_yaw << ": fused RMS " << res.fused_rms_m << " m, max " << res.fused_max_m << " m, rejected "
-              << res.stats.fixes_rejected_outlier << ", reinit " << res.stats.reinitializations << std::endl;
+    std::cout << "start yaw " << start_yaw << ": fused RMS " << res.fused_rms_m << " m, max " << res.fused_max_m
+              << " m, rejected " << res.stats.fixes_rejected_outlier << ", reinit " << res.stats.reinitializations
+              << std::endl;
     EXPECT_EQ(res.stats.yaw_initializations, 1u);
     // Until then (~0.1 m of travel) the fixes re-seed the position, so even the start-up transient
     // stays near the fixes: the whole 20 s RMS within 2 cm (a plain EKF: 24-27 mm RMS, 0.5 m max).

@@ -10,15 +10,15 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/CompressedImage.h>
 #include <sensor_msgs/Image.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
 #include <map>
-#include <set>
 #include <mutex>
+#include <set>
 
 namespace render = mcl::detect::test;
 
@@ -150,7 +150,8 @@ TEST(DetectNodes, LearnColourServiceLearnsAClassAndUsesIt) {
   render::paint_disc(img, bx, by, 15, cv::Vec3b(200, 60, 30));  // blue: no class of blob_classes.yaml
   auto client = nh.serviceClient<multicam_localization::LearnColour>("/cam1/blob_detector/learn_colour");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(30.0)));
-  const std::string file = (std::filesystem::temp_directory_path() / ("mcl_learn_" + std::to_string(::getpid()) + ".yaml")).string();
+  const std::string file =
+      (std::filesystem::temp_directory_path() / ("mcl_learn_" + std::to_string(::getpid()) + ".yaml")).string();
   auto publish_until = [&](const std::function<bool()>& done) {
     const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(20.0);
     while (ros::ok() && ros::WallTime::now() < deadline && !done()) {
@@ -245,8 +246,8 @@ TEST(DetectNodes, AllThreeDetectorsOnTheSimulatedLabsJpegStream) {
     for (size_t i = 0; i < lab.reference_points().size(); ++i) {
       const auto& rp = lab.reference_points()[i];
       const Eigen::Vector3d cc = T_cam_map * rp.position_m, n = T_cam_map.linear() * Eigen::Vector3d::UnitZ();
-      const Eigen::Vector2d truth = *pinhole.project(cc) +
-                                    mcl::geometry::circle_centroid_offset_px(pinhole, cc, n, lab.config().reference_point_radius_m);
+      const Eigen::Vector2d truth = *pinhole.project(cc) + mcl::geometry::circle_centroid_offset_px(
+                                                               pinhole, cc, n, lab.config().reference_point_radius_m);
       if (std::hypot(o.x_px - truth.x(), o.y_px - truth.y()) < 4.0) ++hits[i];
     }
   }

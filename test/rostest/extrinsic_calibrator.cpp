@@ -1,21 +1,21 @@
 // extrinsic_calibrator end to end: two cameras with known poses see six orange reference points on
 // the floor (rendered here as projected discs); the service must recover both camera centres,
 // publish tf_static, write the rig file, and refuse bad input without touching the saved file.
+#include "multicam_localization/CalibrateExtrinsics.h"
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
 #include "multicam_localization/ros/conversions.hpp"
-#include "multicam_localization/CalibrateExtrinsics.h"
 
 #include "../common/extrinsic_calibrator_test.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgproc.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <tf2_ros/transform_listener.h>
+#include <opencv2/imgproc.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -25,7 +25,8 @@ namespace geo = mcl::geometry;
 
 namespace {
 
-const std::vector<Eigen::Vector3d> kPoints{{0, 0, 0}, {3, 0, 0}, {0.5, 2.5, 0}, {2.8, 2.2, 0}, {1.5, 1.2, 0}, {0.4, 1.3, 0}};
+const std::vector<Eigen::Vector3d> kPoints{{0, 0, 0},     {3, 0, 0},     {0.5, 2.5, 0},
+                                           {2.8, 2.2, 0}, {1.5, 1.2, 0}, {0.4, 1.3, 0}};
 
 mcl::camera::CameraCalibration camera(const std::string& name) {
   mcl::camera::CameraCalibration c;
@@ -68,7 +69,8 @@ TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
   std::string file;
   ASSERT_NO_FATAL_FAILURE(remove_saved_extrinsics(file));
 
-  ros::ServiceClient client = nh.serviceClient<multicam_localization::CalibrateExtrinsics>("/extrinsic_calibrator/calibrate");
+  ros::ServiceClient client =
+      nh.serviceClient<multicam_localization::CalibrateExtrinsics>("/extrinsic_calibrator/calibrate");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(20)));
   multicam_localization::CalibrateExtrinsics srv;
   ASSERT_TRUE(client.call(srv));
@@ -111,7 +113,8 @@ TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
     EXPECT_LT(srv.response.camera_rms_px[i], 0.5);
     // The new tf_static arrives after the response; until then the listener may still hold the
     // calibration the node published at start-up from a file of an earlier run.
-    geometry_msgs::TransformStamped tf = buffer.lookupTransform("map", names[i] + "_optical", ros::Time(0), ros::Duration(3));
+    geometry_msgs::TransformStamped tf =
+        buffer.lookupTransform("map", names[i] + "_optical", ros::Time(0), ros::Duration(3));
     for (const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(3.0);
          std::abs(tf.transform.translation.x - c.x) > 1e-6 && ros::WallTime::now() < end;) {
       ros::WallDuration(0.05).sleep();
@@ -130,12 +133,16 @@ TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
   ASSERT_TRUE(client.call(srv));
   ASSERT_TRUE(srv.response.success) << srv.response.message;
   EXPECT_LT((Eigen::Vector3d(srv.response.camera_centers[1].x, srv.response.camera_centers[1].y,
-                             srv.response.camera_centers[1].z) - centres[1]).norm(), 0.02);
+                             srv.response.camera_centers[1].z) -
+             centres[1])
+                .norm(),
+            0.02);
   const std::string saved_joint = slurp(file);
 
   // Camera 2 now sees no reference point: refused, the saved file unchanged.
   std_msgs::Header h = images[1]->header;
-  image_pubs[1].publish(cv_bridge::CvImage(h, "bgr8", cv::Mat(720, 1280, CV_8UC3, cv::Scalar(110, 110, 110))).toImageMsg());
+  image_pubs[1].publish(
+      cv_bridge::CvImage(h, "bgr8", cv::Mat(720, 1280, CV_8UC3, cv::Scalar(110, 110, 110))).toImageMsg());
   ros::Duration(0.5).sleep();
   srv.request.refine_jointly = false;
   ASSERT_TRUE(client.call(srv));

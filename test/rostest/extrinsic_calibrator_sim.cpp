@@ -3,21 +3,21 @@
 // the demo (config/sim/reference_points.yaml with its board and tags, default method). Each
 // method's camera centres and rotations are checked against the simulator's truth, through the
 // service response, tf_static and the saved rig file.
+#include "multicam_localization/CalibrateExtrinsics.h"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/sim/lab.hpp"
-#include "multicam_localization/CalibrateExtrinsics.h"
 
 #include "../common/extrinsic_calibrator_test.hpp"
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <tf2_ros/transform_listener.h>
+#include <opencv2/imgcodecs.hpp>
 
 namespace geo = mcl::geometry;
 
@@ -42,7 +42,8 @@ TEST(ExtrinsicCalibratorSim, TagsAndAllTargetsMatchTheSimulatorTruth) {
     info.header = h;
     info_pubs.back().publish(info);
   }
-  ros::ServiceClient client = nh.serviceClient<multicam_localization::CalibrateExtrinsics>("/extrinsic_calibrator/calibrate");
+  ros::ServiceClient client =
+      nh.serviceClient<multicam_localization::CalibrateExtrinsics>("/extrinsic_calibrator/calibrate");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(30)));
   ros::Duration(1.5).sleep();  // latched: delivered once the node's subscribers connect
   tf2_ros::Buffer buffer;

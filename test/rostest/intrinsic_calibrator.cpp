@@ -1,16 +1,16 @@
 // intrinsic_calibrator end to end: opencv-doc's left01..14 published as image_raw, a real
 // camera_info_manager serving set_camera_info and writing the camera's YAML file.
-#include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/CalibrateIntrinsics.h"
+#include "multicam_localization/camera/camera_info.hpp"
 
 #include <camera_info_manager/camera_info_manager.h>
 #include <cv_bridge/cv_bridge.h>
 #include <diagnostic_msgs/DiagnosticStatus.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
 #include <fstream>
@@ -56,8 +56,10 @@ TEST(IntrinsicCalibrator, CollectsCalibratesSavesAndRefusesBadResults) {
         progress = *m;
         have_progress = true;
       });
-  ros::ServiceClient calibrate = nh.serviceClient<multicam_localization::CalibrateIntrinsics>("/intrinsic_calibrator/calibrate");
-  ros::ServiceClient strict = nh.serviceClient<multicam_localization::CalibrateIntrinsics>("/strict_calibrator/calibrate");
+  ros::ServiceClient calibrate =
+      nh.serviceClient<multicam_localization::CalibrateIntrinsics>("/intrinsic_calibrator/calibrate");
+  ros::ServiceClient strict =
+      nh.serviceClient<multicam_localization::CalibrateIntrinsics>("/strict_calibrator/calibrate");
   ASSERT_TRUE(calibrate.waitForExistence(ros::Duration(20)));
   ASSERT_TRUE(strict.waitForExistence(ros::Duration(20)));
 
@@ -89,10 +91,10 @@ TEST(IntrinsicCalibrator, CollectsCalibratesSavesAndRefusesBadResults) {
   const ros::Time until = ros::Time::now() + ros::Duration(5);
   while (ros::Time::now() < until && (!have_progress || progress_value(progress, "frames") < 2 * frames.size())) {
     ros::Duration(0.1).sleep();
-    }
+  }
   ASSERT_TRUE(have_progress);
   const double views = progress_value(progress, "views");
-  EXPECT_GE(views, 8);                                   // 13 boards, near-duplicates skipped
+  EXPECT_GE(views, 8);                                    // 13 boards, near-duplicates skipped
   EXPECT_GE(progress_value(progress, "duplicates"), 13);  // the second round adds nothing
   EXPECT_GE(progress_value(progress, "no_board"), 2);
   EXPECT_GT(progress_value(progress, "rms_estimate_px"), 0);
@@ -139,4 +141,3 @@ TEST(IntrinsicCalibrator, CollectsCalibratesSavesAndRefusesBadResults) {
   EXPECT_NE(srv.response.message.find("max_rms_px 0.01"), std::string::npos) << srv.response.message;
   std::filesystem::remove_all(dir);
 }
-

@@ -112,18 +112,20 @@ TEST(MjpegCameraNode, PublishesBothTopicsAndReconnectsAfterTheServerRestarts) {
   ros::AsyncSpinner spinner(2);
   spinner.start();
   Received rx;
-  auto sub_c = nh.subscribe<sensor_msgs::CompressedImage>("/cam0/image_raw/compressed", 50, [&](const sensor_msgs::CompressedImageConstPtr& m) {
-    std::lock_guard<std::mutex> lock(rx.mutex);
-    rx.compressed.push_back(m);
-  });
+  auto sub_c = nh.subscribe<sensor_msgs::CompressedImage>("/cam0/image_raw/compressed", 50,
+                                                          [&](const sensor_msgs::CompressedImageConstPtr& m) {
+                                                            std::lock_guard<std::mutex> lock(rx.mutex);
+                                                            rx.compressed.push_back(m);
+                                                          });
   auto sub_i = nh.subscribe<sensor_msgs::Image>("/cam0/image_raw", 50, [&](const sensor_msgs::ImageConstPtr& m) {
     std::lock_guard<std::mutex> lock(rx.mutex);
     rx.images.push_back(m);
   });
-  auto sub_ci = nh.subscribe<sensor_msgs::CameraInfo>("/cam0/camera_info", 50, [&](const sensor_msgs::CameraInfoConstPtr& m) {
-    std::lock_guard<std::mutex> lock(rx.mutex);
-    rx.infos.push_back(m);
-  });
+  auto sub_ci =
+      nh.subscribe<sensor_msgs::CameraInfo>("/cam0/camera_info", 50, [&](const sensor_msgs::CameraInfoConstPtr& m) {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        rx.infos.push_back(m);
+      });
 
   const std::vector<uint8_t> jpeg = test_jpeg();
   auto server = std::make_unique<MjpegServer>();

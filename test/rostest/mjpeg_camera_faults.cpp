@@ -202,7 +202,8 @@ TEST(MjpegCameraFaults, OneCorruptAndOneTruncatedFrameGoNowhereAndImagesKeepFlow
     }
   });
   const std::string log = temp_dir() + "/camf.log";
-  const pid_t node = start_node("mjpeg_camera", {"__name:=camf_driver", "__ns:=/camf", "_url:=" + server.url(), "_camera_name:=camf"}, log);
+  const pid_t node = start_node(
+      "mjpeg_camera", {"__name:=camf_driver", "__ns:=/camf", "_url:=" + server.url(), "_camera_name:=camf"}, log);
   NodeGuard guard{node};
   ASSERT_TRUE(spin_until(
       [&] {
@@ -239,8 +240,9 @@ TEST(MjpegCameraFaults, SetCameraInfoRefusesBadCalibrationsAndSavesAtomically) {
   std::remove((path + ".bak").c_str());
   const std::string original = read_text(path);
   HostileServer server([&](int fd, int) { read_request(fd); });  // the camera is not needed here
-  const pid_t node = start_node("mjpeg_camera", {"__name:=camc_driver", "__ns:=/camc", "_url:=" + server.url(),
-                                                 "_camera_name:=camc", "_camera_info_url:=file://" + path},
+  const pid_t node = start_node("mjpeg_camera",
+                                {"__name:=camc_driver", "__ns:=/camc", "_url:=" + server.url(), "_camera_name:=camc",
+                                 "_camera_info_url:=file://" + path},
                                 dir + "/camc.log");
   NodeGuard guard{node};
   ros::ServiceClient client = nh.serviceClient<sensor_msgs::SetCameraInfo>("/camc/set_camera_info");
@@ -288,11 +290,13 @@ TEST(MjpegCameraFaults, KillNineDuringSavesNeverLeavesAPartialFile) {
   constexpr int kKills = 15;
   std::atomic<int> saves{0};
   for (int round = 0; round < kKills; ++round) {
-    const pid_t node = start_node("mjpeg_camera", {"__name:=camk_driver", "__ns:=/camk", "_url:=" + server.url(),
-                                                   "_camera_name:=camk", "_camera_info_url:=file://" + path},
+    const pid_t node = start_node("mjpeg_camera",
+                                  {"__name:=camk_driver", "__ns:=/camk", "_url:=" + server.url(), "_camera_name:=camk",
+                                   "_camera_info_url:=file://" + path},
                                   dir + "/camk.log");
     NodeGuard guard{node};
-    ASSERT_TRUE(ros::service::waitForService("/camk/set_camera_info", ros::Duration(20))) << read_text(dir + "/camk.log");
+    ASSERT_TRUE(ros::service::waitForService("/camk/set_camera_info", ros::Duration(20)))
+        << read_text(dir + "/camk.log");
     ros::ServiceClient client = nh.serviceClient<sensor_msgs::SetCameraInfo>("/camk/set_camera_info");
     // Save as fast as the service answers on one thread while the node is killed at a random moment.
     std::atomic<bool> stop{false};
@@ -324,7 +328,8 @@ TEST(MjpegCameraFaults, KillNineDuringSavesNeverLeavesAPartialFile) {
       EXPECT_NO_THROW(mcl::camera::read_camera_info_file(path + ".bak")) << "round " << round;
     }
   }
-  std::printf("[ measured ] %d kill -9 of mjpeg_camera during %d set_camera_info saves: never a partial file\n", kKills, saves.load());
+  std::printf("[ measured ] %d kill -9 of mjpeg_camera during %d set_camera_info saves: never a partial file\n", kKills,
+              saves.load());
   EXPECT_GT(saves, kKills) << "the loop did not save while killing";
 }
 
@@ -333,11 +338,13 @@ TEST(MjpegCameraFaults, BadParametersStopTheNodeWithAFatalNamingThem) {
   struct Case {
     std::string arg, named;
   };
-  for (const Case& c : std::vector<Case>{{"_rate_limit_hz:=-15", "rate_limit_hz = -15 is out of range: valid is [0, 120]"},
-                                         {"_rate_limit_hz:=fast", "rate_limit_hz must be a number"},
-                                         {"_stall_timeout_s:=0", "stall_timeout_s = 0 is out of range"}}) {
+  for (const Case& c :
+       std::vector<Case>{{"_rate_limit_hz:=-15", "rate_limit_hz = -15 is out of range: valid is [0, 120]"},
+                         {"_rate_limit_hz:=fast", "rate_limit_hz must be a number"},
+                         {"_stall_timeout_s:=0", "stall_timeout_s = 0 is out of range"}}) {
     const std::string log = dir + "/bad_param.log";
-    const pid_t node = start_node("mjpeg_camera", {"__name:=camp_driver", "__ns:=/camp", "_url:=http://127.0.0.1:9/", c.arg}, log);
+    const pid_t node =
+        start_node("mjpeg_camera", {"__name:=camp_driver", "__ns:=/camp", "_url:=http://127.0.0.1:9/", c.arg}, log);
     EXPECT_EQ(exit_code_within(node, 20), 1) << c.arg;
     const std::string out = read_text(log);
     EXPECT_NE(out.find("FATAL"), std::string::npos) << out;
@@ -352,7 +359,8 @@ TEST(MjpegCameraFaults, BlobDetectorWithoutClassesSaysWhy) {
   struct Case {
     std::string ns, named;
   };
-  for (const Case& c : std::vector<Case>{{"/blobs_none", "~classes is not set"}, {"/blobs_string", "must be a list of maps"}}) {
+  for (const Case& c :
+       std::vector<Case>{{"/blobs_none", "~classes is not set"}, {"/blobs_string", "must be a list of maps"}}) {
     const std::string log = dir + "/blob.log";
     const pid_t node = start_node("blob_detector", {"__name:=blob_detector", "__ns:=" + c.ns}, log);
     EXPECT_EQ(exit_code_within(node, 20), 1) << c.ns;

@@ -88,8 +88,12 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
     c.clock = ros::Time(t);
     clock_pub.publish(c);
   };
-  ASSERT_TRUE(wait_for([&] { return ticks_pub.getNumSubscribers() > 0 && fix_pub.getNumSubscribers() > 0 &&
-                                    clock_pub.getNumSubscribers() >= 2; }, 30.0))
+  ASSERT_TRUE(wait_for(
+      [&] {
+        return ticks_pub.getNumSubscribers() > 0 && fix_pub.getNumSubscribers() > 0 &&
+               clock_pub.getNumSubscribers() >= 2;
+      },
+      30.0))
       << "wheel_odometry / localizer did not subscribe";
   ASSERT_TRUE(wait_for([&] { return ros::service::exists("localizer/set_pose", false); }, 30.0));
   publish_clock(kT0 - 0.1);
@@ -126,12 +130,15 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
     ros::WallDuration(0.01).sleep();  // 2x real time
   }
   const double t_end = kT0 + run.ticks.back().t;
-  ASSERT_TRUE(wait_for([&] {
-    std::lock_guard<std::mutex> lock(rx.mutex);
-    return rx.odom.header.stamp.toSec() >= t_end - 1e-6 && rx.pose.header.stamp.toSec() >= t_end - 1e-6;
-  }, 60.0)) << "odom / ~pose did not reach the end of the run (" << t_end << "): odom at "
-            << rx.odom.header.stamp.toSec() << " (" << rx.odom_count << " msgs), ~pose at " << rx.pose.header.stamp.toSec()
-            << " (" << rx.pose_count << " msgs)";
+  ASSERT_TRUE(wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        return rx.odom.header.stamp.toSec() >= t_end - 1e-6 && rx.pose.header.stamp.toSec() >= t_end - 1e-6;
+      },
+      60.0))
+      << "odom / ~pose did not reach the end of the run (" << t_end << "): odom at " << rx.odom.header.stamp.toSec()
+      << " (" << rx.odom_count << " msgs), ~pose at " << rx.pose.header.stamp.toSec() << " (" << rx.pose_count
+      << " msgs)";
 
   const Pose2D truth_end = run.truth.back();
   {
@@ -165,10 +172,13 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
   EXPECT_NEAR(T_odom.transform.translation.x, run.truth.front().x, 0.05);  // odom started at the true start
 
   // Diagnostics report the fusion.
-  EXPECT_TRUE(wait_for([&] {
-    std::lock_guard<std::mutex> lock(rx.mutex);
-    return rx.max_fixes_accepted > 50;
-  }, 20.0)) << "no localizer diagnostics with accepted fixes";
+  EXPECT_TRUE(wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        return rx.max_fixes_accepted > 50;
+      },
+      20.0))
+      << "no localizer diagnostics with accepted fixes";
 
   // ~set_pose: wrong frame and bad covariance are refused, a good pose is taken.
   multicam_localization::SetPose srv;
@@ -201,10 +211,14 @@ TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
     ticks_pub.publish(ticks);
     ros::WallDuration(0.02).sleep();
   }
-  EXPECT_TRUE(wait_for([&] {
-    std::lock_guard<std::mutex> lock(rx.mutex);
-    return rx.pose.header.stamp.toSec() < t_end - 1.0 && std::abs(rx.pose.pose.pose.position.x - far_fix.x()) < 0.02;
-  }, 20.0)) << "localizer did not reset on the backwards jump";
+  EXPECT_TRUE(wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(rx.mutex);
+        return rx.pose.header.stamp.toSec() < t_end - 1.0 &&
+               std::abs(rx.pose.pose.pose.position.x - far_fix.x()) < 0.02;
+      },
+      20.0))
+      << "localizer did not reset on the backwards jump";
 }
 
 int main(int argc, char** argv) {

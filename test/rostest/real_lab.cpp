@@ -12,10 +12,10 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -154,13 +154,29 @@ fs::path write_cameras_yaml(const fs::path& path, const std::vector<int>& ports)
 }
 
 std::vector<std::string> ffmpeg_input(const std::string& camera, int start_number) {
-  return {"-re", "-stream_loop", "-1", "-framerate", "10", "-start_number", std::to_string(start_number),
-          "-thread_queue_size", "64", "-i", (renders().dir / "frames" / camera / "%06d.jpg").string()};
+  return {"-re",
+          "-stream_loop",
+          "-1",
+          "-framerate",
+          "10",
+          "-start_number",
+          std::to_string(start_number),
+          "-thread_queue_size",
+          "64",
+          "-i",
+          (renders().dir / "frames" / camera / "%06d.jpg").string()};
 }
 std::vector<std::string> ffmpeg_output(const std::string& camera, int port) {
   // Without -content_type ffmpeg's HTTP server answers application/octet-stream.
-  return {"-c:v",  "copy", "-f", "mpjpeg", "-content_type", "multipart/x-mixed-replace;boundary=ffmpeg",
-          "-listen", "1",  "http://127.0.0.1:" + std::to_string(port) + "/" + camera};
+  return {"-c:v",
+          "copy",
+          "-f",
+          "mpjpeg",
+          "-content_type",
+          "multipart/x-mixed-replace;boundary=ffmpeg",
+          "-listen",
+          "1",
+          "http://127.0.0.1:" + std::to_string(port) + "/" + camera};
 }
 
 // What the test watches: fixes, the newest status of every diagnostic, camera_info arrivals.
@@ -335,9 +351,10 @@ TEST(RealLab, InStepCamerasCalibrateAndLocalize) {
   Child server(ff, (r.dir / "ffmpeg_in_step.log").string());
   const fs::path extrinsics = r.dir / "extrinsics_in_step.yaml";
   Watch watch(nh);
-  Child lab = launch_lab(write_cameras_yaml(r.dir / "cameras_in_step.yaml", ports), extrinsics, r.dir / "lab_in_step.log");
-  ASSERT_TRUE(wait_for([&] { return watch.all_streaming(); }, 60)) << slurp(r.dir / "lab_in_step.log")
-                                                                  << slurp(r.dir / "ffmpeg_in_step.log");
+  Child lab =
+      launch_lab(write_cameras_yaml(r.dir / "cameras_in_step.yaml", ports), extrinsics, r.dir / "lab_in_step.log");
+  ASSERT_TRUE(wait_for([&] { return watch.all_streaming(); }, 60))
+      << slurp(r.dir / "lab_in_step.log") << slurp(r.dir / "ffmpeg_in_step.log");
   std::string transcript;
   const YAML::Node res = calibrate(&transcript);
   ASSERT_TRUE(res) << transcript << slurp(r.dir / "lab_in_step.log");
@@ -388,7 +405,7 @@ TEST(RealLab, InStepCamerasCalibrateAndLocalize) {
   const auto s = score(fixes);
   std::printf("in step: %zu fixes in %.1f s (%.2f Hz), error to the nearest truth frame: rms %.2f mm, max %.2f mm\n",
               fixes.size(), watch.window_s(), rate_hz, s.rms_m * 1e3, s.max_m * 1e3);
-  EXPECT_GT(rate_hz, 7.0);  // 10 fps cameras; the marker is hidden from some cameras now and then
+  EXPECT_GT(rate_hz, 7.0);   // 10 fps cameras; the marker is hidden from some cameras now and then
   EXPECT_LT(rate_hz, 12.0);  // a late frame can make a second, partial group of the same instant
   EXPECT_LT(s.rms_m, 0.005);
   EXPECT_LT(s.max_m, 0.025);
@@ -422,8 +439,8 @@ TEST(RealLab, OutOfStepCamerasAreWarnedAbout) {
     servers.emplace_back(ff, (r.dir / ("ffmpeg_" + kCameras[i] + ".log")).string());
   }
   Watch watch(nh);
-  Child lab = launch_lab(write_cameras_yaml(r.dir / "cameras_out_of_step.yaml", ports), r.dir / "extrinsics_out_of_step.yaml",
-                         r.dir / "lab_out_of_step.log");
+  Child lab = launch_lab(write_cameras_yaml(r.dir / "cameras_out_of_step.yaml", ports),
+                         r.dir / "extrinsics_out_of_step.yaml", r.dir / "lab_out_of_step.log");
   ASSERT_TRUE(wait_for([&] { return watch.all_streaming(); }, 60)) << slurp(r.dir / "lab_out_of_step.log");
   std::string transcript;
   ASSERT_TRUE(calibrate(&transcript)) << transcript;
@@ -442,8 +459,8 @@ TEST(RealLab, OutOfStepCamerasAreWarnedAbout) {
       },
       30);
   const auto s = score(watch.fixes());
-  std::printf("out of step: %zu fixes, error to the nearest truth frame: rms %.2f mm, max %.2f mm\n", s.n, s.rms_m * 1e3,
-              s.max_m * 1e3);
+  std::printf("out of step: %zu fixes, error to the nearest truth frame: rms %.2f mm, max %.2f mm\n", s.n,
+              s.rms_m * 1e3, s.max_m * 1e3);
   for (const auto& [name, st] : watch.diagnostics())
     if (name.find("triangulator") != std::string::npos) std::printf("triangulator: %s\n", st.message.c_str());
   EXPECT_TRUE(warned);

@@ -13,11 +13,11 @@
 
 #include <cv_bridge/cv_bridge.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_ros/transform_listener.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <Eigen/Geometry>
 #include <atomic>
@@ -42,7 +42,8 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
       "/extrinsic_calibrator/progress", 5, [&](const multicam_localization::RigCalibrationProgressConstPtr& m) {
         for (int n : m->linked_instants) linked_max = std::max(linked_max.load(), n);
       });
-  ros::ServiceClient client = nh.serviceClient<multicam_localization::CalibrateRig>("/extrinsic_calibrator/calibrate_rig");
+  ros::ServiceClient client =
+      nh.serviceClient<multicam_localization::CalibrateRig>("/extrinsic_calibrator/calibrate_rig");
   ASSERT_TRUE(client.waitForExistence(ros::Duration(30)));
   ros::Duration(1.5).sleep();
   tf2_ros::Buffer buffer;
@@ -66,14 +67,17 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
         std_msgs::Header h;
         h.stamp = t0 + ros::Duration(t);
         h.frame_id = lab.camera_name(i) + "_optical";
-        image_pubs[i].publish(cv_bridge::CvImage(h, "bgr8", cv::imdecode(lab.encode_jpeg(img), cv::IMREAD_COLOR)).toImageMsg());
+        image_pubs[i].publish(
+            cv_bridge::CvImage(h, "bgr8", cv::imdecode(lab.encode_jpeg(img), cv::IMREAD_COLOR)).toImageMsg());
       }
       ros::Duration(0.15).sleep();  // the node searches each frame as it arrives
     }
     // The anchor: cam1 sees the reference points and floor targets without the board in front.
     std_msgs::Header h;
     h.stamp = t0 + ros::Duration(0.5 * instants + 1.0);
-    image_pubs[0].publish(cv_bridge::CvImage(h, "bgr8", cv::imdecode(lab.render_jpeg(0, 0.5 * instants + 1.0), cv::IMREAD_COLOR)).toImageMsg());
+    image_pubs[0].publish(
+        cv_bridge::CvImage(h, "bgr8", cv::imdecode(lab.render_jpeg(0, 0.5 * instants + 1.0), cv::IMREAD_COLOR))
+            .toImageMsg());
     ros::Duration(2.0).sleep();
     srv.request.command = "stop";
     ASSERT_TRUE(client.call(srv));
@@ -89,15 +93,19 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
       const auto& truth = lab.T_map_camera(i);
       const double dt = (T.translation() - truth.translation()).norm();
       const double da = Eigen::AngleAxisd(T.linear().transpose() * truth.linear()).angle() * 180 / M_PI;
-      std::printf("  %s: %d views, rms %.3f px, centre error %.2f mm, rotation error %.4f deg\n", lab.camera_name(i).c_str(),
-                  srv.response.camera_views[i], srv.response.camera_rms_px[i], dt * 1e3, da);
+      std::printf("  %s: %d views, rms %.3f px, centre error %.2f mm, rotation error %.4f deg\n",
+                  lab.camera_name(i).c_str(), srv.response.camera_views[i], srv.response.camera_rms_px[i], dt * 1e3,
+                  da);
       // The anchor (one image of the floor targets, ~2 mm) and the few views bound the error.
       EXPECT_LT(dt, tol_m) << lab.camera_name(i);
       EXPECT_LT(da, tol_deg) << lab.camera_name(i);
       geometry_msgs::TransformStamped tf;
-      ASSERT_NO_THROW(tf = buffer.lookupTransform("map", lab.camera_name(i) + "_optical", ros::Time(0), ros::Duration(5.0)));
-      EXPECT_NEAR(tf.transform.translation.x, srv.response.transforms[i].transform.translation.x, 1e-6) << lab.camera_name(i);
-      EXPECT_NEAR(tf.transform.translation.z, srv.response.transforms[i].transform.translation.z, 1e-6) << lab.camera_name(i);
+      ASSERT_NO_THROW(
+          tf = buffer.lookupTransform("map", lab.camera_name(i) + "_optical", ros::Time(0), ros::Duration(5.0)));
+      EXPECT_NEAR(tf.transform.translation.x, srv.response.transforms[i].transform.translation.x, 1e-6)
+          << lab.camera_name(i);
+      EXPECT_NEAR(tf.transform.translation.z, srv.response.transforms[i].transform.translation.z, 1e-6)
+          << lab.camera_name(i);
     }
     EXPECT_EQ(mcl::geometry::read_camera_rig_file(file).size(), 4u);
     EXPECT_EQ(std::filesystem::exists(file + ".bak"), run == 1);

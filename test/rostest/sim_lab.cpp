@@ -9,10 +9,10 @@
 #include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/Twist.h>
 #include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <ros/ros.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
 #include <string>
@@ -87,8 +87,10 @@ TEST(SimLab, TicksAndGroundTruthFlowAndFollowCmdVel) {
   ros::NodeHandle nh;
   std::vector<multicam_localization::WheelTicks> ticks;
   std::vector<geometry_msgs::PoseStamped> poses;
-  auto s1 = nh.subscribe<multicam_localization::WheelTicks>("wheel_ticks", 100, [&](const auto& m) { ticks.push_back(*m); });
-  auto s2 = nh.subscribe<geometry_msgs::PoseStamped>("ground_truth/pose", 100, [&](const auto& m) { poses.push_back(*m); });
+  auto s1 =
+      nh.subscribe<multicam_localization::WheelTicks>("wheel_ticks", 100, [&](const auto& m) { ticks.push_back(*m); });
+  auto s2 =
+      nh.subscribe<geometry_msgs::PoseStamped>("ground_truth/pose", 100, [&](const auto& m) { poses.push_back(*m); });
   auto cmd = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
   const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(2.0);
   while (ros::WallTime::now() < until) {

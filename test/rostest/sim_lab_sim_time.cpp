@@ -14,8 +14,10 @@ TEST(SimLabSimTime, FollowsThePublishedClock) {
   ros::Publisher clock = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
   std::vector<multicam_localization::WheelTicks> ticks;
   std::vector<geometry_msgs::PoseStamped> poses;
-  auto s1 = nh.subscribe<multicam_localization::WheelTicks>("wheel_ticks", 1000, [&](const auto& m) { ticks.push_back(*m); });
-  auto s2 = nh.subscribe<geometry_msgs::PoseStamped>("ground_truth/pose", 1000, [&](const auto& m) { poses.push_back(*m); });
+  auto s1 =
+      nh.subscribe<multicam_localization::WheelTicks>("wheel_ticks", 1000, [&](const auto& m) { ticks.push_back(*m); });
+  auto s2 =
+      nh.subscribe<geometry_msgs::PoseStamped>("ground_truth/pose", 1000, [&](const auto& m) { poses.push_back(*m); });
   double now = 1000.0;
   auto run = [&](double wall_s, bool advance) {
     const ros::WallTime until = ros::WallTime::now() + ros::WallDuration(wall_s);

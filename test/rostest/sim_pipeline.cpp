@@ -193,7 +193,8 @@ TEST(SimPipeline, FusedTrackTfTreeAndRates) {
   // camera is expected to stream through it.
   if (const double drop_after_s = pnh.param("drop_after_s", -1.0); drop_after_s > 0) {
     const double ends_s = ros::Time::now().toSec() + warmup_s + window_s - fx->rec.first_truth_s();
-    ASSERT_LT(ends_s, drop_after_s) << "the window would end " << ends_s << " s after the sim's start, after the camera "
+    ASSERT_LT(ends_s, drop_after_s) << "the window would end " << ends_s
+                                    << " s after the sim's start, after the camera "
                                     << "drop at " << drop_after_s << " s: raise drop_after_s in sim_pipeline.test";
   }
   ros::WallDuration(warmup_s).sleep();
@@ -283,10 +284,11 @@ TEST(SimPipeline, CameraDroppedMidRun) {
   const auto diags = fx->rec.diagnostics();
   bool camera_error = false, triangulator_names_it = false;
   for (const auto& [name, s] : diags) {
-    if (name.find(dropped + "/mjpeg_camera") != std::string::npos) camera_error = s.level == diagnostic_msgs::DiagnosticStatus::ERROR;
+    if (name.find(dropped + "/mjpeg_camera") != std::string::npos)
+      camera_error = s.level == diagnostic_msgs::DiagnosticStatus::ERROR;
     if (name.find("triangulator") != std::string::npos)
-      triangulator_names_it = value_of(s, "cameras without observations") == dropped &&
-                              s.level == diagnostic_msgs::DiagnosticStatus::WARN;
+      triangulator_names_it =
+          value_of(s, "cameras without observations") == dropped && s.level == diagnostic_msgs::DiagnosticStatus::WARN;
   }
   EXPECT_TRUE(camera_error) << dropped << "'s mjpeg_camera should report ERROR (no frames)";
   EXPECT_TRUE(triangulator_names_it);

@@ -56,7 +56,8 @@ Hit cast(const mcl::sim::LabConfig& cfg, const Eigen::Vector3d& o, const Eigen::
   for (const auto& b : cfg.obstacles) {  // slab test in the box frame
     const Eigen::Matrix3d R = Eigen::AngleAxisd(-b.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     const Eigen::Vector3d ob = R * (o - Eigen::Vector3d(b.centre_m.x(), b.centre_m.y(), 0.0)), rb = R * r;
-    const Eigen::Vector3d bl(-b.size_m.x() / 2, -b.size_m.y() / 2, 0.0), bh(b.size_m.x() / 2, b.size_m.y() / 2, b.size_m.z());
+    const Eigen::Vector3d bl(-b.size_m.x() / 2, -b.size_m.y() / 2, 0.0),
+        bh(b.size_m.x() / 2, b.size_m.y() / 2, b.size_m.z());
     double t0 = 0, t1 = kInf;
     for (int k = 0; k < 3; ++k) {
       if (std::abs(rb[k]) < 1e-12) {
@@ -125,7 +126,8 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   std::vector<multicam_localization::Avoidance> results;
   stereo_msgs::DisparityImageConstPtr disparity;
   sensor_msgs::ImageConstPtr debug;
-  auto s1 = nh.subscribe<multicam_localization::Avoidance>("/stereo/avoidance", 100, [&](const auto& m) { results.push_back(*m); });
+  auto s1 = nh.subscribe<multicam_localization::Avoidance>("/stereo/avoidance", 100,
+                                                           [&](const auto& m) { results.push_back(*m); });
   auto s2 = nh.subscribe<stereo_msgs::DisparityImage>("/stereo/disparity", 2, [&](const auto& m) { disparity = m; });
   auto s3 = nh.subscribe<sensor_msgs::Image>("/stereo/debug_image", 2, [&](const auto& m) { debug = m; });
 
@@ -141,7 +143,8 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   // Start-up: a slow clock (0.05x real time) until the first avoidance result.
   const ros::WallTime startup_deadline = ros::WallTime::now() + ros::WallDuration(90.0);
   while (results.empty() && ros::WallTime::now() < startup_deadline) tick(0.0005);
-  ASSERT_FALSE(results.empty()) << "no avoidance result within 90 s (sim_lab -> stereo/*/image_raw -> stereo_avoidance)";
+  ASSERT_FALSE(results.empty())
+      << "no avoidance result within 90 s (sim_lab -> stereo/*/image_raw -> stereo_avoidance)";
   const double first = results.front().header.stamp.toSec();
   // Lockstep: 0.01 s of sim time per step, held while the results lag by more than 2 frames (10 Hz).
   ros::WallTime last_progress = ros::WallTime::now();
@@ -153,7 +156,8 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
       last_count = results.size();
       last_progress = ros::WallTime::now();
     }
-    ASSERT_LT((ros::WallTime::now() - last_progress).toSec(), 30.0) << "stereo_avoidance stopped answering at sim time " << now;
+    ASSERT_LT((ros::WallTime::now() - last_progress).toSec(), 30.0)
+        << "stereo_avoidance stopped answering at sim time " << now;
   }
   for (int i = 0; i < 50; ++i) tick(0.01);  // tf after the last stamp, for interpolation
   ASSERT_GE(results.size(), static_cast<size_t>(sim_duration_s * 10.0 * 0.8));
@@ -164,24 +168,28 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   EXPECT_EQ(debug->encoding, "bgr8");
 
   // The mount from tf: REP-103 optical frame (z forward = base x, x right = base -y, y down = base -z).
-  const Eigen::Isometry3d T_base_opt = tf2::transformToEigen(tf.lookupTransform("base_link", "stereo_left_optical", ros::Time(0)));
+  const Eigen::Isometry3d T_base_opt =
+      tf2::transformToEigen(tf.lookupTransform("base_link", "stereo_left_optical", ros::Time(0)));
   EXPECT_NEAR((T_base_opt.linear() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d::UnitX()).norm(), 0.0, 1e-9);
   EXPECT_NEAR((T_base_opt.linear() * Eigen::Vector3d::UnitX() + Eigen::Vector3d::UnitY()).norm(), 0.0, 1e-9);
-  const Eigen::Isometry3d T_left_right = tf2::transformToEigen(tf.lookupTransform("stereo_left_optical", "stereo_right_optical", ros::Time(0)));
-  EXPECT_NEAR((T_left_right.translation() - Eigen::Vector3d(0.10, 0, 0)).norm(), 0.0, 1e-9) << "10 cm baseline along +x";
+  const Eigen::Isometry3d T_left_right =
+      tf2::transformToEigen(tf.lookupTransform("stereo_left_optical", "stereo_right_optical", ros::Time(0)));
+  EXPECT_NEAR((T_left_right.translation() - Eigen::Vector3d(0.10, 0, 0)).norm(), 0.0, 1e-9)
+      << "10 cm baseline along +x";
   EXPECT_FLOAT_EQ(disparity->T, 0.10f);
 
   const auto cfg = mcl::sim::LabConfig::default_lab();
   const double fx = disparity->f, cx = (cfg.stereo.width - 1) / 2.0, cy = (cfg.stereo.height - 1) / 2.0;
   const auto& w = disparity->valid_window;
-  const cv::Rect area(static_cast<int>(w.x_offset), static_cast<int>(w.y_offset), static_cast<int>(w.width), static_cast<int>(w.height));
+  const cv::Rect area(static_cast<int>(w.x_offset), static_cast<int>(w.y_offset), static_cast<int>(w.width),
+                      static_cast<int>(w.height));
 
   std::vector<double> depth_errors_px;  // |measured - truth| nearest depth as disparity error
-  int threat_frames = 0, threat_hits = 0, free_frames = 0, free_hits = 0, choice_frames = 0, choice_good = 0, far_cells = 0,
-      far_cells_clear = 0;
+  int threat_frames = 0, threat_hits = 0, free_frames = 0, free_hits = 0, choice_frames = 0, choice_good = 0,
+      far_cells = 0, far_cells_clear = 0;
   double worst_near_error_m = 0;
   std::string worst;
-  std::vector<double> near_errors_m;  // cells with an obstacle within the threat distance
+  std::vector<double> near_errors_m;     // cells with an obstacle within the threat distance
   std::vector<double> occupancy_errors;  // |measured - truth| occupancy, every seen cell
   size_t no_truth = 0;
   for (const auto& m : results) {
@@ -212,8 +220,9 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
         if (truth[i].nearest_m < threat_m) near_errors_m.push_back(e_m);
         if (truth[i].nearest_m < threat_m && e_m > worst_near_error_m) {
           worst_near_error_m = e_m;
-          worst = "t " + std::to_string(m.header.stamp.toSec() - first) + " s cell " + std::to_string(i) + ": measured " +
-                  std::to_string(m.nearest_m[i]) + " m, truth " + std::to_string(truth[i].nearest_m) + " m";
+          worst = "t " + std::to_string(m.header.stamp.toSec() - first) + " s cell " + std::to_string(i) +
+                  ": measured " + std::to_string(m.nearest_m[i]) + " m, truth " + std::to_string(truth[i].nearest_m) +
+                  " m";
         }
       }
       if (truth[i].nearest_m > threat_m + 0.3) {
@@ -234,7 +243,8 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   }
   ASSERT_GT(depth_errors_px.size(), 100u);
   std::sort(depth_errors_px.begin(), depth_errors_px.end());
-  const double median_px = depth_errors_px[depth_errors_px.size() / 2], p90_px = depth_errors_px[depth_errors_px.size() * 9 / 10];
+  const double median_px = depth_errors_px[depth_errors_px.size() / 2],
+               p90_px = depth_errors_px[depth_errors_px.size() * 9 / 10];
   std::sort(near_errors_m.begin(), near_errors_m.end());
   const double near_p90_m = near_errors_m.empty() ? 0 : near_errors_m[near_errors_m.size() * 9 / 10];
   std::sort(occupancy_errors.begin(), occupancy_errors.end());
@@ -242,16 +252,19 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
   char summary[760];
   std::snprintf(summary, sizeof(summary),
                 "sim stereo vs truth: %zu frames, %zu cells: nearest-obstacle error median %.2f px, 90%% %.2f px; "
-                "within threat: %zu cells, 90%% %.3f m, worst %.3f m (%s); threat %d/%d, free %d/%d, choice %d/%d, far cells clear %d/%d; occupancy error 90%% %.3f max %.3f",
-                results.size(), depth_errors_px.size(), median_px, p90_px, near_errors_m.size(), near_p90_m, worst_near_error_m, worst.c_str(), threat_hits,
-                threat_frames, free_hits, free_frames, choice_good, choice_frames, far_cells_clear, far_cells, occ_p90, occ_max);
+                "within threat: %zu cells, 90%% %.3f m, worst %.3f m (%s); threat %d/%d, free %d/%d, choice %d/%d, far "
+                "cells clear %d/%d; occupancy error 90%% %.3f max %.3f",
+                results.size(), depth_errors_px.size(), median_px, p90_px, near_errors_m.size(), near_p90_m,
+                worst_near_error_m, worst.c_str(), threat_hits, threat_frames, free_hits, free_frames, choice_good,
+                choice_frames, far_cells_clear, far_cells, occ_p90, occ_max);
   RecordProperty("summary", summary);
   SCOPED_TRACE(summary);
   EXPECT_LE(no_truth, 3u) << "results without a truth pose";
   // The box ahead on the first straight comes within the threat distance; later nothing is near.
   ASSERT_GE(threat_frames, 5) << "the run must include the box ahead within " << threat_m << " m";
   ASSERT_GE(free_frames, 20) << "the run must include frames with nothing near";
-  EXPECT_GE(threat_hits, threat_frames * 9 / 10) << threat_hits << " of " << threat_frames << " frames with the box near";
+  EXPECT_GE(threat_hits, threat_frames * 9 / 10)
+      << threat_hits << " of " << threat_frames << " frames with the box near";
   EXPECT_GE(free_hits, free_frames * 95 / 100) << free_hits << " of " << free_frames << " free frames";
   EXPECT_GE(choice_good, choice_frames * 9 / 10) << "the chosen cell is one of the freest by the truth";
   EXPECT_GE(far_cells_clear, far_cells * 95 / 100) << "cells with nothing near read free";

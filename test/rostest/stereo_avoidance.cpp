@@ -38,7 +38,8 @@ TEST(StereoAvoidanceNode, PublishesDisparityMatchingGroundTruthAndAnAvoidanceRes
   EXPECT_EQ(disparity->header.stamp, disparity->image.header.stamp);
 
   cv::Mat d(555, 641, CV_32F);
-  for (int y = 0; y < 555; ++y) std::memcpy(d.ptr<float>(y), &disparity->image.data[y * disparity->image.step], 641 * 4);
+  for (int y = 0; y < 555; ++y)
+    std::memcpy(d.ptr<float>(y), &disparity->image.data[y * disparity->image.step], 641 * 4);
   // Invalid pixels are published as min_disparity - 1: back to NaN for the comparison.
   d.setTo(std::numeric_limits<float>::quiet_NaN(), d < disparity->min_disparity);
   const cv::Mat gt = mcl::stereo::read_ground_truth_disparity(std::string(MCL_OPENCV_DATA_DIR) + "/aloeGT.png", 0.5);

@@ -172,7 +172,8 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
   EXPECT_EQ(rx.positions.size(), fixes_with_three) << "published a fix from one camera";
   bool warned = false;
   for (const auto& s : rx.diagnostics)
-    if (s.level == diagnostic_msgs::DiagnosticStatus::WARN && s.message.find("at least 2") != std::string::npos) warned = true;
+    if (s.level == diagnostic_msgs::DiagnosticStatus::WARN && s.message.find("at least 2") != std::string::npos)
+      warned = true;
   EXPECT_TRUE(warned) << "no WARN diagnostic about too few cameras (" << rx.diagnostics.size() << " statuses)";
 }
 

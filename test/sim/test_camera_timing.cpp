@@ -168,7 +168,8 @@ TEST(CameraTiming, SameSeedSameEventsAnywhereOtherSeedOtherEvents) {
   }
   // Every frame exposed in the interval is there: about 100 per camera.
   for (int cam = 0; cam < 4; ++cam) {
-    const auto count = std::count_if(schedule.begin(), schedule.end(), [&](const FrameEvent& e) { return e.camera == cam; });
+    const auto count =
+        std::count_if(schedule.begin(), schedule.end(), [&](const FrameEvent& e) { return e.camera == cam; });
     EXPECT_NEAR(static_cast<double>(count), 100.0, 1.0);
   }
   // Another seed draws other latencies for the same frame.

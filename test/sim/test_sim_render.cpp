@@ -60,11 +60,13 @@ Eigen::Matrix3d floor_circle_conic(const Lab& lab, int cam, const Eigen::Vector3
 // fraction of the pixel the object covers (anti-aliased edges count partially), summed over the
 // connected pixels of weight > 0 within `radius` of `near`. nullopt if nothing is there.
 template <typename Weight>
-std::optional<Eigen::Vector2d> weighted_centroid(const cv::Mat& bgr, const Eigen::Vector2d& near, int radius, Weight weight,
-                                                 double* area = nullptr) {
+std::optional<Eigen::Vector2d> weighted_centroid(const cv::Mat& bgr, const Eigen::Vector2d& near, int radius,
+                                                 Weight weight, double* area = nullptr) {
   double m00 = 0, m10 = 0, m01 = 0;
-  const int u0 = std::max(0, static_cast<int>(near.x()) - radius), u1 = std::min(bgr.cols - 1, static_cast<int>(near.x()) + radius);
-  const int v0 = std::max(0, static_cast<int>(near.y()) - radius), v1 = std::min(bgr.rows - 1, static_cast<int>(near.y()) + radius);
+  const int u0 = std::max(0, static_cast<int>(near.x()) - radius),
+            u1 = std::min(bgr.cols - 1, static_cast<int>(near.x()) + radius);
+  const int v0 = std::max(0, static_cast<int>(near.y()) - radius),
+            v1 = std::min(bgr.rows - 1, static_cast<int>(near.y()) + radius);
   for (int v = v0; v <= v1; ++v) {
     for (int u = u0; u <= u1; ++u) {
       const double w = weight(bgr.at<cv::Vec3b>(v, u));
@@ -104,10 +106,12 @@ TEST(SimLayout, EveryReferencePointAndBoardCornerIsSeenByEveryCamera) {
     for (const auto& p : pts) {
       const auto uv = lab.project(c, p);
       ASSERT_TRUE(uv.has_value());
-      EXPECT_TRUE(lab.calibration(c).pinhole().in_image(*uv, 20.0)) << "camera " << c << " point " << p.transpose() << " at " << uv->transpose();
+      EXPECT_TRUE(lab.calibration(c).pinhole().in_image(*uv, 20.0))
+          << "camera " << c << " point " << p.transpose() << " at " << uv->transpose();
       // Not hidden by an obstacle: the static depth there is the point's own depth.
       const Eigen::Vector3d p_cam = lab.T_map_camera(c).inverse() * p;
-      const float depth = lab.static_depth(c).at<float>(static_cast<int>(std::lround(uv->y())), static_cast<int>(std::lround(uv->x())));
+      const float depth =
+          lab.static_depth(c).at<float>(static_cast<int>(std::lround(uv->y())), static_cast<int>(std::lround(uv->x())));
       EXPECT_NEAR(depth, p_cam.z(), 0.05 * p_cam.z());
     }
   }
@@ -131,7 +135,8 @@ TEST(SimRender, ReferencePointCentresLandWhereTheTruthProjectsThem) {
   for (int c = 0; c < lab.num_cameras(); ++c) {
     const cv::Mat img = lab.render(c, 0.0);
     for (const auto& p : lab.reference_points()) {
-      const Eigen::Vector2d expected = conic_centre_px(floor_circle_conic(lab, c, p.position_m, r), lab.calibration(c).K);
+      const Eigen::Vector2d expected =
+          conic_centre_px(floor_circle_conic(lab, c, p.position_m, r), lab.calibration(c).K);
       // The projected centre of the disc differs from the ellipse centre (perspective), but little.
       EXPECT_LT((expected - *lab.project(c, p.position_m)).norm(), 0.5);
       const auto got = weighted_centroid(img, expected, 20, orange_weight);
@@ -151,7 +156,8 @@ TEST(SimRender, ReferencePointsWithLensDistortionLandWhereTheDistortedTruthIs) {
     const auto cam = lab.calibration(c).pinhole();
     for (const auto& p : lab.reference_points()) {
       // Ellipse centre in normalized coordinates, then through the lens.
-      const Eigen::Vector2d centre_norm = conic_centre_px(floor_circle_conic(lab, c, p.position_m, r), Eigen::Matrix3d::Identity());
+      const Eigen::Vector2d centre_norm =
+          conic_centre_px(floor_circle_conic(lab, c, p.position_m, r), Eigen::Matrix3d::Identity());
       const auto expected = cam.project(Eigen::Vector3d(centre_norm.x(), centre_norm.y(), 1.0));
       ASSERT_TRUE(expected.has_value());
       const auto got = weighted_centroid(img, *expected, 20, orange_weight);
@@ -246,8 +252,7 @@ TEST(SimRender, TagCornersMatchLibapriltagDetections) {
         const double e = std::hypot(det->p[k][0] - uv.x(), det->p[k][1] - uv.y());
         sum_err += e;
         // libapriltag's own corner error on these steep views is up to ~1.5 px; a wrong order is tens.
-        EXPECT_LT(e, 2.0)
-            << "camera " << c << " tag " << det->id << " corner " << k;
+        EXPECT_LT(e, 2.0) << "camera " << c << " tag " << det->id << " corner " << k;
       }
       ++matched;
     }

@@ -107,12 +107,12 @@ TEST(StereoFloor, FloorIsFreeAndABoxOnItIsAnObstacle) {
 
 TEST(StereoDebugImage, ColoursGridChosenCellAndInvalidPixels) {
   const auto g = geometry();
-  const cv::Rect area(40, 8, 270, 225);  // a valid ROI like the matcher's
+  const cv::Rect area(40, 8, 270, 225);                    // a valid ROI like the matcher's
   cv::Mat d(g.height, g.width, CV_32F, cv::Scalar(6.0f));  // far: 5 m
   const cv::Rect c0 = ms::grid_cell(area, 0), c4 = ms::grid_cell(area, 4), c8 = ms::grid_cell(area, 8);
-  d(c4).setTo(40.0f);                                                       // near: 0.75 m
-  d(c0).setTo(std::numeric_limits<float>::quiet_NaN());                     // no measurement
-  d(c8).setTo(std::numeric_limits<float>::infinity());                      // invalid too
+  d(c4).setTo(40.0f);                                    // near: 0.75 m
+  d(c0).setTo(std::numeric_limits<float>::quiet_NaN());  // no measurement
+  d(c8).setTo(std::numeric_limits<float>::infinity());   // invalid too
   ms::AvoidanceParams ap;
   ms::AvoidanceGrid grid(g, ap);
   const auto r = grid.update(d, area);

@@ -12,11 +12,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <unistd.h>
-#include <sys/wait.h>
 #include <iterator>
 #include <sstream>
 
@@ -55,7 +55,8 @@ RawRig make_raw_rig() {
   rig.T = (cv::Mat_<double>(3, 1) << -0.12, 0.003, 0.001);
   cv::stereoRectify(rig.K1, rig.D1, rig.K2, rig.D2, rig.size, rig.R, rig.T, rig.R1, rig.R2, rig.P1, rig.P2, rig.Q,
                     cv::CALIB_ZERO_DISPARITY, 0);
-  auto fill = [&](mcl::camera::CameraCalibration& c, const cv::Mat& K, const cv::Mat& D, const cv::Mat& Rr, const cv::Mat& P) {
+  auto fill = [&](mcl::camera::CameraCalibration& c, const cv::Mat& K, const cv::Mat& D, const cv::Mat& Rr,
+                  const cv::Mat& P) {
     c.width = rig.size.width;
     c.height = rig.size.height;
     c.K = to_eigen3(K);
@@ -101,7 +102,7 @@ TEST(StereoRectification, GeometryFromProjectionMatrices) {
   const auto g = ms::rectified_geometry(rig.calib);
   EXPECT_NEAR(g.baseline_m, cv::norm(rig.T), 1e-9);  // stereoRectify keeps |T| as the baseline
   EXPECT_DOUBLE_EQ(g.fx, rig.P1.at<double>(0, 0));
-  EXPECT_DOUBLE_EQ(g.disparity_offset_px(), 0.0);   // CALIB_ZERO_DISPARITY
+  EXPECT_DOUBLE_EQ(g.disparity_offset_px(), 0.0);  // CALIB_ZERO_DISPARITY
   EXPECT_NEAR(g.depth_m(g.disparity_px(2.5)), 2.5, 1e-12);
   EXPECT_NEAR(g.disparity_px(2.0), g.fx * g.baseline_m / 2.0, 1e-12);
   EXPECT_TRUE(std::isinf(g.depth_m(0.0)));
@@ -156,7 +157,8 @@ TEST(StereoRectification, DotsLandWhereTheRectifiedProjectionSaysOnTheSameRow) {
     ++checked;
   }
   EXPECT_GE(checked, 15);
-  EXPECT_THROW(rectifier.rectify(cv::Mat::zeros(100, 100, CV_8UC1), right, left_rect, right_rect), std::invalid_argument);
+  EXPECT_THROW(rectifier.rectify(cv::Mat::zeros(100, 100, CV_8UC1), right, left_rect, right_rect),
+               std::invalid_argument);
 }
 
 TEST(StereoRectification, ReadsStereoYamlWithPathsOrInline) {
@@ -175,7 +177,8 @@ TEST(StereoRectification, ReadsStereoYamlWithPathsOrInline) {
     std::istringstream right_yaml(mcl::camera::camera_info_to_yaml(rig.calib.right));
     for (std::string line; std::getline(right_yaml, line);) out << "  " << line << "\n";
   }
-  EXPECT_NEAR(ms::rectified_geometry(ms::read_stereo_calibration_file(dir + "/inline.yaml")).baseline_m, cv::norm(rig.T), 1e-6);
+  EXPECT_NEAR(ms::rectified_geometry(ms::read_stereo_calibration_file(dir + "/inline.yaml")).baseline_m,
+              cv::norm(rig.T), 1e-6);
   std::ofstream(dir + "/bad.yaml") << "left: left.yaml\n";
   try {
     ms::read_stereo_calibration_file(dir + "/bad.yaml");
@@ -193,7 +196,8 @@ class AloeTest : public ::testing::Test {
  protected:
   void SetUp() override {
     const std::string d = std::string(MCL_OPENCV_DATA_DIR) + "/";
-    const cv::Mat l = cv::imread(d + "aloeL.jpg", cv::IMREAD_GRAYSCALE), r = cv::imread(d + "aloeR.jpg", cv::IMREAD_GRAYSCALE);
+    const cv::Mat l = cv::imread(d + "aloeL.jpg", cv::IMREAD_GRAYSCALE),
+                  r = cv::imread(d + "aloeR.jpg", cv::IMREAD_GRAYSCALE);
     ASSERT_FALSE(l.empty() || r.empty()) << "opencv-doc's aloe pair is missing in " << d;
     cv::resize(l, left_, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
     cv::resize(r, right_, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
@@ -226,9 +230,11 @@ TEST_F(AloeTest, DefaultPipelineIsNoWorseThanPlainOpenCvSgbmAtTwoPixels) {
   accurate_params.scale = ms::MatchScale::HalfRight;
   ms::DisparityMatcher accurate(accurate_params);
   const auto a = ms::bad_pixel_stats(accurate.compute(left_, right_).disparity, gt_, roi_);
-  std::printf("aloe 641x555: bad1/bad2/density %%  plain SGBM %.2f/%.2f/%.1f  ours half %.2f/%.2f/%.1f  ours half_right %.2f/%.2f/%.1f\n",
-              100 * plain.bad1, 100 * plain.bad2, 100 * plain.density, 100 * s.bad1, 100 * s.bad2, 100 * s.density,
-              100 * a.bad1, 100 * a.bad2, 100 * a.density);
+  std::printf(
+      "aloe 641x555: bad1/bad2/density %%  plain SGBM %.2f/%.2f/%.1f  ours half %.2f/%.2f/%.1f  ours half_right "
+      "%.2f/%.2f/%.1f\n",
+      100 * plain.bad1, 100 * plain.bad2, 100 * plain.density, 100 * s.bad1, 100 * s.bad2, 100 * s.density,
+      100 * a.bad1, 100 * a.bad2, 100 * a.density);
   // Sanity of the ground-truth reading: plain SGBM gets most pixels within 2 px (a wrong GT scale
   // would make nearly every pixel bad).
   EXPECT_LT(plain.bad2, 0.20);
@@ -349,7 +355,8 @@ TEST(StereoSynthetic, GridPicksTheFreeCellAndPointsAtItsCentre) {
   const cv::Rect free_cell = ms::grid_cell(area, 2);
   const double z = 1.0;
   const double x_split = (free_cell.x - g.cx) / g.fx * z, y_split = (free_cell.y + free_cell.height - g.cy) / g.fy * z;
-  const auto blocked = ms::render_synthetic_pair(g, {{3.0}, {z, -1e9, 1e9, y_split, 1e9}, {z, -1e9, x_split, -1e9, y_split}});
+  const auto blocked =
+      ms::render_synthetic_pair(g, {{3.0}, {z, -1e9, 1e9, y_split, 1e9}, {z, -1e9, x_split, -1e9, y_split}});
   grid.reset();
   const auto res = grid.update(m.compute(blocked.left, blocked.right).disparity, area);
   EXPECT_TRUE(res.threat);
@@ -438,8 +445,9 @@ TEST(StereoMcloc, DisparityCommandWritesPfmAndReportsTheGrid) {
   mcl::camera::write_camera_info_file(dir + "/left.yaml", calib.left);
   mcl::camera::write_camera_info_file(dir + "/right.yaml", calib.right);
   std::ofstream(dir + "/stereo.yaml") << "left: left.yaml\nright: right.yaml\n";
-  const std::string cmd = std::string(MCL_BIN_DIR) + "/mcloc disparity --method sgbm3way --wls --num-disparities 48 --calib " +
-                          dir + "/stereo.yaml --out " + dir + "/d.pfm --json " + dir + "/l.png " + dir + "/r.png > " + dir + "/out.json";
+  const std::string cmd =
+      std::string(MCL_BIN_DIR) + "/mcloc disparity --method sgbm3way --wls --num-disparities 48 --calib " + dir +
+      "/stereo.yaml --out " + dir + "/d.pfm --json " + dir + "/l.png " + dir + "/r.png > " + dir + "/out.json";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(dir + "/out.json");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -450,7 +458,10 @@ TEST(StereoMcloc, DisparityCommandWritesPfmAndReportsTheGrid) {
   EXPECT_TRUE(std::isinf(d.at<float>(100, 5)));  // left border: invalid = +inf
   EXPECT_LT(median_error(d, pair.disparity, cv::Rect(70, 20, 200, 50)), 0.25);
   // Usage errors exit 2.
-  EXPECT_EQ(WEXITSTATUS(std::system((std::string(MCL_BIN_DIR) + "/mcloc disparity --method census --out x.pfm a b > /dev/null 2>&1").c_str())), 2);
+  EXPECT_EQ(
+      WEXITSTATUS(std::system(
+          (std::string(MCL_BIN_DIR) + "/mcloc disparity --method census --out x.pfm a b > /dev/null 2>&1").c_str())),
+      2);
 }
 
 // The stereo_avoidance node's reconfigure snapping and its diagnostics' method line.

@@ -32,11 +32,35 @@ std::vector<std::string> core_modules() {
 const std::set<std::string> kNonCoreSourceDirs = {"ros", "nodes", "nodelets", "tools"};
 
 // Top-level include directories that belong to ROS packages (Debian installs them all in /usr/include).
-const std::set<std::string> kRosIncludeRoots = {
-    "ros", "roscpp", "rosbag", "rosconsole", "std_msgs", "std_srvs", "geometry_msgs", "sensor_msgs", "nav_msgs",
-    "stereo_msgs", "diagnostic_msgs", "diagnostic_updater", "tf", "tf2", "tf2_ros", "tf2_msgs", "tf2_geometry_msgs",
-    "tf2_eigen", "message_filters", "cv_bridge", "image_transport", "camera_info_manager",
-    "camera_calibration_parsers", "dynamic_reconfigure", "nodelet", "pluginlib", "rostest", "xmlrpcpp", "actionlib"};
+const std::set<std::string> kRosIncludeRoots = {"ros",
+                                                "roscpp",
+                                                "rosbag",
+                                                "rosconsole",
+                                                "std_msgs",
+                                                "std_srvs",
+                                                "geometry_msgs",
+                                                "sensor_msgs",
+                                                "nav_msgs",
+                                                "stereo_msgs",
+                                                "diagnostic_msgs",
+                                                "diagnostic_updater",
+                                                "tf",
+                                                "tf2",
+                                                "tf2_ros",
+                                                "tf2_msgs",
+                                                "tf2_geometry_msgs",
+                                                "tf2_eigen",
+                                                "message_filters",
+                                                "cv_bridge",
+                                                "image_transport",
+                                                "camera_info_manager",
+                                                "camera_calibration_parsers",
+                                                "dynamic_reconfigure",
+                                                "nodelet",
+                                                "pluginlib",
+                                                "rostest",
+                                                "xmlrpcpp",
+                                                "actionlib"};
 
 std::vector<std::string> violations_in(const fs::path& file) {
   static const std::regex include_re(R"(^\s*#\s*include\s*[<"]([^/>"]+)/([^>"]*)[>"])");
@@ -98,7 +122,8 @@ TEST(CoreIsRosFree, EverySourceFolderIsACoreModuleOrRosGlue) {
     if (!entry.is_directory()) continue;
     ++folders;
     const std::string name = entry.path().filename().string();
-    EXPECT_TRUE(core.count(name) || kNonCoreSourceDirs.count(name)) << "src/" << name << " is neither in MCL_CORE_MODULES nor a ROS folder";
+    EXPECT_TRUE(core.count(name) || kNonCoreSourceDirs.count(name))
+        << "src/" << name << " is neither in MCL_CORE_MODULES nor a ROS folder";
   }
   EXPECT_EQ(folders, core.size() + kNonCoreSourceDirs.size());
 }

@@ -47,7 +47,8 @@ TEST(Mcloc, ProjectMatchesOpenCV) {
   mcl::camera::write_camera_info_file(cam_path, c);
   std::ofstream(pts_path) << "[[0.1, 0.2, 2.0], [-0.5, 0.3, 3.0], [0, 0, -1]]";
 
-  const auto r = run("project --camera " + cam_path + " --points " + pts_path + " --rvec 0.1,-0.2,0.05 --tvec 0.2,0,0.5 --json");
+  const auto r =
+      run("project --camera " + cam_path + " --points " + pts_path + " --rvec 0.1,-0.2,0.05 --tvec 0.2,0,0.5 --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j.at("pixels").size(), 3u);

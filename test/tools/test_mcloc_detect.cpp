@@ -21,7 +21,8 @@ Result mcloc(const std::string& args) {
   std::stringstream ss(run.out);
   std::string line;
   while (std::getline(ss, line))
-    if (auto j = nlohmann::json::parse(line, nullptr, false); j.is_object()) r.lines.push_back(j);  // error text is pretty-printed
+    if (auto j = nlohmann::json::parse(line, nullptr, false); j.is_object())
+      r.lines.push_back(j);  // error text is pretty-printed
   return r;
 }
 

@@ -13,7 +13,6 @@
 #include <cstdio>
 #include <thread>
 
-
 TEST(MclocIngest, ReportsFramesAndDecodedSize) {
   const cv::Mat photo = cv::imread(std::string(MCL_OPENCV_DATA_DIR) + "/fruits.jpg", cv::IMREAD_COLOR);
   const auto jpeg = mcl::ingest::JpegEncoder().encode(photo, 50);
@@ -25,7 +24,8 @@ TEST(MclocIngest, ReportsFramesAndDecodedSize) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   });
-  const auto [status, out] = run_mcloc("ingest --url '" + server.stream_url() + "' --frames 20 --decode --scale 2 --json");
+  const auto [status, out] =
+      run_mcloc("ingest --url '" + server.stream_url() + "' --frames 20 --decode --scale 2 --json");
   done = true;
   publisher.join();
   ASSERT_EQ(status, 0) << out;
@@ -47,8 +47,8 @@ TEST(MclocIngest, UnreachableCameraTimesOutWithTheReason) {
     mcl::ingest::MjpegServer probe;  // a port that was free a moment ago and is closed now
     port = probe.port();
   }
-  const auto [status, out] = run_mcloc("ingest --url http://127.0.0.1:" + std::to_string(port) +
-                                       "/ --frames 5 --timeout-s 1 --json");
+  const auto [status, out] =
+      run_mcloc("ingest --url http://127.0.0.1:" + std::to_string(port) + "/ --frames 5 --timeout-s 1 --json");
   EXPECT_NE(status, 0);
   const auto j = nlohmann::json::parse(out);
   EXPECT_EQ(j["frames"], 0);

@@ -35,7 +35,8 @@ TEST(McLocOdometry, ArcFromCsvMatchesTheClosedForm) {
     }
   }
   const std::string robot_yaml = std::string(MCL_SOURCE_DIR) + "/config/robot.yaml";
-  const auto res = run("odometry --json --ticks " + csv + " --robot " + robot_yaml + " --trajectory " + temp_path("traj.csv"));
+  const auto res =
+      run("odometry --json --ticks " + csv + " --robot " + robot_yaml + " --trajectory " + temp_path("traj.csv"));
   ASSERT_EQ(res.exit_code, 0) << res.out;
   const auto j = nlohmann::json::parse(res.out);
   const double m = robot.metres_per_tick(), L = robot.axle_length_m;
@@ -78,13 +79,15 @@ TEST(McLocFuse, SimFramesAndTriangulatorFixes) {
   const auto drive = mcl::motion::synthetic::simulate(robot, rc);
   nlohmann::json frames = nlohmann::json::array(), fixes = nlohmann::json::array();
   for (size_t i = 0; i < drive.t.size(); ++i)
-    frames.push_back({{"t_s", drive.t[i]},
-                      {"base_pose", {{"x_m", drive.truth[i].x}, {"y_m", drive.truth[i].y}, {"yaw_rad", drive.truth[i].yaw}}},
-                      {"wheel_ticks", {{"left", drive.ticks[i].left}, {"right", drive.ticks[i].right}}}});
+    frames.push_back(
+        {{"t_s", drive.t[i]},
+         {"base_pose", {{"x_m", drive.truth[i].x}, {"y_m", drive.truth[i].y}, {"yaw_rad", drive.truth[i].yaw}}},
+         {"wheel_ticks", {{"left", drive.ticks[i].left}, {"right", drive.ticks[i].right}}}});
   for (const auto& f : drive.fixes) {
     nlohmann::json cov = nlohmann::json::array();
     for (int k = 0; k < 9; ++k) cov.push_back(f.cov(k / 3, k % 3));
-    fixes.push_back({{"stamp_s", f.t}, {"ok", true}, {"position_m", {f.p.x(), f.p.y(), f.p.z()}}, {"covariance_m2", cov}});
+    fixes.push_back(
+        {{"stamp_s", f.t}, {"ok", true}, {"position_m", {f.p.x(), f.p.y(), f.p.z()}}, {"covariance_m2", cov}});
   }
   fixes.push_back({{"stamp_s", 3.0}, {"ok", false}, {"error", "too few cameras"}});  // skipped
   std::ofstream(temp_path("frames.json")) << nlohmann::json{{"frames", frames}}.dump();

@@ -7,20 +7,19 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include <cstdio>
-#include <set>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <cstdio>
+#include <set>
 
-#include "../common/run_mcloc.hpp"
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include "../common/run_mcloc.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
-
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -45,7 +44,8 @@ TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
   const mcl::sim::Lab lab(sync, 9);
   for (int i = 0; i < 4; ++i) {
     const auto& cam = truth["cameras"][static_cast<size_t>(i)];
-    const auto calib = mcl::camera::read_camera_info_file((dir / cam.at("camera_info_file").get<std::string>()).string());
+    const auto calib =
+        mcl::camera::read_camera_info_file((dir / cam.at("camera_info_file").get<std::string>()).string());
     EXPECT_TRUE(calib.K.isApprox(lab.calibration(i).K));
     EXPECT_EQ(calib.D, lab.calibration(i).D);
     const auto& t = cam.at("T_map_camera").at("translation");

@@ -14,7 +14,7 @@ namespace mcl::calib {
 
 struct BaCamera {
   std::string name;
-  camera::CameraCalibration calibration;  // pinhole (plumb_bob / rational_polynomial / none)
+  camera::CameraCalibration calibration;                            // pinhole (plumb_bob / rational_polynomial / none)
   geometry::Transform T_cam_map = geometry::Transform::Identity();  // initial guess (e.g. from PnP)
 };
 struct BaPoint {
@@ -33,9 +33,9 @@ struct BaOptions {
   int max_iterations = 100;
 };
 struct BaResult {
-  std::vector<BaCamera> cameras;           // refined
+  std::vector<BaCamera> cameras;            // refined
   std::vector<Eigen::Vector3d> points_map;  // refined (fixed ones unchanged)
-  std::vector<double> camera_rms_px;       // per camera, after
+  std::vector<double> camera_rms_px;        // per camera, after
   std::vector<double> camera_rms_before_px;
   double rms_px = 0.0;
   int iterations = 0;

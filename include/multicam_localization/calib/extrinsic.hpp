@@ -28,9 +28,9 @@ struct PnpOptions {
 
 struct PnpResult {
   geometry::Transform T_cam_map = geometry::Transform::Identity();  // p_cam = T_cam_map * p_map
-  double rms_px = 0.0;                     // over the inliers
-  std::vector<double> residuals_px;        // every input point
-  std::vector<int> inliers;                // indices of the points used in the final fit
+  double rms_px = 0.0;                                              // over the inliers
+  std::vector<double> residuals_px;                                 // every input point
+  std::vector<int> inliers;                                         // indices of the points used in the final fit
   // Covariance of [rvec (Rodrigues, rad), tvec (m)] of T_cam_map: sigma^2 (J^T J)^-1 with
   // sigma^2 = SSR / (2N - 6) (the residuals' own scale).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
@@ -61,7 +61,6 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
 // Reprojection residual norms (px) of the points under a pose; NaN for points behind the camera.
 std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
                                         const std::vector<Eigen::Vector2d>& pixels,
-                                        const camera::CameraCalibration& calib,
-                                        const geometry::Transform& T_cam_map);
+                                        const camera::CameraCalibration& calib, const geometry::Transform& T_cam_map);
 
 }  // namespace mcl::calib

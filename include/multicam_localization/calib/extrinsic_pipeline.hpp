@@ -26,10 +26,10 @@
 namespace mcl::calib {
 
 struct ExtrinsicInputs {
-  ReferencePoints reference;            // numbered points, the optional floor board and tags
-  detect::BlobDetectorParams blobs;     // how the reference points look (one colour class)
-  detect::AprilTagParams tags;          // default: full-resolution quad search (decimate 1), see default_tag_params
-  double max_numbering_rms_px = 3.0;    // best blob numbering must reproject below this
+  ReferencePoints reference;          // numbered points, the optional floor board and tags
+  detect::BlobDetectorParams blobs;   // how the reference points look (one colour class)
+  detect::AprilTagParams tags;        // default: full-resolution quad search (decimate 1), see default_tag_params
+  double max_numbering_rms_px = 3.0;  // best blob numbering must reproject below this
   // Image noise of each target kind for the weighted PnP of method "all" (px). Corners measured on
   // the sim's quality-10 JPEG renders: board 0.19-0.25 px, tags 0.13-0.35 px RMS. Blobs use their
   // detector's centroid covariance (BlobDetectorParams::edge_sigma_px), at least min_blob_sigma_px.
@@ -51,14 +51,14 @@ struct CameraSolution {
   PnpResult pose;
   std::vector<Eigen::Vector3d> points_map;  // the correspondences used
   std::vector<Eigen::Vector2d> pixels;
-  std::vector<double> sigmas_px;            // the noise assumed for each (weights of the final PnP)
-  std::string method;                       // "points", "board", "tags" or "all"
+  std::vector<double> sigmas_px;  // the noise assumed for each (weights of the final PnP)
+  std::string method;             // "points", "board", "tags" or "all"
   int blobs_detected = 0;
-  int reference_points_used = 0;            // correspondences of each kind
+  int reference_points_used = 0;  // correspondences of each kind
   int board_corners_used = 0;
   int tag_corners_used = 0;
-  std::vector<int> tag_ids;                 // the configured tags seen
-  std::vector<std::string> notes;           // targets configured but not used, and why
+  std::vector<int> tag_ids;        // the configured tags seen
+  std::vector<std::string> notes;  // targets configured but not used, and why
 };
 
 // method "points", "board", "tags" or "all":
@@ -87,20 +87,17 @@ BaResult refine_solutions_jointly(const std::vector<CameraSolution>& solutions,
 // cols x rows grid, row-major: the 4 flips, and the 4 transposed ones when the sizes allow (none
 // when the grid does not match the board). A planar board alone cannot tell them apart.
 std::vector<std::vector<Eigen::Vector2d>> board_grid_symmetries(const std::vector<cv::Point2f>& detected,
-                                                               int detected_cols, int detected_rows,
-                                                               const BoardSpec& board);
+                                                                int detected_cols, int detected_rows,
+                                                                const BoardSpec& board);
 
 // Numbers a detected floor-board grid (detected_cols x detected_rows, row-major, any of its
 // symmetries) by the projection of the board's map points under a pose estimate: the grid symmetry
 // closest to the prediction wins. Returns the pixels in the order of `board_points_map`, or
 // nullopt when no symmetry fits within a third of the smallest corner spacing or the best is
 // not clearly better than the next (a pose too poor to tell them apart). `rms_px` receives the fit.
-std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(const std::vector<cv::Point2f>& detected,
-                                                                 int detected_cols, int detected_rows,
-                                                                 const FloorBoard& board,
-                                                                 const std::vector<Eigen::Vector3d>& board_points_map,
-                                                                 const camera::CameraCalibration& calib,
-                                                                 const geometry::Transform& T_cam_map,
-                                                                 double* rms_px = nullptr);
+std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(
+    const std::vector<cv::Point2f>& detected, int detected_cols, int detected_rows, const FloorBoard& board,
+    const std::vector<Eigen::Vector3d>& board_points_map, const camera::CameraCalibration& calib,
+    const geometry::Transform& T_cam_map, double* rms_px = nullptr);
 
 }  // namespace mcl::calib

@@ -34,10 +34,10 @@ struct CalibrationBounds {
 
 struct RigCalibration {
   std::vector<geometry::RigCamera> rig;
-  std::vector<ExtrinsicReport> report;     // report[k] goes with rig[k]
-  std::vector<CameraSolution> solutions;   // solutions[k] too
-  std::vector<std::string> notes;          // "<camera>: <note>" for every solution note
-  ReferenceFitReport reference_fit;        // of the reference file the solutions used
+  std::vector<ExtrinsicReport> report;    // report[k] goes with rig[k]
+  std::vector<CameraSolution> solutions;  // solutions[k] too
+  std::vector<std::string> notes;         // "<camera>: <note>" for every solution note
+  ReferenceFitReport reference_fit;       // of the reference file the solutions used
 
   // Adds a solved camera (view name, optical frame, calibration, pose and pose covariance). The
   // calibration's camera_name becomes `name` when it has none (camera_info messages carry none).

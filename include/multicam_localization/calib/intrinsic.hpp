@@ -14,13 +14,13 @@
 namespace mcl::calib {
 
 struct IntrinsicOptions {
-  bool fix_aspect_ratio = false;   // CALIB_FIX_ASPECT_RATIO: fx/fy held at aspect_ratio
+  bool fix_aspect_ratio = false;  // CALIB_FIX_ASPECT_RATIO: fx/fy held at aspect_ratio
   double aspect_ratio = 1.0;
-  bool zero_tangential = false;    // CALIB_ZERO_TANGENT_DIST
+  bool zero_tangential = false;      // CALIB_ZERO_TANGENT_DIST
   bool fix_principal_point = false;  // CALIB_FIX_PRINCIPAL_POINT (at the image centre)
-  bool rational_model = false;     // CALIB_RATIONAL_MODEL: k1..k6 (ROS rational_polynomial)
-  bool fix_k3 = false;             // CALIB_FIX_K3
-  bool fisheye = false;            // cv::fisheye model (ROS "equidistant", k1..k4)
+  bool rational_model = false;       // CALIB_RATIONAL_MODEL: k1..k6 (ROS rational_polynomial)
+  bool fix_k3 = false;               // CALIB_FIX_K3
+  bool fisheye = false;              // cv::fisheye model (ROS "equidistant", k1..k4)
   // A view whose RMS exceeds max(outlier_factor * median view RMS, outlier_min_rms_px) is dropped
   // and the calibration rerun (at most max_rejection_rounds times); 0 disables the rejection.
   double outlier_factor = 3.0;
@@ -69,11 +69,11 @@ struct IntrinsicResult {
   double rms_px = 0.0;                    // over the used views (calibrateCamera's return value)
   std::vector<int> used_views;            // indices into the input views
   std::vector<int> rejected_views;
-  std::vector<double> per_view_rms_px;    // one per used view, same order
+  std::vector<double> per_view_rms_px;          // one per used view, same order
   std::vector<double> initial_per_view_rms_px;  // every input view, from the first pass
-  std::vector<cv::Vec3d> rvecs, tvecs;    // board -> camera per used view
-  std::vector<double> std_dev_intrinsics;  // fx fy cx cy k1 k2 p1 p2 k3 ... (pinhole only)
-  Coverage coverage;                      // of the used views
+  std::vector<cv::Vec3d> rvecs, tvecs;          // board -> camera per used view
+  std::vector<double> std_dev_intrinsics;       // fx fy cx cy k1 k2 p1 p2 k3 ... (pinhole only)
+  Coverage coverage;                            // of the used views
   FocalCheck focal_check;
   std::vector<std::string> warnings;
   int flags = 0;

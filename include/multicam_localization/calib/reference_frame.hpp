@@ -27,8 +27,8 @@ struct ReferenceFrameFit {
 };
 
 // `distances_m` is symmetric N x N (N >= 3), every pair measured, zero diagonal. `heights_m`
-// (empty = all 0) gives each point's z; MDS then works on the horizontal distances. Throws std::invalid_argument for a non-symmetric or
-// non-finite matrix, fewer than 3 points, or collinear points (degenerate: no y axis).
+// (empty = all 0) gives each point's z; MDS then works on the horizontal distances. Throws std::invalid_argument for a
+// non-symmetric or non-finite matrix, fewer than 3 points, or collinear points (degenerate: no y axis).
 ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m,
                                               const std::vector<double>& heights_m = {});
 

@@ -22,7 +22,7 @@ class RigCollector {
 
   struct Progress {
     std::vector<int> views;
-    std::vector<double> coverage;  // fraction of 4x4 image cells a view's corners reached
+    std::vector<double> coverage;                     // fraction of 4x4 image cells a view's corners reached
     std::vector<std::pair<std::string, int>> linked;  // "camA-camB", instants seen by both
   };
   Progress progress() const;

@@ -40,8 +40,8 @@ struct RigSolveOptions {
   double outlier_factor = 4.0;
   double outlier_min_rms_px = 1.0;
   int max_rejection_rounds = 2;
-  int min_corners = 8;               // fewer corners: the view is not used
-  int max_intrinsic_views = 40;      // views spread over the sequence for cv::calibrateCamera
+  int min_corners = 8;           // fewer corners: the view is not used
+  int max_intrinsic_views = 40;  // views spread over the sequence for cv::calibrateCamera
   int max_iterations = 100;
 };
 
@@ -51,9 +51,9 @@ struct RigCameraResult {
   std::string error;                      // why not, when not solved
   camera::CameraCalibration calibration;  // given or estimated, refined when asked
   bool intrinsics_estimated = false;
-  double intrinsic_rms_px = 0.0;          // cv::calibrateCamera's, when estimated
+  double intrinsic_rms_px = 0.0;                                    // cv::calibrateCamera's, when estimated
   geometry::Transform T_ref_cam = geometry::Transform::Identity();  // p_ref = T_ref_cam p_cam
-  int views = 0;                          // views in the final adjustment
+  int views = 0;                                                    // views in the final adjustment
   int rejected_views = 0;
   double rms_px = 0.0;
   Eigen::Vector3d translation_sd_m = Eigen::Vector3d::Zero();
@@ -69,13 +69,13 @@ struct RigViewResidual {
 };
 
 struct RigSolution {
-  int reference = -1;                     // index into the cameras
-  std::vector<RigCameraResult> cameras;   // one per input camera, same order
+  int reference = -1;                    // index into the cameras
+  std::vector<RigCameraResult> cameras;  // one per input camera, same order
   std::vector<RigViewResidual> view_residuals;
-  double rms_px = 0.0;                    // over every used corner
-  int instants = 0;                       // board instants in the adjustment
+  double rms_px = 0.0;  // over every used corner
+  int instants = 0;     // board instants in the adjustment
   int iterations = 0;
-  std::vector<std::string> errors;        // one per camera that could not be solved
+  std::vector<std::string> errors;  // one per camera that could not be solved
 };
 
 // Throws std::invalid_argument when nothing can be solved (no camera with enough views, fewer than

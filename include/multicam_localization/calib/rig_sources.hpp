@@ -13,9 +13,9 @@
 namespace mcl::calib {
 
 struct SourceFrame {
-  int index = 0;          // 0-based position in the source (a folder's frame-numbered names: that number)
-  double stamp_s = 0.0;   // video: its presentation time; folder: the file name's number; NaN if none
-  cv::Mat image;          // BGR
+  int index = 0;         // 0-based position in the source (a folder's frame-numbered names: that number)
+  double stamp_s = 0.0;  // video: its presentation time; folder: the file name's number; NaN if none
+  cv::Mat image;         // BGR
 };
 
 class FrameSource {

@@ -11,16 +11,16 @@
 namespace mcl::calib {
 
 struct StereoOptions {
-  IntrinsicOptions intrinsics;  // for both cameras (outlier_factor is applied per camera)
+  IntrinsicOptions intrinsics;     // for both cameras (outlier_factor is applied per camera)
   bool refine_intrinsics = false;  // let stereoCalibrate adjust K/D (CALIB_USE_INTRINSIC_GUESS) instead of fixing them
-  double alpha = 0.0;  // stereoRectify free scaling: 0 = only valid pixels, 1 = all source pixels
+  double alpha = 0.0;              // stereoRectify free scaling: 0 = only valid pixels, 1 = all source pixels
 };
 
 struct StereoResult {
-  camera::CameraCalibration left, right;  // with R and P filled for rectification
-  double rms_px = 0.0;                    // stereoCalibrate's RMS over both images
-  std::vector<double> per_view_rms_px;    // mean of left and right per used pair
-  double left_rms_px = 0.0, right_rms_px = 0.0;  // monocular calibrations
+  camera::CameraCalibration left, right;            // with R and P filled for rectification
+  double rms_px = 0.0;                              // stereoCalibrate's RMS over both images
+  std::vector<double> per_view_rms_px;              // mean of left and right per used pair
+  double left_rms_px = 0.0, right_rms_px = 0.0;     // monocular calibrations
   Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // p_right = R p_left + T
   Eigen::Vector3d T = Eigen::Vector3d::Zero();
   double baseline_m = 0.0;

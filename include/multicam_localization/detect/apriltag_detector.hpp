@@ -19,13 +19,13 @@ struct AprilTagParams {
   // tag36h11 (default), tag25h9, tag16h5, tagCircle21h7, tagCircle49h12, tagCustom48h12,
   // tagStandard41h12, tagStandard52h13, tag36h10.
   std::string family = "tag36h11";
-  double decimate = 2.0;          // quad_decimate: quad search on a 1/decimate image (corners refined at full res)
-  double blur_sigma = 0.0;        // quad_sigma: Gaussian blur before the quad search (negative = sharpen)
-  int threads = 1;                // nthreads
-  bool refine_edges = true;       // refine_edges
+  double decimate = 2.0;     // quad_decimate: quad search on a 1/decimate image (corners refined at full res)
+  double blur_sigma = 0.0;   // quad_sigma: Gaussian blur before the quad search (negative = sharpen)
+  int threads = 1;           // nthreads
+  bool refine_edges = true;  // refine_edges
   double decode_sharpening = 0.25;
-  int max_bits_corrected = 2;     // error bits the decoder may correct (libapriltag's default for 36h11)
-  double min_decision_margin = 0; // detections with a lower decision_margin are dropped
+  int max_bits_corrected = 2;      // error bits the decoder may correct (libapriltag's default for 36h11)
+  double min_decision_margin = 0;  // detections with a lower decision_margin are dropped
   // Assumed corner noise (px) for the covariance of the centre: sigma^2 / 4 per axis (the centre
   // averages the information of four corners).
   double corner_sigma_px = 0.3;

@@ -42,8 +42,8 @@ struct BlobDetectorParams {
   // per connected component of the rough mask (the report took them per user-drawn region, each
   // holding one point: the same thing without the clicking). z <= 0 disables the refinement.
   double z = 2.0;
-  double min_area_px2 = 20.0;   // full-resolution px^2, after refinement
-  double max_area_px2 = 0.0;    // 0 = no limit
+  double min_area_px2 = 20.0;  // full-resolution px^2, after refinement
+  double max_area_px2 = 0.0;   // 0 = no limit
   // Circularity test: the blob is compared with the disc of equal area centred on its centroid;
   // score = |blob & disc| / |blob | disc| (true positives over disc plus false positives), 1 for a
   // perfect disc, ~0.83 for a square, ~0.67 for a 2:1 ellipse. Blobs below t are rejected.

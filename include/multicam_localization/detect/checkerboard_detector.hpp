@@ -17,12 +17,12 @@ struct CheckerboardParams {
   int rows = 6;  // inner corners per column
   // The coarse search runs on a copy whose width is at most this (px); 0 = full resolution.
   int detect_max_width_px = 640;
-  bool fast_check = true;        // cv::checkChessboard on the small copy first (CALIB_CB_FAST_CHECK's gate)
+  bool fast_check = true;  // cv::checkChessboard on the small copy first (CALIB_CB_FAST_CHECK's gate)
   // When the gate sees a board but the coarse quad search cannot assemble it (squares too small or
   // too foreshortened on the small copy), cv::findChessboardCornersSB (exhaustive) at full size.
   // Costs ~0.5-1 s, on frames with a board only.
   bool sb_fallback = true;
-  bool use_sb = false;           // cv::findChessboardCornersSB (sector-based) instead
+  bool use_sb = false;  // cv::findChessboardCornersSB (sector-based) instead
   // cornerSubPix half window (px, full res); 0 = from the board: ~0.3 x the smallest corner spacing,
   // clamped to 2..11.
   int subpix_half_window_px = 0;

@@ -20,21 +20,21 @@
 namespace mcl::detect {
 
 struct LearnColourOptions {
-  int min_saturation = 60;           // pixels below are background (greys) when looking for the hue
+  int min_saturation = 60;  // pixels below are background (greys) when looking for the hue
   int min_value = 40;
-  int hue_margin = 3;                // added to the hue percentiles' range on each side
-  double value_floor_factor = 0.5;   // val_min = 5th percentile of value x this (a room at half the light)
-  double sat_floor_factor = 0.7;     // sat_min = 5th percentile of saturation x this
+  int hue_margin = 3;                   // added to the hue percentiles' range on each side
+  double value_floor_factor = 0.5;      // val_min = 5th percentile of value x this (a room at half the light)
+  double sat_floor_factor = 0.7;        // sat_min = 5th percentile of saturation x this
   double max_negative_fraction = 1e-4;  // tighten while more of the negatives' pixels pass
 };
 
 struct LearnedColour {
   ColourClass colour;
-  size_t sample_pixels = 0;        // the ROI's pixels of the dominant hue
-  double sample_recall = 0;        // of those, the share the final class keeps
-  size_t negative_pixels = 0;      // negatives' pixels the final class keeps
-  double negative_fraction = 0;    // over all negative pixels
-  std::string warning;             // e.g. negatives that share the colour
+  size_t sample_pixels = 0;      // the ROI's pixels of the dominant hue
+  double sample_recall = 0;      // of those, the share the final class keeps
+  size_t negative_pixels = 0;    // negatives' pixels the final class keeps
+  double negative_fraction = 0;  // over all negative pixels
+  std::string warning;           // e.g. negatives that share the colour
 };
 
 // Throws std::invalid_argument when the image is not BGR8, the ROI is outside it, or it holds no

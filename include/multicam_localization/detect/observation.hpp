@@ -12,11 +12,11 @@
 namespace mcl::detect {
 
 struct Observation {
-  int label = 0;               // colour class index, tag id, or corner index
-  std::string class_name;      // "orange", "tag36h11", "checkerboard", ...
-  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();                 // full-resolution pixels
-  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();        // zero = unknown
-  std::vector<Eigen::Vector2d> corners;                            // optional corner set
+  int label = 0;                                             // colour class index, tag id, or corner index
+  std::string class_name;                                    // "orange", "tag36h11", "checkerboard", ...
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();           // full-resolution pixels
+  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();  // zero = unknown
+  std::vector<Eigen::Vector2d> corners;                      // optional corner set
   double score = 0.0;
   double area_px2 = 0.0;
   // When this observation's pixels were exposed, after the image's stamp (s): with a rolling
@@ -26,14 +26,14 @@ struct Observation {
 };
 
 struct ObservationSet {
-  double stamp_s = 0.0;        // image stamp, seconds
-  std::string frame_id;        // camera optical frame
+  double stamp_s = 0.0;  // image stamp, seconds
+  std::string frame_id;  // camera optical frame
   std::string camera_name;
   int image_width = 0;
   int image_height = 0;
-  std::string detector;        // "blob", "checkerboard", "apriltag"
+  std::string detector;  // "blob", "checkerboard", "apriltag"
   std::vector<Observation> observations;
-  int board_cols = 0;          // checkerboard only
+  int board_cols = 0;  // checkerboard only
   int board_rows = 0;
 };
 
@@ -43,7 +43,9 @@ struct ObservationSet {
 void set_rolling_shutter_offsets(ObservationSet& set, double readout_s);
 // The exposure time of `o`, an observation of `set`: set.stamp_s + o.exposure_offset_s. The
 // estimator should predict the marker at this instant, not at the image's stamp.
-inline double exposure_time_s(const ObservationSet& set, const Observation& o) { return set.stamp_s + o.exposure_offset_s; }
+inline double exposure_time_s(const ObservationSet& set, const Observation& o) {
+  return set.stamp_s + o.exposure_offset_s;
+}
 
 // JSON form used by mcloc (--json output of detect-*, input of triangulate):
 // {"camera_name", "frame_id", "stamp_s", "image_width", "image_height", "detector",

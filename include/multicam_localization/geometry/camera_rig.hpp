@@ -63,8 +63,9 @@ TriangulationResult fix_from_observation_sets(const std::vector<CameraView>& vie
 // radius_m <= 0 or no first fix, the plain fix. `uncorrected`, when given, receives the first fix.
 TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraView>& views,
                                                      const std::vector<std::optional<detect::ObservationSet>>& sets,
-                                                     const TargetSelector& selector, const TriangulationOptions& options,
-                                                     double radius_m, TriangulationResult* uncorrected = nullptr);
+                                                     const TargetSelector& selector,
+                                                     const TriangulationOptions& options, double radius_m,
+                                                     TriangulationResult* uncorrected = nullptr);
 
 // Approximate-time synchronizer for N cameras' detections. A group is the earliest pending message
 // and every other camera's message within window_s of it; it is released as soon as all cameras
@@ -84,7 +85,7 @@ TriangulationResult fix_sphere_from_observation_sets(const std::vector<CameraVie
 class ObservationSynchronizer {
  public:
   struct Group {
-    double stamp_s = 0;  // the group's instant: the earliest member's exposure
+    double stamp_s = 0;                                       // the group's instant: the earliest member's exposure
     std::vector<std::optional<detect::ObservationSet>> sets;  // one slot per camera (at stamp_s when compensated)
     std::vector<double> member_stamps_s;  // each member's own exposure, before compensation (NaN: none)
     int missing = 0;
@@ -92,9 +93,9 @@ class ObservationSynchronizer {
   };
   struct Compensation {
     bool enabled = true;
-    double tolerance_s = 1e-3;  // members this close to the group's instant are taken as they are
-    double max_gap_s = 0.25;    // longest interval to interpolate over (2.5 frames at 10 fps)
-    double max_match_px = 80.0; // farthest an observation moves between a camera's two frames
+    double tolerance_s = 1e-3;   // members this close to the group's instant are taken as they are
+    double max_gap_s = 0.25;     // longest interval to interpolate over (2.5 frames at 10 fps)
+    double max_match_px = 80.0;  // farthest an observation moves between a camera's two frames
   };
   ObservationSynchronizer(int cameras, double window_s, double max_delay_s);
   void set_compensation(const Compensation& compensation);

@@ -73,7 +73,7 @@ class AsynchronyMonitor {
   void add_disagreement();
   // The warning with the counts and what to do, or "".
   std::string warning() const;
-  long spread_fixes() const { return spread_total_; }        // since start
+  long spread_fixes() const { return spread_total_; }  // since start
   long inconsistent_fixes() const { return inconsistent_total_; }
   double last_spread_s() const { return last_spread_s_; }
 

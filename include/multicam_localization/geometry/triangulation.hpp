@@ -34,16 +34,16 @@ struct CameraView {
 
 // One camera's pixel measurement of the target.
 struct PixelObservation {
-  int camera = 0;                                          // index into the CameraView list
-  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();         // raw (distorted) pixels
+  int camera = 0;                                            // index into the CameraView list
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();           // raw (distorted) pixels
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();  // zero = unknown: options' default sigma
 };
 
 // How the cameras that pass the outlier tests are combined.
 enum class SubsetPolicy {
-  AllWeighted,         // every inlier, weighted by its inverse covariance (minimum variance under the model)
-  BestPredictedPair,   // the inlier pair with the smallest predicted position variance (trace)
-  BestPredictedSubset, // the inlier subset of at most max_cameras with the smallest predicted variance
+  AllWeighted,          // every inlier, weighted by its inverse covariance (minimum variance under the model)
+  BestPredictedPair,    // the inlier pair with the smallest predicted position variance (trace)
+  BestPredictedSubset,  // the inlier subset of at most max_cameras with the smallest predicted variance
 };
 
 struct TriangulationOptions {
@@ -56,10 +56,10 @@ struct TriangulationOptions {
   double max_reprojection_error_px = 20.0;  // hard cap on any used observation's residual norm
   bool ransac = true;                       // RANSAC over camera pairs when >= ransac_min_cameras see it
   int ransac_min_cameras = 4;
-  bool use_pose_covariance = true;          // add each camera's pose uncertainty to its pixel covariance
+  bool use_pose_covariance = true;  // add each camera's pose uncertainty to its pixel covariance
   SubsetPolicy subset = SubsetPolicy::AllWeighted;
-  int max_cameras = 0;                      // BestPredictedSubset: size limit (0 = no limit)
-  int max_iterations = 15;                  // Gauss-Newton / Levenberg-Marquardt iterations
+  int max_cameras = 0;      // BestPredictedSubset: size limit (0 = no limit)
+  int max_iterations = 15;  // Gauss-Newton / Levenberg-Marquardt iterations
 };
 
 struct TriangulationResult {
@@ -91,8 +91,8 @@ Eigen::Matrix2d effective_covariance_px2(const CameraView& view, const PixelObse
 
 // Fisher information of the point (3x3, or its x-y block when fixed height) from these observations.
 Eigen::Matrix3d fisher_information(const std::vector<CameraView>& views,
-                                   const std::vector<PixelObservation>& observations,
-                                   const Eigen::Vector3d& point_map, const TriangulationOptions& options);
+                                   const std::vector<PixelObservation>& observations, const Eigen::Vector3d& point_map,
+                                   const TriangulationOptions& options);
 // Inverse of the Fisher information at point_map: the predicted covariance of a maximum-likelihood
 // estimate there, and, evaluated at the true point, the Cramer-Rao bound. z row/column zero when
 // fixed height. nullopt when the information is singular (e.g. one camera, or two collinear rays).
@@ -107,8 +107,9 @@ std::optional<Eigen::Matrix3d> cramer_rao_bound(const std::vector<CameraView>& v
 
 // Maximum-likelihood refinement: minimizes sum r^T S^-1 r of the pixel residuals r (S = effective
 // covariance) by Levenberg-Marquardt from `initial`. Fills position, covariance, residuals, chi2.
-TriangulationResult refine_point(const std::vector<CameraView>& views, const std::vector<PixelObservation>& observations,
-                                 const Eigen::Vector3d& initial, const TriangulationOptions& options);
+TriangulationResult refine_point(const std::vector<CameraView>& views,
+                                 const std::vector<PixelObservation>& observations, const Eigen::Vector3d& initial,
+                                 const TriangulationOptions& options);
 
 // Whole fix: at most one observation per camera; RANSAC over camera pairs when enough cameras see
 // the target, chi-square gate, refinement, subset policy. Never throws on data: !ok with a reason.

@@ -24,14 +24,14 @@ enum class PixelFormat { bgr8, mono8 };
 struct JpegHeader {
   int width = 0;
   int height = 0;
-  bool grayscale = false;       // single-component JPEG
-  std::string subsampling;      // "4:4:4", "4:2:2", "4:2:0", "gray", "4:4:0", "4:1:1", "unknown"
+  bool grayscale = false;   // single-component JPEG
+  std::string subsampling;  // "4:4:4", "4:2:2", "4:2:0", "gray", "4:4:0", "4:1:1", "unknown"
 };
 
 struct DecodeOptions {
   PixelFormat format = PixelFormat::bgr8;
-  int scale_denominator = 1;  // 1, 2, 4 or 8: output is ceil(width / d) x ceil(height / d)
-  bool fast_dct = false;      // faster, slightly less accurate IDCT
+  int scale_denominator = 1;   // 1, 2, 4 or 8: output is ceil(width / d) x ceil(height / d)
+  bool fast_dct = false;       // faster, slightly less accurate IDCT
   bool fast_upsample = false;  // nearest-neighbour chroma upsampling instead of fancy upsampling
   // Corrupt-but-decodable data (e.g. a truncated frame) is a warning by default: the decoder
   // returns what it could decode and last_warning() says why. true: warnings throw JpegError.

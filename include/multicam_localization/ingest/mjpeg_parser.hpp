@@ -20,8 +20,8 @@
 namespace mcl::ingest {
 
 struct MjpegFrame {
-  std::vector<uint8_t> data;  // the part's body (the JPEG), bytes unchanged
-  std::string content_type;   // "" when the part had none
+  std::vector<uint8_t> data;             // the part's body (the JPEG), bytes unchanged
+  std::string content_type;              // "" when the part had none
   std::optional<size_t> content_length;  // as announced by the part (may have been wrong)
   // X-Timestamp (wall clock, s) and X-Timestamp-Monotonic (s), as mjpg-streamer/ustreamer send.
   std::optional<double> timestamp_s;
@@ -30,7 +30,7 @@ struct MjpegFrame {
 };
 
 struct MjpegParserOptions {
-  size_t max_frame_bytes = 8u << 20;  // the upper bound on bytes per part: larger ones are skipped (oversize_parts)
+  size_t max_frame_bytes = 8u << 20;    // the upper bound on bytes per part: larger ones are skipped (oversize_parts)
   size_t max_header_bytes = 16u << 10;  // a part whose headers run longer is malformed
   // Drop parts whose body does not start with the JPEG SOI marker (malformed_parts) or does not end
   // with the EOI marker (missing_eoi_parts).
@@ -47,7 +47,9 @@ struct MjpegParserStats {
   uint64_t garbage_bytes = 0;              // non-whitespace bytes outside any part
   uint64_t delimiters = 0;                 // boundary delimiters seen (0: the stream has no frame boundary)
 
-  uint64_t dropped_parts() const { return oversize_parts + malformed_parts + content_length_mismatches + missing_eoi_parts; }
+  uint64_t dropped_parts() const {
+    return oversize_parts + malformed_parts + content_length_mismatches + missing_eoi_parts;
+  }
   MjpegParserStats& operator+=(const MjpegParserStats& other);
 };
 
@@ -97,7 +99,8 @@ class MjpegParser {
   size_t scan_ = 0;        // where the next delimiter search resumes
   size_t header_bytes_ = 0;
   bool discarding_ = false;
-  bool in_long_line_ = false;  // learning the boundary inside a line longer than a delimiter line  // skipping an oversize part: its bytes are not garbage
+  bool in_long_line_ = false;  // learning the boundary inside a line longer than a delimiter line  // skipping an
+                               // oversize part: its bytes are not garbage
   MjpegFrame part_;
 };
 

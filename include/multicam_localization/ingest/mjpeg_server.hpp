@@ -17,7 +17,7 @@ namespace mcl::ingest {
 struct MjpegServerOptions {
   // Loopback by default: the simulator and tests never expose a port to the network.
   std::string bind_address = "127.0.0.1";
-  int port = 0;  // 0: let the kernel pick a free port (see MjpegServer::port())
+  int port = 0;                       // 0: let the kernel pick a free port (see MjpegServer::port())
   std::string boundary = "mclframe";  // sent without the leading "--" in the Content-Type
   // false: parts carry no Content-Length (some cameras do this); clients must find the boundary.
   bool send_content_length = true;

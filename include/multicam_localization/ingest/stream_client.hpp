@@ -3,8 +3,8 @@
 // Never gives up: on a refused connection, an HTTP error, a dropped connection, a stall (no byte
 // for stall_timeout_s) or a stream that makes no progress (bytes flow but no complete frame for
 // stall_timeout_s, or in max_bytes_without_frame) it reconnects with capped exponential backoff,
-// and says why through the status callback. Credentials (from the URL's user:password@ or the options) are sent with HTTP
-// basic or digest auth and never appear in a message (see redact_url()).
+// and says why through the status callback. Credentials (from the URL's user:password@ or the options) are sent with
+// HTTP basic or digest auth and never appear in a message (see redact_url()).
 #pragma once
 
 #include "multicam_localization/ingest/mjpeg_parser.hpp"
@@ -21,12 +21,12 @@ struct StreamClientOptions {
   std::string username;  // override the URL's credentials when non-empty
   std::string password;
   double connect_timeout_s = 3.0;
-  double stall_timeout_s = 2.0;       // connected but no byte, or no complete frame, for this long: reconnect
+  double stall_timeout_s = 2.0;  // connected but no byte, or no complete frame, for this long: reconnect
   // Bytes received without a complete frame before the connection is given up; 0: 4 x
   // parser.max_frame_bytes (a stream of garbage on a fast link reconnects before stall_timeout_s).
   size_t max_bytes_without_frame = 0;
-  double reconnect_initial_s = 0.1;   // first retry delay; doubles per failed attempt...
-  double reconnect_max_s = 1.0;       // ...up to this
+  double reconnect_initial_s = 0.1;  // first retry delay; doubles per failed attempt...
+  double reconnect_max_s = 1.0;      // ...up to this
   // The URL serves single JPEGs (e.g. /?action=snapshot): poll it at this rate. Also used when a
   // stream URL turns out to answer image/jpeg. Must be > 0.
   double snapshot_rate_hz = 10.0;
@@ -49,9 +49,9 @@ struct StreamClientStats {
   uint64_t no_frame_timeouts = 0;  // connections given up: bytes flowed but no complete frame
   long last_http_status = 0;
   bool connected = false;
-  std::string last_error;             // "" until something went wrong; credentials redacted
-  double last_frame_steady_s = 0;     // 0: no frame yet
-  MjpegParserStats parser;            // summed over connections
+  std::string last_error;          // "" until something went wrong; credentials redacted
+  double last_frame_steady_s = 0;  // 0: no frame yet
+  MjpegParserStats parser;         // summed over connections
 };
 
 class MjpegStreamClient {

@@ -36,12 +36,13 @@ struct MarkerCandidate {
 };
 // The candidate a localizer uses: the one nearest the predicted pixel, or before there is a
 // prediction the largest. -1 when there is none. (The gate then decides whether it is the marker.)
-int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px, const std::vector<MarkerCandidate>& candidates);
+int pick_marker_candidate(const std::optional<Eigen::Vector2d>& predicted_px,
+                          const std::vector<MarkerCandidate>& candidates);
 
 struct MarkerProjection {
-  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();            // predicted blob centroid
-  Eigen::Matrix<double, 2, 3> J_pose = Eigen::Matrix<double, 2, 3>::Zero();    // d pixel / d (x, y, yaw)
-  Eigen::Matrix<double, 2, 3> J_point = Eigen::Matrix<double, 2, 3>::Zero();   // d pixel / d marker point (map)
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();                            // predicted blob centroid
+  Eigen::Matrix<double, 2, 3> J_pose = Eigen::Matrix<double, 2, 3>::Zero();   // d pixel / d (x, y, yaw)
+  Eigen::Matrix<double, 2, 3> J_point = Eigen::Matrix<double, 2, 3>::Zero();  // d pixel / d marker point (map)
   Eigen::Vector3d marker_map = Eigen::Vector3d::Zero();
 };
 
@@ -67,10 +68,10 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
 // centroid by -u dt, u = d pixel / d t, the marker's image velocity.
 struct TimeOffsetConfig {
   double initial_offset_s = 0.0;
-  double initial_std_s = 0.1;               // prior: stamps within ~0.1 s of the exposure
-  double random_walk_s_per_sqrt_s = 1e-4;   // clock drift: 0.1 ms per sqrt(s)
-  double min_image_speed_px_per_s = 20.0;   // slower marker images say too little for the jitter estimate
-  double jitter_forgetting = 0.02;          // weight of a new sample in the jitter estimate
+  double initial_std_s = 0.1;              // prior: stamps within ~0.1 s of the exposure
+  double random_walk_s_per_sqrt_s = 1e-4;  // clock drift: 0.1 ms per sqrt(s)
+  double min_image_speed_px_per_s = 20.0;  // slower marker images say too little for the jitter estimate
+  double jitter_forgetting = 0.02;         // weight of a new sample in the jitter estimate
   double max_jitter_s = 0.1;
   // Throws std::invalid_argument naming the field and its valid range.
   void validate() const;
@@ -107,10 +108,10 @@ struct PixelNoiseConfig {
   // Off by default: with it the fused error grew, live (sim_pipeline.test 0.72 -> 8.0 mm) and offline
   // (mcloc evaluate, free-running, 0.5 m/s: 0.87 -> 1.10 mm), though NEES came closer to 1. A smaller
   // R lets errors the white pixel model does not hold (calibration, timing) through.
-  bool adapt = false;         // false: k = 1, the detector's covariance as it comes
-  double min_scale = 0.05;    // bounds on k (variance ratio)
+  bool adapt = false;       // false: k = 1, the detector's covariance as it comes
+  double min_scale = 0.05;  // bounds on k (variance ratio)
   double max_scale = 20.0;
-  double step = 0.01;         // change of ln k per sample once settled (larger at the start)
+  double step = 0.01;  // change of ln k per sample once settled (larger at the start)
   // Throws std::invalid_argument naming the field and its valid range.
   void validate() const;
 };

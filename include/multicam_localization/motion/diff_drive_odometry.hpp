@@ -56,10 +56,10 @@ Eigen::Matrix3d step_covariance(const RobotParams& params, double dl_m, double d
 class DiffDriveOdometry {
  public:
   enum class Status {
-    kInitialized,       // first sample: counters taken as the baseline, pose unchanged
+    kInitialized,  // first sample: counters taken as the baseline, pose unchanged
     kUpdated,
-    kTimeWentBackwards, // stamp older than the previous one: baseline re-taken, pose kept
-    kImplausibleJump,   // ticks imply a wheel faster than max_wheel_speed_mps: re-baselined, pose kept
+    kTimeWentBackwards,  // stamp older than the previous one: baseline re-taken, pose kept
+    kImplausibleJump,    // ticks imply a wheel faster than max_wheel_speed_mps: re-baselined, pose kept
   };
 
   // velocity_window: number of steps averaged for the velocity estimate (like diff_drive_controller's

@@ -17,16 +17,16 @@ struct TickRecord {
   int32_t left, right;  // raw counters as wired
 };
 struct FixRecord {
-  double t;                  // capture stamp
-  double arrival_t;          // when the localizer gets it (>= t); NaN means t (no latency)
-  Eigen::Vector3d p_m;       // marker in map
+  double t;             // capture stamp
+  double arrival_t;     // when the localizer gets it (>= t); NaN means t (no latency)
+  Eigen::Vector3d p_m;  // marker in map
   Eigen::Matrix3d cov_m2;
 };
 // One camera's marker centroid (FusionFilter::add_camera_observation) and when it arrives.
 struct CameraObservationRecord {
-  int camera = 0;              // index into FusionInputs::cameras
-  double stamp_s = 0.0;        // the frame's stamp (camera clock or receipt time)
-  double arrival_s = 0.0;      // when the localizer gets it
+  int camera = 0;          // index into FusionInputs::cameras
+  double stamp_s = 0.0;    // the frame's stamp (camera clock or receipt time)
+  double arrival_s = 0.0;  // when the localizer gets it
   Eigen::Vector2d pixel_px = Eigen::Vector2d::Zero();
   Eigen::Matrix2d cov_px2 = Eigen::Matrix2d::Identity();
   // Non-empty: every marker-coloured blob of the frame; the one used is picked when the filter gets
@@ -66,12 +66,12 @@ struct CameraEvaluation {
 };
 
 struct FusionEvaluation {
-  double fused_rms_m = 0.0;     // position error of base_link at every odometry sample
+  double fused_rms_m = 0.0;  // position error of base_link at every odometry sample
   double fused_max_m = 0.0;
   double vision_rms_m = 0.0;    // the raw fixes: marker error in the horizontal plane
   double odometry_rms_m = 0.0;  // dead reckoning from the true start
   double odometry_final_m = 0.0;
-  double nees_mean = 0.0;       // (x, y, yaw): 3 for a consistent filter
+  double nees_mean = 0.0;           // (x, y, yaw): 3 for a consistent filter
   double nees_position_mean = 0.0;  // (x, y) alone: 2
   double nees_yaw_mean = 0.0;       // yaw alone: 1
   int samples = 0;
@@ -85,11 +85,11 @@ struct FusionEvaluation {
 // Everything a run gives the localizer: wheel ticks, position fixes and/or camera observations,
 // and the truth to score against.
 struct FusionInputs {
-  std::vector<TickRecord> ticks;          // sorted by time
-  std::vector<FixRecord> fixes;           // any order (played by arrival)
+  std::vector<TickRecord> ticks;  // sorted by time
+  std::vector<FixRecord> fixes;   // any order (played by arrival)
   std::vector<CameraSetup> cameras;
   std::vector<CameraObservationRecord> observations;  // any order (played by arrival)
-  std::vector<TruthRecord> truth;         // sorted by time
+  std::vector<TruthRecord> truth;                     // sorted by time
 };
 FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs,
                                  const EvaluationOptions& options = {});

@@ -54,15 +54,15 @@ using Vector5d = Eigen::Matrix<double, 5, 1>;
 using Matrix5d = Eigen::Matrix<double, 5, 5>;
 
 struct FusionConfig {
-  RobotParams robot;                      // wheel noise model, axle length, base_link -> marker offset
-  double history_length_s = 2.0;          // how late a measurement may arrive and still be used
-  double mahalanobis_threshold = 4.0;     // reject fixes with sqrt(r^T S^-1 r) above it (<= 0: no gate)
-  double time_jump_tolerance_s = 0.5;     // backwards jumps larger than this reset the filter
-  double accel_noise_mps2 = 0.5;          // std of the linear acceleration (extrapolation, v random walk)
+  RobotParams robot;                   // wheel noise model, axle length, base_link -> marker offset
+  double history_length_s = 2.0;       // how late a measurement may arrive and still be used
+  double mahalanobis_threshold = 4.0;  // reject fixes with sqrt(r^T S^-1 r) above it (<= 0: no gate)
+  double time_jump_tolerance_s = 0.5;  // backwards jumps larger than this reset the filter
+  double accel_noise_mps2 = 0.5;       // std of the linear acceleration (extrapolation, v random walk)
   double angular_accel_noise_radps2 = 1.0;
-  double min_step_variance_m2 = 1e-8;     // floor on the per-step odometry variance (numerics)
-  double initial_yaw_rad = 0.0;           // yaw used when the first fix initializes the filter
-  double initial_yaw_std_rad = 3.14;      // unknown until the motion gives it (yaw_from_motion_baseline_m)
+  double min_step_variance_m2 = 1e-8;  // floor on the per-step odometry variance (numerics)
+  double initial_yaw_rad = 0.0;        // yaw used when the first fix initializes the filter
+  double initial_yaw_std_rad = 3.14;   // unknown until the motion gives it (yaw_from_motion_baseline_m)
   // Fixes whose z variance is below this carry no height information (fixed-height triangulation
   // publishes the configured height with a zero or token variance): their z stays out of the gate.
   double min_height_variance_m2 = 1e-6;
@@ -92,10 +92,10 @@ struct FusionConfig {
 // Per camera, for add_camera_observation.
 struct CameraFusionStats {
   uint64_t received = 0;
-  uint64_t accepted = 0;            // projection updates (and single-view fixes while starting)
-  uint64_t rejected_outlier = 0;    // failed the Mahalanobis gate
+  uint64_t accepted = 0;          // projection updates (and single-view fixes while starting)
+  uint64_t rejected_outlier = 0;  // failed the Mahalanobis gate
   uint64_t rejected_too_old = 0;
-  uint64_t rejected_invalid = 0;    // non-finite, bad covariance, marker behind the camera
+  uint64_t rejected_invalid = 0;  // non-finite, bad covariance, marker behind the camera
   double last_mahalanobis = 0.0;
 };
 
@@ -106,10 +106,10 @@ struct FusionStats {
   uint64_t fixes_rejected_outlier = 0;
   uint64_t fixes_rejected_too_old = 0;
   uint64_t fixes_rejected_invalid = 0;
-  uint64_t late_measurements = 0;        // inserted into the history and re-applied
-  uint64_t resets = 0;                    // time jumps backwards
-  uint64_t reinitializations = 0;         // after reinitialize_after_rejections outliers in a row
-  uint64_t yaw_initializations = 0;       // yaw taken from the motion (yaw_from_motion_baseline_m)
+  uint64_t late_measurements = 0;    // inserted into the history and re-applied
+  uint64_t resets = 0;               // time jumps backwards
+  uint64_t reinitializations = 0;    // after reinitialize_after_rejections outliers in a row
+  uint64_t yaw_initializations = 0;  // yaw taken from the motion (yaw_from_motion_baseline_m)
   double last_mahalanobis = 0.0;
   std::string last_warning;
 };
@@ -182,19 +182,19 @@ class FusionFilter {
   struct Measurement {
     Kind kind;
     double t;
-    Pose2D odom;               // kOdometry; kSetPose: the pose
-    Eigen::Vector3d z;         // kPosition: point; kYaw: z[0]; kProjection: pixel in z.head(2)
-    Eigen::Matrix3d R;         // kPosition: 3x3; kYaw: R(0,0); kSetPose: 3x3; kProjection: 2x2 px^2
+    Pose2D odom;        // kOdometry; kSetPose: the pose
+    Eigen::Vector3d z;  // kPosition: point; kYaw: z[0]; kProjection: pixel in z.head(2)
+    Eigen::Matrix3d R;  // kPosition: 3x3; kYaw: R(0,0); kSetPose: 3x3; kProjection: 2x2 px^2
     bool use_z = true;
-    int camera = -1;           // kProjection
+    int camera = -1;                     // kProjection
     double offset_at_insertion_s = 0.0;  // kProjection: t = stamp - this
   };
   // What apply() saw of a measurement: for the gate's statistics and the time offsets.
   struct Innovation {
     double mahalanobis = 0.0;
-    Eigen::Vector2d r_px = Eigen::Vector2d::Zero();   // kProjection
-    Eigen::Matrix2d S_px2 = Eigen::Matrix2d::Zero();  // kProjection, without the jitter term
-    Eigen::Matrix2d S_state_px2 = Eigen::Matrix2d::Zero();   // H P H^T
+    Eigen::Vector2d r_px = Eigen::Vector2d::Zero();            // kProjection
+    Eigen::Matrix2d S_px2 = Eigen::Matrix2d::Zero();           // kProjection, without the jitter term
+    Eigen::Matrix2d S_state_px2 = Eigen::Matrix2d::Zero();     // H P H^T
     Eigen::Matrix2d R_detector_px2 = Eigen::Matrix2d::Zero();  // the detector's, unscaled
     Eigen::Vector2d u_px_per_s = Eigen::Vector2d::Zero();
     bool projected = false;
@@ -212,7 +212,7 @@ class FusionFilter {
     // Started from a fix: the time offsets are held until then (time_offset_hold_s after the start).
     double hold_offsets_until_t = -1e300;
     Eigen::MatrixXd P;
-    Pose2D odom_ref;                     // odom -> base_link at time t
+    Pose2D odom_ref;                       // odom -> base_link at time t
     std::optional<Measurement> last_odom;  // newest odometry sample applied
   };
   struct Entry {

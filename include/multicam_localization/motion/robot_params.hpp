@@ -33,11 +33,11 @@ struct WheelNoise {
 };
 
 struct RobotParams {
-  int ticks_per_rev = 22016;      // 512-pulse encoder x 43:1 gear (seed 001, section 5)
+  int ticks_per_rev = 22016;  // 512-pulse encoder x 43:1 gear (seed 001, section 5)
   double wheel_radius_m = 0.035;
-  double axle_length_m = 0.235;   // distance between the two wheel contact points
+  double axle_length_m = 0.235;  // distance between the two wheel contact points
   bool invert_left = false;
-  bool invert_right = true;       // the lab robot's right encoder counts backwards going forward
+  bool invert_right = true;  // the lab robot's right encoder counts backwards going forward
   // base_link -> marker (the coloured head the cameras see), in base_link.
   Eigen::Vector3d marker_offset_m{0.0, 0.0, 1.65};
   WheelNoise noise;

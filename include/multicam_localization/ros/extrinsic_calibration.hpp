@@ -15,14 +15,14 @@
 namespace mcl::ros_glue {
 
 struct ExtrinsicCalibratorOptions {
-  std::vector<std::string> cameras;              // ~cameras (their <name>/image_raw and <name>/camera_info)
-  std::string method = "all";                    // ~method: points, board, tags or all
-  std::string reference_file;                    // ~reference_points_file
-  std::string tags_file;                         // ~tags_file ("" = only the reference file's tags)
+  std::vector<std::string> cameras;                 // ~cameras (their <name>/image_raw and <name>/camera_info)
+  std::string method = "all";                       // ~method: points, board, tags or all
+  std::string reference_file;                       // ~reference_points_file
+  std::string tags_file;                            // ~tags_file ("" = only the reference file's tags)
   std::string extrinsics_file = "extrinsics.yaml";  // ~extrinsics_file
-  calib::CalibrationBounds bounds;               // ~max_rms_px, ~max_centre_sd_m, ~max_reference_fit_m
-  bool refine_jointly = true;                    // ~refine_jointly: when cameras share targets
-  calib::ExtrinsicInputs inputs;                 // ~tag_family, ~*_sigma_px, ~max_numbering_rms_px, ~hsv, ~min_blob_area_px2
+  calib::CalibrationBounds bounds;                  // ~max_rms_px, ~max_centre_sd_m, ~max_reference_fit_m
+  bool refine_jointly = true;                       // ~refine_jointly: when cameras share targets
+  calib::ExtrinsicInputs inputs;  // ~tag_family, ~*_sigma_px, ~max_numbering_rms_px, ~hsv, ~min_blob_area_px2
 };
 // Throws std::invalid_argument saying which parameter is wrong.
 ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::NodeHandle& pnh);

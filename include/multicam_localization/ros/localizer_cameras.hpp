@@ -23,18 +23,18 @@
 namespace mcl::ros_glue {
 
 struct LocalizerCameraOptions {
-  std::vector<std::string> cameras;       // ~cameras: empty = no camera input (fixes only)
+  std::vector<std::string> cameras;  // ~cameras: empty = no camera input (fixes only)
   std::string observations_topic = "blobs";
   std::string class_name = "head";
   std::string map_frame = "map";
-  double marker_radius_m = 0.0;           // > 0: the marker is a sphere (its centroid offset is modelled)
-  double default_pixel_sigma_px = 1.0;    // for observations without a covariance
+  double marker_radius_m = 0.0;                  // > 0: the marker is a sphere (its centroid offset is modelled)
+  double default_pixel_sigma_px = 1.0;           // for observations without a covariance
   std::map<std::string, double> time_offsets_s;  // ~time_offsets_s: {camera: seconds}, start values
   double time_offset_std_s = 0.1;
   // Cameras that start from ~time_offsets_file: the prior std of their offset (the saved std grown
   // by the clock drift since the file was written) instead of time_offset_std_s.
   std::map<std::string, double> time_offset_start_std_s;
-  std::string time_offsets_file;          // "" = do not save; written atomically every 10 s and at exit
+  std::string time_offsets_file;  // "" = do not save; written atomically every 10 s and at exit
 };
 
 // Reads the options above from the private namespace; throws std::invalid_argument naming the

@@ -34,7 +34,8 @@ struct RigCalibrationOptions {
   calib::ExtrinsicInputs inputs;
 };
 // The node's options plus the ~rig_* parameters. Throws std::invalid_argument naming a bad one.
-RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle& pnh, const ExtrinsicCalibratorOptions& base);
+RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle& pnh,
+                                                          const ExtrinsicCalibratorOptions& base);
 
 class RigCalibrationService {
  public:
@@ -42,7 +43,8 @@ class RigCalibrationService {
                         tf2_ros::StaticTransformBroadcaster& broadcaster);
 
  private:
-  bool on_service(multicam_localization::CalibrateRig::Request& req, multicam_localization::CalibrateRig::Response& res);
+  bool on_service(multicam_localization::CalibrateRig::Request& req,
+                  multicam_localization::CalibrateRig::Response& res);
   bool fail(multicam_localization::CalibrateRig::Response& res, const std::string& message);
   void on_image(size_t camera, const sensor_msgs::ImageConstPtr& msg);
   void publish_progress();

@@ -16,21 +16,21 @@
 namespace mcl::ros_glue {
 
 struct SimLabOptions {
-  sim::LabConfig lab = sim::LabConfig::default_lab();  // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
-                                                       // ~wheel_slip_sigma, ~tick_noise, ~undistorted,
-                                                       // ~stereo, ~stereo_supersampling, ~timing, ~fps,
-                                                       // ~speed_mps, ~blind_all_but, ~blind_from_s,
-                                                       // ~blind_until_s
-  uint64_t seed = 1;                                   // ~seed
-  double fps = 10.0;                                   // ~fps, 1..30
+  sim::LabConfig lab = sim::LabConfig::default_lab();       // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
+                                                            // ~wheel_slip_sigma, ~tick_noise, ~undistorted,
+                                                            // ~stereo, ~stereo_supersampling, ~timing, ~fps,
+                                                            // ~speed_mps, ~blind_all_but, ~blind_from_s,
+                                                            // ~blind_until_s
+  uint64_t seed = 1;                                        // ~seed
+  double fps = 10.0;                                        // ~fps, 1..30
   std::string map_frame = "map", base_frame = "base_link";  // ~map_frame, ~base_frame
-  double cmd_vel_timeout_s = 0.5;                      // ~cmd_vel_timeout_s
-  double tick_rate_hz = 50.0;                          // ~tick_rate_hz, (0, 1000]
-  int base_port = 0;                                   // ~base_port (0 = any free port)
-  std::string camera_info_dir;                         // ~camera_info_dir ("" = none written)
-  std::string truth_prefix = "truth/";                 // ~truth_prefix
-  int drop_camera = -1;                                // index of ~drop_camera ("" = -1: none)
-  double drop_after_s = 0.0;                           // ~drop_after_s
+  double cmd_vel_timeout_s = 0.5;                           // ~cmd_vel_timeout_s
+  double tick_rate_hz = 50.0;                               // ~tick_rate_hz, (0, 1000]
+  int base_port = 0;                                        // ~base_port (0 = any free port)
+  std::string camera_info_dir;                              // ~camera_info_dir ("" = none written)
+  std::string truth_prefix = "truth/";                      // ~truth_prefix
+  int drop_camera = -1;                                     // index of ~drop_camera ("" = -1: none)
+  double drop_after_s = 0.0;                                // ~drop_after_s
 };
 // Throws std::invalid_argument saying which parameter is wrong.
 SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh);

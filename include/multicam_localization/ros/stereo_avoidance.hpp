@@ -9,8 +9,8 @@
 #include "multicam_localization/stereo/rectification.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
-#include <diagnostic_updater/update_functions.h>
 #include <diagnostic_updater/publisher.h>
+#include <diagnostic_updater/update_functions.h>
 #include <dynamic_reconfigure/server.h>
 #include <image_transport/image_transport.h>
 #include <image_transport/subscriber_filter.h>

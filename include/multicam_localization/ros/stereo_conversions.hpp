@@ -15,13 +15,15 @@ namespace mcl::ros_glue {
 // As stereo_image_proc publishes it: 32FC1 disparities d' = d - (cx_left - cx_right) so that
 // Z = f * T / d'; f, T (baseline, m), the valid window, min/max disparity of the search range
 // (offset the same way), delta_d = 1/16 px; invalid pixels = min_disparity - 1.
-stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header, const stereo::DisparityResult& result,
+stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header,
+                                                   const stereo::DisparityResult& result,
                                                    const stereo::RectifiedGeometry& geometry,
                                                    const stereo::MatcherParams& params);
 
 // Same size, model and K, D, R, P: the same calibration (the header may differ).
 bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::CameraInfo& b);
 
-multicam_localization::Avoidance to_avoidance_msg(const std_msgs::Header& header, const stereo::AvoidanceResult& result);
+multicam_localization::Avoidance to_avoidance_msg(const std_msgs::Header& header,
+                                                  const stereo::AvoidanceResult& result);
 
 }  // namespace mcl::ros_glue

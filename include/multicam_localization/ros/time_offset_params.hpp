@@ -16,8 +16,8 @@ namespace mcl::ros_glue {
 // file is malformed. file_out, when given, receives ~time_offsets_file ("" when unset); saved_out,
 // when given, the file's entries for the cameras that start from it, and saved_age_s_out the
 // file's age (s since it was written).
-std::map<std::string, double> read_time_offset_params(const ros::NodeHandle& pnh, std::string* file_out = nullptr,
-                                                      std::map<std::string, motion::SavedTimeOffset>* saved_out = nullptr,
-                                                      double* saved_age_s_out = nullptr);
+std::map<std::string, double> read_time_offset_params(
+    const ros::NodeHandle& pnh, std::string* file_out = nullptr,
+    std::map<std::string, motion::SavedTimeOffset>* saved_out = nullptr, double* saved_age_s_out = nullptr);
 
 }  // namespace mcl::ros_glue

@@ -18,7 +18,8 @@ constexpr double kUnknownOrientationVariance = 1e6;
 geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Time& stamp, const std::string& frame_id);
 // covariance_m2 goes into the position block; a zero z variance (fixed height) is replaced by
 // fixed_height_variance_m2 so the matrix stays positive definite for consumers that invert it.
-geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vector3d& p, const Eigen::Matrix3d& covariance_m2,
+geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vector3d& p,
+                                                              const Eigen::Matrix3d& covariance_m2,
                                                               const ros::Time& stamp, const std::string& frame_id,
                                                               double fixed_height_variance_m2);
 

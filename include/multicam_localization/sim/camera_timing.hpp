@@ -54,11 +54,11 @@ std::vector<CameraTiming> timing_for_preset(TimingPreset preset, int num_cameras
 
 struct FrameEvent {
   int camera = 0;
-  int64_t index = 0;              // frame number of this camera (0, 1, ...)
-  double exposure_s = 0.0;        // true exposure instant (ground truth is taken here)
+  int64_t index = 0;                     // frame number of this camera (0, 1, ...)
+  double exposure_s = 0.0;               // true exposure instant (ground truth is taken here)
   std::optional<double> camera_stamp_s;  // the X-Timestamp it sends, in its own clock; nullopt if none
-  double arrival_s = 0.0;         // when the host receives it
-  bool dropped = false;           // lost in transport (never arrives)
+  double arrival_s = 0.0;                // when the host receives it
+  bool dropped = false;                  // lost in transport (never arrives)
 
   double latency_s() const { return arrival_s - exposure_s; }
 };
@@ -70,7 +70,8 @@ FrameEvent frame_event(const std::vector<CameraTiming>& timing, int camera, int6
 
 // Every frame of every camera exposed in [t0_s, t1_s), sorted by arrival_s (dropped ones included,
 // flagged; ties by camera, then index).
-std::vector<FrameEvent> frame_schedule(const std::vector<CameraTiming>& timing, double t0_s, double t1_s, uint64_t seed);
+std::vector<FrameEvent> frame_schedule(const std::vector<CameraTiming>& timing, double t0_s, double t1_s,
+                                       uint64_t seed);
 
 // The first frame index of a camera exposed at or after t (0 for t before the phase).
 int64_t first_frame_at_or_after(const CameraTiming& timing, double t_s);

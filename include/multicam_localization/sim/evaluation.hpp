@@ -44,23 +44,23 @@ nlohmann::json number_or_null(double v);
 detect::BlobDetectorParams marker_blob_params(const LabConfig& config);
 
 struct CameraSample {
-  bool visible = false;   // the marker's centre is in the image and unoccluded (truth)
-  bool detected = false;  // the detector found the marker's class
+  bool visible = false;                                  // the marker's centre is in the image and unoccluded (truth)
+  bool detected = false;                                 // the detector found the marker's class
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();       // detected centroid (corrected if enabled)
   Eigen::Vector2d true_pixel = Eigen::Vector2d::Zero();  // projection of the true centre
   Eigen::Vector2d sphere_offset_px = Eigen::Vector2d::Zero();  // ellipse centre - projected centre (truth)
-  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();   // the detector's
+  Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Zero();    // the detector's
 };
 
 struct FrameResult {
   double t_s = 0.0;
   Eigen::Vector3d truth_m = Eigen::Vector3d::Zero();  // marker centre in map
   std::vector<CameraSample> cameras;
-  geometry::TriangulationResult fix;            // the pipeline (options.triangulation)
-  geometry::TriangulationResult fix_uncorrected;  // same, centroids without the sphere correction
+  geometry::TriangulationResult fix;               // the pipeline (options.triangulation)
+  geometry::TriangulationResult fix_uncorrected;   // same, centroids without the sphere correction
   geometry::TriangulationResult fix_fixed_height;  // known marker height
-  geometry::TriangulationResult fix_best_pair;  // the pair with the smallest predicted variance
-  std::optional<Eigen::Vector3d> fix_all_dlt;   // plain linear DLT on every detection (no weights, no gate)
+  geometry::TriangulationResult fix_best_pair;     // the pair with the smallest predicted variance
+  std::optional<Eigen::Vector3d> fix_all_dlt;      // plain linear DLT on every detection (no weights, no gate)
   // Linear DLT of every camera pair (a < b, row-major order of pairs), the source report's approach.
   std::vector<std::optional<Eigen::Vector3d>> pair_dlt;
   double fix_time_us = 0.0;  // the pipeline's triangulate() call

@@ -106,7 +106,9 @@ class Lab {
   // Thread-safe (const; the robot may be commanded concurrently).
   cv::Mat render(int camera, double t) const;
   std::vector<uint8_t> render_jpeg(int camera, double t) const;
-  std::vector<uint8_t> encode_jpeg(const cv::Mat& bgr) const { return encode_jpeg_bgr(bgr, config_.render.jpeg_quality); }
+  std::vector<uint8_t> encode_jpeg(const cv::Mat& bgr) const {
+    return encode_jpeg_bgr(bgr, config_.render.jpeg_quality);
+  }
   // Noise-free static scene (no robot) and its per-pixel z-depth in the optical frame (CV_32F, m).
   const cv::Mat& static_image(int camera) const;
   const cv::Mat& static_depth(int camera) const;

@@ -24,14 +24,14 @@ struct CameraConfig {
   int height = 720;
   double fx = 1255.0, fy = 1255.0, cx = 639.5, cy = 359.5;
   std::vector<double> D = std::vector<double>(5, 0.0);  // plumb_bob k1 k2 p1 p2 k3 (all zero = no distortion)
-  Eigen::Vector3d position_m{0.0, 0.0, 2.0};  // optical centre in map
-  Eigen::Vector3d look_at_m{0.0, 0.0, 0.0};   // point on the optical axis, in map
-  double roll_rad = 0.0;                      // rotation about the optical axis (positive: clockwise in the image)
+  Eigen::Vector3d position_m{0.0, 0.0, 2.0};            // optical centre in map
+  Eigen::Vector3d look_at_m{0.0, 0.0, 0.0};             // point on the optical axis, in map
+  double roll_rad = 0.0;  // rotation about the optical axis (positive: clockwise in the image)
 };
 
 struct ReferencePoint {
-  int id = 1;                    // the number printed next to it (1-based, as in the lab)
-  Eigen::Vector3d position_m;    // centre of the disc in map (on the floor: z = 0)
+  int id = 1;                  // the number printed next to it (1-based, as in the lab)
+  Eigen::Vector3d position_m;  // centre of the disc in map (on the floor: z = 0)
 };
 
 // A printed checkerboard lying on the floor. Inner corner (col c, row r) is at
@@ -117,7 +117,7 @@ struct LabConfig {
   std::vector<ReferencePoint> reference_points;
   double reference_point_radius_m = 0.04;
   Eigen::Vector3d reference_point_bgr{0.0, 110.0, 255.0};  // bright orange
-  bool draw_reference_numbers = true;                     // the printed numbers next to the discs
+  bool draw_reference_numbers = true;                      // the printed numbers next to the discs
 
   CheckerboardConfig board;
   std::vector<TagConfig> tags;

@@ -46,7 +46,7 @@ struct RobotConfig {
   double axle_length_m = 0.235;
   int ticks_per_rev = 22016;  // 512-pulse encoder x 43:1 gear
   bool invert_left = false;
-  bool invert_right = true;   // the right encoder counts backwards when driving forward
+  bool invert_right = true;  // the right encoder counts backwards when driving forward
   // Counter values at t = 0 (raw, as the hardware reports them); set near INT32_MAX to exercise wrap.
   int32_t initial_left_ticks = 0;
   int32_t initial_right_ticks = 0;
@@ -85,9 +85,9 @@ struct WheelTicks {
 
 struct RobotState {
   Pose2D pose;
-  double v_mps = 0.0;             // forward speed of base_link
-  double w_radps = 0.0;           // yaw rate
-  double left_wheel_rad = 0.0;    // accumulated wheel rotation since t = 0 (forward positive, with slip)
+  double v_mps = 0.0;           // forward speed of base_link
+  double w_radps = 0.0;         // yaw rate
+  double left_wheel_rad = 0.0;  // accumulated wheel rotation since t = 0 (forward positive, with slip)
   double right_wheel_rad = 0.0;
 };
 
@@ -134,8 +134,8 @@ class DiffDriveRobot {
   RobotConfig config_;
   uint64_t seed_ = 0;
   double loop_period_s_ = 0.0;
-  std::vector<Piece> loop_;   // one loop of the script, t0 relative to the loop start
-  RobotState loop_delta_;     // state change over one loop (pose as a relative SE(2) motion)
+  std::vector<Piece> loop_;  // one loop of the script, t0 relative to the loop start
+  RobotState loop_delta_;    // state change over one loop (pose as a relative SE(2) motion)
   mutable std::mutex mutex_;
   std::vector<Piece> commanded_;  // velocity-command pieces in time order
   bool pruned_ = false;           // commanded_ lost its oldest pieces: earlier times are gone

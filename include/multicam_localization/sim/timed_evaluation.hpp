@@ -64,8 +64,8 @@ struct TimedFrame {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // the marker blob's centroid (raw)
   Eigen::Matrix2d covariance_px2 = Eigen::Matrix2d::Identity();
   Eigen::Vector3d truth_m = Eigen::Vector3d::Zero();  // marker at the exposure instant
-  bool marker_visible = false;     // truth: the camera sees the marker (not occluded, in the image)
-  bool false_positive = false;     // detected, but farther than false_positive_px from the truth
+  bool marker_visible = false;                        // truth: the camera sees the marker (not occluded, in the image)
+  bool false_positive = false;                        // detected, but farther than false_positive_px from the truth
 };
 
 // Renders, encodes, decodes and detects every frame that arrives (dropped ones are skipped).
@@ -74,8 +74,8 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
 
 // Both estimators on `frames`, odometry-only, per-camera offsets against truth, rates. track, when
 // given, receives the localizer's estimate against the truth at every wheel tick.
-nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing, const std::vector<TimedFrame>& frames,
-                              const TimedEvaluationOptions& options,
+nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
+                              const std::vector<TimedFrame>& frames, const TimedEvaluationOptions& options,
                               std::vector<motion::EvaluatedSample>* track = nullptr);
 
 }  // namespace mcl::sim

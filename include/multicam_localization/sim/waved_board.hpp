@@ -18,14 +18,14 @@ namespace mcl::sim {
 
 struct WavedBoardConfig {
   std::string target = "charuco:7x5:0.1:0.075:DICT_4X4_250";
-  double path_radius_m = 1.1;       // the carrier walks an ellipse-like loop around the room centre
-  double path_period_s = 40.0;      // one loop
-  double height_m = 1.35;           // board centre height (a person holding it at the chest)
-  double height_swing_m = 0.25;     // raised and lowered
-  double turn_period_s = 16.0;      // the board faces every direction once per turn period
-  double tilt_deg = 30.0;           // waved back and forth by up to this much about its axes
-  double px_per_m = 2000.0;         // texture resolution
-  int supersampling = 3;            // S x S rays per pixel
+  double path_radius_m = 1.1;        // the carrier walks an ellipse-like loop around the room centre
+  double path_period_s = 40.0;       // one loop
+  double height_m = 1.35;            // board centre height (a person holding it at the chest)
+  double height_swing_m = 0.25;      // raised and lowered
+  double turn_period_s = 16.0;       // the board faces every direction once per turn period
+  double tilt_deg = 30.0;            // waved back and forth by up to this much about its axes
+  double px_per_m = 2000.0;          // texture resolution
+  int supersampling = 3;             // S x S rays per pixel
   double ink = 25.0, paper = 215.0;  // grey levels of the print under the lab's light
 };
 
@@ -47,7 +47,7 @@ class WavedBoard {
   calib::TargetSpec target_;
   std::vector<cv::Mat> texture_levels_;  // CV_32F, level k at px_per_m / 2^k
   int margin_px_ = 0;
-  std::vector<cv::Mat> rays_;            // per camera: CV_32FC2 normalized undistorted (x, y) per pixel centre
+  std::vector<cv::Mat> rays_;  // per camera: CV_32FC2 normalized undistorted (x, y) per pixel centre
 };
 
 }  // namespace mcl::sim

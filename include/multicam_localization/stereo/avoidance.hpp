@@ -15,9 +15,9 @@
 namespace mcl::stereo {
 
 struct AvoidanceParams {
-  double threat_distance_m = 1.5;     // a pixel nearer than this is an obstacle
-  double occupancy_threshold = 0.2;   // a cell with a larger obstacle share raises the threat flag
-  double min_valid_fraction = 0.2;    // a cell with fewer valid pixels is unknown: never chosen
+  double threat_distance_m = 1.5;    // a pixel nearer than this is an obstacle
+  double occupancy_threshold = 0.2;  // a cell with a larger obstacle share raises the threat flag
+  double min_valid_fraction = 0.2;   // a cell with fewer valid pixels is unknown: never chosen
   // Hysteresis: switch away from the current cell only if another one is at least this much less
   // occupied (absolute share), or if the current one becomes unknown.
   double switch_margin = 0.1;
@@ -49,11 +49,11 @@ GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_cam, const cv::
 
 struct AvoidanceResult {
   // Row-major from the top-left (0 1 2 / 3 4 5 / 6 7 8), as msg/Avoidance.
-  std::array<float, 9> occupancy{};       // share of the cell's valid pixels nearer than threat_distance_m
-  std::array<float, 9> valid_fraction{};  // share of the cell's pixels with a valid disparity
-  std::array<float, 9> nearest_m{};       // robust nearest obstacle depth (see nearest_percentile); +inf when none
+  std::array<float, 9> occupancy{};        // share of the cell's valid pixels nearer than threat_distance_m
+  std::array<float, 9> valid_fraction{};   // share of the cell's pixels with a valid disparity
+  std::array<float, 9> nearest_m{};        // robust nearest obstacle depth (see nearest_percentile); +inf when none
   std::array<float, 9> ground_fraction{};  // share of the cell's valid pixels that are floor (0 without a ground plane)
-  std::array<cv::Rect, 9> cells{};        // pixel rectangles of the cells
+  std::array<cv::Rect, 9> cells{};         // pixel rectangles of the cells
   int chosen_cell = 4;
   double yaw_rad = 0;    // positive to the right (+x optical)
   double pitch_rad = 0;  // positive downwards (+y optical)

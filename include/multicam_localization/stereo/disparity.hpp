@@ -34,14 +34,14 @@ struct MatcherParams {
   // num_disparities must be a positive multiple of 16 (see num_disparities_for_depth).
   int min_disparity = 0;
   int num_disparities = 64;
-  int block_size = 3;           // odd; StereoBM needs >= 5
-  int prefilter_cap = 63;       // SGBM 1..63, BM 1..63
-  int p1 = 0;                   // SGBM smoothness penalties; 0 = OpenCV's advice 8*bs^2 and 32*bs^2
+  int block_size = 3;      // odd; StereoBM needs >= 5
+  int prefilter_cap = 63;  // SGBM 1..63, BM 1..63
+  int p1 = 0;              // SGBM smoothness penalties; 0 = OpenCV's advice 8*bs^2 and 32*bs^2
   int p2 = 0;
-  int uniqueness_ratio = 10;    // percent
+  int uniqueness_ratio = 10;  // percent
   int speckle_window_size = 100;
-  int speckle_range = 32;       // in 1/16 px when filtering, as OpenCV takes it
-  int disp12_max_diff = 1;      // matcher's own left-right check in px; < 0 disables
+  int speckle_range = 32;   // in 1/16 px when filtering, as OpenCV takes it
+  int disp12_max_diff = 1;  // matcher's own left-right check in px; < 0 disables
   int bm_texture_threshold = 10;
   int bm_prefilter_size = 9;
 
@@ -50,7 +50,7 @@ struct MatcherParams {
   // third fewer bad-2 pixels than the source's lambda 8000 / sigma 1.5, which smooths across depth edges.
   double wls_lambda = 1000.0;
   double wls_sigma = 0.6;
-  int wls_lrc_threshold = 24;   // left-right consistency threshold of the confidence, in 1/16 px
+  int wls_lrc_threshold = 24;  // left-right consistency threshold of the confidence, in 1/16 px
   // bench_stereo (aloe 640x480): half runs ~5x faster than OpenCV's full-resolution SGBM_3WAY+WLS
   // with bad-2 below plain SGBM's (bad-1 is worse); half_right keeps bad-1 and bad-2 well below plain
   // SGBM at ~2.3x the peer's speed.
@@ -69,7 +69,6 @@ MatcherParams snapped(MatcherParams p);
 // "<method> <scale>[ + WLS]", e.g. "sgbm3way half + WLS".
 std::string describe(const MatcherParams& p);
 
-
 // Smallest multiple of 16 covering disparities from min_disparity up to the one of min_depth_m
 // (given the rectified geometry): the search range the calibration allows.
 int num_disparities_for_depth(const RectifiedGeometry& geometry, double min_depth_m, int min_disparity = 0);
@@ -77,7 +76,7 @@ int num_disparities_for_depth(const RectifiedGeometry& geometry, double min_dept
 struct StageTimes {
   double downscale_ms = 0;
   double left_ms = 0;
-  double right_ms = 0;   // overlaps left_ms when parallel_views
+  double right_ms = 0;  // overlaps left_ms when parallel_views
   double wls_ms = 0;
   double convert_ms = 0;
   double total_ms = 0;
@@ -118,9 +117,9 @@ cv::Mat opencv_disparity(const MatcherParams& params, const cv::Mat& left, const
 // Ground-truth comparison (Middlebury style): among pixels inside `roi` whose ground truth is
 // known (> 0), the share whose disparity is invalid or off by more than threshold_px.
 struct BadPixelStats {
-  double bad1 = 0;        // share (0..1) off by > 1 px or invalid
-  double bad2 = 0;        // share off by > 2 px or invalid
-  double density = 0;     // share with a valid disparity
+  double bad1 = 0;               // share (0..1) off by > 1 px or invalid
+  double bad2 = 0;               // share off by > 2 px or invalid
+  double density = 0;            // share with a valid disparity
   double mean_abs_error_px = 0;  // over the valid ones
   long evaluated = 0;
 };

@@ -18,9 +18,9 @@ struct SyntheticRectangle {
 };
 
 struct SyntheticPair {
-  cv::Mat left, right;   // CV_8UC1
-  cv::Mat disparity;     // CV_32F ground truth of the left view (px), 0 where nothing is hit
-  cv::Mat depth;         // CV_32F metres, 0 where nothing is hit
+  cv::Mat left, right;  // CV_8UC1
+  cv::Mat disparity;    // CV_32F ground truth of the left view (px), 0 where nothing is hit
+  cv::Mat depth;        // CV_32F metres, 0 where nothing is hit
 };
 
 // The nearest rectangle along each pixel's ray wins. Texture: band-limited random noise fixed to the
