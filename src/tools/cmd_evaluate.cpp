@@ -12,7 +12,9 @@
 
 namespace {
 
-int run_evaluate(const mcl::tools::ParsedArgs& args) {
+// The lab (default appearance `lab`, the evaluation's frame rate, the lab options) and the
+// evaluation's frames from the command line. Throws UsageError naming a bad option.
+mcl::sim::LabConfig evaluation_lab(const mcl::tools::ParsedArgs& args, mcl::sim::EvaluationOptions& options) {
   mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
   // A lab that looks like a lab unless --appearance clean: light, exposure, distractors, occluders,
   // rolling shutter (docs/lab-appearance.md).
@@ -20,7 +22,6 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   const long quality = args.get_int("jpeg-quality", config.render.jpeg_quality);
   if (quality < 1 || quality > 100) throw mcl::tools::UsageError("--jpeg-quality must be 1..100");
   config.render.jpeg_quality = static_cast<int>(quality);
-  mcl::sim::EvaluationOptions options;
   options.frames = static_cast<int>(args.get_int("frames", 100));
   if (options.frames <= 0) throw mcl::tools::UsageError("--frames must be > 0");
   options.frame_period_s = args.get_double("period-s", options.frame_period_s);
@@ -34,67 +35,82 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   config.robot.wheel_slip_sigma = args.get_double("wheel-slip-sigma", config.robot.wheel_slip_sigma);
   if (!(config.robot.wheel_slip_sigma >= 0.0 && config.robot.wheel_slip_sigma < 0.1))
     throw mcl::tools::UsageError("--wheel-slip-sigma must be in [0, 0.1)");
-  const mcl::sim::Lab lab(config, static_cast<uint64_t>(args.get_int("seed", 1)));
-  if (args.has("write-cameras")) {
-    std::vector<mcl::geometry::RigCamera> rig;
-    for (int c = 0; c < lab.num_cameras(); ++c) {
-      mcl::geometry::RigCamera rc;
-      rc.calibration = lab.calibration(c);
-      rc.view.name = lab.camera_name(c);
-      rc.view.camera = rc.calibration.pinhole();
-      rc.view.T_map_camera = lab.T_map_camera(c);
-      rc.frame_id = rc.view.name + "_optical";
-      rig.push_back(rc);
-    }
-    mcl::geometry::write_camera_rig_file(args.get("write-cameras"), rig);
+  return config;
+}
+
+void write_true_rig(const std::string& path, const mcl::sim::Lab& lab) {
+  std::vector<mcl::geometry::RigCamera> rig;
+  for (int c = 0; c < lab.num_cameras(); ++c) {
+    mcl::geometry::RigCamera rc;
+    rc.calibration = lab.calibration(c);
+    rc.view.name = lab.camera_name(c);
+    rc.view.camera = rc.calibration.pinhole();
+    rc.view.T_map_camera = lab.T_map_camera(c);
+    rc.frame_id = rc.view.name + "_optical";
+    rig.push_back(rc);
   }
-  if (lab.config().timing != mcl::sim::TimingPreset::kSynchronized) {
-    // Every camera on its own clock: there is no common instant to triangulate at, so the summary
-    // is the localizer's (per-camera projection updates with the wheel odometry) beside the former
-    // triangulate-then-fuse pipeline's, on the same frames.
-    mcl::sim::TimedEvaluationOptions timed;
-    timed.start_s = options.start_s;
-    timed.duration_s = options.frames * options.frame_period_s;
-    timed.sphere_correction = options.sphere_correction;
-    timed.timing_seed = lab.seed();
-    timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
-    timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
-    timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
-    timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
-    timed.time_offset_hold_s = args.get_double("time-offset-hold-s", timed.time_offset_hold_s);
-    timed.initialize_from_truth = !args.flag("start-from-cameras");
-    if (args.has("camera-poses"))
-      for (const auto& cam : mcl::geometry::read_camera_rig_file(args.get("camera-poses", "")))
-        timed.estimator_camera_poses[cam.view.name] = cam.view.T_map_camera;
-    timed.random_slip_variance_m2_per_m =
-        args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
-    timed.scale_random_walk_per_sqrt_m =
-        args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
-    if (!(timed.random_slip_variance_m2_per_m >= 0.0 && timed.random_slip_variance_m2_per_m < 1.0))
-      throw mcl::tools::UsageError("--filter-random-slip-variance must be in [0, 1) m^2/m");
-    if (!(timed.scale_random_walk_per_sqrt_m >= 0.0 && timed.scale_random_walk_per_sqrt_m <= 0.5))
-      throw mcl::tools::UsageError("--filter-scale-random-walk must be in [0, 0.5] per sqrt(m)");
-    timed.slip_variance_m2_per_m = args.get_double("filter-slip-variance", timed.slip_variance_m2_per_m);
-    if (!(timed.slip_variance_m2_per_m > 0.0 && timed.slip_variance_m2_per_m < 1.0))
-      throw mcl::tools::UsageError("--filter-slip-variance must be in (0, 1) m^2/m");
-    if (!(timed.receipt_latency_s >= 0.0 && timed.receipt_latency_s < 1.0))
-      throw mcl::tools::UsageError("--receipt-latency-s must be in [0, 1)");
-    const auto timed_frames = mcl::sim::observe_timed(lab, lab.camera_timing(), timed);
-    std::vector<mcl::motion::EvaluatedSample> track;
-    nlohmann::json summary = mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed,
-                                                      args.has("trajectory") ? &track : nullptr);
-    if (args.has("trajectory")) mcl::tools::write_trajectory_csv(args.get("trajectory"), track);
-    summary["timing"] = mcl::sim::name_of(lab.config().timing);
-    summary["frames_per_camera"] = options.frames;
-    summary["path_speed_mps"] = lab.config().path_speed_mps();
-    summary["wheel_slip_sigma"] = lab.config().robot.wheel_slip_sigma;
-    summary["tick_noise"] = lab.config().robot.tick_noise;
-    const bool ok = summary["fused_rms_m"].is_number();
-    summary["ok"] = ok;
-    if (!ok) summary["error"] = "no camera observation reached the filter: check that the cameras see the marker";
-    mcl::tools::emit(args, summary);
-    return ok ? 0 : 1;
-  }
+  mcl::geometry::write_camera_rig_file(path, rig);
+}
+
+// The localizer's options for a free-running run (the filter's noise model, its start, the camera
+// poses it is given). Throws UsageError naming a bad option.
+mcl::sim::TimedEvaluationOptions timed_options(const mcl::tools::ParsedArgs& args,
+                                               const mcl::sim::EvaluationOptions& options, const mcl::sim::Lab& lab) {
+  mcl::sim::TimedEvaluationOptions timed;
+  timed.start_s = options.start_s;
+  timed.duration_s = options.frames * options.frame_period_s;
+  timed.sphere_correction = options.sphere_correction;
+  timed.timing_seed = lab.seed();
+  timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
+  timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
+  timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
+  timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
+  timed.time_offset_hold_s = args.get_double("time-offset-hold-s", timed.time_offset_hold_s);
+  timed.initialize_from_truth = !args.flag("start-from-cameras");
+  if (args.has("camera-poses"))
+    for (const auto& cam : mcl::geometry::read_camera_rig_file(args.get("camera-poses", "")))
+      timed.estimator_camera_poses[cam.view.name] = cam.view.T_map_camera;
+  timed.random_slip_variance_m2_per_m =
+      args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
+  timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
+  if (!(timed.random_slip_variance_m2_per_m >= 0.0 && timed.random_slip_variance_m2_per_m < 1.0))
+    throw mcl::tools::UsageError("--filter-random-slip-variance must be in [0, 1) m^2/m");
+  if (!(timed.scale_random_walk_per_sqrt_m >= 0.0 && timed.scale_random_walk_per_sqrt_m <= 0.5))
+    throw mcl::tools::UsageError("--filter-scale-random-walk must be in [0, 0.5] per sqrt(m)");
+  timed.slip_variance_m2_per_m = args.get_double("filter-slip-variance", timed.slip_variance_m2_per_m);
+  if (!(timed.slip_variance_m2_per_m > 0.0 && timed.slip_variance_m2_per_m < 1.0))
+    throw mcl::tools::UsageError("--filter-slip-variance must be in (0, 1) m^2/m");
+  if (!(timed.receipt_latency_s >= 0.0 && timed.receipt_latency_s < 1.0))
+    throw mcl::tools::UsageError("--receipt-latency-s must be in [0, 1)");
+  return timed;
+}
+
+// Every camera on its own clock: there is no common instant to triangulate at, so the summary is
+// the localizer's (per-camera projection updates with the wheel odometry) beside the former
+// triangulate-then-fuse pipeline's, on the same frames.
+int run_free_running(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab,
+                     const mcl::sim::EvaluationOptions& options) {
+  const mcl::sim::TimedEvaluationOptions timed = timed_options(args, options, lab);
+  const auto timed_frames = mcl::sim::observe_timed(lab, lab.camera_timing(), timed);
+  std::vector<mcl::motion::EvaluatedSample> track;
+  nlohmann::json summary = mcl::sim::evaluate_timed(lab, lab.camera_timing(), timed_frames, timed,
+                                                    args.has("trajectory") ? &track : nullptr);
+  if (args.has("trajectory")) mcl::tools::write_trajectory_csv(args.get("trajectory"), track);
+  summary["timing"] = mcl::sim::name_of(lab.config().timing);
+  summary["frames_per_camera"] = options.frames;
+  summary["path_speed_mps"] = lab.config().path_speed_mps();
+  summary["wheel_slip_sigma"] = lab.config().robot.wheel_slip_sigma;
+  summary["tick_noise"] = lab.config().robot.tick_noise;
+  const bool ok = summary["fused_rms_m"].is_number();
+  summary["ok"] = ok;
+  if (!ok) summary["error"] = "no camera observation reached the filter: check that the cameras see the marker";
+  mcl::tools::emit(args, summary);
+  return ok ? 0 : 1;
+}
+
+// One trigger: each instant's views triangulated, then (--fusion) the fixes fused with the wheel ticks.
+int run_synchronized(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab,
+                     const mcl::sim::EvaluationOptions& options) {
   const auto frames = mcl::sim::run_evaluation(lab, options);
   nlohmann::json summary = mcl::sim::summarize_evaluation(lab, frames, options);
   summary["timing"] = mcl::sim::name_of(lab.config().timing);
@@ -119,6 +135,14 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   if (!ok) summary["error"] = "no frame gave a fix: check that at least 2 cameras see the marker";
   mcl::tools::emit(args, summary);
   return ok ? 0 : 1;
+}
+
+int run_evaluate(const mcl::tools::ParsedArgs& args) {
+  mcl::sim::EvaluationOptions options;
+  const mcl::sim::Lab lab(evaluation_lab(args, options), static_cast<uint64_t>(args.get_int("seed", 1)));
+  if (args.has("write-cameras")) write_true_rig(args.get("write-cameras"), lab);
+  if (lab.config().timing != mcl::sim::TimingPreset::kSynchronized) return run_free_running(args, lab, options);
+  return run_synchronized(args, lab, options);
 }
 
 MCLOC_COMMAND(

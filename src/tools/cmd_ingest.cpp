@@ -26,9 +26,8 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-int run_ingest(const mcl::tools::ParsedArgs& args) {
-  using namespace mcl::ingest;
-  StreamClientOptions options;
+mcl::ingest::StreamClientOptions client_options(const mcl::tools::ParsedArgs& args) {
+  mcl::ingest::StreamClientOptions options;
   options.url = args.require("url");
   options.username = args.get("username");
   options.password = args.get("password");
@@ -37,15 +36,14 @@ int run_ingest(const mcl::tools::ParsedArgs& args) {
   options.force_snapshot = args.flag("snapshot");
   options.snapshot_rate_hz = args.get_double("snapshot-rate-hz", 10.0);
   options.parser.max_frame_bytes = static_cast<size_t>(args.get_int("max-frame-bytes", 8 << 20));
-  const long wanted = args.get_int("frames", 100);
-  const double timeout_s = args.get_double("timeout-s", 20.0);
-  const bool decode = args.flag("decode");
-  DecodeOptions decode_options;
-  decode_options.scale_denominator = static_cast<int>(args.get_int("scale", 1));
-  if (args.flag("gray")) decode_options.format = PixelFormat::mono8;
-  if (wanted <= 0) throw mcl::tools::UsageError("--frames must be > 0");
-  JpegDecoder::scaled_size(1, 1, decode_options.scale_denominator);  // validates --scale
+  return options;
+}
 
+// What the stream delivered, counted from the client's thread (under `mutex`) until `wanted` frames.
+struct IngestTally {
+  long wanted = 0;
+  bool decode = false;
+  mcl::ingest::DecodeOptions decode_options;
   std::mutex mutex;
   std::condition_variable changed;
   long frames = 0, decode_failures = 0;
@@ -53,83 +51,103 @@ int run_ingest(const mcl::tools::ParsedArgs& args) {
   int width = 0, height = 0;
   double cpu_start = 0, time_start = 0, time_end = 0, cpu_end = 0;
   std::vector<double> latency_ms;
-  JpegDecoder decoder;
+  mcl::ingest::JpegDecoder decoder;
   cv::Mat image;
   std::vector<std::string> errors;
 
+  void on_frame(const mcl::ingest::MjpegFrame& frame, const mcl::ingest::FrameTiming& timing) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (frames >= wanted) return;
+    if (frames == 0) {  // measure from the first frame: connection set-up is not per-frame cost
+      cpu_start = process_cpu_s();
+      time_start = timing.receipt_steady_s;
+    } else {
+      bytes += frame.data.size();
+      if (frame.timestamp_s) latency_ms.push_back((timing.receipt_wall_s - *frame.timestamp_s) * 1000.0);
+    }
+    if (decode) {
+      try {
+        decoder.decode_into(frame.data.data(), frame.data.size(), image, decode_options);
+        width = image.cols;
+        height = image.rows;
+      } catch (const mcl::ingest::JpegError&) {
+        ++decode_failures;
+      }
+    }
+    if (++frames == wanted) {
+      cpu_end = process_cpu_s();
+      time_end = timing.receipt_steady_s;
+      changed.notify_all();
+    }
+  }
+  void on_message(const std::string& message, bool is_error) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (is_error && errors.size() < 20) errors.push_back(message);
+  }
+  // The summary; call with `mutex` held.
+  nlohmann::json result(const std::string& url, const mcl::ingest::StreamClientStats& stats) const {
+    const bool complete = frames >= wanted;
+    const long measured = std::max(0L, frames - 1);  // intervals after the first frame
+    const double elapsed = complete ? time_end - time_start : 0;
+    nlohmann::json r = {
+        {"url", mcl::ingest::MjpegStreamClient::redact_url(url)},
+        {"frames", frames},
+        {"complete", complete},
+        {"fps", complete && elapsed > 0 ? measured / elapsed : 0.0},
+        {"cpu_ms_per_frame", complete && measured > 0 ? (cpu_end - cpu_start) * 1000.0 / measured : 0.0},
+        {"mean_frame_bytes", measured > 0 ? static_cast<double>(bytes) / measured : 0.0},
+        {"decode", decode},
+        {"malformed_parts", stats.parser.malformed_parts},
+        {"oversize_parts", stats.parser.oversize_parts},
+        {"content_length_mismatches", stats.parser.content_length_mismatches},
+        {"missing_eoi_parts", stats.parser.missing_eoi_parts},
+        {"no_frame_timeouts", stats.no_frame_timeouts},
+        {"garbage_bytes", stats.parser.garbage_bytes},
+        {"reconnects", stats.reconnects},
+        {"stalls", stats.stalls},
+        {"last_http_status", stats.last_http_status},
+        {"errors", errors},
+    };
+    if (decode) {
+      r["decode_failures"] = decode_failures;
+      r["width"] = width;
+      r["height"] = height;
+    }
+    if (!latency_ms.empty()) {
+      // Only meaningful when the server's clock is this machine's (loopback, or synced with PTP/chrony).
+      r["server_to_receipt_ms_p50"] = percentile(latency_ms, 50);
+      r["server_to_receipt_ms_p95"] = percentile(latency_ms, 95);
+    }
+    return r;
+  }
+};
+
+int run_ingest(const mcl::tools::ParsedArgs& args) {
+  using namespace mcl::ingest;
+  const StreamClientOptions options = client_options(args);
+  IngestTally tally;
+  tally.wanted = args.get_int("frames", 100);
+  const double timeout_s = args.get_double("timeout-s", 20.0);
+  tally.decode = args.flag("decode");
+  tally.decode_options.scale_denominator = static_cast<int>(args.get_int("scale", 1));
+  if (args.flag("gray")) tally.decode_options.format = PixelFormat::mono8;
+  if (tally.wanted <= 0) throw mcl::tools::UsageError("--frames must be > 0");
+  JpegDecoder::scaled_size(1, 1, tally.decode_options.scale_denominator);  // validates --scale
+
   MjpegStreamClient client(
-      options,
-      [&](MjpegFrame&& frame, const FrameTiming& timing) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (frames >= wanted) return;
-        if (frames == 0) {  // measure from the first frame: connection set-up is not per-frame cost
-          cpu_start = process_cpu_s();
-          time_start = timing.receipt_steady_s;
-        } else {
-          bytes += frame.data.size();
-          if (frame.timestamp_s) latency_ms.push_back((timing.receipt_wall_s - *frame.timestamp_s) * 1000.0);
-        }
-        if (decode) {
-          try {
-            decoder.decode_into(frame.data.data(), frame.data.size(), image, decode_options);
-            width = image.cols;
-            height = image.rows;
-          } catch (const JpegError&) {
-            ++decode_failures;
-          }
-        }
-        if (++frames == wanted) {
-          cpu_end = process_cpu_s();
-          time_end = timing.receipt_steady_s;
-          changed.notify_all();
-        }
-      },
-      [&](const std::string& message, bool is_error) {
-        std::lock_guard<std::mutex> lock(mutex);
-        if (is_error && errors.size() < 20) errors.push_back(message);
-      });
+      options, [&](MjpegFrame&& frame, const FrameTiming& timing) { tally.on_frame(frame, timing); },
+      [&](const std::string& message, bool is_error) { tally.on_message(message, is_error); });
   client.start();
   {
-    std::unique_lock<std::mutex> lock(mutex);
-    changed.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return frames >= wanted; });
+    std::unique_lock<std::mutex> lock(tally.mutex);
+    tally.changed.wait_for(lock, std::chrono::duration<double>(timeout_s),
+                           [&] { return tally.frames >= tally.wanted; });
   }
   client.stop();
   const auto stats = client.stats();
-  std::lock_guard<std::mutex> lock(mutex);
-  const bool complete = frames >= wanted;
-  const long measured = std::max(0L, frames - 1);  // intervals after the first frame
-  const double elapsed = complete ? time_end - time_start : 0;
-  nlohmann::json result = {
-      {"url", MjpegStreamClient::redact_url(options.url)},
-      {"frames", frames},
-      {"complete", complete},
-      {"fps", complete && elapsed > 0 ? measured / elapsed : 0.0},
-      {"cpu_ms_per_frame", complete && measured > 0 ? (cpu_end - cpu_start) * 1000.0 / measured : 0.0},
-      {"mean_frame_bytes", measured > 0 ? static_cast<double>(bytes) / measured : 0.0},
-      {"decode", decode},
-      {"malformed_parts", stats.parser.malformed_parts},
-      {"oversize_parts", stats.parser.oversize_parts},
-      {"content_length_mismatches", stats.parser.content_length_mismatches},
-      {"missing_eoi_parts", stats.parser.missing_eoi_parts},
-      {"no_frame_timeouts", stats.no_frame_timeouts},
-      {"garbage_bytes", stats.parser.garbage_bytes},
-      {"reconnects", stats.reconnects},
-      {"stalls", stats.stalls},
-      {"last_http_status", stats.last_http_status},
-      {"errors", errors},
-  };
-  if (decode) {
-    result["decode_failures"] = decode_failures;
-    result["width"] = width;
-    result["height"] = height;
-  }
-  if (!latency_ms.empty()) {
-    // Only meaningful when the server's clock is this machine's (loopback, or synced with PTP/chrony).
-    result["server_to_receipt_ms_p50"] = percentile(latency_ms, 50);
-    result["server_to_receipt_ms_p95"] = percentile(latency_ms, 95);
-  }
-  mcl::tools::emit(args, result);
-  return complete ? 0 : 1;
+  std::lock_guard<std::mutex> lock(tally.mutex);
+  mcl::tools::emit(args, tally.result(options.url, stats));
+  return tally.frames >= tally.wanted ? 0 : 1;
 }
 
 MCLOC_COMMAND({"ingest",

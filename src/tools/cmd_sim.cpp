@@ -107,6 +107,95 @@ int serve(const mcl::tools::ParsedArgs& args, const mcl::sim::Lab& lab, double f
   return 0;
 }
 
+// Each camera's camera_info YAML and folder under `out`, its timing into truth["camera_timing"],
+// and the index of its first frame exposed at or after `start`.
+std::vector<int64_t> write_cameras(const mcl::sim::Lab& lab, const fs::path& out, double start, nlohmann::json& truth) {
+  nlohmann::json timing = nlohmann::json::array();
+  std::vector<int64_t> first_index;
+  for (int i = 0; i < lab.num_cameras(); ++i) {
+    const std::string name = lab.camera_name(i);
+    fs::create_directories(out / name);
+    mcl::camera::write_camera_info_file((out / (name + ".yaml")).string(), lab.calibration(i));
+    truth["cameras"][static_cast<size_t>(i)]["camera_info_file"] = name + ".yaml";
+    const auto& ct = lab.camera_timing()[static_cast<size_t>(i)];
+    timing.push_back({{"camera", name},
+                      {"period_s", ct.period_s()},
+                      {"phase_s", ct.phase_s},
+                      {"rate_drift", ct.rate_drift},
+                      {"sends_timestamp", ct.sends_timestamp},
+                      {"stamp_offset_s", ct.stamp_offset_s},
+                      {"stamp_drift", ct.stamp_drift},
+                      {"latency_mean_s", ct.latency_mean_s},
+                      {"latency_jitter_s", ct.latency_jitter_s},
+                      {"drop_probability", ct.drop_probability}});
+    // Tolerance: a --start on the frame grid must not skip the frame exposed exactly there.
+    first_index.push_back(mcl::sim::first_frame_at_or_after(ct, start - 1e-9));
+  }
+  truth["timing"] = mcl::sim::name_of(lab.config().timing);
+  truth["camera_timing"] = timing;
+  return first_index;
+}
+
+// Renders and writes the frames (JPEG, optionally PNG) and keeps count of what it wrote.
+struct FrameWriter {
+  const mcl::sim::Lab& lab;
+  fs::path out;
+  bool png = false;
+  const std::optional<mcl::sim::WavedBoard>& board;
+  std::string frame_times = "camera,frame,time_s\n";  // with a waved board: frame_times.csv
+  size_t bytes = 0, written = 0;
+
+  // Frame f of camera i, exposed as `e` says: its truth entry (with "image": its file, or null
+  // for a dropped frame, which never reaches the host).
+  nlohmann::json write(int i, const mcl::sim::FrameEvent& e, long f) {
+    const Eigen::Vector3d marker = lab.marker_position(e.exposure_s);
+    nlohmann::json cf = {
+        {"camera", lab.camera_name(i)},
+        {"index", e.index},
+        {"exposure_s", e.exposure_s},
+        {"arrival_s", e.arrival_s},
+        {"camera_stamp_s", e.camera_stamp_s ? nlohmann::json(*e.camera_stamp_s) : nlohmann::json(nullptr)},
+        {"dropped", e.dropped},
+        {"marker_m", {marker.x(), marker.y(), marker.z()}},
+        {"marker_visible", lab.marker_visible(i, e.exposure_s)},
+        {"image", nullptr}};
+    if (e.dropped) return cf;
+    char stem[32];
+    std::snprintf(stem, sizeof(stem), "%06ld", f);
+    cv::Mat img = lab.render(i, e.exposure_s);
+    if (board) {
+      board->draw(i, e.exposure_s, img);
+      const auto T = board->T_map_board(e.exposure_s);
+      const Eigen::Quaterniond q(T.linear());
+      cf["T_map_board"] = {{"translation", {T.translation().x(), T.translation().y(), T.translation().z()}},
+                           {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
+      char line[96];
+      std::snprintf(line, sizeof(line), "%s,%ld,%.6f\n", lab.camera_name(i).c_str(), f, e.exposure_s);
+      frame_times += line;
+    }
+    const auto jpeg = lab.encode_jpeg(img);
+    bytes += jpeg.size();
+    ++written;
+    const std::string rel = lab.camera_name(i) + "/" + stem + ".jpg";
+    write_binary(out / rel, jpeg);
+    if (png) cv::imwrite((out / (lab.camera_name(i) + "/" + stem + ".png")).string(), img);
+    cf["image"] = rel;
+    return cf;
+  }
+};
+
+// Wheel ticks at 50 Hz from start to end (as sim_lab publishes them).
+nlohmann::json wheel_ticks_json(const mcl::sim::Lab& lab, double start, double end) {
+  nlohmann::json ticks = nlohmann::json::array();
+  for (long k = 0;; ++k) {
+    const double t = start + k / 50.0;
+    if (t > end + 1e-9) break;
+    const auto w = lab.wheel_ticks(t);
+    ticks.push_back({{"t_s", t}, {"left", w.left}, {"right", w.right}});
+  }
+  return ticks;
+}
+
 int run_sim(const mcl::tools::ParsedArgs& args) {
   const long frames = args.get_int("frames", 10);
   const double fps = args.get_double("fps", 10.0);
@@ -134,36 +223,11 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
       throw mcl::tools::UsageError(std::string("--waved-board: ") + e.what());
     }
   }
-  std::string frame_times = "camera,frame,time_s\n";
   fs::create_directories(out);
-  const bool png = args.flag("png");
-
   nlohmann::json truth = mcl::sim::static_truth_json(lab);
-  nlohmann::json timing = nlohmann::json::array();
-  std::vector<int64_t> first_index;
-  for (int i = 0; i < lab.num_cameras(); ++i) {
-    const std::string name = lab.camera_name(i);
-    fs::create_directories(out / name);
-    mcl::camera::write_camera_info_file((out / (name + ".yaml")).string(), lab.calibration(i));
-    truth["cameras"][static_cast<size_t>(i)]["camera_info_file"] = name + ".yaml";
-    const auto& ct = lab.camera_timing()[static_cast<size_t>(i)];
-    timing.push_back({{"camera", name},
-                      {"period_s", ct.period_s()},
-                      {"phase_s", ct.phase_s},
-                      {"rate_drift", ct.rate_drift},
-                      {"sends_timestamp", ct.sends_timestamp},
-                      {"stamp_offset_s", ct.stamp_offset_s},
-                      {"stamp_drift", ct.stamp_drift},
-                      {"latency_mean_s", ct.latency_mean_s},
-                      {"latency_jitter_s", ct.latency_jitter_s},
-                      {"drop_probability", ct.drop_probability}});
-    // Tolerance: a --start on the frame grid must not skip the frame exposed exactly there.
-    first_index.push_back(mcl::sim::first_frame_at_or_after(ct, start - 1e-9));
-  }
-  truth["timing"] = mcl::sim::name_of(lab.config().timing);
-  truth["camera_timing"] = timing;
+  const std::vector<int64_t> first_index = write_cameras(lab, out, start, truth);
+  FrameWriter writer{lab, out, args.flag("png"), board};
   nlohmann::json frame_list = nlohmann::json::array();
-  size_t bytes = 0, written = 0;
   double last_exposure = start;
   for (long f = 0; f < frames; ++f) {
     const double t = start + static_cast<double>(f) / fps;
@@ -175,39 +239,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
       // Frame f of each camera, at that camera's own exposure instant (t_s above is the nominal time).
       const mcl::sim::FrameEvent e = lab.frame_event(i, first_index[static_cast<size_t>(i)] + f);
       last_exposure = std::max(last_exposure, e.exposure_s);
-      const Eigen::Vector3d marker = lab.marker_position(e.exposure_s);
-      nlohmann::json cf = {
-          {"camera", lab.camera_name(i)},
-          {"index", e.index},
-          {"exposure_s", e.exposure_s},
-          {"arrival_s", e.arrival_s},
-          {"camera_stamp_s", e.camera_stamp_s ? nlohmann::json(*e.camera_stamp_s) : nlohmann::json(nullptr)},
-          {"dropped", e.dropped},
-          {"marker_m", {marker.x(), marker.y(), marker.z()}},
-          {"marker_visible", lab.marker_visible(i, e.exposure_s)},
-          {"image", nullptr}};
-      if (!e.dropped) {  // a dropped frame never reaches the host: no file
-        char stem[32];
-        std::snprintf(stem, sizeof(stem), "%06ld", f);
-        cv::Mat img = lab.render(i, e.exposure_s);
-        if (board) {
-          board->draw(i, e.exposure_s, img);
-          const auto T = board->T_map_board(e.exposure_s);
-          const Eigen::Quaterniond q(T.linear());
-          cf["T_map_board"] = {{"translation", {T.translation().x(), T.translation().y(), T.translation().z()}},
-                               {"rotation_xyzw", {q.x(), q.y(), q.z(), q.w()}}};
-          char line[96];
-          std::snprintf(line, sizeof(line), "%s,%ld,%.6f\n", lab.camera_name(i).c_str(), f, e.exposure_s);
-          frame_times += line;
-        }
-        const auto jpeg = lab.encode_jpeg(img);
-        bytes += jpeg.size();
-        ++written;
-        const std::string rel = lab.camera_name(i) + "/" + stem + ".jpg";
-        write_binary(out / rel, jpeg);
-        if (png) cv::imwrite((out / (lab.camera_name(i) + "/" + stem + ".png")).string(), img);
-        cf["image"] = rel;
-      }
+      nlohmann::json cf = writer.write(i, e, f);
       images.push_back(cf["image"]);
       camera_frames.push_back(cf);
     }
@@ -219,29 +251,22 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   truth["frames"] = frame_list;
   if (board) {
     truth["waved_board"] = board->target().to_string();
-    mcl::io::write_file_atomically((out / "frame_times.csv").string(), frame_times);
+    mcl::io::write_file_atomically((out / "frame_times.csv").string(), writer.frame_times);
   }
-  // Wheel ticks at 50 Hz over the frames' time span (as sim_lab publishes them).
-  nlohmann::json ticks = nlohmann::json::array();
-  const double end = std::max(start + static_cast<double>(frames - 1) / fps, last_exposure);
-  for (long k = 0;; ++k) {
-    const double t = start + k / 50.0;
-    if (t > end + 1e-9) break;
-    const auto w = lab.wheel_ticks(t);
-    ticks.push_back({{"t_s", t}, {"left", w.left}, {"right", w.right}});
-  }
-  truth["wheel_ticks"] = ticks;
+  truth["wheel_ticks"] =
+      wheel_ticks_json(lab, start, std::max(start + static_cast<double>(frames - 1) / fps, last_exposure));
   mcl::io::write_file_atomically((out / "truth.json").string(), truth.dump(1));
-  mcl::tools::emit(args,
-                   {{"out", out.string()},
-                    {"cameras", lab.num_cameras()},
-                    {"frames", frames},
-                    {"seed", seed},
-                    {"fps", fps},
-                    {"timing", mcl::sim::name_of(lab.config().timing)},
-                    {"frames_dropped", static_cast<size_t>(frames * lab.num_cameras()) - written},
-                    {"jpeg_bytes_mean", written ? static_cast<double>(bytes) / static_cast<double>(written) : 0.0},
-                    {"truth", (out / "truth.json").string()}});
+  const size_t written = writer.written;
+  mcl::tools::emit(
+      args, {{"out", out.string()},
+             {"cameras", lab.num_cameras()},
+             {"frames", frames},
+             {"seed", seed},
+             {"fps", fps},
+             {"timing", mcl::sim::name_of(lab.config().timing)},
+             {"frames_dropped", static_cast<size_t>(frames * lab.num_cameras()) - written},
+             {"jpeg_bytes_mean", written ? static_cast<double>(writer.bytes) / static_cast<double>(written) : 0.0},
+             {"truth", (out / "truth.json").string()}});
   return 0;
 }
 
