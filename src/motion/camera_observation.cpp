@@ -126,7 +126,16 @@ bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2
   const Eigen::Matrix2d S_inv = S.inverse();
   const double information = u.dot(S_inv * u);  // 1 / variance of the time misfit without jitter
   if (!(information > 0.0) || !std::isfinite(information)) return false;
+  // A stamp error moves the image along u only: a residual the state and the pixel noise cannot
+  // explain across u is another blob (a distractor the gate then rejects), not jitter. One such blob
+  // 200 px off used to set the estimate to its 100 ms cap for ~30 s (the lab appearance's walking
+  // jacket kept all four cameras there).
+  const Eigen::Vector2d across(-u.y() / u.norm(), u.x() / u.norm());
+  const double r_across = across.dot(r);
+  if (r_across * r_across > 9.0 * across.dot(S * across)) return false;
+  // Nor is a misfit more than 3x the largest jitter the model allows (a blob along u, far off).
   const double misfit_s = -u.dot(S_inv * r) / information;
+  if (std::abs(misfit_s) > 3.0 * config_.max_jitter_s) return false;
   const double excess = misfit_s * misfit_s - 1.0 / information;
   jitter_variance_s2_ += config_.jitter_forgetting * (excess - jitter_variance_s2_);
   ++samples_;

@@ -277,6 +277,41 @@ TEST(StampJitterEstimator, RefusesBadConfigIgnoresAStillMarkerAndFindsTheJitter)
   EXPECT_NEAR(sum / n, 0.012, 0.0015);
 }
 
+// One observation in seven is another blob of the marker's colour, 50-300 px off in any direction
+// (the lab appearance's jacket): the estimate still finds 12 ms of jitter, and 0 where there is none.
+TEST(StampJitterEstimator, OtherBlobsDoNotReadAsJitter) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> u01;
+  const Eigen::Vector2d u(160.0, -120.0);
+  const Eigen::Matrix2d S = 0.09 * Eigen::Matrix2d::Identity();
+  for (const double truth_s : {0.012, 0.0}) {
+    StampJitterEstimator e;
+    double sum = 0.0, worst = 0.0;
+    int n = 0;
+    for (int i = 0; i < 3000; ++i) {
+      Eigen::Vector2d r = -u * truth_s * n01(rng) + 0.3 * Eigen::Vector2d(n01(rng), n01(rng));
+      if (i % 7 == 3) {
+        const double angle = 2.0 * M_PI * u01(rng);
+        r = (50.0 + 250.0 * u01(rng)) * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      }
+      e.update(r, S, u);
+      if (i >= 1000) {
+        sum += e.jitter_s();
+        worst = std::max(worst, e.jitter_s());
+        ++n;
+      }
+    }
+    if (truth_s > 0.0) {
+      EXPECT_NEAR(sum / n, truth_s, 0.002);
+    } else {
+      // Only a blob within 3 sigma of the motion's line and within 3 x max_jitter_s of motion could pass.
+      EXPECT_LT(sum / n, 0.004);
+    }
+    EXPECT_LT(worst, 0.03) << "truth " << truth_s;
+  }
+}
+
 TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutliers) {
   PixelNoiseConfig bad;
   bad.min_scale = 0.0;
