@@ -196,6 +196,32 @@ nlohmann::json wheel_ticks_json(const mcl::sim::Lab& lab, double start, double e
   return ticks;
 }
 
+// Frame f (0..frames-1) of every camera at its own exposure, rendered and written; returns the
+// frames' truth entries and sets last_exposure to the latest exposure.
+nlohmann::json write_frames(const mcl::sim::Lab& lab, FrameWriter& writer, const std::vector<int64_t>& first_index,
+                            long frames, double start, double fps, double& last_exposure) {
+  nlohmann::json frame_list = nlohmann::json::array();
+  for (long f = 0; f < frames; ++f) {
+    const double t = start + static_cast<double>(f) / fps;
+    nlohmann::json ft = mcl::sim::frame_truth_json(lab, t);
+    ft["index"] = f;
+    nlohmann::json images = nlohmann::json::array();
+    nlohmann::json camera_frames = nlohmann::json::array();
+    for (int i = 0; i < lab.num_cameras(); ++i) {
+      // Frame f of each camera, at that camera's own exposure instant (t_s above is the nominal time).
+      const mcl::sim::FrameEvent e = lab.frame_event(i, first_index[static_cast<size_t>(i)] + f);
+      last_exposure = std::max(last_exposure, e.exposure_s);
+      nlohmann::json cf = writer.write(i, e, f);
+      images.push_back(cf["image"]);
+      camera_frames.push_back(cf);
+    }
+    ft["images"] = images;
+    ft["camera_frames"] = camera_frames;
+    frame_list.push_back(ft);
+  }
+  return frame_list;
+}
+
 int run_sim(const mcl::tools::ParsedArgs& args) {
   const long frames = args.get_int("frames", 10);
   const double fps = args.get_double("fps", 10.0);
@@ -227,26 +253,8 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   nlohmann::json truth = mcl::sim::static_truth_json(lab);
   const std::vector<int64_t> first_index = write_cameras(lab, out, start, truth);
   FrameWriter writer{lab, out, args.flag("png"), board};
-  nlohmann::json frame_list = nlohmann::json::array();
   double last_exposure = start;
-  for (long f = 0; f < frames; ++f) {
-    const double t = start + static_cast<double>(f) / fps;
-    nlohmann::json ft = mcl::sim::frame_truth_json(lab, t);
-    ft["index"] = f;
-    nlohmann::json images = nlohmann::json::array();
-    nlohmann::json camera_frames = nlohmann::json::array();
-    for (int i = 0; i < lab.num_cameras(); ++i) {
-      // Frame f of each camera, at that camera's own exposure instant (t_s above is the nominal time).
-      const mcl::sim::FrameEvent e = lab.frame_event(i, first_index[static_cast<size_t>(i)] + f);
-      last_exposure = std::max(last_exposure, e.exposure_s);
-      nlohmann::json cf = writer.write(i, e, f);
-      images.push_back(cf["image"]);
-      camera_frames.push_back(cf);
-    }
-    ft["images"] = images;
-    ft["camera_frames"] = camera_frames;
-    frame_list.push_back(ft);
-  }
+  const nlohmann::json frame_list = write_frames(lab, writer, first_index, frames, start, fps, last_exposure);
   truth["fps"] = fps;
   truth["frames"] = frame_list;
   if (board) {
