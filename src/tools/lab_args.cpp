@@ -1,6 +1,6 @@
 #include "lab_args.hpp"
 
-#include <algorithm>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -24,12 +24,9 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
   if (args.has("appearance-without")) {
     if (!config.appearance.enabled()) throw UsageError("--appearance-without: needs --appearance lab");
     std::vector<std::string> parts;
-    std::string list = args.get("appearance-without");
-    for (size_t start = 0; start <= list.size();) {
-      const size_t comma = std::min(list.find(',', start), list.size());
-      if (comma > start) parts.push_back(list.substr(start, comma - start));
-      start = comma + 1;
-    }
+    std::stringstream list(args.get("appearance-without"));
+    for (std::string part; std::getline(list, part, ',');)
+      if (!part.empty()) parts.push_back(part);
     try {
       sim::remove_appearance_parts(config.appearance, parts);
     } catch (const std::invalid_argument& e) {
@@ -65,6 +62,8 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
 }
 
 std::vector<OptionSpec> lab_arg_specs() {
+  std::string part_names;
+  for (const auto& name : sim::appearance_part_names()) part_names += (part_names.empty() ? "" : ", ") + name;
   return {{"timing", "NAME",
            "camera timing: free-running (default: own clocks and phases, 40 +- 15 ms latency, clocks off by up to "
            "+-50 ms, cam2 sends no timestamp, 1 % drops) or synchronized (one trigger, exact stamps)"},
@@ -74,8 +73,8 @@ std::vector<OptionSpec> lab_arg_specs() {
            "colour, people walking past cam1 and cam3, 30 ms rolling shutter); default lab for mcloc evaluate, clean "
            "for mcloc sim"},
           {"appearance-without", "PART,...",
-           "the lab appearance without these parts, to see what each costs: exposure, light, specular, distractors, "
-           "person (the walker in the marker's colour), occluders, rolling-shutter"},
+           "the lab appearance without these parts, to see what each costs: " + part_names +
+               " (person: the walker in the marker's colour)"},
           {"speed-mps", "V", "drive the scripted path with this top speed, (0, 1] m/s (default 0.16)"},
           {"blind-all-but", "CAM",
            "a one-camera stretch: every other camera sees no robot from --blind-from to --blind-until"},
