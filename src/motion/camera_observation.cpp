@@ -108,9 +108,14 @@ void TimeOffsetConfig::validate() const {
     throw std::invalid_argument("time offset: jitter_forgetting must be in (0, 1]");
   if (!(max_jitter_s >= 0.0 && max_jitter_s <= 1.0))
     throw std::invalid_argument("time offset: max_jitter_s must be in [0, 1] s");
+  if (!(initial_jitter_s >= 0.0 && initial_jitter_s <= max_jitter_s))
+    throw std::invalid_argument("time offset: initial_jitter_s must be in [0, max_jitter_s]");
 }
 
-StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config) : config_(config) { config_.validate(); }
+StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config)
+    : config_(config), jitter_variance_s2_(config.initial_jitter_s * config.initial_jitter_s) {
+  config_.validate();
+}
 
 double StampJitterEstimator::jitter_s() const {
   return std::sqrt(std::clamp(jitter_variance_s2_, 0.0, config_.max_jitter_s * config_.max_jitter_s));

@@ -4,6 +4,7 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/time_offset_params.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace mcl::ros_glue {
@@ -35,9 +36,11 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
     throw std::invalid_argument("~default_pixel_sigma_px must be in (0, 100) px");
   if (!(o.time_offset_std_s > 0.0 && o.time_offset_std_s <= 1.0))
     throw std::invalid_argument("~time_offset_std_s must be in (0, 1] s, got " + std::to_string(o.time_offset_std_s));
-  for (const auto& [name, entry] : saved)
+  for (const auto& [name, entry] : saved) {
     o.time_offset_start_std_s[name] = motion::saved_offset_prior_std_s(
         entry, saved_age_s, motion::TimeOffsetConfig{}.random_walk_s_per_sqrt_s, o.time_offset_std_s);
+    o.stamp_jitter_start_s[name] = std::clamp(entry.jitter_s, 0.0, motion::TimeOffsetConfig{}.max_jitter_s);
+  }
   return o;
 }
 
@@ -97,6 +100,8 @@ bool LocalizerCameras::refresh_model(Camera& camera, const std::string& frame_id
   const auto start_std = options_.time_offset_start_std_s.find(camera.name);
   timing.initial_std_s =
       start_std == options_.time_offset_start_std_s.end() ? options_.time_offset_std_s : start_std->second;
+  const auto start_jitter = options_.stamp_jitter_start_s.find(camera.name);
+  if (start_jitter != options_.stamp_jitter_start_s.end()) timing.initial_jitter_s = start_jitter->second;
   camera.index = filter_.add_camera(model, timing);
   camera.has_tf = true;
   camera.frame_id = frame_id;

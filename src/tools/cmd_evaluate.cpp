@@ -7,8 +7,12 @@
 #include "motion_files.hpp"
 
 #include "multicam_localization/geometry/camera_rig.hpp"
+#include "multicam_localization/motion/camera_observation.hpp"
 #include "multicam_localization/sim/evaluation.hpp"
 #include "multicam_localization/sim/timed_evaluation.hpp"
+
+#include <fstream>
+#include <sstream>
 
 namespace {
 
@@ -70,6 +74,18 @@ mcl::sim::TimedEvaluationOptions timed_options(const mcl::tools::ParsedArgs& arg
   if (args.has("camera-poses"))
     for (const auto& cam : mcl::geometry::read_camera_rig_file(args.get("camera-poses", "")))
       timed.estimator_camera_poses[cam.view.name] = cam.view.T_map_camera;
+  if (args.has("time-offsets")) {
+    const std::string path = args.get("time-offsets", "");
+    std::ifstream in(path);
+    if (!in) throw mcl::tools::UsageError("--time-offsets: cannot read '" + path + "'");
+    std::stringstream text;
+    text << in.rdbuf();
+    try {
+      timed.estimator_time_offsets = mcl::motion::parse_time_offsets_yaml(text.str());
+    } catch (const std::invalid_argument& e) {
+      throw mcl::tools::UsageError("--time-offsets " + path + ": " + e.what());
+    }
+  }
   timed.random_slip_variance_m2_per_m =
       args.get_double("filter-random-slip-variance", timed.random_slip_variance_m2_per_m);
   timed.scale_random_walk_per_sqrt_m = args.get_double("filter-scale-random-walk", timed.scale_random_walk_per_sqrt_m);
@@ -165,6 +181,10 @@ MCLOC_COMMAND(
            "free-running timing: the localizer's camera poses from this rig file (e.g. "
            "the demo's calibration, ~/.ros/multicam_localization_sim_extrinsics.yaml) "
            "instead of the true ones"},
+          {"time-offsets", "offsets.yaml",
+           "free-running timing: a warm start, the localizer's time offsets and stamp jitter "
+           "from this file (its ~time_offsets_file, e.g. the demo's "
+           "~/.ros/multicam_localization_sim_extrinsics_time_offsets.yaml)"},
           {"time-offset-hold-s", "S",
            "free-running timing: after a start from the cameras the time offsets are "
            "held this long (the localizer's ~time_offset_hold_s; default 5)"},

@@ -312,6 +312,37 @@ TEST(StampJitterEstimator, OtherBlobsDoNotReadAsJitter) {
   }
 }
 
+// A warm start (~time_offsets_file's jitter_s): the estimate starts at the saved jitter, weights the
+// camera's observations by it from the first one, and still learns the camera's jitter now.
+TEST(StampJitterEstimator, StartsFromASavedJitterAndStillLearns) {
+  TimeOffsetConfig bad;
+  bad.initial_jitter_s = 0.2;  // above max_jitter_s (0.1)
+  EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
+  bad.initial_jitter_s = -0.01;
+  EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
+  TimeOffsetConfig saved;
+  saved.initial_jitter_s = 0.02;
+  StampJitterEstimator e(saved);
+  EXPECT_DOUBLE_EQ(e.jitter_s(), 0.02);
+  const Eigen::Vector2d u(160.0, -120.0);
+  EXPECT_TRUE(e.pixel_covariance(u).isApprox(0.0004 * u * u.transpose()));
+  // The camera is steady now: the stamps are exact, the pixel noise 0.3 px.
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n01;
+  const Eigen::Matrix2d S = 0.09 * Eigen::Matrix2d::Identity();
+  for (int i = 0; i < 1000; ++i) e.update(0.3 * Eigen::Vector2d(n01(rng), n01(rng)), S, u);
+  EXPECT_LT(e.jitter_s(), 0.004);
+  // The filter gives each camera's estimator its own start.
+  FusionFilter filter{FusionConfig{}};
+  CameraModel model = test_camera(0.0);
+  model.name = "cam1";
+  const int warm = filter.add_camera(model, saved);
+  model.name = "cam2";
+  const int cold = filter.add_camera(model, TimeOffsetConfig{});
+  EXPECT_DOUBLE_EQ(filter.stamp_jitter_s(warm), 0.02);
+  EXPECT_DOUBLE_EQ(filter.stamp_jitter_s(cold), 0.0);
+}
+
 TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutliers) {
   PixelNoiseConfig bad;
   bad.min_scale = 0.0;

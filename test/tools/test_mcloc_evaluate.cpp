@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <iostream>
+#include <map>
 #include <string>
 
 #include "../common/run_mcloc.hpp"
@@ -86,4 +88,48 @@ TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
   EXPECT_LT(held_rms, 0.6 * held.at("vision_rms_m").get<double>());
   EXPECT_GT(std::abs(f.shared_ms), 3.0 * std::abs(h.shared_ms));
   EXPECT_GT(free_rms, 2.0 * held_rms);
+}
+
+// A warm start (--time-offsets, the localizer's ~time_offsets_file) from the true offsets and
+// jitter: the offsets stay at the truth from the first view, and the 10 s run fuses better than the
+// same run started cold. Seed 7 also has cameras whose clocks run ~24 ms behind, so their first
+// frames are stamped before t = 0 (evaluate used to stop there: "robot: time must be >= 0").
+TEST(McLocEvaluate, WarmStartFromSavedOffsets) {
+  const std::string common =
+      "evaluate --fusion --timing free-running --appearance clean --frames 100 --seed 7 --start-from-cameras --json";
+  const auto [cold_code, cold_out] = run_mcloc(common);
+  ASSERT_EQ(cold_code, 0) << cold_out;
+  const auto cold = nlohmann::json::parse(cold_out);
+  // The truth, from the simulator's timing: a camera's clock offset, or the receipt latency.
+  const std::string file = ::testing::TempDir() + "mcloc_evaluate_warm_offsets.yaml";
+  std::map<std::string, double> truth_ms;
+  bool stamped_before_zero = false;
+  {
+    std::ofstream out(file);
+    out << "cameras:\n";
+    for (const auto& c : cold.at("cameras")) {
+      const auto& t = c.at("timing");
+      const bool stamped = t.at("sends_timestamp").get<bool>();
+      const double offset_s = stamped ? t.at("stamp_offset_s").get<double>() : t.at("latency_mean_s").get<double>();
+      stamped_before_zero |= stamped && offset_s + t.at("phase_s").get<double>() < 0.0;
+      truth_ms[c.at("name")] = offset_s * 1e3;
+      out << "  " << c.at("name").get<std::string>() << ": {time_offset_s: " << offset_s
+          << ", std_s: 0.001, jitter_s: " << (stamped ? 0.0 : t.at("latency_jitter_s").get<double>()) << "}\n";
+    }
+  }
+  EXPECT_TRUE(stamped_before_zero) << "seed 7 no longer has a frame stamped before t = 0";
+  const auto [warm_code, warm_out] = run_mcloc(common + " --time-offsets " + file);
+  ASSERT_EQ(warm_code, 0) << warm_out;
+  const auto warm = nlohmann::json::parse(warm_out);
+  for (const auto& c : warm.at("cameras")) {
+    EXPECT_NEAR(c.at("time_offset_ms").get<double>(), truth_ms.at(c.at("name")), 3.0) << c.at("name");
+    EXPECT_LT(c.at("time_offset_std_ms").get<double>(), 2.0) << c.at("name");
+  }
+  const double warm_rms = warm.at("fused_rms_m"), cold_rms = cold.at("fused_rms_m");
+  std::cout << "10 s from the cameras: cold " << cold_rms * 1e3 << " mm, warm " << warm_rms * 1e3 << " mm" << std::endl;
+  EXPECT_LT(warm_rms, 0.7 * cold_rms);
+  // A file that is not there: a usage error naming it, no run.
+  const auto [bad_code, bad_out] = run_mcloc(common + " --time-offsets /nonexistent/offsets.yaml", McLocStderr::kMerge);
+  EXPECT_NE(bad_code, 0);
+  EXPECT_NE(bad_out.find("/nonexistent/offsets.yaml"), std::string::npos) << bad_out;
 }

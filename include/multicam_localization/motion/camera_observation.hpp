@@ -73,6 +73,9 @@ struct TimeOffsetConfig {
   double min_image_speed_px_per_s = 20.0;  // slower marker images say too little for the jitter estimate
   double jitter_forgetting = 0.02;         // weight of a new sample in the jitter estimate
   double max_jitter_s = 0.1;
+  // The jitter estimate's start (a saved estimate, ~time_offsets_file's jitter_s): without it a
+  // warm start weighted a jittery receipt-stamped camera as a steady one until the estimate grew.
+  double initial_jitter_s = 0.0;
   // Throws std::invalid_argument naming the field and its valid range.
   void validate() const;
 };

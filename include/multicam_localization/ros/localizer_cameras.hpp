@@ -34,7 +34,8 @@ struct LocalizerCameraOptions {
   // Cameras that start from ~time_offsets_file: the prior std of their offset (the saved std grown
   // by the clock drift since the file was written) instead of time_offset_std_s.
   std::map<std::string, double> time_offset_start_std_s;
-  std::string time_offsets_file;  // "" = do not save; written atomically every 10 s and at exit
+  std::map<std::string, double> stamp_jitter_start_s;  // from the file too: the jitter estimate's start
+  std::string time_offsets_file;                       // "" = do not save; written atomically every 10 s and at exit
 };
 
 // Reads the options above from the private namespace; throws std::invalid_argument naming the

@@ -40,6 +40,9 @@ struct TimedEvaluationOptions {
   // The estimators' camera poses (map -> optical) by camera name, e.g. from a calibration; the
   // cameras not in it keep their true pose. Empty: every camera's true pose.
   std::map<std::string, geometry::Transform> estimator_camera_poses;
+  // A warm start: the estimator's time offsets start from these saved estimates (the localizer's
+  // ~time_offsets_file: offset, its std, the stamp jitter) by camera name; the others start cold.
+  std::map<std::string, motion::SavedTimeOffset> estimator_time_offsets;
   // With it: the wheel noise the filter assumes besides the scales (config/robot.yaml's).
   double random_slip_variance_m2_per_m = 1e-6;
   double scale_random_walk_per_sqrt_m = motion::WheelNoise{}.scale_random_walk_per_sqrt_m;
