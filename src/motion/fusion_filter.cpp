@@ -60,6 +60,7 @@ void FusionFilter::reset() {
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
+  start_track_.reset();
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -78,6 +79,7 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
   yaw_anchor_.reset();
+  start_track_.reset();
   restart_history(m, s, odometry);
 }
 
@@ -121,7 +123,60 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   restart_from_fix(fix, yaw, var_yaw, odometry);
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
+  start_track_.reset();
   ++stats_.yaw_initializations;
+}
+
+FusionFilter::Measurement FusionFilter::track_start_fix(const Measurement& fix) {
+  const std::vector<Measurement> odometry = odometry_samples();
+  if (odometry.empty()) {
+    start_track_.reset();  // no odometry: nothing says how far the marker went
+    return fix;
+  }
+  // The odometry's newest speed (a re-seed newer than every sample keeps only one: the track's).
+  double speed_mps = start_track_ ? start_track_->speed_mps : 0.0;
+  if (odometry.size() >= 2) {
+    const Measurement& a = odometry[odometry.size() - 2];
+    const Measurement& b = odometry.back();
+    const Pose2D d = relative(a.odom, b.odom);
+    if (b.t > a.t) speed_mps = std::hypot(d.x, d.y) / (b.t - a.t);
+  }
+  // A fix newer (or older) than the odometry: the nearest sample, and the marker's motion beyond it
+  // at that speed counted into the track's noise below.
+  std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
+  double beyond_m = 0.0;
+  if (!odom) {
+    const bool after = fix.t >= odometry.back().t;
+    odom = after ? odometry.back().odom : odometry.front().odom;
+    beyond_m = speed_mps * (after ? fix.t - odometry.back().t : odometry.front().t - fix.t);
+  }
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const double c = std::cos(odom->yaw), sn = std::sin(odom->yaw);
+  StartTrack here{fix.t,
+                  fix.z.head<2>(),
+                  Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()),
+                  fix.R.topLeftCorner<2, 2>(),
+                  beyond_m,
+                  speed_mps};
+  if (start_track_) {
+    const double moved_m = (here.odom_marker - start_track_->odom_marker).norm() + beyond_m + start_track_->beyond_m;
+    const Eigen::Matrix2d P = start_track_->covariance_m2 + moved_m * moved_m * Eigen::Matrix2d::Identity();
+    const Eigen::Matrix2d S = P + here.covariance_m2;
+    const Eigen::Vector2d r = here.map_marker - start_track_->map_marker;
+    if (r.dot(S.ldlt().solve(r)) <= 13.8) {
+      const Eigen::Matrix2d K = P * S.inverse();
+      here.map_marker = start_track_->map_marker + K * r;
+      const Eigen::Matrix2d cov = (Eigen::Matrix2d::Identity() - K) * P;
+      here.covariance_m2 = 0.5 * (cov + cov.transpose());
+    }
+  }
+  start_track_ = here;
+  Measurement out = fix;
+  out.z.head<2>() = here.map_marker;
+  out.R.topLeftCorner<2, 2>() = here.covariance_m2;
+  out.R.block<2, 1>(0, 2).setZero();
+  out.R.block<1, 2>(2, 0).setZero();
+  return out;
 }
 
 void FusionFilter::restart_from_fix(const Measurement& fix, double yaw, double var_yaw,
@@ -227,20 +282,24 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     pending_odom_.clear();
     yaw_from_motion_pending_ = true;
     yaw_anchor_.reset();
+    start_track_.reset();
+    track_start_fix(m);
     try_yaw_from_motion(m);
     result = FixResult::kInitialized;
   } else if (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0) {
     // Yaw still unknown: an EKF update with a wrong yaw would make that yaw confident and steer
-    // the odometry off. Until the motion gives the yaw, each fix re-seeds the position (the yaw
-    // kept is the guess plus the odometry's rotation; no update has touched it) and the odometry
-    // only bridges the gaps between fixes.
+    // the odometry off. Until the motion gives the yaw, each fix, combined with the fixes before it
+    // (track_start_fix: a single view is poor along its ray), re-seeds the position (the yaw kept is
+    // the guess plus the odometry's rotation; no update has touched it) and the odometry only
+    // bridges the gaps between fixes.
     const uint64_t before = stats_.yaw_initializations;
-    try_yaw_from_motion(m);
+    try_yaw_from_motion(m);  // from the raw fixes: from the track's, the shared offset ended 13 ms off (replay)
     if (stats_.yaw_initializations != before) {
       result = FixResult::kInitialized;
     } else {
       const double yaw = history_.back().after.x[2];
-      restart_from_fix(m, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
+      restart_from_fix(track_start_fix(m), yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
+                       odometry_samples());
       result = FixResult::kAccepted;
     }
   } else {
@@ -254,6 +313,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
       restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
       yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
+      start_track_.reset();
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
@@ -470,6 +530,7 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
           const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
           restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
           yaw_from_motion_pending_ = true;
+          start_track_.reset();
           ++stats_.reinitializations;
           stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                                 " camera observations in a row failed the gate: position re-initialized from camera '" +

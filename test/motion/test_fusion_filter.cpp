@@ -342,6 +342,50 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
   }
 }
 
+// Before the yaw is known each fix re-seeds the position. A single view is poor along its ray
+// (here 30 mm against 2 mm across): the fixes of two cameras looking across each other are
+// combined, so the robot standing still is placed within a few mm where any one view is ~30 mm
+// off. A fix far from all before it (the robot carried away) starts over there.
+TEST(FusionFilter, BeforeTheYawTheFixesAreCombined) {
+  FusionConfig cfg;
+  FusionFilter f(cfg);
+  const Eigen::Vector3d marker(1.0, 2.0, 1.65);
+  Eigen::Matrix3d along_x = Eigen::Vector3d(0.03 * 0.03, 0.002 * 0.002, 1e-4).asDiagonal();
+  Eigen::Matrix3d along_y = Eigen::Vector3d(0.002 * 0.002, 0.03 * 0.03, 1e-4).asDiagonal();
+  std::mt19937 rng(21);
+  std::normal_distribution<double> n01;
+  double raw_sq = 0.0;
+  int fixes = 0;
+  for (int k = 0; k <= 100; ++k) {
+    const double t = 0.02 * k;
+    f.add_odometry(t, Pose2D{0.0, 0.0, 0.0});  // standing still
+    if (k % 5 != 4) continue;
+    const bool x_ray = (k / 5) % 2 == 0;
+    const Eigen::Vector3d e = x_ray ? Eigen::Vector3d(0.03 * n01(rng), 0.002 * n01(rng), 0.0)
+                                    : Eigen::Vector3d(0.002 * n01(rng), 0.03 * n01(rng), 0.0);
+    raw_sq += e.head<2>().squaredNorm();
+    ++fixes;
+    const auto r = f.add_position_fix(t - 0.04, marker + e, x_ray ? along_x : along_y, false);  // 40 ms late
+    EXPECT_TRUE(r == FusionFilter::FixResult::kInitialized || r == FusionFilter::FixResult::kAccepted);
+  }
+  ASSERT_TRUE(f.initialized());
+  EXPECT_EQ(f.stats().yaw_initializations, 0u);  // no motion, no yaw
+  const double raw_rms = std::sqrt(raw_sq / fixes);
+  const double err = std::hypot(f.map_base().x - marker.x(), f.map_base().y - marker.y());
+  std::cout << fixes << " fixes, each " << raw_rms * 1e3 << " mm RMS off; combined " << err * 1e3 << " mm, sd "
+            << std::sqrt(f.pose_covariance()(0, 0)) * 1e3 << " / " << std::sqrt(f.pose_covariance()(1, 1)) * 1e3
+            << " mm" << std::endl;
+  EXPECT_GT(raw_rms, 0.015);
+  EXPECT_LT(err, 0.004);
+  EXPECT_LT(f.pose_covariance()(0, 0), 0.002 * 0.002);
+  EXPECT_LT(f.pose_covariance()(1, 1), 0.002 * 0.002);
+  // Carried 1 m away: the next fix is far outside the combined estimate, which starts over from it.
+  f.add_odometry(2.02, Pose2D{0.0, 0.0, 0.0});
+  f.add_position_fix(2.0, marker + Eigen::Vector3d(1.0, 0.0, 0.0), along_x, false);
+  EXPECT_NEAR(f.map_base().x, marker.x() + 1.0, 1e-6);
+  EXPECT_NEAR(f.map_base().y, marker.y(), 1e-6);
+}
+
 // Wheels 1.5 % long and 1 % short (a worn tyre, a load): the filter estimates both scales from the
 // fixes, and then bridges a 10 s stretch without fixes with a fraction of the drift of the filter
 // that takes the whole error as random slip.

@@ -251,6 +251,11 @@ class FusionFilter {
   static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
   void try_yaw_from_motion(const Measurement& fix);
+  // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
+  // marker's motion since the previous one taken as noise of its length in an unknown direction
+  // (the odometry knows how far the marker went, not where to in the map). A fix the track cannot
+  // explain (chi-square, 2 dof, 99.9 %) starts the track over.
+  Measurement track_start_fix(const Measurement& fix);
 
   // State layout: pose and velocities, the two wheel scales, then one time offset per camera.
   static constexpr long kScaleLeft = 5, kScaleRight = 6, kFirstOffset = 7;
@@ -274,6 +279,14 @@ class FusionFilter {
   };
   bool yaw_from_motion_pending_ = false;
   std::optional<YawAnchor> yaw_anchor_;
+  struct StartTrack {
+    double t;
+    Eigen::Vector2d map_marker, odom_marker;
+    Eigen::Matrix2d covariance_m2;
+    double beyond_m;   // how far the odometry_marker may be off: the fix was outside the odometry
+    double speed_mps;  // the odometry's speed then
+  };
+  std::optional<StartTrack> start_track_;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
