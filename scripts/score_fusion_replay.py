@@ -65,6 +65,9 @@ def main(src, out):
     print("fused RMS %.2f mm over %.0f s, %.2f mm after 25 s" % (rms_mm(err, t >= t0), t[-1] - t0, rms_mm(err, t >= t0 + 25)))
     print("per 5 s: " + " ".join("%.1f" % rms_mm(err, (t >= t0 + b) & (t < t0 + b + 5))
                                  for b in range(0, int(t[-1] - t0), 5)) + " mm")
+    # The start-up (the yaw from the motion, the offsets held) in detail.
+    print("first 5 s per 0.5 s: " + " ".join("%.1f" % rms_mm(err, (t >= t0 + 0.5 * b) & (t < t0 + 0.5 * b + 0.5))
+                                              for b in range(10)) + " mm")
 
 
 if __name__ == "__main__":

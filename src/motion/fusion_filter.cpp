@@ -61,6 +61,7 @@ void FusionFilter::reset() {
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
   start_track_.reset();
+  start_track_rejections_ = 0;
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -80,6 +81,7 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
   yaw_anchor_.reset();
   start_track_.reset();
+  start_track_rejections_ = 0;
   restart_history(m, s, odometry);
 }
 
@@ -104,10 +106,13 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   const YawAnchor here{fix.t, fix.z.head<2>(),
                        Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()),
                        0.5 * (fix.R(0, 0) + fix.R(1, 1))};
-  if (!yaw_anchor_ || fix.t <= yaw_anchor_->t) {
+  if (!yaw_anchor_) {
     yaw_anchor_ = here;
     return;
   }
+  // Fixes arrive out of order (each camera has its own latency and clock): one older than the
+  // anchor says nothing new; taking it as the anchor kept the yaw waiting for an ordered run.
+  if (fix.t <= yaw_anchor_->t) return;
   const Eigen::Vector2d d_map = here.map_marker - yaw_anchor_->map_marker;
   const Eigen::Vector2d d_odom = here.odom_marker - yaw_anchor_->odom_marker;
   if (d_odom.norm() < config_.yaw_from_motion_baseline_m) return;
@@ -124,13 +129,15 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
   start_track_.reset();
+  start_track_rejections_ = 0;
   ++stats_.yaw_initializations;
 }
 
-FusionFilter::Measurement FusionFilter::track_start_fix(const Measurement& fix) {
+std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Measurement& fix) {
   const std::vector<Measurement> odometry = odometry_samples();
   if (odometry.empty()) {
     start_track_.reset();  // no odometry: nothing says how far the marker went
+    start_track_rejections_ = 0;
     return fix;
   }
   // The odometry's newest speed (a re-seed newer than every sample keeps only one: the track's).
@@ -168,8 +175,14 @@ FusionFilter::Measurement FusionFilter::track_start_fix(const Measurement& fix) 
       here.map_marker = start_track_->map_marker + K * r;
       const Eigen::Matrix2d cov = (Eigen::Matrix2d::Identity() - K) * P;
       here.covariance_m2 = 0.5 * (cov + cov.transpose());
+    } else {
+      // One view off (a blob half hidden, another camera's time offset): dropped, the track kept.
+      // A run of them means the track is what is wrong (the robot carried off): start over there.
+      const int limit = std::max(1, config_.reinitialize_after_rejections);
+      if (++start_track_rejections_ < limit) return std::nullopt;
     }
   }
+  start_track_rejections_ = 0;
   start_track_ = here;
   Measurement out = fix;
   out.z.head<2>() = here.map_marker;
@@ -283,6 +296,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     yaw_from_motion_pending_ = true;
     yaw_anchor_.reset();
     start_track_.reset();
+    start_track_rejections_ = 0;
     track_start_fix(m);
     try_yaw_from_motion(m);
     result = FixResult::kInitialized;
@@ -297,10 +311,13 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     if (stats_.yaw_initializations != before) {
       result = FixResult::kInitialized;
     } else {
-      const double yaw = history_.back().after.x[2];
-      restart_from_fix(track_start_fix(m), yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
-                       odometry_samples());
-      result = FixResult::kAccepted;
+      if (const auto tracked = track_start_fix(m)) {
+        const double yaw = history_.back().after.x[2];
+        restart_from_fix(*tracked, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
+        result = FixResult::kAccepted;
+      } else {
+        result = FixResult::kRejectedOutlier;
+      }
     }
   } else {
     result = insert(m);
@@ -314,6 +331,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
       yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
       start_track_.reset();
+      start_track_rejections_ = 0;
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
@@ -531,6 +549,7 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
           restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
           yaw_from_motion_pending_ = true;
           start_track_.reset();
+          start_track_rejections_ = 0;
           ++stats_.reinitializations;
           stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                                 " camera observations in a row failed the gate: position re-initialized from camera '" +

@@ -345,7 +345,7 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
 // Before the yaw is known each fix re-seeds the position. A single view is poor along its ray
 // (here 30 mm against 2 mm across): the fixes of two cameras looking across each other are
 // combined, so the robot standing still is placed within a few mm where any one view is ~30 mm
-// off. A fix far from all before it (the robot carried away) starts over there.
+// off. A fix far from all before it is dropped; a run of them (the robot carried away) starts over.
 TEST(FusionFilter, BeforeTheYawTheFixesAreCombined) {
   FusionConfig cfg;
   FusionFilter f(cfg);
@@ -379,11 +379,22 @@ TEST(FusionFilter, BeforeTheYawTheFixesAreCombined) {
   EXPECT_LT(err, 0.004);
   EXPECT_LT(f.pose_covariance()(0, 0), 0.002 * 0.002);
   EXPECT_LT(f.pose_covariance()(1, 1), 0.002 * 0.002);
-  // Carried 1 m away: the next fix is far outside the combined estimate, which starts over from it.
-  f.add_odometry(2.02, Pose2D{0.0, 0.0, 0.0});
-  f.add_position_fix(2.0, marker + Eigen::Vector3d(1.0, 0.0, 0.0), along_x, false);
-  EXPECT_NEAR(f.map_base().x, marker.x() + 1.0, 1e-6);
-  EXPECT_NEAR(f.map_base().y, marker.y(), 1e-6);
+  // One view far outside the combined estimate is dropped; reinitialize_after_rejections of them
+  // in a row (the robot carried 1 m away) start it over there.
+  const Eigen::Vector3d carried = marker + Eigen::Vector3d(1.0, 0.0, 0.0);
+  for (int k = 0; k < cfg.reinitialize_after_rejections; ++k) {
+    const double t = 2.02 + 0.05 * k;
+    f.add_odometry(t + 0.04, Pose2D{0.0, 0.0, 0.0});
+    const auto r = f.add_position_fix(t, carried, along_x, false);
+    if (k + 1 < cfg.reinitialize_after_rejections) {
+      EXPECT_EQ(r, FusionFilter::FixResult::kRejectedOutlier) << k;
+      EXPECT_LT(std::hypot(f.map_base().x - marker.x(), f.map_base().y - marker.y()), 0.004) << k;
+    } else {
+      EXPECT_EQ(r, FusionFilter::FixResult::kAccepted);
+    }
+  }
+  EXPECT_NEAR(f.map_base().x, carried.x(), 1e-6);
+  EXPECT_NEAR(f.map_base().y, carried.y(), 1e-6);
 }
 
 // Wheels 1.5 % long and 1 % short (a worn tyre, a load): the filter estimates both scales from the

@@ -254,8 +254,9 @@ class FusionFilter {
   // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
   // marker's motion since the previous one taken as noise of its length in an unknown direction
   // (the odometry knows how far the marker went, not where to in the map). A fix the track cannot
-  // explain (chi-square, 2 dof, 99.9 %) starts the track over.
-  Measurement track_start_fix(const Measurement& fix);
+  // explain (chi-square, 2 dof, 99.9 %) is rejected (nullopt); reinitialize_after_rejections of
+  // them in a row start the track over from the newest.
+  std::optional<Measurement> track_start_fix(const Measurement& fix);
 
   // State layout: pose and velocities, the two wheel scales, then one time offset per camera.
   static constexpr long kScaleLeft = 5, kScaleRight = 6, kFirstOffset = 7;
@@ -287,6 +288,7 @@ class FusionFilter {
     double speed_mps;  // the odometry's speed then
   };
   std::optional<StartTrack> start_track_;
+  int start_track_rejections_ = 0;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
