@@ -260,4 +260,11 @@ double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, doub
   return std::min(max_std_s, std::sqrt(variance));
 }
 
+TimeOffsetConfig warm_started(TimeOffsetConfig timing, const SavedTimeOffset& saved, double age_s) {
+  timing.initial_offset_s = saved.time_offset_s;
+  timing.initial_std_s = saved_offset_prior_std_s(saved, age_s, timing.random_walk_s_per_sqrt_s, timing.initial_std_s);
+  timing.initial_jitter_s = std::clamp(saved.jitter_s, 0.0, timing.max_jitter_s);
+  return timing;
+}
+
 }  // namespace mcl::motion

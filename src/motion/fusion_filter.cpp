@@ -61,7 +61,6 @@ void FusionFilter::reset() {
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
   start_track_.reset();
-  start_track_rejections_ = 0;
 }
 
 void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance) {
@@ -81,7 +80,6 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
   yaw_anchor_.reset();
   start_track_.reset();
-  start_track_rejections_ = 0;
   restart_history(m, s, odometry);
 }
 
@@ -96,16 +94,18 @@ std::optional<Pose2D> FusionFilter::odometry_at(const std::vector<Measurement>& 
   return std::nullopt;
 }
 
+Eigen::Vector2d FusionFilter::marker_xy(const Pose2D& base) const {
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const double c = std::cos(base.yaw), sn = std::sin(base.yaw);
+  return {base.x + c * o.x() - sn * o.y(), base.y + sn * o.x() + c * o.y()};
+}
+
 void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   if (!yaw_from_motion_pending_ || !(config_.yaw_from_motion_baseline_m > 0.0)) return;
   const std::vector<Measurement> odometry = odometry_samples();
   const std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
   if (!odom) return;
-  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
-  const double c = std::cos(odom->yaw), sn = std::sin(odom->yaw);
-  const YawAnchor here{fix.t, fix.z.head<2>(),
-                       Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()),
-                       0.5 * (fix.R(0, 0) + fix.R(1, 1))};
+  const YawAnchor here{fix.t, fix.z.head<2>(), marker_xy(*odom), 0.5 * (fix.R(0, 0) + fix.R(1, 1))};
   if (!yaw_anchor_) {
     yaw_anchor_ = here;
     return;
@@ -129,7 +129,6 @@ void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   yaw_from_motion_pending_ = false;
   yaw_anchor_.reset();
   start_track_.reset();
-  start_track_rejections_ = 0;
   ++stats_.yaw_initializations;
 }
 
@@ -137,7 +136,6 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
   const std::vector<Measurement> odometry = odometry_samples();
   if (odometry.empty()) {
     start_track_.reset();  // no odometry: nothing says how far the marker went
-    start_track_rejections_ = 0;
     return fix;
   }
   // The odometry's newest speed (a re-seed newer than every sample keeps only one: the track's).
@@ -157,14 +155,7 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
     odom = after ? odometry.back().odom : odometry.front().odom;
     beyond_m = speed_mps * (after ? fix.t - odometry.back().t : odometry.front().t - fix.t);
   }
-  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
-  const double c = std::cos(odom->yaw), sn = std::sin(odom->yaw);
-  StartTrack here{fix.t,
-                  fix.z.head<2>(),
-                  Eigen::Vector2d(odom->x + c * o.x() - sn * o.y(), odom->y + sn * o.x() + c * o.y()),
-                  fix.R.topLeftCorner<2, 2>(),
-                  beyond_m,
-                  speed_mps};
+  StartTrack here{fix.t, fix.z.head<2>(), marker_xy(*odom), fix.R.topLeftCorner<2, 2>(), beyond_m, speed_mps};
   if (start_track_) {
     const double moved_m = (here.odom_marker - start_track_->odom_marker).norm() + beyond_m + start_track_->beyond_m;
     const Eigen::Matrix2d P = start_track_->covariance_m2 + moved_m * moved_m * Eigen::Matrix2d::Identity();
@@ -179,10 +170,9 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
       // One view off (a blob half hidden, another camera's time offset): dropped, the track kept.
       // A run of them means the track is what is wrong (the robot carried off): start over there.
       const int limit = std::max(1, config_.reinitialize_after_rejections);
-      if (++start_track_rejections_ < limit) return std::nullopt;
+      if (++start_track_->rejections < limit) return std::nullopt;
     }
   }
-  start_track_rejections_ = 0;
   start_track_ = here;
   Measurement out = fix;
   out.z.head<2>() = here.map_marker;
@@ -296,7 +286,6 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
     yaw_from_motion_pending_ = true;
     yaw_anchor_.reset();
     start_track_.reset();
-    start_track_rejections_ = 0;
     track_start_fix(m);
     try_yaw_from_motion(m);
     result = FixResult::kInitialized;
@@ -331,7 +320,6 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
       yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
       start_track_.reset();
-      start_track_rejections_ = 0;
       ++stats_.reinitializations;
       stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                             " fixes in a row failed the gate: position re-initialized from the newest fix";
@@ -549,7 +537,6 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
           restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
           yaw_from_motion_pending_ = true;
           start_track_.reset();
-          start_track_rejections_ = 0;
           ++stats_.reinitializations;
           stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
                                 " camera observations in a row failed the gate: position re-initialized from camera '" +

@@ -4,7 +4,6 @@
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/time_offset_params.hpp"
 
-#include <algorithm>
 #include <cmath>
 
 namespace mcl::ros_glue {
@@ -27,20 +26,13 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("marker_radius_m", o.marker_radius_m, o.marker_radius_m);
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
-  std::map<std::string, motion::SavedTimeOffset> saved;
-  double saved_age_s = -1.0;
-  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file, &saved, &saved_age_s);
+  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_age_s);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
     throw std::invalid_argument("~marker_radius_m must be in [0, 1) m, got " + std::to_string(o.marker_radius_m));
   if (!(o.default_pixel_sigma_px > 0.0 && o.default_pixel_sigma_px < 100.0))
     throw std::invalid_argument("~default_pixel_sigma_px must be in (0, 100) px");
   if (!(o.time_offset_std_s > 0.0 && o.time_offset_std_s <= 1.0))
     throw std::invalid_argument("~time_offset_std_s must be in (0, 1] s, got " + std::to_string(o.time_offset_std_s));
-  for (const auto& [name, entry] : saved) {
-    o.time_offset_start_std_s[name] = motion::saved_offset_prior_std_s(
-        entry, saved_age_s, motion::TimeOffsetConfig{}.random_walk_s_per_sqrt_s, o.time_offset_std_s);
-    o.stamp_jitter_start_s[name] = std::clamp(entry.jitter_s, 0.0, motion::TimeOffsetConfig{}.max_jitter_s);
-  }
   return o;
 }
 
@@ -97,11 +89,11 @@ bool LocalizerCameras::refresh_model(Camera& camera, const std::string& frame_id
   motion::TimeOffsetConfig timing;
   const auto start = options_.time_offsets_s.find(camera.name);
   timing.initial_offset_s = start == options_.time_offsets_s.end() ? 0.0 : start->second;
-  const auto start_std = options_.time_offset_start_std_s.find(camera.name);
-  timing.initial_std_s =
-      start_std == options_.time_offset_start_std_s.end() ? options_.time_offset_std_s : start_std->second;
-  const auto start_jitter = options_.stamp_jitter_start_s.find(camera.name);
-  if (start_jitter != options_.stamp_jitter_start_s.end()) timing.initial_jitter_s = start_jitter->second;
+  timing.initial_std_s = options_.time_offset_std_s;
+  // read_time_offset_params keeps a saved entry only where no ~time_offsets_s names the camera.
+  const auto saved = options_.saved_time_offsets.find(camera.name);
+  if (saved != options_.saved_time_offsets.end())
+    timing = motion::warm_started(timing, saved->second, options_.saved_age_s);
   camera.index = filter_.add_camera(model, timing);
   camera.has_tf = true;
   camera.frame_id = frame_id;

@@ -144,13 +144,9 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     setup.model.T_map_camera = pose != options.estimator_camera_poses.end() ? pose->second : lab.T_map_camera(c);
     setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
     const auto saved = options.estimator_time_offsets.find(lab.camera_name(c));
-    if (saved != options.estimator_time_offsets.end()) {
-      // As the localizer starts from its ~time_offsets_file (a file written just now: no drift since).
-      setup.timing.initial_offset_s = saved->second.time_offset_s;
-      setup.timing.initial_std_s = motion::saved_offset_prior_std_s(
-          saved->second, 0.0, setup.timing.random_walk_s_per_sqrt_s, setup.timing.initial_std_s);
-      setup.timing.initial_jitter_s = std::clamp(saved->second.jitter_s, 0.0, setup.timing.max_jitter_s);
-    }
+    // As the localizer starts from its ~time_offsets_file (a file written just now: no drift since).
+    if (saved != options.estimator_time_offsets.end())
+      setup.timing = motion::warm_started(setup.timing, saved->second, 0.0);
     per_camera.cameras.push_back(setup);
   }
   for (const auto& f : frames) {

@@ -11,9 +11,6 @@
 #include "multicam_localization/sim/evaluation.hpp"
 #include "multicam_localization/sim/timed_evaluation.hpp"
 
-#include <fstream>
-#include <sstream>
-
 namespace {
 
 // The lab (default appearance `lab`, the evaluation's frame rate, the lab options) and the
@@ -76,13 +73,9 @@ mcl::sim::TimedEvaluationOptions timed_options(const mcl::tools::ParsedArgs& arg
       timed.estimator_camera_poses[cam.view.name] = cam.view.T_map_camera;
   if (args.has("time-offsets")) {
     const std::string path = args.get("time-offsets", "");
-    std::ifstream in(path);
-    if (!in) throw mcl::tools::UsageError("--time-offsets: cannot read '" + path + "'");
-    std::stringstream text;
-    text << in.rdbuf();
     try {
-      timed.estimator_time_offsets = mcl::motion::parse_time_offsets_yaml(text.str());
-    } catch (const std::invalid_argument& e) {
+      timed.estimator_time_offsets = mcl::motion::parse_time_offsets_yaml(mcl::tools::read_text_file(path));
+    } catch (const std::exception& e) {  // unreadable (names the file) or malformed
       throw mcl::tools::UsageError("--time-offsets " + path + ": " + e.what());
     }
   }

@@ -153,5 +153,9 @@ std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string
 // max_std_s (the prior with no saved estimate).
 double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, double random_walk_s_per_sqrt_s,
                                 double max_std_s);
+// A camera's timing started from a saved estimate age_s old (a warm start): the saved offset, its
+// prior std from saved_offset_prior_std_s (never above timing's initial_std_s, the cold prior) and
+// the saved stamp jitter clamped into [0, max_jitter_s]. The rest of timing is kept.
+TimeOffsetConfig warm_started(TimeOffsetConfig timing, const SavedTimeOffset& saved, double age_s);
 
 }  // namespace mcl::motion

@@ -249,6 +249,8 @@ class FusionFilter {
   void restart_from_fix(const Measurement& fix, double yaw, double var_yaw, const std::vector<Measurement>& odometry);
   // odom -> base_link interpolated at t from the samples (nullopt outside them).
   static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
+  // The marker's horizontal position for this base_link pose (in the pose's frame).
+  Eigen::Vector2d marker_xy(const Pose2D& base) const;
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
   void try_yaw_from_motion(const Measurement& fix);
   // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
@@ -284,11 +286,11 @@ class FusionFilter {
     double t;
     Eigen::Vector2d map_marker, odom_marker;
     Eigen::Matrix2d covariance_m2;
-    double beyond_m;   // how far the odometry_marker may be off: the fix was outside the odometry
-    double speed_mps;  // the odometry's speed then
+    double beyond_m;     // how far the odometry_marker may be off: the fix was outside the odometry
+    double speed_mps;    // the odometry's speed then
+    int rejections = 0;  // views dropped in a row since
   };
   std::optional<StartTrack> start_track_;
-  int start_track_rejections_ = 0;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };

@@ -31,11 +31,11 @@ struct LocalizerCameraOptions {
   double default_pixel_sigma_px = 1.0;           // for observations without a covariance
   std::map<std::string, double> time_offsets_s;  // ~time_offsets_s: {camera: seconds}, start values
   double time_offset_std_s = 0.1;
-  // Cameras that start from ~time_offsets_file: the prior std of their offset (the saved std grown
-  // by the clock drift since the file was written) instead of time_offset_std_s.
-  std::map<std::string, double> time_offset_start_std_s;
-  std::map<std::string, double> stamp_jitter_start_s;  // from the file too: the jitter estimate's start
-  std::string time_offsets_file;                       // "" = do not save; written atomically every 10 s and at exit
+  // Cameras that start from ~time_offsets_file (motion::warm_started: the saved offset, its std
+  // grown by the clock drift over saved_age_s, the saved stamp jitter), and the file's age.
+  std::map<std::string, motion::SavedTimeOffset> saved_time_offsets;
+  double saved_age_s = -1.0;      // < 0: unknown (the saved std then says nothing)
+  std::string time_offsets_file;  // "" = do not save; written atomically every 10 s and at exit
 };
 
 // Reads the options above from the private namespace; throws std::invalid_argument naming the
