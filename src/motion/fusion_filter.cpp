@@ -42,6 +42,8 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_n
   if (!(config_.initial_yaw_std_rad > 0.0)) throw std::invalid_argument("initial_yaw_std_rad must be positive");
   if (!(config_.time_offset_hold_s >= 0.0) || !std::isfinite(config_.time_offset_hold_s))
     throw std::invalid_argument("time_offset_hold_s must be a finite number of seconds >= 0");
+  if (!(config_.min_velocity_interval_s >= 0.0) || !std::isfinite(config_.min_velocity_interval_s))
+    throw std::invalid_argument("min_velocity_interval_s must be a finite number of seconds >= 0");
   // NaN compares false everywhere: without this a NaN gate would reject (or pass) every fix unseen.
   if (!std::isfinite(config_.mahalanobis_threshold))
     throw std::invalid_argument("mahalanobis_threshold must be a finite number (<= 0: no gate)");
@@ -94,6 +96,19 @@ std::optional<Pose2D> FusionFilter::odometry_at(const std::vector<Measurement>& 
   return std::nullopt;
 }
 
+std::vector<double> FusionFilter::odometry_speeds_mps(const std::vector<Measurement>& odometry, double min_interval_s) {
+  std::vector<double> speeds;
+  size_t ref = 0;
+  for (size_t i = 1; i < odometry.size(); ++i) {
+    const double dt = odometry[i].t - odometry[ref].t;
+    if (!(dt > 0.0) || dt < min_interval_s) continue;
+    const Pose2D d = relative(odometry[ref].odom, odometry[i].odom);
+    speeds.push_back(std::hypot(d.x, d.y) / dt);
+    ref = i;
+  }
+  return speeds;
+}
+
 Eigen::Vector2d FusionFilter::marker_xy(const Pose2D& base) const {
   const Eigen::Vector3d& o = config_.robot.marker_offset_m;
   const double c = std::cos(base.yaw), sn = std::sin(base.yaw);
@@ -140,12 +155,9 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
   }
   // The odometry's newest speed (a re-seed newer than every sample keeps only one: the track's).
   double speed_mps = start_track_ ? start_track_->speed_mps : 0.0;
-  if (odometry.size() >= 2) {
-    const Measurement& a = odometry[odometry.size() - 2];
-    const Measurement& b = odometry.back();
-    const Pose2D d = relative(a.odom, b.odom);
-    if (b.t > a.t) speed_mps = std::hypot(d.x, d.y) / (b.t - a.t);
-  }
+  if (const std::vector<double> speeds = odometry_speeds_mps(odometry, config_.min_velocity_interval_s);
+      !speeds.empty())
+    speed_mps = speeds.back();
   // A fix newer (or older) than the odometry: the nearest sample, and the marker's motion beyond it
   // at that speed counted into the track's noise below.
   std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
@@ -217,12 +229,15 @@ void FusionFilter::restart_history(const Measurement& m, Snapshot s, const std::
     at_t.t = s.t;
     at_t.odom = detail::interpolate(before->odom, after->odom, (s.t - before->t) / (after->t - before->t));
     s.last_odom = at_t;
+    s.velocity_ref = *before;
     s.odom_ref = at_t.odom;
   } else if (before) {
     s.last_odom = *before;
+    s.velocity_ref = *before;
     s.odom_ref = before->odom;
   } else {
     s.last_odom.reset();  // the first later sample becomes the reference
+    s.velocity_ref.reset();
     s.odom_ref = Pose2D{};
   }
   history_.clear();
@@ -472,13 +487,8 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
   // direction). Without this a start from a camera 40 ms off left the whole filter 40 ms off.
   const std::vector<Measurement> odometry = odometry_samples();
   double speed_mps = 0.0;
-  for (size_t i = 1; i < odometry.size(); ++i) {
-    const double dt = odometry[i].t - odometry[i - 1].t;
-    if (dt > 1e-6) {
-      const Pose2D d = relative(odometry[i - 1].odom, odometry[i].odom);
-      speed_mps = std::max(speed_mps, std::hypot(d.x, d.y) / dt);
-    }
-  }
+  for (double v : odometry_speeds_mps(odometry, std::max(1e-6, config_.min_velocity_interval_s)))
+    speed_mps = std::max(speed_mps, v);
   const double spread_m = speed_mps * time_offset_std_s(camera);
   Eigen::Matrix3d cov = fix->cov_m2;
   cov.topLeftCorner<2, 2>() += spread_m * spread_m * Eigen::Matrix2d::Identity();

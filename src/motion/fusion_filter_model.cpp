@@ -65,6 +65,22 @@ void FusionFilter::apply_step(Snapshot& s, const Pose2D& measured_step, double d
   s.x[2] = wrap_angle(yaw + step.yaw);
 }
 
+bool FusionFilter::measure_velocity(Snapshot& s, const Measurement& from, const Measurement& to) const {
+  const double dt = to.t - from.t;
+  if (!(dt > 0.0) || dt < config_.min_velocity_interval_s) return false;
+  const Pose2D measured = relative(from.odom, to.odom);
+  const Pose2D d = config_.estimate_wheel_scale ? scaled_step(s, measured, nullptr) : measured;
+  const Eigen::Vector2d travels = detail::wheel_travels_m(d, config_.robot.axle_length_m);
+  const Eigen::Matrix3d Qd = step_covariance(step_noise_robot_, travels.x(), travels.y());
+  s.x[3] = d.x / dt;
+  s.x[4] = d.yaw / dt;
+  s.P.middleRows(3, 2).setZero();
+  s.P.middleCols(3, 2).setZero();
+  s.P(3, 3) = Qd(0, 0) / (dt * dt) + 1e-6;
+  s.P(4, 4) = Qd(2, 2) / (dt * dt) + 1e-6;
+  return true;
+}
+
 void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
   if (t <= s.t) return;
   diffuse_offsets(s, t - s.t);
@@ -81,6 +97,9 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
     const Pose2D odom_t = detail::interpolate(s.last_odom->odom, next->odom, alpha);
     apply_step(s, relative(s.odom_ref, odom_t), 0.0);
     s.odom_ref = odom_t;
+    // (v, w) at t: over the odometry interval around t, not the one before it, which lags by half an
+    // interval (a stalled driver's by 50 ms and more).
+    if (s.velocity_ref) measure_velocity(s, *s.velocity_ref, *next);
   } else {
     const double dt = t - s.t;
     const Pose2D step = integrate_arc(Pose2D{}, s.x[3] * dt, s.x[4] * dt);
@@ -96,24 +115,14 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
     if (!s.last_odom) {
       // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
       s.last_odom = m;
+      s.velocity_ref = m;
       s.odom_ref = m.odom;
       s.t = std::max(s.t, m.t);
       return FixResult::kAccepted;
     }
     apply_step(s, relative(s.odom_ref, m.odom), 0.0);
-    if (s.last_odom && m.t > s.last_odom->t) {
-      const double dt = m.t - s.last_odom->t;
-      const Pose2D measured = relative(s.last_odom->odom, m.odom);
-      const Pose2D d = config_.estimate_wheel_scale ? scaled_step(s, measured, nullptr) : measured;
-      const Eigen::Vector2d travels = detail::wheel_travels_m(d, config_.robot.axle_length_m);
-      const Eigen::Matrix3d Qd = step_covariance(step_noise_robot_, travels.x(), travels.y());
-      s.x[3] = d.x / dt;
-      s.x[4] = d.yaw / dt;
-      s.P.middleRows(3, 2).setZero();
-      s.P.middleCols(3, 2).setZero();
-      s.P(3, 3) = Qd(0, 0) / (dt * dt) + 1e-6;
-      s.P(4, 4) = Qd(2, 2) / (dt * dt) + 1e-6;
-    }
+    if (!s.velocity_ref || s.velocity_ref->t > m.t) s.velocity_ref = s.last_odom;
+    if (measure_velocity(s, *s.velocity_ref, m)) s.velocity_ref = m;
     s.last_odom = m;
     s.odom_ref = m.odom;
     if (m.t > s.t) diffuse_offsets(s, m.t - s.t);

@@ -113,6 +113,8 @@ void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config
   pnh.param("adapt_pixel_noise", config.pixel_noise.adapt, config.pixel_noise.adapt);
   pnh.param("estimate_wheel_scale", config.estimate_wheel_scale, config.estimate_wheel_scale);
   config.time_offset_hold_s = checked_double_param(pnh, "time_offset_hold_s", config.time_offset_hold_s, 0.0, 3600.0);
+  config.min_velocity_interval_s =
+      checked_double_param(pnh, "min_velocity_interval_s", config.min_velocity_interval_s, 0.0, 1.0);
 }
 
 motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg) {

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <iostream>
 #include <random>
 
@@ -199,6 +200,87 @@ TEST(TimeOffset, ConvergesOnASyntheticSequence) {
   }
   std::cout << "fused " << ev.fused_rms_m * 1000 << " mm" << std::endl;
   EXPECT_LT(ev.fused_rms_m, 0.003);
+}
+
+// A wheel driver that stalls now and then and delivers its backlog at once (as sim_lab's 50 Hz timer
+// does on a loaded host): gaps of 40-140 ms, then samples 0.1 ms apart, each with +-2 ticks of counter
+// noise. The velocity over such a gap is noise, and the one over the interval before a stall lags by
+// half of it. Measured over min_velocity_interval_s, on the interval around each measurement, the
+// six drives' offsets and tracks come out near a steady driver's: the stalling-minus-steady shared
+// offset error 5.2 ms RMS over the drives, fused 1.07x on average. The filter before (each interval,
+// the one before) gave 15.6 ms RMS (errors of -15 to +22 ms) and 1.7x. The recorded demo's offsets
+// were all ~13 ms off that way (docs/time-sync.md).
+TEST(TimeOffset, AStallingWheelDriverDoesNotBiasTheOffsets) {
+  RobotParams robot;
+  robot.noise.slip_variance_m2_per_m = 1e-5;
+  const std::vector<double> offsets = {0.035, -0.020, 0.050, 0.0};
+  std::vector<syn::CameraClock> clocks;
+  for (size_t c = 0; c < offsets.size(); ++c) clocks.push_back({0.025 * c, 0.1, offsets[c], 0.0, 0.06});
+  double difference_s2 = 0.0, ratio_sum = 0.0;
+  int drives = 0;
+  for (unsigned seed = 1; seed <= 6; ++seed) {
+    syn::RunConfig rc;
+    rc.duration_s = 40.0;
+    rc.seed = seed;
+    rc.tick_rate_hz = 10000.0;  // counters every 0.1 ms: the driver samples them whenever it runs
+    rc.fix_rate_hz = 1.0;
+    const auto run = syn::simulate(robot, rc);
+    const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 17 + seed);
+    std::mt19937 rng(5 + seed);
+    std::uniform_int_distribution<int> tick_noise(-2, 2);
+    std::uniform_real_distribution<double> u01;
+    auto sample = [&](size_t i) {
+      const auto& k = run.ticks.at(i);
+      auto noisy = [&](int32_t v) {
+        return static_cast<int32_t>(static_cast<uint32_t>(static_cast<int64_t>(v) + tick_noise(rng)));
+      };
+      return TickRecord{k.t, noisy(k.left), noisy(k.right)};
+    };
+    // Steady: every 20 ms. Stalling: 1 period in 8 starts a stall of 2-6 periods, then each missed
+    // sample is taken 0.1 ms after the one before.
+    std::vector<TickRecord> steady, stalling;
+    const size_t period = 200;
+    for (size_t i = 0; i < run.ticks.size(); i += period) steady.push_back(sample(i));
+    for (size_t i = 0; i < run.ticks.size();) {
+      if (u01(rng) < 0.125) {
+        const size_t missed = 2 + static_cast<size_t>(5 * u01(rng));
+        for (size_t m = 1; m <= missed && i + missed * period + m < run.ticks.size(); ++m)
+          stalling.push_back(sample(i + missed * period + m));
+        i += (missed + 1) * period;
+      } else {
+        stalling.push_back(sample(i));
+        i += period;
+      }
+    }
+    std::vector<TruthRecord> truth;
+    for (size_t i = 0; i < run.t.size(); i += 10) truth.push_back({run.t[i], run.truth[i]});
+    auto evaluate = [&](const std::vector<TickRecord>& ticks) {
+      FusionInputs in;
+      in.ticks = ticks;
+      in.truth = truth;
+      in.cameras = cams.cameras;
+      in.observations = cams.observations;
+      FusionConfig cfg;
+      cfg.robot = robot;
+      const FusionEvaluation ev = evaluate_fusion(cfg, in);
+      double sum = 0.0;
+      for (size_t c = 0; c < offsets.size(); ++c) sum += ev.cameras[c].time_offset_s - offsets[c];
+      return std::make_pair(sum / offsets.size(), ev.fused_rms_m);
+    };
+    const auto [steady_error_s, steady_rms_m] = evaluate(steady);
+    const auto [stalling_error_s, stalling_rms_m] = evaluate(stalling);
+    std::cout << "drive " << seed << ": shared offset error steady " << steady_error_s * 1000 << " ms, stalling "
+              << stalling_error_s * 1000 << " ms; fused " << steady_rms_m * 1000 << " / " << stalling_rms_m * 1000
+              << " mm" << std::endl;
+    difference_s2 += std::pow(stalling_error_s - steady_error_s, 2);
+    ratio_sum += stalling_rms_m / steady_rms_m;
+    ++drives;
+  }
+  const double difference_rms_s = std::sqrt(difference_s2 / drives), mean_ratio = ratio_sum / drives;
+  std::cout << "stalling - steady shared offset error: " << difference_rms_s * 1000 << " ms RMS; fused " << mean_ratio
+            << "x" << std::endl;
+  EXPECT_LT(difference_rms_s, 0.008);
+  EXPECT_LT(mean_ratio, 1.25);
 }
 
 // Free-running cameras: random phases, clock offsets, one camera stamped on receipt with 15 ms

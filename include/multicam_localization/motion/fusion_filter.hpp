@@ -85,6 +85,11 @@ struct FusionConfig {
   // Estimate each wheel's scale error (see above); false: no scale states, and the whole wheel
   // error (slip_variance_m2_per_m) is the random walk of the prediction.
   bool estimate_wheel_scale = true;
+  // (v, w) are measured over at least this much odometry time. A wheel driver that stalls and then
+  // delivers its backlog sends samples ~0.1 ms apart, and the velocity over one such gap is tick
+  // quantization and tick noise: used for the projections' image velocity and the extrapolation, it
+  // biased every camera's time offset by about -13 ms in the recorded demo (docs/time-sync.md).
+  double min_velocity_interval_s = 0.01;
   // Per camera: the scale on the detector's pixel covariance, estimated from the innovations.
   PixelNoiseConfig pixel_noise;
 };
@@ -214,6 +219,8 @@ class FusionFilter {
     Eigen::MatrixXd P;
     Pose2D odom_ref;                       // odom -> base_link at time t
     std::optional<Measurement> last_odom;  // newest odometry sample applied
+    // The sample (v, w) are measured from: at least min_velocity_interval_s before the newest.
+    std::optional<Measurement> velocity_ref;
   };
   struct Entry {
     Measurement m;
@@ -226,6 +233,9 @@ class FusionFilter {
   Snapshot fresh_snapshot(double t) const;
   // Random walk of the time offsets over dt.
   void diffuse_offsets(Snapshot& s, double dt) const;
+  // (v, w) and their covariance from the odometry between two samples; false (s unchanged) when
+  // they are less than min_velocity_interval_s apart.
+  bool measure_velocity(Snapshot& s, const Measurement& from, const Measurement& to) const;
   void hold_offsets(Eigen::MatrixXd& K) const;
   // The projection update's H (2x5), residual and covariances at snapshot s; false when the marker
   // is not in front of the camera.
@@ -249,6 +259,9 @@ class FusionFilter {
   void restart_from_fix(const Measurement& fix, double yaw, double var_yaw, const std::vector<Measurement>& odometry);
   // odom -> base_link interpolated at t from the samples (nullopt outside them).
   static std::optional<Pose2D> odometry_at(const std::vector<Measurement>& odometry, double t);
+  // The speeds of base_link between samples at least min_interval_s apart (oldest first): a sample
+  // closer than that to the previous reference is skipped, as in the (v, w) update.
+  static std::vector<double> odometry_speeds_mps(const std::vector<Measurement>& odometry, double min_interval_s);
   // The marker's horizontal position for this base_link pose (in the pose's frame).
   Eigen::Vector2d marker_xy(const Pose2D& base) const;
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
