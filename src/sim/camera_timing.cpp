@@ -54,6 +54,46 @@ std::string name_of(TimingPreset preset) {
   return "unknown";
 }
 
+std::string WheelTickTiming::validate() const {
+  std::ostringstream err;
+  if (!(rate_hz > 0.0 && rate_hz <= 10000.0)) err << "wheel tick rate_hz must be in (0, 10000]; ";
+  if (!(stall_probability >= 0.0 && stall_probability < 1.0)) err << "stall_probability must be in [0, 1); ";
+  if (stall_min_periods < 1 || stall_max_periods < stall_min_periods)
+    err << "stall periods must satisfy 1 <= min <= max; ";
+  if (!(backlog_spacing_s > 0.0 && backlog_spacing_s * (stall_max_periods + 1) < 1.0 / rate_hz))
+    err << "backlog_spacing_s must be > 0 and the backlog shorter than a period; ";
+  return err.str();
+}
+
+std::vector<double> wheel_tick_times(const WheelTickTiming& timing, double t0_s, double t1_s, uint64_t seed) {
+  if (const std::string err = timing.validate(); !err.empty()) throw std::invalid_argument("wheel_tick_times: " + err);
+  if (!(t1_s >= t0_s)) throw std::invalid_argument("wheel_tick_times: t1_s must be >= t0_s");
+  constexpr uint64_t kTickStream = 0x7153;
+  const double period = 1.0 / timing.rate_hz;
+  const long n = std::lround((t1_s - t0_s) * timing.rate_hz);
+  std::vector<double> times;
+  for (long i = 0; i <= n;) {
+    const double t = t0_s + static_cast<double>(i) * period;
+    const uint64_t k = static_cast<uint64_t>(i);
+    if (i > 0 && detail::uniform01(detail::hash(seed, kTickStream, k, 0)) < timing.stall_probability) {
+      const int span = timing.stall_max_periods - timing.stall_min_periods + 1;
+      const long missed = timing.stall_min_periods +
+                          static_cast<long>(detail::hash(seed, kTickStream, k, 1) % static_cast<uint64_t>(span));
+      // Samples i .. i + missed - 1 are late: the driver resumes at sample i + missed's instant and
+      // runs all missed + 1 back to back.
+      const double resume = t + static_cast<double>(missed) * period;
+      for (long m = 0; m <= missed && i + m <= n; ++m)
+        times.push_back(resume + static_cast<double>(m) * timing.backlog_spacing_s);
+      i += missed + 1;
+      continue;
+    }
+    times.push_back(t);
+    ++i;
+  }
+  while (!times.empty() && times.back() > t1_s) times.pop_back();
+  return times;
+}
+
 std::vector<CameraTiming> timing_for_preset(TimingPreset preset, int num_cameras, double fps, uint64_t seed) {
   if (num_cameras < 0) throw std::invalid_argument("timing_for_preset: num_cameras must be >= 0");
   if (!(fps > 0.0 && std::isfinite(fps))) throw std::invalid_argument("timing_for_preset: fps must be > 0");

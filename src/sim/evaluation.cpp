@@ -38,10 +38,15 @@ double rms(const std::vector<double>& sq) {
 nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 motion::FusionInputs lab_ticks_and_truth(const Lab& lab, double t0_s, double t1_s, double rate_hz) {
-  motion::FusionInputs run;
+  std::vector<double> times;
   const long n = std::lround((t1_s - t0_s) * rate_hz);
-  for (long i = 0; i <= n; ++i) {
-    const double t = t0_s + static_cast<double>(i) / rate_hz;
+  for (long i = 0; i <= n; ++i) times.push_back(t0_s + static_cast<double>(i) / rate_hz);
+  return lab_ticks_and_truth(lab, times);
+}
+
+motion::FusionInputs lab_ticks_and_truth(const Lab& lab, const std::vector<double>& times_s) {
+  motion::FusionInputs run;
+  for (const double t : times_s) {
     const auto w = lab.wheel_ticks(t);
     run.ticks.push_back({t, w.left, w.right});
     const auto p = lab.robot().pose(t);

@@ -124,7 +124,10 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
                               std::vector<motion::EvaluatedSample>* track) {
   const int n = lab.num_cameras();
   const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
-  const motion::FusionInputs run = lab_ticks_and_truth(lab, t0, t1, options.tick_rate_hz);
+  WheelTickTiming tick_timing;
+  tick_timing.rate_hz = options.tick_rate_hz;
+  tick_timing.stall_probability = options.tick_stall_probability;
+  const motion::FusionInputs run = lab_ticks_and_truth(lab, wheel_tick_times(tick_timing, t0, t1, options.timing_seed));
   motion::FusionConfig config;
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
   config.estimate_wheel_scale = options.estimate_wheel_scale;
@@ -179,6 +182,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["filter_estimates_wheel_scale"] = options.estimate_wheel_scale;
   j["filter_adapts_pixel_noise"] = options.adapt_pixel_noise;
   j["filter_time_offset_hold_s"] = options.time_offset_hold_s;
+  j["tick_stall_probability"] = options.tick_stall_probability;
   if (options.estimate_wheel_scale) {
     j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
     j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;

@@ -63,6 +63,9 @@ mcl::sim::TimedEvaluationOptions timed_options(const mcl::tools::ParsedArgs& arg
   timed.sphere_correction = options.sphere_correction;
   timed.timing_seed = lab.seed();
   timed.receipt_latency_s = args.get_double("receipt-latency-s", 0.0);
+  timed.tick_stall_probability = args.get_double("tick-stall-probability", timed.tick_stall_probability);
+  if (!(timed.tick_stall_probability >= 0.0 && timed.tick_stall_probability < 1.0))
+    throw mcl::tools::UsageError("--tick-stall-probability must be in [0, 1)");
   timed.rolling_shutter_compensation = !args.flag("no-rolling-shutter-compensation");
   timed.estimate_wheel_scale = !args.flag("no-wheel-scale");
   timed.adapt_pixel_noise = args.flag("adapt-pixel-noise");
@@ -161,6 +164,9 @@ MCLOC_COMMAND(
          mcl::tools::kLabArgsUsage + " [--json]",
      mcl::tools::with_lab_args(
          {{"frames", "N", "frames to evaluate (per camera; default 100, 10 per simulated second)"},
+          {"tick-stall-probability", "P",
+           "free-running timing: the wheel driver stalls for 2-6 periods with this probability per period, "
+           "then sends its backlog 0.1 ms apart, as sim_lab's timer on a loaded host (default 0: steady)"},
           {"receipt-latency-s", "S",
            "free-running timing: mjpeg_camera's ~latency_s, subtracted from the receipt "
            "stamps of cameras without X-Timestamp (default 0)"},

@@ -12,6 +12,8 @@
 using mcl::sim::CameraTiming;
 using mcl::sim::FrameEvent;
 using mcl::sim::TimingPreset;
+using mcl::sim::wheel_tick_times;
+using mcl::sim::WheelTickTiming;
 
 namespace {
 
@@ -262,4 +264,48 @@ TEST(CameraTiming, ExposureClockWalksTheFramesInExposureOrder) {
       EXPECT_EQ(e.index, i);
     }
   EXPECT_THROW(mcl::sim::ExposureClock({}, 1), std::invalid_argument);
+}
+
+// The wheel driver's stalls: a steady driver samples on the grid; a stalling one misses 2-6 periods
+// with the given probability and then takes every missed sample back to back, 0.1 ms apart. Sorted,
+// nothing lost (one sample per period), the stall fraction as asked, seeded, bad timing refused.
+TEST(WheelTickTiming, StallsThenTheBacklogBackToBack) {
+  WheelTickTiming steady;
+  const auto grid = wheel_tick_times(steady, 2.0, 62.0, 1);
+  ASSERT_EQ(grid.size(), 3001u);
+  for (size_t i = 0; i < grid.size(); ++i) EXPECT_NEAR(grid[i], 2.0 + 0.02 * static_cast<double>(i), 1e-9);
+
+  WheelTickTiming stalling;
+  stalling.stall_probability = 0.1;
+  const auto times = wheel_tick_times(stalling, 2.0, 62.0, 1);
+  EXPECT_EQ(times.size(), grid.size());  // every period's sample is taken, late or not
+  EXPECT_DOUBLE_EQ(times.front(), 2.0);
+  int stalls = 0, backlog = 0;
+  for (size_t i = 1; i < times.size(); ++i) {
+    const double dt = times[i] - times[i - 1];
+    ASSERT_GT(dt, 0.0) << i;
+    if (dt > 0.03) {
+      ++stalls;
+      EXPECT_LE(dt, 0.02 * 7 + 1e-9) << i;  // at most 6 missed periods
+    } else if (dt < 0.005) {
+      ++backlog;
+      EXPECT_NEAR(dt, 1e-4, 1e-9) << i;
+    } else {
+      EXPECT_NEAR(dt, 0.02, 0.0007) << i;  // steady, or after a backlog: shorter by its 0.1 ms steps
+    }
+  }
+  // A stall starts in 10 % of the periods that are not already in one (4 missed on average).
+  const double started = static_cast<double>(stalls) / (3000.0 - 4.0 * stalls);
+  EXPECT_NEAR(started, 0.1, 0.02);
+  EXPECT_GE(backlog, 2 * stalls);
+  EXPECT_EQ(wheel_tick_times(stalling, 2.0, 62.0, 1), times);
+  EXPECT_NE(wheel_tick_times(stalling, 2.0, 62.0, 2), times);
+
+  WheelTickTiming bad = stalling;
+  bad.stall_probability = 1.0;
+  EXPECT_THROW(wheel_tick_times(bad, 0.0, 1.0, 1), std::invalid_argument);
+  bad = stalling;
+  bad.backlog_spacing_s = 0.01;  // a backlog longer than a period would overlap the next sample
+  EXPECT_THROW(wheel_tick_times(bad, 0.0, 1.0, 1), std::invalid_argument);
+  EXPECT_THROW(wheel_tick_times(steady, 1.0, 0.0, 1), std::invalid_argument);
 }

@@ -52,6 +52,23 @@ std::string name_of(TimingPreset preset);
 // Throws std::invalid_argument for num_cameras < 0 or fps <= 0.
 std::vector<CameraTiming> timing_for_preset(TimingPreset preset, int num_cameras, double fps, uint64_t seed);
 
+// The wheel driver's sampling of the encoder counters: nominally every 1/rate_hz; a period stalls
+// with stall_probability, and then 2-6 periods pass without a sample, after which the driver runs
+// its missed samples back to back, backlog_spacing_s apart (as a ROS timer catches up on a loaded
+// host: sim_lab's own 50 Hz timer on this 2-core machine during make demo left 15 % of its
+// intervals over 30 ms and 9 % under 5 ms). Each sample is taken, and stamped, when it runs.
+struct WheelTickTiming {
+  double rate_hz = 50.0;
+  double stall_probability = 0.0;
+  int stall_min_periods = 2, stall_max_periods = 6;
+  double backlog_spacing_s = 1e-4;
+  // Empty when usable; otherwise what is wrong.
+  std::string validate() const;
+};
+// The sample instants from t0_s to t1_s (sorted, the first at t0_s), seeded. Throws
+// std::invalid_argument when timing.validate() fails or t1_s < t0_s.
+std::vector<double> wheel_tick_times(const WheelTickTiming& timing, double t0_s, double t1_s, uint64_t seed);
+
 struct FrameEvent {
   int camera = 0;
   int64_t index = 0;                     // frame number of this camera (0, 1, ...)

@@ -36,6 +36,8 @@ motion::RobotParams robot_params_of(const Lab& lab,
 // The lab's wheel counters and true base pose every 1/rate_hz from t0_s to t1_s (inclusive), as
 // the fusion evaluation takes them (inputs.ticks, inputs.truth; fixes and cameras left empty).
 motion::FusionInputs lab_ticks_and_truth(const Lab& lab, double t0_s, double t1_s, double rate_hz);
+// The same at the given sample instants (sorted), e.g. wheel_tick_times of a stalling driver.
+motion::FusionInputs lab_ticks_and_truth(const Lab& lab, const std::vector<double>& times_s);
 
 // A finite number, or JSON null (NaN/inf: "not measured").
 nlohmann::json number_or_null(double v);
