@@ -399,19 +399,26 @@ FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {
   auto it = std::upper_bound(history_.begin(), history_.end(), m.t, [](double t, const Entry& e) { return t < e.m.t; });
   if (it == history_.begin()) return FixResult::kRejectedTooOld;
   const size_t index = static_cast<size_t>(it - history_.begin());
-  Snapshot s = history_[index - 1].after;
-  FixResult result;
+  // The measurements since the odometry sample before m were applied past the newest odometry, by
+  // extrapolation (the wheel driver stalled): they are re-applied with m, between the samples around
+  // them, as a visual-inertial filter waits for the IMU to cover a frame. Extrapolated once and
+  // kept, they left every offset ~14 ms off in an offline run at 0.16 m/s with a stalling driver.
+  size_t replay_from = index;
+  if (m.kind == Kind::kOdometry)
+    while (replay_from > 1 && history_[replay_from - 1].m.kind != Kind::kOdometry) --replay_from;
+  FixResult result = FixResult::kAccepted;
   last_innovation_ = Innovation{};
-  if (index == history_.size()) {
+  if (index == history_.size() && replay_from == index) {
+    Snapshot s = history_[index - 1].after;
     result = apply(m, s, index, &last_innovation_);
     history_.push_back({m, s});
   } else {
-    ++stats_.late_measurements;
+    if (index < history_.size()) ++stats_.late_measurements;
+    Snapshot s = history_[replay_from - 1].after;
     history_.insert(history_.begin() + static_cast<long>(index), Entry{m, s});
-    result = apply(m, s, index + 1, &last_innovation_);
-    history_[index].after = s;
-    for (size_t j = index + 1; j < history_.size(); ++j) {
-      apply(history_[j].m, s, j + 1);
+    for (size_t j = replay_from; j < history_.size(); ++j) {
+      const FixResult r = apply(history_[j].m, s, j + 1, j == index ? &last_innovation_ : nullptr);
+      if (j == index) result = r;
       history_[j].after = s;
     }
   }

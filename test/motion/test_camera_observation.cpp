@@ -204,12 +204,14 @@ TEST(TimeOffset, ConvergesOnASyntheticSequence) {
 
 // A wheel driver that stalls now and then and delivers its backlog at once (as sim_lab's 50 Hz timer
 // does on a loaded host): gaps of 40-140 ms, then samples 0.1 ms apart, each with +-2 ticks of counter
-// noise. The velocity over such a gap is noise, and the one over the interval before a stall lags by
-// half of it. Measured over min_velocity_interval_s, on the interval around each measurement, the
-// six drives' offsets and tracks come out near a steady driver's: the stalling-minus-steady shared
-// offset error 5.2 ms RMS over the drives, fused 1.07x on average. The filter before (each interval,
-// the one before) gave 15.6 ms RMS (errors of -15 to +22 ms) and 1.7x. The recorded demo's offsets
-// were all ~13 ms off that way (docs/time-sync.md).
+// noise. The velocity over such a gap is noise, the one over the interval before a stall lags by
+// half of it, and the frames seen in a stall are predicted past the newest odometry. With (v, w)
+// over min_velocity_interval_s on the interval around each measurement, and the frames of a stall
+// re-applied once its samples arrive, the six drives come out as with a steady driver: the
+// stalling-minus-steady shared offset error 0.6 ms RMS over the drives, fused 0.98x. With only the
+// velocity rules: 5.1 ms and 1.07x; the filter before them (each interval, the one before, frames
+// extrapolated once): 15.6 ms (errors of -15 to +22 ms) and 1.7x. The recorded demo's offsets were
+// all ~13 ms off that way (docs/time-sync.md).
 TEST(TimeOffset, AStallingWheelDriverDoesNotBiasTheOffsets) {
   RobotParams robot;
   robot.noise.slip_variance_m2_per_m = 1e-5;
@@ -279,8 +281,8 @@ TEST(TimeOffset, AStallingWheelDriverDoesNotBiasTheOffsets) {
   const double difference_rms_s = std::sqrt(difference_s2 / drives), mean_ratio = ratio_sum / drives;
   std::cout << "stalling - steady shared offset error: " << difference_rms_s * 1000 << " ms RMS; fused " << mean_ratio
             << "x" << std::endl;
-  EXPECT_LT(difference_rms_s, 0.008);
-  EXPECT_LT(mean_ratio, 1.25);
+  EXPECT_LT(difference_rms_s, 0.003);
+  EXPECT_LT(mean_ratio, 1.15);
 }
 
 // Free-running cameras: random phases, clock offsets, one camera stamped on receipt with 15 ms

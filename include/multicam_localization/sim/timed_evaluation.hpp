@@ -27,7 +27,7 @@ struct TimedEvaluationOptions {
   double receipt_latency_s = 0.0;  // mjpeg_camera's ~latency_s (subtracted from receipt stamps)
   double sync_window_s = 0.03;     // the triangulator's approximate-time window (former pipeline)
   double tick_rate_hz = 50.0;      // sim_lab's wheel_ticks
-  // The wheel driver's stalls (WheelTickTiming::stall_probability; the free-running preset's 0.1).
+  // The wheel driver's stalls (WheelTickTiming::stall_probability; 0, the default: a steady driver).
   double tick_stall_probability = 0.0;
   double offset_settle_s = 30.0;  // time offsets are scored after this much of the run
   bool sphere_correction = true;
