@@ -406,21 +406,15 @@ FusionFilter::FixResult FusionFilter::insert(const Measurement& m) {
   size_t replay_from = index;
   if (m.kind == Kind::kOdometry)
     while (replay_from > 1 && history_[replay_from - 1].m.kind != Kind::kOdometry) --replay_from;
+  if (index < history_.size()) ++stats_.late_measurements;
   FixResult result = FixResult::kAccepted;
   last_innovation_ = Innovation{};
-  if (index == history_.size() && replay_from == index) {
-    Snapshot s = history_[index - 1].after;
-    result = apply(m, s, index, &last_innovation_);
-    history_.push_back({m, s});
-  } else {
-    if (index < history_.size()) ++stats_.late_measurements;
-    Snapshot s = history_[replay_from - 1].after;
-    history_.insert(history_.begin() + static_cast<long>(index), Entry{m, s});
-    for (size_t j = replay_from; j < history_.size(); ++j) {
-      const FixResult r = apply(history_[j].m, s, j + 1, j == index ? &last_innovation_ : nullptr);
-      if (j == index) result = r;
-      history_[j].after = s;
-    }
+  Snapshot s = history_[replay_from - 1].after;
+  history_.insert(history_.begin() + static_cast<long>(index), Entry{m, s});
+  for (size_t j = replay_from; j < history_.size(); ++j) {
+    const FixResult r = apply(history_[j].m, s, j + 1, j == index ? &last_innovation_ : nullptr);
+    if (j == index) result = r;
+    history_[j].after = s;
   }
   if (m.kind != Kind::kOdometry) stats_.last_mahalanobis = last_innovation_.mahalanobis;
   prune();
