@@ -13,6 +13,7 @@
   <arg name="marker_radius_m" default="" doc="the marker is a sphere of this radius (its blob centroid offset is modelled); default: robot_config's marker_radius_m"/>
   <arg name="estimate_wheel_scale" default="true" doc="estimate each wheel's scale error as filter states (docs/motion.md)"/>
   <arg name="time_offsets_file" default="" doc="per-camera time offsets, read at start and saved every 10 s (beside the extrinsics)"/>
+  <arg name="save_time_offsets" default="true" doc="false: time_offsets_file is only read (a replay starting from a lab's saved file)"/>
   <arg name="time_offset_hold_s" default="" doc="after a start from the cameras the time offsets are held this long while the pose settles (s); default: the localizer's (5)"/>
 
   <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
@@ -31,6 +32,7 @@
     <rosparam command="load" file="$(arg robot_config)"/>
     <param if="$(eval marker_radius_m != '')" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <param name="time_offsets_file" value="$(arg time_offsets_file)"/>
+    <param name="save_time_offsets" value="$(arg save_time_offsets)"/>
     <param if="$(eval time_offset_hold_s != '')" name="time_offset_hold_s" value="$(arg time_offset_hold_s)"/>
     <param name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
   </node>

@@ -8,7 +8,8 @@
   <arg name="fps" default="10"/>
   <arg name="base_port" default="18181"/>
   <arg name="extrinsics_file" default="/tmp/multicam_localization_record_demo_extrinsics.yaml"/>
-  <!-- test/data/sim_replay.bag is recorded free-running (replay.test, replay_shifted_camera.test). -->
+  <!-- test/data/sim_replay_free_running.bag is recorded free-running (replay.test, replay_shifted_camera.test);
+       test/data/sim_replay.bag synchronized (the rosbag source of test_cmd_calibrate_rig). -->
   <arg name="timing" default="free-running" doc="sim_lab camera timing: free-running or synchronized"/>
   <include file="$(find multicam_localization)/launch/sim_lab.launch">
     <arg name="report" value="false"/>

@@ -12,6 +12,7 @@
   <arg name="marker_radius_m" default="0.0" doc="spherical marker radius for the triangulator's centroid correction (0.06 for sim bags)"/>
   <arg name="per_camera_fusion" default="true" doc="the localizer uses each camera's blobs at their own stamps (free-running cameras); false: the triangulator's fixes"/>
   <arg name="time_offsets_file" default="" doc="per-camera time offsets the localizer starts from and saves"/>
+  <arg name="save_time_offsets" default="true" doc="false: time_offsets_file is only read (the lab's file stays as it was)"/>
   <arg name="time_offset_hold_s" default="" doc="the localizer holds the time offsets this long after its start (s); default: the localizer's"/>
   <param name="use_sim_time" value="true"/>
 
@@ -39,6 +40,7 @@
     <arg if="$(arg per_camera_fusion)" name="cameras" value="[cam1, cam2, cam3, cam4]"/>
     <arg if="$(arg per_camera_fusion)" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
+    <arg name="save_time_offsets" value="$(arg save_time_offsets)"/>
     <arg name="time_offset_hold_s" value="$(arg time_offset_hold_s)"/>
   </include>
 

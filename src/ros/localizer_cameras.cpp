@@ -26,6 +26,7 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("marker_radius_m", o.marker_radius_m, o.marker_radius_m);
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
+  pnh.param("save_time_offsets", o.save_time_offsets, o.save_time_offsets);
   o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_age_s);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
     throw std::invalid_argument("~marker_radius_m must be in [0, 1) m, got " + std::to_string(o.marker_radius_m));
@@ -53,7 +54,7 @@ LocalizerCameras::LocalizerCameras(ros::NodeHandle& nh, const LocalizerCameraOpt
         [this, c](const multicam_localization::ObservationsConstPtr& msg) { on_observations(*c, *msg); });
     cameras_.push_back(std::move(camera));
   }
-  if (!options_.time_offsets_file.empty() && enabled())
+  if (!options_.time_offsets_file.empty() && options_.save_time_offsets && enabled())
     save_timer_ = nh.createWallTimer(ros::WallDuration(10.0), [this](const ros::WallTimerEvent&) {
       const std::string error = save_time_offsets();
       if (!error.empty()) ROS_WARN_THROTTLE(60.0, "localizer: %s", error.c_str());
@@ -168,7 +169,7 @@ void LocalizerCameras::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
 }
 
 std::string LocalizerCameras::save_time_offsets() const {
-  if (options_.time_offsets_file.empty() || !enabled()) return "";
+  if (options_.time_offsets_file.empty() || !options_.save_time_offsets || !enabled()) return "";
   std::map<std::string, motion::SavedTimeOffset> offsets;
   for (const auto& c : cameras_) {
     if (c->index < 0 || filter_.camera_stats(c->index).accepted == 0) continue;

@@ -1,5 +1,5 @@
 // End-to-end rostest on the simulated lab (sim_pipeline.test runs launch/sim_lab.launch; replay.test
-// runs launch/replay.launch on test/data/sim_replay.bag, recorded by `make record-demo`): the fused
+// runs launch/replay.launch on test/data/sim_replay_free_running.bag, recorded by `make record-demo`): the fused
 // base_link track against the sim's ground truth, the tf tree REP-105 asks for, the rates of every
 // stage, and a camera going offline mid-run (localization goes on, diagnostics name the camera).
 #include "multicam_localization/Avoidance.h"
@@ -175,8 +175,8 @@ void wait_for_pipeline() {
       << "no fused pose on /localizer/pose: calibration at start-up or the triangulator failed";
 }
 
-// Bounds. Fused: the 10 mm target at default settings; the demo measures ~4 mm
-// (docs/benchmarks.md), the benchmark's vision-only RMS is ~2-4 mm. Rates: the cameras stream 10 fps and the
+// Bounds. Fused: the 10 mm target at default settings (free-running cameras, a cold start); five
+// sim_pipeline.test runs at 5-25 s measured 1.6-7.2 mm (docs/replay-and-tests.md). Rates: the cameras stream 10 fps and the
 // odometry runs at 50 Hz; the lower bounds leave room for a loaded CI machine, not for a stage
 // that stalls.
 constexpr double kFusedRmsBoundM = 0.010;
