@@ -176,9 +176,8 @@ void wait_for_pipeline() {
 }
 
 // Bounds. Fused: the 10 mm target at default settings (free-running cameras, a cold start); five
-// sim_pipeline.test runs at 5-25 s measured 1.6-7.2 mm (docs/replay-and-tests.md). Rates: the cameras stream 10 fps and the
-// odometry runs at 50 Hz; the lower bounds leave room for a loaded CI machine, not for a stage
-// that stalls.
+// sim_pipeline.test runs at 5-25 s measured 1.6-7.2 mm (docs/replay-and-tests.md). Rates: the cameras stream 10 fps and
+// the odometry runs at 50 Hz; the lower bounds leave room for a loaded CI machine, not for a stage that stalls.
 constexpr double kFusedRmsBoundM = 0.010;
 constexpr double kMinFrameRateHz = 7.0;
 constexpr double kMinOdomRateHz = 40.0;

@@ -36,7 +36,7 @@ struct LocalizerCameraOptions {
   std::map<std::string, motion::SavedTimeOffset> saved_time_offsets;
   double saved_age_s = -1.0;      // < 0: unknown (the saved std then says nothing)
   std::string time_offsets_file;  // "" = do not save; written atomically every 10 s and at exit
-  bool save_time_offsets = true;   // false: time_offsets_file is only read (a replay from a lab's file)
+  bool save_time_offsets = true;  // false: time_offsets_file is only read (a replay from a lab's file)
 };
 
 // Reads the options above from the private namespace; throws std::invalid_argument naming the
