@@ -24,7 +24,9 @@ def shift_bag(src, dst, camera, shift_s):
     sent = {}  # camera -> {exposure: stamp in the original bag}
     stamps = {}  # (camera, stamp) seen on image topics
     with rosbag.Bag(src) as bag_in, rosbag.Bag(dst, "w") as bag_out:
-        for topic, msg, t in bag_in.read_messages():
+        # Each connection's header goes along: /tf_static must stay latched, or rosbag play sends
+        # the calibration before the nodes are connected and they never see a camera.
+        for topic, msg, t, header in bag_in.read_messages(return_connection_header=True):
             parts = topic.strip("/").split("/")
             if topic.endswith("/frame_truth"):
                 cam = msg.camera
@@ -33,7 +35,7 @@ def shift_bag(src, dst, camera, shift_s):
                     sent.setdefault(cam, []).append((stamp - msg.exposure).to_sec())
             elif parts[0] == camera and parts[-1] in ("compressed", "camera_info"):
                 msg.header.stamp = msg.header.stamp + shift
-            bag_out.write(topic, msg, t)
+            bag_out.write(topic, msg, t, connection_header=header)
     truth = {cam: sum(v) / len(v) for cam, v in sent.items() if v}
     if camera in truth:
         truth[camera] += shift_s
@@ -62,9 +64,11 @@ class ReplayShiftedCamera(unittest.TestCase):
                         estimates[c] = (float(values[key]), float(values.get(c + " time_offset_std_ms", "nan")))
 
         rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
-        # Wall time: under use_sim_time there is no clock until the bag plays.
+        # Wall time: under use_sim_time there is no clock until the bag plays. --delay: the nodes
+        # connect to the player's topics before its first message (without it the run sometimes saw no
+        # camera at all).
         time.sleep(3.0)  # the nodes subscribe; then the clock starts with the bag
-        rc = subprocess.call(["rosbag", "play", "--clock", "--quiet", shifted])
+        rc = subprocess.call(["rosbag", "play", "--clock", "--quiet", "--delay=2", shifted])
         self.assertEqual(rc, 0, "rosbag play failed")
         # The localizer publishes diagnostics on wall time: one more round after the last message.
         time.sleep(3.0)
