@@ -58,10 +58,11 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_n
 void FusionFilter::reset() {
   history_.clear();
   pending_odom_.clear();
+  recent_odom_.clear();
   newest_odom_t_.reset();
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;
-  yaw_anchor_.reset();
+  yaw_samples_.clear();
   start_track_.reset();
 }
 
@@ -80,7 +81,7 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   pending_odom_.clear();
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
-  yaw_anchor_.reset();
+  yaw_samples_.clear();
   start_track_.reset();
   restart_history(m, s, odometry);
 }
@@ -115,34 +116,97 @@ Eigen::Vector2d FusionFilter::marker_xy(const Pose2D& base) const {
   return {base.x + c * o.x() - sn * o.y(), base.y + sn * o.x() + c * o.y()};
 }
 
+std::optional<FusionFilter::YawFit> FusionFilter::fit_map_odom_yaw(const std::vector<YawSample>& samples) {
+  std::vector<char> used(samples.size(), 1);
+  std::vector<Eigen::Matrix2d> W(samples.size());
+  for (size_t i = 0; i < samples.size(); ++i) W[i] = samples[i].covariance_m2.inverse();
+  YawFit fit{0.0, 0.0, Eigen::Vector2d::Zero(), Eigen::Matrix3d::Identity(), samples.size()};
+  // Start: the closed form of the unweighted fit (centred point sets), then Gauss-Newton on
+  // (yaw, translation) with each fix's full covariance (a single view is poor along its ray).
+  Eigen::Vector2d mean_map = Eigen::Vector2d::Zero(), mean_odom = Eigen::Vector2d::Zero();
+  for (const YawSample& y : samples) {
+    mean_map += y.map_marker / static_cast<double>(samples.size());
+    mean_odom += y.odom_marker / static_cast<double>(samples.size());
+  }
+  double sin_sum = 0.0, cos_sum = 0.0;
+  for (const YawSample& y : samples) {
+    const Eigen::Vector2d o = y.odom_marker - mean_odom, m = y.map_marker - mean_map;
+    sin_sum += o.x() * m.y() - o.y() * m.x();
+    cos_sum += o.dot(m);
+  }
+  fit.map_odom_yaw = std::atan2(sin_sum, cos_sum);
+  fit.translation = mean_map - Eigen::Rotation2Dd(fit.map_odom_yaw) * mean_odom;
+  for (int round = 0; round < 10; ++round) {
+    Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+    for (int iteration = 0; iteration < 5; ++iteration) {
+      H.setZero();
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      const Eigen::Rotation2Dd R(fit.map_odom_yaw);
+      for (size_t i = 0; i < samples.size(); ++i) {
+        if (!used[i]) continue;
+        const Eigen::Vector2d Ro = R * samples[i].odom_marker;
+        const Eigen::Vector2d r = samples[i].map_marker - Ro - fit.translation;
+        Eigen::Matrix<double, 2, 3> J;  // of the prediction R o + translation
+        J << -Ro.y(), 1.0, 0.0, Ro.x(), 0.0, 1.0;
+        H += J.transpose() * W[i] * J;
+        g += J.transpose() * W[i] * r;
+      }
+      const Eigen::Vector3d step = H.ldlt().solve(g);
+      if (!step.allFinite()) return std::nullopt;
+      fit.map_odom_yaw = wrap_angle(fit.map_odom_yaw + step[0]);
+      fit.translation += step.tail<2>();
+      if (step.cwiseAbs().maxCoeff() < 1e-9) break;
+    }
+    fit.covariance = H.inverse();
+    fit.variance_rad2 = fit.covariance(0, 0);
+    // The worst fix beyond chi-square(2) 99.9 %: dropped, and fitted again.
+    double worst = 13.8;
+    size_t worst_i = samples.size();
+    const Eigen::Rotation2Dd R(fit.map_odom_yaw);
+    for (size_t i = 0; i < samples.size(); ++i) {
+      if (!used[i]) continue;
+      const Eigen::Vector2d r = samples[i].map_marker - R * samples[i].odom_marker - fit.translation;
+      if (const double d2 = r.dot(W[i] * r); d2 > worst) {
+        worst = d2;
+        worst_i = i;
+      }
+    }
+    if (worst_i == samples.size()) break;
+    used[worst_i] = 0;
+    --fit.inliers;
+  }
+  if (fit.inliers < 3 || 2 * fit.inliers < samples.size() || !std::isfinite(fit.variance_rad2)) return std::nullopt;
+  return fit;
+}
+
 void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
   if (!yaw_from_motion_pending_ || !(config_.yaw_from_motion_baseline_m > 0.0)) return;
-  const std::vector<Measurement> odometry = odometry_samples();
-  const std::optional<Pose2D> odom = odometry_at(odometry, fix.t);
+  const std::optional<Pose2D> odom = odometry_at({recent_odom_.begin(), recent_odom_.end()}, fix.t);
   if (!odom) return;
-  const YawAnchor here{fix.t, fix.z.head<2>(), marker_xy(*odom), 0.5 * (fix.R(0, 0) + fix.R(1, 1))};
-  if (!yaw_anchor_) {
-    yaw_anchor_ = here;
+  // Bounded: a robot that stands still for minutes keeps only its newest fixes.
+  constexpr size_t kMaxSamples = 400;
+  if (yaw_samples_.size() >= kMaxSamples) yaw_samples_.erase(yaw_samples_.begin());
+  yaw_samples_.push_back({fix.t, fix.z.head<2>(), marker_xy(*odom), fix.R.topLeftCorner<2, 2>()});
+  // The marker must have moved yaw_from_motion_baseline_m in the odometry (fixes arrive out of
+  // order, each camera with its own latency and clock: any two of them span the motion).
+  double extent_m = 0.0;
+  for (const YawSample& y : yaw_samples_)
+    extent_m = std::max(extent_m, (y.odom_marker - yaw_samples_.front().odom_marker).norm());
+  constexpr size_t kMinSamples = 5;
+  if (extent_m < config_.yaw_from_motion_baseline_m || yaw_samples_.size() < kMinSamples) return;
+  const std::optional<YawFit> fit = fit_map_odom_yaw(yaw_samples_);
+  if (!fit) {
+    // Most fixes disagree with any one rotation (the robot carried off, a camera far off): start over.
+    yaw_samples_.assign(1, yaw_samples_.back());
     return;
   }
-  // Fixes arrive out of order (each camera has its own latency and clock): one older than the
-  // anchor says nothing new; taking it as the anchor kept the yaw waiting for an ordered run.
-  if (fix.t <= yaw_anchor_->t) return;
-  const Eigen::Vector2d d_map = here.map_marker - yaw_anchor_->map_marker;
-  const Eigen::Vector2d d_odom = here.odom_marker - yaw_anchor_->odom_marker;
-  if (d_odom.norm() < config_.yaw_from_motion_baseline_m) return;
-  const double noise_m = std::sqrt(here.variance_m2 + yaw_anchor_->variance_m2);
-  if (std::abs(d_map.norm() - d_odom.norm()) > 0.2 * d_odom.norm() + 3.0 * noise_m) {
-    yaw_anchor_ = here;  // the fixes and the odometry disagree on the distance: an outlier, start over
-    return;
-  }
-  const double map_odom_yaw = std::atan2(d_map.y(), d_map.x()) - std::atan2(d_odom.y(), d_odom.x());
-  const double yaw = wrap_angle(map_odom_yaw + odom->yaw);
-  // Direction error of the map displacement (the odometry's over 0.1 m is far smaller), plus a floor.
-  const double var_yaw = noise_m * noise_m / d_map.squaredNorm() + 1e-4;
-  restart_from_fix(fix, yaw, var_yaw, odometry);
+  const double yaw = wrap_angle(fit->map_odom_yaw + odom->yaw);
+  // The fit's variance, floored: the fixes share each camera's time offset error, so they are not
+  // independent samples of the direction.
+  const double var_yaw = fit->variance_rad2 + 1e-4;
+  restart_from_fix(fix, yaw, var_yaw, {recent_odom_.begin(), recent_odom_.end()});
   yaw_from_motion_pending_ = false;
-  yaw_anchor_.reset();
+  yaw_samples_.clear();
   start_track_.reset();
   ++stats_.yaw_initializations;
 }
@@ -272,12 +336,16 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
   }
   newest_odom_t_ = std::max(newest_odom_t_.value_or(t), t);
   Measurement m{Kind::kOdometry, t, odom_base, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), false};
+  auto keep_recent = [&](std::deque<Measurement>& odometry) {
+    auto it =
+        std::upper_bound(odometry.begin(), odometry.end(), t, [](double ti, const Measurement& o) { return ti < o.t; });
+    odometry.insert(it, m);
+    const double cutoff = odometry.back().t - config_.history_length_s;
+    while (odometry.size() > 2 && odometry[1].t < cutoff) odometry.pop_front();
+  };
+  keep_recent(recent_odom_);
   if (!initialized()) {
-    auto it = std::upper_bound(pending_odom_.begin(), pending_odom_.end(), t,
-                               [](double ti, const Measurement& o) { return ti < o.t; });
-    pending_odom_.insert(it, m);
-    const double cutoff = pending_odom_.back().t - config_.history_length_s;
-    while (pending_odom_.size() > 2 && pending_odom_[1].t < cutoff) pending_odom_.pop_front();
+    keep_recent(pending_odom_);
     return used;
   }
   return insert(m) != FixResult::kRejectedTooOld && used;
@@ -299,7 +367,7 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
                      odometry_samples());
     pending_odom_.clear();
     yaw_from_motion_pending_ = true;
-    yaw_anchor_.reset();
+    yaw_samples_.clear();
     start_track_.reset();
     track_start_fix(m);
     try_yaw_from_motion(m);

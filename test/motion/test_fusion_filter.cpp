@@ -397,6 +397,43 @@ TEST(FusionFilter, BeforeTheYawTheFixesAreCombined) {
   EXPECT_NEAR(f.map_base().y, carried.y(), 1e-6);
 }
 
+// The yaw from the first 0.1 m of motion is fitted to every fix since the start, each with its
+// covariance, not taken from two of them. Two cameras look across each other: each fix is 30 mm
+// off along its ray (2 mm across), so two fixes 0.1 m apart give the heading only to ~25 degrees.
+// The fit gives it within 3 degrees, and one fix 0.1 m off among them does not move it.
+TEST(FusionFilter, TheYawFromMotionFitsEveryFixAndDropsAnOutlier) {
+  const Eigen::Matrix3d along_x = Eigen::Vector3d(0.03 * 0.03, 0.002 * 0.002, 1e-4).asDiagonal();
+  const Eigen::Matrix3d along_y = Eigen::Vector3d(0.002 * 0.002, 0.03 * 0.03, 1e-4).asDiagonal();
+  for (const double heading : {0.7, -2.2, 2.9}) {
+    FusionConfig cfg;
+    FusionFilter f(cfg);
+    std::mt19937 rng(7);
+    std::normal_distribution<double> n01;
+    const double speed_mps = 0.16;
+    const Eigen::Vector2d start(1.0, -0.5), direction(std::cos(heading), std::sin(heading));
+    int fixes = 0;
+    for (int k = 0; k <= 200 && f.stats().yaw_initializations == 0; ++k) {
+      const double t = 0.01 * k;
+      f.add_odometry(t, Pose2D{speed_mps * t, 0.0, 0.0});  // odom: straight along its x axis
+      if (k % 2 != 1 || k < 3) continue;
+      const double t_fix = t - 0.02;
+      const bool x_ray = (k / 2) % 2 == 0;
+      Eigen::Vector2d e = x_ray ? Eigen::Vector2d(0.03 * n01(rng), 0.002 * n01(rng))
+                                : Eigen::Vector2d(0.002 * n01(rng), 0.03 * n01(rng));
+      if (fixes == 12) e = Eigen::Vector2d(0.07, -0.07);  // the outlier
+      const Eigen::Vector2d p = start + speed_mps * t_fix * direction + e;
+      f.add_position_fix(t_fix, Eigen::Vector3d(p.x(), p.y(), 1.65), x_ray ? along_x : along_y, false);
+      ++fixes;
+    }
+    ASSERT_EQ(f.stats().yaw_initializations, 1u) << "heading " << heading;
+    const double yaw_error = wrap_angle(f.map_base().yaw - heading);
+    std::cout << "heading " << heading << ": yaw from " << fixes << " fixes, " << yaw_error * 180.0 / M_PI
+              << " deg off, sd " << std::sqrt(f.pose_covariance()(2, 2)) * 180.0 / M_PI << " deg" << std::endl;
+    EXPECT_LT(std::abs(yaw_error), 3.0 * M_PI / 180.0) << "heading " << heading;
+    EXPECT_GT(f.pose_covariance()(2, 2), yaw_error * yaw_error / 16.0) << "heading " << heading;  // within 4 sd
+  }
+}
+
 // Wheels 1.5 % long and 1 % short (a worn tyre, a load): the filter estimates both scales from the
 // fixes, and then bridges a 10 s stretch without fixes with a fraction of the drift of the filter
 // that takes the whole error as random slip.

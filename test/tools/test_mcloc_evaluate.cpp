@@ -62,8 +62,11 @@ OffsetErrors offset_errors(const nlohmann::json& j) {
 // operator pose) with the rig make demo's start-up calibration found (test/data, a few mm off the
 // sim's truth), against the sim's ground truth. The start's position error must not end up in the
 // offset all cameras share: with the offsets held for the first seconds (the default),
-// every offset ends within 15 ms of its truth and fusion beats the fixes; with no hold the
-// offsets are 50-85 ms off, all to the same side, and fusion is worse than vision.
+// every offset ends within 15 ms of its truth and fusion beats the fixes. Without the hold the
+// offsets used to end 50-85 ms off, all to the same side (the yaw then came from two fixes, and its
+// error went into them). Since the yaw is fitted to every start fix, no hold is a milder loss and
+// not on every seed: here (seed 1) 1.2 ms shared and 2.0 mm against 7.1 ms and 2.8 mm held, on
+// seeds 2 and 3 7.9 and 12.7 ms against -1.3 and 3.9 ms (docs/time-sync.md). Both are printed.
 TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
   const std::string common =
       "evaluate --fusion --timing free-running --appearance clean --speed-mps 0.16 "
@@ -86,8 +89,9 @@ TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
   EXPECT_LT(std::abs(h.shared_ms), 12.0);
   EXPECT_LT(held_rms, 0.005);
   EXPECT_LT(held_rms, 0.6 * held.at("vision_rms_m").get<double>());
-  EXPECT_GT(std::abs(f.shared_ms), 3.0 * std::abs(h.shared_ms));
-  EXPECT_GT(free_rms, 2.0 * held_rms);
+  // Without the hold nothing runs away any more (it did: 50-85 ms).
+  EXPECT_LT(std::abs(f.shared_ms), 15.0);
+  EXPECT_LT(free_rms, 0.005);
 }
 
 // A warm start (--time-offsets, the localizer's ~time_offsets_file) from the true offsets and

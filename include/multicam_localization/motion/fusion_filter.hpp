@@ -71,9 +71,9 @@ struct FusionConfig {
   // fix, keeping the yaw estimate. 0: never.
   int reinitialize_after_rejections = 20;
   // Started from a fix, the yaw is only a guess (initial_yaw_rad): once the marker has moved this far
-  // in both the fixes and the odometry, the filter restarts with the yaw their two directions give
-  // (map -> odom rotation + odometry yaw). An EKF cannot linearize its way out of a large yaw error.
-  // 0: keep the guess.
+  // in the odometry, the filter restarts with the yaw of the map -> odom rotation fitted to every fix
+  // since the start (weighted by each fix's covariance, outliers dropped) + the odometry yaw. An EKF
+  // cannot linearize its way out of a large yaw error. 0: keep the guess.
   double yaw_from_motion_baseline_m = 0.1;
   // For this long after a start or restart from a fix (not set_pose) the time offsets are held (as
   // consider states: used, not updated). The start's position error would otherwise be taken for an
@@ -264,8 +264,25 @@ class FusionFilter {
   static std::vector<double> odometry_speeds_mps(const std::vector<Measurement>& odometry, double min_interval_s);
   // The marker's horizontal position for this base_link pose (in the pose's frame).
   Eigen::Vector2d marker_xy(const Pose2D& base) const;
+  // The raw fixes since the start, with the odometry's marker position at each: the yaw comes from
+  // the rotation that fits them all (fit_map_odom_yaw), not from two of them.
+  struct YawSample {
+    double t;
+    Eigen::Vector2d map_marker, odom_marker;
+    Eigen::Matrix2d covariance_m2;  // of the fix
+  };
   // Yaw from the marker's motion seen by the fixes and by the odometry; restarts the filter when known.
   void try_yaw_from_motion(const Measurement& fix);
+  // Weighted least squares of map = R(yaw) odom + translation over the samples (each fix with its
+  // 2x2 covariance), the ones off by more than chi-square 2 dof 99.9 % dropped one by one; nullopt
+  // when fewer than half of them (or than 3) remain.
+  struct YawFit {
+    double map_odom_yaw, variance_rad2;
+    Eigen::Vector2d translation;  // map = R(yaw) odom + translation
+    Eigen::Matrix3d covariance;   // of (yaw, translation)
+    size_t inliers;
+  };
+  static std::optional<YawFit> fit_map_odom_yaw(const std::vector<YawSample>& samples);
   // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
   // marker's motion since the previous one taken as noise of its length in an unknown direction
   // (the odometry knows how far the marker went, not where to in the map). A fix the track cannot
@@ -288,13 +305,12 @@ class FusionFilter {
   // at its own time, with the odometry interpolated there, and the newer samples are re-applied.
   std::deque<Measurement> pending_odom_;
   int consecutive_rejections_ = 0;
-  struct YawAnchor {
-    double t;
-    Eigen::Vector2d map_marker, odom_marker;
-    double variance_m2;  // of the fix, per axis
-  };
   bool yaw_from_motion_pending_ = false;
-  std::optional<YawAnchor> yaw_anchor_;
+  std::vector<YawSample> yaw_samples_;
+  // The newest history_length_s of odometry, whatever the history holds: before the yaw each fix
+  // re-seeds the history, and a fix older than the newest re-seed (another camera's latency) still
+  // needs the odometry at its time for its yaw sample.
+  std::deque<Measurement> recent_odom_;
   struct StartTrack {
     double t;
     Eigen::Vector2d map_marker, odom_marker;
