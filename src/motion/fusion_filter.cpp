@@ -57,7 +57,6 @@ FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_n
 
 void FusionFilter::reset() {
   history_.clear();
-  pending_odom_.clear();
   recent_odom_.clear();
   newest_odom_t_.reset();
   consecutive_rejections_ = 0;
@@ -78,7 +77,6 @@ void FusionFilter::set_pose(double t, const Pose2D& map_base, const Eigen::Matri
   s.P(3, 3) = 0.25;
   s.P(4, 4) = 0.25;
   const Measurement m{Kind::kSetPose, t, map_base, Eigen::Vector3d::Zero(), covariance, false};
-  pending_odom_.clear();
   consecutive_rejections_ = 0;
   yaw_from_motion_pending_ = false;  // the caller knows the yaw
   yaw_samples_.clear();
@@ -120,7 +118,7 @@ std::optional<FusionFilter::YawFit> FusionFilter::fit_map_odom_yaw(const std::ve
   std::vector<char> used(samples.size(), 1);
   std::vector<Eigen::Matrix2d> W(samples.size());
   for (size_t i = 0; i < samples.size(); ++i) W[i] = samples[i].covariance_m2.inverse();
-  YawFit fit{0.0, 0.0, Eigen::Vector2d::Zero(), Eigen::Matrix3d::Identity(), samples.size()};
+  YawFit fit{0.0, 0.0, Eigen::Vector2d::Zero(), samples.size()};
   // Start: the closed form of the unweighted fit (centred point sets), then Gauss-Newton on
   // (yaw, translation) with each fix's full covariance (a single view is poor along its ray).
   Eigen::Vector2d mean_map = Eigen::Vector2d::Zero(), mean_odom = Eigen::Vector2d::Zero();
@@ -157,8 +155,7 @@ std::optional<FusionFilter::YawFit> FusionFilter::fit_map_odom_yaw(const std::ve
       fit.translation += step.tail<2>();
       if (step.cwiseAbs().maxCoeff() < 1e-9) break;
     }
-    fit.covariance = H.inverse();
-    fit.variance_rad2 = fit.covariance(0, 0);
+    fit.variance_rad2 = H.inverse()(0, 0);
     // The worst fix beyond chi-square(2) 99.9 %: dropped, and fitted again.
     double worst = 13.8;
     size_t worst_i = samples.size();
@@ -267,7 +264,7 @@ void FusionFilter::restart_from_fix(const Measurement& fix, double yaw, double v
 }
 
 std::vector<FusionFilter::Measurement> FusionFilter::odometry_samples() const {
-  if (!initialized()) return {pending_odom_.begin(), pending_odom_.end()};
+  if (!initialized()) return {recent_odom_.begin(), recent_odom_.end()};
   std::vector<Measurement> samples;
   const auto& base_odom = history_.front().after.last_odom;
   if (history_.front().m.kind != Kind::kOdometry && base_odom) samples.push_back(*base_odom);
@@ -336,18 +333,12 @@ bool FusionFilter::add_odometry(double t, const Pose2D& odom_base) {
   }
   newest_odom_t_ = std::max(newest_odom_t_.value_or(t), t);
   Measurement m{Kind::kOdometry, t, odom_base, Eigen::Vector3d::Zero(), Eigen::Matrix3d::Zero(), false};
-  auto keep_recent = [&](std::deque<Measurement>& odometry) {
-    auto it =
-        std::upper_bound(odometry.begin(), odometry.end(), t, [](double ti, const Measurement& o) { return ti < o.t; });
-    odometry.insert(it, m);
-    const double cutoff = odometry.back().t - config_.history_length_s;
-    while (odometry.size() > 2 && odometry[1].t < cutoff) odometry.pop_front();
-  };
-  keep_recent(recent_odom_);
-  if (!initialized()) {
-    keep_recent(pending_odom_);
-    return used;
-  }
+  auto it = std::upper_bound(recent_odom_.begin(), recent_odom_.end(), t,
+                             [](double ti, const Measurement& o) { return ti < o.t; });
+  recent_odom_.insert(it, m);
+  const double cutoff = recent_odom_.back().t - config_.history_length_s;
+  while (recent_odom_.size() > 2 && recent_odom_[1].t < cutoff) recent_odom_.pop_front();
+  if (!initialized()) return used;
   return insert(m) != FixResult::kRejectedTooOld && used;
 }
 
@@ -365,7 +356,6 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
   if (!initialized()) {
     restart_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
                      odometry_samples());
-    pending_odom_.clear();
     yaw_from_motion_pending_ = true;
     yaw_samples_.clear();
     start_track_.reset();

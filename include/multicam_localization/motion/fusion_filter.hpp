@@ -279,7 +279,6 @@ class FusionFilter {
   struct YawFit {
     double map_odom_yaw, variance_rad2;
     Eigen::Vector2d translation;  // map = R(yaw) odom + translation
-    Eigen::Matrix3d covariance;   // of (yaw, translation)
     size_t inliers;
   };
   static std::optional<YawFit> fit_map_odom_yaw(const std::vector<YawSample>& samples);
@@ -301,13 +300,12 @@ class FusionFilter {
   Innovation last_innovation_;
   std::deque<Entry> history_;  // sorted by time; front is the base state
   FusionStats stats_;
-  // Odometry before initialization (history_length_s of it): a late first fix starts the history
-  // at its own time, with the odometry interpolated there, and the newer samples are re-applied.
-  std::deque<Measurement> pending_odom_;
   int consecutive_rejections_ = 0;
   bool yaw_from_motion_pending_ = false;
   std::vector<YawSample> yaw_samples_;
-  // The newest history_length_s of odometry, whatever the history holds: before the yaw each fix
+  // The newest history_length_s of odometry, whatever the history holds. Before initialization it is
+  // the odometry a late first fix starts from (the history begins at the fix's own time, with the
+  // odometry interpolated there, and the newer samples are re-applied). Before the yaw each fix
   // re-seeds the history, and a fix older than the newest re-seed (another camera's latency) still
   // needs the odometry at its time for its yaw sample.
   std::deque<Measurement> recent_odom_;
