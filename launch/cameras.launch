@@ -1,20 +1,14 @@
 <launch>
-  <!-- One mjpeg_camera per lab camera. config/cameras.yaml holds, per camera namespace, the node's
-       private parameters (camera_name, url, camera_info_url, ...): copy it, edit the URLs and pass
-       cameras:=/path/to/your.yaml. Add a <group> here for a fifth camera. -->
+  <!-- One mjpeg_camera per lab camera (ingest only; lab.launch adds detection and the rest).
+       config/cameras.yaml holds, per camera namespace, the node's private parameters (camera_name,
+       url, camera_info_url, ...): copy it, edit the URLs and pass cameras:=/path/to/your.yaml.
+       A fifth camera: a block in the YAML and its name in camera_names (NAME@HOST runs it on HOST). -->
   <arg name="cameras" default="$(find multicam_localization)/config/cameras.yaml"/>
+  <arg name="camera_names" default="cam1 cam2 cam3 cam4"/>
+  <machine name="central" address="localhost" default="true"/>
   <rosparam command="load" file="$(arg cameras)"/>
-
-  <group ns="cam1">
-    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
-  </group>
-  <group ns="cam2">
-    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
-  </group>
-  <group ns="cam3">
-    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
-  </group>
-  <group ns="cam4">
-    <node pkg="multicam_localization" type="mjpeg_camera" name="mjpeg_camera" output="screen" respawn="true"/>
-  </group>
+  <include file="$(find multicam_localization)/launch/lab_cameras.launch">
+    <arg name="camera_names" value="$(arg camera_names)"/>
+    <arg name="detect" value="false"/>
+  </include>
 </launch>

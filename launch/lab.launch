@@ -8,12 +8,14 @@
        rosservice call /extrinsic_calibrator/calibrate "{}"
      or start with calibrate_on_start:=true. The result is saved to extrinsics_file and published
      again at every later start.
-     Distributed: set camera_host:=<host> (and camera_host_user / env loader) to run ingest and
-     detection on the camera side and the rest here; see docs/first-real-lab.md "Several machines". -->
+     Distributed: set camera_host:=<host> (and camera_host_user / env loader) to run every camera's
+     ingest and detection on one camera-side host, or name a host per camera in camera_names
+     (NAME@HOST); the rest runs here. See docs/lab-setup.md "Several machines". -->
 <launch>
   <arg name="cameras" default="$(find multicam_localization)/config/cameras.yaml"/>
-  <!-- The one list of the lab's cameras (space-separated), as named in cameras.yaml; up to 4 here
-       (each name gets an ingest + detector slot below). -->
+  <!-- The one list of the lab's cameras (space-separated, any number), as named in cameras.yaml.
+       NAME@HOST runs that camera's ingest and detection on HOST (login camera_host_user, env-loader
+       camera_host_env_loader), e.g. "cam1 cam2 cam3@pi-east cam4@pi-east cam5@pi-west". -->
   <arg name="camera_names" default="cam1 cam2 cam3 cam4"/>
   <arg name="per_camera_fusion" default="true" doc="the localizer takes each camera's blobs at their own stamps (false: the triangulator's fixes)"/>
   <arg name="reference_points" default="$(find multicam_localization)/config/reference_points.yaml"/>
@@ -38,27 +40,13 @@
   <machine if="$(eval camera_host != 'localhost')" name="camera_host" address="$(arg camera_host)"
            user="$(arg camera_host_user)" env-loader="$(arg camera_host_env_loader)"/>
   <arg name="camera_machine" value="$(eval 'central' if camera_host == 'localhost' else 'camera_host')"/>
-  <!-- camera_names as a YAML list for the nodes' ~cameras. -->
-  <arg name="camera_list" value="$(eval str(arg('camera_names').split()))"/>
+  <!-- camera_names as a YAML list for the nodes' ~cameras (the names, without @HOST). -->
+  <arg name="camera_list" value="$(eval str([entry.split('@')[0] for entry in arg('camera_names').split()]))"/>
 
   <rosparam if="$(arg ingest)" command="load" file="$(arg cameras)"/>
-  <include if="$(eval arg('camera_names').split()[0:1] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="$(eval arg('camera_names').split()[0])"/> <arg name="machine" value="$(arg camera_machine)"/>
-    <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include if="$(eval arg('camera_names').split()[1:2] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="$(eval arg('camera_names').split()[1])"/> <arg name="machine" value="$(arg camera_machine)"/>
-    <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include if="$(eval arg('camera_names').split()[2:3] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="$(eval arg('camera_names').split()[2])"/> <arg name="machine" value="$(arg camera_machine)"/>
-    <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include if="$(eval arg('camera_names').split()[3:4] != [])" file="$(find multicam_localization)/launch/lab_camera.launch">
-    <arg name="camera" value="$(eval arg('camera_names').split()[3])"/> <arg name="machine" value="$(arg camera_machine)"/>
+  <include if="$(eval arg('camera_names').split() != [])" file="$(find multicam_localization)/launch/lab_cameras.launch">
+    <arg name="camera_names" value="$(arg camera_names)"/> <arg name="machine" value="$(arg camera_machine)"/>
+    <arg name="host_user" value="$(arg camera_host_user)"/> <arg name="host_env_loader" value="$(arg camera_host_env_loader)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>

@@ -5,6 +5,8 @@
 <launch>
   <arg name="bag"/>
   <arg name="rate" default="1.0"/>
+  <arg name="camera_names" default="cam1 cam2 cam3 cam4" doc="the bag's cameras (space-separated, any number)"/>
+  <arg name="camera_list" value="$(eval str(arg('camera_names').split()))"/>
   <arg name="report" default="false" doc="write a report against the bag's ground truth (sim bags)"/>
   <arg name="report_dir" default="$(env HOME)/multicam_localization_replay-report"/>
   <arg name="duration_s" default="1e9"/>
@@ -20,13 +22,15 @@
   <node if="$(arg play)" pkg="rosbag" type="play" name="player" required="true" output="screen"
         args="--clock --quiet --rate=$(arg rate) --delay=2 $(arg bag)"/>
 
-  <group ns="cam1"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
-  <group ns="cam2"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
-  <group ns="cam3"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
-  <group ns="cam4"><include file="$(find multicam_localization)/launch/replay_camera.launch"/></group>
+  <!-- Detection per replayed camera: the bag's image_raw/compressed, decoded by the blob detector. -->
+  <include file="$(find multicam_localization)/launch/lab_cameras.launch">
+    <arg name="camera_names" value="$(arg camera_names)"/>
+    <arg name="machine" value=""/>
+    <arg name="ingest" value="false"/>
+  </include>
 
   <node pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
     <!-- One frame period: every camera's frame joins the group, moved to its instant (motion_compensation). -->
@@ -37,7 +41,7 @@
   <include file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
-    <arg if="$(arg per_camera_fusion)" name="cameras" value="[cam1, cam2, cam3, cam4]"/>
+    <arg if="$(arg per_camera_fusion)" name="cameras" value="$(arg camera_list)"/>
     <arg if="$(arg per_camera_fusion)" name="marker_radius_m" value="$(arg marker_radius_m)"/>
     <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
     <arg name="save_time_offsets" value="$(arg save_time_offsets)"/>
@@ -50,6 +54,6 @@
     <param name="vision_topic" value="pose"/>
     <param name="fused_topic" value="localizer/pose"/>
     <param name="shutdown_when_done" value="false"/>
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
   </node>
 </launch>
