@@ -221,5 +221,5 @@ if(MCL_CFG_FILES)
 endif()
 catkin_install_python(PROGRAMS scripts/bag_to_frames.py scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
-install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/replay-fusion scripts/run-benchmarks scripts/run-demo scripts/soak-cameras
+install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/one-camera-stretches scripts/replay-fusion scripts/run-benchmarks scripts/run-demo scripts/soak-cameras
   scripts/score_fusion_replay.py scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
