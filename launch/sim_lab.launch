@@ -1,10 +1,11 @@
 <!-- The whole job on the simulated lab, no hardware (what `make demo` runs, headless):
-     sim_lab serves 4 MJPEG cameras on 127.0.0.1 -> 4 mjpeg_camera nodes -> blob detectors ->
+     sim_lab serves 4 MJPEG cameras (num_cameras, up to 8) on 127.0.0.1 -> an mjpeg_camera node each -> blob detectors ->
      extrinsic calibration from the reference points at start-up -> triangulator ->
      wheel_odometry + localizer -> tf map -> cameras, map -> odom -> base_link -> marker;
      the robot's forward stereo pair -> stereo_avoidance; demo_report writes demo-report/.
      roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true]
-       [timing:=free-running|synchronized] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26] -->
+       [timing:=free-running|synchronized] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26]
+       [num_cameras:=6] -->
 <launch>
   <arg name="duration_s" default="60" doc="simulated seconds before the report is written and the demo ends"/>
   <arg name="report_dir" default="$(env HOME)/multicam_localization_demo-report"/>
@@ -15,7 +16,11 @@
   <arg name="stereo" default="true"/>
   <arg name="rviz" default="false"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
-  <arg name="extrinsics_file" default="$(env HOME)/.ros/multicam_localization_sim_extrinsics.yaml"/>
+  <arg name="num_cameras" default="4" doc="cameras in the simulated lab, 1..8: cam1..cam4 in the corners, cam5..cam8 (wide lenses) in the middles of the walls"/>
+  <arg name="camera_names" value="$(eval ' '.join('cam1 cam2 cam3 cam4 cam5 cam6 cam7 cam8'.split()[:int(num_cameras)]))"/>
+  <arg name="camera_list" value="$(eval str(arg('camera_names').split()))"/>
+  <!-- The 4-camera lab's file, or one per camera count (a 6-camera run leaves the default one alone). -->
+  <arg name="extrinsics_file" default="$(eval env('HOME') + '/.ros/multicam_localization_sim' + ('' if int(num_cameras) == 4 else str(num_cameras)) + '_extrinsics.yaml')"/>
   <!-- Beside the extrinsics (as lab.launch keeps them): a test that puts its extrinsics in /tmp
        then keeps its offsets there too, not in the demo's ~/.ros file. -->
   <arg name="time_offsets_file" default="$(eval arg('extrinsics_file').rsplit('.', 1)[0] + '_time_offsets.yaml')" doc="the localizer's per-camera time offsets (read at start, saved every 10 s)"/>
@@ -30,6 +35,7 @@
 
   <node pkg="multicam_localization" type="sim_lab" name="sim_lab" output="screen" required="true">
     <rosparam command="load" file="$(find multicam_localization)/config/sim_lab.yaml"/>
+    <param name="num_cameras" value="$(arg num_cameras)"/>
     <param name="fps" value="$(arg fps)"/>
     <param name="base_port" value="$(arg base_port)"/>
     <param name="drop_camera" value="$(arg drop_camera)"/>
@@ -45,24 +51,9 @@
   <include if="$(arg stereo)" file="$(find multicam_localization)/launch/sim_stereo.launch"/>
 
   <!-- One camera pipeline per simulated camera: ingest + colour blobs. -->
-  <include file="$(find multicam_localization)/launch/sim_camera.launch">
-    <arg name="camera" value="cam1"/>
-    <arg name="port" value="$(eval arg('base_port') + 0)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include file="$(find multicam_localization)/launch/sim_camera.launch">
-    <arg name="camera" value="cam2"/>
-    <arg name="port" value="$(eval arg('base_port') + 1)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include file="$(find multicam_localization)/launch/sim_camera.launch">
-    <arg name="camera" value="cam3"/>
-    <arg name="port" value="$(eval arg('base_port') + 2)"/>
-    <arg name="half_resolution" value="$(arg half_resolution)"/>
-  </include>
-  <include file="$(find multicam_localization)/launch/sim_camera.launch">
-    <arg name="camera" value="cam4"/>
-    <arg name="port" value="$(eval arg('base_port') + 3)"/>
+  <include file="$(find multicam_localization)/launch/sim_cameras.launch">
+    <arg name="camera_names" value="$(arg camera_names)"/>
+    <arg name="port" value="$(arg base_port)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
   </include>
 
@@ -73,7 +64,7 @@
   <!-- Extrinsic calibration from the reference points, called automatically once the cameras
        stream (calibrate_on_start checks the answer); publishes tf_static map -> <camera>_optical. -->
   <node pkg="multicam_localization" type="extrinsic_calibrator" name="extrinsic_calibrator" output="screen">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
     <param name="reference_points_file" value="$(find multicam_localization)/config/sim/reference_points.yaml"/>
     <param name="extrinsics_file" value="$(arg extrinsics_file)"/>
     <param name="max_rms_px" value="2.0"/>
@@ -81,7 +72,7 @@
   <node pkg="multicam_localization" type="calibrate_on_start.py" name="calibrate_on_start" output="screen"/>
 
   <node pkg="multicam_localization" type="triangulator" name="triangulator" output="screen">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
     <param name="observations_topic" value="blobs"/>
     <param name="class_name" value="head"/>
     <!-- One frame period: every camera's frame joins the group, moved to its instant (motion_compensation). -->
@@ -94,7 +85,7 @@
   <include file="$(find multicam_localization)/launch/localization.launch">
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
-    <arg name="cameras" value="[cam1, cam2, cam3, cam4]"/>
+    <arg name="cameras" value="$(arg camera_list)"/>
     <arg name="marker_radius_m" value="0.06"/>
     <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
     <arg name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
@@ -102,7 +93,7 @@
 
 
   <node pkg="multicam_localization" type="camera_frusta.py" name="camera_frusta">
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
   </node>
 
   <node if="$(arg report)" pkg="multicam_localization" type="demo_report.py" name="demo_report" output="screen"
@@ -114,7 +105,7 @@
     <param name="blind_all_but" value="$(arg blind_all_but)"/>
     <param name="blind_from_s" value="$(arg blind_from_s)"/>
     <param name="blind_until_s" value="$(arg blind_until_s)"/>
-    <rosparam param="cameras">[cam1, cam2, cam3, cam4]</rosparam>
+    <rosparam param="cameras" subst_value="true">$(arg camera_list)</rosparam>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find multicam_localization)/config/lab.rviz"/>

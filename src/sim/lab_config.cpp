@@ -8,7 +8,12 @@
 
 namespace mcl::sim {
 
-LabConfig LabConfig::default_lab() {
+LabConfig LabConfig::default_lab(int num_cameras) {
+  if (num_cameras < 1 || num_cameras > kMaxDefaultCameras) {
+    throw std::invalid_argument("the default lab has 1 to " + std::to_string(kMaxDefaultCameras) +
+                                " cameras (4 in the corners, then the middles of the walls), not " +
+                                std::to_string(num_cameras));
+  }
   LabConfig lab;
   // Room: 6 m x 6 m; the map origin is reference point 1, so the room centre sits at (0.8, 0.65).
   lab.floor_min_m = {-2.2, -2.35};
@@ -41,18 +46,25 @@ LabConfig LabConfig::default_lab() {
                    {c + Eigen::Vector2d(-1.0, 2.4), 0.0, {0.8, 0.35, 0.75}, {140.0, 100.0, 70.0}},
                    {c + Eigen::Vector2d(-2.4, -1.5), -0.3, {0.4, 0.6, 0.45}, {105.0, 125.0, 105.0}}};
 
-  // Four cameras in the room corners, about 2 m high, looking at the centre; each a bit different
-  // (intrinsics, distortion, height, aim, roll), as real mounts are.
+  // Cameras in the room corners, about 2 m high, looking at the centre; each a bit different
+  // (intrinsics, distortion, height, aim, roll), as real mounts are. A lab with more than four adds
+  // them in the middles of the walls (bottom, top, left, right), so the first four never move. Those
+  // are 1.6 m nearer the robot's loop: wide lenses (fx ~850 px, 74 x 46 degrees) aimed a little
+  // higher see both the floor targets in the centre and the marker across the room.
   struct Mount {
-    double sx, sy, height, fx, fy, cx, cy, k1, k2, p1, p2, k3, aim_dx, aim_dy, roll_deg;
+    double sx, sy, height, fx, fy, cx, cy, k1, k2, p1, p2, k3, aim_dx, aim_dy, roll_deg, aim_z;
   };
-  const Mount mounts[4] = {
-      {-1, -1, 2.00, 1255.0, 1253.2, 641.3, 358.2, -0.112, 0.085, 0.0006, -0.0004, -0.010, 0.05, -0.03, 1.2},
-      {+1, -1, 2.05, 1249.6, 1251.0, 637.8, 362.4, -0.124, 0.102, -0.0003, 0.0005, -0.020, -0.04, 0.02, -0.8},
-      {+1, +1, 1.95, 1261.9, 1259.7, 643.0, 356.9, -0.105, 0.071, 0.0004, 0.0002, 0.000, 0.03, 0.05, 0.5},
-      {-1, +1, 2.10, 1252.4, 1250.8, 635.6, 361.1, -0.118, 0.093, -0.0005, -0.0003, -0.015, -0.02, -0.04, -1.5}};
+  const Mount mounts[kMaxDefaultCameras] = {
+      {-1, -1, 2.00, 1255.0, 1253.2, 641.3, 358.2, -0.112, 0.085, 0.0006, -0.0004, -0.010, 0.05, -0.03, 1.2, 0.6},
+      {+1, -1, 2.05, 1249.6, 1251.0, 637.8, 362.4, -0.124, 0.102, -0.0003, 0.0005, -0.020, -0.04, 0.02, -0.8, 0.6},
+      {+1, +1, 1.95, 1261.9, 1259.7, 643.0, 356.9, -0.105, 0.071, 0.0004, 0.0002, 0.000, 0.03, 0.05, 0.5, 0.6},
+      {-1, +1, 2.10, 1252.4, 1250.8, 635.6, 361.1, -0.118, 0.093, -0.0005, -0.0003, -0.015, -0.02, -0.04, -1.5, 0.6},
+      {0, -1, 2.02, 852.3, 851.1, 639.5, 359.8, -0.198, 0.046, 0.0002, -0.0006, -0.004, 0.04, 0.02, 0.9, 0.7},
+      {0, +1, 2.08, 848.7, 847.9, 642.2, 361.7, -0.205, 0.052, -0.0004, 0.0003, -0.006, -0.03, -0.02, -1.1, 0.7},
+      {-1, 0, 1.98, 855.1, 853.6, 636.9, 357.6, -0.192, 0.041, 0.0005, 0.0001, -0.003, 0.02, 0.04, 0.7, 0.7},
+      {+1, 0, 2.04, 850.8, 850.2, 640.4, 363.0, -0.201, 0.049, -0.0002, -0.0005, -0.005, -0.05, -0.01, -0.6, 0.62}};
   const double inset = 0.15;
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < num_cameras; ++i) {
     const Mount& m = mounts[i];
     CameraConfig cam;
     cam.name = "cam" + std::to_string(i + 1);
@@ -65,7 +77,7 @@ LabConfig LabConfig::default_lab() {
     cam.D = {m.k1, m.k2, m.p1, m.p2, m.k3};
     cam.position_m = {c.x() + m.sx * (lab.floor_size_m.x() / 2.0 - inset),
                       c.y() + m.sy * (lab.floor_size_m.y() / 2.0 - inset), m.height};
-    cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, 0.6};
+    cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, m.aim_z};
     cam.roll_rad = m.roll_deg * M_PI / 180.0;
     lab.cameras.push_back(cam);
   }

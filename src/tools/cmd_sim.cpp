@@ -31,7 +31,7 @@ namespace fs = std::filesystem;
 namespace {
 
 mcl::sim::LabConfig config_from_args(const mcl::tools::ParsedArgs& args, double fps) {
-  auto cfg = mcl::sim::LabConfig::default_lab();
+  auto cfg = mcl::tools::default_lab_from_args(args);
   cfg.fps = fps;
   mcl::tools::apply_lab_args(args, cfg);
   cfg.render.jpeg_quality = static_cast<int>(args.get_int("quality", cfg.render.jpeg_quality));

@@ -7,8 +7,17 @@
 namespace mcl::tools {
 
 const char* const kLabArgsUsage =
-    "[--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] [--speed-mps V] [--blind-all-but CAM "
+    "[--cameras N] [--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] [--speed-mps V] "
+    "[--blind-all-but CAM "
     "[--blind-from S] [--blind-until S]]";
+
+sim::LabConfig default_lab_from_args(const ParsedArgs& args) {
+  const long n = args.get_int("cameras", 4);
+  if (n < 1 || n > sim::LabConfig::kMaxDefaultCameras)
+    throw UsageError("--cameras must be 1.." + std::to_string(sim::LabConfig::kMaxDefaultCameras) + ", got " +
+                     std::to_string(n));
+  return sim::LabConfig::default_lab(static_cast<int>(n));
+}
 
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
   try {
@@ -64,7 +73,10 @@ void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
 std::vector<OptionSpec> lab_arg_specs() {
   std::string part_names;
   for (const auto& name : sim::appearance_part_names()) part_names += (part_names.empty() ? "" : ", ") + name;
-  return {{"timing", "NAME",
+  return {{"cameras", "N",
+           "cameras in the simulated lab, 1.." + std::to_string(sim::LabConfig::kMaxDefaultCameras) +
+               " (default 4, cam1..cam4 in the corners; cam5..cam8 in the middles of the walls)"},
+          {"timing", "NAME",
            "camera timing: free-running (default: own clocks and phases, 40 +- 15 ms latency, clocks off by up to "
            "+-50 ms, cam2 sends no timestamp, 1 % drops) or synchronized (one trigger, exact stamps)"},
           {"appearance", "NAME",

@@ -10,6 +10,9 @@
 
 namespace mcl::tools {
 
+// The default lab with --cameras N cameras (1..8, default 4). Throws UsageError.
+sim::LabConfig default_lab_from_args(const ParsedArgs& args);
+
 // --timing NAME, --speed-mps V, --blind-all-but CAM [--blind-from S] [--blind-until S] into `config`.
 // Throws UsageError naming the option.
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config);
@@ -19,7 +22,7 @@ std::vector<OptionSpec> lab_arg_specs();
 // `options` followed by lab_arg_specs().
 std::vector<OptionSpec> with_lab_args(std::vector<OptionSpec> options);
 
-// The usage fragment: "[--timing NAME] [--speed-mps V] [--blind-all-but CAM --blind-from S --blind-until S]".
+// The usage fragment: "[--cameras N] [--timing NAME] [--speed-mps V] [--blind-all-but CAM ...]".
 extern const char* const kLabArgsUsage;
 
 }  // namespace mcl::tools

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Loads lab.launch, cameras.launch and replay.launch through roslaunch's XmlLoader (the graph
+"""Loads lab.launch, cameras.launch, replay.launch and sim_lab.launch through roslaunch's XmlLoader (the graph
 roslaunch would start, nothing started) and checks it against the camera list given: one ingest
 and one detector per camera in /<camera>/, on the machine its entry names (NAME@HOST) or the
 central one, each camera host declared with its address, login and env-loader, and the same list,
@@ -93,6 +93,26 @@ class LabLaunchGraph(unittest.TestCase):
         lists = camera_lists(config)
         self.assertEqual(lists["/triangulator/cameras"], SIX_NAMES)
         self.assertEqual(lists["/localizer/cameras"], SIX_NAMES)
+
+    def test_the_simulated_lab_with_six_cameras(self):
+        config = load("sim_lab.launch", "num_cameras:=6")
+        cameras = camera_nodes(config)
+        self.assertEqual(sorted(cameras), SIX_NAMES)
+        for i, camera in enumerate(SIX_NAMES):
+            self.assertEqual(set(cameras[camera]), {"mjpeg_camera", "blob_detector"}, camera)
+            self.assertEqual(config.params["/%s/mjpeg_camera/url" % camera].value,
+                             "http://127.0.0.1:%d/?action=stream" % (18181 + i))
+            self.assertTrue(config.params["/%s/mjpeg_camera/camera_info_url" % camera].value.endswith(
+                "/config/sim/%s.yaml" % camera))
+        self.assertEqual(config.params["/sim_lab/num_cameras"].value, 6)
+        lists = camera_lists(config)
+        for node in ("/extrinsic_calibrator", "/triangulator", "/localizer", "/camera_frusta", "/demo_report"):
+            self.assertEqual(lists.get(node + "/cameras"), SIX_NAMES, node)
+        # Its own saved calibration: a 6-camera run leaves the 4-camera demo's file alone.
+        self.assertTrue(config.params["/extrinsic_calibrator/extrinsics_file"].value.endswith(
+            "multicam_localization_sim6_extrinsics.yaml"))
+        self.assertTrue(load("sim_lab.launch").params["/extrinsic_calibrator/extrinsics_file"].value.endswith(
+            "multicam_localization_sim_extrinsics.yaml"))
 
 
 if __name__ == "__main__":

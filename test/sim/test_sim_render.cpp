@@ -128,6 +128,45 @@ TEST(SimLayout, MarkerSeenByAtLeastTwoCamerasAlongTheWholeLoop) {
   }
 }
 
+// A lab with more cameras (#16: any number of cameras): the first four are the default lab's, the
+// others hang in the middles of the walls and see what the calibration and the localizer need.
+TEST(SimLayout, MoreCamerasKeepTheFirstFourAndSeeTheTargetsAndTheMarker) {
+  const LabConfig four = LabConfig::default_lab();
+  const LabConfig eight = LabConfig::default_lab(LabConfig::kMaxDefaultCameras);
+  ASSERT_EQ(four.cameras.size(), 4u);
+  ASSERT_EQ(eight.cameras.size(), 8u);
+  for (size_t c = 0; c < 4; ++c) {
+    EXPECT_EQ(eight.cameras[c].name, four.cameras[c].name);
+    EXPECT_EQ(eight.cameras[c].position_m, four.cameras[c].position_m);
+    EXPECT_EQ(eight.cameras[c].look_at_m, four.cameras[c].look_at_m);
+    EXPECT_EQ(eight.cameras[c].fx, four.cameras[c].fx);
+  }
+  EXPECT_THROW(LabConfig::default_lab(0), std::invalid_argument);
+  EXPECT_THROW(LabConfig::default_lab(LabConfig::kMaxDefaultCameras + 1), std::invalid_argument);
+  LabConfig cfg = eight;
+  cfg.render.noise_sigma = 0.0;
+  const Lab lab(cfg, 7);
+  const Eigen::Vector2d centre = cfg.floor_centre();
+  for (int c = 4; c < lab.num_cameras(); ++c) {
+    EXPECT_EQ(lab.camera_name(c), "cam" + std::to_string(c + 1));
+    const Eigen::Vector3d position = lab.T_map_camera(c).translation();
+    // On a wall (0.15 m in), half-way along it.
+    const Eigen::Vector2d from_centre = position.head<2>() - centre;
+    EXPECT_NEAR(std::max(std::abs(from_centre.x()), std::abs(from_centre.y())), 2.85, 1e-9) << c;
+    EXPECT_NEAR(std::min(std::abs(from_centre.x()), std::abs(from_centre.y())), 0.0, 1e-9) << c;
+    int points_seen = 0;
+    for (const auto& r : lab.reference_points()) {
+      const auto uv = lab.project(c, r.position_m);
+      points_seen += uv && lab.calibration(c).pinhole().in_image(*uv, 20.0) ? 1 : 0;
+    }
+    EXPECT_EQ(points_seen, 6) << "camera " << c << ": the start-up calibration needs the reference points";
+    const double period = lab.robot().loop_period_s();
+    int marker_seen = 0, samples = 0;
+    for (double t = 0.0; t < period; t += 0.25, ++samples) marker_seen += lab.marker_visible(c, t, 30.0) ? 1 : 0;
+    EXPECT_GE(marker_seen, 0.9 * samples) << "camera " << c << " should see the marker most of the loop";
+  }
+}
+
 TEST(SimRender, ReferencePointCentresLandWhereTheTruthProjectsThem) {
   const Lab& lab = undistorted_lab();
   const double r = lab.config().reference_point_radius_m;

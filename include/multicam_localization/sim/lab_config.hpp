@@ -149,8 +149,11 @@ struct LabConfig {
   double path_speed_mps() const;
   static constexpr double kMaxPathSpeedMps = 1.0;
 
-  // The embedded default lab (see the file comment).
-  static LabConfig default_lab();
+  // The embedded default lab (see the file comment), with num_cameras cameras: 1-4 in the
+  // corners (cam1..cam4, the default), 5-8 also in the middles of the walls. Throws
+  // std::invalid_argument outside [1, kMaxDefaultCameras].
+  static LabConfig default_lab(int num_cameras = 4);
+  static constexpr int kMaxDefaultCameras = 8;
   // Centre of the floor rectangle.
   Eigen::Vector2d floor_centre() const { return floor_min_m + floor_size_m / 2.0; }
   // Empty when usable; otherwise what is wrong and what to change.
