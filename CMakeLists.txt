@@ -219,7 +219,7 @@ install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION
 if(MCL_CFG_FILES)
   install(DIRECTORY cfg/ DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/cfg USE_SOURCE_PERMISSIONS)
 endif()
-catkin_install_python(PROGRAMS scripts/bag_to_frames.py scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+catkin_install_python(PROGRAMS scripts/bag_to_frames.py scripts/calibrate_on_start.py scripts/camera_frusta.py scripts/demo_report.py scripts/lab_launch.py scripts/record_demo.py DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 # Developer scripts (dependencies, demo, benchmarks, fuzzing), shipped for reference.
 install(PROGRAMS scripts/build-fuzzers scripts/install-deps scripts/one-camera-stretches scripts/replay-fusion scripts/run-benchmarks scripts/run-demo scripts/soak-cameras
   scripts/score_fusion_replay.py scripts/test-summary DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -4,7 +4,11 @@
 # named below do not exist in a fresh checkout: the intrinsic calibrator's first save creates each
 # one (through the camera's set_camera_info). Until then the node publishes an uncalibrated
 # camera_info with the image size and its diagnostics warn that camera_info_url does not load.
-# Names: lab.launch's camera_names (default "cam1 cam2 cam3 cam4") must match the blocks below.
+# Names: every block is a camera (its namespace). `rosrun multicam_localization lab_launch.py
+# [--cameras FILE] [args]` starts lab.launch with the cameras listed here, in this order (add a
+# block for a fifth camera; an optional `host: <name>` in a block runs that camera's ingest and
+# detection on that host). With plain `roslaunch ... lab.launch`, camera_names (default
+# "cam1 cam2 cam3 cam4", NAME@HOST for a host) must match the blocks below.
 cam1:
   mjpeg_camera:
     camera_name: cam1

@@ -5,6 +5,10 @@ and one detector per camera in /<camera>/, on the machine its entry names (NAME@
 central one, each camera host declared with its address, login and env-loader, and the same list,
 in order, as ~cameras of every node that takes one."""
 import os
+import shlex
+import subprocess
+import sys
+import tempfile
 import unittest
 
 import roslaunch.config
@@ -12,7 +16,9 @@ import roslaunch.xmlloader
 import rospkg
 import rostest
 
-LAUNCH_DIR = os.path.join(rospkg.RosPack().get_path("multicam_localization"), "launch")
+PACKAGE_DIR = rospkg.RosPack().get_path("multicam_localization")
+LAUNCH_DIR = os.path.join(PACKAGE_DIR, "launch")
+LAB_LAUNCH_PY = os.path.join(PACKAGE_DIR, "scripts", "lab_launch.py")
 # Six cameras: two on the central host, two on each of two camera hosts. A test has no second
 # machine; the two hosts are two names of this one (roslaunch tells hosts apart by name).
 SIX = "cam1 cam2 cam3@127.0.0.1 cam4@127.0.0.1 cam5@localhost cam6@localhost"
@@ -113,6 +119,52 @@ class LabLaunchGraph(unittest.TestCase):
             "multicam_localization_sim6_extrinsics.yaml"))
         self.assertTrue(load("sim_lab.launch").params["/extrinsic_calibrator/extrinsics_file"].value.endswith(
             "multicam_localization_sim_extrinsics.yaml"))
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def lab_launch_py(self, cameras_yaml):
+        path = os.path.join(self.tmp.name, "cameras.yaml")
+        with open(path, "w") as f:
+            f.write(cameras_yaml)
+        return subprocess.run([sys.executable, LAB_LAUNCH_PY, "--cameras", path, "--print", "camera_host_user:=lab"],
+                              capture_output=True, text=True, timeout=30)
+
+    def test_lab_launch_py_takes_the_cameras_and_hosts_from_the_yaml(self):
+        blocks = []
+        for camera, machine in SIX_MACHINES.items():
+            host = "" if machine == "central" else "  host: %s\n" % machine
+            blocks.append("%s:\n%s  mjpeg_camera:\n    url: http://192.168.1.1%s:8080/\n" % (camera, host, camera[-1]))
+        run = self.lab_launch_py("".join(blocks))
+        self.assertEqual(run.returncode, 0, run.stderr)
+        command = shlex.split(run.stdout)
+        self.assertEqual(command[:3], ["roslaunch", "multicam_localization", "lab.launch"])
+        self.assertIn("camera_names:=" + SIX, command)
+        config = load("lab.launch", *command[3:])
+        cameras = camera_nodes(config)
+        for camera, machine in SIX_MACHINES.items():
+            self.assertEqual(cameras[camera], {"mjpeg_camera": machine, "blob_detector": machine}, camera)
+            self.assertEqual(config.params["/%s/mjpeg_camera/url" % camera].value,
+                             "http://192.168.1.1%s:8080/" % camera[-1])
+        self.assertEqual(config.machines["127.0.0.1"].user, "lab")
+        self.assertEqual(camera_lists(config)["/localizer/cameras"], SIX_NAMES)
+
+    def test_lab_launch_py_names_what_is_wrong_with_the_yaml(self):
+        run = self.lab_launch_py("cam1:\n  mjpeg_camera: {url: http://a/}\ncam2:\n  url: http://b/\n")
+        self.assertEqual(run.returncode, 2)
+        self.assertIn("camera 'cam2' has no mjpeg_camera block", run.stderr)
+        self.assertEqual(run.stdout, "")
+        run = self.lab_launch_py("")
+        self.assertEqual(run.returncode, 2)
+        self.assertIn("one block per camera", run.stderr)
+
+    def test_lab_launch_py_on_the_shipped_cameras_yaml(self):
+        run = subprocess.run([sys.executable, LAB_LAUNCH_PY, "--print"], capture_output=True, text=True, timeout=30)
+        self.assertEqual(run.returncode, 0, run.stderr)
+        self.assertIn("camera_names:=cam1 cam2 cam3 cam4", shlex.split(run.stdout))
 
 
 if __name__ == "__main__":
