@@ -1,16 +1,23 @@
 <!-- One lab camera: mjpeg_camera (its parameters loaded from cameras.yaml into
-     /<camera>/mjpeg_camera/) and the blob detector, on the given machine. -->
+     /<camera>/mjpeg_camera/) and the blob detector, on the given machine. With nodelet:=true both
+     run as nodelets in one manager (/<camera>/camera_manager): the JPEG goes from the camera to
+     the detector as a shared pointer, never serialized or copied (bench/camera_path_nodelets). -->
 <launch>
   <arg name="camera"/>
   <arg name="machine" default="central"/>
   <arg name="ingest" default="true"/>
   <arg name="detect" default="true"/>
   <arg name="half_resolution" default="true"/>
+  <arg name="nodelet" default="false"/>
   <group ns="$(arg camera)">
-    <node if="$(arg ingest)" machine="$(arg machine)" pkg="multicam_localization" type="mjpeg_camera"
-          name="mjpeg_camera" output="screen" respawn="true"/>
-    <node if="$(arg detect)" machine="$(arg machine)" pkg="multicam_localization" type="blob_detector"
-          name="blob_detector">
+    <node if="$(arg nodelet)" machine="$(arg machine)" pkg="nodelet" type="nodelet" name="camera_manager"
+          args="manager" output="screen" respawn="true"/>
+    <node if="$(arg ingest)" machine="$(arg machine)" pkg="$(eval 'nodelet' if nodelet else 'multicam_localization')"
+          type="$(eval 'nodelet' if nodelet else 'mjpeg_camera')" name="mjpeg_camera" output="screen" respawn="true"
+          args="$(eval 'load multicam_localization/MjpegCamera camera_manager' if nodelet else '')"/>
+    <node if="$(arg detect)" machine="$(arg machine)" pkg="$(eval 'nodelet' if nodelet else 'multicam_localization')"
+          type="$(eval 'nodelet' if nodelet else 'blob_detector')" name="blob_detector" respawn="$(arg nodelet)"
+          args="$(eval 'load multicam_localization/BlobDetector camera_manager' if nodelet else '')">
       <rosparam command="load" file="$(find multicam_localization)/config/blob_classes.yaml"/>
       <param name="compressed" value="$(arg half_resolution)"/>
       <param name="half_resolution" value="$(arg half_resolution)"/>

@@ -4,16 +4,19 @@
   <arg name="camera_names"/>
   <arg name="port"/>
   <arg name="half_resolution" default="true"/>
+  <arg name="nodelet" default="false" doc="each camera's ingest and detector as nodelets in one manager"/>
   <arg name="first" value="$(eval (arg('camera_names').split() + [''])[0])"/>
   <arg name="rest" value="$(eval ' '.join(arg('camera_names').split()[1:]))"/>
   <include if="$(eval first != '')" file="$(find multicam_localization)/launch/sim_camera.launch">
     <arg name="camera" value="$(arg first)"/>
     <arg name="port" value="$(arg port)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
+    <arg name="nodelet" value="$(arg nodelet)"/>
   </include>
   <include if="$(eval rest != '')" file="$(find multicam_localization)/launch/sim_cameras.launch">
     <arg name="camera_names" value="$(arg rest)"/>
     <arg name="port" value="$(eval int(port) + 1)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
+    <arg name="nodelet" value="$(arg nodelet)"/>
   </include>
 </launch>

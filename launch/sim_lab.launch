@@ -13,6 +13,7 @@
   <arg name="fps" default="10" doc="MJPEG frame rate of every camera (the lab's 10 fps)"/>
   <arg name="base_port" default="18181" doc="cam1 streams on base_port, cam2 on base_port + 1, ..."/>
   <arg name="half_resolution" default="true" doc="blob detection on a half-resolution decode"/>
+  <arg name="camera_nodelets" default="false" doc="each camera's ingest and detector as nodelets in one manager (zero-copy JPEG hand-off)"/>
   <arg name="stereo" default="true"/>
   <arg name="rviz" default="false"/>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
@@ -55,6 +56,7 @@
     <arg name="camera_names" value="$(arg camera_names)"/>
     <arg name="port" value="$(arg base_port)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
+    <arg name="nodelet" value="$(arg camera_nodelets)"/>
   </include>
 
   <!-- base_link -> marker: the head the cameras see (config/robot.yaml marker_height_m). -->

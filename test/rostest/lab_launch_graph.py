@@ -69,6 +69,24 @@ class LabLaunchGraph(unittest.TestCase):
         # cameras.yaml's blocks are loaded for the ingest nodes to read.
         self.assertEqual(config.params["/cam1/mjpeg_camera/camera_name"].value, "cam1")
 
+    def test_camera_nodelets_share_one_manager_per_camera(self):
+        config = load("lab.launch", "camera_names:=" + SIX, "camera_nodelets:=true")
+        loads = {}
+        for node in config.nodes:
+            camera = node.namespace.strip("/")
+            if camera.startswith("cam"):
+                self.assertEqual((node.package, node.type), ("nodelet", "nodelet"), node.name)
+                self.assertEqual(node.machine_name, SIX_MACHINES[camera], node.name)
+                loads.setdefault(camera, {})[node.name] = node.args
+        manager = "camera_manager"
+        for camera in SIX_NAMES:
+            self.assertEqual(loads[camera], {manager: "manager",
+                                             "mjpeg_camera": "load multicam_localization/MjpegCamera " + manager,
+                                             "blob_detector": "load multicam_localization/BlobDetector " + manager})
+        # The nodelets read the same private parameters as the nodes.
+        self.assertEqual(config.params["/cam1/mjpeg_camera/camera_name"].value, "cam1")
+        self.assertTrue(config.params["/cam6/blob_detector/compressed"].value)
+
     def test_the_default_lab_is_four_cameras_on_one_host(self):
         config = load("lab.launch")
         cameras = camera_nodes(config)
