@@ -9,12 +9,11 @@ namespace mcl::ros_glue {
 SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   SimLabOptions o;
   // The camera count first: everything per camera (timing, appearance) follows the list.
-  const int num_cameras = pnh.param("num_cameras", 4);
-  if (num_cameras < 1 || num_cameras > sim::LabConfig::kMaxDefaultCameras)
-    throw std::invalid_argument("~num_cameras must be in [1, " + std::to_string(sim::LabConfig::kMaxDefaultCameras) +
-                                "] (cam1..cam4 in the corners, cam5..cam8 in the middles of the walls), got " +
-                                std::to_string(num_cameras));
-  o.lab = sim::LabConfig::default_lab(num_cameras);
+  try {
+    o.lab = sim::LabConfig::default_lab(pnh.param("num_cameras", 4));
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("~num_cameras: ") + e.what());
+  }
   auto& cfg = o.lab;
   const int seed = pnh.param("seed", 1);
   o.fps = pnh.param("fps", o.fps);

@@ -1,5 +1,7 @@
 #include "lab_args.hpp"
 
+#include <algorithm>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -8,15 +10,17 @@ namespace mcl::tools {
 
 const char* const kLabArgsUsage =
     "[--cameras N] [--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] [--speed-mps V] "
-    "[--blind-all-but CAM "
-    "[--blind-from S] [--blind-until S]]";
+    "[--blind-all-but CAM [--blind-from S] [--blind-until S]]";
 
 sim::LabConfig default_lab_from_args(const ParsedArgs& args) {
   const long n = args.get_int("cameras", 4);
-  if (n < 1 || n > sim::LabConfig::kMaxDefaultCameras)
-    throw UsageError("--cameras must be 1.." + std::to_string(sim::LabConfig::kMaxDefaultCameras) + ", got " +
-                     std::to_string(n));
-  return sim::LabConfig::default_lab(static_cast<int>(n));
+  try {
+    // Clamped to int (not to the lab's range: default_lab checks that and says so).
+    return sim::LabConfig::default_lab(
+        static_cast<int>(std::clamp<long>(n, std::numeric_limits<int>::min(), std::numeric_limits<int>::max())));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--cameras: ") + e.what());
+  }
 }
 
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
