@@ -1,7 +1,9 @@
 <!-- Wheel odometry + fusion (REP-105: map -> odom from the localizer, odom -> base_link from the
      wheel odometry). Inputs: wheel_ticks (msg/WheelTicks), pose (PoseWithCovarianceStamped in map
      from the triangulator), or with cameras:=[...] each camera's blobs + camera_info + tf at their
-     own stamps. Robot parameters: config/robot.yaml. -->
+     own stamps. Robot parameters: config/robot.yaml. With manager:=NAME both run as nodelets
+     (multicam_localization/WheelOdometry, /Localizer) in the nodelet manager NAME (started here
+     when start_manager is true), else as nodes. -->
 <launch>
   <arg name="robot_config" default="$(find multicam_localization)/config/robot.yaml"/>
   <arg name="fixes" default="pose" doc="topic of the triangulator's PoseWithCovarianceStamped fixes"/>
@@ -16,12 +18,18 @@
   <arg name="save_time_offsets" default="true" doc="false: time_offsets_file is only read (a replay starting from a lab's saved file)"/>
   <arg name="time_offset_hold_s" default="" doc="after a start from the cameras the time offsets are held this long while the pose settles (s); default: the localizer's (5)"/>
 
-  <node pkg="multicam_localization" type="wheel_odometry" name="wheel_odometry" output="screen">
+  <arg name="manager" default="" doc="a nodelet manager's name: run both as nodelets in it (empty: as nodes)"/>
+  <arg name="start_manager" default="false" doc="with manager: start that manager here"/>
+  <node if="$(eval manager != '' and start_manager)" pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen"/>
+
+  <node pkg="$(eval 'nodelet' if manager else 'multicam_localization')" type="$(eval 'nodelet' if manager else 'wheel_odometry')"
+        name="wheel_odometry" output="screen" args="$(eval 'load multicam_localization/WheelOdometry ' + manager if manager else '')">
     <param name="robot_config" value="$(arg robot_config)"/>
     <param name="publish_tf" value="true"/>
   </node>
 
-  <node pkg="multicam_localization" type="localizer" name="localizer" output="screen">
+  <node pkg="$(eval 'nodelet' if manager else 'multicam_localization')" type="$(eval 'nodelet' if manager else 'localizer')"
+        name="localizer" output="screen" args="$(eval 'load multicam_localization/Localizer ' + manager if manager else '')">
     <param name="robot_config" value="$(arg robot_config)"/>
     <param name="initial_yaw_rad" value="$(arg initial_yaw_rad)"/>
     <param name="initial_yaw_std_rad" value="$(arg initial_yaw_std_rad)"/>

@@ -1,18 +1,7 @@
-// blob_detector node: runs the multicam_localization/BlobDetector nodelet in its own process (the same code as
-// the nodelet; load that into a camera's nodelet manager for zero-copy images instead).
-#include <nodelet/loader.h>
-#include <ros/ros.h>
+// blob_detector node: the multicam_localization/BlobDetector nodelet (src/nodelets/blob_detector_nodelet.cpp) in a
+// process of its own.
+#include "nodelet_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "blob_detector");
-  nodelet::Loader loader(false);
-  const nodelet::M_string remappings(ros::names::getRemappings());
-  if (!loader.load(ros::this_node::getName(), "multicam_localization/BlobDetector", remappings, nodelet::V_string())) {
-    ROS_FATAL(
-        "blob_detector: could not load the multicam_localization/BlobDetector nodelet (a FATAL above says why; else: "
-        "is the workspace sourced?)");
-    return 1;
-  }
-  ros::spin();
-  return 0;
+  return mcl::nodes::run_nodelet_as_node(argc, argv, "blob_detector", "multicam_localization/BlobDetector");
 }

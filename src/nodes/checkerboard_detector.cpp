@@ -1,19 +1,8 @@
-// checkerboard_detector node: runs the multicam_localization/CheckerboardDetector nodelet in its own process (the same
-// code as the nodelet; load that into a camera's nodelet manager for zero-copy images instead).
-#include <nodelet/loader.h>
-#include <ros/ros.h>
+// checkerboard_detector node: the multicam_localization/CheckerboardDetector nodelet
+// (src/nodelets/checkerboard_detector_nodelet.cpp) in a process of its own.
+#include "nodelet_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "checkerboard_detector");
-  nodelet::Loader loader(false);
-  const nodelet::M_string remappings(ros::names::getRemappings());
-  if (!loader.load(ros::this_node::getName(), "multicam_localization/CheckerboardDetector", remappings,
-                   nodelet::V_string())) {
-    ROS_FATAL(
-        "checkerboard_detector: could not load the multicam_localization/CheckerboardDetector nodelet (a FATAL above "
-        "says why; else: is the workspace sourced?)");
-    return 1;
-  }
-  ros::spin();
-  return 0;
+  return mcl::nodes::run_nodelet_as_node(argc, argv, "checkerboard_detector",
+                                         "multicam_localization/CheckerboardDetector");
 }

@@ -1,12 +1,7 @@
-// mjpeg_camera: one MJPEG-over-HTTP camera -> image_raw/compressed, image_raw, camera_info.
-// The same class runs as the nodelet multicam_localization/MjpegCamera.
-#include "multicam_localization/ros/mjpeg_camera.hpp"
+// mjpeg_camera node: the multicam_localization/MjpegCamera nodelet (src/nodelets/mjpeg_camera_nodelet.cpp) in a process
+// of its own.
+#include "nodelet_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "mjpeg_camera");
-  ros::NodeHandle nh, pnh("~");
-  mcl::ros_glue::MjpegCamera camera(nh, pnh);
-  if (camera.parameters_refused()) return 1;  // the FATAL said which parameter and its range
-  ros::spin();
-  return 0;
+  return mcl::nodes::run_nodelet_as_node(argc, argv, "mjpeg_camera", "multicam_localization/MjpegCamera");
 }

@@ -1,13 +1,7 @@
-// stereo_avoidance: disparity and a 3x3 escape-direction grid from a stereo pair (see
-// mcl::ros_glue::StereoAvoidance; the nodelet multicam_localization/StereoAvoidance is the same).
-#include "multicam_localization/ros/stereo_avoidance.hpp"
-
-#include <ros/ros.h>
+// stereo_avoidance node: the multicam_localization/StereoAvoidance nodelet (src/nodelets/stereo_avoidance_nodelet.cpp)
+// in a process of its own.
+#include "nodelet_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "stereo_avoidance");
-  ros::NodeHandle nh, pnh("~");
-  mcl::ros_glue::StereoAvoidance node(nh, pnh);
-  ros::spin();
-  return 0;
+  return mcl::nodes::run_nodelet_as_node(argc, argv, "stereo_avoidance", "multicam_localization/StereoAvoidance");
 }

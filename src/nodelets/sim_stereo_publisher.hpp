@@ -19,7 +19,7 @@
 #include <thread>
 #include <vector>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 class SimStereoPublisher {
  public:
@@ -53,4 +53,4 @@ class SimStereoPublisher {
   std::thread thread_;
 };
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

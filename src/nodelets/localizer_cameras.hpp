@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct LocalizerCameraOptions {
   std::vector<std::string> cameras;  // ~cameras: empty = no camera input (fixes only)
@@ -80,4 +80,4 @@ class LocalizerCameras {
   ros::WallTimer save_timer_;
 };
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

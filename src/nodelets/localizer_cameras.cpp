@@ -1,4 +1,4 @@
-#include "multicam_localization/ros/localizer_cameras.hpp"
+#include "localizer_cameras.hpp"
 
 #include "multicam_localization/io/atomic_file.hpp"
 #include "multicam_localization/ros/conversions.hpp"
@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh) {
   LocalizerCameraOptions o;
@@ -27,7 +27,8 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
   pnh.param("save_time_offsets", o.save_time_offsets, o.save_time_offsets);
-  o.time_offsets_s = read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_age_s);
+  o.time_offsets_s =
+      ros_glue::read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_age_s);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
     throw std::invalid_argument("~marker_radius_m must be in [0, 1) m, got " + std::to_string(o.marker_radius_m));
   if (!(o.default_pixel_sigma_px > 0.0 && o.default_pixel_sigma_px < 100.0))
@@ -80,12 +81,12 @@ bool LocalizerCameras::refresh_model(Camera& camera, const std::string& frame_id
   motion::CameraModel model;
   model.name = camera.name;
   try {
-    model.camera = from_camera_info_msg(camera.info).pinhole();
+    model.camera = ros_glue::from_camera_info_msg(camera.info).pinhole();
   } catch (const std::exception& e) {
     ROS_WARN_THROTTLE(10.0, "localizer: camera_info of %s unusable: %s", camera.name.c_str(), e.what());
     return false;
   }
-  model.T_map_camera = from_transform_msg(tf.transform);
+  model.T_map_camera = ros_glue::from_transform_msg(tf.transform);
   model.marker_radius_m = options_.marker_radius_m;
   motion::TimeOffsetConfig timing;
   const auto start = options_.time_offsets_s.find(camera.name);
@@ -185,4 +186,4 @@ std::string LocalizerCameras::save_time_offsets() const {
   return "";
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

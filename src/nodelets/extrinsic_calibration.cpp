@@ -1,4 +1,4 @@
-#include "multicam_localization/ros/extrinsic_calibration.hpp"
+#include "extrinsic_calibration.hpp"
 
 #include "multicam_localization/ros/conversions.hpp"
 
@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <stdexcept>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::NodeHandle& pnh) {
   ExtrinsicCalibratorOptions o;
@@ -45,7 +45,8 @@ ExtrinsicCalibratorOptions extrinsic_calibrator_options_from_params(const ros::N
 std::vector<geometry_msgs::TransformStamped> to_map_transforms(const std::vector<geometry::RigCamera>& rig,
                                                                const ros::Time& stamp) {
   std::vector<geometry_msgs::TransformStamped> tfs;
-  for (const auto& c : rig) tfs.push_back(to_transform_stamped_msg(c.view.T_map_camera, stamp, "map", c.frame_id));
+  for (const auto& c : rig)
+    tfs.push_back(ros_glue::to_transform_stamped_msg(c.view.T_map_camera, stamp, "map", c.frame_id));
   return tfs;
 }
 
@@ -89,4 +90,4 @@ void fill_extrinsics_response(const calib::RigCalibration& calibration, const st
   for (const auto& w : warnings) res.message += "; WARNING " + w;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

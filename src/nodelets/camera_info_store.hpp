@@ -14,7 +14,7 @@
 #include <mutex>
 #include <string>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 // The file a camera_info URL names ("" for a URL we cannot resolve). Throws nothing.
 std::string camera_info_url_path(const std::string& url, const std::string& camera_name);
@@ -42,4 +42,4 @@ class CameraInfoStore {
   ros::ServiceServer service_;
 };
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -11,7 +11,7 @@
 
 #include <string>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct IntrinsicSettings {
   calib::IntrinsicOptions options;
@@ -29,4 +29,4 @@ diagnostic_msgs::DiagnosticStatus to_progress_msg(const calib::CollectorProgress
 void fill_intrinsics_response(const calib::IntrinsicResult& result,
                               multicam_localization::CalibrateIntrinsics::Response& res);
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct SimLabOptions {
   sim::LabConfig lab = sim::LabConfig::default_lab();       // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
@@ -52,4 +52,4 @@ multicam_localization::SimFrameTruth to_frame_truth_msg(const sim::FrameEvent& e
 // The child frame's pose in the parent frame, with the transform's header.
 geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformStamped& tf);
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -4,7 +4,7 @@
 #include "multicam_localization/TriangulatorConfig.h"
 #include "multicam_localization/geometry/triangulation.hpp"
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct TriangulatorSettings {
   geometry::TriangulationOptions options;
@@ -17,4 +17,4 @@ struct TriangulatorSettings {
 TriangulatorSettings triangulator_settings_from_config(const multicam_localization::TriangulatorConfig& c,
                                                        const geometry::TriangulationOptions& base);
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,4 +1,4 @@
-#include "multicam_localization/ros/sim_stereo_publisher.hpp"
+#include "sim_stereo_publisher.hpp"
 
 #include "multicam_localization/ros/conversions.hpp"
 
@@ -12,7 +12,7 @@
 #include <chrono>
 #include <stdexcept>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, const sim::Lab& lab, ros::Time start,
                                        const std::string& base_frame, diagnostic_updater::Updater& updater)
@@ -38,8 +38,9 @@ SimStereoPublisher::SimStereoPublisher(ros::NodeHandle nh, ros::NodeHandle pnh, 
   const sim::StereoFrame f0 = lab.render_stereo(0.0, false);
   Eigen::Isometry3d T_left_right = Eigen::Isometry3d::Identity();
   T_left_right.translation().x() = st.baseline_m;
-  statics_ = {to_transform_stamped_msg(f0.T_base_left_optical, ros::Time(), base_frame, left_frame_),
-              to_transform_stamped_msg(f0.T_base_left_optical * T_left_right, ros::Time(), base_frame, right_frame_)};
+  statics_ = {
+      ros_glue::to_transform_stamped_msg(f0.T_base_left_optical, ros::Time(), base_frame, left_frame_),
+      ros_glue::to_transform_stamped_msg(f0.T_base_left_optical * T_left_right, ros::Time(), base_frame, right_frame_)};
   for (auto& tf : statics_) tf.header.stamp = start;
   updater.add("stereo", this, &SimStereoPublisher::diagnose);
   ROS_INFO(
@@ -65,12 +66,12 @@ void SimStereoPublisher::loop() {
         std_msgs::Header header;
         header.stamp = stamp;
         header.frame_id = left_frame_;
-        auto left_info = to_camera_info_msg(f.left);
+        auto left_info = ros_glue::to_camera_info_msg(f.left);
         left_info.header = header;
         left_pub_.publish(cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8, f.left_bgr).toImageMsg());
         left_info_pub_.publish(left_info);
         header.frame_id = right_frame_;
-        auto right_info = to_camera_info_msg(f.right);
+        auto right_info = ros_glue::to_camera_info_msg(f.right);
         right_info.header = header;
         right_pub_.publish(cv_bridge::CvImage(header, sensor_msgs::image_encodings::BGR8, f.right_bgr).toImageMsg());
         right_info_pub_.publish(right_info);
@@ -100,4 +101,4 @@ void SimStereoPublisher::diagnose(diagnostic_updater::DiagnosticStatusWrapper& s
   stat.add("rate Hz", rate_hz_);
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,17 +1,17 @@
-#include "multicam_localization/ros/triangulator_settings.hpp"
+#include "triangulator_settings.hpp"
 
 #include "multicam_localization/ros/param_checks.hpp"
 
 #include <stdexcept>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 TriangulatorSettings triangulator_settings_from_config(const multicam_localization::TriangulatorConfig& c,
                                                        const geometry::TriangulationOptions& base) {
   if (c.subset != "all" && c.subset != "best-pair") {
     throw std::invalid_argument("~subset must be 'all' or 'best-pair', got '" + c.subset + "': previous settings kept");
   }
-  if (const std::string bad = non_finite_field(c); !bad.empty()) {
+  if (const std::string bad = ros_glue::non_finite_field(c); !bad.empty()) {
     throw std::invalid_argument("~" + bad + " must be a finite number: previous settings kept");
   }
   if (c.min_cameras < 2)
@@ -35,4 +35,4 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   return s;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,10 +1,10 @@
-#include "multicam_localization/ros/sim_lab.hpp"
+#include "sim_lab_params.hpp"
 
 #include "multicam_localization/ros/conversions.hpp"
 
 #include <stdexcept>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   SimLabOptions o;
@@ -83,8 +83,8 @@ std::vector<geometry_msgs::TransformStamped> truth_camera_transforms(const sim::
                                                                      const std::string& prefix) {
   std::vector<geometry_msgs::TransformStamped> tfs;
   for (int i = 0; i < lab.num_cameras(); ++i)
-    tfs.push_back(to_transform_stamped_msg(lab.T_map_camera(i), ros::Time(), map_frame,
-                                           prefix + lab.camera_name(i) + "_optical"));
+    tfs.push_back(ros_glue::to_transform_stamped_msg(lab.T_map_camera(i), ros::Time(), map_frame,
+                                                     prefix + lab.camera_name(i) + "_optical"));
   return tfs;
 }
 
@@ -130,4 +130,4 @@ geometry_msgs::PoseStamped to_pose_stamped_msg(const geometry_msgs::TransformSta
   return pose;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -6,9 +6,9 @@
 // and publishes tf_static through the node's broadcaster.
 #pragma once
 
+#include "extrinsic_calibration.hpp"
 #include "multicam_localization/CalibrateRig.h"
 #include "multicam_localization/calib/rig_collector.hpp"
-#include "multicam_localization/ros/extrinsic_calibration.hpp"
 
 #include <ros/ros.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct RigCalibrationOptions {
   std::vector<std::string> cameras;   // the node's ~cameras
@@ -64,4 +64,4 @@ class RigCalibrationService {
   ros::WallTimer timer_;
 };
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

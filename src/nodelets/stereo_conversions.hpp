@@ -10,7 +10,7 @@
 #include <std_msgs/Header.h>
 #include <stereo_msgs/DisparityImage.h>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 // As stereo_image_proc publishes it: 32FC1 disparities d' = d - (cx_left - cx_right) so that
 // Z = f * T / d'; f, T (baseline, m), the valid window, min/max disparity of the search range
@@ -26,4 +26,4 @@ bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::Camer
 multicam_localization::Avoidance to_avoidance_msg(const std_msgs::Header& header,
                                                   const stereo::AvoidanceResult& result);
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

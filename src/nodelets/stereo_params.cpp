@@ -1,6 +1,6 @@
-#include "multicam_localization/ros/stereo_params.hpp"
+#include "stereo_params.hpp"
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 stereo::MatcherParams matcher_params_from_config(multicam_localization::StereoAvoidanceConfig& c) {
   stereo::MatcherParams p;
@@ -40,4 +40,4 @@ stereo::AvoidanceParams avoidance_params_from_config(const multicam_localization
   return a;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,4 +1,4 @@
-#include "multicam_localization/ros/camera_info_store.hpp"
+#include "camera_info_store.hpp"
 
 #include "multicam_localization/ros/conversions.hpp"
 
@@ -7,7 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 std::string camera_info_url_path(const std::string& url, const std::string& camera_name) {
   std::string u = url;
@@ -37,7 +37,7 @@ CameraInfoStore::CameraInfoStore(ros::NodeHandle nh, const std::string& camera_n
         camera_name_.c_str(), url.c_str());
   } else if (!url.empty()) {
     try {
-      info_ = to_camera_info_msg(camera::read_camera_info_file(path_));
+      info_ = ros_glue::to_camera_info_msg(camera::read_camera_info_file(path_));
     } catch (const std::exception& e) {
       load_error_ = e.what();
       ROS_ERROR("%s: cannot load camera_info_url '%s': %s; publishing an uncalibrated camera_info",
@@ -58,7 +58,7 @@ bool CameraInfoStore::calibrated() const {
 }
 
 bool CameraInfoStore::set(const sensor_msgs::CameraInfo& info, std::string& message) {
-  camera::CameraCalibration calib = camera_info_fields(info);
+  camera::CameraCalibration calib = ros_glue::camera_info_fields(info);
   calib.camera_name = camera_name_;
   if (const std::string problem = camera::check_calibration_to_save(calib); !problem.empty()) {
     message = "refused, nothing saved: " + problem;
@@ -77,7 +77,7 @@ bool CameraInfoStore::set(const sensor_msgs::CameraInfo& info, std::string& mess
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    info_ = to_camera_info_msg(calib);
+    info_ = ros_glue::to_camera_info_msg(calib);
   }
   message = "saved " + path_ + " (previous version kept as " + path_ + ".bak)";
   return true;
@@ -94,4 +94,4 @@ bool CameraInfoStore::on_set(sensor_msgs::SetCameraInfo::Request& request,
   return true;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,11 +1,11 @@
-#include "multicam_localization/ros/stereo_conversions.hpp"
+#include "stereo_conversions.hpp"
 
 #include <sensor_msgs/image_encodings.h>
 
 #include <cmath>
 #include <cstring>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 stereo_msgs::DisparityImage to_disparity_image_msg(const std_msgs::Header& header,
                                                    const stereo::DisparityResult& result,
@@ -61,4 +61,4 @@ bool same_calibration(const sensor_msgs::CameraInfo& a, const sensor_msgs::Camer
          a.distortion_model == b.distortion_model;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,4 +1,4 @@
-#include "multicam_localization/ros/rig_calibration.hpp"
+#include "rig_calibration.hpp"
 
 #include "multicam_localization/RigCalibrationProgress.h"
 #include "multicam_localization/calib/calib_files.hpp"
@@ -9,7 +9,7 @@
 #include <algorithm>
 #include <sstream>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 RigCalibrationOptions rig_calibration_options_from_params(const ros::NodeHandle& pnh,
                                                           const ExtrinsicCalibratorOptions& base) {
@@ -138,8 +138,9 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     collector = std::move(collector_);
     image_subs_.clear();
     for (size_t i = 0; i < opt_.cameras.size(); ++i) {
-      intrinsics.push_back(infos_[i] ? std::optional<camera::CameraCalibration>(from_camera_info_msg(*infos_[i]))
-                                     : std::nullopt);
+      intrinsics.push_back(infos_[i]
+                               ? std::optional<camera::CameraCalibration>(ros_glue::from_camera_info_msg(*infos_[i]))
+                               : std::nullopt);
       if (opt_.cameras[i] == opt_.anchor_camera) anchor_image = latest_[i], anchor_info = infos_[i];
     }
   }
@@ -216,4 +217,4 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
   return true;
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 struct ExtrinsicCalibratorOptions {
   std::vector<std::string> cameras;                 // ~cameras (their <name>/image_raw and <name>/camera_info)
@@ -39,4 +39,4 @@ void fill_extrinsics_response(const calib::RigCalibration& calibration, const st
                               const std::vector<std::string>& warnings, const std::string& saved_file,
                               const ros::Time& stamp, multicam_localization::CalibrateExtrinsics::Response& res);
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets

@@ -1,8 +1,8 @@
-#include "multicam_localization/ros/intrinsic_calibration.hpp"
+#include "intrinsic_calibration.hpp"
 
 #include "multicam_localization/ros/conversions.hpp"
 
-namespace mcl::ros_glue {
+namespace mcl::nodelets {
 
 IntrinsicSettings intrinsic_settings_from_config(const multicam_localization::IntrinsicCalibratorConfig& c) {
   IntrinsicSettings s;
@@ -62,7 +62,7 @@ void fill_intrinsics_response(const calib::IntrinsicResult& result,
   res.coverage_y = result.coverage.y;
   res.coverage_size = result.coverage.size;
   res.coverage_skew = result.coverage.skew;
-  res.camera_info = to_camera_info_msg(result.calibration);
+  res.camera_info = ros_glue::to_camera_info_msg(result.calibration);
 }
 
-}  // namespace mcl::ros_glue
+}  // namespace mcl::nodelets
