@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <numeric>
 #include <optional>
+#include <sstream>
 
 namespace mcl::geometry {
 namespace {
@@ -340,6 +342,11 @@ TriangulationResult refine_point(const std::vector<CameraView>& views, const std
   return res;
 }
 
+bool at_expected_height(const TriangulationOptions& options, const Eigen::Vector3d& point_map) {
+  if (!options.expected_height_m || options.fixed_height_m) return true;
+  return std::abs(point_map.z() - *options.expected_height_m) <= options.height_gate_m;
+}
+
 namespace {
 
 // The observations that can be used (finite, undistortable), the cameras left out in `rejected`;
@@ -393,7 +400,7 @@ std::vector<int> ransac_inliers(const std::vector<CameraView>& views, const std:
     for (size_t b = a + 1; b < obs.size(); ++b) {
       const std::vector<PixelObservation> pair{obs[a], obs[b]};
       const TriangulationResult est = fit(views, pair, pair_options);
-      if (!est.ok || est.chi2 > options.gate_chi2) continue;
+      if (!est.ok || est.chi2 > options.gate_chi2 || !at_expected_height(options, est.position_map)) continue;
       std::vector<int> support;
       double chi2 = est.chi2;
       for (size_t k = 0; k < obs.size(); ++k) {
@@ -535,6 +542,16 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
   }
   if (options.subset != SubsetPolicy::AllWeighted && inliers.size() > 2)
     res = best_subset(views, obs, options, min_cameras, inliers, res);
+  if (!at_expected_height(options, res.position_map)) {
+    std::ostringstream why;
+    why << std::fixed << std::setprecision(2) << "the cameras agree on a point at height " << res.position_map.z()
+        << " m, over height_gate_m " << options.height_gate_m << " m from the target's " << *options.expected_height_m
+        << " m: another object of the target's colour, not the target";
+    auto r = failure(why.str());
+    r.rejected_cameras = rejected;
+    r.off_height = true;
+    return r;
+  }
   res.rejected_cameras = rejected;
   return res;
 }
@@ -554,7 +571,7 @@ std::vector<PixelObservation> associate(const std::vector<CameraView>& views,
           if (!valid_index(views, oa) || !valid_index(views, ob)) continue;
           // Epipolar consistency: the two rays must meet within the pixel noise.
           const TriangulationResult est = fit(views, {oa, ob}, pair_options);
-          if (!est.ok || est.chi2 > options.gate_chi2) continue;
+          if (!est.ok || est.chi2 > options.gate_chi2 || !at_expected_height(options, est.position_map)) continue;
           std::vector<PixelObservation> chosen{oa, ob};
           double chi2 = est.chi2;
           for (size_t k = 0; k < n; ++k) {

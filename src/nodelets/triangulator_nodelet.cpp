@@ -93,6 +93,7 @@ class Triangulator {
     options_ = t.options;
     fixed_height_variance_ = t.fixed_height_variance_m2;
     marker_radius_m_ = t.marker_radius_m;
+    height_gate_m_ = t.height_gate_m;
     sync_->set_timing(t.window_s, t.max_delay_s);  // the cfg's ranges keep these >= 0
     configured_ = true;
   }
@@ -144,11 +145,20 @@ class Triangulator {
       ++unconfigured_;
       sets[i].reset();
     }
-    const auto result = geometry::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options_,
+    // The robot is on the floor: its marker is at the height tf base_link -> marker gives, and a
+    // point the cameras agree on elsewhere is another object of its colour (a person's jacket).
+    geometry::TriangulationOptions options = options_;
+    const std::optional<Eigen::Vector3d> offset = marker_offset();
+    if (height_gate_m_ > 0.0 && offset) {
+      options.expected_height_m = offset->z();
+      options.height_gate_m = height_gate_m_;
+    }
+    const auto result = geometry::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options,
                                                                    marker_radius_m_);
     for (int c : result.rejected_cameras) ++rejected_[rig_[c].view.name];
     if (!result.ok) {
       ++failed_;
+      if (result.off_height) ++off_height_;
       if (!result.rejected_cameras.empty()) asynchrony_.add_disagreement();
       last_error_ = geometry::no_fix_reason(without_info, without_tf, map_frame_, result.error);
       ROS_DEBUG_STREAM_THROTTLE(5, last_error_);
@@ -165,21 +175,22 @@ class Triangulator {
     position_pub_.publish(ros_glue::to_point_msg(result.position_map, stamp, map_frame_));
     pose_pub_.publish(ros_glue::to_position_pose_msg(result.position_map, result.covariance_m2, stamp, map_frame_,
                                                      fixed_height_variance_));
-    publish_base(result, stamp);
+    // The base below the marker (geometry::base_below_marker), when tf has base_link -> marker.
+    if (offset) {
+      const auto base = geometry::base_below_marker(result.position_map, result.covariance_m2, *offset);
+      base_pub_.publish(ros_glue::to_position_pose_msg(base.position_m, base.covariance_m2, stamp, map_frame_,
+                                                       fixed_height_variance_));
+    }
   }
 
-  // The base below the marker (geometry::base_below_marker), when tf has base_link -> marker.
-  void publish_base(const geometry::TriangulationResult& result, const ros::Time& stamp) {
-    geometry_msgs::TransformStamped tf;
+  // tf base_link -> marker's translation; nullopt when no marker offset is configured.
+  std::optional<Eigen::Vector3d> marker_offset() {
     try {
-      tf = tf_buffer_.lookupTransform(base_frame_, marker_frame_, ros::Time(0));
+      const auto tf = tf_buffer_.lookupTransform(base_frame_, marker_frame_, ros::Time(0));
+      return Eigen::Vector3d(tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z);
     } catch (const tf2::TransformException&) {
-      return;  // no marker offset configured: only the marker's position
+      return std::nullopt;
     }
-    const Eigen::Vector3d t(tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z);
-    const auto base = geometry::base_below_marker(result.position_map, result.covariance_m2, t);
-    base_pub_.publish(
-        ros_glue::to_position_pose_msg(base.position_m, base.covariance_m2, stamp, map_frame_, fixed_height_variance_));
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
@@ -202,6 +213,7 @@ class Triangulator {
     stat.add("members not motion-compensated (dropped)", sync_->uncompensated_count());
     stat.add("observations without camera_info or tf", unconfigured_);
     stat.add("bad camera_info messages", bad_camera_info_);
+    stat.add("fixes away from the marker's height (dropped)", off_height_);
     stat.add("fixes over max_stamp_spread_s", asynchrony_.spread_fixes());
     stat.add("fixes with inconsistent rays", asynchrony_.inconsistent_fixes());
     stat.add("last stamp spread (s)", asynchrony_.last_spread_s());
@@ -221,13 +233,14 @@ class Triangulator {
   geometry::TargetSelector selector_;
   double fixed_height_variance_ = 0;
   double marker_radius_m_ = 0;
+  double height_gate_m_ = 0;
   bool configured_ = false;
   std::optional<dynamic_reconfigure::Server<Config>> server_;
   std::optional<geometry::ObservationSynchronizer> sync_;
   std::vector<geometry::RigCamera> rig_;
   std::vector<bool> have_info_;
   std::vector<std::string> info_error_;  // why camera i's last camera_info was refused
-  long groups_ = 0, fixes_ = 0, failed_ = 0, unconfigured_ = 0, bad_camera_info_ = 0;
+  long groups_ = 0, fixes_ = 0, failed_ = 0, unconfigured_ = 0, bad_camera_info_ = 0, off_height_ = 0;
   size_t last_used_ = 0;
   std::optional<geometry::FixHealth> health_;  // silent cameras, fix rate, diagnostics summary
   geometry::AsynchronyMonitor asynchrony_;     // fixes of frames not taken together

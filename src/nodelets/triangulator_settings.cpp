@@ -30,6 +30,7 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   if (c.fixed_height) o.fixed_height_m = c.fixed_height_m;
   s.fixed_height_variance_m2 = c.fixed_height_sigma_m * c.fixed_height_sigma_m;
   s.marker_radius_m = c.marker_radius_m;
+  s.height_gate_m = c.height_gate_m;
   s.window_s = c.window_s;
   s.max_delay_s = c.max_delay_s;
   return s;

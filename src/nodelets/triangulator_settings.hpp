@@ -10,6 +10,7 @@ struct TriangulatorSettings {
   geometry::TriangulationOptions options;
   double fixed_height_variance_m2 = 0;  // fixed_height_sigma_m^2
   double marker_radius_m = 0;
+  double height_gate_m = 0;              // options.height_gate_m once the marker's height is known from tf (0: no gate)
   double window_s = 0, max_delay_s = 0;  // the synchronizer's timing
 };
 // `base`: the options the config does not set. Throws std::invalid_argument

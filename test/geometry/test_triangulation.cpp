@@ -379,6 +379,48 @@ TEST(Triangulation, AssociationPicksConsistentBlobs) {
   EXPECT_TRUE(associate(views, {{a[0], b[0]}, {}, {}, {}}).empty());
 }
 
+// A person's jacket in the marker's colour, 0.45 m below the marker: it is a real point, so the
+// cameras that see it agree on it. Only the marker's known height tells the two apart.
+TEST(Triangulation, HeightGateKeepsTheMarkerAndRefusesAJacketAtAnotherHeight) {
+  const auto views = ring_rig(4);
+  const Eigen::Vector3d marker(3.2, 2.4, 1.65), jacket(2.6, 2.8, 1.20);
+  std::mt19937 rng(4);
+  const auto m = observe(views, marker, 0.5, &rng);
+  const auto j = observe(views, jacket, 0.5, &rng);
+  ASSERT_EQ(m.size(), 4u);
+  ASSERT_EQ(j.size(), 4u);
+  TriangulationOptions gated;
+  gated.expected_height_m = 1.65;
+  gated.height_gate_m = 0.15;
+  // Each camera sees the jacket more often than not: without the gate the jacket's consistent
+  // hypothesis (3 cameras) wins the association; with it, the marker's.
+  const std::vector<std::vector<PixelObservation>> candidates{{m[0], j[0]}, {j[1]}, {m[2], j[2]}, {m[3], j[3]}};
+  const auto ungated_choice = triangulate(views, associate(views, candidates));
+  ASSERT_TRUE(ungated_choice.ok);
+  EXPECT_LT((ungated_choice.position_map - jacket).norm(), 0.02);
+  const auto chosen = associate(views, candidates, gated);
+  ASSERT_EQ(chosen.size(), 3u);
+  const auto res = triangulate(views, chosen, gated);
+  ASSERT_TRUE(res.ok) << res.error;
+  EXPECT_LT((res.position_map - marker).norm(), 0.01);
+  // One blob per camera, two on each object: RANSAC takes the pair at the marker's height.
+  const auto split = triangulate(views, {m[0], j[1], m[2], j[3]}, gated);
+  ASSERT_TRUE(split.ok) << split.error;
+  EXPECT_LT((split.position_map - marker).norm(), 0.01);
+  // Every camera sees only the jacket: no fix, and the reason names the height.
+  const auto only_jacket = triangulate(views, j, gated);
+  EXPECT_FALSE(only_jacket.ok);
+  EXPECT_TRUE(only_jacket.off_height);
+  EXPECT_NE(only_jacket.error.find("height"), std::string::npos) << only_jacket.error;
+  EXPECT_TRUE(triangulate(views, j).ok);  // without the gate it is a fix
+  // The marker itself passes, and the gate leaves its estimate alone.
+  const auto at_marker = triangulate(views, m, gated), plain = triangulate(views, m);
+  ASSERT_TRUE(at_marker.ok && plain.ok);
+  EXPECT_LT((at_marker.position_map - plain.position_map).norm(), 1e-12);
+  EXPECT_FALSE(at_expected_height(gated, jacket));
+  EXPECT_TRUE(at_expected_height(gated, marker + Eigen::Vector3d(0, 0, 0.14)));
+}
+
 // The sphere's silhouette, traced independently: the rays tangent to the sphere form a cone of
 // half-angle asin(r / d) about the centre's direction; their image (no distortion) is a polygon
 // whose area centroid must be where sphere_centroid_offset_px puts the blob.

@@ -102,7 +102,8 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
   ros::Duration(0.5).sleep();  // tf and camera_info delivery
 
   std::map<double, Eigen::Vector3d> truth_by_stamp;
-  auto publish_frame = [&](double t, size_t n_cameras) {
+  // dz_m: the blob is that far below the marker (a person's jacket in its colour).
+  auto publish_frame = [&](double t, size_t n_cameras, double dz_m = 0.0) {
     for (size_t i = 0; i < n_cameras; ++i) {
       detect::ObservationSet set;
       set.stamp_s = t + 0.004 * i;  // the cameras expose 4 ms apart (within the 30 ms window)
@@ -113,7 +114,8 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
       set.detector = "blob";
       detect::Observation o;
       o.class_name = "orange";
-      o.pixel = *cams[i].project(geometry::invert(poses[i]) * truth_at(set.stamp_s));  // seen at its own instant
+      const Eigen::Vector3d seen = truth_at(set.stamp_s) - Eigen::Vector3d(0, 0, dz_m);  // at its own instant
+      o.pixel = *cams[i].project(geometry::invert(poses[i]) * seen);
       o.covariance_px2 = Eigen::Matrix2d::Identity() * 0.25;
       set.observations.push_back(o);
       detect::Observation other = o;  // a blob of another colour: must be ignored
@@ -162,8 +164,25 @@ TEST(Triangulator, FixesMatchTruthAndTooFewCamerasGiveADiagnostic) {
     EXPECT_NEAR(rx.base_poses.back().pose.covariance[0] - rx.poses.back().pose.covariance[0], 0.05 * 0.05 / 2, 1e-9);
   }
 
+  // Every camera sees a blob of the marker's class 0.45 m below it (a jacket): the cameras agree
+  // on that point, but the marker is at tf base_link -> marker's height: no fix, counted.
+  for (int k = 20; k < 30; ++k) {
+    publish_frame(t0 + 0.1 * k, 3, 0.45);
+    ros::Duration(0.1).sleep();
+  }
+  ros::Duration(1.2).sleep();
+  {
+    std::lock_guard<std::mutex> l(rx.m);
+    EXPECT_EQ(rx.positions.size(), fixes_with_three) << "published a fix of the object 0.45 m below the marker";
+    double off_height = 0;
+    for (const auto& st : rx.diagnostics)
+      for (const auto& kv : st.values)
+        if (kv.key == "fixes away from the marker's height (dropped)") off_height = std::stod(kv.value);
+    EXPECT_GE(off_height, 8) << "the dropped off-height fixes are not counted in diagnostics";
+  }
+
   // Now only cam1 publishes: no fix, a WARN diagnostic saying why.
-  for (int k = 20; k < 45; ++k) {
+  for (int k = 30; k < 55; ++k) {
     publish_frame(t0 + 0.1 * k, 1);
     ros::Duration(0.1).sleep();
   }

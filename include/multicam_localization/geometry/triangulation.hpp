@@ -48,8 +48,13 @@ enum class SubsetPolicy {
 
 struct TriangulationOptions {
   std::optional<double> fixed_height_m;  // set: solve x, y only with z = this value (map frame)
-  double default_pixel_sigma_px = 0.5;   // used for observations whose covariance is zero
-  int min_cameras = 2;                   // fewer inliers than this: no fix
+  // Set (and no fixed_height_m): the target is known to be at this height (map z, a robot on a flat
+  // floor). A point farther than height_gate_m from it is another object of the target's colour (a
+  // jacket, a bin): RANSAC and association skip such hypotheses, and a fix there fails.
+  std::optional<double> expected_height_m;
+  double height_gate_m = 0.15;
+  double default_pixel_sigma_px = 0.5;  // used for observations whose covariance is zero
+  int min_cameras = 2;                  // fewer inliers than this: no fix
   // Chi-square gate on each observation's whitened squared reprojection residual (2 dof);
   // 13.82 = 99.9 %. Observations beyond it are rejected as outliers.
   double gate_chi2 = 13.82;
@@ -72,6 +77,7 @@ struct TriangulationResult {
   std::vector<int> rejected_cameras;  // cameras that saw the target but failed the gate / RANSAC
   std::vector<double> residuals_px;   // reprojection residual norm per used camera (same order)
   double chi2 = 0.0;                  // sum of whitened squared residuals of the used observations
+  bool off_height = false;            // failed: the cameras agree on a point away from expected_height_m
   int iterations = 0;
 };
 
@@ -110,6 +116,10 @@ std::optional<Eigen::Matrix3d> cramer_rao_bound(const std::vector<CameraView>& v
 TriangulationResult refine_point(const std::vector<CameraView>& views,
                                  const std::vector<PixelObservation>& observations, const Eigen::Vector3d& initial,
                                  const TriangulationOptions& options);
+
+// Whether point_map is within options.height_gate_m of options.expected_height_m (true when no
+// height is expected, or the fix is solved at a fixed height).
+bool at_expected_height(const TriangulationOptions& options, const Eigen::Vector3d& point_map);
 
 // Whole fix: at most one observation per camera; RANSAC over camera pairs when enough cameras see
 // the target, chi-square gate, refinement, subset policy. Never throws on data: !ok with a reason.
