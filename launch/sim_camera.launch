@@ -6,10 +6,12 @@
   <arg name="port"/>
   <arg name="half_resolution" default="true"/>
   <arg name="nodelet" default="false"/>
+  <arg name="rolling_shutter_readout_s" default="0.0" doc="the camera's row readout time (s): each blob is stamped with its row's exposure"/>
   <group ns="$(arg camera)">
     <param name="mjpeg_camera/url" value="http://127.0.0.1:$(arg port)/?action=stream"/>
     <param name="mjpeg_camera/camera_name" value="$(arg camera)"/>
     <param name="mjpeg_camera/frame_id" value="$(arg camera)_optical"/>
+    <param name="blob_detector/rolling_shutter_readout_s" value="$(arg rolling_shutter_readout_s)"/>
     <param name="mjpeg_camera/camera_info_url" value="file://$(find multicam_localization)/config/sim/$(arg camera).yaml"/>
     <param name="mjpeg_camera/stall_timeout_s" value="2.0"/>
   </group>

@@ -4,7 +4,7 @@
      wheel_odometry + localizer -> tf map -> cameras, map -> odom -> base_link -> marker;
      the robot's forward stereo pair -> stereo_avoidance; demo_report writes demo-report/.
      roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true]
-       [timing:=free-running|synchronized] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26]
+       [timing:=free-running|synchronized] [appearance:=clean|lab] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26]
        [num_cameras:=6] -->
 <launch>
   <arg name="duration_s" default="60" doc="simulated seconds before the report is written and the demo ends"/>
@@ -28,6 +28,10 @@
   <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
   <arg name="drop_after_s" default="0"/>
   <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
+  <arg name="appearance" default="clean" doc="clean: one steady light, identical global-shutter cameras; lab: exposure, light step, distractors, people, rolling shutter (docs/lab-appearance.md)"/>
+  <!-- The lab preset's cameras read their rows out over 30 ms (mcl::sim lab preset, a Pi camera):
+       the detectors stamp each observation with its row's exposure, as on a real rolling-shutter camera. -->
+  <arg name="rolling_shutter_readout_s" default="$(eval 0.03 if appearance == 'lab' else 0.0)" doc="the detectors' rolling_shutter_readout_s (s)"/>
   <arg name="speed_mps" default="0.16" doc="top speed of the robot's scripted loop, (0, 1] m/s"/>
   <arg name="estimate_wheel_scale" default="true" doc="the localizer estimates each wheel's scale error"/>
   <arg name="blind_all_but" default="" doc="one-camera stretch: only this camera sees the robot from blind_from_s to blind_until_s"/>
@@ -43,6 +47,7 @@
     <param name="drop_after_s" value="$(arg drop_after_s)"/>
     <param name="stereo" value="$(arg stereo)"/>
     <param name="timing" value="$(arg timing)"/>
+    <param name="appearance" value="$(arg appearance)"/>
     <param name="speed_mps" value="$(arg speed_mps)"/>
     <param name="blind_all_but" value="$(arg blind_all_but)"/>
     <param name="blind_from_s" value="$(arg blind_from_s)"/>
@@ -57,6 +62,7 @@
     <arg name="port" value="$(arg base_port)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg camera_nodelets)"/>
+    <arg name="rolling_shutter_readout_s" value="$(arg rolling_shutter_readout_s)"/>
   </include>
 
   <!-- base_link -> marker: the head the cameras see (config/robot.yaml marker_height_m). -->

@@ -138,6 +138,32 @@ class LabLaunchGraph(unittest.TestCase):
         self.assertTrue(load("sim_lab.launch").params["/extrinsic_calibrator/extrinsics_file"].value.endswith(
             "multicam_localization_sim_extrinsics.yaml"))
 
+    def test_the_lab_appearance_gives_the_detectors_the_rolling_shutter(self):
+        # The lab preset's cameras read out over 30 ms: every blob detector stamps rows with it;
+        # the clean lab is global-shutter.
+        for args, appearance, readout in (((), "clean", 0.0), (("appearance:=lab",), "lab", 0.03)):
+            config = load("sim_lab.launch", *args)
+            self.assertEqual(config.params["/sim_lab/appearance"].value, appearance)
+            for camera in ("cam1", "cam2", "cam3", "cam4"):
+                self.assertAlmostEqual(
+                    float(config.params["/%s/blob_detector/rolling_shutter_readout_s" % camera].value), readout,
+                    msg=camera)
+
+    def test_localization_as_nodelets_in_one_manager(self):
+        config = load("localization.launch", "manager:=central", "start_manager:=true")
+        nodes = {n.name: n for n in config.nodes}
+        self.assertEqual((nodes["central"].package, nodes["central"].type, nodes["central"].args),
+                         ("nodelet", "nodelet", "manager"))
+        for name, plugin in (("wheel_odometry", "WheelOdometry"), ("localizer", "Localizer")):
+            self.assertEqual((nodes[name].package, nodes[name].type), ("nodelet", "nodelet"), name)
+            self.assertEqual(nodes[name].args, "load multicam_localization/%s central" % plugin)
+        # Without a manager: the two executables, their parameters the same.
+        plain = load("localization.launch")
+        self.assertEqual({n.name: n.type for n in plain.nodes}, {"wheel_odometry": "wheel_odometry",
+                                                                 "localizer": "localizer"})
+        self.assertEqual({k: v.value for k, v in plain.params.items() if "/localizer/" in k or "/wheel_odometry/" in k},
+                         {k: v.value for k, v in config.params.items() if "/localizer/" in k or "/wheel_odometry/" in k})
+
     def setUp(self):
         self.tmp = tempfile.TemporaryDirectory()
 
