@@ -133,7 +133,7 @@ int main() {
     mcl::ingest::JpegDecoder dec;
     const auto jpeg = lab.render_jpeg(0, 0.0);
     mcl::ingest::DecodeOptions grey_decode;
-    grey_decode.format = mcl::ingest::PixelFormat::mono8;
+    grey_decode.format = mcl::ingest::PixelFormat::kMono8;
     const cv::Mat grey = dec.decode(jpeg, grey_decode);
     const mcl::detect::CheckerboardParams with_params;
     auto without_params = with_params;

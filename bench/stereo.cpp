@@ -140,12 +140,12 @@ int main(int argc, char** argv) {
     MatcherParams plain;
     plain.num_disparities = f.num_disparities;
     plain.wls = false;
-    for (auto method : {mcl::stereo::MatchMethod::SGBM, mcl::stereo::MatchMethod::SGBM_3WAY}) {
+    for (auto method : {mcl::stereo::MatchMethod::kSgbm, mcl::stereo::MatchMethod::kSgbm3way}) {
       plain.method = method;
       cv::Mat out;
       const double ms = time_ms(n, [&] { out = mcl::stereo::opencv_disparity(plain, f.left, f.right); });
       const std::string name =
-          "OpenCV " + std::string(method == mcl::stereo::MatchMethod::SGBM ? "SGBM" : "SGBM_3WAY") + " plain";
+          "OpenCV " + std::string(method == mcl::stereo::MatchMethod::kSgbm ? "SGBM" : "SGBM_3WAY") + " plain";
       row(f.name.c_str(), name.c_str(), ms, peer_ms, mcl::stereo::bad_pixel_stats(out, f.gt, roi));
     }
 
@@ -156,13 +156,13 @@ int main(int argc, char** argv) {
     const std::vector<Variant> variants = {
         {"ours default (3WAY half, WLS full)", [](MatcherParams&) {}},
         {"ours half, right view in parallel", [](MatcherParams& p) { p.parallel_views = true; }},
-        {"ours half_right (left full-res)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::HalfRight; }},
+        {"ours half_right (left full-res)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::kHalfRight; }},
         {"ours half_right, right in parallel",
          [](MatcherParams& p) {
-           p.scale = mcl::stereo::MatchScale::HalfRight;
+           p.scale = mcl::stereo::MatchScale::kHalfRight;
            p.parallel_views = true;
          }},
-        {"ours full (tuned WLS)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::Full; }},
+        {"ours full (tuned WLS)", [](MatcherParams& p) { p.scale = mcl::stereo::MatchScale::kFull; }},
         {"ours half, WLS 8000/1.5 (source's)",
          [](MatcherParams& p) {
            p.wls_lambda = 8000;
@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
          }},
         {"ours half, BM 5x5",
          [](MatcherParams& p) {
-           p.method = mcl::stereo::MatchMethod::BM;
+           p.method = mcl::stereo::MatchMethod::kBm;
            p.block_size = 5;
          }},
     };

@@ -100,7 +100,7 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
     if (c.distortion_model == "equidistant") {
       throw std::invalid_argument("joint refinement supports pinhole cameras only (camera '" + cameras[i].name + "')");
     }
-    poses[i] = pose_block(cameras[i].T_cam_map);
+    poses[i] = pose_block(cameras[i].T_camera_map);
     intr[i].fill(0.0);
     intr[i][0] = c.K(0, 0);
     intr[i][1] = c.K(1, 1);
@@ -166,7 +166,7 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
   result.rms_px = std::sqrt(sq / observations.size());
   result.cameras = cameras;
   for (int i = 0; i < nc; ++i) {
-    result.cameras[i].T_cam_map = pose_from_block(poses[i]);
+    result.cameras[i].T_camera_map = pose_from_block(poses[i]);
     auto& c = result.cameras[i].calibration;
     c.K(0, 0) = intr[i][0];
     c.K(1, 1) = intr[i][1];

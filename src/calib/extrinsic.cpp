@@ -11,15 +11,17 @@
 namespace mcl::calib {
 
 PnpMethod pnp_method_from_name(const std::string& name) {
-  if (name == "auto" || name.empty()) return PnpMethod::Auto;
-  if (name == "sqpnp") return PnpMethod::Sqpnp;
-  if (name == "epnp") return PnpMethod::Epnp;
-  if (name == "ippe") return PnpMethod::Ippe;
-  if (name == "iterative") return PnpMethod::Iterative;
+  if (name == "auto" || name.empty()) return PnpMethod::kAuto;
+  if (name == "sqpnp") return PnpMethod::kSqpnp;
+  if (name == "epnp") return PnpMethod::kEpnp;
+  if (name == "ippe") return PnpMethod::kIppe;
+  if (name == "iterative") return PnpMethod::kIterative;
   throw std::invalid_argument("unknown PnP method '" + name + "': use auto, sqpnp, epnp, ippe or iterative");
 }
 
-Eigen::Vector3d PnpResult::camera_centre() const { return -T_cam_map.linear().transpose() * T_cam_map.translation(); }
+Eigen::Vector3d PnpResult::camera_centre() const {
+  return -T_camera_map.linear().transpose() * T_camera_map.translation();
+}
 
 namespace {
 
@@ -58,11 +60,12 @@ int point_rank(const std::vector<Eigen::Vector3d>& p) {
 
 std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
                                         const std::vector<Eigen::Vector2d>& pixels,
-                                        const camera::CameraCalibration& calib, const geometry::Transform& T_cam_map) {
+                                        const camera::CameraCalibration& calib,
+                                        const geometry::Transform& T_camera_map) {
   const auto cam = calib.pinhole();
   std::vector<double> errors;
   for (size_t i = 0; i < points_map.size(); ++i) {
-    const auto uv = cam.project(T_cam_map * points_map[i]);
+    const auto uv = cam.project(T_camera_map * points_map[i]);
     errors.push_back(uv ? (*uv - pixels[i]).norm() : std::numeric_limits<double>::quiet_NaN());
   }
   return errors;
@@ -133,21 +136,21 @@ void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOption
     points.img.push_back(all.img[i]);
   }
   PnpMethod method = options.method;
-  if (method == PnpMethod::Auto) method = rank == 1 ? PnpMethod::Ippe : PnpMethod::Sqpnp;
-  if (method == PnpMethod::Ippe && rank != 1) {
+  if (method == PnpMethod::kAuto) method = rank == 1 ? PnpMethod::kIppe : PnpMethod::kSqpnp;
+  if (method == PnpMethod::kIppe && rank != 1) {
     throw std::invalid_argument("PnP: IPPE needs coplanar points; these are not (use sqpnp or auto)");
   }
   int flag = cv::SOLVEPNP_SQPNP;
   switch (method) {
-    case PnpMethod::Epnp:
+    case PnpMethod::kEpnp:
       flag = cv::SOLVEPNP_EPNP;
       result.method = "epnp";
       break;
-    case PnpMethod::Ippe:
+    case PnpMethod::kIppe:
       flag = cv::SOLVEPNP_IPPE;
       result.method = "ippe";
       break;
-    case PnpMethod::Iterative:
+    case PnpMethod::kIterative:
       flag = cv::SOLVEPNP_ITERATIVE;
       result.method = "iterative";
       break;
@@ -308,9 +311,9 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
     t[i] = tvec.at<double>(i);
   }
   if (!r.allFinite() || !t.allFinite()) throw std::runtime_error("PnP returned a non-finite pose");
-  result.T_cam_map = geometry::make_transform(geometry::rotation_from_rodrigues(r), t);
+  result.T_camera_map = geometry::make_transform(geometry::rotation_from_rodrigues(r), t);
   result.inliers = inliers;
-  result.residuals_px = reprojection_errors(points_map, pixels, calib, result.T_cam_map);
+  result.residuals_px = reprojection_errors(points_map, pixels, calib, result.T_camera_map);
   result.map_pose_covariance = map_pose_covariance(r, t, result.covariance);
   result.centre_covariance = result.map_pose_covariance.topLeftCorner<3, 3>();
   return result;

@@ -140,7 +140,7 @@ CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& 
     }
     double ss = 0;
     for (const auto& p : p123) {
-      const auto uv = cam.project(pose.T_cam_map * p);
+      const auto uv = cam.project(pose.T_camera_map * p);
       double nearest = std::numeric_limits<double>::infinity();
       for (const auto& b : blobs) {
         if (uv) nearest = std::min(nearest, (b - *uv).norm());
@@ -191,16 +191,16 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
   const auto blobs = find_blobs(bgr, in);
   out.blobs_detected = static_cast<int>(blobs.px.size());
   if (!in.reference.tags.empty()) add_tags(bgr, in, out);
-  geometry::Transform T_cam_map;
+  geometry::Transform T_camera_map;
   if (out.tag_corners_used > 0) {
     // The tags give a first pose without any numbering; it numbers every visible blob.
-    T_cam_map = solve_pnp(out.points_map, out.pixels, calib, in.pnp).T_cam_map;
+    T_camera_map = solve_pnp(out.points_map, out.pixels, calib, in.pnp).T_camera_map;
     const auto cam = calib.pinhole();
     const double gate_px = 2.0 * in.max_numbering_rms_px;
     std::vector<int> owner(blobs.px.size(), -1);
     std::vector<int> blob_of_point(in.reference.points_map.size(), -1);
     for (size_t i = 0; i < in.reference.points_map.size(); ++i) {
-      const auto uv = cam.project(T_cam_map * in.reference.points_map[i]);
+      const auto uv = cam.project(T_camera_map * in.reference.points_map[i]);
       if (!uv) continue;
       double best = gate_px;
       for (size_t b = 0; b < blobs.px.size(); ++b) {
@@ -222,7 +222,7 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
       add(out, in.reference.points_map[i], blobs.px[assoc.blob_of_point[i]], blobs.sigma_px[assoc.blob_of_point[i]]);
     }
     out.reference_points_used = static_cast<int>(assoc.blob_of_point.size());
-    T_cam_map = assoc.pose.T_cam_map;
+    T_camera_map = assoc.pose.T_camera_map;
   }
   if (in.reference.has_board) {
     const auto& fb = in.reference.board;
@@ -232,7 +232,7 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
     const auto cam = calib.pinhole();
     std::vector<cv::Point2f> predicted;
     for (const auto& p : map_points) {
-      if (const auto uv = cam.project(T_cam_map * p)) predicted.emplace_back(uv->x(), uv->y());
+      if (const auto uv = cam.project(T_camera_map * p)) predicted.emplace_back(uv->x(), uv->y());
     }
     cv::Rect roi;
     if (predicted.size() == map_points.size()) {
@@ -243,7 +243,7 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
     if (const auto corners = find_floor_board(bgr, fb.board, roi)) {
       double rms = 0;
       if (const auto px =
-              number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_cam_map, &rms)) {
+              number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_camera_map, &rms)) {
         for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], (*px)[i], in.board_corner_sigma_px);
         out.board_corners_used = static_cast<int>(map_points.size());
       } else {
@@ -290,7 +290,7 @@ std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(const std::vect
                                                                  int dr, const FloorBoard& board,
                                                                  const std::vector<Eigen::Vector3d>& map_points,
                                                                  const camera::CameraCalibration& calib,
-                                                                 const geometry::Transform& T_cam_map,
+                                                                 const geometry::Transform& T_camera_map,
                                                                  double* rms_out) {
   const int cols = board.board.cols, rows = board.board.rows;
   if (static_cast<int>(detected.size()) != dc * dr || static_cast<int>(map_points.size()) != cols * rows) {
@@ -299,7 +299,7 @@ std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(const std::vect
   const auto cam = calib.pinhole();
   std::vector<Eigen::Vector2d> predicted;
   for (const auto& p : map_points) {
-    const auto uv = cam.project(T_cam_map * p);
+    const auto uv = cam.project(T_camera_map * p);
     if (!uv) return std::nullopt;
     predicted.push_back(*uv);
   }
@@ -357,7 +357,7 @@ BaResult refine_solutions_jointly(const std::vector<CameraSolution>& solutions,
   std::vector<BaObservation> obs;
   for (size_t k = 0; k < solutions.size(); ++k) {
     const auto& sol = solutions[k];
-    cams.push_back({names[k], calibrations[k], sol.pose.T_cam_map});
+    cams.push_back({names[k], calibrations[k], sol.pose.T_camera_map});
     for (size_t j = 0; j < sol.points_map.size(); ++j) {
       const double sigma = j < sol.sigmas_px.size() ? sol.sigmas_px[j] : 1.0;
       obs.push_back({static_cast<int>(k), static_cast<int>(points.size()), sol.pixels[j], sigma});

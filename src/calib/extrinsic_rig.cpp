@@ -43,7 +43,7 @@ void RigCalibration::add(const std::string& name, const std::string& frame_id, c
   rc.frame_id = frame_id;
   rc.view.name = name;
   rc.view.camera = calib.pinhole();
-  rc.view.T_map_camera = solution.pose.T_map_cam();
+  rc.view.T_map_camera = solution.pose.T_map_camera();
   rc.view.pose_covariance = solution.pose.map_pose_covariance;
   rig.push_back(rc);
   report.push_back({name, solution.pose.rms_px, static_cast<int>(solution.points_map.size()), solution.method,
@@ -58,7 +58,7 @@ void RigCalibration::refine_jointly(const BaOptions& options) {
   for (const auto& c : rig) calibs.push_back(c.calibration), names.push_back(c.view.name);
   const auto ba = refine_solutions_jointly(solutions, calibs, names, options);
   for (size_t k = 0; k < rig.size(); ++k) {
-    rig[k].view.T_map_camera = geometry::invert(ba.cameras[k].T_cam_map);
+    rig[k].view.T_map_camera = geometry::invert(ba.cameras[k].T_camera_map);
     report[k].rms_px = ba.camera_rms_px[k];
     report[k].method += "+joint";
   }

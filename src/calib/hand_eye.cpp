@@ -9,19 +9,19 @@
 namespace mcl::calib {
 
 HandEyeMethod hand_eye_method_from_name(const std::string& name) {
-  if (name == "tsai") return HandEyeMethod::Tsai;
-  if (name == "park") return HandEyeMethod::Park;
-  if (name == "horaud") return HandEyeMethod::Horaud;
-  if (name == "andreff") return HandEyeMethod::Andreff;
-  if (name == "daniilidis") return HandEyeMethod::Daniilidis;
+  if (name == "tsai") return HandEyeMethod::kTsai;
+  if (name == "park") return HandEyeMethod::kPark;
+  if (name == "horaud") return HandEyeMethod::kHoraud;
+  if (name == "andreff") return HandEyeMethod::kAndreff;
+  if (name == "daniilidis") return HandEyeMethod::kDaniilidis;
   throw std::invalid_argument("unknown hand-eye method '" + name + "': use tsai, park, horaud, andreff or daniilidis");
 }
 
 HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_gripper,
-                                 const std::vector<geometry::Transform>& T_cam_target, HandEyeMethod method) {
-  if (T_base_gripper.size() != T_cam_target.size()) {
+                                 const std::vector<geometry::Transform>& T_camera_target, HandEyeMethod method) {
+  if (T_base_gripper.size() != T_camera_target.size()) {
     throw std::invalid_argument("hand-eye: " + std::to_string(T_base_gripper.size()) + " gripper poses but " +
-                                std::to_string(T_cam_target.size()) + " target poses");
+                                std::to_string(T_camera_target.size()) + " target poses");
   }
   const size_t n = T_base_gripper.size();
   if (n < 3) {
@@ -29,7 +29,7 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
   }
   std::vector<cv::Mat> Rg, tg, Rt, tt;
   for (size_t i = 0; i < n; ++i) {
-    if (!T_base_gripper[i].matrix().allFinite() || !T_cam_target[i].matrix().allFinite()) {
+    if (!T_base_gripper[i].matrix().allFinite() || !T_camera_target[i].matrix().allFinite()) {
       throw std::invalid_argument("hand-eye: station " + std::to_string(i) + " has a non-finite pose");
     }
     cv::Mat m;
@@ -37,9 +37,9 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
     Rg.push_back(m.clone());
     cv::eigen2cv(Eigen::Vector3d(T_base_gripper[i].translation()), m);
     tg.push_back(m.clone());
-    cv::eigen2cv(Eigen::Matrix3d(T_cam_target[i].linear()), m);
+    cv::eigen2cv(Eigen::Matrix3d(T_camera_target[i].linear()), m);
     Rt.push_back(m.clone());
-    cv::eigen2cv(Eigen::Vector3d(T_cam_target[i].translation()), m);
+    cv::eigen2cv(Eigen::Vector3d(T_camera_target[i].translation()), m);
     tt.push_back(m.clone());
   }
   // Rotation axes of the gripper motions must not all be parallel, or X is not determined.
@@ -71,15 +71,15 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
   cv::cv2eigen(t, te);
   if (!Re.allFinite() || !te.allFinite()) throw std::runtime_error("hand-eye returned a non-finite result");
   HandEyeResult result;
-  result.T_gripper_cam = geometry::make_transform(geometry::nearest_rotation(Re), te);
+  result.T_gripper_camera = geometry::make_transform(geometry::nearest_rotation(Re), te);
   // A = G_i^-1 G_j (gripper motion), B = C_i C_j^-1 (camera motion): A X = X B.
   double sr = 0, st = 0;
   int pairs = 0;
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
       const geometry::Transform A = T_base_gripper[i].inverse() * T_base_gripper[j];
-      const geometry::Transform B = T_cam_target[i] * T_cam_target[j].inverse();
-      const geometry::Transform L = A * result.T_gripper_cam, Rr = result.T_gripper_cam * B;
+      const geometry::Transform B = T_camera_target[i] * T_camera_target[j].inverse();
+      const geometry::Transform L = A * result.T_gripper_camera, Rr = result.T_gripper_camera * B;
       const double ang = geometry::rotation_angle_between(L.linear(), Rr.linear());
       sr += ang * ang;
       st += (L.translation() - Rr.translation()).squaredNorm();

@@ -40,7 +40,7 @@ RigCollector::Progress RigCollector::progress() const {
     p.views.push_back(static_cast<int>(views_[c].size()));
     p.coverage.push_back(std::count(cells_[c].begin(), cells_[c].end(), true) / 16.0);
   }
-  const auto instants = match_frames(cameras_, keys_, SyncSpec{SyncSpec::Mode::window, window_s_, ""});
+  const auto instants = match_frames(cameras_, keys_, SyncSpec{SyncSpec::Mode::kWindow, window_s_, ""});
   std::map<int, std::vector<int>> by_instant;
   for (size_t c = 0; c < instants.size(); ++c)
     for (int i : instants[c]) by_instant[i].push_back(static_cast<int>(c));
@@ -56,7 +56,7 @@ RigSolution RigCollector::solve(const std::vector<std::optional<camera::CameraCa
                                 const RigSolveOptions& options) const {
   std::lock_guard<std::mutex> lock(mutex_);
   if (intrinsics.size() != cameras_.size()) throw std::invalid_argument("solve: one intrinsics entry per camera");
-  const auto instants = match_frames(cameras_, keys_, SyncSpec{SyncSpec::Mode::window, window_s_, ""});
+  const auto instants = match_frames(cameras_, keys_, SyncSpec{SyncSpec::Mode::kWindow, window_s_, ""});
   std::vector<RigCameraInput> inputs;
   std::vector<RigView> views;
   for (size_t c = 0; c < cameras_.size(); ++c) {

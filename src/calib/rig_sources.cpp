@@ -123,7 +123,7 @@ SyncSpec SyncSpec::parse(const std::string& text) {
   SyncSpec s;
   if (text == "index") return s;
   if (text.rfind("window:", 0) == 0) {
-    s.mode = Mode::window;
+    s.mode = Mode::kWindow;
     size_t used = 0;
     try {
       s.window_s = std::stod(text.substr(7), &used);
@@ -136,7 +136,7 @@ SyncSpec SyncSpec::parse(const std::string& text) {
     return s;
   }
   if (text.rfind("times:", 0) == 0 && text.size() > 6) {
-    s.mode = Mode::times;
+    s.mode = Mode::kTimes;
     s.times_file = text.substr(6);
     return s;
   }
@@ -189,7 +189,7 @@ std::vector<std::vector<int>> match_frames(const std::vector<std::string>& camer
   if (cameras.size() != frames.size()) throw std::invalid_argument("match_frames: one frame list per camera");
   std::vector<std::vector<int>> instant(frames.size());
   for (size_t c = 0; c < frames.size(); ++c) instant[c].assign(frames[c].size(), -1);
-  if (sync.mode == SyncSpec::Mode::index) {
+  if (sync.mode == SyncSpec::Mode::kIndex) {
     for (size_t c = 0; c < frames.size(); ++c)
       for (size_t k = 0; k < frames[c].size(); ++k) instant[c][k] = frames[c][k].index;
     return instant;
@@ -202,7 +202,7 @@ std::vector<std::vector<int>> match_frames(const std::vector<std::string>& camer
   std::vector<Entry> entries;
   for (size_t c = 0; c < frames.size(); ++c) {
     const std::map<int, double>* cam_times = nullptr;
-    if (sync.mode == SyncSpec::Mode::times) {
+    if (sync.mode == SyncSpec::Mode::kTimes) {
       const auto it = times.find(cameras[c]);
       if (it == times.end())
         throw std::invalid_argument("frame times " + sync.times_file + ": no rows for camera '" + cameras[c] + "'");
@@ -224,7 +224,7 @@ std::vector<std::vector<int>> match_frames(const std::vector<std::string>& camer
   }
   std::sort(entries.begin(), entries.end(),
             [](const Entry& a, const Entry& b) { return a.t < b.t || (a.t == b.t && a.camera < b.camera); });
-  const double window = sync.mode == SyncSpec::Mode::window ? sync.window_s : 1e-3;
+  const double window = sync.mode == SyncSpec::Mode::kWindow ? sync.window_s : 1e-3;
   std::vector<bool> used(entries.size(), false);
   int next_instant = 0;
   for (size_t i = 0; i < entries.size(); ++i) {

@@ -4,19 +4,19 @@
 
 namespace mcl::calib {
 
-const char* verdict_name(FrameVerdict v) {
+const char* name_of(FrameVerdict v) {
   switch (v) {
-    case FrameVerdict::Added:
+    case FrameVerdict::kAdded:
       return "added";
-    case FrameVerdict::NoBoard:
+    case FrameVerdict::kNoBoard:
       return "no_board";
-    case FrameVerdict::Blurred:
+    case FrameVerdict::kBlurred:
       return "blurred";
-    case FrameVerdict::Duplicate:
+    case FrameVerdict::kDuplicate:
       return "duplicate";
-    case FrameVerdict::Full:
+    case FrameVerdict::kFull:
       return "full";
-    case FrameVerdict::WrongSize:
+    case FrameVerdict::kWrongSize:
       return "wrong_size";
   }
   return "?";
@@ -32,7 +32,7 @@ FrameVerdict ViewCollector::add_frame(const cv::Mat& image) {
   if (!corners) {
     ++progress_.frames;
     ++progress_.no_board;
-    return FrameVerdict::NoBoard;
+    return FrameVerdict::kNoBoard;
   }
   const cv::Rect box = cv::boundingRect(*corners) & cv::Rect(0, 0, image.cols, image.rows);
   const double sharpness = box.area() > 16 ? laplacian_variance(image(box)) : -1.0;
@@ -44,21 +44,21 @@ FrameVerdict ViewCollector::add_corners(const std::vector<cv::Point2f>& corners,
   ++progress_.frames;
   if (size_.area() != 0 && image_size != size_) {
     ++progress_.wrong_size;
-    return FrameVerdict::WrongSize;
+    return FrameVerdict::kWrongSize;
   }
   if (static_cast<int>(corners.size()) != board_.corner_count()) {
     ++progress_.no_board;
-    return FrameVerdict::NoBoard;
+    return FrameVerdict::kNoBoard;
   }
   if (sharpness >= 0 && sharpness < collector_.min_sharpness) {
     ++progress_.blurred;
-    return FrameVerdict::Blurred;
+    return FrameVerdict::kBlurred;
   }
-  if (static_cast<int>(views_.size()) >= collector_.max_views) return FrameVerdict::Full;
+  if (static_cast<int>(views_.size()) >= collector_.max_views) return FrameVerdict::kFull;
   const ViewParams p = view_params(corners, board_, image_size);
   if (!adds_coverage(p, params_, collector_.min_view_distance)) {
     ++progress_.duplicates;
-    return FrameVerdict::Duplicate;
+    return FrameVerdict::kDuplicate;
   }
   size_ = image_size;
   views_.push_back(corners);
@@ -74,7 +74,7 @@ FrameVerdict ViewCollector::add_corners(const std::vector<cv::Point2f>& corners,
       progress_.rms_estimate_px = std::nan("");
     }
   }
-  return FrameVerdict::Added;
+  return FrameVerdict::kAdded;
 }
 
 IntrinsicResult ViewCollector::calibrate(const std::string& camera_name) const {

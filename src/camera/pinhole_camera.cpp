@@ -8,20 +8,20 @@
 namespace mcl::camera {
 
 DistortionModel distortion_model_from_name(const std::string& name) {
-  if (name.empty() || name == "none") return DistortionModel::None;
-  if (name == "plumb_bob") return DistortionModel::PlumbBob;
-  if (name == "rational_polynomial") return DistortionModel::RationalPolynomial;
+  if (name.empty() || name == "none") return DistortionModel::kNone;
+  if (name == "plumb_bob") return DistortionModel::kPlumbBob;
+  if (name == "rational_polynomial") return DistortionModel::kRationalPolynomial;
   throw std::invalid_argument("unsupported distortion_model '" + name +
                               "': use plumb_bob (k1 k2 p1 p2 k3) or rational_polynomial (k1..k6, p1, p2)");
 }
 
-std::string distortion_model_name(DistortionModel model) {
+std::string name_of(DistortionModel model) {
   switch (model) {
-    case DistortionModel::PlumbBob:
+    case DistortionModel::kPlumbBob:
       return "plumb_bob";
-    case DistortionModel::RationalPolynomial:
+    case DistortionModel::kRationalPolynomial:
       return "rational_polynomial";
-    case DistortionModel::None:
+    case DistortionModel::kNone:
       break;
   }
   return "none";
@@ -30,12 +30,12 @@ std::string distortion_model_name(DistortionModel model) {
 Distortion Distortion::from_vector(const std::vector<double>& d) {
   switch (d.size()) {
     case 0:
-      return from_vector(DistortionModel::None, d);
+      return from_vector(DistortionModel::kNone, d);
     case 4:
     case 5:
-      return from_vector(DistortionModel::PlumbBob, d);
+      return from_vector(DistortionModel::kPlumbBob, d);
     case 8:
-      return from_vector(DistortionModel::RationalPolynomial, d);
+      return from_vector(DistortionModel::kRationalPolynomial, d);
     default:
       throw std::invalid_argument("distortion vector has " + std::to_string(d.size()) +
                                   " coefficients: expected 0, 4, 5 (plumb_bob) or 8 (rational_polynomial)");
@@ -45,13 +45,15 @@ Distortion Distortion::from_vector(const std::vector<double>& d) {
 Distortion Distortion::from_vector(DistortionModel model, const std::vector<double>& d) {
   Distortion out;
   out.model = model;
-  const size_t max_size = model == DistortionModel::RationalPolynomial ? 8 : model == DistortionModel::PlumbBob ? 5 : 0;
+  const size_t max_size = model == DistortionModel::kRationalPolynomial ? 8
+                          : model == DistortionModel::kPlumbBob         ? 5
+                                                                        : 0;
   if (d.size() > max_size) {
     // ROS writes a zero-length D for "none"; tolerate extra all-zero entries, reject real ones.
     for (size_t i = max_size; i < d.size(); ++i) {
       if (d[i] != 0.0) {
-        throw std::invalid_argument("distortion model " + distortion_model_name(model) + " takes " +
-                                    std::to_string(max_size) + " coefficients, got " + std::to_string(d.size()));
+        throw std::invalid_argument("distortion model " + name_of(model) + " takes " + std::to_string(max_size) +
+                                    " coefficients, got " + std::to_string(d.size()));
       }
     }
   }
@@ -65,11 +67,11 @@ Distortion Distortion::from_vector(DistortionModel model, const std::vector<doub
 
 std::vector<double> Distortion::to_vector() const {
   switch (model) {
-    case DistortionModel::PlumbBob:
+    case DistortionModel::kPlumbBob:
       return {coeffs.begin(), coeffs.begin() + 5};
-    case DistortionModel::RationalPolynomial:
+    case DistortionModel::kRationalPolynomial:
       return {coeffs.begin(), coeffs.end()};
-    case DistortionModel::None:
+    case DistortionModel::kNone:
       break;
   }
   return {};

@@ -28,16 +28,16 @@ FixHealth::Report FixHealth::report(double now_s, long fixes, long groups, const
   r.rate_hz = dt > 0 ? (fixes - fixes_at_report_) / dt : 0.0;
   r.silent = silent_cameras(now_s);
   if (fixes > fixes_at_report_ && !r.silent.empty()) {
-    r.level = Level::Warn;
+    r.level = Level::kWarn;
     r.message = "fixing at " + std::to_string(r.rate_hz) + " Hz without " + r.silent + " (no observations)";
   } else if (fixes > fixes_at_report_) {
-    r.level = Level::Ok;
+    r.level = Level::kOk;
     r.message = "fixing at " + std::to_string(r.rate_hz) + " Hz";
   } else if (groups > groups_at_report_) {
-    r.level = Level::Warn;
+    r.level = Level::kWarn;
     r.message = last_error;
   } else {
-    r.level = Level::Error;
+    r.level = Level::kError;
     r.message = "no detections received from any camera";
   }
   fixes_at_report_ = fixes;

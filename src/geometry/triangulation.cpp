@@ -471,7 +471,7 @@ TriangulationResult best_subset(const std::vector<CameraView>& views, const std:
   for (size_t i = 0; i < inliers.size(); ++i)
     info[i] = fisher_information(views, {obs[inliers[i]]}, res.position_map, options);
   const size_t m = inliers.size();
-  const size_t limit = options.subset == SubsetPolicy::BestPredictedPair
+  const size_t limit = options.subset == SubsetPolicy::kBestPredictedPair
                            ? 2
                            : (options.max_cameras > 0 ? static_cast<size_t>(options.max_cameras) : m);
   double best_trace = kInf;
@@ -479,7 +479,7 @@ TriangulationResult best_subset(const std::vector<CameraView>& views, const std:
   for (unsigned mask = 0; mask < (1u << m); ++mask) {
     const size_t count = static_cast<size_t>(__builtin_popcount(mask));
     if (count < 2 || count > limit || count < static_cast<size_t>(min_cameras)) continue;
-    if (options.subset == SubsetPolicy::BestPredictedPair && count != 2) continue;
+    if (options.subset == SubsetPolicy::kBestPredictedPair && count != 2) continue;
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (size_t i = 0; i < m; ++i)
       if (mask & (1u << i)) H += info[i];
@@ -540,7 +540,7 @@ TriangulationResult triangulate(const std::vector<CameraView>& views, const std:
     res.rejected_cameras = rejected;
     return res;
   }
-  if (options.subset != SubsetPolicy::AllWeighted && inliers.size() > 2)
+  if (options.subset != SubsetPolicy::kAllWeighted && inliers.size() > 2)
     res = best_subset(views, obs, options, min_cameras, inliers, res);
   if (!at_expected_height(options, res.position_map)) {
     std::ostringstream why;

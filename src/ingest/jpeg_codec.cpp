@@ -107,7 +107,7 @@ JpegHeader JpegDecoder::read_header(const uint8_t* data, size_t size) {
 void JpegDecoder::decode_into(const uint8_t* data, size_t size, cv::Mat& out, const DecodeOptions& options) {
   const JpegHeader header = read_header(data, size);
   const cv::Size out_size = scaled_size(header.width, header.height, options.scale_denominator);
-  const bool mono = options.format == PixelFormat::mono8;
+  const bool mono = options.format == PixelFormat::kMono8;
   const int type = mono ? CV_8UC1 : CV_8UC3;
   out.create(out_size, type);     // no-op when size and type already match
   int flags = TJFLAG_LIMITSCANS;  // refuse progressive "scan bombs" (CPU exhaustion on hostile input)

@@ -79,7 +79,7 @@ MjpegParser::MjpegParser(std::string boundary, MjpegParserOptions options) : opt
   if (b.rfind("--", 0) == 0) b = b.substr(2);
   if (b.size() > 200) throw std::invalid_argument("multipart boundary longer than 200 characters");
   delimiter_ = b.empty() ? "" : "--" + b;
-  state_ = delimiter_.empty() ? State::learn_boundary : State::seek_boundary;
+  state_ = delimiter_.empty() ? State::kLearnBoundary : State::kSeekBoundary;
 }
 
 std::string MjpegParser::boundary_from_content_type(const std::string& content_type) {
@@ -119,26 +119,26 @@ void MjpegParser::reset() {
   pos_ = body_begin_ = scan_ = header_bytes_ = 0;
   discarding_ = in_long_line_ = false;
   part_ = MjpegFrame{};
-  state_ = delimiter_.empty() ? State::learn_boundary : State::seek_boundary;
+  state_ = delimiter_.empty() ? State::kLearnBoundary : State::kSeekBoundary;
 }
 
 void MjpegParser::run(const FrameCallback& on_frame) {
   for (;;) {
     bool progressed = false;
     switch (state_) {
-      case State::learn_boundary:
+      case State::kLearnBoundary:
         progressed = step_learn();
         break;
-      case State::seek_boundary:
+      case State::kSeekBoundary:
         progressed = step_seek();
         break;
-      case State::boundary_line:
+      case State::kBoundaryLine:
         progressed = step_boundary_line();
         break;
-      case State::headers:
+      case State::kHeaders:
         progressed = step_headers();
         break;
-      case State::body:
+      case State::kBody:
         progressed = step_body(on_frame);
         break;
     }
@@ -177,7 +177,7 @@ bool MjpegParser::step_learn() {
     const std::string line = trim(std::string(begin, nl));
     if (!long_line && line.size() > 2 && line.size() <= 202 && line.rfind("--", 0) == 0) {
       delimiter_ = line;
-      state_ = State::seek_boundary;
+      state_ = State::kSeekBoundary;
       return true;
     }
     skip_to(static_cast<size_t>(nl - buffer_.begin()) + 1, true);
@@ -195,7 +195,7 @@ bool MjpegParser::step_seek() {
   skip_to(hit, true);
   discarding_ = false;
   pos_ = hit + delimiter_.size();
-  state_ = State::boundary_line;
+  state_ = State::kBoundaryLine;
   return true;
 }
 
@@ -207,25 +207,25 @@ bool MjpegParser::step_boundary_line() {
   const auto found = std::find(begin, limit, '\n');
   if (found == limit) {
     if (buffer_.size() - pos_ < kMaxBoundaryLine) return false;  // wait for the rest of the line
-    state_ = State::seek_boundary;                               // no line end: not a real delimiter
+    state_ = State::kSeekBoundary;                               // no line end: not a real delimiter
     return true;
   }
   const auto nl = found;
   const std::string rest = trim(std::string(begin, nl));
   if (rest.rfind("--", 0) == 0) {  // close delimiter: the multipart body ended; look for more
     pos_ = static_cast<size_t>(nl - buffer_.begin()) + 1;
-    state_ = State::seek_boundary;
+    state_ = State::kSeekBoundary;
     return true;
   }
   if (!rest.empty()) {  // the delimiter was the prefix of something else ("--frameXYZ")
-    state_ = State::seek_boundary;
+    state_ = State::kSeekBoundary;
     return true;
   }
   ++stats_.delimiters;
   pos_ = static_cast<size_t>(nl - buffer_.begin()) + 1;
   part_ = MjpegFrame{};
   header_bytes_ = 0;
-  state_ = State::headers;
+  state_ = State::kHeaders;
   return true;
 }
 
@@ -243,7 +243,7 @@ bool MjpegParser::step_headers() {
     if (nl == buffer_.end()) {
       if (header_bytes_ + avail > options_.max_header_bytes) {
         ++stats_.malformed_parts;
-        state_ = State::seek_boundary;
+        state_ = State::kSeekBoundary;
         return true;
       }
       return false;
@@ -252,7 +252,7 @@ bool MjpegParser::step_headers() {
     header_bytes_ += line_size + 1;
     if (header_bytes_ > options_.max_header_bytes) {
       ++stats_.malformed_parts;
-      state_ = State::seek_boundary;
+      state_ = State::kSeekBoundary;
       return true;
     }
     const size_t line_start = pos_;
@@ -267,7 +267,7 @@ bool MjpegParser::step_headers() {
     if (line.compare(0, delimiter_.size(), delimiter_) == 0) {  // a part without a body
       ++stats_.malformed_parts;
       pos_ = line_start + delimiter_.size();
-      state_ = State::boundary_line;
+      state_ = State::kBoundaryLine;
       return true;
     }
     const size_t colon = line.find(':');
@@ -290,11 +290,11 @@ bool MjpegParser::step_headers() {
   if (part_.content_length && *part_.content_length > options_.max_frame_bytes) {
     ++stats_.oversize_parts;
     discarding_ = true;
-    state_ = State::seek_boundary;
+    state_ = State::kSeekBoundary;
     return true;
   }
   body_begin_ = scan_ = pos_;
-  state_ = State::body;
+  state_ = State::kBody;
   return true;
 }
 
@@ -310,7 +310,7 @@ bool MjpegParser::step_body(const FrameCallback& on_frame) {
       finish_part(body_begin_, hit, true, on_frame);
     }
     pos_ = hit;
-    state_ = State::seek_boundary;
+    state_ = State::kSeekBoundary;
     return true;
   };
   if (part_.content_length) {
@@ -327,7 +327,7 @@ bool MjpegParser::step_body(const FrameCallback& on_frame) {
         // The fast path: the frame is out as soon as its last byte arrives, no wait for the next boundary.
         finish_part(body_begin_, length_end, false, on_frame);
         pos_ = length_end;
-        state_ = State::seek_boundary;
+        state_ = State::kSeekBoundary;
         return true;
       }
       // Does not end where announced (Content-Length too small, or trailing bytes): trust the boundary.
@@ -340,7 +340,7 @@ bool MjpegParser::step_body(const FrameCallback& on_frame) {
   if (buffer_.size() - body_begin_ >= max_span + delimiter_.size()) {
     ++stats_.oversize_parts;
     discarding_ = true;
-    state_ = State::seek_boundary;
+    state_ = State::kSeekBoundary;
     pos_ = buffer_.size() - (delimiter_.size() - 1);
     return true;
   }

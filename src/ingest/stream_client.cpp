@@ -51,7 +51,7 @@ struct Transfer {
   std::optional<size_t> content_length;
   std::optional<double> timestamp_s, timestamp_monotonic_s;
   std::vector<std::pair<std::string, std::string>> headers;
-  enum class Mode { unknown, multipart, snapshot, error_body, rejected } mode = Mode::unknown;
+  enum class Mode { kUnknown, kMultipart, kSnapshot, kErrorBody, kRejected } mode = Mode::kUnknown;
   std::unique_ptr<MjpegParser> parser;
   std::vector<uint8_t> snapshot;
   std::string error_body;
@@ -121,7 +121,7 @@ struct MjpegStreamClient::Impl {
   // Why a connection that sends bytes but no frame is given up (in words a user can act on).
   std::string no_progress_reason(const Transfer& t, double seconds) const {
     std::string reason;
-    if (t.mode == Transfer::Mode::multipart && t.parser && t.parser->stats().delimiters == 0) {
+    if (t.mode == Transfer::Mode::kMultipart && t.parser && t.parser->stats().delimiters == 0) {
       reason = "no frame boundary in " + megabytes(t.bytes_since_frame) + " from " + safe_url;
     } else {
       reason = "no complete frame in " + megabytes(t.bytes_since_frame) + " from " + safe_url;
@@ -144,19 +144,19 @@ struct MjpegStreamClient::Impl {
   // Decides, once the headers are in, what the body is.
   void classify() {
     Transfer& t = *transfer;
-    if (t.mode != Transfer::Mode::unknown) return;
+    if (t.mode != Transfer::Mode::kUnknown) return;
     if (t.status < 200 || t.status >= 300) {
-      t.mode = Transfer::Mode::error_body;
+      t.mode = Transfer::Mode::kErrorBody;
       return;
     }
     const std::string type = lower(t.content_type);
     if (!options.force_snapshot && type.rfind("multipart/", 0) == 0) {
-      t.mode = Transfer::Mode::multipart;
+      t.mode = Transfer::Mode::kMultipart;
       t.parser = std::make_unique<MjpegParser>(MjpegParser::boundary_from_content_type(t.content_type), options.parser);
     } else if (options.force_snapshot || type.rfind("image/jpeg", 0) == 0 || type.rfind("image/jpg", 0) == 0) {
-      t.mode = Transfer::Mode::snapshot;
+      t.mode = Transfer::Mode::kSnapshot;
     } else {
-      t.mode = Transfer::Mode::rejected;
+      t.mode = Transfer::Mode::kRejected;
       t.abort_reason = safe_url + " answers Content-Type '" + t.content_type +
                        "', not an MJPEG stream (multipart/x-mixed-replace) or a JPEG; check the URL "
                        "(mjpg-streamer: /?action=stream, ustreamer: /stream)";
@@ -165,8 +165,8 @@ struct MjpegStreamClient::Impl {
     t.progress_steady_s = steady_now_s();
     // Counted here, before the first frame is delivered, so stats() never shows a frame of a
     // connection it has not counted yet. A run of snapshot polls counts as one connection.
-    const bool new_session = t.mode == Transfer::Mode::multipart || !snapshot_session;
-    snapshot_session = t.mode == Transfer::Mode::snapshot;
+    const bool new_session = t.mode == Transfer::Mode::kMultipart || !snapshot_session;
+    snapshot_session = t.mode == Transfer::Mode::kSnapshot;
     {
       std::lock_guard<std::mutex> lock(stats_mutex);
       if (new_session) ++stats.connects;
@@ -174,7 +174,7 @@ struct MjpegStreamClient::Impl {
       stats.last_http_status = t.status;
     }
     if (new_session) {
-      status((t.mode == Transfer::Mode::multipart ? "connected to " : "polling snapshots from ") + safe_url, false);
+      status((t.mode == Transfer::Mode::kMultipart ? "connected to " : "polling snapshots from ") + safe_url, false);
     }
   }
 
@@ -226,7 +226,7 @@ struct MjpegStreamClient::Impl {
     self->classify();
     t.bytes_since_frame += n;
     switch (t.mode) {
-      case Transfer::Mode::multipart:
+      case Transfer::Mode::kMultipart:
         try {
           t.parser->feed(reinterpret_cast<const uint8_t*>(data), n,
                          [self](MjpegFrame&& f) { self->deliver(std::move(f)); });
@@ -236,7 +236,7 @@ struct MjpegStreamClient::Impl {
         }
         self->update_parser_stats();
         return n;
-      case Transfer::Mode::snapshot:
+      case Transfer::Mode::kSnapshot:
         if (t.snapshot.size() + n > self->options.parser.max_frame_bytes) {
           t.abort_reason =
               "snapshot larger than max_frame_bytes (" + std::to_string(self->options.parser.max_frame_bytes) + ")";
@@ -247,7 +247,7 @@ struct MjpegStreamClient::Impl {
         }
         t.snapshot.insert(t.snapshot.end(), data, data + n);
         return n;
-      case Transfer::Mode::error_body:
+      case Transfer::Mode::kErrorBody:
         if (t.error_body.size() < 300) t.error_body.append(data, std::min(n, 300 - t.error_body.size()));
         return n;
       default:
@@ -312,7 +312,7 @@ struct MjpegStreamClient::Impl {
       }
       // Progress: bytes that never make a frame (garbage, no boundary, endless parts) are a
       // failure too, or a broken camera would hold the connection forever.
-      if (t.mode == Transfer::Mode::multipart || t.mode == Transfer::Mode::snapshot) {
+      if (t.mode == Transfer::Mode::kMultipart || t.mode == Transfer::Mode::kSnapshot) {
         // "While bytes flow": a connection gone silent is left to the stall check above.
         const double frameless_s = steady_now_s() - t.progress_steady_s;
         const bool flowing = steady_now_s() - t.last_byte_steady_s < 0.5 * options.stall_timeout_s;
@@ -362,7 +362,7 @@ struct MjpegStreamClient::Impl {
     }
     // An error status with an empty body (a bare 401 challenge, common for digest cameras) never
     // reached the body callback that sets error_body mode.
-    const bool http_error = t.mode == Transfer::Mode::error_body || (status_code >= 400 && t.frames == 0);
+    const bool http_error = t.mode == Transfer::Mode::kErrorBody || (status_code >= 400 && t.frames == 0);
     if (reason.empty() && http_error) {
       reason = "HTTP " + std::to_string(status_code) + " from " + safe_url;
       if (status_code == 401)
@@ -397,7 +397,7 @@ struct MjpegStreamClient::Impl {
     curl_multi_remove_handle(multi, easy);
     curl_easy_cleanup(easy);
 
-    if (t.mode == Transfer::Mode::snapshot && !stopping && end.result == CURLE_OK && !t.snapshot.empty())
+    if (t.mode == Transfer::Mode::kSnapshot && !stopping && end.result == CURLE_OK && !t.snapshot.empty())
       deliver_snapshot(t);
     if (t.parser) finished_parser_stats += t.parser->stats();
     transfer = nullptr;
@@ -411,7 +411,7 @@ struct MjpegStreamClient::Impl {
     snapshot_session = false;
     if (stopping) return t.frames > 0;
 
-    last_snapshot_ok = t.mode == Transfer::Mode::snapshot && end.result == CURLE_OK && t.frames > 0;
+    last_snapshot_ok = t.mode == Transfer::Mode::kSnapshot && end.result == CURLE_OK && t.frames > 0;
     if (last_snapshot_ok) return true;
     const std::string reason = failure_reason(t, end, status_code, errbuf);
     if (t.frames == 0) {

@@ -110,8 +110,8 @@ class DetectorNodelet : public nodelet::Nodelet {
       full = cv::Size(header.width, header.height);
       ingest::DecodeOptions options;
       options.scale_denominator = scale;
-      options.format = wanted_encoding() == sensor_msgs::image_encodings::MONO8 ? ingest::PixelFormat::mono8
-                                                                                : ingest::PixelFormat::bgr8;
+      options.format = wanted_encoding() == sensor_msgs::image_encodings::MONO8 ? ingest::PixelFormat::kMono8
+                                                                                : ingest::PixelFormat::kBgr8;
       image = jpeg_.decode(msg->data.data(), msg->data.size(), options);
     } catch (const std::exception& e) {
       drop(std::string("cannot decode JPEG: ") + e.what());

@@ -85,7 +85,7 @@ class IntrinsicCalibrator {
       try {
         const cv::Mat grey = cv_bridge::toCvShare(msg, "mono8")->image;
         std::lock_guard<std::mutex> lock(collector_mutex_);
-        if (collector_->add_frame(grey) == calib::FrameVerdict::Added) {
+        if (collector_->add_frame(grey) == calib::FrameVerdict::kAdded) {
           ROS_INFO("intrinsic_calibrator: view %d added", collector_->progress().added);
         }
       } catch (const std::exception& e) {

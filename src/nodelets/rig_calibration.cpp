@@ -166,7 +166,7 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
       inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
       const cv::Mat bgr = cv_bridge::toCvShare(anchor_image, "bgr8")->image;
       const auto a = calib::solve_camera_from_image("all", bgr, sol.cameras[anchor_index].calibration, inputs);
-      T_map_ref = a.pose.T_cam_map.inverse() * sol.cameras[anchor_index].T_ref_cam.inverse();
+      T_map_ref = a.pose.T_camera_map.inverse() * sol.cameras[anchor_index].T_ref_cam.inverse();
     } catch (const std::exception& e) {
       return fail(res, "anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() +
                            " (nothing published or saved)");

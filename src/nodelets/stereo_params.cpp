@@ -5,9 +5,9 @@ namespace mcl::nodelets {
 stereo::MatcherParams matcher_params_from_config(multicam_localization::StereoAvoidanceConfig& c) {
   stereo::MatcherParams p;
   p.method = static_cast<stereo::MatchMethod>(c.method);
-  p.scale = c.scale == 0   ? stereo::MatchScale::Full
-            : c.scale == 1 ? stereo::MatchScale::HalfRight
-                           : stereo::MatchScale::Half;
+  p.scale = c.scale == 0   ? stereo::MatchScale::kFull
+            : c.scale == 1 ? stereo::MatchScale::kHalfRight
+                           : stereo::MatchScale::kHalf;
   p.min_disparity = c.min_disparity;
   p.num_disparities = c.num_disparities;
   p.block_size = c.block_size;

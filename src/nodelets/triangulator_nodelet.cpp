@@ -196,11 +196,11 @@ class Triangulator {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
     using Level = geometry::FixHealth::Level;
     const auto r = health_->report(ros::Time::now().toSec(), fixes_, groups_, last_error_);
-    stat.summary(r.level == Level::Ok     ? diagnostic_msgs::DiagnosticStatus::OK
-                 : r.level == Level::Warn ? diagnostic_msgs::DiagnosticStatus::WARN
-                                          : diagnostic_msgs::DiagnosticStatus::ERROR,
+    stat.summary(r.level == Level::kOk     ? diagnostic_msgs::DiagnosticStatus::OK
+                 : r.level == Level::kWarn ? diagnostic_msgs::DiagnosticStatus::WARN
+                                           : diagnostic_msgs::DiagnosticStatus::ERROR,
                  r.message);
-    if (const std::string w = asynchrony_.warning(); !w.empty() && r.level != Level::Error) {
+    if (const std::string w = asynchrony_.warning(); !w.empty() && r.level != Level::kError) {
       stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, r.message + ", but " + w);
     }
     stat.add("fix rate (Hz)", r.rate_hz);

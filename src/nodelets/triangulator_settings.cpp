@@ -25,7 +25,8 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   o.default_pixel_sigma_px = c.default_pixel_sigma_px;
   o.ransac = c.ransac;
   o.use_pose_covariance = c.use_pose_covariance;
-  o.subset = c.subset == "best-pair" ? geometry::SubsetPolicy::BestPredictedPair : geometry::SubsetPolicy::AllWeighted;
+  o.subset =
+      c.subset == "best-pair" ? geometry::SubsetPolicy::kBestPredictedPair : geometry::SubsetPolicy::kAllWeighted;
   o.fixed_height_m.reset();
   if (c.fixed_height) o.fixed_height_m = c.fixed_height_m;
   s.fixed_height_variance_m2 = c.fixed_height_sigma_m * c.fixed_height_sigma_m;

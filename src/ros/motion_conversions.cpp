@@ -31,9 +31,9 @@ void to_covariance6(const Eigen::Matrix3d& cov, boost::array<double, 36>& out) {
   const int idx[3] = {0, 1, 5};
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) out[idx[r] * 6 + idx[c]] = cov(r, c);
-  out[2 * 6 + 2] = kUnestimatedVariance;
-  out[3 * 6 + 3] = kUnestimatedVariance;
-  out[4 * 6 + 4] = kUnestimatedVariance;
+  out[2 * 6 + 2] = kUnknownVariance;
+  out[3 * 6 + 3] = kUnknownVariance;
+  out[4 * 6 + 4] = kUnknownVariance;
 }
 
 Eigen::Matrix3d from_covariance6_xyyaw(const boost::array<double, 36>& in) {

@@ -29,7 +29,7 @@ geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vecto
   // Row-major 6x6 over (x, y, z, rot x, rot y, rot z).
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) msg.pose.covariance[r * 6 + c] = C(r, c);
-  for (int i = 3; i < 6; ++i) msg.pose.covariance[i * 6 + i] = kUnknownOrientationVariance;
+  for (int i = 3; i < 6; ++i) msg.pose.covariance[i * 6 + i] = kUnknownVariance;
   return msg;
 }
 

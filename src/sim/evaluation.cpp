@@ -99,7 +99,7 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
   geometry::TriangulationOptions fixed = options.triangulation;
   fixed.fixed_height_m = lab.config().robot.marker_height_m;  // robot on the flat floor
   geometry::TriangulationOptions pair = options.triangulation;
-  pair.subset = geometry::SubsetPolicy::BestPredictedPair;
+  pair.subset = geometry::SubsetPolicy::kBestPredictedPair;
 
   std::vector<FrameResult> results;
   for (int k = 0; k < options.frames; ++k) {

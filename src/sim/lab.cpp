@@ -219,7 +219,7 @@ struct Lab::CameraData {
   CameraConfig cfg;
   camera::CameraCalibration calib;
   camera::PinholeCamera pinhole;
-  geometry::Transform T_map_cam;
+  geometry::Transform T_map_camera;
   cv::Mat rays;   // CV_32FC2 (H+2) x (W+2): undistorted normalized (x, y) of pixel (u, v) at (v+1, u+1)
   cv::Mat image;  // static scene, CV_8UC3
   cv::Mat depth;  // static z-depth at pixel centres, CV_32F
@@ -543,13 +543,13 @@ std::unique_ptr<Lab::CameraData> Lab::render_static_camera(const CameraConfig& c
   c.calib.D = cc.D.empty() ? std::vector<double>(5, 0.0) : cc.D;
   c.calib.set_monocular_projection();
   c.pinhole = c.calib.pinhole();
-  c.T_map_cam = geometry::make_transform(look_at_rotation(cc.position_m, cc.look_at_m, cc.roll_rad), cc.position_m);
+  c.T_map_camera = geometry::make_transform(look_at_rotation(cc.position_m, cc.look_at_m, cc.roll_rad), cc.position_m);
   c.rays = compute_ray_map(c.pinhole);
   c.image.create(cc.height, cc.width, CV_8UC3);
   c.depth.create(cc.height, cc.width, CV_32F);
   const int S = rc.supersampling;
-  const Eigen::Matrix3d R = c.T_map_cam.linear();
-  const Eigen::Vector3d o = c.T_map_cam.translation();
+  const Eigen::Matrix3d R = c.T_map_camera.linear();
+  const Eigen::Vector3d o = c.T_map_camera.translation();
   const double r_corner2 =
       std::pow(std::max(cc.cx, cc.width - cc.cx), 2) + std::pow(std::max(cc.cy, cc.height - cc.cy), 2);
   cv::parallel_for_(cv::Range(0, cc.height), [&](const cv::Range& range) {
@@ -598,13 +598,13 @@ const Lab::CameraData& Lab::cam(int camera) const {
 
 const std::string& Lab::camera_name(int camera) const { return cam(camera).cfg.name; }
 const camera::CameraCalibration& Lab::calibration(int camera) const { return cam(camera).calib; }
-const geometry::Transform& Lab::T_map_camera(int camera) const { return cam(camera).T_map_cam; }
+const geometry::Transform& Lab::T_map_camera(int camera) const { return cam(camera).T_map_camera; }
 const cv::Mat& Lab::static_image(int camera) const { return cam(camera).image; }
 const cv::Mat& Lab::static_depth(int camera) const { return cam(camera).depth; }
 
 std::optional<Eigen::Vector2d> Lab::project(int camera, const Eigen::Vector3d& p_map) const {
   const auto& c = cam(camera);
-  return c.pinhole.project(c.T_map_cam.inverse() * p_map);
+  return c.pinhole.project(c.T_map_camera.inverse() * p_map);
 }
 
 std::vector<Eigen::Vector3d> Lab::board_corners() const {
@@ -624,14 +624,14 @@ std::vector<Eigen::Vector3d> Lab::board_corners() const {
 bool Lab::marker_visible(int camera, double t, double margin_px) const {
   const auto& c = cam(camera);
   if (config_.one_camera_stretch.blinds(c.cfg.name, t)) return false;
-  const Eigen::Vector3d p_cam = c.T_map_cam.inverse() * robot_.marker_in_map(t);
+  const Eigen::Vector3d p_cam = c.T_map_camera.inverse() * robot_.marker_in_map(t);
   const auto uv = c.pinhole.project(p_cam);
   if (!uv || !c.pinhole.in_image(*uv, margin_px)) return false;
   const int u = std::clamp(static_cast<int>(std::lround(uv->x())), 0, c.cfg.width - 1);
   const int v = std::clamp(static_cast<int>(std::lround(uv->y())), 0, c.cfg.height - 1);
   if (!(c.depth.at<float>(v, u) > p_cam.z())) return false;
   // People walking between the camera and the marker.
-  const Eigen::Vector3d o = c.T_map_cam.translation(), d = robot_.marker_in_map(t) - o;
+  const Eigen::Vector3d o = c.T_map_camera.translation(), d = robot_.marker_in_map(t) - o;
   for (const auto& w : config_.appearance.walkers) {
     Cylinder body = w.body;
     double s, z;
@@ -734,13 +734,13 @@ RobotGeometry robot_geometry(const RobotConfig& rcfg, const RenderConfig& render
 // lens curvature; the whole image when a corner is behind or beside the camera; nullopt when the
 // robot is out of the image.
 std::optional<std::array<int, 4>> robot_image_box(const camera::PinholeCamera& pinhole, int W, int H,
-                                                  const Eigen::Isometry3d& T_cam_map,
+                                                  const Eigen::Isometry3d& T_camera_map,
                                                   const Eigen::Isometry3d& T_map_base, const RobotGeometry& g) {
   const double rxy = std::max({std::hypot(g.hx, g.hy), g.rs, g.rm});
   double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
   for (int k = 0; k < 8; ++k) {
     const Eigen::Vector3d p_base((k & 1) ? rxy : -rxy, (k & 2) ? rxy : -rxy, (k & 4) ? g.zc + g.rs : 0.0);
-    const Eigen::Vector3d p_cam = T_cam_map * (T_map_base * p_base);
+    const Eigen::Vector3d p_cam = T_camera_map * (T_map_base * p_base);
     if (p_cam.z() < 0.05) return std::array<int, 4>{0, 0, W - 1, H - 1};
     const auto uv = pinhole.project(p_cam);
     if (!uv) return std::array<int, 4>{0, 0, W - 1, H - 1};
@@ -798,17 +798,17 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
   Eigen::Isometry3d T_map_base = Eigen::Isometry3d::Identity();
   T_map_base.linear() = Eigen::AngleAxisd(state.pose.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   T_map_base.translation() = Eigen::Vector3d(state.pose.x_m, state.pose.y_m, 0.0);
-  const Eigen::Isometry3d T_base_cam = T_map_base.inverse() * c.T_map_cam;
+  const Eigen::Isometry3d T_base_camera = T_map_base.inverse() * c.T_map_camera;
   const RobotGeometry g = robot_geometry(config_.robot, config_.render, config_.appearance,
                                          T_map_base.linear().transpose() * scene_->light);
-  const auto box = robot_image_box(c.pinhole, c.cfg.width, c.cfg.height, c.T_map_cam.inverse(), T_map_base, g);
+  const auto box = robot_image_box(c.pinhole, c.cfg.width, c.cfg.height, c.T_map_camera.inverse(), T_map_base, g);
   if (!box) return;
   const int bu0 = (*box)[0], bu1 = (*box)[2];
   const int bv0 = std::max((*box)[1], row_lo), bv1 = std::min((*box)[3], row_hi);
   if (bu0 > bu1 || bv0 > bv1) return;
 
-  const Eigen::Vector3d o = T_base_cam.translation();
-  const Eigen::Matrix3d R = T_base_cam.linear();
+  const Eigen::Vector3d o = T_base_camera.translation();
+  const Eigen::Matrix3d R = T_base_camera.linear();
   auto cast_at = [&](double u, double v) {
     const Eigen::Vector2d xy = c.ray_at(u, v);
     if (!xy.allFinite()) return Hit{};
@@ -840,9 +840,9 @@ void Lab::draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out,
 void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& depth) const {
   const auto& ap = config_.appearance;
   const int W = c.cfg.width, H = c.cfg.height;
-  const Eigen::Vector3d o = c.T_map_cam.translation();
-  const Eigen::Matrix3d R = c.T_map_cam.linear();
-  const Eigen::Isometry3d T_cam_map = c.T_map_cam.inverse();
+  const Eigen::Vector3d o = c.T_map_camera.translation();
+  const Eigen::Matrix3d R = c.T_map_camera.linear();
+  const Eigen::Isometry3d T_camera_map = c.T_map_camera.inverse();
   const double t1 = row_exposure_time(ap, t0, H, H);
   const Scene& sc = *scene_;
   for (const auto& w : ap.walkers) {
@@ -859,7 +859,7 @@ void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& de
     bool full = false;
     for (int k = 0; k < 8 && !full; ++k) {
       const Eigen::Vector3d p_cam =
-          T_cam_map *
+          T_camera_map *
           Eigen::Vector3d(mid.x() + ((k & 1) ? r : -r), mid.y() + ((k & 2) ? r : -r), (k & 4) ? w.body.height_m : 0.0);
       const auto uv = p_cam.z() > 0.05 ? c.pinhole.project(p_cam) : std::nullopt;
       if (!uv) {

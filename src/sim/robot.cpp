@@ -34,7 +34,7 @@ int32_t wrap_int32(int64_t v) { return static_cast<int32_t>(static_cast<uint32_t
 
 PathSegment PathSegment::straight(double length_m, double speed_mps) {
   PathSegment s;
-  s.kind = Kind::Straight;
+  s.kind = Kind::kStraight;
   s.length_m = length_m;
   s.speed_mps = speed_mps;
   return s;
@@ -42,7 +42,7 @@ PathSegment PathSegment::straight(double length_m, double speed_mps) {
 
 PathSegment PathSegment::arc(double radius_m, double angle_rad, double speed_mps) {
   PathSegment s;
-  s.kind = Kind::Arc;
+  s.kind = Kind::kArc;
   s.radius_m = radius_m;
   s.angle_rad = angle_rad;
   s.speed_mps = speed_mps;
@@ -51,7 +51,7 @@ PathSegment PathSegment::arc(double radius_m, double angle_rad, double speed_mps
 
 PathSegment PathSegment::turn(double angle_rad, double yaw_rate_radps) {
   PathSegment s;
-  s.kind = Kind::Turn;
+  s.kind = Kind::kTurn;
   s.angle_rad = angle_rad;
   s.yaw_rate_radps = yaw_rate_radps;
   return s;
@@ -59,21 +59,21 @@ PathSegment PathSegment::turn(double angle_rad, double yaw_rate_radps) {
 
 double PathSegment::duration_s() const {
   switch (kind) {
-    case Kind::Straight:
+    case Kind::kStraight:
       return length_m / speed_mps;
-    case Kind::Arc:
+    case Kind::kArc:
       return radius_m * std::abs(angle_rad) / speed_mps;
-    case Kind::Turn:
+    case Kind::kTurn:
       return std::abs(angle_rad) / yaw_rate_radps;
   }
   return 0.0;
 }
 
-double PathSegment::v_mps() const { return kind == Kind::Turn ? 0.0 : speed_mps; }
+double PathSegment::v_mps() const { return kind == Kind::kTurn ? 0.0 : speed_mps; }
 
 double PathSegment::w_radps() const {
   const double T = duration_s();
-  return kind == Kind::Straight || T <= 0.0 ? 0.0 : angle_rad / T;
+  return kind == Kind::kStraight || T <= 0.0 ? 0.0 : angle_rad / T;
 }
 
 Eigen::Vector2d wheel_travel_m(double v_mps, double w_radps, double dt_s, double axle_length_m) {

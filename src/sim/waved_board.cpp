@@ -90,8 +90,8 @@ geometry::Transform WavedBoard::T_map_board(double t) const {
 
 void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
   const auto& cal = lab_.calibration(camera);
-  const geometry::Transform T_map_cam = lab_.T_map_camera(camera);
-  const geometry::Transform T_cam_board = T_map_cam.inverse() * T_map_board(t);
+  const geometry::Transform T_map_camera = lab_.T_map_camera(camera);
+  const geometry::Transform T_cam_board = T_map_camera.inverse() * T_map_board(t);
   const cv::Size2d size = target_.board_size_m();
   const double ppm = config_.px_per_m;
   // The texture's outer rectangle in board coordinates (inverse of the affine texture_m).
@@ -106,7 +106,7 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
     const Eigen::Vector2d b = Ainv * (tex - Eigen::Vector2d(o.x, o.y));
     const Eigen::Vector3d p_cam = T_cam_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
     if (p_cam.z() < 0.1) return;  // a board this close to or behind the camera: not drawn
-    const auto uv = lab_.project(camera, T_map_cam * p_cam);
+    const auto uv = lab_.project(camera, T_map_camera * p_cam);
     if (!uv) return;
     u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
   }

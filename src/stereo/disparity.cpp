@@ -18,7 +18,7 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 int round_up16(int n) { return ((n + 15) / 16) * 16; }
 
 cv::Ptr<cv::StereoMatcher> make_matcher(const MatcherParams& p, int min_disparity, int num_disparities) {
-  if (p.method == MatchMethod::BM) {
+  if (p.method == MatchMethod::kBm) {
     auto bm = cv::StereoBM::create(num_disparities, p.block_size);
     bm->setMinDisparity(min_disparity);
     bm->setPreFilterCap(std::min(p.prefilter_cap, 63));
@@ -32,13 +32,13 @@ cv::Ptr<cv::StereoMatcher> make_matcher(const MatcherParams& p, int min_disparit
   }
   int mode = cv::StereoSGBM::MODE_SGBM_3WAY;
   switch (p.method) {
-    case MatchMethod::SGBM:
+    case MatchMethod::kSgbm:
       mode = cv::StereoSGBM::MODE_SGBM;
       break;
-    case MatchMethod::HH:
+    case MatchMethod::kHh:
       mode = cv::StereoSGBM::MODE_HH;
       break;
-    case MatchMethod::HH4:
+    case MatchMethod::kHh4:
       mode = cv::StereoSGBM::MODE_HH4;
       break;
     default:
@@ -84,38 +84,38 @@ cv::Rect matcher_roi(cv::Size size, int min_disparity, int num_disparities, int 
 
 }  // namespace
 
-std::string to_string(MatchMethod method) {
+std::string name_of(MatchMethod method) {
   switch (method) {
-    case MatchMethod::BM:
+    case MatchMethod::kBm:
       return "bm";
-    case MatchMethod::SGBM:
+    case MatchMethod::kSgbm:
       return "sgbm";
-    case MatchMethod::SGBM_3WAY:
+    case MatchMethod::kSgbm3way:
       return "sgbm3way";
-    case MatchMethod::HH:
+    case MatchMethod::kHh:
       return "hh";
-    case MatchMethod::HH4:
+    case MatchMethod::kHh4:
       return "hh4";
   }
   return "?";
 }
 
-MatchMethod match_method_from_string(const std::string& name) {
-  if (name == "bm") return MatchMethod::BM;
-  if (name == "sgbm") return MatchMethod::SGBM;
-  if (name == "sgbm3way" || name == "3way") return MatchMethod::SGBM_3WAY;
-  if (name == "hh") return MatchMethod::HH;
-  if (name == "hh4") return MatchMethod::HH4;
+MatchMethod match_method_from_name(const std::string& name) {
+  if (name == "bm") return MatchMethod::kBm;
+  if (name == "sgbm") return MatchMethod::kSgbm;
+  if (name == "sgbm3way" || name == "3way") return MatchMethod::kSgbm3way;
+  if (name == "hh") return MatchMethod::kHh;
+  if (name == "hh4") return MatchMethod::kHh4;
   throw std::invalid_argument("unknown stereo method '" + name + "': use bm, sgbm, sgbm3way, hh or hh4");
 }
 
-std::string to_string(MatchScale scale) {
+std::string name_of(MatchScale scale) {
   switch (scale) {
-    case MatchScale::Full:
+    case MatchScale::kFull:
       return "full";
-    case MatchScale::HalfRight:
+    case MatchScale::kHalfRight:
       return "half_right";
-    case MatchScale::Half:
+    case MatchScale::kHalf:
       return "half";
   }
   return "?";
@@ -124,18 +124,18 @@ std::string to_string(MatchScale scale) {
 MatcherParams snapped(MatcherParams p) {
   p.num_disparities = round_up16(p.num_disparities);
   if (p.block_size % 2 == 0) ++p.block_size;
-  if (p.method == MatchMethod::BM && p.block_size < 5) p.block_size = 5;
+  if (p.method == MatchMethod::kBm && p.block_size < 5) p.block_size = 5;
   return p;
 }
 
 std::string describe(const MatcherParams& p) {
-  return to_string(p.method) + " " + to_string(p.scale) + (p.wls ? " + WLS" : "");
+  return name_of(p.method) + " " + name_of(p.scale) + (p.wls ? " + WLS" : "");
 }
 
-MatchScale match_scale_from_string(const std::string& name) {
-  if (name == "full") return MatchScale::Full;
-  if (name == "half_right") return MatchScale::HalfRight;
-  if (name == "half") return MatchScale::Half;
+MatchScale match_scale_from_name(const std::string& name) {
+  if (name == "full") return MatchScale::kFull;
+  if (name == "half_right") return MatchScale::kHalfRight;
+  if (name == "half") return MatchScale::kHalf;
   throw std::invalid_argument("unknown match scale '" + name + "': use full, half_right or half");
 }
 
@@ -145,12 +145,12 @@ std::string MatcherParams::validate() const {
   }
   if (block_size < 1 || block_size % 2 == 0)
     return "block_size must be odd and positive (got " + std::to_string(block_size) + ")";
-  if (method == MatchMethod::BM && (block_size < 5 || block_size > 255))
+  if (method == MatchMethod::kBm && (block_size < 5 || block_size > 255))
     return "StereoBM needs block_size between 5 and 255";
-  if (method == MatchMethod::BM && (bm_prefilter_size < 5 || bm_prefilter_size > 255 || bm_prefilter_size % 2 == 0)) {
+  if (method == MatchMethod::kBm && (bm_prefilter_size < 5 || bm_prefilter_size > 255 || bm_prefilter_size % 2 == 0)) {
     return "bm_prefilter_size must be odd between 5 and 255";
   }
-  if (block_size > 31 && method != MatchMethod::BM) return "StereoSGBM block_size must be at most 31";
+  if (block_size > 31 && method != MatchMethod::kBm) return "StereoSGBM block_size must be at most 31";
   if (prefilter_cap < 1 || prefilter_cap > 63) return "prefilter_cap must be between 1 and 63";
   if (p1 < 0 || p2 < 0 || (p2 > 0 && p1 > 0 && p2 <= p1)) return "need 0 <= p1 < p2 (0 = automatic)";
   if (uniqueness_ratio < 0 || uniqueness_ratio > 100) return "uniqueness_ratio must be a percentage (0..100)";
@@ -180,8 +180,8 @@ void DisparityMatcher::build() {
   const int nd_h = round_up16((p.num_disparities + 1) / 2 + (p.min_disparity % 2 != 0 ? 1 : 0));
   cv::Ptr<cv::StereoMatcher> half = make_matcher(p, min_h, nd_h);
   cv::Ptr<cv::StereoMatcher> full = make_matcher(p, p.min_disparity, p.num_disparities);
-  left_matcher_ = p.scale == MatchScale::Half ? half : full;
-  right_matcher_ = cv::ximgproc::createRightMatcher(p.scale == MatchScale::Full ? full : half);
+  left_matcher_ = p.scale == MatchScale::kHalf ? half : full;
+  right_matcher_ = cv::ximgproc::createRightMatcher(p.scale == MatchScale::kFull ? full : half);
   // The filter only reads the matcher's range and block size; the full-resolution ones because the
   // filter always works on full-resolution disparities (half-resolution ones are upscaled first).
   wls_ = cv::ximgproc::createDisparityWLSFilter(full);
@@ -206,7 +206,7 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
   }
   StageTimes times;
   const auto t_start = Clock::now();
-  const bool need_half = p.scale == MatchScale::Half || (p.wls && p.scale == MatchScale::HalfRight);
+  const bool need_half = p.scale == MatchScale::kHalf || (p.wls && p.scale == MatchScale::kHalfRight);
   if (need_half) {
     const auto t0 = Clock::now();
     const cv::Size half((size.width + 1) / 2, (size.height + 1) / 2);
@@ -214,8 +214,8 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
     cv::resize(right, right_half_, half, 0, 0, cv::INTER_AREA);
     times.downscale_ms = ms_since(t0);
   }
-  const bool half_left = p.scale == MatchScale::Half;
-  const bool right_half = p.scale != MatchScale::Full;
+  const bool half_left = p.scale == MatchScale::kHalf;
+  const bool right_half = p.scale != MatchScale::kFull;
   const cv::Mat& l_in = half_left ? left_half_ : left;
   const cv::Mat& r_in = half_left ? right_half_ : right;
 

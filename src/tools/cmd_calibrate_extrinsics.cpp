@@ -109,7 +109,7 @@ int run_extrinsics(const ParsedArgs& args) {
     solve_detected("tags", ref);
   }
   const Eigen::Vector3d centre = res.camera_centre();
-  const Eigen::Quaterniond q(res.T_map_cam().linear());
+  const Eigen::Quaterniond q(res.T_map_camera().linear());
   out.update(
       {{"rms_px", res.rms_px},
        {"points", pts.size()},

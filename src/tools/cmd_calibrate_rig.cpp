@@ -151,7 +151,7 @@ void rig_inputs(const std::vector<CameraFrames>& cams,
                 const std::map<std::string, mcl::camera::CameraCalibration>& given, const calib::SyncSpec& sync,
                 std::vector<calib::RigCameraInput>& inputs, std::vector<calib::RigView>& views) {
   calib::FrameTimes times;
-  if (sync.mode == calib::SyncSpec::Mode::times)
+  if (sync.mode == calib::SyncSpec::Mode::kTimes)
     times = calib::parse_frame_times_csv(mcl::tools::read_text_file(sync.times_file), sync.times_file);
   std::vector<std::string> names;
   std::vector<std::vector<calib::FrameKey>> keys;
@@ -195,7 +195,7 @@ std::optional<RigAnchor> anchor_rig(const ParsedArgs& args, const std::vector<Ca
   in.blobs = calib::default_reference_blob_params();
   in.tags = calib::default_tag_params();
   const auto anchor = calib::solve_camera_from_image("all", image, sol.cameras[k].calibration, in);
-  return RigAnchor{anchor.pose.T_cam_map.inverse() * sol.cameras[k].T_ref_cam.inverse(),
+  return RigAnchor{anchor.pose.T_camera_map.inverse() * sol.cameras[k].T_ref_cam.inverse(),
                    {{"camera", name},
                     {"method", anchor.method},
                     {"rms_px", anchor.pose.rms_px},

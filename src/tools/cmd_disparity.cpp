@@ -26,15 +26,15 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   if (args.flag("wls") && args.flag("no-wls")) throw mcl::tools::UsageError("--wls and --no-wls: pick one");
   if (args.flag("no-wls")) p.wls = false;
   try {
-    p.method = mcl::stereo::match_method_from_string(args.get("method", mcl::stereo::to_string(p.method)));
-    p.scale = mcl::stereo::match_scale_from_string(args.get("scale", mcl::stereo::to_string(p.scale)));
+    p.method = mcl::stereo::match_method_from_name(args.get("method", mcl::stereo::name_of(p.method)));
+    p.scale = mcl::stereo::match_scale_from_name(args.get("scale", mcl::stereo::name_of(p.scale)));
   } catch (const std::invalid_argument& e) {
     throw mcl::tools::UsageError(e.what());
   }
   p.num_disparities = static_cast<int>(args.get_int("num-disparities", p.num_disparities));
   p.min_disparity = static_cast<int>(args.get_int("min-disparity", p.min_disparity));
   p.block_size =
-      static_cast<int>(args.get_int("block-size", p.method == mcl::stereo::MatchMethod::BM ? 7 : p.block_size));
+      static_cast<int>(args.get_int("block-size", p.method == mcl::stereo::MatchMethod::kBm ? 7 : p.block_size));
   p.wls_lambda = args.get_double("lambda", p.wls_lambda);
   p.wls_sigma = args.get_double("sigma", p.wls_sigma);
   if (const std::string why = p.validate(); !why.empty()) throw mcl::tools::UsageError(why);
@@ -63,8 +63,8 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   nlohmann::json out = {{"out", out_path},
                         {"width", left.cols},
                         {"height", left.rows},
-                        {"method", mcl::stereo::to_string(p.method)},
-                        {"scale", mcl::stereo::to_string(p.scale)},
+                        {"method", mcl::stereo::name_of(p.method)},
+                        {"scale", mcl::stereo::name_of(p.scale)},
                         {"wls", p.wls},
                         {"min_disparity", p.min_disparity},
                         {"num_disparities", p.num_disparities},

@@ -130,7 +130,7 @@ int run_ingest(const mcl::tools::ParsedArgs& args) {
   const double timeout_s = args.get_double("timeout-s", 20.0);
   tally.decode = args.flag("decode");
   tally.decode_options.scale_denominator = static_cast<int>(args.get_int("scale", 1));
-  if (args.flag("gray")) tally.decode_options.format = PixelFormat::mono8;
+  if (args.flag("gray")) tally.decode_options.format = PixelFormat::kMono8;
   if (tally.wanted <= 0) throw mcl::tools::UsageError("--frames must be > 0");
   JpegDecoder::scaled_size(1, 1, tally.decode_options.scale_denominator);  // validates --scale
 

@@ -39,7 +39,7 @@ int run_project(const mcl::tools::ParsedArgs& args) {
   // p_camera = R(rvec) * p_world + tvec, OpenCV's convention for cv::projectPoints.
   const Eigen::Vector3d rvec = args.has("rvec") ? parse_vec3(args.get("rvec"), "rvec") : Eigen::Vector3d::Zero();
   const Eigen::Vector3d tvec = args.has("tvec") ? parse_vec3(args.get("tvec"), "tvec") : Eigen::Vector3d::Zero();
-  const auto T_cam_world = mcl::geometry::make_transform(mcl::geometry::rotation_from_rodrigues(rvec), tvec);
+  const auto T_camera_world = mcl::geometry::make_transform(mcl::geometry::rotation_from_rodrigues(rvec), tvec);
 
   nlohmann::json pixels = nlohmann::json::array();
   int visible = 0;
@@ -47,7 +47,7 @@ int run_project(const mcl::tools::ParsedArgs& args) {
     const auto& p = points[i];
     if (!p.is_array() || p.size() != 3) throw std::runtime_error("point " + std::to_string(i) + " is not [x, y, z]");
     const Eigen::Vector3d p_cam =
-        T_cam_world * Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+        T_camera_world * Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
     const auto uv = camera.project(p_cam);
     nlohmann::json entry;
     if (uv) {

@@ -11,9 +11,9 @@ namespace {
 using namespace mcl::geometry;
 
 mcl::geometry::SubsetPolicy subset_policy(const std::string& name) {
-  if (name == "all") return SubsetPolicy::AllWeighted;
-  if (name == "best-pair") return SubsetPolicy::BestPredictedPair;
-  if (name == "best-subset") return SubsetPolicy::BestPredictedSubset;
+  if (name == "all") return SubsetPolicy::kAllWeighted;
+  if (name == "best-pair") return SubsetPolicy::kBestPredictedPair;
+  if (name == "best-subset") return SubsetPolicy::kBestPredictedSubset;
   throw mcl::tools::UsageError("--subset must be all, best-pair or best-subset, got '" + name + "'");
 }
 

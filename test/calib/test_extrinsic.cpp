@@ -35,12 +35,12 @@ geo::Transform look_at(const Eigen::Vector3d& centre, const Eigen::Vector3d& tar
   return geo::invert(geo::make_transform(R_map_cam, centre));
 }
 
-std::vector<Eigen::Vector2d> project_all(const mcl::camera::CameraCalibration& c, const geo::Transform& T_cam_map,
+std::vector<Eigen::Vector2d> project_all(const mcl::camera::CameraCalibration& c, const geo::Transform& T_camera_map,
                                          const std::vector<Eigen::Vector3d>& pts, double noise, unsigned seed = 1) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> n(0, noise);
   std::vector<Eigen::Vector2d> out;
-  for (const auto& p : pts) out.push_back(*c.pinhole().project(T_cam_map * p) + Eigen::Vector2d(n(rng), n(rng)));
+  for (const auto& p : pts) out.push_back(*c.pinhole().project(T_camera_map * p) + Eigen::Vector2d(n(rng), n(rng)));
   return out;
 }
 
@@ -55,12 +55,12 @@ TEST(Pnp, ExactDataAllMethods) {
   const auto T = look_at({4.0, -1.5, 2.6}, {1.5, 1.2, 0});
   const auto pts = floor_points();
   const auto px = project_all(cam, T, pts, 0.0);
-  for (auto m : {PnpMethod::Auto, PnpMethod::Sqpnp, PnpMethod::Epnp, PnpMethod::Iterative}) {
+  for (auto m : {PnpMethod::kAuto, PnpMethod::kSqpnp, PnpMethod::kEpnp, PnpMethod::kIterative}) {
     PnpOptions opt;
     opt.method = m;
     const auto res = solve_pnp(pts, px, cam, opt);
     EXPECT_LT((res.camera_centre() - Eigen::Vector3d(4.0, -1.5, 2.6)).norm(), 1e-6) << res.method;
-    EXPECT_LT(geo::rotation_angle_between(res.T_cam_map.linear(), T.linear()), 1e-8);
+    EXPECT_LT(geo::rotation_angle_between(res.T_camera_map.linear(), T.linear()), 1e-8);
     EXPECT_LT(res.rms_px, 1e-6);
   }
   // Planar subset: IPPE chosen automatically.
@@ -258,7 +258,7 @@ TEST(JointRefinement, SharedTargetsImproveAllCameras) {
     }
     // Start: PnP from the reference points only.
     const auto pnp = solve_pnp(floor_points(), px_points, cam);
-    cams.push_back({"cam" + std::to_string(i), cam, pnp.T_cam_map});
+    cams.push_back({"cam" + std::to_string(i), cam, pnp.T_camera_map});
   }
   // One gross outlier (mis-detection), which the robust loss must absorb.
   obs[10].pixel += Eigen::Vector2d(50, 50);
@@ -267,8 +267,8 @@ TEST(JointRefinement, SharedTargetsImproveAllCameras) {
   double before = 0, after = 0;
   for (size_t i = 0; i < truth.size(); ++i) {
     const Eigen::Vector3d c_true = centres[i];
-    before += (geo::invert(cams[i].T_cam_map).translation() - c_true).norm();
-    after += (geo::invert(res.cameras[i].T_cam_map).translation() - c_true).norm();
+    before += (geo::invert(cams[i].T_camera_map).translation() - c_true).norm();
+    after += (geo::invert(res.cameras[i].T_camera_map).translation() - c_true).norm();
     // Camera 0 holds the outlier: its RMS includes it (~10 px), the others stay at the noise level.
     if (i > 0) EXPECT_LT(res.camera_rms_px[i], 0.6);
   }
@@ -286,7 +286,7 @@ TEST(JointRefinement, SharedTargetsImproveAllCameras) {
 TEST(HandEye, TsaiLenzRecoversCameraOnGripperSeed003Q2) {
   // Seed 003 q2(b): a stationary board seen from 3 gripper stations (2 motions), then more.
   const geo::Transform X = geo::make_transform(geo::rotation_from_angle_axis({0, 0.5, 0.5}, 25 * M_PI / 180),
-                                               Eigen::Vector3d(-0.1, -0.2, 0.5));  // T_gripper_cam
+                                               Eigen::Vector3d(-0.1, -0.2, 0.5));  // T_gripper_camera
   const geo::Transform T_base_target = geo::make_transform(geo::rotation_x(M_PI), Eigen::Vector3d(1.0, 0.3, 0.0));
   std::vector<geo::Transform> G, C;
   const std::vector<std::pair<Eigen::Vector3d, double>> motions{{{0, 0, 1}, 0.0},
@@ -297,16 +297,16 @@ TEST(HandEye, TsaiLenzRecoversCameraOnGripperSeed003Q2) {
     const geo::Transform g = geo::make_transform(geo::rotation_from_angle_axis(motions[i].first, motions[i].second),
                                                  Eigen::Vector3d(0.1 * i, -0.05 * i, 0.8 + 0.02 * i));
     G.push_back(g);
-    C.push_back(geo::invert(X) * geo::invert(g) * T_base_target);  // T_cam_target
+    C.push_back(geo::invert(X) * geo::invert(g) * T_base_target);  // T_camera_target
   }
-  for (auto method : {HandEyeMethod::Tsai, HandEyeMethod::Park, HandEyeMethod::Horaud, HandEyeMethod::Daniilidis}) {
+  for (auto method : {HandEyeMethod::kTsai, HandEyeMethod::kPark, HandEyeMethod::kHoraud, HandEyeMethod::kDaniilidis}) {
     const auto three = calibrate_hand_eye({G.begin(), G.begin() + 3}, {C.begin(), C.begin() + 3}, method);
-    EXPECT_LT(geo::rotation_angle_between(three.T_gripper_cam.linear(), X.linear()), 1e-6);
-    EXPECT_LT((three.T_gripper_cam.translation() - X.translation()).norm(), 1e-6);
+    EXPECT_LT(geo::rotation_angle_between(three.T_gripper_camera.linear(), X.linear()), 1e-6);
+    EXPECT_LT((three.T_gripper_camera.translation() - X.translation()).norm(), 1e-6);
     EXPECT_LT(three.rms_translation_m, 1e-6);
   }
   const auto all = calibrate_hand_eye(G, C, hand_eye_method_from_name("tsai"));
-  EXPECT_LT((all.T_gripper_cam.translation() - X.translation()).norm(), 1e-6);
+  EXPECT_LT((all.T_gripper_camera.translation() - X.translation()).norm(), 1e-6);
   // Rotations about one axis only: degenerate.
   std::vector<geo::Transform> Gz, Cz;
   for (int i = 0; i < 3; ++i) {
@@ -388,7 +388,7 @@ TEST(RigCalibration, SelectAddRefineAndRms) {
     sol.sigmas_px.assign(sol.points_map.size(), 0.3);
     sol.pose = solve_pnp(sol.points_map, sol.pixels, cam);
     // A start off by a few centimetres, which the refinement must remove.
-    sol.pose.T_cam_map = geo::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.02, -0.03, 0.01)) * T;
+    sol.pose.T_camera_map = geo::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.02, -0.03, 0.01)) * T;
     sol.pose.rms_px = 1.0 + i;
     sol.method = "points";
     if (i == 1) sol.notes = {"no board seen"};

@@ -91,7 +91,7 @@ TEST(RigSources, ImageFoldersInNameOrderWithStampsFromTheNames) {
 }
 
 TEST(RigSources, SyncSpecs) {
-  EXPECT_EQ(SyncSpec::parse("index").mode, SyncSpec::Mode::index);
+  EXPECT_EQ(SyncSpec::parse("index").mode, SyncSpec::Mode::kIndex);
   EXPECT_DOUBLE_EQ(SyncSpec::parse("window:0.02").window_s, 0.02);
   EXPECT_EQ(SyncSpec::parse("times:t.csv").times_file, "t.csv");
   for (const char* bad : {"window:", "window:-1", "window:1s", "times:", "stamps"})

@@ -42,7 +42,7 @@ class SimExtrinsics : public ::testing::Test {
   static Errors errors(int camera, const CameraSolution& sol) {
     const auto T_truth = lab_->T_map_camera(camera);
     return {(sol.pose.camera_centre() - T_truth.translation()).norm() * 1e3,
-            mcl::geometry::rotation_angle_between(sol.pose.T_map_cam().linear(), T_truth.linear()) * 180 / M_PI,
+            mcl::geometry::rotation_angle_between(sol.pose.T_map_camera().linear(), T_truth.linear()) * 180 / M_PI,
             std::sqrt(sol.pose.centre_covariance.trace()) * 1e3};
   }
   // Largest distance between a correspondence's pixel and the true projection of its map point:
@@ -91,7 +91,7 @@ TEST_F(SimExtrinsics, ShippedTargetsFileMatchesTheLab) {
   }
 }
 
-// Issue 6's target: every camera centre within 5 mm and rotation within 0.1 deg of truth.
+// The extrinsic calibration's target: every camera centre within 5 mm and rotation within 0.1 deg of truth.
 TEST_F(SimExtrinsics, AllTargetsTogetherMeetTheFiveMillimetreTarget) {
   const auto in = inputs();
   for (int i = 0; i < lab_->num_cameras(); ++i) {
@@ -125,7 +125,7 @@ TEST_F(SimExtrinsics, JointRefinementKeepsTheTarget) {
   }
   const auto ba = refine_solutions_jointly(solutions, calibs, names);
   for (int i = 0; i < lab_->num_cameras(); ++i) {
-    const auto T = mcl::geometry::invert(ba.cameras[i].T_cam_map), T_truth = lab_->T_map_camera(i);
+    const auto T = mcl::geometry::invert(ba.cameras[i].T_camera_map), T_truth = lab_->T_map_camera(i);
     const double centre_mm = (T.translation() - T_truth.translation()).norm() * 1e3;
     const double rot_deg = mcl::geometry::rotation_angle_between(T.linear(), T_truth.linear()) * 180 / M_PI;
     std::printf("%s joint : centre error %.2f mm, rotation error %.4f deg, rms %.3f px\n", lab_->camera_name(i).c_str(),

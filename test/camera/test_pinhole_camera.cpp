@@ -29,7 +29,7 @@ RandomCamera random_camera(std::mt19937& rng, DistortionModel model) {
   K(0, 2) = 640 + c(rng);
   K(1, 2) = 360 + c(rng);
   std::vector<double> d = {k(rng), k_small(rng), p(rng), p(rng), k_small(rng)};
-  if (model == DistortionModel::RationalPolynomial) {
+  if (model == DistortionModel::kRationalPolynomial) {
     d.push_back(k(rng) * 0.5);
     d.push_back(k_small(rng));
     d.push_back(k_small(rng));
@@ -77,12 +77,12 @@ void check_against_opencv(DistortionModel model, unsigned seed) {
 
 }  // namespace
 
-TEST(PinholeCamera, PlumbBobMatchesOpenCV) { check_against_opencv(DistortionModel::PlumbBob, 1); }
-TEST(PinholeCamera, RationalPolynomialMatchesOpenCV) { check_against_opencv(DistortionModel::RationalPolynomial, 2); }
+TEST(PinholeCamera, PlumbBobMatchesOpenCV) { check_against_opencv(DistortionModel::kPlumbBob, 1); }
+TEST(PinholeCamera, RationalPolynomialMatchesOpenCV) { check_against_opencv(DistortionModel::kRationalPolynomial, 2); }
 
 TEST(PinholeCamera, ProjectJacobianMatchesFiniteDifferences) {
   std::mt19937 rng(3);
-  const auto cam = random_camera(rng, DistortionModel::RationalPolynomial);
+  const auto cam = random_camera(rng, DistortionModel::kRationalPolynomial);
   const Eigen::Vector3d p(0.4, -0.3, 2.5);
   const auto J = cam.camera.project_jacobian(p);
   for (int k = 0; k < 3; ++k) {

@@ -94,7 +94,7 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
   double sphere_bias_sum = 0, sphere_bias_max = 0, disc_bias_sum = 0, disc_bias_max = 0;
   int n_sphere = 0, n_disc = 0, frames = 0;
   for (int cam = 0; cam < lab.num_cameras(); ++cam) {
-    const geometry::Transform T_cam_map = lab.T_map_camera(cam).inverse();
+    const geometry::Transform T_camera_map = lab.T_map_camera(cam).inverse();
     for (double t : {0.0, 4.0, 9.0, 15.0, 22.0}) {
       const cv::Mat img = decode(lab.render_jpeg(cam, t));
       ++frames;
@@ -102,7 +102,7 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
       for (const auto& rp : lab.reference_points()) {
         const auto uv = lab.project(cam, rp.position_m);
         if (!uv || !lab.calibration(cam).pinhole().in_image(*uv, 15)) continue;
-        const Eigen::Vector3d c = T_cam_map * rp.position_m, n = T_cam_map.linear() * Eigen::Vector3d::UnitZ();
+        const Eigen::Vector3d c = T_camera_map * rp.position_m, n = T_camera_map.linear() * Eigen::Vector3d::UnitZ();
         const Eigen::Vector2d offset = geometry::circle_centroid_offset_px(lab.calibration(cam).pinhole(), c, n,
                                                                            lab.config().reference_point_radius_m);
         ref_truth.push_back(*uv + offset);  // the disc's image centre (what a centroid measures)
@@ -111,7 +111,7 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
       }
       if (lab.marker_visible(cam, t, 20)) {
         const Eigen::Vector3d m = lab.marker_position(t);
-        const Eigen::Vector3d c = T_cam_map * m;
+        const Eigen::Vector3d c = T_camera_map * m;
         const Eigen::Vector2d offset =
             geometry::sphere_centroid_offset_px(lab.calibration(cam).pinhole(), c, lab.config().robot.marker_radius_m);
         head_truth.push_back(*lab.project(cam, m) + offset);
@@ -170,13 +170,13 @@ TEST(SimDetection, HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10) {
   double worst_refined = 0, worst_mask = 0;
   for (int cam = 0; cam < lab.num_cameras(); ++cam) {
     const auto pinhole = lab.calibration(cam).pinhole();
-    const geometry::Transform T_cam_map = lab.T_map_camera(cam).inverse();
+    const geometry::Transform T_camera_map = lab.T_map_camera(cam).inverse();
     Eigen::Vector2d sum_refined = Eigen::Vector2d::Zero(), sum_mask = Eigen::Vector2d::Zero();
     int n = 0;
     for (int k = 0; k < 25; ++k) {
       const double t = 0.4 * k;
       if (!lab.marker_visible(cam, t, 20)) continue;
-      const Eigen::Vector3d c = T_cam_map * lab.marker_position(t);
+      const Eigen::Vector3d c = T_camera_map * lab.marker_position(t);
       const Eigen::Vector2d truth =
           *pinhole.project(c) + geometry::sphere_centroid_offset_px(pinhole, c, lab.config().robot.marker_radius_m);
       const cv::Mat img = decode(lab.render_jpeg(cam, t));

@@ -322,7 +322,7 @@ TEST(Triangulation, SubsetChoiceMinimizesPredictedVariance) {
   const Eigen::Vector3d X(4.2, 2.0, 0.3);  // off centre: the cameras differ in range and angle
   const auto obs = observe(views, X);
   TriangulationOptions pair;
-  pair.subset = SubsetPolicy::BestPredictedPair;
+  pair.subset = SubsetPolicy::kBestPredictedPair;
   const auto res_pair = triangulate(views, obs, pair);
   ASSERT_TRUE(res_pair.ok) << res_pair.error;
   ASSERT_EQ(res_pair.used_cameras.size(), 2u);
@@ -340,7 +340,7 @@ TEST(Triangulation, SubsetChoiceMinimizesPredictedVariance) {
   const auto res_all = triangulate(views, obs);
   EXPECT_LT(res_all.covariance_m2.trace(), res_pair.covariance_m2.trace());
   TriangulationOptions three;
-  three.subset = SubsetPolicy::BestPredictedSubset;
+  three.subset = SubsetPolicy::kBestPredictedSubset;
   three.max_cameras = 3;
   const auto res3 = triangulate(views, obs, three);
   ASSERT_TRUE(res3.ok);

@@ -100,7 +100,7 @@ TEST(JpegDecoder, ScaledSizeRoundsUpForOddImages) {
 TEST(JpegDecoder, DirectGrayscaleMatchesOpenCv) {
   JpegDecoder decoder;
   DecodeOptions gray;
-  gray.format = PixelFormat::mono8;
+  gray.format = PixelFormat::kMono8;
   for (const auto& path : {kBaboon, kLeft01}) {
     const auto jpeg = read_bytes(path);
     const cv::Mat ours = decoder.decode(jpeg, gray);

@@ -32,7 +32,7 @@ TEST(MotionConversions, YawAndCovarianceLayout) {
   EXPECT_EQ(c6[5], 3);   // (x, yaw)
   EXPECT_EQ(c6[30], 3);  // (yaw, x)
   EXPECT_EQ(c6[35], 9);
-  EXPECT_EQ(c6[14], ros_glue::kUnestimatedVariance);  // z
+  EXPECT_EQ(c6[14], ros_glue::kUnknownVariance);  // z
   EXPECT_EQ((ros_glue::from_covariance6_xyyaw(c6) - cov).norm(), 0.0);
 }
 

@@ -148,7 +148,7 @@ TEST(TriangulationConversions, PositionPoseCarriesTheCovarianceAndAnUnknownOrien
   EXPECT_EQ(msg.pose.pose.orientation.w, 1.0);
   for (int r = 0; r < 6; ++r)
     for (int c = 0; c < 6; ++c) {
-      const double expected = r < 3 && c < 3 ? C(r, c) : (r == c ? rg::kUnknownOrientationVariance : 0.0);
+      const double expected = r < 3 && c < 3 ? C(r, c) : (r == c ? rg::kUnknownVariance : 0.0);
       EXPECT_EQ(msg.pose.covariance[r * 6 + c], expected) << r << ", " << c;
     }
 

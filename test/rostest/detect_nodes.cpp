@@ -230,7 +230,7 @@ TEST(DetectNodes, AllThreeDetectorsOnTheSimulatedLabsJpegStream) {
   ASSERT_GE(tags.size(), 2u);
   std::lock_guard<std::mutex> l1(blobs.m), l2(corners.m), l3(tags.m);
   const auto pinhole = lab.calibration(0).pinhole();
-  const mcl::geometry::Transform T_cam_map = lab.T_map_camera(0).inverse();
+  const mcl::geometry::Transform T_camera_map = lab.T_map_camera(0).inverse();
 
   // Blobs: each orange detection is one reference disc (its image centre within 4 px: JPEG q10's
   // chroma blocks, see test_sim_detection), every disc in the image is found once.
@@ -245,7 +245,7 @@ TEST(DetectNodes, AllThreeDetectorsOnTheSimulatedLabsJpegStream) {
     ++orange;
     for (size_t i = 0; i < lab.reference_points().size(); ++i) {
       const auto& rp = lab.reference_points()[i];
-      const Eigen::Vector3d cc = T_cam_map * rp.position_m, n = T_cam_map.linear() * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d cc = T_camera_map * rp.position_m, n = T_camera_map.linear() * Eigen::Vector3d::UnitZ();
       const Eigen::Vector2d truth = *pinhole.project(cc) + mcl::geometry::circle_centroid_offset_px(
                                                                pinhole, cc, n, lab.config().reference_point_radius_m);
       if (std::hypot(o.x_px - truth.x(), o.y_px - truth.y()) < 4.0) ++hits[i];

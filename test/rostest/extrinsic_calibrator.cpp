@@ -39,14 +39,14 @@ mcl::camera::CameraCalibration camera(const std::string& name) {
   return c;
 }
 
-cv::Mat render(const mcl::camera::CameraCalibration& c, const geo::Transform& T_cam_map) {
+cv::Mat render(const mcl::camera::CameraCalibration& c, const geo::Transform& T_camera_map) {
   cv::Mat img(c.height, c.width, CV_8UC3, cv::Scalar(110, 110, 110));
   const auto cam = c.pinhole();
   for (const auto& p : kPoints) {
     std::vector<cv::Point> poly;
     for (int k = 0; k < 64; ++k) {
       const double a = 2 * M_PI * k / 64;
-      const auto uv = cam.project(T_cam_map * (p + 0.07 * Eigen::Vector3d(std::cos(a), std::sin(a), 0)));
+      const auto uv = cam.project(T_camera_map * (p + 0.07 * Eigen::Vector3d(std::cos(a), std::sin(a), 0)));
       poly.emplace_back(static_cast<int>(std::lround(uv->x() * 16)), static_cast<int>(std::lround(uv->y() * 16)));
     }
     cv::fillPoly(img, std::vector<std::vector<cv::Point>>{poly}, cv::Scalar(0, 110, 255), cv::LINE_AA, 4);
@@ -87,11 +87,11 @@ TEST(ExtrinsicCalibrator, RecoversCamerasPublishesTfAndRefusesBadInput) {
     image_pubs.push_back(nh.advertise<sensor_msgs::Image>(names[i] + "/image_raw", 1, true));
     info_pubs.push_back(nh.advertise<sensor_msgs::CameraInfo>(names[i] + "/camera_info", 1, true));
     const auto c = camera(names[i]);
-    const auto T_cam_map = geo::invert(geo::look_at(centres[i], {1.5, 1.2, 0}));
+    const auto T_camera_map = geo::invert(geo::look_at(centres[i], {1.5, 1.2, 0}));
     std_msgs::Header h;
     h.stamp = ros::Time::now();
     h.frame_id = names[i] + "_optical";
-    images.push_back(cv_bridge::CvImage(h, "bgr8", render(c, T_cam_map)).toImageMsg());
+    images.push_back(cv_bridge::CvImage(h, "bgr8", render(c, T_camera_map)).toImageMsg());
     auto info = mcl::ros_glue::to_camera_info_msg(c);
     info.header = h;
     infos.push_back(info);

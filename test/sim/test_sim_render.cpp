@@ -45,12 +45,12 @@ Eigen::Vector2d conic_centre_px(const Eigen::Matrix3d& C_norm, const Eigen::Matr
 
 // Image conic (normalized coordinates) of a circle of radius r on the floor z = 0 centred at c_map.
 Eigen::Matrix3d floor_circle_conic(const Lab& lab, int cam, const Eigen::Vector3d& c_map, double r) {
-  const Eigen::Isometry3d T_cam_map = lab.T_map_camera(cam).inverse();
+  const Eigen::Isometry3d T_camera_map = lab.T_map_camera(cam).inverse();
   // Floor point (x, y) relative to the circle centre -> homogeneous normalized image point: H.
   Eigen::Matrix3d H;
-  H.col(0) = T_cam_map.linear().col(0);
-  H.col(1) = T_cam_map.linear().col(1);
-  H.col(2) = T_cam_map * c_map;
+  H.col(0) = T_camera_map.linear().col(0);
+  H.col(1) = T_camera_map.linear().col(1);
+  H.col(2) = T_camera_map * c_map;
   const Eigen::Matrix3d Q = Eigen::Vector3d(1.0, 1.0, -r * r).asDiagonal();
   const Eigen::Matrix3d Hinv = H.inverse();
   return Hinv.transpose() * Q * Hinv;
@@ -128,7 +128,7 @@ TEST(SimLayout, MarkerSeenByAtLeastTwoCamerasAlongTheWholeLoop) {
   }
 }
 
-// A lab with more cameras (#16: any number of cameras): the first four are the default lab's, the
+// A lab with more cameras (any number of cameras, from one list): the first four are the default lab's, the
 // others hang in the middles of the walls and see what the calibration and the localizer need.
 TEST(SimLayout, MoreCamerasKeepTheFirstFourAndSeeTheTargetsAndTheMarker) {
   const LabConfig four = LabConfig::default_lab();

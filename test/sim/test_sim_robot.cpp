@@ -64,7 +64,7 @@ TEST(SimRobot, TicksPerSegmentMatchTheClosedForm) {
       const Eigen::Vector2d lr = travel(cfg, robot.ticks(t), robot.ticks(t + T));
       // Closed form: straight -> both wheels the length; arc of radius R, angle a -> (R -+ L/2) a.
       double expect_l, expect_r;
-      if (seg.kind == PathSegment::Kind::Straight) {
+      if (seg.kind == PathSegment::Kind::kStraight) {
         expect_l = expect_r = seg.length_m;
       } else {
         expect_l = (seg.radius_m - cfg.axle_length_m / 2) * seg.angle_rad;

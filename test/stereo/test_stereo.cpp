@@ -215,7 +215,7 @@ class AloeTest : public ::testing::Test {
 
 TEST_F(AloeTest, DefaultPipelineIsNoWorseThanPlainOpenCvSgbmAtTwoPixels) {
   ms::MatcherParams plain_params;
-  plain_params.method = ms::MatchMethod::SGBM;
+  plain_params.method = ms::MatchMethod::kSgbm;
   plain_params.num_disparities = kNumDisparities;
   plain_params.wls = false;
   const auto plain = ms::bad_pixel_stats(ms::opencv_disparity(plain_params, left_, right_), gt_, roi_);
@@ -227,7 +227,7 @@ TEST_F(AloeTest, DefaultPipelineIsNoWorseThanPlainOpenCvSgbmAtTwoPixels) {
   const auto s = ms::bad_pixel_stats(result.disparity, gt_, roi_);
 
   ms::MatcherParams accurate_params = ours_params;
-  accurate_params.scale = ms::MatchScale::HalfRight;
+  accurate_params.scale = ms::MatchScale::kHalfRight;
   ms::DisparityMatcher accurate(accurate_params);
   const auto a = ms::bad_pixel_stats(accurate.compute(left_, right_).disparity, gt_, roi_);
   std::printf(
@@ -256,16 +256,17 @@ TEST_F(AloeTest, DefaultPipelineIsNoWorseThanPlainOpenCvSgbmAtTwoPixels) {
 }
 
 TEST_F(AloeTest, EveryMethodAndScaleRuns) {
-  for (auto method : {ms::MatchMethod::BM, ms::MatchMethod::SGBM, ms::MatchMethod::SGBM_3WAY, ms::MatchMethod::HH4}) {
-    for (auto scale : {ms::MatchScale::Half, ms::MatchScale::HalfRight}) {
+  for (auto method :
+       {ms::MatchMethod::kBm, ms::MatchMethod::kSgbm, ms::MatchMethod::kSgbm3way, ms::MatchMethod::kHh4}) {
+    for (auto scale : {ms::MatchScale::kHalf, ms::MatchScale::kHalfRight}) {
       ms::MatcherParams p;
       p.method = method;
-      p.block_size = method == ms::MatchMethod::BM ? 7 : 3;
+      p.block_size = method == ms::MatchMethod::kBm ? 7 : 3;
       p.num_disparities = kNumDisparities;
       p.scale = scale;
       ms::DisparityMatcher m(p);
       const auto s = ms::bad_pixel_stats(m.compute(left_, right_).disparity, gt_, roi_);
-      EXPECT_LT(s.bad2, 0.25) << ms::to_string(method) << " " << ms::to_string(scale);
+      EXPECT_LT(s.bad2, 0.25) << ms::name_of(method) << " " << ms::name_of(scale);
     }
   }
 }
@@ -278,10 +279,10 @@ TEST(StereoMatcher, RejectsBadParametersAndInput) {
   p.block_size = 4;
   EXPECT_THROW(ms::DisparityMatcher{p}, std::invalid_argument);
   p.block_size = 3;
-  p.method = ms::MatchMethod::BM;
+  p.method = ms::MatchMethod::kBm;
   EXPECT_THROW(ms::DisparityMatcher{p}, std::invalid_argument);
-  EXPECT_THROW(ms::match_method_from_string("census"), std::invalid_argument);
-  EXPECT_EQ(ms::match_method_from_string("sgbm3way"), ms::MatchMethod::SGBM_3WAY);
+  EXPECT_THROW(ms::match_method_from_name("census"), std::invalid_argument);
+  EXPECT_EQ(ms::match_method_from_name("sgbm3way"), ms::MatchMethod::kSgbm3way);
   ms::DisparityMatcher m;
   EXPECT_THROW(m.compute(cv::Mat::zeros(240, 320, CV_8UC1), cv::Mat::zeros(240, 321, CV_8UC1)), std::invalid_argument);
   EXPECT_THROW(m.compute(cv::Mat::zeros(240, 320, CV_8UC3), cv::Mat::zeros(240, 320, CV_8UC3)), std::invalid_argument);
@@ -467,13 +468,13 @@ TEST(StereoMcloc, DisparityCommandWritesPfmAndReportsTheGrid) {
 // The stereo_avoidance node's reconfigure snapping and its diagnostics' method line.
 TEST(MatcherParams, SnappedAndDescribed) {
   mcl::stereo::MatcherParams p;
-  p.method = mcl::stereo::MatchMethod::BM;
+  p.method = mcl::stereo::MatchMethod::kBm;
   p.num_disparities = 70;
   p.block_size = 2;
   auto s = mcl::stereo::snapped(p);
   EXPECT_EQ(s.num_disparities, 80);
   EXPECT_EQ(s.block_size, 5);  // odd, and BM needs >= 5
-  p.method = mcl::stereo::MatchMethod::SGBM;
+  p.method = mcl::stereo::MatchMethod::kSgbm;
   p.num_disparities = 64;
   s = mcl::stereo::snapped(p);
   EXPECT_EQ(s.num_disparities, 64);
@@ -481,17 +482,17 @@ TEST(MatcherParams, SnappedAndDescribed) {
   p.block_size = 7;
   EXPECT_EQ(mcl::stereo::snapped(p).block_size, 7);
   EXPECT_TRUE(s.validate().empty()) << s.validate();
-  s.scale = mcl::stereo::MatchScale::HalfRight;
+  s.scale = mcl::stereo::MatchScale::kHalfRight;
   s.wls = true;
   EXPECT_EQ(mcl::stereo::describe(s), "sgbm half_right + WLS");
   s.wls = false;
-  s.method = mcl::stereo::MatchMethod::SGBM_3WAY;
-  s.scale = mcl::stereo::MatchScale::Full;
+  s.method = mcl::stereo::MatchMethod::kSgbm3way;
+  s.scale = mcl::stereo::MatchScale::kFull;
   EXPECT_EQ(mcl::stereo::describe(s), "sgbm3way full");
 }
 
 // The floor from the unrectified camera's pose and its rectifying rotation equals the floor from the
-// rectified view's pose T_g_rect = T_g_cam * R^T.
+// rectified view's pose T_g_rect = T_g_camera * R^T.
 TEST(GroundPlane, FromCameraPoseAndRectifyingRotation) {
   // Camera 0.4 m up looking forward along x of g (optical z = g x, optical y = -g z), rectified by a
   // small rotation about its y axis.

@@ -14,8 +14,8 @@ namespace mcl::calib {
 
 struct BaCamera {
   std::string name;
-  camera::CameraCalibration calibration;                            // pinhole (plumb_bob / rational_polynomial / none)
-  geometry::Transform T_cam_map = geometry::Transform::Identity();  // initial guess (e.g. from PnP)
+  camera::CameraCalibration calibration;  // pinhole (plumb_bob / rational_polynomial / none)
+  geometry::Transform T_camera_map = geometry::Transform::Identity();  // initial guess (e.g. from PnP)
 };
 struct BaPoint {
   Eigen::Vector3d position_map = Eigen::Vector3d::Zero();  // known (fixed) or initial guess

@@ -13,25 +13,25 @@
 
 namespace mcl::calib {
 
-enum class PnpMethod { Auto, Sqpnp, Epnp, Ippe, Iterative };
+enum class PnpMethod { kAuto, kSqpnp, kEpnp, kIppe, kIterative };
 // "auto", "sqpnp", "epnp", "ippe", "iterative". Throws std::invalid_argument otherwise.
 PnpMethod pnp_method_from_name(const std::string& name);
 
 struct PnpOptions {
-  PnpMethod method = PnpMethod::Auto;  // Auto: IPPE when the points are coplanar, else SQPnP
-  bool refine_lm = true;               // cv::solvePnPRefineLM on the (inlier) points
-  bool ransac = false;                 // cv::solvePnPRansac (EPnP minimal sets) before the start
+  PnpMethod method = PnpMethod::kAuto;  // Auto: IPPE when the points are coplanar, else SQPnP
+  bool refine_lm = true;                // cv::solvePnPRefineLM on the (inlier) points
+  bool ransac = false;                  // cv::solvePnPRansac (EPnP minimal sets) before the start
   double ransac_threshold_px = 4.0;
   double ransac_confidence = 0.999;
   int ransac_iterations = 500;
 };
 
 struct PnpResult {
-  geometry::Transform T_cam_map = geometry::Transform::Identity();  // p_cam = T_cam_map * p_map
-  double rms_px = 0.0;                                              // over the inliers
-  std::vector<double> residuals_px;                                 // every input point
-  std::vector<int> inliers;                                         // indices of the points used in the final fit
-  // Covariance of [rvec (Rodrigues, rad), tvec (m)] of T_cam_map: sigma^2 (J^T J)^-1 with
+  geometry::Transform T_camera_map = geometry::Transform::Identity();  // p_cam = T_camera_map * p_map
+  double rms_px = 0.0;                                                 // over the inliers
+  std::vector<double> residuals_px;                                    // every input point
+  std::vector<int> inliers;                                            // indices of the points used in the final fit
+  // Covariance of [rvec (Rodrigues, rad), tvec (m)] of T_camera_map: sigma^2 (J^T J)^-1 with
   // sigma^2 = SSR / (2N - 6) (the residuals' own scale).
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
   // Covariance of the camera centre in map (m^2), propagated from `covariance`.
@@ -41,7 +41,7 @@ struct PnpResult {
   Eigen::Matrix<double, 6, 6> map_pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::string method;  // what produced the start ("sqpnp", "ippe", ...)
 
-  geometry::Transform T_map_cam() const { return geometry::invert(T_cam_map); }
+  geometry::Transform T_map_camera() const { return geometry::invert(T_camera_map); }
   // Seed 001 eq. 12: C = -R^T t.
   Eigen::Vector3d camera_centre() const;
 };
@@ -61,6 +61,7 @@ PnpResult solve_pnp(const std::vector<Eigen::Vector3d>& points_map, const std::v
 // Reprojection residual norms (px) of the points under a pose; NaN for points behind the camera.
 std::vector<double> reprojection_errors(const std::vector<Eigen::Vector3d>& points_map,
                                         const std::vector<Eigen::Vector2d>& pixels,
-                                        const camera::CameraCalibration& calib, const geometry::Transform& T_cam_map);
+                                        const camera::CameraCalibration& calib,
+                                        const geometry::Transform& T_camera_map);
 
 }  // namespace mcl::calib

@@ -98,6 +98,6 @@ std::vector<std::vector<Eigen::Vector2d>> board_grid_symmetries(const std::vecto
 std::optional<std::vector<Eigen::Vector2d>> number_board_by_pose(
     const std::vector<cv::Point2f>& detected, int detected_cols, int detected_rows, const FloorBoard& board,
     const std::vector<Eigen::Vector3d>& board_points_map, const camera::CameraCalibration& calib,
-    const geometry::Transform& T_cam_map, double* rms_px = nullptr);
+    const geometry::Transform& T_camera_map, double* rms_px = nullptr);
 
 }  // namespace mcl::calib

@@ -9,22 +9,22 @@
 
 namespace mcl::calib {
 
-enum class HandEyeMethod { Tsai, Park, Horaud, Andreff, Daniilidis };
+enum class HandEyeMethod { kTsai, kPark, kHoraud, kAndreff, kDaniilidis };
 // "tsai", "park", "horaud", "andreff", "daniilidis". Throws std::invalid_argument otherwise.
 HandEyeMethod hand_eye_method_from_name(const std::string& name);
 
 struct HandEyeResult {
-  geometry::Transform T_gripper_cam = geometry::Transform::Identity();
+  geometry::Transform T_gripper_camera = geometry::Transform::Identity();
   // Consistency over all station pairs of A X = X B (A: gripper motion, B: camera motion).
   double rms_rotation_rad = 0.0;
   double rms_translation_m = 0.0;
 };
 
-// T_base_gripper[i]: gripper pose from the robot (odometry / controller); T_cam_target[i]: the
+// T_base_gripper[i]: gripper pose from the robot (odometry / controller); T_camera_target[i]: the
 // target's pose in the camera at the same station (e.g. from solve_pnp). Needs >= 3 stations with
 // motions about non-parallel axes. Throws std::invalid_argument otherwise.
 HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_gripper,
-                                 const std::vector<geometry::Transform>& T_cam_target,
-                                 HandEyeMethod method = HandEyeMethod::Tsai);
+                                 const std::vector<geometry::Transform>& T_camera_target,
+                                 HandEyeMethod method = HandEyeMethod::kTsai);
 
 }  // namespace mcl::calib

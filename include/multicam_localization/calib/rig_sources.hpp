@@ -48,7 +48,7 @@ double stamp_from_file_name(const std::string& path);
 //   times:FILE.csv the CSV gives each frame's time (rows "camera,frame,time_s", a header line is
 //                  allowed); frames within 1 ms are one instant, frames not listed are not used.
 struct SyncSpec {
-  enum class Mode { index, window, times } mode = Mode::index;
+  enum class Mode { kIndex, kWindow, kTimes } mode = Mode::kIndex;
   double window_s = 0.0;
   std::string times_file;
   static SyncSpec parse(const std::string& text);  // throws std::invalid_argument

@@ -22,8 +22,8 @@ struct CollectorOptions {
   int estimate_after_views = 6;
 };
 
-enum class FrameVerdict { Added, NoBoard, Blurred, Duplicate, Full, WrongSize };
-const char* verdict_name(FrameVerdict v);
+enum class FrameVerdict { kAdded, kNoBoard, kBlurred, kDuplicate, kFull, kWrongSize };
+const char* name_of(FrameVerdict v);
 
 struct CollectorProgress {
   int frames = 0, added = 0, no_board = 0, blurred = 0, duplicates = 0, wrong_size = 0;

@@ -13,15 +13,15 @@
 
 namespace mcl::camera {
 
-enum class DistortionModel { None, PlumbBob, RationalPolynomial };
+enum class DistortionModel { kNone, kPlumbBob, kRationalPolynomial };
 
 // "plumb_bob", "rational_polynomial" or "none"/"" (ROS names). Throws std::invalid_argument otherwise.
 DistortionModel distortion_model_from_name(const std::string& name);
-std::string distortion_model_name(DistortionModel model);
+std::string name_of(DistortionModel model);
 
 // Distortion coefficients in OpenCV order: k1 k2 p1 p2 k3 k4 k5 k6 (absent ones are zero).
 struct Distortion {
-  DistortionModel model = DistortionModel::None;
+  DistortionModel model = DistortionModel::kNone;
   std::array<double, 8> coeffs{};  // k1 k2 p1 p2 k3 k4 k5 k6
 
   // From an OpenCV/ROS coefficient vector of length 0, 4, 5 or 8. Throws std::invalid_argument.

@@ -10,9 +10,9 @@ namespace mcl::geometry {
 
 class FixHealth {
  public:
-  enum class Level { Ok, Warn, Error };
+  enum class Level { kOk, kWarn, kError };
   struct Report {
-    Level level = Level::Error;
+    Level level = Level::kError;
     std::string message;
     double rate_hz = 0.0;  // fixes per second since the previous report
     std::string silent;    // silent_cameras() ("" = every camera reports)

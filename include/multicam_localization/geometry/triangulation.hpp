@@ -41,9 +41,9 @@ struct PixelObservation {
 
 // How the cameras that pass the outlier tests are combined.
 enum class SubsetPolicy {
-  AllWeighted,          // every inlier, weighted by its inverse covariance (minimum variance under the model)
-  BestPredictedPair,    // the inlier pair with the smallest predicted position variance (trace)
-  BestPredictedSubset,  // the inlier subset of at most max_cameras with the smallest predicted variance
+  kAllWeighted,          // every inlier, weighted by its inverse covariance (minimum variance under the model)
+  kBestPredictedPair,    // the inlier pair with the smallest predicted position variance (trace)
+  kBestPredictedSubset,  // the inlier subset of at most max_cameras with the smallest predicted variance
 };
 
 struct TriangulationOptions {
@@ -62,7 +62,7 @@ struct TriangulationOptions {
   bool ransac = true;                       // RANSAC over camera pairs when >= ransac_min_cameras see it
   int ransac_min_cameras = 4;
   bool use_pose_covariance = true;  // add each camera's pose uncertainty to its pixel covariance
-  SubsetPolicy subset = SubsetPolicy::AllWeighted;
+  SubsetPolicy subset = SubsetPolicy::kAllWeighted;
   int max_cameras = 0;      // BestPredictedSubset: size limit (0 = no limit)
   int max_iterations = 15;  // Gauss-Newton / Levenberg-Marquardt iterations
 };

@@ -10,6 +10,12 @@
 
 namespace mcl::ingest {
 
+// When a frame arrived (MjpegStreamClient hands it with each frame).
+struct FrameTiming {
+  double receipt_wall_s = 0;    // system clock when the frame's last byte arrived
+  double receipt_steady_s = 0;  // steady clock, same instant
+};
+
 struct FrameStamp {
   double stamp_s = 0;
   bool from_server = false;  // the server's timestamp header was used

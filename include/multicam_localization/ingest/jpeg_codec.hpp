@@ -19,7 +19,7 @@ struct JpegError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-enum class PixelFormat { bgr8, mono8 };
+enum class PixelFormat { kBgr8, kMono8 };
 
 struct JpegHeader {
   int width = 0;
@@ -29,7 +29,7 @@ struct JpegHeader {
 };
 
 struct DecodeOptions {
-  PixelFormat format = PixelFormat::bgr8;
+  PixelFormat format = PixelFormat::kBgr8;
   int scale_denominator = 1;   // 1, 2, 4 or 8: output is ceil(width / d) x ceil(height / d)
   bool fast_dct = false;       // faster, slightly less accurate IDCT
   bool fast_upsample = false;  // nearest-neighbour chroma upsampling instead of fancy upsampling

@@ -77,7 +77,7 @@ class MjpegParser {
   size_t buffered_bytes() const { return buffer_.size() - pos_; }
 
  private:
-  enum class State { seek_boundary, boundary_line, headers, body, learn_boundary };
+  enum class State { kSeekBoundary, kBoundaryLine, kHeaders, kBody, kLearnBoundary };
   void run(const FrameCallback& on_frame);
   bool step_seek();
   bool step_learn();

@@ -7,6 +7,7 @@
 // HTTP basic or digest auth and never appear in a message (see redact_url()).
 #pragma once
 
+#include "multicam_localization/ingest/frame_timing.hpp"
 #include "multicam_localization/ingest/mjpeg_parser.hpp"
 
 #include <cstdint>
@@ -32,11 +33,6 @@ struct StreamClientOptions {
   double snapshot_rate_hz = 10.0;
   bool force_snapshot = false;  // treat the URL as a snapshot URL whatever it answers
   MjpegParserOptions parser;
-};
-
-struct FrameTiming {
-  double receipt_wall_s = 0;    // system clock when the frame's last byte arrived
-  double receipt_steady_s = 0;  // steady clock, same instant
 };
 
 struct StreamClientStats {

@@ -13,6 +13,11 @@
 
 namespace mcl::ros_glue {
 
+// Variance published for a component the estimate does not give (a planar pose's z, roll and pitch;
+// a position-only fix's orientation): the usual "not measured" value, which consumers such as
+// robot_localization ignore.
+constexpr double kUnknownVariance = 1e6;
+
 sensor_msgs::CameraInfo to_camera_info_msg(const camera::CameraCalibration& calib);
 // Throws std::runtime_error with the reason when the message is not a usable calibration.
 camera::CameraCalibration from_camera_info_msg(const sensor_msgs::CameraInfo& msg);

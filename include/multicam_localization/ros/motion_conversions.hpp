@@ -20,10 +20,6 @@
 
 namespace mcl::ros_glue {
 
-// Variance written for the pose components a planar estimator does not estimate (z, roll, pitch),
-// the usual "not measured" value for consumers such as robot_localization.
-constexpr double kUnestimatedVariance = 1e6;
-
 // Planar pose from a 3D pose: x, y and the yaw of the quaternion (ZYX).
 motion::Pose2D to_pose2d(const geometry_msgs::Pose& pose);
 geometry_msgs::Pose to_pose_msg(const motion::Pose2D& pose);

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "multicam_localization/geometry/triangulation.hpp"
+#include "multicam_localization/ros/conversions.hpp"
 
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -10,14 +11,11 @@
 
 namespace mcl::ros_glue {
 
-// Variance published for the orientation of a position-only fix: the orientation is unknown, so its
-// quaternion is the identity and its 3 rotation variances are this large value (rad^2). Consumers
-// that fuse poses (robot_localization style) must ignore the orientation of this message.
-constexpr double kUnknownOrientationVariance = 1e6;
-
 geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Time& stamp, const std::string& frame_id);
 // covariance_m2 goes into the position block; a zero z variance (fixed height) is replaced by
-// fixed_height_variance_m2 so the matrix stays positive definite for consumers that invert it.
+// fixed_height_variance_m2 so the matrix stays positive definite for consumers that invert it. The
+// orientation is unknown: identity quaternion, rotation variances kUnknownVariance (consumers that
+// fuse poses must ignore it).
 geometry_msgs::PoseWithCovarianceStamped to_position_pose_msg(const Eigen::Vector3d& p,
                                                               const Eigen::Matrix3d& covariance_m2,
                                                               const ros::Time& stamp, const std::string& frame_id,

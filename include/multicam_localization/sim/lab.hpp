@@ -39,7 +39,7 @@ struct TagTruth {
   geometry::Transform T_map_tag;  // tag frame: origin at the centre, z up out of the floor, x along the bitmap's rows
 };
 
-// One rendered rectified stereo pair from the robot (issue 10).
+// One rendered rectified stereo pair from the robot.
 struct StereoFrame {
   cv::Mat left_bgr, right_bgr;            // rectified BGR8
   cv::Mat left_depth_m;                   // CV_32F z-depth of the left image at pixel centres (infinity: nothing hit)
@@ -113,7 +113,7 @@ class Lab {
   const cv::Mat& static_image(int camera) const;
   const cv::Mat& static_depth(int camera) const;
 
-  // ---- stereo pair on the robot (issue 10); throws std::logic_error when config().stereo.enabled is false.
+  // ---- stereo pair on the robot; throws std::logic_error when config().stereo.enabled is false.
   // with_depth = false skips the truth depth (left_depth_m stays empty): what a publisher needs.
   // Thread-safe (const).
   StereoFrame render_stereo(double t, bool with_depth = true) const;

@@ -23,8 +23,8 @@ struct Pose2D {
 
 // One piece of the scripted path. Positive angles turn left (counter-clockwise seen from above).
 struct PathSegment {
-  enum class Kind { Straight, Arc, Turn };
-  Kind kind = Kind::Straight;
+  enum class Kind { kStraight, kArc, kTurn };
+  Kind kind = Kind::kStraight;
   double length_m = 0.0;        // Straight: distance driven (> 0)
   double radius_m = 0.0;        // Arc: radius of base_link's path (> 0)
   double angle_rad = 0.0;       // Arc, Turn: signed heading change

@@ -43,7 +43,7 @@ struct GroundPlane {
 // Throws std::invalid_argument when R is not a rotation.
 GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect);
 // The same from the unrectified left camera's pose in g (R_g_cam, t_g_cam) and its rectifying
-// rotation R_rect_cam (camera_info's R, camera -> rectified): T_g_rect = T_g_cam * R_rect_cam^T.
+// rotation R_rect_cam (camera_info's R, camera -> rectified): T_g_rect = T_g_camera * R_rect_cam^T.
 GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_cam, const cv::Vec3d& t_g_cam,
                                           const cv::Matx33d& R_rect_cam);
 

@@ -13,23 +13,23 @@
 
 namespace mcl::stereo {
 
-enum class MatchMethod { BM, SGBM, SGBM_3WAY, HH, HH4 };
-std::string to_string(MatchMethod method);
+enum class MatchMethod { kBm, kSgbm, kSgbm3way, kHh, kHh4 };
+std::string name_of(MatchMethod method);
 // "bm", "sgbm", "sgbm3way" (or "3way"), "hh", "hh4". Throws std::invalid_argument listing them.
-MatchMethod match_method_from_string(const std::string& name);
+MatchMethod match_method_from_name(const std::string& name);
 
 // Where the matchers run. The WLS filter always runs at full resolution, guided by the left image.
 enum class MatchScale {
-  Full,       // both views matched at full resolution (OpenCV's sample pipeline)
-  HalfRight,  // left view at full resolution, the right-view matcher (only used for the WLS
-              // left-right confidence) at half resolution: 1/8 of its cost, same accuracy class
-  Half,       // both at half resolution (the source's choice: fastest, loses fine structures)
+  kFull,       // both views matched at full resolution (OpenCV's sample pipeline)
+  kHalfRight,  // left view at full resolution, the right-view matcher (only used for the WLS
+               // left-right confidence) at half resolution: 1/8 of its cost, same accuracy class
+  kHalf,       // both at half resolution (the source's choice: fastest, loses fine structures)
 };
-std::string to_string(MatchScale scale);
-MatchScale match_scale_from_string(const std::string& name);  // "full", "half_right", "half"
+std::string name_of(MatchScale scale);
+MatchScale match_scale_from_name(const std::string& name);  // "full", "half_right", "half"
 
 struct MatcherParams {
-  MatchMethod method = MatchMethod::SGBM_3WAY;
+  MatchMethod method = MatchMethod::kSgbm3way;
   // Disparity search range in full-resolution pixels: [min_disparity, min_disparity + num_disparities).
   // num_disparities must be a positive multiple of 16 (see num_disparities_for_depth).
   int min_disparity = 0;
@@ -54,7 +54,7 @@ struct MatcherParams {
   // bench_stereo (aloe 640x480): half runs ~5x faster than OpenCV's full-resolution SGBM_3WAY+WLS
   // with bad-2 below plain SGBM's (bad-1 is worse); half_right keeps bad-1 and bad-2 well below plain
   // SGBM at ~2.3x the peer's speed.
-  MatchScale scale = MatchScale::Half;
+  MatchScale scale = MatchScale::kHalf;
   // Run the right-view matcher on a second thread while the left one runs. Off by default:
   // StereoSGBM 3WAY and the WLS filter already use both cores, and bench_stereo measures the extra
   // thread as no faster (aloe 640x480) to 15 % slower (full size).
