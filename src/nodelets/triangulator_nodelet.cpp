@@ -3,6 +3,8 @@
 // takes camera poses from tf (map -> <camera>_optical), synchronizes by stamp, triangulates with the
 // core (mcl::geometry), publishes position, pose and, with tf base_link -> marker, base_pose.
 #include "body_nodelet.hpp"
+#include "multicam_localization/detect/observation_fix.hpp"
+#include "multicam_localization/detect/observation_synchronizer.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/geometry/fix_health.hpp"
 #include "multicam_localization/geometry/marker_offset.hpp"
@@ -40,9 +42,9 @@ class Triangulator {
     selector_.class_name = pnh.param<std::string>("class_name", "");
     if (const int label = pnh.param("label", -1); label >= 0) selector_.label = label;
     sync_.emplace(static_cast<int>(cameras.size()), pnh.param("window_s", 0.03), pnh.param("max_delay_s", 0.15));
-    // Free-running cameras: members of a group are moved to its instant (geometry::ObservationSynchronizer),
+    // Free-running cameras: members of a group are moved to its instant (detect::ObservationSynchronizer),
     // their stamps first corrected by the offsets the localizer estimated (~time_offsets_file).
-    geometry::ObservationSynchronizer::Compensation compensation;
+    detect::ObservationSynchronizer::Compensation compensation;
     pnh.param("motion_compensation", compensation.enabled, compensation.enabled);
     pnh.param("compensation_max_gap_s", compensation.max_gap_s, compensation.max_gap_s);
     sync_->set_compensation(compensation);
@@ -128,7 +130,7 @@ class Triangulator {
     }
   }
 
-  void process(const geometry::ObservationSynchronizer::Group& group) {
+  void process(const detect::ObservationSynchronizer::Group& group) {
     ++groups_;
     auto sets = group.sets;
     std::vector<std::string> without_info, without_tf;  // the real cause when there is no fix
@@ -153,8 +155,8 @@ class Triangulator {
       options.expected_height_m = offset->z();
       options.height_gate_m = height_gate_m_;
     }
-    const auto result = geometry::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options,
-                                                                   marker_radius_m_);
+    const auto result =
+        detect::fix_sphere_from_observation_sets(geometry::views_of(rig_), sets, selector_, options, marker_radius_m_);
     for (int c : result.rejected_cameras) ++rejected_[rig_[c].view.name];
     if (!result.ok) {
       ++failed_;
@@ -230,13 +232,13 @@ class Triangulator {
   ros::Timer diag_timer_;
   std::string map_frame_, base_frame_, marker_frame_;
   geometry::TriangulationOptions options_;
-  geometry::TargetSelector selector_;
+  detect::TargetSelector selector_;
   double fixed_height_variance_ = 0;
   double marker_radius_m_ = 0;
   double height_gate_m_ = 0;
   bool configured_ = false;
   std::optional<dynamic_reconfigure::Server<Config>> server_;
-  std::optional<geometry::ObservationSynchronizer> sync_;
+  std::optional<detect::ObservationSynchronizer> sync_;
   std::vector<geometry::RigCamera> rig_;
   std::vector<bool> have_info_;
   std::vector<std::string> info_error_;  // why camera i's last camera_info was refused

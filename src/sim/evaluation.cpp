@@ -1,5 +1,6 @@
 #include "multicam_localization/sim/evaluation.hpp"
 
+#include "multicam_localization/detect/observation_fix.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
 
@@ -93,7 +94,7 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
   const int n = lab.num_cameras();
   const detect::BlobDetector detector(marker_blob_params(lab.config()));
   ingest::JpegDecoder decoder;
-  geometry::TargetSelector selector;
+  detect::TargetSelector selector;
   selector.class_name = "marker";
   const double radius = lab.config().robot.marker_radius_m;
   geometry::TriangulationOptions fixed = options.triangulation;
@@ -136,14 +137,14 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
     const auto t0 = std::chrono::steady_clock::now();
     const double r = options.sphere_correction ? radius : 0.0;
     f.fix =
-        geometry::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
+        detect::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
     f.fix_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     for (int c = 0; c < n; ++c)
       if (f.cameras[c].detected && options.sphere_correction && f.fix_uncorrected.ok)
         f.cameras[c].pixel -= geometry::sphere_centroid_offset_px(
             views[c].camera, geometry::invert(views[c].T_map_camera) * f.fix_uncorrected.position_map, radius);
-    f.fix_fixed_height = geometry::fix_sphere_from_observation_sets(views, sets, selector, fixed, r);
-    f.fix_best_pair = geometry::fix_sphere_from_observation_sets(views, sets, selector, pair, r);
+    f.fix_fixed_height = detect::fix_sphere_from_observation_sets(views, sets, selector, fixed, r);
+    f.fix_best_pair = detect::fix_sphere_from_observation_sets(views, sets, selector, pair, r);
 
     // The source report's method: linear DLT on the raw centroids (first blob of the class).
     std::vector<geometry::PixelObservation> raw(n);

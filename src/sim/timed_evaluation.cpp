@@ -1,5 +1,6 @@
 #include "multicam_localization/sim/timed_evaluation.hpp"
 
+#include "multicam_localization/detect/observation_fix.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/ingest/frame_timing.hpp"
 #include "multicam_localization/ingest/jpeg_codec.hpp"
@@ -25,7 +26,7 @@ std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<T
   std::vector<geometry::CameraView> views;
   for (int c = 0; c < lab.num_cameras(); ++c)
     views.push_back({lab.camera_name(c), lab.calibration(c).pinhole(), lab.T_map_camera(c)});
-  geometry::TargetSelector selector;
+  detect::TargetSelector selector;
   selector.class_name = "marker";
   const double radius = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
   std::vector<motion::FixRecord> fixes;
@@ -53,7 +54,7 @@ std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<T
     }
     // A camera clock behind the sim's can stamp the first frames before t = 0, where no truth is.
     if (members < 2 || !(t0 >= 0.0)) continue;
-    const auto fix = geometry::fix_sphere_from_observation_sets(views, sets, selector, {}, radius);
+    const auto fix = detect::fix_sphere_from_observation_sets(views, sets, selector, {}, radius);
     if (!fix.ok) continue;
     fixes.push_back({t0, arrival, fix.position_map, fix.covariance_m2});
     // Against the truth where the fix claims to be: the marker at its stamp.

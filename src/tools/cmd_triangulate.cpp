@@ -1,6 +1,8 @@
 // mcloc triangulate: offline fixes from detector output (ObservationSet JSON) and a camera rig file.
 #include "command.hpp"
 
+#include "multicam_localization/detect/observation_fix.hpp"
+#include "multicam_localization/detect/observation_synchronizer.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
 
 #include <algorithm>
@@ -9,6 +11,10 @@
 namespace {
 
 using namespace mcl::geometry;
+using mcl::detect::find_camera;
+using mcl::detect::fix_from_observation_sets;
+using mcl::detect::ObservationSynchronizer;
+using mcl::detect::TargetSelector;
 
 mcl::geometry::SubsetPolicy subset_policy(const std::string& name) {
   if (name == "all") return SubsetPolicy::kAllWeighted;

@@ -8,9 +8,13 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <iterator>
+#include <map>
 #include <regex>
 #include <set>
 #include <string>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -134,4 +138,51 @@ TEST(CoreIsRosFree, DetectorCatchesARosInclude) {
   std::ofstream(tmp) << "#include <vector>\n#include <ros/ros.h>\n#include \"multicam_localization/Observations.h\"\n";
   EXPECT_EQ(violations_in(tmp).size(), 2u);
   fs::remove(tmp);
+}
+
+// The core modules include each other one way (a layered library, as apriltag's or OpenVINS' are):
+// a cycle (detect including geometry while geometry includes detect) means a concept sits in the
+// wrong module. Every #include "multicam_localization/<module>/..." is an edge; none may close a loop.
+TEST(CoreModules, IncludeEachOtherOneWay) {
+  const fs::path root(MCL_SOURCE_DIR);
+  const auto modules = core_modules();
+  const std::set<std::string> core(modules.begin(), modules.end());
+  std::map<std::string, std::set<std::string>> uses;
+  const std::regex include_re(R"re(#include\s+"multicam_localization/(\w+)/)re");
+  size_t edges = 0;
+  for (const auto& module : modules) {
+    for (const fs::path& dir : {root / "src" / module, root / "include" / "multicam_localization" / module}) {
+      if (!fs::is_directory(dir)) continue;  // reported by NoRosIncludesInCoreSources
+      for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+        if (!entry.is_regular_file()) continue;
+        std::ifstream in(entry.path());
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        for (std::sregex_iterator it(text.begin(), text.end(), include_re), end; it != end; ++it) {
+          const std::string used = (*it)[1];
+          if (used != module && core.count(used) && uses[module].insert(used).second) ++edges;
+        }
+      }
+    }
+  }
+  EXPECT_GT(edges, modules.size()) << "the scan found too few includes to mean anything";
+  // Depth-first search; a module met again while still on the path closes a cycle.
+  std::map<std::string, int> state;  // 0 unseen, 1 on the path, 2 done
+  std::vector<std::string> path;
+  std::function<void(const std::string&)> visit = [&](const std::string& m) {
+    state[m] = 1;
+    path.push_back(m);
+    for (const auto& next : uses[m]) {
+      if (state[next] == 1) {
+        std::string loop;
+        for (auto it = std::find(path.begin(), path.end(), next); it != path.end(); ++it) loop += *it + " -> ";
+        ADD_FAILURE() << "core modules include each other in a cycle: " << loop << next;
+      } else if (state[next] == 0) {
+        visit(next);
+      }
+    }
+    path.pop_back();
+    state[m] = 2;
+  };
+  for (const auto& m : modules)
+    if (state[m] == 0) visit(m);
 }
