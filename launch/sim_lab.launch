@@ -41,6 +41,7 @@
   <node pkg="multicam_localization" type="sim_lab" name="sim_lab" output="screen" required="true">
     <rosparam command="load" file="$(find multicam_localization)/config/sim_lab.yaml"/>
     <param name="num_cameras" value="$(arg num_cameras)"/>
+    <param name="robot_config" value="$(arg robot_config)"/>
     <param name="fps" value="$(arg fps)"/>
     <param name="base_port" value="$(arg base_port)"/>
     <param name="drop_camera" value="$(arg drop_camera)"/>

@@ -1,5 +1,6 @@
 #include "sim_lab_params.hpp"
 
+#include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 
 #include <stdexcept>
@@ -15,6 +16,15 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
     throw std::invalid_argument(std::string("~num_cameras: ") + e.what());
   }
   auto& cfg = o.lab;
+  // The robot's drive and marker offset from robot.yaml, the file wheel_odometry and the localizer
+  // read: one set of numbers for the simulated robot and its estimators.
+  if (const std::string robot_config = pnh.param<std::string>("robot_config", ""); !robot_config.empty()) {
+    try {
+      cfg.robot.drive = motion::read_robot_params_file(robot_config);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument(std::string("~robot_config: ") + e.what());
+    }
+  }
   const int seed = pnh.param("seed", 1);
   o.fps = pnh.param("fps", o.fps);
   if (!(o.fps >= 1.0 && o.fps <= 30.0))

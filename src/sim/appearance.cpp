@@ -112,11 +112,11 @@ AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig&
   Cylinder tube;
   tube.centre_m = c + Eigen::Vector2d(-0.7, half.y() - 0.25);
   tube.radius_m = 0.05;
-  tube.height_m = lab.robot.marker_height_m + 0.05;
+  tube.height_m = lab.robot.marker_height_m() + 0.05;
   tube.bgr = Eigen::Vector3d(120, 120, 125);
   tube.band_bgr = marker;
-  tube.band_lo_m = lab.robot.marker_height_m - 0.10;
-  tube.band_hi_m = lab.robot.marker_height_m + 0.05;
+  tube.band_lo_m = lab.robot.marker_height_m() - 0.10;
+  tube.band_hi_m = lab.robot.marker_height_m() + 0.05;
   a.distractors = {bin, tube};
   // A person in a jacket of the marker's colour walking across the room, through the robot's loop.
   Walker person;

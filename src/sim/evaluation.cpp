@@ -58,13 +58,7 @@ motion::FusionInputs lab_ticks_and_truth(const Lab& lab, const std::vector<doubl
 
 motion::RobotParams robot_params_of(const Lab& lab, double slip_variance_m2_per_m) {
   const auto& r = lab.config().robot;
-  motion::RobotParams p;
-  p.ticks_per_rev = r.ticks_per_rev;
-  p.wheel_radius_m = r.wheel_radius_m;
-  p.axle_length_m = r.axle_length_m;
-  p.invert_left = r.invert_left;
-  p.invert_right = r.invert_right;
-  p.marker_offset_m = Eigen::Vector3d(0.0, 0.0, r.marker_height_m);
+  motion::RobotParams p = r.drive;
   p.noise.slip_variance_m2_per_m = slip_variance_m2_per_m;
   p.validate();
   return p;
@@ -98,7 +92,7 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
   selector.class_name = "marker";
   const double radius = lab.config().robot.marker_radius_m;
   geometry::TriangulationOptions fixed = options.triangulation;
-  fixed.fixed_height_m = lab.config().robot.marker_height_m;  // robot on the flat floor
+  fixed.fixed_height_m = lab.config().robot.marker_height_m();  // robot on the flat floor
   geometry::TriangulationOptions pair = options.triangulation;
   pair.subset = geometry::SubsetPolicy::kBestPredictedPair;
 
@@ -292,7 +286,7 @@ nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResul
         {"offset_rms_px", number_or_null(rms(raw_offset_sq))},
         {"rms_m_uncorrected", number_or_null(rms(sq_uncorrected))}}},
       {"fixed_height",
-       {{"height_m", lab.config().robot.marker_height_m}, {"xy_rms_m", number_or_null(rms(sq_fixed_xy))}}},
+       {{"height_m", lab.config().robot.marker_height_m()}, {"xy_rms_m", number_or_null(rms(sq_fixed_xy))}}},
       {"comparison",
        {{"subset_choice_rms_m", number_or_null(rms_m)},
         {"all_cameras_dlt_rms_m", number_or_null(rms(sq_dlt))},

@@ -716,7 +716,7 @@ RobotGeometry robot_geometry(const RobotConfig& rcfg, const RenderConfig& render
   g.hy = rcfg.base_width_m / 2;
   g.hb = rcfg.base_height_m;
   g.rm = rcfg.mast_radius_m;
-  g.zc = rcfg.marker_height_m;
+  g.zc = rcfg.marker_height_m();
   g.rs = rcfg.marker_radius_m;
   g.base_bgr = rcfg.base_bgr;
   g.top_bgr = rcfg.base_bgr * 1.3;

@@ -118,16 +118,20 @@ RobotState DiffDriveRobot::advance(const Piece& piece, double dt, double half_ax
 
 DiffDriveRobot::DiffDriveRobot(RobotConfig config, uint64_t seed) : config_(std::move(config)), seed_(seed) {
   const auto& c = config_;
-  if (!(c.wheel_radius_m > 0.0) || !(c.axle_length_m > 0.0) || c.ticks_per_rev <= 0) {
+  if (!(c.drive.wheel_radius_m > 0.0) || !(c.drive.axle_length_m > 0.0) || c.drive.ticks_per_rev <= 0) {
     throw std::invalid_argument("robot: wheel_radius_m, axle_length_m and ticks_per_rev must be positive");
   }
-  if (!(c.marker_radius_m > 0.0) || !(c.marker_height_m > c.base_height_m)) {
+  if (c.drive.marker_offset_m.head<2>().norm() > 1e-9)
+    throw std::invalid_argument(
+        "robot: the simulated robot's mast stands on base_link's origin: marker_offset_x_m and marker_offset_y_m "
+        "must be 0");
+  if (!(c.marker_radius_m > 0.0) || !(c.marker_height_m() > c.base_height_m)) {
     throw std::invalid_argument("robot: marker_radius_m must be positive and marker_height_m above base_height_m");
   }
   if (c.wheel_slip_sigma < 0.0 || c.tick_noise < 0)
     throw std::invalid_argument("robot: wheel_slip_sigma and tick_noise must be >= 0");
   if (c.path.empty()) throw std::invalid_argument("robot: the scripted path is empty; give at least one segment");
-  const double half_axle = c.axle_length_m / 2.0;
+  const double half_axle = c.drive.axle_length_m / 2.0;
   RobotState state;
   state.pose = c.start;
   double t = 0.0;
@@ -148,7 +152,7 @@ DiffDriveRobot::DiffDriveRobot(RobotConfig config, uint64_t seed) : config_(std:
       p.slip_right = 1.0 + c.wheel_slip_sigma * detail::gaussian(seed_, 0x51u, i, 1);
     }
     p.start = state;
-    state = advance(p, T, half_axle, c.wheel_radius_m);
+    state = advance(p, T, half_axle, c.drive.wheel_radius_m);
     loop_.push_back(p);
     t += T;
   }
@@ -187,7 +191,7 @@ DiffDriveRobot& DiffDriveRobot::operator=(const DiffDriveRobot& other) {
 }
 
 RobotState DiffDriveRobot::scripted_state(double t) const {
-  const double half_axle = config_.axle_length_m / 2.0;
+  const double half_axle = config_.drive.axle_length_m / 2.0;
   const double loops = std::floor(t / loop_period_s_);
   double local = t - loops * loop_period_s_;
   if (local < 0.0) local = 0.0;
@@ -210,7 +214,7 @@ RobotState DiffDriveRobot::scripted_state(double t) const {
   p.start.pose = compose(start.pose, relative(config_.start, piece.start.pose));
   p.start.left_wheel_rad += start.left_wheel_rad;
   p.start.right_wheel_rad += start.right_wheel_rad;
-  return advance(p, std::min(local - piece.t0, piece.duration), half_axle, config_.wheel_radius_m);
+  return advance(p, std::min(local - piece.t0, piece.duration), half_axle, config_.drive.wheel_radius_m);
 }
 
 RobotState DiffDriveRobot::state(double t) const {
@@ -225,7 +229,7 @@ RobotState DiffDriveRobot::state(double t) const {
   auto it =
       std::upper_bound(commanded_.begin(), commanded_.end(), t, [](double v, const Piece& p) { return v < p.t0; });
   const Piece& piece = *(it - 1);
-  return advance(piece, t - piece.t0, config_.axle_length_m / 2.0, config_.wheel_radius_m);
+  return advance(piece, t - piece.t0, config_.drive.axle_length_m / 2.0, config_.drive.wheel_radius_m);
 }
 
 void DiffDriveRobot::command_velocity(double t, double v_mps, double w_radps) {
@@ -269,12 +273,12 @@ Eigen::Isometry3d DiffDriveRobot::T_map_base(double t) const {
 
 Eigen::Vector3d DiffDriveRobot::marker_in_map(double t) const {
   const Pose2D p = pose(t);
-  return {p.x_m, p.y_m, config_.marker_height_m};
+  return {p.x_m, p.y_m, config_.marker_height_m()};
 }
 
 WheelTicks DiffDriveRobot::ticks(double t) const {
   const RobotState s = state(t);
-  const double per_rad = config_.ticks_per_rev / kTwoPi;
+  const double per_rad = config_.drive.ticks_per_rev / kTwoPi;
   int64_t left = static_cast<int64_t>(std::floor(s.left_wheel_rad * per_rad));
   int64_t right = static_cast<int64_t>(std::floor(s.right_wheel_rad * per_rad));
   if (config_.tick_noise > 0) {
@@ -282,8 +286,8 @@ WheelTicks DiffDriveRobot::ticks(double t) const {
     left += detail::uniform_int(seed_, 0x71u, t_us, 0, config_.tick_noise);
     right += detail::uniform_int(seed_, 0x71u, t_us, 1, config_.tick_noise);
   }
-  if (config_.invert_left) left = -left;
-  if (config_.invert_right) right = -right;
+  if (config_.drive.invert_left) left = -left;
+  if (config_.drive.invert_right) right = -right;
   return {wrap_int32(left + config_.initial_left_ticks), wrap_int32(right + config_.initial_right_ticks)};
 }
 

@@ -74,12 +74,12 @@ nlohmann::json static_truth_json(const Lab& lab) {
           {"tags", tags},
           {"obstacles", boxes},
           {"robot",
-           {{"ticks_per_rev", r.ticks_per_rev},
-            {"wheel_radius_m", r.wheel_radius_m},
-            {"axle_length_m", r.axle_length_m},
-            {"invert_left", r.invert_left},
-            {"invert_right", r.invert_right},
-            {"marker_height_m", r.marker_height_m},
+           {{"ticks_per_rev", r.drive.ticks_per_rev},
+            {"wheel_radius_m", r.drive.wheel_radius_m},
+            {"axle_length_m", r.drive.axle_length_m},
+            {"invert_left", r.drive.invert_left},
+            {"invert_right", r.drive.invert_right},
+            {"marker_height_m", r.marker_height_m()},
             {"marker_radius_m", r.marker_radius_m},
             {"loop_period_s", lab.robot().loop_period_s()}}}};
 }

@@ -1,5 +1,7 @@
 #include "lab_args.hpp"
 
+#include "multicam_localization/motion/robot_params.hpp"
+
 #include <algorithm>
 #include <limits>
 #include <sstream>
@@ -9,7 +11,8 @@
 namespace mcl::tools {
 
 const char* const kLabArgsUsage =
-    "[--cameras N] [--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] [--speed-mps V] "
+    "[--cameras N] [--robot robot.yaml] [--timing NAME] [--appearance clean|lab] [--appearance-without PART,...] "
+    "[--speed-mps V] "
     "[--blind-all-but CAM [--blind-from S] [--blind-until S]]";
 
 sim::LabConfig default_lab_from_args(const ParsedArgs& args) {
@@ -24,6 +27,14 @@ sim::LabConfig default_lab_from_args(const ParsedArgs& args) {
 }
 
 void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
+  // The robot's drive and marker offset from the file the nodes read (config/robot.yaml).
+  if (args.has("robot")) {
+    try {
+      config.robot.drive = motion::read_robot_params_file(args.get("robot"));
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("--robot: ") + e.what());
+    }
+  }
   try {
     if (args.has("timing")) config.timing = sim::timing_preset_from_name(args.get("timing"));
   } catch (const std::invalid_argument& e) {
@@ -80,6 +91,9 @@ std::vector<OptionSpec> lab_arg_specs() {
   return {{"cameras", "N",
            "cameras in the simulated lab, 1.." + std::to_string(sim::LabConfig::kMaxDefaultCameras) +
                " (default 4, cam1..cam4 in the corners; cam5..cam8 in the middles of the walls)"},
+          {"robot", "FILE",
+           "the robot's drive and marker offset from this robot.yaml (the file the nodes read; default: the lab "
+           "robot, config/robot.yaml's numbers)"},
           {"timing", "NAME",
            "camera timing: free-running (default: own clocks and phases, 40 +- 15 ms latency, clocks off by up to "
            "+-50 ms, cam2 sends no timestamp, 1 % drops) or synchronized (one trigger, exact stamps)"},

@@ -1,5 +1,6 @@
 // The robot model's encoder ticks integrate back to its true path (closed forms per segment, and
 // exact-arc dead reckoning at 50 Hz), with the right encoder inverted and int32 wrap.
+#include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/sim/command_watchdog.hpp"
 #include "multicam_localization/sim/lab_config.hpp"
 #include "multicam_localization/sim/robot.hpp"
@@ -36,9 +37,9 @@ RobotConfig test_robot() {
 
 // Wheel travel (m) between two tick readings, undoing the wiring (right inverted).
 Eigen::Vector2d travel(const RobotConfig& cfg, const WheelTicks& a, const WheelTicks& b) {
-  const double m_per_tick = 2.0 * M_PI * cfg.wheel_radius_m / cfg.ticks_per_rev;
-  const double l = (cfg.invert_left ? -1.0 : 1.0) * tick_delta(b.left, a.left) * m_per_tick;
-  const double r = (cfg.invert_right ? -1.0 : 1.0) * tick_delta(b.right, a.right) * m_per_tick;
+  const double m_per_tick = 2.0 * M_PI * cfg.drive.wheel_radius_m / cfg.drive.ticks_per_rev;
+  const double l = (cfg.drive.invert_left ? -1.0 : 1.0) * tick_delta(b.left, a.left) * m_per_tick;
+  const double r = (cfg.drive.invert_right ? -1.0 : 1.0) * tick_delta(b.right, a.right) * m_per_tick;
   return {l, r};
 }
 
@@ -56,7 +57,7 @@ TEST(SimRobot, DefaultLoopIsAClosedSixtySecondPath) {
 TEST(SimRobot, TicksPerSegmentMatchTheClosedForm) {
   const RobotConfig cfg = test_robot();
   const DiffDriveRobot robot(cfg, 1);
-  const double m_per_tick = 2.0 * M_PI * cfg.wheel_radius_m / cfg.ticks_per_rev;
+  const double m_per_tick = 2.0 * M_PI * cfg.drive.wheel_radius_m / cfg.drive.ticks_per_rev;
   double t = 0.0;
   for (int lap = 0; lap < 2; ++lap) {
     for (const auto& seg : cfg.path) {
@@ -67,14 +68,14 @@ TEST(SimRobot, TicksPerSegmentMatchTheClosedForm) {
       if (seg.kind == PathSegment::Kind::kStraight) {
         expect_l = expect_r = seg.length_m;
       } else {
-        expect_l = (seg.radius_m - cfg.axle_length_m / 2) * seg.angle_rad;
-        expect_r = (seg.radius_m + cfg.axle_length_m / 2) * seg.angle_rad;
+        expect_l = (seg.radius_m - cfg.drive.axle_length_m / 2) * seg.angle_rad;
+        expect_r = (seg.radius_m + cfg.drive.axle_length_m / 2) * seg.angle_rad;
       }
       EXPECT_NEAR(lr.x(), expect_l, 2.0 * m_per_tick) << "lap " << lap;
       EXPECT_NEAR(lr.y(), expect_r, 2.0 * m_per_tick) << "lap " << lap;
       // And the truth pose moved accordingly.
       const auto a = robot.pose(t), b = robot.pose(t + T);
-      const double ds = (lr.x() + lr.y()) / 2.0, dth = (lr.y() - lr.x()) / cfg.axle_length_m;
+      const double ds = (lr.x() + lr.y()) / 2.0, dth = (lr.y() - lr.x()) / cfg.drive.axle_length_m;
       EXPECT_NEAR(wrap(b.yaw_rad - a.yaw_rad), wrap(dth), 1e-3);
       const double chord = std::hypot(b.x_m - a.x_m, b.y_m - a.y_m);
       const double expect_chord = std::abs(dth) < 1e-9 ? ds : 2.0 * ds / dth * std::sin(dth / 2.0);
@@ -97,7 +98,7 @@ void expect_dead_reckoning_follows_truth(const DiffDriveRobot& robot, double t0,
     const WheelTicks now = robot.ticks(t);
     const Eigen::Vector2d lr = travel(cfg, prev, now);
     prev = now;
-    const double ds = (lr.x() + lr.y()) / 2.0, dth = (lr.y() - lr.x()) / cfg.axle_length_m;
+    const double ds = (lr.x() + lr.y()) / 2.0, dth = (lr.y() - lr.x()) / cfg.drive.axle_length_m;
     const double chord = std::abs(dth) < 1e-12 ? ds : 2.0 * ds / dth * std::sin(dth / 2.0);
     est.x_m += chord * std::cos(est.yaw_rad + dth / 2.0);
     est.y_m += chord * std::sin(est.yaw_rad + dth / 2.0);
@@ -158,9 +159,30 @@ TEST(SimRobot, SlipAndTickNoiseAreSeededAndBounded) {
   EXPECT_LT(std::abs(slipped - exact_ticks), 0.1 * exact_ticks);
 }
 
+// The simulated robot and its estimators share one description: config/robot.yaml read by
+// motion::read_robot_params_file is the default lab's drive, field by field.
+TEST(SimRobot, TheLabRobotIsConfigRobotYaml) {
+  using mcl::sim::LabConfig;
+  const mcl::motion::RobotParams file =
+      mcl::motion::read_robot_params_file(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
+  const LabConfig lab_config = LabConfig::default_lab();
+  const mcl::motion::RobotParams& lab = lab_config.robot.drive;
+  EXPECT_EQ(lab.ticks_per_rev, file.ticks_per_rev);
+  EXPECT_EQ(lab.wheel_radius_m, file.wheel_radius_m);
+  EXPECT_EQ(lab.axle_length_m, file.axle_length_m);
+  EXPECT_EQ(lab.invert_left, file.invert_left);
+  EXPECT_EQ(lab.invert_right, file.invert_right);
+  EXPECT_EQ(lab.marker_offset_m, file.marker_offset_m);
+  EXPECT_EQ(lab_config.robot.marker_height_m(), file.marker_offset_m.z());
+  // A marker off base_link's origin is refused: the rendered mast stands there.
+  RobotConfig off = test_robot();
+  off.drive.marker_offset_m.x() = 0.05;
+  EXPECT_THROW(DiffDriveRobot(off, 1), std::invalid_argument);
+}
+
 TEST(SimRobot, BadConfigIsRejected) {
   RobotConfig cfg = test_robot();
-  cfg.wheel_radius_m = 0.0;
+  cfg.drive.wheel_radius_m = 0.0;
   EXPECT_THROW(DiffDriveRobot(cfg, 1), std::invalid_argument);
   cfg = test_robot();
   cfg.path = {PathSegment::straight(1.0, 0.0)};

@@ -116,6 +116,32 @@ TEST(SimTool, FreeRunningFramesAreRenderedAtEachCamerasOwnExposure) {
   EXPECT_FALSE(fs::exists(dir));
 }
 
+// --robot: the simulated robot's drive from a robot.yaml, the file the nodes read.
+TEST(SimTool, RobotComesFromTheRobotYamlGiven) {
+  const fs::path dir = fs::temp_directory_path() / ("mcl_sim_robot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::string yaml = slurp(fs::path(MCL_SOURCE_DIR) / "config" / "robot.yaml");
+  const std::string key = "wheel_radius_m: 0.035";
+  ASSERT_NE(yaml.find(key), std::string::npos);
+  yaml.replace(yaml.find(key), key.size(), "wheel_radius_m: 0.04");
+  std::ofstream(dir / "robot.yaml") << yaml;
+  const std::string args = "sim --out " + (dir / "out").string() + " --frames 1 --timing synchronized --robot " +
+                           (dir / "robot.yaml").string() + " --json";
+  ASSERT_EQ(run_mcloc(args).exit_code, 0) << args;
+  const auto truth = nlohmann::json::parse(slurp(dir / "out" / "truth.json"));
+  EXPECT_DOUBLE_EQ(truth.at("robot").at("wheel_radius_m").get<double>(), 0.04);
+  EXPECT_DOUBLE_EQ(truth.at("robot").at("axle_length_m").get<double>(), 0.235);
+  // A file that does not load is a usage error naming the option.
+  std::ofstream(dir / "bad.yaml") << "wheel_radius_m: [";
+  const McLocRun bad = run_mcloc("sim --out " + (dir / "out2").string() + " --robot " + (dir / "bad.yaml").string(),
+                                 McLocStderr::kMerge);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.out.find("--robot"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "out2"));
+  fs::remove_all(dir);
+}
+
 size_t on_data(char* data, size_t size, size_t n, void* user) {
   static_cast<std::string*>(user)->append(data, size * n);
   return size * n;

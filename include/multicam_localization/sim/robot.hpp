@@ -4,6 +4,8 @@
 // are exact (no numerical integration), and the same seed always gives the same ticks.
 #pragma once
 
+#include "multicam_localization/motion/robot_params.hpp"
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -41,12 +43,11 @@ struct PathSegment {
 };
 
 struct RobotConfig {
-  // Drive (seed 001 section 5; config/robot.yaml).
-  double wheel_radius_m = 0.035;
-  double axle_length_m = 0.235;
-  int ticks_per_rev = 22016;  // 512-pulse encoder x 43:1 gear
-  bool invert_left = false;
-  bool invert_right = true;  // the right encoder counts backwards when driving forward
+  // The drive (wheel radius, axle, ticks per revolution, encoder signs) and base_link -> marker: the
+  // numbers of config/robot.yaml, in the type the nodes read it into (motion::read_robot_params_file).
+  // The sim drives its wheels with them and renders the marker there; the filter's noise model in it
+  // is not used here (the sim's own slip and tick noise are below).
+  motion::RobotParams drive;
   // Counter values at t = 0 (raw, as the hardware reports them); set near INT32_MAX to exercise wrap.
   int32_t initial_left_ticks = 0;
   int32_t initial_right_ticks = 0;
@@ -60,8 +61,8 @@ struct RobotConfig {
   double max_speed_mps = 1.0;
   double max_yaw_rate_radps = 2.0;
 
-  // The marker: a coloured sphere on a mast, centre at marker_height_m above base_link.
-  double marker_height_m = 1.65;
+  // The marker: a coloured sphere on a mast, centre at drive.marker_offset_m in base_link.
+  double marker_height_m() const { return drive.marker_offset_m.z(); }
   double marker_radius_m = 0.06;
   Eigen::Vector3d marker_bgr{40.0, 200.0, 40.0};  // bright green (orange is the reference points')
   // Body for rendering and occlusion (base_link at the floor under the axle centre).
