@@ -1,5 +1,7 @@
 #include "multicam_localization/motion/camera_observation.hpp"
 
+#include "problems.hpp"
+
 #include "multicam_localization/geometry/triangulation.hpp"
 
 #include <yaml-cpp/yaml.h>
@@ -95,26 +97,27 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
   return fix;
 }
 
-void TimeOffsetConfig::validate() const {
+std::string TimeOffsetConfig::validate() const {
+  std::vector<std::string> problems;
   if (!std::isfinite(initial_offset_s) || std::abs(initial_offset_s) > 10.0)
-    throw std::invalid_argument("time offset: initial_offset_s must be finite and within 10 s");
+    problems.push_back("time offset: initial_offset_s must be finite and within 10 s");
   if (!(initial_std_s > 0.0 && initial_std_s <= 10.0))
-    throw std::invalid_argument("time offset: initial_std_s must be in (0, 10] s");
+    problems.push_back("time offset: initial_std_s must be in (0, 10] s");
   if (!(random_walk_s_per_sqrt_s >= 0.0 && random_walk_s_per_sqrt_s < 1.0))
-    throw std::invalid_argument("time offset: random_walk_s_per_sqrt_s must be in [0, 1)");
-  if (!(min_image_speed_px_per_s >= 0.0))
-    throw std::invalid_argument("time offset: min_image_speed_px_per_s must be >= 0");
+    problems.push_back("time offset: random_walk_s_per_sqrt_s must be in [0, 1)");
+  if (!(min_image_speed_px_per_s >= 0.0)) problems.push_back("time offset: min_image_speed_px_per_s must be >= 0");
   if (!(jitter_forgetting > 0.0 && jitter_forgetting <= 1.0))
-    throw std::invalid_argument("time offset: jitter_forgetting must be in (0, 1]");
+    problems.push_back("time offset: jitter_forgetting must be in (0, 1]");
   if (!(max_jitter_s >= 0.0 && max_jitter_s <= 1.0))
-    throw std::invalid_argument("time offset: max_jitter_s must be in [0, 1] s");
+    problems.push_back("time offset: max_jitter_s must be in [0, 1] s");
   if (!(initial_jitter_s >= 0.0 && initial_jitter_s <= max_jitter_s))
-    throw std::invalid_argument("time offset: initial_jitter_s must be in [0, max_jitter_s]");
+    problems.push_back("time offset: initial_jitter_s must be in [0, max_jitter_s]");
+  return join_problems(problems);
 }
 
 StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config)
     : config_(config), jitter_variance_s2_(config.initial_jitter_s * config.initial_jitter_s) {
-  config_.validate();
+  if (const std::string problem = config_.validate(); !problem.empty()) throw std::invalid_argument(problem);
 }
 
 double StampJitterEstimator::jitter_s() const {
@@ -147,15 +150,16 @@ bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2
   return true;
 }
 
-void PixelNoiseConfig::validate() const {
-  if (!(min_scale > 0.0 && min_scale <= 1.0)) throw std::invalid_argument("pixel noise: min_scale must be in (0, 1]");
-  if (!(max_scale >= 1.0 && max_scale <= 1e4))
-    throw std::invalid_argument("pixel noise: max_scale must be in [1, 1e4]");
-  if (!(step > 0.0 && step <= 1.0)) throw std::invalid_argument("pixel noise: step must be in (0, 1]");
+std::string PixelNoiseConfig::validate() const {
+  std::vector<std::string> problems;
+  if (!(min_scale > 0.0 && min_scale <= 1.0)) problems.push_back("pixel noise: min_scale must be in (0, 1]");
+  if (!(max_scale >= 1.0 && max_scale <= 1e4)) problems.push_back("pixel noise: max_scale must be in [1, 1e4]");
+  if (!(step > 0.0 && step <= 1.0)) problems.push_back("pixel noise: step must be in (0, 1]");
+  return join_problems(problems);
 }
 
 PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseConfig& config) : config_(config) {
-  config_.validate();
+  if (const std::string problem = config_.validate(); !problem.empty()) throw std::invalid_argument(problem);
 }
 
 bool PixelNoiseScaleEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2d& S_state,

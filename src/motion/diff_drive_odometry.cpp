@@ -94,7 +94,7 @@ Eigen::Matrix3d step_covariance(const RobotParams& params, double dl_m, double d
 
 DiffDriveOdometry::DiffDriveOdometry(const RobotParams& params, int velocity_window, double max_wheel_speed_mps)
     : params_(params), velocity_window_(velocity_window), max_wheel_speed_mps_(max_wheel_speed_mps) {
-  params_.validate();
+  if (const std::string problem = params_.validate(); !problem.empty()) throw std::invalid_argument(problem);
   if (velocity_window_ < 1) throw std::invalid_argument("velocity_window must be >= 1");
   if (!(max_wheel_speed_mps_ > 0.0)) throw std::invalid_argument("max_wheel_speed_mps must be positive");
 }

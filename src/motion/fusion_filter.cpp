@@ -31,10 +31,11 @@ bool finite_psd(const Eigen::Matrix2d& M) {
 }  // namespace
 
 FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_noise_robot_(config.robot) {
-  config_.robot.validate();
+  if (const std::string problem = config_.robot.validate(); !problem.empty()) throw std::invalid_argument(problem);
   if (config_.estimate_wheel_scale)
     step_noise_robot_.noise.slip_variance_m2_per_m = config_.robot.noise.random_slip_variance();
-  config_.pixel_noise.validate();
+  if (const std::string problem = config_.pixel_noise.validate(); !problem.empty())
+    throw std::invalid_argument(problem);
   if (!(config_.history_length_s >= 0.0)) throw std::invalid_argument("history_length_s must be >= 0");
   if (!(config_.time_jump_tolerance_s >= 0.0)) throw std::invalid_argument("time_jump_tolerance_s must be >= 0");
   if (!(config_.accel_noise_mps2 >= 0.0) || !(config_.angular_accel_noise_radps2 >= 0.0))
@@ -495,7 +496,7 @@ int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& t
     cameras_[static_cast<size_t>(existing)].model = model;
     return existing;
   }
-  timing.validate();
+  if (const std::string problem = timing.validate(); !problem.empty()) throw std::invalid_argument(problem);
   cameras_.push_back({model, timing, StampJitterEstimator(timing), PixelNoiseScaleEstimator(config_.pixel_noise), {}});
   // Every state gains the new camera's offset, at its start value.
   const double variance = timing.initial_std_s * timing.initial_std_s;

@@ -1,5 +1,7 @@
 #include "multicam_localization/motion/robot_params.hpp"
 
+#include "problems.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -9,29 +11,28 @@ namespace mcl::motion {
 
 double RobotParams::metres_per_tick() const { return 2.0 * M_PI * wheel_radius_m / ticks_per_rev; }
 
-void RobotParams::validate() const {
+std::string RobotParams::validate() const {
+  std::vector<std::string> problems;
   if (ticks_per_rev <= 0)
-    throw std::invalid_argument("ticks_per_rev must be positive (22016 for 512 pulses x 43:1), got " +
-                                std::to_string(ticks_per_rev));
+    problems.push_back("ticks_per_rev must be positive (22016 for 512 pulses x 43:1), got " +
+                       std::to_string(ticks_per_rev));
   if (!(wheel_radius_m > 0.0) || !std::isfinite(wheel_radius_m))
-    throw std::invalid_argument("wheel_radius_m must be a positive number of metres, got " +
-                                std::to_string(wheel_radius_m));
+    problems.push_back("wheel_radius_m must be a positive number of metres, got " + std::to_string(wheel_radius_m));
   if (!(axle_length_m > 0.0) || !std::isfinite(axle_length_m))
-    throw std::invalid_argument("axle_length_m must be a positive number of metres, got " +
-                                std::to_string(axle_length_m));
-  if (!marker_offset_m.allFinite()) throw std::invalid_argument("marker offset must be finite");
+    problems.push_back("axle_length_m must be a positive number of metres, got " + std::to_string(axle_length_m));
+  if (!marker_offset_m.allFinite()) problems.push_back("marker offset must be finite");
   if (!(noise.slip_variance_m2_per_m >= 0.0) || !std::isfinite(noise.slip_variance_m2_per_m))
-    throw std::invalid_argument("slip_variance_m2_per_m must be >= 0, got " +
-                                std::to_string(noise.slip_variance_m2_per_m));
+    problems.push_back("slip_variance_m2_per_m must be >= 0, got " + std::to_string(noise.slip_variance_m2_per_m));
   const auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
   if (!non_negative(noise.scale_std) || noise.scale_std > 0.5)
-    throw std::invalid_argument("wheel_scale_std must be in [0, 0.5], got " + std::to_string(noise.scale_std));
+    problems.push_back("wheel_scale_std must be in [0, 0.5], got " + std::to_string(noise.scale_std));
   if (!non_negative(noise.scale_random_walk_per_sqrt_m) || noise.scale_random_walk_per_sqrt_m > 0.5)
-    throw std::invalid_argument("wheel_scale_random_walk_per_sqrt_m must be in [0, 0.5], got " +
-                                std::to_string(noise.scale_random_walk_per_sqrt_m));
+    problems.push_back("wheel_scale_random_walk_per_sqrt_m must be in [0, 0.5], got " +
+                       std::to_string(noise.scale_random_walk_per_sqrt_m));
   if (!non_negative(noise.random_slip_variance()))
-    throw std::invalid_argument("random_slip_variance_m2_per_m must be >= 0, got " +
-                                std::to_string(noise.random_slip_variance()));
+    problems.push_back("random_slip_variance_m2_per_m must be >= 0, got " +
+                       std::to_string(noise.random_slip_variance()));
+  return join_problems(problems);
 }
 
 RobotParams read_robot_params_file(const std::string& path) {
@@ -66,11 +67,8 @@ RobotParams read_robot_params_file(const std::string& path) {
   } catch (const YAML::Exception& e) {
     throw std::runtime_error("robot parameters '" + path + "': bad value: " + e.what());
   }
-  try {
-    p.validate();
-  } catch (const std::invalid_argument& e) {
-    throw std::runtime_error("robot parameters '" + path + "': " + e.what());
-  }
+  if (const std::string problem = p.validate(); !problem.empty())
+    throw std::runtime_error("robot parameters '" + path + "': " + problem);
   return p;
 }
 

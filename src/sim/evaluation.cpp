@@ -60,7 +60,7 @@ motion::RobotParams robot_params_of(const Lab& lab, double slip_variance_m2_per_
   const auto& r = lab.config().robot;
   motion::RobotParams p = r.drive;
   p.noise.slip_variance_m2_per_m = slip_variance_m2_per_m;
-  p.validate();
+  if (const std::string problem = p.validate(); !problem.empty()) throw std::invalid_argument(problem);
   return p;
 }
 

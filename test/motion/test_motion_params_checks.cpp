@@ -38,3 +38,33 @@ TEST(MotionParamsChecks, ANanGateIsRefused) {
   config.mahalanobis_threshold = 0;  // no gate: allowed
   EXPECT_NO_THROW(FusionFilter{config});
 }
+
+// validate() (docs/conventions.md): "" for the defaults; every problem at once, each naming its
+// field, without throwing; the constructors that take the struct refuse it with that text.
+TEST(MotionParamsChecks, ValidateNamesEveryProblemAndNeverThrows) {
+  EXPECT_EQ(RobotParams{}.validate(), "");
+  EXPECT_EQ(TimeOffsetConfig{}.validate(), "");
+  EXPECT_EQ(PixelNoiseConfig{}.validate(), "");
+  RobotParams robot;
+  robot.wheel_radius_m = -0.01;
+  robot.axle_length_m = std::numeric_limits<double>::quiet_NaN();
+  std::string problem;
+  EXPECT_NO_THROW(problem = robot.validate());
+  EXPECT_NE(problem.find("wheel_radius_m"), std::string::npos) << problem;
+  EXPECT_NE(problem.find("axle_length_m"), std::string::npos) << problem;
+  EXPECT_NE(problem.find("; "), std::string::npos) << problem;
+  FusionConfig config;
+  config.robot = robot;
+  try {
+    FusionFilter filter(config);
+    ADD_FAILURE() << "a filter with a negative wheel radius was built";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), problem);
+  }
+  TimeOffsetConfig timing;
+  timing.initial_std_s = 0.0;
+  timing.jitter_forgetting = 2.0;
+  problem = timing.validate();
+  EXPECT_NE(problem.find("initial_std_s"), std::string::npos) << problem;
+  EXPECT_NE(problem.find("jitter_forgetting"), std::string::npos) << problem;
+}

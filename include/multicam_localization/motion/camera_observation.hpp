@@ -77,7 +77,7 @@ struct TimeOffsetConfig {
   // warm start weighted a jittery receipt-stamped camera as a steady one until the estimate grew.
   double initial_jitter_s = 0.0;
   // Throws std::invalid_argument naming the field and its valid range.
-  void validate() const;
+  std::string validate() const;  // "" when valid; else every problem, "; "-separated
 };
 
 // The spread of a camera's per-frame offset around the filter's offset (receipt-time jitter),
@@ -116,7 +116,7 @@ struct PixelNoiseConfig {
   double max_scale = 20.0;
   double step = 0.01;  // change of ln k per sample once settled (larger at the start)
   // Throws std::invalid_argument naming the field and its valid range.
-  void validate() const;
+  std::string validate() const;  // "" when valid; else every problem, "; "-separated
 };
 
 class PixelNoiseScaleEstimator {

@@ -43,8 +43,7 @@ struct RobotParams {
   WheelNoise noise;
 
   double metres_per_tick() const;
-  // Throws std::invalid_argument saying which value is wrong.
-  void validate() const;
+  std::string validate() const;  // "" when valid; else every problem, "; "-separated, naming the value
 };
 
 // Reads robot.yaml: ticks_per_rev, wheel_radius_m, axle_length_m, invert_left, invert_right,
