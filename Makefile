@@ -7,7 +7,7 @@
 #   make test    build, run every gtest and rostest, summarize, lint, a 20 s fuzz smoke run per target
 #   make bench   build and run the benchmarks in bench/ (each prints a ratio against a peer)
 #   make fuzz    build the libFuzzer targets in fuzz/ with clang and run each FUZZ_SECONDS (600; 0: build only)
-#   make lint    catkin_lint, docs/nodes parameter tables vs the code, clang-format check
+#   make lint    catkin_lint, docs/nodes parameter tables vs the code, docs/conventions.md rules, clang-format
 #   make docs    API reference from the public headers (Doxygen) in .ws/docs/html
 SHELL := /bin/bash
 # Debian's python3 must come first: a pyenv python breaks catkin (no catkin_pkg).
@@ -67,6 +67,7 @@ lint:
 	catkin_lint --strict -W1 $(WS)/src/multicam_localization 2>&1 | { grep -v rosdep || true; }; \
 	if [ $${PIPESTATUS[0]} -eq 0 ]; then echo "catkin_lint: clean"; else status=1; fi; \
 	scripts/check-node-docs $(ROOT) || status=1; \
+	scripts/check-conventions $(ROOT) || status=1; \
 	if git ls-files '*.cpp' '*.hpp' '*.h' '*.c' '*.cc' | xargs clang-format --dry-run --Werror; then \
 	  echo "clang-format: $$(git ls-files '*.cpp' '*.hpp' '*.h' '*.c' '*.cc' | wc -l) files formatted"; else status=1; fi; \
 	exit $$status

@@ -128,7 +128,7 @@ int main() {
 
   // ---------------------------------------------------------------- checkerboard, sb_fallback
   {
-    const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 5);
+    const mcl::sim::Lab lab(mcl::sim::LabParams::default_lab(), 5);
     cv::setNumThreads(1);  // after the (parallel) pre-render: thread CPU time is then all the work
     mcl::ingest::JpegDecoder dec;
     const auto jpeg = lab.render_jpeg(0, 0.0);

@@ -42,7 +42,7 @@ std::vector<Pose2D> odometry_poses(const RobotParams& robot, const syn::Run& run
   return out;
 }
 
-FusionEvaluation evaluate(const FusionConfig& cfg, const syn::Run& run) {
+FusionEvaluation evaluate(const FusionParams& cfg, const syn::Run& run) {
   const auto rec = syn::to_records(run);
   return evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
 }
@@ -51,7 +51,7 @@ FusionEvaluation evaluate(const FusionConfig& cfg, const syn::Run& run) {
 
 int main() {
   const RobotParams robot = read_robot_params_file(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   std::printf(
       "bench_fusion: 60 s synthetic drive, config/robot.yaml (slip %.1e m^2/m), ticks 50 Hz,\n"
@@ -64,7 +64,7 @@ int main() {
   double sum_ratio = 0;
   const int seeds = 5;
   for (int s = 1; s <= seeds; ++s) {
-    syn::RunConfig rc;
+    syn::RunParams rc;
     rc.seed = s;
     const auto a = evaluate(cfg, syn::simulate(robot, rc));
     std::printf("%-6d %12.4f %13.4f %15.4f %8.2f %12.4f %.2f\n", s, a.fused_rms_m, a.vision_rms_m, a.odometry_rms_m,
@@ -76,9 +76,9 @@ int main() {
   {
     RobotParams slippery = robot;
     slippery.noise.slip_variance_m2_per_m *= 16.0;
-    FusionConfig c2 = cfg;
+    FusionParams c2 = cfg;
     c2.robot = slippery;
-    syn::RunConfig rc;
+    syn::RunParams rc;
     rc.duration_s = 120.0;
     const auto a = evaluate(c2, syn::simulate(slippery, rc));
     std::printf(
@@ -88,7 +88,7 @@ int main() {
   }
 
   // ---------------------------------------------------------------- cost
-  syn::RunConfig rc;
+  syn::RunParams rc;
   const auto run = syn::simulate(robot, rc);
   const auto odom = odometry_poses(robot, run);
   const int reps = 20;

@@ -31,11 +31,11 @@ using namespace mcl;
 
 int main(int argc, char** argv) {
   const int frames = argc > 1 ? std::atoi(argv[1]) : 100;
-  const std::string spec_text = argc > 2 ? argv[2] : sim::WavedBoardConfig{}.target;
-  auto cfg = sim::LabConfig::default_lab();
+  const std::string spec_text = argc > 2 ? argv[2] : sim::WavedBoardParams{}.target;
+  auto cfg = sim::LabParams::default_lab();
   cfg.render.jpeg_quality = 10;
   const sim::Lab lab(cfg, 1);
-  sim::WavedBoardConfig bc;
+  sim::WavedBoardParams bc;
   bc.target = spec_text;
   const sim::WavedBoard board(lab, bc);
   const int n = lab.num_cameras();

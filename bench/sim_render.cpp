@@ -19,7 +19,7 @@ constexpr auto& per_call = bench::cpu_ms_per_call;  // CPU-ms per call of f, ove
 }  // namespace
 
 int main() {
-  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
+  const mcl::sim::Lab lab(mcl::sim::LabParams::default_lab(), 1);
   cv::setNumThreads(1);  // after the (parallel) static pre-render: CPU time is then one core's work
   const int cams = lab.num_cameras();
   const double fps = 10.0;

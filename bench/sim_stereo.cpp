@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   int frames = 10;
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--frames") == 0) frames = std::max(1, std::atoi(argv[i + 1]));
-  auto cfg = mcl::sim::LabConfig::default_lab();
+  auto cfg = mcl::sim::LabParams::default_lab();
   cfg.stereo.supersampling = 1;
   const mcl::sim::Lab lab1(cfg, 1);
   cfg.stereo.supersampling = 2;

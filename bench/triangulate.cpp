@@ -118,7 +118,7 @@ int main() {
       sigma);
   // The whole pipeline on the simulated default lab at JPEG quality 10 (render -> JPEG -> decode ->
   // blob -> triangulation), against the Cramer-Rao bound of the same rig and measured pixel noise.
-  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
+  const mcl::sim::Lab lab(mcl::sim::LabParams::default_lab(), 1);
   mcl::sim::EvaluationOptions eval;
   eval.frames = 30;
   const auto summary = mcl::sim::summarize_evaluation(lab, mcl::sim::run_evaluation(lab, eval), eval);

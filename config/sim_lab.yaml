@@ -9,7 +9,7 @@ fps: 10.0               # MJPEG frame rate per camera (1..30), as in the lab
 #   synchronized: one shared trigger, exact stamps, no latency, no drops (tests that need exact stamps).
 # The true values are published as ~<camera>/timing/*, each frame's exposure on ~<camera>/frame_truth.
 timing: free-running
-# Appearance (mcl::sim::AppearanceConfig, docs/lab-appearance.md):
+# Appearance (mcl::sim::AppearanceParams, docs/lab-appearance.md):
 #   clean: one steady light, identical cameras, global shutter (the rostests' lab);
 #   lab: per-camera exposure and white balance with auto-exposure drift, a light switched off at
 #     20 s, daylight ramp, specular marker, objects and a walking person in the marker's colour,

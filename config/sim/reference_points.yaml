@@ -1,4 +1,4 @@
-# The six numbered orange reference points of the default simulated lab (mcl::sim::LabConfig::
+# The six numbered orange reference points of the default simulated lab (mcl::sim::LabParams::
 # default_lab), map coordinates in metres: point 1 is the origin, x towards point 2, z up. In a
 # real lab, measure them (or their distance matrix, see docs/lab-setup.md) and write your own file.
 # The floor checkerboard and the four tag36h11 tags of the same lab follow: extrinsic_calibrator's

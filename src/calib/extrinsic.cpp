@@ -233,7 +233,7 @@ void refine_weighted(const PnpPoints& points, const CvCamera& cam, const Eigen::
 }
 
 // The covariance of (C, w), with C = -R(r)^T t the camera centre and w the map-axes rotation of
-// R_map_cam = R(r)^T relative to the solution, from that of (r, t): numerical Jacobian.
+// R_map_camera = R(r)^T relative to the solution, from that of (r, t): numerical Jacobian.
 Eigen::Matrix<double, 6, 6> map_pose_covariance(const Eigen::Vector3d& r, const Eigen::Vector3d& t,
                                                 const Eigen::Matrix<double, 6, 6>& covariance) {
   Eigen::Matrix<double, 6, 1> x;

@@ -64,7 +64,7 @@ Transform from_params(const double* p) {
 
 double rotation_angle_deg(const Eigen::Matrix3d& R) { return Eigen::AngleAxisd(R).angle() * 180.0 / M_PI; }
 
-// Board point -> pixel through T_ref_board, T_ref_cam and the camera's intrinsics.
+// Board point -> pixel through T_ref_board, T_ref_camera and the camera's intrinsics.
 struct Reprojection {
   Reprojection(const cv::Point3f& object, const cv::Point2f& pixel)
       : X(object.x), Y(object.y), Z(object.z), u(pixel.x), v(pixel.y) {}
@@ -104,8 +104,8 @@ void from_intrinsics(const std::array<double, kIntrinsics>& k, camera::CameraCal
 
 struct WorkView {
   int camera, instant;
-  TargetView view;                          // ids as used (turned for a chessboard when needed)
-  std::optional<Transform> T_cam_board[2];  // as detected, and turned by 180 degrees
+  TargetView view;                             // ids as used (turned for a chessboard when needed)
+  std::optional<Transform> T_camera_board[2];  // as detected, and turned by 180 degrees
   bool rejected = false;
 };
 
@@ -120,10 +120,10 @@ TargetView turned(const TargetView& v, const TargetSpec& target) {
 }
 
 double view_rms(const TargetView& v, const std::vector<cv::Point3f>& object, const camera::CameraCalibration& c,
-                const Transform& T_cam_board) {
+                const Transform& T_camera_board) {
   std::vector<cv::Point2f> proj;
-  const Eigen::AngleAxisd aa(T_cam_board.linear());
-  const Eigen::Vector3d r = aa.angle() * aa.axis(), t = T_cam_board.translation();
+  const Eigen::AngleAxisd aa(T_camera_board.linear());
+  const Eigen::Vector3d r = aa.angle() * aa.axis(), t = T_camera_board.translation();
   cv::projectPoints(view_object_points(v, object), cv::Vec3d(r.x(), r.y(), r.z()), cv::Vec3d(t.x(), t.y(), t.z()),
                     cv_K(c), c.D, proj);
   double s = 0;
@@ -263,11 +263,11 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
   for (auto& v : views) {
     if (!usable[v.camera]) continue;
     const auto& cal = sol.cameras[v.camera].calibration;
-    v.T_cam_board[0] = board_pose(v.view, target, cal);
-    if (target.ambiguous_orientation()) v.T_cam_board[1] = board_pose(turned(v.view, target), target, cal);
+    v.T_camera_board[0] = board_pose(v.view, target, cal);
+    if (target.ambiguous_orientation()) v.T_camera_board[1] = board_pose(turned(v.view, target), target, cal);
   }
   views.erase(std::remove_if(views.begin(), views.end(),
-                             [&](const WorkView& v) { return !usable[v.camera] || !v.T_cam_board[0]; }),
+                             [&](const WorkView& v) { return !usable[v.camera] || !v.T_camera_board[0]; }),
               views.end());
 
   // 3. Camera graph: shared instants per pair.
@@ -316,14 +316,14 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
 
   // 4. Strongest spanning tree from the reference (Prim, most shared instants first); each edge's
   // relative pose is the consensus of its instants.
-  std::vector<std::optional<Transform>> T_ref_cam(n);
-  T_ref_cam[ref] = Transform::Identity();
+  std::vector<std::optional<Transform>> T_ref_camera(n);
+  T_ref_camera[ref] = Transform::Identity();
   std::vector<int> order = {ref};
   while (true) {
     int best_a = -1, best_b = -1;
     for (int a : order)
       for (int b = 0; b < n; ++b)
-        if (usable[b] && !T_ref_cam[b] && shared[a][b] > 0 && (best_a < 0 || shared[a][b] > shared[best_a][best_b]))
+        if (usable[b] && !T_ref_camera[b] && shared[a][b] > 0 && (best_a < 0 || shared[a][b] > shared[best_a][best_b]))
           best_a = a, best_b = b;
     if (best_a < 0) break;
     std::vector<Transform> candidates;  // T_a_b
@@ -331,10 +331,10 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
       for (int va : vs)
         for (int vb : vs)
           if (views[va].camera == best_a && views[vb].camera == best_b)
-            for (const auto& Tb : views[vb].T_cam_board)
-              if (Tb) candidates.push_back(*views[va].T_cam_board[0] * Tb->inverse());
+            for (const auto& Tb : views[vb].T_camera_board)
+              if (Tb) candidates.push_back(*views[va].T_camera_board[0] * Tb->inverse());
     const auto T_a_b = consensus(candidates, nullptr);
-    T_ref_cam[best_b] = *T_ref_cam[best_a] * *T_a_b;
+    T_ref_camera[best_b] = *T_ref_camera[best_a] * *T_a_b;
     order.push_back(best_b);
   }
 
@@ -349,15 +349,15 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     int usable_views = 0;
     for (int v : vs) usable_views += usable[views[v].camera];
     if (anchor < 0 || usable_views < 1) continue;
-    const Transform T_ref_board = *T_ref_cam[views[anchor].camera] * *views[anchor].T_cam_board[0];
+    const Transform T_ref_board = *T_ref_camera[views[anchor].camera] * *views[anchor].T_camera_board[0];
     board_params[instant] = to_params(T_ref_board);
     for (int v : vs) {
       auto& w = views[v];
       if (!usable[w.camera] || v == anchor || !target.ambiguous_orientation()) continue;
       const auto& cal = sol.cameras[w.camera].calibration;
-      const Transform T_cam_board = T_ref_cam[w.camera]->inverse() * T_ref_board;
+      const Transform T_camera_board = T_ref_camera[w.camera]->inverse() * T_ref_board;
       const TargetView other = turned(w.view, target);
-      if (view_rms(other, object, cal, T_cam_board) < view_rms(w.view, object, cal, T_cam_board)) w.view = other;
+      if (view_rms(other, object, cal, T_camera_board) < view_rms(w.view, object, cal, T_camera_board)) w.view = other;
     }
   }
 
@@ -365,7 +365,7 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
   std::vector<std::array<double, 6>> cam_params(n);
   std::vector<std::array<double, kIntrinsics>> intr(n);
   for (int c = 0; c < n; ++c)
-    if (usable[c]) cam_params[c] = to_params(*T_ref_cam[c]), intr[c] = to_intrinsics(sol.cameras[c].calibration);
+    if (usable[c]) cam_params[c] = to_params(*T_ref_camera[c]), intr[c] = to_intrinsics(sol.cameras[c].calibration);
   ceres::Solver::Summary summary;
   auto view_used = [&](const WorkView& w) { return usable[w.camera] && !w.rejected && board_params.count(w.instant); };
   std::vector<double> view_rms_px(views.size(), 0.0);
@@ -412,9 +412,9 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
       if (!usable[w.camera] || !board_params.count(w.instant)) continue;
       camera::CameraCalibration cal = sol.cameras[w.camera].calibration;
       from_intrinsics(intr[w.camera], cal);
-      const Transform T_cam_board =
+      const Transform T_camera_board =
           from_params(cam_params[w.camera].data()).inverse() * from_params(board_params[w.instant].data());
-      view_rms_px[k] = view_rms(w.view, object, cal, T_cam_board);
+      view_rms_px[k] = view_rms(w.view, object, cal, T_camera_board);
       if (!w.rejected) used_rms.push_back(view_rms_px[k]);
     }
     if (round >= options.max_rejection_rounds || options.outlier_factor <= 0 || used_rms.empty()) break;
@@ -459,7 +459,7 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     res.solved = true;
     res.rms_px = corners_of[c] ? std::sqrt(res.rms_px / corners_of[c]) : 0.0;
     from_intrinsics(intr[c], res.calibration);
-    res.T_ref_cam = from_params(cam_params[c].data());
+    res.T_ref_camera = from_params(cam_params[c].data());
   }
   sol.rms_px = total_n ? std::sqrt(total_sq / total_n) : 0.0;
   sol.instants = static_cast<int>(instants_used.size());

@@ -141,15 +141,15 @@ std::optional<Eigen::Vector2d> PinholeCamera::undistort_normalized(const Eigen::
   return std::nullopt;
 }
 
-std::optional<Eigen::Vector2d> PinholeCamera::project(const Eigen::Vector3d& p_cam) const {
-  if (!(p_cam.z() > 0) || !p_cam.allFinite()) return std::nullopt;
-  const Eigen::Vector2d xy_d = distort(p_cam.head<2>() / p_cam.z());
+std::optional<Eigen::Vector2d> PinholeCamera::project(const Eigen::Vector3d& p_camera) const {
+  if (!(p_camera.z() > 0) || !p_camera.allFinite()) return std::nullopt;
+  const Eigen::Vector2d xy_d = distort(p_camera.head<2>() / p_camera.z());
   return Eigen::Vector2d(K_(0, 0) * xy_d.x() + K_(0, 1) * xy_d.y() + K_(0, 2), K_(1, 1) * xy_d.y() + K_(1, 2));
 }
 
-Eigen::Matrix<double, 2, 3> PinholeCamera::project_jacobian(const Eigen::Vector3d& p_cam) const {
-  const double z = p_cam.z();
-  const Eigen::Vector2d xy = p_cam.head<2>() / z;
+Eigen::Matrix<double, 2, 3> PinholeCamera::project_jacobian(const Eigen::Vector3d& p_camera) const {
+  const double z = p_camera.z();
+  const Eigen::Vector2d xy = p_camera.head<2>() / z;
   Eigen::Matrix<double, 2, 3> dxy_dp;
   dxy_dp << 1 / z, 0, -xy.x() / z, 0, 1 / z, -xy.y() / z;
   Eigen::Matrix2d Kxy;

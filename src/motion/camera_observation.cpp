@@ -16,13 +16,13 @@ namespace mcl::motion {
 
 namespace {
 
-// Blob centroid of the marker centred at p_cam: its projection plus, for a sphere, the ellipse
+// Blob centroid of the marker centred at p_camera: its projection plus, for a sphere, the ellipse
 // centre's offset.
-std::optional<Eigen::Vector2d> centroid_of(const CameraModel& camera, const Eigen::Vector3d& p_cam) {
-  const auto pixel = camera.camera.project(p_cam);
+std::optional<Eigen::Vector2d> centroid_of(const CameraModel& camera, const Eigen::Vector3d& p_camera) {
+  const auto pixel = camera.camera.project(p_camera);
   if (!pixel) return std::nullopt;
   if (camera.marker_radius_m <= 0.0) return pixel;
-  return *pixel + geometry::sphere_centroid_offset_px(camera.camera, p_cam, camera.marker_radius_m);
+  return *pixel + geometry::sphere_centroid_offset_px(camera.camera, p_camera, camera.marker_radius_m);
 }
 
 std::optional<Eigen::Vector3d> ray_meets_plane(const CameraModel& camera, const Eigen::Vector2d& pixel,
@@ -44,25 +44,25 @@ std::optional<MarkerProjection> project_marker(const CameraModel& camera, const 
   const double c = std::cos(yaw), s = std::sin(yaw);
   MarkerProjection out;
   out.marker_map = Eigen::Vector3d(x + c * o.x() - s * o.y(), y + s * o.x() + c * o.y(), o.z());
-  const Eigen::Matrix3d R_cam_map = camera.T_map_camera.linear().transpose();
-  const Eigen::Vector3d p_cam = R_cam_map * (out.marker_map - camera.T_map_camera.translation());
-  if (!(p_cam.z() > 1e-6)) return std::nullopt;
-  const auto pixel = centroid_of(camera, p_cam);
+  const Eigen::Matrix3d R_camera_map = camera.T_map_camera.linear().transpose();
+  const Eigen::Vector3d p_camera = R_camera_map * (out.marker_map - camera.T_map_camera.translation());
+  if (!(p_camera.z() > 1e-6)) return std::nullopt;
+  const auto pixel = centroid_of(camera, p_camera);
   if (!pixel) return std::nullopt;
   out.pixel = *pixel;
-  Eigen::Matrix<double, 2, 3> J_cam = camera.camera.project_jacobian(p_cam);
+  Eigen::Matrix<double, 2, 3> J_cam = camera.camera.project_jacobian(p_camera);
   if (camera.marker_radius_m > 0.0) {
     // The sphere offset varies slowly with the point: central differences are plenty.
-    const double h = 1e-4 * std::max(1.0, p_cam.norm());
+    const double h = 1e-4 * std::max(1.0, p_camera.norm());
     for (int k = 0; k < 3; ++k) {
       Eigen::Vector3d dp = Eigen::Vector3d::Zero();
       dp[k] = h;
-      J_cam.col(k) += (geometry::sphere_centroid_offset_px(camera.camera, p_cam + dp, camera.marker_radius_m) -
-                       geometry::sphere_centroid_offset_px(camera.camera, p_cam - dp, camera.marker_radius_m)) /
+      J_cam.col(k) += (geometry::sphere_centroid_offset_px(camera.camera, p_camera + dp, camera.marker_radius_m) -
+                       geometry::sphere_centroid_offset_px(camera.camera, p_camera - dp, camera.marker_radius_m)) /
                       (2.0 * h);
     }
   }
-  out.J_point = J_cam * R_cam_map;
+  out.J_point = J_cam * R_camera_map;
   Eigen::Matrix3d dp_dpose = Eigen::Matrix3d::Zero();
   dp_dpose(0, 0) = 1.0;
   dp_dpose(1, 1) = 1.0;
@@ -97,7 +97,7 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
   return fix;
 }
 
-std::string TimeOffsetConfig::validate() const {
+std::string TimeOffsetParams::validate() const {
   std::vector<std::string> problems;
   if (!std::isfinite(initial_offset_s) || std::abs(initial_offset_s) > 10.0)
     problems.push_back("time offset: initial_offset_s must be finite and within 10 s");
@@ -115,7 +115,7 @@ std::string TimeOffsetConfig::validate() const {
   return join_problems(problems);
 }
 
-StampJitterEstimator::StampJitterEstimator(const TimeOffsetConfig& config)
+StampJitterEstimator::StampJitterEstimator(const TimeOffsetParams& config)
     : config_(config), jitter_variance_s2_(config.initial_jitter_s * config.initial_jitter_s) {
   if (const std::string problem = config_.validate(); !problem.empty()) throw std::invalid_argument(problem);
 }
@@ -150,7 +150,7 @@ bool StampJitterEstimator::update(const Eigen::Vector2d& r, const Eigen::Matrix2
   return true;
 }
 
-std::string PixelNoiseConfig::validate() const {
+std::string PixelNoiseParams::validate() const {
   std::vector<std::string> problems;
   if (!(min_scale > 0.0 && min_scale <= 1.0)) problems.push_back("pixel noise: min_scale must be in (0, 1]");
   if (!(max_scale >= 1.0 && max_scale <= 1e4)) problems.push_back("pixel noise: max_scale must be in [1, 1e4]");
@@ -158,7 +158,7 @@ std::string PixelNoiseConfig::validate() const {
   return join_problems(problems);
 }
 
-PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseConfig& config) : config_(config) {
+PixelNoiseScaleEstimator::PixelNoiseScaleEstimator(const PixelNoiseParams& config) : config_(config) {
   if (const std::string problem = config_.validate(); !problem.empty()) throw std::invalid_argument(problem);
 }
 
@@ -264,7 +264,7 @@ double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, doub
   return std::min(max_std_s, std::sqrt(variance));
 }
 
-TimeOffsetConfig warm_started(TimeOffsetConfig timing, const SavedTimeOffset& saved, double age_s) {
+TimeOffsetParams warm_started(TimeOffsetParams timing, const SavedTimeOffset& saved, double age_s) {
   timing.initial_offset_s = saved.time_offset_s;
   timing.initial_std_s = saved_offset_prior_std_s(saved, age_s, timing.random_walk_s_per_sqrt_s, timing.initial_std_s);
   timing.initial_jitter_s = std::clamp(saved.jitter_s, 0.0, timing.max_jitter_s);

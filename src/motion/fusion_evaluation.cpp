@@ -21,7 +21,7 @@ Pose2D interpolate_truth(const std::vector<TruthRecord>& truth, double t) {
           wrap_angle(a.map_base.yaw + alpha * wrap_angle(b.map_base.yaw - a.map_base.yaw))};
 }
 
-FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<TickRecord>& ticks,
+FusionEvaluation evaluate_fusion(const FusionParams& config, const std::vector<TickRecord>& ticks,
                                  const std::vector<FixRecord>& fixes, const std::vector<TruthRecord>& truth,
                                  const EvaluationOptions& options) {
   FusionInputs inputs;
@@ -31,7 +31,7 @@ FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<T
   return evaluate_fusion(config, inputs, options);
 }
 
-FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs,
+FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
                                  const EvaluationOptions& options) {
   const auto& ticks = inputs.ticks;
   const auto& truth = inputs.truth;

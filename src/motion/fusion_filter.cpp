@@ -30,7 +30,7 @@ bool finite_psd(const Eigen::Matrix2d& M) {
 
 }  // namespace
 
-FusionFilter::FusionFilter(const FusionConfig& config) : config_(config), step_noise_robot_(config.robot) {
+FusionFilter::FusionFilter(const FusionParams& config) : config_(config), step_noise_robot_(config.robot) {
   if (const std::string problem = config_.robot.validate(); !problem.empty()) throw std::invalid_argument(problem);
   if (config_.estimate_wheel_scale)
     step_noise_robot_.noise.slip_variance_m2_per_m = config_.robot.noise.random_slip_variance();
@@ -485,7 +485,7 @@ void FusionFilter::prune() {
   while (history_.size() > 1 && history_[1].m.t < cutoff) history_.pop_front();
 }
 
-int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetConfig& timing) {
+int FusionFilter::add_camera(const CameraModel& model, const TimeOffsetParams& timing) {
   if (model.camera.width() <= 0 || model.camera.height() <= 0 || !(model.camera.fx() > 0.0) ||
       !(model.camera.fy() > 0.0))
     throw std::invalid_argument("camera '" + model.name + "': needs a calibrated camera (size > 0, fx, fy > 0)");
@@ -536,8 +536,8 @@ std::optional<FusionFilter::Measurement> FusionFilter::single_view_fix(int camer
   auto fix = marker_from_single_view(model, pixel, cov_px2, config_.robot.marker_offset_m.z());
   if (!fix) return std::nullopt;
   if (model.marker_radius_m > 0.0) {
-    const Eigen::Vector3d p_cam = model.T_map_camera.inverse() * fix->p_map;
-    const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(model.camera, p_cam, model.marker_radius_m);
+    const Eigen::Vector3d p_camera = model.T_map_camera.inverse() * fix->p_map;
+    const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(model.camera, p_camera, model.marker_radius_m);
     if (const auto corrected =
             marker_from_single_view(model, pixel - offset, cov_px2, config_.robot.marker_offset_m.z()))
       fix = corrected;

@@ -4,8 +4,9 @@
 
 namespace mcl::nodelets {
 
-IntrinsicSettings intrinsic_settings_from_config(const multicam_localization::IntrinsicCalibratorConfig& c) {
-  IntrinsicSettings s;
+IntrinsicCalibratorParams intrinsic_calibrator_params_from_config(
+    const multicam_localization::IntrinsicCalibratorConfig& c) {
+  IntrinsicCalibratorParams s;
   s.max_rms_px = c.max_rms_px;
   auto& opt = s.options;
   opt.fix_aspect_ratio = c.fix_aspect_ratio;

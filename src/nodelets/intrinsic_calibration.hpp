@@ -13,12 +13,13 @@
 
 namespace mcl::nodelets {
 
-struct IntrinsicSettings {
+struct IntrinsicCalibratorParams {
   calib::IntrinsicOptions options;
   calib::CollectorOptions collector;
   double max_rms_px = 1.0;
 };
-IntrinsicSettings intrinsic_settings_from_config(const multicam_localization::IntrinsicCalibratorConfig& c);
+IntrinsicCalibratorParams intrinsic_calibrator_params_from_config(
+    const multicam_localization::IntrinsicCalibratorConfig& c);
 
 // name "intrinsic_calibrator", hardware_id camera_name, OK once the coverage is good enough (else
 // WARN "collecting views"), the counts and coverage as values.

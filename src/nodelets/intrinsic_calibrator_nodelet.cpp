@@ -58,7 +58,7 @@ class IntrinsicCalibrator {
   using Config = multicam_localization::IntrinsicCalibratorConfig;
 
   void reconfigure(const Config& c) {
-    const auto settings = intrinsic_settings_from_config(c);
+    const auto settings = intrinsic_calibrator_params_from_config(c);
     std::lock_guard<std::mutex> lock(collector_mutex_);
     collector_->set_options(settings.options, settings.collector);
     max_rms_px_ = settings.max_rms_px;

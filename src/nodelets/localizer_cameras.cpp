@@ -88,7 +88,7 @@ bool LocalizerCameras::refresh_model(Camera& camera, const std::string& frame_id
   }
   model.T_map_camera = ros_glue::from_transform_msg(tf.transform);
   model.marker_radius_m = options_.marker_radius_m;
-  motion::TimeOffsetConfig timing;
+  motion::TimeOffsetParams timing;
   const auto start = options_.time_offsets_s.find(camera.name);
   timing.initial_offset_s = start == options_.time_offsets_s.end() ? 0.0 : start->second;
   timing.initial_std_s = options_.time_offset_std_s;

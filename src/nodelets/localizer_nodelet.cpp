@@ -10,6 +10,7 @@
 #include "multicam_localization/SetPose.h"
 #include "multicam_localization/motion/fusion_filter.hpp"
 #include "multicam_localization/ros/motion_conversions.hpp"
+#include "robot_config_param.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -27,20 +28,17 @@ namespace mcl::nodelets {
 using motion::FusionFilter;
 
 // ~robot_config (robot.yaml) and the filter's parameters; throws saying what is wrong.
-motion::FusionConfig fusion_config_from_params(const ros::NodeHandle& pnh) {
-  std::string robot_config;
-  if (!pnh.getParam("robot_config", robot_config))
-    throw std::invalid_argument("set ~robot_config to the robot parameters file (config/robot.yaml)");
-  motion::FusionConfig config;
-  config.robot = motion::read_robot_params_file(robot_config);
-  ros_glue::read_fusion_params(pnh, config);
-  return config;
+motion::FusionParams fusion_params_from_params(const ros::NodeHandle& pnh) {
+  motion::FusionParams params;
+  params.robot = robot_params_from_param(pnh);
+  ros_glue::read_fusion_params(pnh, params);
+  return params;
 }
 
 class Localizer {
  public:
   Localizer(ros::NodeHandle& nh, ros::NodeHandle& pnh)
-      : filter_(fusion_config_from_params(pnh)),
+      : filter_(fusion_params_from_params(pnh)),
         cameras_(nh, read_localizer_camera_options(pnh), filter_, nullptr),
         updater_(nh, pnh, pnh.getNamespace()) {
     pnh.param<std::string>("map_frame", map_frame_, "map");

@@ -166,7 +166,7 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
       inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
       const cv::Mat bgr = cv_bridge::toCvShare(anchor_image, "bgr8")->image;
       const auto a = calib::solve_camera_from_image("all", bgr, sol.cameras[anchor_index].calibration, inputs);
-      T_map_ref = a.pose.T_camera_map.inverse() * sol.cameras[anchor_index].T_ref_cam.inverse();
+      T_map_ref = a.pose.T_camera_map.inverse() * sol.cameras[anchor_index].T_ref_camera.inverse();
     } catch (const std::exception& e) {
       return fail(res, "anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() +
                            " (nothing published or saved)");
@@ -182,7 +182,7 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     rc.frame_id = (infos_[i] && !infos_[i]->header.frame_id.empty()) ? infos_[i]->header.frame_id : r.name + "_optical";
     rc.view.name = r.name;
     rc.view.camera = r.calibration.pinhole();
-    rc.view.T_map_camera = T_map_ref * r.T_ref_cam;
+    rc.view.T_map_camera = T_map_ref * r.T_ref_camera;
     const Eigen::Matrix3d R = T_map_ref.linear();
     rc.view.pose_covariance.block<3, 3>(0, 0) = R * r.translation_sd_m.cwiseAbs2().asDiagonal() * R.transpose();
     const Eigen::Vector3d rot = r.rotation_sd_deg * M_PI / 180.0;

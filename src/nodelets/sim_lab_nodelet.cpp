@@ -46,7 +46,7 @@ class SimLab {
     lab_ = std::make_unique<sim::Lab>(opt_.lab, opt_.seed);
     // ~waved_board: a person waving a calibration board (rig target spec; "" = none).
     if (const auto board = pnh.param<std::string>("waved_board", ""); !board.empty()) {
-      sim::WavedBoardConfig bc;
+      sim::WavedBoardParams bc;
       if (board != "default") bc.target = board;
       board_ = std::make_unique<sim::WavedBoard>(*lab_, bc);
     }

@@ -11,7 +11,7 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   SimLabOptions o;
   // The camera count first: everything per camera (timing, appearance) follows the list.
   try {
-    o.lab = sim::LabConfig::default_lab(pnh.param("num_cameras", 4));
+    o.lab = sim::LabParams::default_lab(pnh.param("num_cameras", 4));
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("~num_cameras: ") + e.what());
   }

@@ -16,7 +16,7 @@
 namespace mcl::nodelets {
 
 struct SimLabOptions {
-  sim::LabConfig lab = sim::LabConfig::default_lab();       // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
+  sim::LabParams lab = sim::LabParams::default_lab();       // + ~jpeg_quality, ~noise_sigma, ~exposure_s,
                                                             // ~wheel_slip_sigma, ~tick_noise, ~undistorted,
                                                             // ~stereo, ~stereo_supersampling, ~timing, ~fps,
                                                             // ~speed_mps, ~blind_all_but, ~blind_from_s,

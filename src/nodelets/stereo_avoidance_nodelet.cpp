@@ -211,10 +211,10 @@ void StereoAvoidance::update_ground_plane(const std::string& camera_frame) {
   try {
     const Eigen::Isometry3d T_g_camera =
         tf2::transformToEigen(tf_buffer_->lookupTransform(ground_frame_, camera_frame, ros::Time(0)));
-    cv::Matx33d R_g_cam;
-    cv::eigen2cv(Eigen::Matrix3d(T_g_camera.linear()), R_g_cam);
+    cv::Matx33d R_g_camera;
+    cv::eigen2cv(Eigen::Matrix3d(T_g_camera.linear()), R_g_camera);
     const Eigen::Vector3d t = T_g_camera.translation();
-    grid_->set_ground_plane(stereo::ground_plane_from_camera_pose(R_g_cam, cv::Vec3d(t.x(), t.y(), t.z()),
+    grid_->set_ground_plane(stereo::ground_plane_from_camera_pose(R_g_camera, cv::Vec3d(t.x(), t.y(), t.z()),
                                                                   cv::Matx33d(left_info_.R.data())));
     ROS_INFO("stereo_avoidance: floor removal on: %s is %.3f m above the floor of %s", camera_frame.c_str(), t.z(),
              ground_frame_.c_str());

@@ -12,7 +12,7 @@
 #include "multicam_localization/ros/param_checks.hpp"
 #include "multicam_localization/ros/time_offset_params.hpp"
 #include "multicam_localization/ros/triangulation_conversions.hpp"
-#include "triangulator_settings.hpp"
+#include "triangulator_params.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
@@ -84,9 +84,9 @@ class Triangulator {
   using Config = multicam_localization::TriangulatorConfig;
 
   void reconfigure(const Config& c) {
-    TriangulatorSettings t;
+    TriangulatorParams t;
     try {
-      t = triangulator_settings_from_config(c, options_);
+      t = triangulator_params_from_config(c, options_);
     } catch (const std::invalid_argument& e) {
       last_error_ = e.what();
       ROS_ERROR_STREAM("triangulator: " << last_error_);

@@ -6,6 +6,7 @@
 #include "multicam_localization/motion/diff_drive_odometry.hpp"
 #include "multicam_localization/ros/motion_conversions.hpp"
 #include "multicam_localization/ros/param_checks.hpp"
+#include "robot_config_param.hpp"
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <diagnostic_updater/update_functions.h>
@@ -16,14 +17,6 @@
 #include <pluginlib/class_list_macros.hpp>
 
 namespace mcl::nodelets {
-
-// The robot parameters file ~robot_config names; throws saying what is wrong.
-motion::RobotParams robot_params_from_param(const ros::NodeHandle& pnh) {
-  std::string robot_config;
-  if (!pnh.getParam("robot_config", robot_config))
-    throw std::invalid_argument("set ~robot_config to the robot parameters file (config/robot.yaml)");
-  return motion::read_robot_params_file(robot_config);
-}
 
 class WheelOdometry {
  public:

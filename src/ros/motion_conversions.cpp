@@ -92,7 +92,7 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
   return fix;
 }
 
-void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config) {
+void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionParams& config) {
   // Each checked by name against its range (ros::param would take NaN or "fast" silently).
   config.history_length_s = checked_double_param(pnh, "history_length_s", config.history_length_s, 0.0, 60.0);
   config.mahalanobis_threshold =

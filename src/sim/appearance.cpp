@@ -1,6 +1,6 @@
 #include "multicam_localization/sim/appearance.hpp"
 
-#include "multicam_localization/sim/lab_config.hpp"
+#include "multicam_localization/sim/lab_params.hpp"
 #include "sim_random.hpp"
 
 #include <algorithm>
@@ -29,7 +29,7 @@ bool Walker::position(double t, Eigen::Vector2d& p) const {
   return true;
 }
 
-std::string AppearanceConfig::validate() const {
+std::string AppearanceParams::validate() const {
   std::ostringstream err;
   if (!(exposure_gain_sd >= 0 && white_balance_sd >= 0 && ae_drift_amplitude >= 0 && ae_drift_amplitude < 1))
     err << "appearance: exposure_gain_sd, white_balance_sd >= 0 and ae_drift_amplitude in [0, 1); ";
@@ -53,7 +53,7 @@ const std::vector<std::string>& appearance_part_names() {
   return names;
 }
 
-void remove_appearance_parts(AppearanceConfig& a, const std::vector<std::string>& parts) {
+void remove_appearance_parts(AppearanceParams& a, const std::vector<std::string>& parts) {
   const auto& valid = appearance_part_names();
   for (const auto& p : parts) {
     if (std::find(valid.begin(), valid.end(), p) != valid.end()) continue;
@@ -79,8 +79,8 @@ void remove_appearance_parts(AppearanceConfig& a, const std::vector<std::string>
   if (has("rolling-shutter")) a.rolling_shutter_readout_s = 0.0;
 }
 
-AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig& lab) {
-  AppearanceConfig a;
+AppearanceParams appearance_for_preset(AppearancePreset preset, const LabParams& lab) {
+  AppearanceParams a;
   a.preset = preset;
   if (preset == AppearancePreset::kClean) return a;
   // Cameras: Pi cameras with auto-exposure and auto white balance, each settled a bit differently.
@@ -155,7 +155,7 @@ AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig&
   return a;
 }
 
-double light_level(const AppearanceConfig& a, double t) {
+double light_level(const AppearanceParams& a, double t) {
   double level = 1.0 + a.daylight_ramp_per_s * t;
   if (a.light_step_s > 0 && t >= a.light_step_s) level *= a.light_step_factor;
   return std::clamp(level, 0.2, 2.0);
@@ -165,7 +165,7 @@ namespace {
 
 // The light level the auto-exposure has adapted to: light_level through a first-order lag (the
 // ramp is slow enough to pass unlagged).
-double adapted_level(const AppearanceConfig& a, double t) {
+double adapted_level(const AppearanceParams& a, double t) {
   double level = 1.0 + a.daylight_ramp_per_s * t;
   if (a.light_step_s > 0 && t >= a.light_step_s)
     level *= a.light_step_factor + (1 - a.light_step_factor) * std::exp(-(t - a.light_step_s) / a.ae_time_constant_s);
@@ -174,7 +174,7 @@ double adapted_level(const AppearanceConfig& a, double t) {
 
 }  // namespace
 
-Eigen::Vector3d camera_gain_bgr(const AppearanceConfig& a, int camera, double t, uint64_t seed) {
+Eigen::Vector3d camera_gain_bgr(const AppearanceParams& a, int camera, double t, uint64_t seed) {
   if (!a.enabled()) return Eigen::Vector3d::Ones();
   const auto cam = static_cast<uint64_t>(camera);
   const double gain = std::exp(a.exposure_gain_sd * detail::gaussian(seed, 0xa1u, cam, 0));

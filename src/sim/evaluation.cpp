@@ -64,7 +64,7 @@ motion::RobotParams robot_params_of(const Lab& lab, double slip_variance_m2_per_
   return p;
 }
 
-detect::BlobDetectorParams marker_blob_params(const LabConfig& config) {
+detect::BlobDetectorParams marker_blob_params(const LabParams& config) {
   const Eigen::Vector3d& bgr = config.robot.marker_bgr;
   cv::Mat px(1, 1, CV_8UC3, cv::Scalar(bgr.x(), bgr.y(), bgr.z())), hsv;
   cv::cvtColor(px, hsv, cv::COLOR_BGR2HSV);
@@ -106,9 +106,9 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
     for (int c = 0; c < n; ++c) {
       CameraSample& s = f.cameras[c];
       s.visible = lab.marker_visible(c, f.t_s);
-      const Eigen::Vector3d p_cam = geometry::invert(views[c].T_map_camera) * f.truth_m;
-      if (const auto uv = views[c].camera.project(p_cam)) s.true_pixel = *uv;
-      s.sphere_offset_px = geometry::sphere_centroid_offset_px(views[c].camera, p_cam, radius);
+      const Eigen::Vector3d p_camera = geometry::invert(views[c].T_map_camera) * f.truth_m;
+      if (const auto uv = views[c].camera.project(p_camera)) s.true_pixel = *uv;
+      s.sphere_offset_px = geometry::sphere_centroid_offset_px(views[c].camera, p_camera, radius);
       const cv::Mat image = decoder.decode(lab.render_jpeg(c, f.t_s));
       detect::ObservationSet set = detector.detect(image);
       set.camera_name = views[c].name;

@@ -216,7 +216,7 @@ struct Lab::Scene {
 
 // ------------------------------------------------------------------------------------------ camera
 struct Lab::CameraData {
-  CameraConfig cfg;
+  LabCamera cfg;
   camera::CameraCalibration calib;
   camera::PinholeCamera pinhole;
   geometry::Transform T_map_camera;
@@ -363,7 +363,7 @@ void paint_floor(FloorCanvas& f, int tw, int th, cv::RNG& rng) {
 }
 
 // A checkerboard: white paper with black squares.
-void paint_board(FloorCanvas& f, const CheckerboardConfig& b) {
+void paint_board(FloorCanvas& f, const FloorCheckerboard& b) {
   const double s = b.square_size_m, m = b.margin_m;
   const Eigen::Vector2d ex(std::cos(b.yaw_rad), std::sin(b.yaw_rad)), ey(-std::sin(b.yaw_rad), std::cos(b.yaw_rad));
   const double bx0 = -s - m, bx1 = b.cols * s + m, by0 = -s - m, by1 = b.rows * s + m;
@@ -389,7 +389,7 @@ void paint_board(FloorCanvas& f, const CheckerboardConfig& b) {
 
 // AprilTags (tag36h11 bitmaps from libapriltag) on white paper with one extra cell of margin; returns
 // each tag's truth.
-std::vector<TagTruth> paint_tags(FloorCanvas& f, const std::vector<TagConfig>& tags) {
+std::vector<TagTruth> paint_tags(FloorCanvas& f, const std::vector<FloorTag>& tags) {
   std::vector<TagTruth> truths;
   if (tags.empty()) return truths;
   apriltag_family_t* family = tag36h11_create();
@@ -435,7 +435,7 @@ std::vector<TagTruth> paint_tags(FloorCanvas& f, const std::vector<TagConfig>& t
 }
 
 // Reference points: orange discs with their number printed beside them, away from the room centre.
-void paint_reference_points(FloorCanvas& f, const LabConfig& config) {
+void paint_reference_points(FloorCanvas& f, const LabParams& config) {
   const double r = config.reference_point_radius_m;
   const Eigen::Vector3d& orange = config.reference_point_bgr;
   const Eigen::Vector2d centre = config.floor_centre();
@@ -469,7 +469,7 @@ void paint_reference_points(FloorCanvas& f, const LabConfig& config) {
 // ------------------------------------------------------------------------------------------ lab
 Lab::~Lab() = default;
 
-Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(seed), robot_(config_.robot, seed) {
+Lab::Lab(LabParams config, uint64_t seed) : config_(std::move(config)), seed_(seed), robot_(config_.robot, seed) {
   std::string problem = config_.validate();
   if (problem.empty()) {
     config_.resolve_timing(seed_);
@@ -528,7 +528,7 @@ Lab::Lab(LabConfig config, uint64_t seed) : config_(std::move(config)), seed_(se
   for (const auto& cc : config_.cameras) cameras_.push_back(render_static_camera(cc));
 }
 
-std::unique_ptr<Lab::CameraData> Lab::render_static_camera(const CameraConfig& cc) const {
+std::unique_ptr<Lab::CameraData> Lab::render_static_camera(const LabCamera& cc) const {
   // Rays, the static image (supersampled, vignetted) and the static depth of one camera.
   const Scene& sc = *scene_;
   const auto& rc = config_.render;
@@ -624,12 +624,12 @@ std::vector<Eigen::Vector3d> Lab::board_corners() const {
 bool Lab::marker_visible(int camera, double t, double margin_px) const {
   const auto& c = cam(camera);
   if (config_.one_camera_stretch.blinds(c.cfg.name, t)) return false;
-  const Eigen::Vector3d p_cam = c.T_map_camera.inverse() * robot_.marker_in_map(t);
-  const auto uv = c.pinhole.project(p_cam);
+  const Eigen::Vector3d p_camera = c.T_map_camera.inverse() * robot_.marker_in_map(t);
+  const auto uv = c.pinhole.project(p_camera);
   if (!uv || !c.pinhole.in_image(*uv, margin_px)) return false;
   const int u = std::clamp(static_cast<int>(std::lround(uv->x())), 0, c.cfg.width - 1);
   const int v = std::clamp(static_cast<int>(std::lround(uv->y())), 0, c.cfg.height - 1);
-  if (!(c.depth.at<float>(v, u) > p_cam.z())) return false;
+  if (!(c.depth.at<float>(v, u) > p_camera.z())) return false;
   // People walking between the camera and the marker.
   const Eigen::Vector3d o = c.T_map_camera.translation(), d = robot_.marker_in_map(t) - o;
   for (const auto& w : config_.appearance.walkers) {
@@ -709,7 +709,7 @@ struct RobotGeometry {
 };
 
 // The robot's shapes and colours in base_link; light_base: the light's direction in base_link.
-RobotGeometry robot_geometry(const RobotConfig& rcfg, const RenderConfig& render, const AppearanceConfig& appearance,
+RobotGeometry robot_geometry(const LabRobot& rcfg, const RenderParams& render, const AppearanceParams& appearance,
                              const Eigen::Vector3d& light_base) {
   RobotGeometry g;
   g.hx = rcfg.base_length_m / 2;
@@ -740,9 +740,9 @@ std::optional<std::array<int, 4>> robot_image_box(const camera::PinholeCamera& p
   double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
   for (int k = 0; k < 8; ++k) {
     const Eigen::Vector3d p_base((k & 1) ? rxy : -rxy, (k & 2) ? rxy : -rxy, (k & 4) ? g.zc + g.rs : 0.0);
-    const Eigen::Vector3d p_cam = T_camera_map * (T_map_base * p_base);
-    if (p_cam.z() < 0.05) return std::array<int, 4>{0, 0, W - 1, H - 1};
-    const auto uv = pinhole.project(p_cam);
+    const Eigen::Vector3d p_camera = T_camera_map * (T_map_base * p_base);
+    if (p_camera.z() < 0.05) return std::array<int, 4>{0, 0, W - 1, H - 1};
+    const auto uv = pinhole.project(p_camera);
     if (!uv) return std::array<int, 4>{0, 0, W - 1, H - 1};
     u0 = std::min(u0, uv->x());
     u1 = std::max(u1, uv->x());
@@ -858,10 +858,10 @@ void Lab::draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& de
     double u0 = kInf, v0 = kInf, u1 = -kInf, v1 = -kInf;
     bool full = false;
     for (int k = 0; k < 8 && !full; ++k) {
-      const Eigen::Vector3d p_cam =
+      const Eigen::Vector3d p_camera =
           T_camera_map *
           Eigen::Vector3d(mid.x() + ((k & 1) ? r : -r), mid.y() + ((k & 2) ? r : -r), (k & 4) ? w.body.height_m : 0.0);
-      const auto uv = p_cam.z() > 0.05 ? c.pinhole.project(p_cam) : std::nullopt;
+      const auto uv = p_camera.z() > 0.05 ? c.pinhole.project(p_camera) : std::nullopt;
       if (!uv) {
         full = true;
         break;

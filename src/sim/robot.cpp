@@ -116,7 +116,7 @@ RobotState DiffDriveRobot::advance(const Piece& piece, double dt, double half_ax
   return s;
 }
 
-DiffDriveRobot::DiffDriveRobot(RobotConfig config, uint64_t seed) : config_(std::move(config)), seed_(seed) {
+DiffDriveRobot::DiffDriveRobot(LabRobot config, uint64_t seed) : config_(std::move(config)), seed_(seed) {
   const auto& c = config_;
   if (!(c.drive.wheel_radius_m > 0.0) || !(c.drive.axle_length_m > 0.0) || c.drive.ticks_per_rev <= 0) {
     throw std::invalid_argument("robot: wheel_radius_m, axle_length_m and ticks_per_rev must be positive");

@@ -129,7 +129,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   tick_timing.rate_hz = options.tick_rate_hz;
   tick_timing.stall_probability = options.tick_stall_probability;
   const motion::FusionInputs run = lab_ticks_and_truth(lab, wheel_tick_times(tick_timing, t0, t1, options.timing_seed));
-  motion::FusionConfig config;
+  motion::FusionParams config;
   config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
   config.estimate_wheel_scale = options.estimate_wheel_scale;
   config.pixel_noise.adapt = options.adapt_pixel_noise;

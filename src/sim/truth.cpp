@@ -19,7 +19,7 @@ nlohmann::json transform_json(const Eigen::Isometry3d& T) {
 }
 
 nlohmann::json static_truth_json(const Lab& lab) {
-  const LabConfig& cfg = lab.config();
+  const LabParams& cfg = lab.config();
   nlohmann::json cams = nlohmann::json::array();
   for (int i = 0; i < lab.num_cameras(); ++i) {
     const auto& cal = lab.calibration(i);

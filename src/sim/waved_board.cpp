@@ -24,7 +24,7 @@ float sample(const cv::Mat& tex, double x, double y) {
 
 }  // namespace
 
-WavedBoard::WavedBoard(const Lab& lab, WavedBoardConfig config)
+WavedBoard::WavedBoard(const Lab& lab, WavedBoardParams config)
     : lab_(lab), config_(std::move(config)), target_(calib::TargetSpec::parse(config_.target)) {
   if (config_.supersampling < 1 || config_.supersampling > 8)
     throw std::invalid_argument("waved board: supersampling must be 1..8");
@@ -91,7 +91,7 @@ geometry::Transform WavedBoard::T_map_board(double t) const {
 void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
   const auto& cal = lab_.calibration(camera);
   const geometry::Transform T_map_camera = lab_.T_map_camera(camera);
-  const geometry::Transform T_cam_board = T_map_camera.inverse() * T_map_board(t);
+  const geometry::Transform T_camera_board = T_map_camera.inverse() * T_map_board(t);
   const cv::Size2d size = target_.board_size_m();
   const double ppm = config_.px_per_m;
   // The texture's outer rectangle in board coordinates (inverse of the affine texture_m).
@@ -104,9 +104,9 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
     const Eigen::Vector2d tex((k & 1) ? size.width + margin_m : -margin_m,
                               (k & 2) ? size.height + margin_m : -margin_m);
     const Eigen::Vector2d b = Ainv * (tex - Eigen::Vector2d(o.x, o.y));
-    const Eigen::Vector3d p_cam = T_cam_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
-    if (p_cam.z() < 0.1) return;  // a board this close to or behind the camera: not drawn
-    const auto uv = lab_.project(camera, T_map_camera * p_cam);
+    const Eigen::Vector3d p_camera = T_camera_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
+    if (p_camera.z() < 0.1) return;  // a board this close to or behind the camera: not drawn
+    const auto uv = lab_.project(camera, T_map_camera * p_camera);
     if (!uv) return;
     u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
   }
@@ -116,8 +116,8 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
             bv1 = std::min(cal.height - 1, static_cast<int>(std::ceil(v1)) + 3);
   if (bu0 > bu1 || bv0 > bv1) return;
   // Plane in the camera frame: n . p = d.
-  const Eigen::Vector3d n = T_cam_board.linear().col(2);
-  const double d = n.dot(T_cam_board.translation());
+  const Eigen::Vector3d n = T_camera_board.linear().col(2);
+  const double d = n.dot(T_camera_board.translation());
   const bool printed_side_z_in = target_.kind != calib::TargetKind::aprilgrid;
   // The camera (origin) on the printed side: for z into the board the origin is at -z (d > 0).
   const bool front = printed_side_z_in ? d > 0 : d < 0;
@@ -129,8 +129,8 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
     ++level;
   const cv::Mat& tex = texture_levels_[level];
   const double scale = 1.0 / (1 << level);
-  const Eigen::Matrix3d R_bc = T_cam_board.linear().transpose();
-  const Eigen::Vector3d t_bc = -R_bc * T_cam_board.translation();
+  const Eigen::Matrix3d R_bc = T_camera_board.linear().transpose();
+  const Eigen::Vector3d t_bc = -R_bc * T_camera_board.translation();
   const cv::Mat& depth = lab_.static_depth(camera);
   const cv::Mat& rays = rays_[camera];
   const int S = config_.supersampling;

@@ -32,9 +32,9 @@ GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d&
   return g;
 }
 
-GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_cam, const cv::Vec3d& t_g_cam,
-                                          const cv::Matx33d& R_rect_cam) {
-  return ground_plane_from_pose(R_g_cam * R_rect_cam.t(), t_g_cam);
+GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_cam,
+                                          const cv::Matx33d& R_rect_camera) {
+  return ground_plane_from_pose(R_g_camera * R_rect_camera.t(), t_g_cam);
 }
 
 cv::Rect grid_cell(const cv::Rect& area, int index) {

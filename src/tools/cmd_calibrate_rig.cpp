@@ -195,7 +195,7 @@ std::optional<RigAnchor> anchor_rig(const ParsedArgs& args, const std::vector<Ca
   in.blobs = calib::default_reference_blob_params();
   in.tags = calib::default_tag_params();
   const auto anchor = calib::solve_camera_from_image("all", image, sol.cameras[k].calibration, in);
-  return RigAnchor{anchor.pose.T_camera_map.inverse() * sol.cameras[k].T_ref_cam.inverse(),
+  return RigAnchor{anchor.pose.T_camera_map.inverse() * sol.cameras[k].T_ref_camera.inverse(),
                    {{"camera", name},
                     {"method", anchor.method},
                     {"rms_px", anchor.pose.rms_px},
@@ -227,7 +227,7 @@ nlohmann::json write_rig_files(const calib::RigSolution& sol, const calib::Targe
     rc.frame_id = r.name + "_optical";
     rc.view.name = r.name;
     rc.view.camera = r.calibration.pinhole();
-    rc.view.T_map_camera = T_map_ref * r.T_ref_cam;
+    rc.view.T_map_camera = T_map_ref * r.T_ref_camera;
     const Eigen::Matrix3d R = T_map_ref.linear();
     const Eigen::Vector3d rot_sd_rad = r.rotation_sd_deg * M_PI / 180.0;
     rc.view.pose_covariance.block<3, 3>(0, 0) = R * r.translation_sd_m.cwiseAbs2().asDiagonal() * R.transpose();
@@ -238,7 +238,7 @@ nlohmann::json write_rig_files(const calib::RigSolution& sol, const calib::Targe
     cj.update({{"views", r.views},
                {"rejected_views", r.rejected_views},
                {"rms_px", r.rms_px},
-               {"T_ref_cam", transform_json(r.T_ref_cam)},
+               {"T_ref_cam", transform_json(r.T_ref_camera)},
                {"translation_sd_m", {r.translation_sd_m.x(), r.translation_sd_m.y(), r.translation_sd_m.z()}},
                {"rotation_sd_deg", {r.rotation_sd_deg.x(), r.rotation_sd_deg.y(), r.rotation_sd_deg.z()}},
                {"intrinsics", r.intrinsics_estimated ? "estimated" : (refine_intrinsics ? "given+refined" : "given")},

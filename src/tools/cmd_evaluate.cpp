@@ -15,8 +15,8 @@ namespace {
 
 // The lab (default appearance `lab`, the evaluation's frame rate, the lab options) and the
 // evaluation's frames from the command line. Throws UsageError naming a bad option.
-mcl::sim::LabConfig evaluation_lab(const mcl::tools::ParsedArgs& args, mcl::sim::EvaluationOptions& options) {
-  mcl::sim::LabConfig config = mcl::tools::default_lab_from_args(args);
+mcl::sim::LabParams evaluation_lab(const mcl::tools::ParsedArgs& args, mcl::sim::EvaluationOptions& options) {
+  mcl::sim::LabParams config = mcl::tools::default_lab_from_args(args);
   // A lab that looks like a lab unless --appearance clean: light, exposure, distractors, occluders,
   // rolling shutter (docs/lab-appearance.md).
   config.set_appearance(mcl::sim::AppearancePreset::kLab);

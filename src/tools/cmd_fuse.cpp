@@ -10,7 +10,7 @@
 namespace {
 
 int run_fuse(const mcl::tools::ParsedArgs& args) {
-  mcl::motion::FusionConfig config;
+  mcl::motion::FusionParams config;
   config.robot = mcl::motion::read_robot_params_file(args.get("robot", "config/robot.yaml"));
   config.history_length_s = args.get_double("history", config.history_length_s);
   config.mahalanobis_threshold = args.get_double("gate", config.mahalanobis_threshold);

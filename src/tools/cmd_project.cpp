@@ -46,16 +46,16 @@ int run_project(const mcl::tools::ParsedArgs& args) {
   for (size_t i = 0; i < points.size(); ++i) {
     const auto& p = points[i];
     if (!p.is_array() || p.size() != 3) throw std::runtime_error("point " + std::to_string(i) + " is not [x, y, z]");
-    const Eigen::Vector3d p_cam =
+    const Eigen::Vector3d p_camera =
         T_camera_world * Eigen::Vector3d(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
-    const auto uv = camera.project(p_cam);
+    const auto uv = camera.project(p_camera);
     nlohmann::json entry;
     if (uv) {
       const bool inside = camera.in_image(*uv);
       visible += inside ? 1 : 0;
-      entry = {{"u_px", uv->x()}, {"v_px", uv->y()}, {"depth_m", p_cam.z()}, {"in_image", inside}};
+      entry = {{"u_px", uv->x()}, {"v_px", uv->y()}, {"depth_m", p_camera.z()}, {"in_image", inside}};
     } else {
-      entry = {{"u_px", nullptr}, {"v_px", nullptr}, {"depth_m", p_cam.z()}, {"in_image", false}};
+      entry = {{"u_px", nullptr}, {"v_px", nullptr}, {"depth_m", p_camera.z()}, {"in_image", false}};
     }
     pixels.push_back(entry);
   }

@@ -30,7 +30,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-mcl::sim::LabConfig config_from_args(const mcl::tools::ParsedArgs& args, double fps) {
+mcl::sim::LabParams config_from_args(const mcl::tools::ParsedArgs& args, double fps) {
   auto cfg = mcl::tools::default_lab_from_args(args);
   cfg.fps = fps;
   mcl::tools::apply_lab_args(args, cfg);
@@ -241,7 +241,7 @@ int run_sim(const mcl::tools::ParsedArgs& args) {
   const mcl::sim::Lab lab(config_from_args(args, fps), static_cast<uint64_t>(seed));
   std::optional<mcl::sim::WavedBoard> board;  // a person waving a calibration board (rig calibration)
   if (args.has("waved-board")) {
-    mcl::sim::WavedBoardConfig bc;
+    mcl::sim::WavedBoardParams bc;
     if (args.get("waved-board") != "default") bc.target = args.get("waved-board");
     try {
       board.emplace(lab, bc);

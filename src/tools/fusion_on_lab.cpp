@@ -14,7 +14,7 @@ motion::FusionEvaluation evaluate_fusion_on_lab(const sim::Lab& lab, const std::
   motion::FusionInputs inputs = sim::lab_ticks_and_truth(lab, t0_s, t1_s, options.tick_rate_hz);
   inputs.fixes = fixes_in;
   for (auto& f : inputs.fixes) f.arrival_t = f.t + options.latency_s;
-  motion::FusionConfig config;
+  motion::FusionParams config;
   config.robot = sim::robot_params_of(lab, options.slip_variance_m2_per_m);
   return motion::evaluate_fusion(config, inputs);
 }

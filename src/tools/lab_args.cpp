@@ -15,18 +15,18 @@ const char* const kLabArgsUsage =
     "[--speed-mps V] "
     "[--blind-all-but CAM [--blind-from S] [--blind-until S]]";
 
-sim::LabConfig default_lab_from_args(const ParsedArgs& args) {
+sim::LabParams default_lab_from_args(const ParsedArgs& args) {
   const long n = args.get_int("cameras", 4);
   try {
     // Clamped to int (not to the lab's range: default_lab checks that and says so).
-    return sim::LabConfig::default_lab(
+    return sim::LabParams::default_lab(
         static_cast<int>(std::clamp<long>(n, std::numeric_limits<int>::min(), std::numeric_limits<int>::max())));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--cameras: ") + e.what());
   }
 }
 
-void apply_lab_args(const ParsedArgs& args, sim::LabConfig& config) {
+void apply_lab_args(const ParsedArgs& args, sim::LabParams& config) {
   // The robot's drive and marker offset from the file the nodes read (config/robot.yaml).
   if (args.has("robot")) {
     try {
@@ -89,7 +89,7 @@ std::vector<OptionSpec> lab_arg_specs() {
   std::string part_names;
   for (const auto& name : sim::appearance_part_names()) part_names += (part_names.empty() ? "" : ", ") + name;
   return {{"cameras", "N",
-           "cameras in the simulated lab, 1.." + std::to_string(sim::LabConfig::kMaxDefaultCameras) +
+           "cameras in the simulated lab, 1.." + std::to_string(sim::LabParams::kMaxDefaultCameras) +
                " (default 4, cam1..cam4 in the corners; cam5..cam8 in the middles of the walls)"},
           {"robot", "FILE",
            "the robot's drive and marker offset from this robot.yaml (the file the nodes read; default: the lab "

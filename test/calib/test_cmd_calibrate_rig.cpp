@@ -68,7 +68,7 @@ TEST(CmdCalibrateRig, OpenCvPairsAgreeWithCalibrateStereo) {
       run_mcloc("calibrate-stereo --board 9x6 --square 0.025 --left" + left_list + " --right" + right_list + " --json");
   ASSERT_EQ(st.exit_code, 0) << st.out;
   const auto s = nlohmann::json::parse(st.out);
-  // calibrate-stereo: p_right = R p_left + T. calibrate-rig: p_left = T_ref_cam p_right.
+  // calibrate-stereo: p_right = R p_left + T. calibrate-rig: p_left = T_ref_camera p_right.
   Eigen::Matrix3d R;
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) R(r, c) = s["R"][r][c];

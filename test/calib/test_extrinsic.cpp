@@ -30,9 +30,9 @@ geo::Transform look_at(const Eigen::Vector3d& centre, const Eigen::Vector3d& tar
   const Eigen::Vector3d z = (target - centre).normalized();
   const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
   const Eigen::Vector3d y = z.cross(x);
-  Eigen::Matrix3d R_map_cam;
-  R_map_cam << x, y, z;
-  return geo::invert(geo::make_transform(R_map_cam, centre));
+  Eigen::Matrix3d R_map_camera;
+  R_map_camera << x, y, z;
+  return geo::invert(geo::make_transform(R_map_camera, centre));
 }
 
 std::vector<Eigen::Vector2d> project_all(const mcl::camera::CameraCalibration& c, const geo::Transform& T_camera_map,

@@ -20,7 +20,7 @@ namespace {
 
 struct TrueCamera {
   mcl::camera::CameraCalibration calib;
-  Transform T_ref_cam;  // truth
+  Transform T_ref_camera;  // truth
 };
 
 mcl::camera::CameraCalibration make_calib(const std::string& name, double fx, double k1) {
@@ -45,7 +45,7 @@ Transform look(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
 }
 
 struct Scenario {
-  std::vector<TrueCamera> truth;       // T_ref_cam relative to camera 0
+  std::vector<TrueCamera> truth;       // T_ref_camera relative to camera 0
   std::vector<RigCameraInput> inputs;  // given intrinsics perturbed, or none
   std::vector<RigView> views;
 };
@@ -58,15 +58,15 @@ Scenario make_scenario(const TargetSpec& target, int count, int instants, double
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, noise_px);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
-  std::vector<Transform> T_world_cam;
+  std::vector<Transform> T_world_camera;
   Scenario s;
   for (int c = 0; c < count; ++c) {
     const double a = spread_rad * c / (spread_rad < 2 * M_PI ? std::max(1, count - 1) : count) + 0.3;
-    T_world_cam.push_back(look({2.5 * std::cos(a), 2.5 * std::sin(a), 2.2}, {0, 0, 1.2}));
+    T_world_camera.push_back(look({2.5 * std::cos(a), 2.5 * std::sin(a), 2.2}, {0, 0, 1.2}));
     TrueCamera t{make_calib("cam" + std::to_string(c + 1), 880 + 40 * c, -0.12 + 0.03 * c), Transform::Identity()};
     s.truth.push_back(t);
   }
-  for (int c = 0; c < count; ++c) s.truth[c].T_ref_cam = T_world_cam[0].inverse() * T_world_cam[c];
+  for (int c = 0; c < count; ++c) s.truth[c].T_ref_camera = T_world_camera[0].inverse() * T_world_camera[c];
   const auto object = target.object_points();
   Eigen::Vector3d centre_board = Eigen::Vector3d::Zero();
   for (const auto& p : object) centre_board += Eigen::Vector3d(p.x, p.y, p.z);
@@ -77,7 +77,7 @@ Scenario make_scenario(const TargetSpec& target, int count, int instants, double
     const Eigen::Vector3d centre(0.9 * std::cos(phase) + 0.3 * uni(rng), 0.9 * std::sin(2 * phase) + 0.3 * uni(rng),
                                  1.3 + 0.4 * uni(rng));
     const int facing = k % count;
-    const Eigen::Vector3d to_cam = (T_world_cam[facing].translation() - centre).normalized();
+    const Eigen::Vector3d to_cam = (T_world_camera[facing].translation() - centre).normalized();
     // Board z: into the board for chessboard/ChArUco (away from the viewer), out of it for AprilGrid.
     const Eigen::Vector3d z = target.kind == TargetKind::aprilgrid ? to_cam : Eigen::Vector3d(-to_cam);
     Eigen::Vector3d x = Eigen::Vector3d::UnitZ().cross(z).normalized();
@@ -91,15 +91,15 @@ Scenario make_scenario(const TargetSpec& target, int count, int instants, double
     T_world_board.linear() = Rb;
     T_world_board.translation() = centre - Rb * centre_board;
     for (int c = 0; c < count; ++c) {
-      const Transform T_cam_board = T_world_cam[c].inverse() * T_world_board;
-      const Eigen::Vector3d n_cam = T_cam_board.linear().col(2);
-      const Eigen::Vector3d o_cam = T_cam_board.translation();
+      const Transform T_camera_board = T_world_camera[c].inverse() * T_world_board;
+      const Eigen::Vector3d n_cam = T_camera_board.linear().col(2);
+      const Eigen::Vector3d o_cam = T_camera_board.translation();
       // Seen from the front: the board's printed side faces the camera.
       const double facing_dot = target.kind == TargetKind::aprilgrid ? -n_cam.dot(o_cam) : n_cam.dot(o_cam);
       if (facing_dot <= 0.2 * o_cam.norm()) continue;
       std::vector<cv::Point3f> cam_pts;
       for (const auto& p : object) {
-        const Eigen::Vector3d q = T_cam_board * Eigen::Vector3d(p.x, p.y, p.z);
+        const Eigen::Vector3d q = T_camera_board * Eigen::Vector3d(p.x, p.y, p.z);
         cam_pts.emplace_back(q.x(), q.y(), q.z());
       }
       std::vector<cv::Point2f> px;
@@ -155,9 +155,10 @@ TEST(RigSolver, BundleAdjustmentRecoversAPerturbedRig) {
     const auto& r = sol.cameras[c];
     ASSERT_TRUE(r.solved) << r.error;
     EXPECT_GT(r.views, 20) << r.name;
-    const double dt = (r.T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
-    const double dt_fixed = (fixed.cameras[c].T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
-    const double da = angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam);
+    const double dt = (r.T_ref_camera.translation() - s.truth[c].T_ref_camera.translation()).norm();
+    const double dt_fixed =
+        (fixed.cameras[c].T_ref_camera.translation() - s.truth[c].T_ref_camera.translation()).norm();
+    const double da = angle_deg(r.T_ref_camera, s.truth[c].T_ref_camera);
     std::printf(
         "%s: %d views, rms %.3f px, |dt| %.3f mm (sd %.3f %.3f %.3f mm; %.1f mm unrefined), angle %.4f deg, fx %.2f "
         "(true %.2f)\n",
@@ -175,7 +176,7 @@ TEST(RigSolver, BundleAdjustmentRecoversAPerturbedRig) {
     // The stated uncertainty is honest: the error is within 4 sd on each axis (and sd > 0).
     for (int i = 0; i < 3; ++i) {
       EXPECT_GT(r.translation_sd_m[i], 0.0);
-      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]),
+      EXPECT_LT(std::abs(r.T_ref_camera.translation()[i] - s.truth[c].T_ref_camera.translation()[i]),
                 4 * r.translation_sd_m[i] + 1e-5)
           << r.name << " axis " << i;
     }
@@ -210,8 +211,8 @@ TEST(RigSolver, EstimatesIntrinsicsAndResolvesTurnedChessboardsAndRemovesOutlier
     EXPECT_TRUE(r.intrinsics_estimated);
     EXPECT_NEAR(r.calibration.K(0, 0) / s.truth[c].calib.K(0, 0), 1.0, 0.003) << r.name;
     // Intrinsics estimated per camera and then held: their error (not the noise) limits the pose.
-    EXPECT_LT((r.T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm(), 0.025) << r.name;
-    EXPECT_LT(angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), 0.3) << r.name;
+    EXPECT_LT((r.T_ref_camera.translation() - s.truth[c].T_ref_camera.translation()).norm(), 0.025) << r.name;
+    EXPECT_LT(angle_deg(r.T_ref_camera, s.truth[c].T_ref_camera), 0.3) << r.name;
   }
 }
 
@@ -233,7 +234,7 @@ TEST(RigSolver, AnUnconnectedCameraIsNamedAndTheOthersAreSolved) {
   EXPECT_FALSE(sol.cameras[2].solved);
   for (int c : {0, 1, 3}) {
     ASSERT_TRUE(sol.cameras[c].solved) << sol.cameras[c].error;
-    EXPECT_LT((sol.cameras[c].T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm(), 0.025);
+    EXPECT_LT((sol.cameras[c].T_ref_camera.translation() - s.truth[c].T_ref_camera.translation()).norm(), 0.025);
   }
 }
 
@@ -252,15 +253,15 @@ TEST(RigSolver, WithTheTrueIntrinsicsThePosesAreWithinTheirUncertainty) {
   for (int c = 1; c < 4; ++c) {
     const auto& r = sol.cameras[c];
     ASSERT_TRUE(r.solved) << r.error;
-    const double dt = (r.T_ref_cam.translation() - s.truth[c].T_ref_cam.translation()).norm();
+    const double dt = (r.T_ref_camera.translation() - s.truth[c].T_ref_camera.translation()).norm();
     std::printf("%s exact intrinsics: |dt| %.3f mm (sd %.3f %.3f %.3f mm), angle %.4f deg (sd %.4f %.4f %.4f)\n",
                 r.name.c_str(), dt * 1e3, r.translation_sd_m.x() * 1e3, r.translation_sd_m.y() * 1e3,
-                r.translation_sd_m.z() * 1e3, angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), r.rotation_sd_deg.x(),
+                r.translation_sd_m.z() * 1e3, angle_deg(r.T_ref_camera, s.truth[c].T_ref_camera), r.rotation_sd_deg.x(),
                 r.rotation_sd_deg.y(), r.rotation_sd_deg.z());
     EXPECT_LT(dt, 1e-3);
-    EXPECT_LT(angle_deg(r.T_ref_cam, s.truth[c].T_ref_cam), 0.02);
+    EXPECT_LT(angle_deg(r.T_ref_camera, s.truth[c].T_ref_camera), 0.02);
     for (int i = 0; i < 3; ++i)
-      EXPECT_LT(std::abs(r.T_ref_cam.translation()[i] - s.truth[c].T_ref_cam.translation()[i]),
+      EXPECT_LT(std::abs(r.T_ref_camera.translation()[i] - s.truth[c].T_ref_camera.translation()[i]),
                 4 * r.translation_sd_m[i] + 1e-5);
   }
 }

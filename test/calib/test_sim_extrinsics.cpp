@@ -18,7 +18,7 @@ namespace {
 class SimExtrinsics : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    lab_ = std::make_unique<mcl::sim::Lab>(mcl::sim::LabConfig::default_lab(), 1);
+    lab_ = std::make_unique<mcl::sim::Lab>(mcl::sim::LabParams::default_lab(), 1);
     for (int i = 0; i < lab_->num_cameras(); ++i) {
       frames_.push_back(cv::imdecode(lab_->render_jpeg(i, 0.0), cv::IMREAD_COLOR));
     }

@@ -21,8 +21,8 @@ namespace sim = mcl::sim;
 // The lab appearance with a deep light step at 3 s (the ceiling lights off, 35 % left from the window, no
 // auto-exposure to take any of it back), no walkers, no rolling shutter: the marker's truth is then
 // one projection per frame.
-sim::LabConfig step_lab_config() {
-  sim::LabConfig cfg = sim::LabConfig::default_lab();
+sim::LabParams step_lab_params() {
+  sim::LabParams cfg = sim::LabParams::default_lab();
   cfg.set_appearance(sim::AppearancePreset::kLab);
   cfg.appearance.walkers.clear();
   cfg.appearance.rolling_shutter_readout_s = 0.0;
@@ -32,7 +32,7 @@ sim::LabConfig step_lab_config() {
   return cfg;
 }
 const sim::Lab& step_lab() {
-  static const sim::Lab lab(step_lab_config(), 4);
+  static const sim::Lab lab(step_lab_params(), 4);
   return lab;
 }
 
@@ -92,7 +92,7 @@ TEST(ColourModel, LearnsTheMarkerFromARoiAndRejectsTheRoom) {
   EXPECT_GT(kept, 0.85 * inside);
   // The room of the clean lab (no distractors) does not pass; the lab's room does where its
   // distractors wear the marker's colour, and the learner says so.
-  sim::LabConfig clean_cfg = sim::LabConfig::default_lab();
+  sim::LabParams clean_cfg = sim::LabParams::default_lab();
   const sim::Lab clean(clean_cfg, 4);
   EXPECT_LT(mcl::detect::colour_fraction(clean.static_image(cam), learned.colour), 1e-5);
   EXPECT_FALSE(learned.warning.empty()) << "the lab's green bin and tube share the marker's colour";

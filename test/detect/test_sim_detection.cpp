@@ -85,7 +85,7 @@ std::vector<Eigen::Vector2d> pixels_of(const detect::ObservationSet& set, int la
 }  // namespace
 
 TEST(SimDetection, ReferencePointsAndRobotHead) {
-  const sim::Lab lab(sim::LabConfig::default_lab(), 7);
+  const sim::Lab lab(sim::LabParams::default_lab(), 7);
   const detect::BlobDetector full(lab_blob_params());
   auto half_params = lab_blob_params();
   half_params.half_resolution = true;
@@ -162,7 +162,7 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
 // dark side loses more pixels and the mask centroid moves towards the light by 0.2-0.6 px per
 // camera (measured: flat shading or no JPEG gives < 0.05 px). The edge unmixing removes this.
 TEST(SimDetection, HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10) {
-  const sim::Lab lab(sim::LabConfig::default_lab(), 1);
+  const sim::Lab lab(sim::LabParams::default_lab(), 1);
   auto params = lab_blob_params();
   const detect::BlobDetector refined(params);
   params.edge_refinement = false;
@@ -203,7 +203,7 @@ TEST(SimDetection, HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10) {
 TEST(SimDetection, NoFalsePositivesOnFramesWithoutTargets) {
   // The same lab without reference points, board and tags, the head recoloured to grey: nothing
   // of any class may be reported.
-  auto config = sim::LabConfig::default_lab();
+  auto config = sim::LabParams::default_lab();
   config.reference_points.clear();
   config.board.enabled = false;
   config.tags.clear();
@@ -229,7 +229,7 @@ TEST(SimDetection, NoFalsePositivesOnFramesWithoutTargets) {
 }
 
 TEST(SimDetection, CheckerboardCornersAndTags) {
-  const sim::Lab lab(sim::LabConfig::default_lab(), 5);
+  const sim::Lab lab(sim::LabParams::default_lab(), 5);
   const detect::CheckerboardDetector board{detect::CheckerboardParams{}};
   const detect::AprilTagDetector tags{detect::AprilTagParams{}};
   Stats corners, tag_corners;

@@ -143,12 +143,12 @@ TEST(ImageCentre, BiasTableForTheLabTargets) {
   EXPECT_LT(worst, 2.0);  // 1.6 px at 2 m and 40 deg off-axis
   // Floor disc seen from a camera 2.5 m up, looking down 30 deg, target 3 m ahead on the floor.
   const double tilt = 30 * M_PI / 180;
-  const Eigen::Matrix3d R_cam_map =
+  const Eigen::Matrix3d R_camera_map =
       (Eigen::Matrix3d() << 1, 0, 0, 0, -std::sin(tilt), -std::cos(tilt), 0, std::cos(tilt), -std::sin(tilt))
           .finished();
   for (double ahead : {2.0, 4.0, 6.0}) {
     const Eigen::Vector3d p_map(0.5, ahead, 0), cam(0, 0, 2.5);
-    const Eigen::Vector3d c = R_cam_map * (p_map - cam), n = R_cam_map * Eigen::Vector3d(0, 0, 1);
+    const Eigen::Vector3d c = R_camera_map * (p_map - cam), n = R_camera_map * Eigen::Vector3d(0, 0, 1);
     const double b = (circle_image_centre(K, c, n, 0.04) - project(K, c)).norm();
     std::printf("floor disc r 0.04 m, %.0f m ahead, 0.5 m aside: |bias| %.4f px\n", ahead, b);
     EXPECT_LT(b, 0.5);

@@ -14,7 +14,7 @@
 #include <map>
 
 TEST(SimCameraFiles, MatchTheDefaultLab) {
-  mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams config = mcl::sim::LabParams::default_lab();
   config.render.supersampling = 1;  // the calibrations do not depend on rendering quality
   const mcl::sim::Lab lab(config, 1);
   ASSERT_EQ(lab.num_cameras(), 4);
@@ -32,7 +32,7 @@ TEST(SimCameraFiles, MatchTheDefaultLab) {
 }
 
 TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
-  const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  const mcl::sim::LabParams config = mcl::sim::LabParams::default_lab();
   const auto points =
       mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/sim/reference_points.yaml");
   ASSERT_EQ(points.ids.size(), config.reference_points.size());
@@ -44,7 +44,7 @@ TEST(SimCameraFiles, ReferencePointsMatchTheDefaultLab) {
 // The lab's example file (config/reference_points.yaml, what lab.launch loads) is a distance matrix
 // measured to the millimetre: it reconstructs the points within the rounding.
 TEST(SimCameraFiles, LabDistanceMatrixExampleReconstructsThePoints) {
-  const mcl::sim::LabConfig config = mcl::sim::LabConfig::default_lab();
+  const mcl::sim::LabParams config = mcl::sim::LabParams::default_lab();
   const auto points =
       mcl::calib::read_reference_points_file(std::string(MCL_SOURCE_DIR) + "/config/reference_points.yaml");
   ASSERT_TRUE(points.from_distances);

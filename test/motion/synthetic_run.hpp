@@ -37,7 +37,7 @@ struct Run {
   std::vector<Fix> fixes;
 };
 
-struct RunConfig {
+struct RunParams {
   double duration_s = 60.0;
   double tick_rate_hz = 50.0;
   double fix_rate_hz = 10.0;
@@ -53,7 +53,7 @@ struct RunConfig {
   double gap_from_s = -1.0, gap_until_s = -1.0;
 };
 
-inline Run simulate(const RobotParams& robot, const RunConfig& cfg) {
+inline Run simulate(const RobotParams& robot, const RunParams& cfg) {
   std::mt19937 rng(cfg.seed);
   std::normal_distribution<double> n01;
   std::uniform_real_distribution<double> u01;

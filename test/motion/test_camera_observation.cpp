@@ -32,7 +32,7 @@ CameraModel test_camera(double radius_m) {
 }
 
 syn::Run drive(const RobotParams& robot, double duration_s, unsigned seed) {
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = duration_s;
   rc.seed = seed;
   return syn::simulate(robot, rc);
@@ -116,7 +116,7 @@ TEST(CameraFusion, OneCameraAloneKeepsThePose) {
   auto cameras = syn::cameras_around(run, robot, 1);
   const auto cams = syn::observe(run, robot, cameras, {syn::CameraClock{}}, 0.5, 3);
   ASSERT_GT(cams.observations.size(), 250u);
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams));
   std::cout << "one camera: fused " << ev.fused_rms_m * 1000 << " mm, odometry " << ev.odometry_rms_m * 1000 << " mm"
@@ -136,7 +136,7 @@ TEST(CameraFusion, LateObservationsEqualOnTimeOnes) {
   const std::vector<syn::CameraClock> clocks = {{0.0, 0.1, 0.0, 0.0}, {0.037, 0.1, 0.0, 0.0}};
   const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 2), clocks, 0.5, 9);
   auto make = [&]() {
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.robot = robot;
     FusionFilter f(cfg);
     for (const auto& c : cams.cameras) f.add_camera(c.model, c.timing);
@@ -183,7 +183,7 @@ TEST(TimeOffset, ConvergesOnASyntheticSequence) {
   std::vector<syn::CameraClock> clocks;
   for (size_t c = 0; c < offsets.size(); ++c) clocks.push_back({0.025 * c, 0.1, offsets[c], 0.0, 0.06});
   const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 17);
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   const FusionEvaluation ev = evaluate_fusion(cfg, inputs_of(run, cams));
   ASSERT_EQ(ev.cameras.size(), 4u);
@@ -221,7 +221,7 @@ TEST(TimeOffset, AStallingWheelDriverDoesNotBiasTheOffsets) {
   double difference_s2 = 0.0, ratio_sum = 0.0;
   int drives = 0;
   for (unsigned seed = 1; seed <= 6; ++seed) {
-    syn::RunConfig rc;
+    syn::RunParams rc;
     rc.duration_s = 40.0;
     rc.seed = seed;
     rc.tick_rate_hz = 10000.0;  // counters every 0.1 ms: the driver samples them whenever it runs
@@ -262,7 +262,7 @@ TEST(TimeOffset, AStallingWheelDriverDoesNotBiasTheOffsets) {
       in.truth = truth;
       in.cameras = cams.cameras;
       in.observations = cams.observations;
-      FusionConfig cfg;
+      FusionParams cfg;
       cfg.robot = robot;
       const FusionEvaluation ev = evaluate_fusion(cfg, in);
       double sum = 0.0;
@@ -313,7 +313,7 @@ TEST(CameraFusion, NeesConsistentUnderFreeRunningTiming) {
       clocks.push_back(k);
     }
     const auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.5, 500 + r);
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.robot = robot;
     EvaluationOptions options;
     options.nees_skip_s = 15.0;  // past the offsets' convergence
@@ -335,7 +335,7 @@ TEST(CameraFusion, NeesConsistentUnderFreeRunningTiming) {
 }
 
 TEST(StampJitterEstimator, RefusesBadConfigIgnoresAStillMarkerAndFindsTheJitter) {
-  TimeOffsetConfig bad;
+  TimeOffsetParams bad;
   bad.initial_std_s = 0.0;
   EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
   StampJitterEstimator e;
@@ -399,12 +399,12 @@ TEST(StampJitterEstimator, OtherBlobsDoNotReadAsJitter) {
 // A warm start (~time_offsets_file's jitter_s): the estimate starts at the saved jitter, weights the
 // camera's observations by it from the first one, and still learns the camera's jitter now.
 TEST(StampJitterEstimator, StartsFromASavedJitterAndStillLearns) {
-  TimeOffsetConfig bad;
+  TimeOffsetParams bad;
   bad.initial_jitter_s = 0.2;  // above max_jitter_s (0.1)
   EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
   bad.initial_jitter_s = -0.01;
   EXPECT_THROW(StampJitterEstimator{bad}, std::invalid_argument);
-  TimeOffsetConfig saved;
+  TimeOffsetParams saved;
   saved.initial_jitter_s = 0.02;
   StampJitterEstimator e(saved);
   EXPECT_DOUBLE_EQ(e.jitter_s(), 0.02);
@@ -417,18 +417,18 @@ TEST(StampJitterEstimator, StartsFromASavedJitterAndStillLearns) {
   for (int i = 0; i < 1000; ++i) e.update(0.3 * Eigen::Vector2d(n01(rng), n01(rng)), S, u);
   EXPECT_LT(e.jitter_s(), 0.004);
   // The filter gives each camera's estimator its own start.
-  FusionFilter filter{FusionConfig{}};
+  FusionFilter filter{FusionParams{}};
   CameraModel model = test_camera(0.0);
   model.name = "cam1";
   const int warm = filter.add_camera(model, saved);
   model.name = "cam2";
-  const int cold = filter.add_camera(model, TimeOffsetConfig{});
+  const int cold = filter.add_camera(model, TimeOffsetParams{});
   EXPECT_DOUBLE_EQ(filter.stamp_jitter_s(warm), 0.02);
   EXPECT_DOUBLE_EQ(filter.stamp_jitter_s(cold), 0.0);
 }
 
 TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutliers) {
-  PixelNoiseConfig bad;
+  PixelNoiseParams bad;
   bad.min_scale = 0.0;
   EXPECT_THROW(PixelNoiseScaleEstimator{bad}, std::invalid_argument);
   // The detector claims 0.4 px per axis; the true noise is 0.2 px (scale 0.25). The state adds
@@ -438,7 +438,7 @@ TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutli
   std::uniform_real_distribution<double> u01;
   const Eigen::Matrix2d R = 0.16 * Eigen::Matrix2d::Identity();
   const Eigen::Matrix2d S_state = 0.01 * Eigen::Matrix2d::Identity();
-  PixelNoiseConfig on;
+  PixelNoiseParams on;
   on.adapt = true;
   PixelNoiseScaleEstimator e(on);
   EXPECT_DOUBLE_EQ(e.scale(), 1.0);
@@ -459,7 +459,7 @@ TEST(PixelNoiseScaleEstimator, FindsTheScaleAcrossTheMotionDespiteJitterAndOutli
   }
   EXPECT_NEAR(sum / n, 0.25, 0.05);
   // Off: the detector's covariance as it comes.
-  PixelNoiseConfig off;
+  PixelNoiseParams off;
   off.adapt = false;
   PixelNoiseScaleEstimator fixed(off);
   for (int i = 0; i < 100; ++i) fixed.update(Eigen::Vector2d(0.01, 0.01), S_state, R, Eigen::Vector2d(100, 0));
@@ -476,7 +476,7 @@ TEST(CameraFusion, PixelNoiseScaleFollowsTheTrueNoise) {
   for (int c = 0; c < 4; ++c) clocks[c].phase_s = 0.025 * c;
   auto cams = syn::observe(run, robot, syn::cameras_around(run, robot, 4), clocks, 0.25, 22);
   for (auto& ob : cams.observations) ob.cov_px2 *= 4.0;
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   cfg.pixel_noise.adapt = true;
   EvaluationOptions options;
@@ -509,7 +509,7 @@ TEST(CameraFusion, MarkerCandidateNearestThePredictionElseTheLargest) {
 
 TEST(SavedTimeOffset, PriorStdGrowsWithTheClockDriftSinceTheSaveAndIsCapped) {
   const SavedTimeOffset saved{0.04, 0.003, 0.0};
-  const double q = TimeOffsetConfig{}.random_walk_s_per_sqrt_s;  // 1e-4 s/sqrt(s)
+  const double q = TimeOffsetParams{}.random_walk_s_per_sqrt_s;  // 1e-4 s/sqrt(s)
   // Just saved: the std it was saved with.
   EXPECT_NEAR(saved_offset_prior_std_s(saved, 0.0, q, 0.1), 0.003, 1e-12);
   // An hour later: sqrt(3^2 + (0.1 * 60)^2) ms = sqrt(45) ms.

@@ -24,7 +24,7 @@ Eigen::Vector3d error(const Pose2D& truth, const Pose2D& est) {
   return {truth.x - est.x, truth.y - est.y, wrap_angle(truth.yaw - est.yaw)};
 }
 
-FusionEvaluation play(const RobotParams& robot, const syn::Run& run, FusionConfig cfg) {
+FusionEvaluation play(const RobotParams& robot, const syn::Run& run, FusionParams cfg) {
   cfg.robot = robot;
   const auto rec = syn::to_records(run);
   return evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
@@ -38,12 +38,12 @@ FusionEvaluation play(const RobotParams& robot, const syn::Run& run, FusionConfi
 TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
   RobotParams robot;
   robot.noise.slip_variance_m2_per_m = 4e-5;  // a slippery floor, so the fixes matter
-  FusionConfig cfg;
+  FusionParams cfg;
   double sum = 0.0;
   int runs = 12;
   double seconds = 0.0;
   for (int r = 0; r < runs; ++r) {
-    syn::RunConfig rc;
+    syn::RunParams rc;
     rc.duration_s = 30.0;
     rc.seed = 100 + r;
     const auto run = syn::simulate(robot, rc);
@@ -65,10 +65,10 @@ TEST(FusionFilter, NeesIsInsideThe95PercentBand) {
 TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
   RobotParams robot;
   robot.marker_offset_m = Eigen::Vector3d(0.12, -0.05, 1.65);
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = 40.0;
   const auto run = syn::simulate(robot, rc);
-  const FusionEvaluation res = play(robot, run, FusionConfig{});
+  const FusionEvaluation res = play(robot, run, FusionParams{});
   std::cout << "offset run: fused " << res.fused_rms_m << " m, vision " << res.vision_rms_m << " m, odometry "
             << res.odometry_rms_m << " m, NEES " << res.nees_mean << std::endl;
   EXPECT_LT(res.fused_rms_m, 0.7 * res.vision_rms_m);
@@ -77,7 +77,7 @@ TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
   // Ignoring the offset in the filter (marker assumed above base_link) is measurably worse.
   RobotParams wrong = robot;
   wrong.marker_offset_m = Eigen::Vector3d(0.0, 0.0, 1.65);
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = wrong;
   const auto rec = syn::to_records(run);
   const FusionEvaluation ignoring = evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
@@ -89,12 +89,12 @@ TEST(FusionFilter, HorizontalMarkerOffsetIsHandled) {
 TEST(FusionFilter, LateFixEqualsOnTimeFixAndImprovesTheEstimate) {
   RobotParams robot;
   robot.noise.slip_variance_m2_per_m = 4e-4;  // strong drift
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = 8.0;
   rc.seed = 3;
   const auto run = syn::simulate(robot, rc);
   auto make = [&]() {
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.robot = robot;
     FusionFilter f(cfg);
     f.set_pose(0.0, run.truth[0], Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal());
@@ -138,7 +138,7 @@ TEST(FusionFilter, LateFixEqualsOnTimeFixAndImprovesTheEstimate) {
 
 TEST(FusionFilter, OutlierFixesAreRejected) {
   RobotParams robot;
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = 40.0;
   rc.outlier_fraction = 0.1;
   rc.seed = 11;
@@ -146,14 +146,14 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
   const size_t outliers =
       std::count_if(run.fixes.begin(), run.fixes.end(), [](const syn::Fix& f) { return f.outlier; });
   ASSERT_GT(outliers, 20u);
-  const FusionEvaluation res = play(robot, run, FusionConfig{});
+  const FusionEvaluation res = play(robot, run, FusionParams{});
   // Every outlier (1-3 m off, sigma 3 cm) is gated; at threshold 4 almost no good fix is.
   EXPECT_GE(res.stats.fixes_rejected_outlier, outliers);
   EXPECT_LE(res.stats.fixes_rejected_outlier, outliers + 3);
   EXPECT_LT(res.fused_rms_m, 0.015);  // the fixes alone: sigma 3 cm per axis (vision RMS includes the outliers)
 
   // A single wrong fix leaves the state as it would be without it: b got the same odometry, no fix.
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   FusionFilter a(cfg), b(cfg);
   for (auto* f : {&a, &b}) {
@@ -183,7 +183,7 @@ TEST(FusionFilter, OutlierFixesAreRejected) {
 }
 
 TEST(FusionFilter, BackwardsTimeJumpResets) {
-  FusionFilter f{FusionConfig{}};
+  FusionFilter f{FusionParams{}};
   f.add_odometry(10.0, Pose2D{});
   EXPECT_EQ(f.add_position_fix(10.0, Eigen::Vector3d(1, 2, 1.65), Eigen::Matrix3d::Identity() * 1e-3),
             FusionFilter::FixResult::kInitialized);
@@ -213,7 +213,7 @@ TEST(FusionFilter, BackwardsTimeJumpResets) {
 }
 
 TEST(FusionFilter, TooOldFixesAndYawFixes) {
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.history_length_s = 1.0;
   FusionFilter f(cfg);
   f.set_pose(0.0, Pose2D{0, 0, 0.5}, Eigen::Vector3d(1e-2, 1e-2, 0.1).asDiagonal());
@@ -247,7 +247,7 @@ const Eigen::Matrix3d kFixCov = Eigen::Vector3d(1e-6, 1e-6, 1e-6).asDiagonal();
 // (which left the demo's fused track a constant speed x latency behind for seconds).
 TEST(FusionFilter, LateFirstFixStartsTheFilterAtItsOwnTime) {
   RobotParams robot;
-  FusionConfig cfg;
+  FusionParams cfg;
   cfg.robot = robot;
   FusionFilter f(cfg);
   const double latency_s = 0.3;
@@ -281,7 +281,7 @@ TEST(FusionFilter, LateFirstFixStartsTheFilterAtItsOwnTime) {
 // the gate; after reinitialize_after_rejections of them the filter restarts from the fixes.
 TEST(FusionFilter, PersistentGateFailuresReinitializeThePosition) {
   for (const int after : {20, 0}) {
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.reinitialize_after_rejections = after;
     cfg.initial_yaw_std_rad = 0.01;
     cfg.yaw_from_motion_baseline_m = 0.0;  // the yaw guess is right: only the gate mechanism acts
@@ -313,13 +313,13 @@ TEST(FusionFilter, PersistentGateFailuresReinitializeThePosition) {
 TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
   RobotParams robot;
   for (const double start_yaw : {2.0, -2.8, 0.9}) {
-    syn::RunConfig rc;
+    syn::RunParams rc;
     rc.duration_s = 20.0;
     rc.fix_sigma_xy_m = 0.005;
     rc.fix_sigma_z_m = 0.01;
     rc.start = Pose2D{1.0, 1.0, start_yaw};
     const auto run = syn::simulate(robot, rc);
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.initial_yaw_rad = 0.0;
     cfg.initial_yaw_std_rad = M_PI;
     cfg.robot = robot;
@@ -347,7 +347,7 @@ TEST(FusionFilter, UnknownInitialYawConvergesFromTheFixes) {
 // combined, so the robot standing still is placed within a few mm where any one view is ~30 mm
 // off. A fix far from all before it is dropped; a run of them (the robot carried away) starts over.
 TEST(FusionFilter, BeforeTheYawTheFixesAreCombined) {
-  FusionConfig cfg;
+  FusionParams cfg;
   FusionFilter f(cfg);
   const Eigen::Vector3d marker(1.0, 2.0, 1.65);
   Eigen::Matrix3d along_x = Eigen::Vector3d(0.03 * 0.03, 0.002 * 0.002, 1e-4).asDiagonal();
@@ -405,7 +405,7 @@ TEST(FusionFilter, TheYawFromMotionFitsEveryFixAndDropsAnOutlier) {
   const Eigen::Matrix3d along_x = Eigen::Vector3d(0.03 * 0.03, 0.002 * 0.002, 1e-4).asDiagonal();
   const Eigen::Matrix3d along_y = Eigen::Vector3d(0.002 * 0.002, 0.03 * 0.03, 1e-4).asDiagonal();
   for (const double heading : {0.7, -2.2, 2.9}) {
-    FusionConfig cfg;
+    FusionParams cfg;
     FusionFilter f(cfg);
     std::mt19937 rng(7);
     std::normal_distribution<double> n01;
@@ -440,7 +440,7 @@ TEST(FusionFilter, TheYawFromMotionFitsEveryFixAndDropsAnOutlier) {
 TEST(FusionFilter, EstimatesEachWheelsScaleErrorAndBridgesGapsWithIt) {
   RobotParams robot;
   robot.noise.slip_variance_m2_per_m = 1e-6;  // the truth's random slip
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = 70.0;
   rc.fix_sigma_xy_m = 0.003;
   rc.wheel_scale_errors = Eigen::Vector2d(0.015, -0.010);
@@ -450,7 +450,7 @@ TEST(FusionFilter, EstimatesEachWheelsScaleErrorAndBridgesGapsWithIt) {
   const auto rec = syn::to_records(run);
 
   auto run_filter = [&](bool estimate_scale, Eigen::Vector2d* scales, Eigen::Vector2d* scale_std) {
-    FusionConfig cfg;
+    FusionParams cfg;
     cfg.robot = robot;
     cfg.estimate_wheel_scale = estimate_scale;
     cfg.robot.noise.scale_std = 0.02;

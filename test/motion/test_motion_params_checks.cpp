@@ -27,7 +27,7 @@ TEST(MotionParamsChecks, ARobotFileWithoutMarkerHeightIsRefusedByName) {
 }
 
 TEST(MotionParamsChecks, ANanGateIsRefused) {
-  FusionConfig config;
+  FusionParams config;
   config.mahalanobis_threshold = std::numeric_limits<double>::quiet_NaN();
   try {
     FusionFilter filter(config);
@@ -43,8 +43,8 @@ TEST(MotionParamsChecks, ANanGateIsRefused) {
 // field, without throwing; the constructors that take the struct refuse it with that text.
 TEST(MotionParamsChecks, ValidateNamesEveryProblemAndNeverThrows) {
   EXPECT_EQ(RobotParams{}.validate(), "");
-  EXPECT_EQ(TimeOffsetConfig{}.validate(), "");
-  EXPECT_EQ(PixelNoiseConfig{}.validate(), "");
+  EXPECT_EQ(TimeOffsetParams{}.validate(), "");
+  EXPECT_EQ(PixelNoiseParams{}.validate(), "");
   RobotParams robot;
   robot.wheel_radius_m = -0.01;
   robot.axle_length_m = std::numeric_limits<double>::quiet_NaN();
@@ -53,7 +53,7 @@ TEST(MotionParamsChecks, ValidateNamesEveryProblemAndNeverThrows) {
   EXPECT_NE(problem.find("wheel_radius_m"), std::string::npos) << problem;
   EXPECT_NE(problem.find("axle_length_m"), std::string::npos) << problem;
   EXPECT_NE(problem.find("; "), std::string::npos) << problem;
-  FusionConfig config;
+  FusionParams config;
   config.robot = robot;
   try {
     FusionFilter filter(config);
@@ -61,7 +61,7 @@ TEST(MotionParamsChecks, ValidateNamesEveryProblemAndNeverThrows) {
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()), problem);
   }
-  TimeOffsetConfig timing;
+  TimeOffsetParams timing;
   timing.initial_std_s = 0.0;
   timing.jitter_forgetting = 2.0;
   problem = timing.validate();

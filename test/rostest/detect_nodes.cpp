@@ -205,7 +205,7 @@ TEST(DetectNodes, LearnColourServiceLearnsAClassAndUsesIt) {
 // every reference disc and nothing else in `blobs`, all 54 board corners in `corners`, the tags with
 // their ids and corners in libapriltag's order in `tags`.
 TEST(DetectNodes, AllThreeDetectorsOnTheSimulatedLabsJpegStream) {
-  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 3);
+  const mcl::sim::Lab lab(mcl::sim::LabParams::default_lab(), 3);
   const double t_sim = 0.0;
   const std::vector<uint8_t> jpeg = lab.render_jpeg(0, t_sim);
   ros::NodeHandle nh;

@@ -49,7 +49,7 @@ bool wait_for(const std::function<bool()>& cond, double wall_s) {
 TEST(MotionLocalization, FollowsTheTrajectoryAndResetsOnTimeJump) {
   ros::NodeHandle nh;
   const auto robot = mcl::motion::read_robot_params_file(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
-  syn::RunConfig rc;
+  syn::RunParams rc;
   rc.duration_s = 12.0;
   rc.start = Pose2D{1.0, 1.0, 0.3};
   const syn::Run run = syn::simulate(robot, rc);

@@ -27,7 +27,7 @@ TEST(RigCalibrationSim, WavedBoardGivesTheTrueRigInMap) {
   ros::NodeHandle& nh = node.nh;
   std::string file;
   ASSERT_NO_FATAL_FAILURE(remove_saved_extrinsics(file));
-  const mcl::sim::Lab lab(mcl::sim::LabConfig::default_lab(), 1);
+  const mcl::sim::Lab lab(mcl::sim::LabParams::default_lab(), 1);
   const mcl::sim::WavedBoard board(lab);
   std::vector<ros::Publisher> image_pubs, info_pubs;
   for (int i = 0; i < lab.num_cameras(); ++i) {

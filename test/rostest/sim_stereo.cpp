@@ -1,11 +1,11 @@
 // Gtest node for sim_stereo.test: drives /clock in lockstep with stereo_avoidance, then checks
 // every avoidance result against the truth at its stamp: tf map <- truth/base_link (sim_lab's
 // ground truth) composed with base_link <- stereo_left_optical, and a ray cast of the lab's walls and
-// boxes (LabConfig::default_lab(), the same config sim_lab runs) through the pixels of each grid
+// boxes (LabParams::default_lab(), the same config sim_lab runs) through the pixels of each grid
 // cell. The truth per cell follows the Avoidance message's definitions: nearest obstacle depth with
 // 1 % of the cell's pixels allowed nearer, occupancy = share nearer than the threat distance.
 #include "multicam_localization/Avoidance.h"
-#include "multicam_localization/sim/lab_config.hpp"
+#include "multicam_localization/sim/lab_params.hpp"
 #include "multicam_localization/stereo/avoidance.hpp"
 
 #include <geometry_msgs/TransformStamped.h>
@@ -36,7 +36,7 @@ struct Hit {
   bool obstacle = false;
 };
 
-Hit cast(const mcl::sim::LabConfig& cfg, const Eigen::Vector3d& o, const Eigen::Vector3d& r) {
+Hit cast(const mcl::sim::LabParams& cfg, const Eigen::Vector3d& o, const Eigen::Vector3d& r) {
   Hit best;
   const Eigen::Vector2d lo = cfg.floor_min_m, hi = cfg.floor_min_m + cfg.floor_size_m;
   if (r.z() < 0) {  // floor z = 0
@@ -82,7 +82,7 @@ struct CellTruth {
 
 // Truth for the nine cells of `area` seen from T_map_opt (optical ray directions have z = 1, so the
 // ray parameter is the depth). Every `step`-th pixel in both directions.
-std::array<CellTruth, 9> cell_truth(const mcl::sim::LabConfig& cfg, const Eigen::Isometry3d& T_map_opt, double fx,
+std::array<CellTruth, 9> cell_truth(const mcl::sim::LabParams& cfg, const Eigen::Isometry3d& T_map_opt, double fx,
                                     double cx, double cy, const cv::Rect& area, double threat_m, int step) {
   std::array<CellTruth, 9> out;
   for (int i = 0; i < 9; ++i) {
@@ -178,7 +178,7 @@ TEST(SimStereo, AvoidanceReactsToTheBoxesAsTheTruthSays) {
       << "10 cm baseline along +x";
   EXPECT_FLOAT_EQ(disparity->T, 0.10f);
 
-  const auto cfg = mcl::sim::LabConfig::default_lab();
+  const auto cfg = mcl::sim::LabParams::default_lab();
   const double fx = disparity->f, cx = (cfg.stereo.width - 1) / 2.0, cy = (cfg.stereo.height - 1) / 2.0;
   const auto& w = disparity->valid_window;
   const cv::Rect area(static_cast<int>(w.x_offset), static_cast<int>(w.y_offset), static_cast<int>(w.width),

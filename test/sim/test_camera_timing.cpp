@@ -206,7 +206,7 @@ TEST(CameraTiming, InvalidTimingIsRefusedWithTheReason) {
 // The lab resolves its cameras' timing from the preset, its fps and its seed, and answers frame
 // events with its seed; an explicit timing list must match the cameras.
 TEST(CameraTiming, LabResolvesItsPresetWithItsSeed) {
-  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams cfg = mcl::sim::LabParams::default_lab();
   cfg.render.supersampling = 1;
   EXPECT_EQ(cfg.timing, TimingPreset::kFreeRunning);  // the default everywhere
   const mcl::sim::Lab lab(cfg, 21);

@@ -14,10 +14,10 @@ namespace {
 
 using mcl::sim::AppearancePreset;
 using mcl::sim::Lab;
-using mcl::sim::LabConfig;
+using mcl::sim::LabParams;
 
-LabConfig quiet(AppearancePreset preset) {
-  LabConfig cfg = LabConfig::default_lab();
+LabParams quiet(AppearancePreset preset) {
+  LabParams cfg = LabParams::default_lab();
   cfg.render.noise_sigma = 0.0;
   cfg.set_appearance(preset);
   return cfg;
@@ -32,8 +32,8 @@ const Lab& lab_lab() {
   return lab;
 }
 // The lab preset without its walkers: what the camera gains alone do to the static scene.
-LabConfig no_walkers() {
-  LabConfig cfg = quiet(AppearancePreset::kLab);
+LabParams no_walkers() {
+  LabParams cfg = quiet(AppearancePreset::kLab);
   cfg.appearance.walkers.clear();
   return cfg;
 }
@@ -59,7 +59,7 @@ bool marker_hue_at(const cv::Mat& bgr, const Eigen::Vector2d& uv) {
 }  // namespace
 
 TEST(SimAppearance, CleanPresetIsTheLabAsBefore) {
-  LabConfig plain = LabConfig::default_lab();
+  LabParams plain = LabParams::default_lab();
   plain.render.noise_sigma = 0.0;
   const Lab before(plain, 3);
   for (double t : {0.0, 21.3}) {
@@ -69,7 +69,7 @@ TEST(SimAppearance, CleanPresetIsTheLabAsBefore) {
   }
   EXPECT_EQ(mcl::sim::appearance_preset_from_name("lab"), AppearancePreset::kLab);
   EXPECT_THROW(mcl::sim::appearance_preset_from_name("dusk"), std::invalid_argument);
-  LabConfig bad = LabConfig::default_lab();
+  LabParams bad = LabParams::default_lab();
   bad.set_appearance(AppearancePreset::kLab);
   bad.appearance.rolling_shutter_readout_s = -0.01;
   EXPECT_THROW(Lab(bad, 1), std::invalid_argument);
@@ -256,9 +256,9 @@ TEST(SimAppearance, OccludersBlockACameraForSeconds) {
 TEST(SimAppearance, RollingShutterExposesEachRowAtItsOwnTime) {
   // The robot at 1 m/s, only the rolling shutter on: the marker's centroid sits where the truth at
   // its row's exposure time projects, not where the truth at the frame's stamp does.
-  LabConfig cfg = quiet(AppearancePreset::kClean);
+  LabParams cfg = quiet(AppearancePreset::kClean);
   cfg.set_path_speed(1.0);
-  LabConfig rs = cfg;
+  LabParams rs = cfg;
   rs.appearance.preset = AppearancePreset::kLab;
   rs.appearance.rolling_shutter_readout_s = 0.030;
   const Lab lab(rs, 5);
@@ -300,7 +300,7 @@ TEST(SimAppearance, RollingShutterExposesEachRowAtItsOwnTime) {
 // pixels where the truth puts it (and the occluders and the static distractors stay); unknown names
 // are refused with the valid ones listed.
 TEST(SimAppearance, PartsCanBeRemovedOneByOne) {
-  LabConfig cfg = quiet(AppearancePreset::kLab);
+  LabParams cfg = quiet(AppearancePreset::kLab);
   const auto full = cfg.appearance;
   mcl::sim::remove_appearance_parts(cfg.appearance, {"person", "rolling-shutter"});
   ASSERT_EQ(cfg.appearance.walkers.size() + 1, full.walkers.size());

@@ -14,10 +14,10 @@
 namespace {
 
 using mcl::sim::Lab;
-using mcl::sim::LabConfig;
+using mcl::sim::LabParams;
 
-LabConfig clean_config(bool distortion) {
-  LabConfig cfg = LabConfig::default_lab();
+LabParams clean_config(bool distortion) {
+  LabParams cfg = LabParams::default_lab();
   cfg.render.noise_sigma = 0.0;
   cfg.render.vignetting = 0.0;
   if (!distortion) {
@@ -109,10 +109,10 @@ TEST(SimLayout, EveryReferencePointAndBoardCornerIsSeenByEveryCamera) {
       EXPECT_TRUE(lab.calibration(c).pinhole().in_image(*uv, 20.0))
           << "camera " << c << " point " << p.transpose() << " at " << uv->transpose();
       // Not hidden by an obstacle: the static depth there is the point's own depth.
-      const Eigen::Vector3d p_cam = lab.T_map_camera(c).inverse() * p;
+      const Eigen::Vector3d p_camera = lab.T_map_camera(c).inverse() * p;
       const float depth =
           lab.static_depth(c).at<float>(static_cast<int>(std::lround(uv->y())), static_cast<int>(std::lround(uv->x())));
-      EXPECT_NEAR(depth, p_cam.z(), 0.05 * p_cam.z());
+      EXPECT_NEAR(depth, p_camera.z(), 0.05 * p_camera.z());
     }
   }
 }
@@ -131,8 +131,8 @@ TEST(SimLayout, MarkerSeenByAtLeastTwoCamerasAlongTheWholeLoop) {
 // A lab with more cameras (any number of cameras, from one list): the first four are the default lab's, the
 // others hang in the middles of the walls and see what the calibration and the localizer need.
 TEST(SimLayout, MoreCamerasKeepTheFirstFourAndSeeTheTargetsAndTheMarker) {
-  const LabConfig four = LabConfig::default_lab();
-  const LabConfig eight = LabConfig::default_lab(LabConfig::kMaxDefaultCameras);
+  const LabParams four = LabParams::default_lab();
+  const LabParams eight = LabParams::default_lab(LabParams::kMaxDefaultCameras);
   ASSERT_EQ(four.cameras.size(), 4u);
   ASSERT_EQ(eight.cameras.size(), 8u);
   for (size_t c = 0; c < 4; ++c) {
@@ -141,9 +141,9 @@ TEST(SimLayout, MoreCamerasKeepTheFirstFourAndSeeTheTargetsAndTheMarker) {
     EXPECT_EQ(eight.cameras[c].look_at_m, four.cameras[c].look_at_m);
     EXPECT_EQ(eight.cameras[c].fx, four.cameras[c].fx);
   }
-  EXPECT_THROW(LabConfig::default_lab(0), std::invalid_argument);
-  EXPECT_THROW(LabConfig::default_lab(LabConfig::kMaxDefaultCameras + 1), std::invalid_argument);
-  LabConfig cfg = eight;
+  EXPECT_THROW(LabParams::default_lab(0), std::invalid_argument);
+  EXPECT_THROW(LabParams::default_lab(LabParams::kMaxDefaultCameras + 1), std::invalid_argument);
+  LabParams cfg = eight;
   cfg.render.noise_sigma = 0.0;
   const Lab lab(cfg, 7);
   const Eigen::Vector2d centre = cfg.floor_centre();
@@ -233,7 +233,7 @@ TEST(SimRender, BoardCornersLandWhereTheTruthProjectsThem) {
 }
 
 TEST(SimRender, MarkerSphereIsItsTrueProjectedConic) {
-  LabConfig cfg = clean_config(false);
+  LabParams cfg = clean_config(false);
   cfg.render.ambient = 1.0;  // flat shading: the pixel colour then measures coverage
   cfg.render.diffuse = 0.0;
   cfg.render.supersampling = 1;
@@ -304,7 +304,7 @@ TEST(SimRender, TagCornersMatchLibapriltagDetections) {
 }
 
 TEST(SimRender, SameSeedGivesByteIdenticalJpegsAndAnotherSeedDoesNot) {
-  LabConfig cfg = LabConfig::default_lab();
+  LabParams cfg = LabParams::default_lab();
   cfg.cameras.resize(1);  // keep the test quick
   cfg.render.supersampling = 1;
   cfg.render.exposure_s = 0.05;  // exercise motion blur as well
@@ -322,7 +322,7 @@ TEST(SimRender, SameSeedGivesByteIdenticalJpegsAndAnotherSeedDoesNot) {
 }
 
 TEST(SimConfig, BadConfigIsRejectedWithTheReason) {
-  LabConfig cfg = LabConfig::default_lab();
+  LabParams cfg = LabParams::default_lab();
   cfg.cameras[1].position_m.z() = 5.0;
   try {
     Lab lab(cfg, 1);
@@ -330,10 +330,10 @@ TEST(SimConfig, BadConfigIsRejectedWithTheReason) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("cam2"), std::string::npos) << e.what();
   }
-  cfg = LabConfig::default_lab();
+  cfg = LabParams::default_lab();
   cfg.render.jpeg_quality = 0;
   EXPECT_THROW(Lab(cfg, 1), std::invalid_argument);
-  cfg = LabConfig::default_lab();
+  cfg = LabParams::default_lab();
   cfg.robot.path.clear();
   EXPECT_THROW(Lab(cfg, 1), std::invalid_argument);
   EXPECT_THROW(undistorted_lab().render(4, 0.0), std::out_of_range);
@@ -345,7 +345,7 @@ TEST(SimConfig, BadConfigIsRejectedWithTheReason) {
 // robot (and the truth says it does not see the marker); outside it, and for the kept camera,
 // nothing changes.
 TEST(SimRender, OneCameraStretchBlindsEveryOtherCamera) {
-  LabConfig cfg = clean_config(false);
+  LabParams cfg = clean_config(false);
   cfg.render.supersampling = 1;
   const Lab normal(cfg, 7);
   cfg.one_camera_stretch = {"cam2", 10.0, 16.0};

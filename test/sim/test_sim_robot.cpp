@@ -2,7 +2,7 @@
 // exact-arc dead reckoning at 50 Hz), with the right encoder inverted and int32 wrap.
 #include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/sim/command_watchdog.hpp"
-#include "multicam_localization/sim/lab_config.hpp"
+#include "multicam_localization/sim/lab_params.hpp"
 #include "multicam_localization/sim/robot.hpp"
 
 #include <gtest/gtest.h>
@@ -13,8 +13,8 @@
 namespace {
 
 using mcl::sim::DiffDriveRobot;
+using mcl::sim::LabRobot;
 using mcl::sim::PathSegment;
-using mcl::sim::RobotConfig;
 using mcl::sim::WheelTicks;
 
 double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
@@ -24,8 +24,8 @@ int64_t tick_delta(int32_t now, int32_t before) {
   return static_cast<int32_t>(static_cast<uint32_t>(now) - static_cast<uint32_t>(before));
 }
 
-RobotConfig test_robot() {
-  RobotConfig cfg = mcl::sim::LabConfig::default_lab().robot;
+LabRobot test_robot() {
+  LabRobot cfg = mcl::sim::LabParams::default_lab().robot;
   // The closed forms are for ideal wheels (the default lab slips and jitters, as a real floor).
   cfg.wheel_slip_sigma = 0.0;
   cfg.tick_noise = 0;
@@ -36,7 +36,7 @@ RobotConfig test_robot() {
 }
 
 // Wheel travel (m) between two tick readings, undoing the wiring (right inverted).
-Eigen::Vector2d travel(const RobotConfig& cfg, const WheelTicks& a, const WheelTicks& b) {
+Eigen::Vector2d travel(const LabRobot& cfg, const WheelTicks& a, const WheelTicks& b) {
   const double m_per_tick = 2.0 * M_PI * cfg.drive.wheel_radius_m / cfg.drive.ticks_per_rev;
   const double l = (cfg.drive.invert_left ? -1.0 : 1.0) * tick_delta(b.left, a.left) * m_per_tick;
   const double r = (cfg.drive.invert_right ? -1.0 : 1.0) * tick_delta(b.right, a.right) * m_per_tick;
@@ -55,7 +55,7 @@ TEST(SimRobot, DefaultLoopIsAClosedSixtySecondPath) {
 }
 
 TEST(SimRobot, TicksPerSegmentMatchTheClosedForm) {
-  const RobotConfig cfg = test_robot();
+  const LabRobot cfg = test_robot();
   const DiffDriveRobot robot(cfg, 1);
   const double m_per_tick = 2.0 * M_PI * cfg.drive.wheel_radius_m / cfg.drive.ticks_per_rev;
   double t = 0.0;
@@ -90,7 +90,7 @@ TEST(SimRobot, TicksPerSegmentMatchTheClosedForm) {
 // Exact-arc dead reckoning from 50 Hz ticks reproduces the true pose over a full lap (tick
 // quantization only), for the script and for velocity commands.
 void expect_dead_reckoning_follows_truth(const DiffDriveRobot& robot, double t0, double t1, double tol_m) {
-  const RobotConfig& cfg = robot.config();
+  const LabRobot& cfg = robot.config();
   auto est = robot.pose(t0);
   WheelTicks prev = robot.ticks(t0);
   double worst = 0.0;
@@ -137,7 +137,7 @@ TEST(SimRobot, VelocityCommandsSwitchFromTheScriptAndFollowExactArcs) {
 }
 
 TEST(SimRobot, SlipAndTickNoiseAreSeededAndBounded) {
-  RobotConfig cfg = test_robot();
+  LabRobot cfg = test_robot();
   cfg.wheel_slip_sigma = 0.02;
   cfg.tick_noise = 3;
   const DiffDriveRobot a(cfg, 5), b(cfg, 5), c(cfg, 6);
@@ -162,26 +162,26 @@ TEST(SimRobot, SlipAndTickNoiseAreSeededAndBounded) {
 // The simulated robot and its estimators share one description: config/robot.yaml read by
 // motion::read_robot_params_file is the default lab's drive, field by field.
 TEST(SimRobot, TheLabRobotIsConfigRobotYaml) {
-  using mcl::sim::LabConfig;
+  using mcl::sim::LabParams;
   const mcl::motion::RobotParams file =
       mcl::motion::read_robot_params_file(std::string(MCL_SOURCE_DIR) + "/config/robot.yaml");
-  const LabConfig lab_config = LabConfig::default_lab();
-  const mcl::motion::RobotParams& lab = lab_config.robot.drive;
+  const LabParams lab_params = LabParams::default_lab();
+  const mcl::motion::RobotParams& lab = lab_params.robot.drive;
   EXPECT_EQ(lab.ticks_per_rev, file.ticks_per_rev);
   EXPECT_EQ(lab.wheel_radius_m, file.wheel_radius_m);
   EXPECT_EQ(lab.axle_length_m, file.axle_length_m);
   EXPECT_EQ(lab.invert_left, file.invert_left);
   EXPECT_EQ(lab.invert_right, file.invert_right);
   EXPECT_EQ(lab.marker_offset_m, file.marker_offset_m);
-  EXPECT_EQ(lab_config.robot.marker_height_m(), file.marker_offset_m.z());
+  EXPECT_EQ(lab_params.robot.marker_height_m(), file.marker_offset_m.z());
   // A marker off base_link's origin is refused: the rendered mast stands there.
-  RobotConfig off = test_robot();
+  LabRobot off = test_robot();
   off.drive.marker_offset_m.x() = 0.05;
   EXPECT_THROW(DiffDriveRobot(off, 1), std::invalid_argument);
 }
 
 TEST(SimRobot, BadConfigIsRejected) {
-  RobotConfig cfg = test_robot();
+  LabRobot cfg = test_robot();
   cfg.drive.wheel_radius_m = 0.0;
   EXPECT_THROW(DiffDriveRobot(cfg, 1), std::invalid_argument);
   cfg = test_robot();
@@ -209,7 +209,7 @@ TEST(SimRobot, CommandWatchdogStopsOnceWhenCommandsGoQuiet) {
 // set_path_speed drives the same loop faster: same closed path, period scaled by 1 / factor, the
 // fastest forward speed as asked; out-of-range speeds are refused with the range.
 TEST(SimRobot, PathSpeedScalesTheDefaultLoop) {
-  mcl::sim::LabConfig lab = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams lab = mcl::sim::LabParams::default_lab();
   const double v0 = lab.path_speed_mps();
   EXPECT_NEAR(v0, 0.16, 1e-12);
   lab.robot.wheel_slip_sigma = 0.0;

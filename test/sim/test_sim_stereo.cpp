@@ -12,7 +12,7 @@
 namespace {
 
 TEST(SimStereo, DepthIsGeometricAndSgbmFindsTheImpliedDisparity) {
-  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams cfg = mcl::sim::LabParams::default_lab();
   cfg.cameras.resize(1);  // the fixed cameras are not needed here
   cfg.render.supersampling = 1;
   const mcl::sim::Lab lab(cfg, 3);
@@ -67,10 +67,10 @@ TEST(SimStereo, DepthIsGeometricAndSgbmFindsTheImpliedDisparity) {
 // rows apart) and failed now and then. Measured as the correlation of the two views' noise (frame
 // minus the same frame rendered without noise) at every shift the matcher searches.
 TEST(SimStereo, TheTwoViewsNoiseIsUncorrelatedAtEveryDisparity) {
-  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams cfg = mcl::sim::LabParams::default_lab();
   cfg.cameras.resize(1);
   cfg.render.supersampling = 1;
-  mcl::sim::LabConfig clean_cfg = cfg;
+  mcl::sim::LabParams clean_cfg = cfg;
   clean_cfg.render.noise_sigma = 0.0;
   const mcl::sim::Lab lab(cfg, 1), clean(clean_cfg, 1);
   for (const double t : {3.7948, 4.0704}) {  // the old crops were 78 and 56 px, 2 and 1 rows apart
@@ -107,7 +107,7 @@ TEST(SimStereo, TheTwoViewsNoiseIsUncorrelatedAtEveryDisparity) {
 }
 
 TEST(SimStereo, DisabledStereoIsALogicError) {
-  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams cfg = mcl::sim::LabParams::default_lab();
   cfg.cameras.resize(1);
   cfg.render.supersampling = 1;
   cfg.stereo.enabled = false;

@@ -13,10 +13,10 @@
 using namespace mcl;
 
 TEST(WavedBoard, DetectedCornersMatchTheTruthPoseInEveryTexture) {
-  auto cfg = sim::LabConfig::default_lab();
+  auto cfg = sim::LabParams::default_lab();
   const sim::Lab lab(cfg, 1);
   for (const char* spec : {"charuco:7x5:0.1:0.075:DICT_4X4_250", "aprilgrid:6x4:0.1:0.3", "chessboard:10x7:0.07"}) {
-    sim::WavedBoardConfig bc;
+    sim::WavedBoardParams bc;
     bc.target = spec;
     const sim::WavedBoard board(lab, bc);
     const calib::TargetDetector detector(board.target());
@@ -64,7 +64,7 @@ TEST(WavedBoard, DetectedCornersMatchTheTruthPoseInEveryTexture) {
 }
 
 TEST(WavedBoard, TheBackOfTheBoardShowsNoTarget) {
-  const sim::Lab lab(sim::LabConfig::default_lab(), 1);
+  const sim::Lab lab(sim::LabParams::default_lab(), 1);
   const sim::WavedBoard board(lab);
   const calib::TargetDetector detector(board.target());
   // Over a turn, each camera sees the printed side only while it faces that camera's side.

@@ -496,18 +496,18 @@ TEST(MatcherParams, SnappedAndDescribed) {
 TEST(GroundPlane, FromCameraPoseAndRectifyingRotation) {
   // Camera 0.4 m up looking forward along x of g (optical z = g x, optical y = -g z), rectified by a
   // small rotation about its y axis.
-  const cv::Matx33d R_g_cam(0, 0, 1, -1, 0, 0, 0, -1, 0);
+  const cv::Matx33d R_g_camera(0, 0, 1, -1, 0, 0, 0, -1, 0);
   const double a = 0.05;
-  const cv::Matx33d R_rect_cam(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+  const cv::Matx33d R_rect_camera(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
   const cv::Vec3d t(0.1, 0.0, 0.4);
-  const auto g = mcl::stereo::ground_plane_from_camera_pose(R_g_cam, t, R_rect_cam);
-  const auto ref = mcl::stereo::ground_plane_from_pose(R_g_cam * R_rect_cam.t(), t);
+  const auto g = mcl::stereo::ground_plane_from_camera_pose(R_g_camera, t, R_rect_camera);
+  const auto ref = mcl::stereo::ground_plane_from_pose(R_g_camera * R_rect_camera.t(), t);
   EXPECT_LT(cv::norm(g.normal - ref.normal), 1e-15);
   EXPECT_EQ(g.offset_m, 0.4);
   // A floor point straight ahead of the camera (g: x 2, z 0) has height 0 in the rectified frame.
   const cv::Vec3d p_g(2.0, 0.0, 0.0);
-  const cv::Vec3d p_rect = R_rect_cam * (R_g_cam.t() * (p_g - t));
+  const cv::Vec3d p_rect = R_rect_camera * (R_g_camera.t() * (p_g - t));
   EXPECT_NEAR(g.height_m(p_rect), 0.0, 1e-12);
   EXPECT_NEAR(g.height_m(cv::Vec3d(0, 0, 0)), 0.4, 1e-12);  // the camera itself
-  EXPECT_THROW(mcl::stereo::ground_plane_from_camera_pose(2.0 * R_g_cam, t, R_rect_cam), std::invalid_argument);
+  EXPECT_THROW(mcl::stereo::ground_plane_from_camera_pose(2.0 * R_g_camera, t, R_rect_camera), std::invalid_argument);
 }

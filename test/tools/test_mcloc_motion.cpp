@@ -73,7 +73,7 @@ TEST(McLocOdometry, ArcFromCsvMatchesTheClosedForm) {
 // mcloc triangulate (fixes): the same figures as the core evaluation, fused well below vision-only.
 TEST(McLocFuse, SimFramesAndTriangulatorFixes) {
   mcl::motion::RobotParams robot;
-  mcl::motion::synthetic::RunConfig rc;
+  mcl::motion::synthetic::RunParams rc;
   rc.duration_s = 30.0;
   rc.latency_s = 0.0;  // stamped arrival is given on the command line
   const auto drive = mcl::motion::synthetic::simulate(robot, rc);
@@ -115,7 +115,7 @@ TEST(McLocFuse, SimFramesAndTriangulatorFixes) {
   // The same run through the core directly gives the same figures.
   auto rec = mcl::motion::synthetic::to_records(drive);
   for (auto& f : rec.fixes) f.arrival_t = f.t + 0.15;
-  mcl::motion::FusionConfig cfg;
+  mcl::motion::FusionParams cfg;
   cfg.robot = robot;
   const auto ev = mcl::motion::evaluate_fusion(cfg, rec.ticks, rec.fixes, rec.truth);
   EXPECT_NEAR(j.at("fused_rms_m").get<double>(), ev.fused_rms_m, 1e-9);

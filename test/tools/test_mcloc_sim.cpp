@@ -38,7 +38,7 @@ TEST(SimTool, OutWritesFramesCameraInfoAndTruthThatMatchTheCore) {
   ASSERT_EQ(truth.at("frames").size(), 3u);
   ASSERT_EQ(truth.at("cameras").size(), 4u);
   EXPECT_EQ(truth.at("seed").get<int>(), 9);
-  mcl::sim::LabConfig sync = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams sync = mcl::sim::LabParams::default_lab();
   sync.timing = mcl::sim::TimingPreset::kSynchronized;
   sync.fps = 5.0;
   const mcl::sim::Lab lab(sync, 9);
@@ -78,7 +78,7 @@ TEST(SimTool, FreeRunningFramesAreRenderedAtEachCamerasOwnExposure) {
   ASSERT_EQ(run_mcloc(args).exit_code, 0) << args;
   const auto truth = nlohmann::json::parse(slurp(dir / "truth.json"));
   EXPECT_EQ(truth.at("timing").get<std::string>(), "free-running");
-  mcl::sim::LabConfig cfg = mcl::sim::LabConfig::default_lab();
+  mcl::sim::LabParams cfg = mcl::sim::LabParams::default_lab();
   cfg.set_path_speed(0.5);
   const mcl::sim::Lab lab(cfg, 3);
   ASSERT_EQ(truth.at("camera_timing").size(), 4u);

@@ -27,7 +27,7 @@ struct PnpOptions {
 };
 
 struct PnpResult {
-  geometry::Transform T_camera_map = geometry::Transform::Identity();  // p_cam = T_camera_map * p_map
+  geometry::Transform T_camera_map = geometry::Transform::Identity();  // p_camera = T_camera_map * p_map
   double rms_px = 0.0;                                                 // over the inliers
   std::vector<double> residuals_px;                                    // every input point
   std::vector<int> inliers;                                            // indices of the points used in the final fit

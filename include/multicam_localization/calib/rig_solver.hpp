@@ -51,9 +51,9 @@ struct RigCameraResult {
   std::string error;                      // why not, when not solved
   camera::CameraCalibration calibration;  // given or estimated, refined when asked
   bool intrinsics_estimated = false;
-  double intrinsic_rms_px = 0.0;                                    // cv::calibrateCamera's, when estimated
-  geometry::Transform T_ref_cam = geometry::Transform::Identity();  // p_ref = T_ref_cam p_cam
-  int views = 0;                                                    // views in the final adjustment
+  double intrinsic_rms_px = 0.0;                                       // cv::calibrateCamera's, when estimated
+  geometry::Transform T_ref_camera = geometry::Transform::Identity();  // p_ref = T_ref_camera p_camera
+  int views = 0;                                                       // views in the final adjustment
   int rejected_views = 0;
   double rms_px = 0.0;
   Eigen::Vector3d translation_sd_m = Eigen::Vector3d::Zero();

@@ -55,9 +55,9 @@ class PinholeCamera {
   std::optional<Eigen::Vector2d> undistort_normalized(const Eigen::Vector2d& xy_distorted) const;
 
   // Point in the camera frame -> pixel (with distortion). nullopt if the point is not in front (z <= 0).
-  std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_cam) const;
-  // d pixel / d p_cam (2x3), at a point in front of the camera.
-  Eigen::Matrix<double, 2, 3> project_jacobian(const Eigen::Vector3d& p_cam) const;
+  std::optional<Eigen::Vector2d> project(const Eigen::Vector3d& p_camera) const;
+  // d pixel / d p_camera (2x3), at a point in front of the camera.
+  Eigen::Matrix<double, 2, 3> project_jacobian(const Eigen::Vector3d& p_camera) const;
   // Pixel -> undistorted normalized coordinates (x/z, y/z), like cv::undistortPoints without R/P.
   std::optional<Eigen::Vector2d> undistort_pixel(const Eigen::Vector2d& pixel) const;
   // Pixel -> unit ray in the camera frame.

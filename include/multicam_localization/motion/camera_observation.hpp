@@ -66,7 +66,7 @@ std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, 
 // when stamps are receipt times, a clock offset when the camera stamps its frames) is a state of
 // the fusion filter; this is its prior and random walk. An offset error dt moves the observed
 // centroid by -u dt, u = d pixel / d t, the marker's image velocity.
-struct TimeOffsetConfig {
+struct TimeOffsetParams {
   double initial_offset_s = 0.0;
   double initial_std_s = 0.1;              // prior: stamps within ~0.1 s of the exposure
   double random_walk_s_per_sqrt_s = 1e-4;  // clock drift: 0.1 ms per sqrt(s)
@@ -85,7 +85,7 @@ struct TimeOffsetConfig {
 // state's uncertainty explain.
 class StampJitterEstimator {
  public:
-  explicit StampJitterEstimator(const TimeOffsetConfig& config = {});
+  explicit StampJitterEstimator(const TimeOffsetParams& config = {});
   double jitter_s() const;
   int samples() const { return samples_; }
   // The covariance the jitter adds to an observation with image velocity u.
@@ -95,7 +95,7 @@ class StampJitterEstimator {
   bool update(const Eigen::Vector2d& innovation_px, const Eigen::Matrix2d& S_px2, const Eigen::Vector2d& u_px_per_s);
 
  private:
-  TimeOffsetConfig config_;
+  TimeOffsetParams config_;
   double jitter_variance_s2_ = 0.0;
   int samples_ = 0;
 };
@@ -107,7 +107,7 @@ class StampJitterEstimator {
 // half of the normalized squared innovations (n.r)^2 / (n^T (H P H^T + k R) n) lie above the median
 // of chi-square(1), 0.455 (a quantile tracker, as in stochastic approximation). A median, not a
 // mean: the outliers the gate rejects barely move it.
-struct PixelNoiseConfig {
+struct PixelNoiseParams {
   // Off by default: with it the fused error grew, live (sim_pipeline.test 0.72 -> 8.0 mm) and offline
   // (mcloc evaluate, free-running, 0.5 m/s: 0.87 -> 1.10 mm), though NEES came closer to 1. A smaller
   // R lets errors the white pixel model does not hold (calibration, timing) through.
@@ -121,7 +121,7 @@ struct PixelNoiseConfig {
 
 class PixelNoiseScaleEstimator {
  public:
-  explicit PixelNoiseScaleEstimator(const PixelNoiseConfig& config = {});
+  explicit PixelNoiseScaleEstimator(const PixelNoiseParams& config = {});
   double scale() const { return scale_; }
   int samples() const { return samples_; }
   // Innovation r, the state's share of its covariance (H P H^T), the detector's covariance and the
@@ -130,7 +130,7 @@ class PixelNoiseScaleEstimator {
               const Eigen::Matrix2d& R_detector_px2, const Eigen::Vector2d& u_px_per_s);
 
  private:
-  PixelNoiseConfig config_;
+  PixelNoiseParams config_;
   double scale_ = 1.0;
   int samples_ = 0;
 };
@@ -149,13 +149,13 @@ std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& o
 // Throws std::invalid_argument naming the camera and key on a malformed or non-finite entry.
 std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string& text);
 // The prior std of an offset started from a saved estimate age_s old: its std when saved, grown by
-// the clock's random walk since (random_walk_s_per_sqrt_s, TimeOffsetConfig's), never above
+// the clock's random walk since (random_walk_s_per_sqrt_s, TimeOffsetParams's), never above
 // max_std_s (the prior with no saved estimate).
 double saved_offset_prior_std_s(const SavedTimeOffset& saved, double age_s, double random_walk_s_per_sqrt_s,
                                 double max_std_s);
 // A camera's timing started from a saved estimate age_s old (a warm start): the saved offset, its
 // prior std from saved_offset_prior_std_s (never above timing's initial_std_s, the cold prior) and
 // the saved stamp jitter clamped into [0, max_jitter_s]. The rest of timing is kept.
-TimeOffsetConfig warm_started(TimeOffsetConfig timing, const SavedTimeOffset& saved, double age_s);
+TimeOffsetParams warm_started(TimeOffsetParams timing, const SavedTimeOffset& saved, double age_s);
 
 }  // namespace mcl::motion

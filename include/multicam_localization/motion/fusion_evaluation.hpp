@@ -36,7 +36,7 @@ struct CameraObservationRecord {
 };
 struct CameraSetup {
   CameraModel model;
-  TimeOffsetConfig timing;
+  TimeOffsetParams timing;
 };
 struct TruthRecord {
   double t;
@@ -91,13 +91,13 @@ struct FusionInputs {
   std::vector<CameraObservationRecord> observations;  // any order (played by arrival)
   std::vector<TruthRecord> truth;                     // sorted by time
 };
-FusionEvaluation evaluate_fusion(const FusionConfig& config, const FusionInputs& inputs,
+FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
                                  const EvaluationOptions& options = {});
 
 // ticks and truth sorted by time (truth is interpolated linearly at tick and fix times and must
 // cover them); fixes in any order (played by arrival). Throws std::invalid_argument on empty or
 // unsorted input.
-FusionEvaluation evaluate_fusion(const FusionConfig& config, const std::vector<TickRecord>& ticks,
+FusionEvaluation evaluate_fusion(const FusionParams& config, const std::vector<TickRecord>& ticks,
                                  const std::vector<FixRecord>& fixes, const std::vector<TruthRecord>& truth,
                                  const EvaluationOptions& options = {});
 

@@ -53,7 +53,7 @@ namespace mcl::motion {
 using Vector5d = Eigen::Matrix<double, 5, 1>;
 using Matrix5d = Eigen::Matrix<double, 5, 5>;
 
-struct FusionConfig {
+struct FusionParams {
   RobotParams robot;                   // wheel noise model, axle length, base_link -> marker offset
   double history_length_s = 2.0;       // how late a measurement may arrive and still be used
   double mahalanobis_threshold = 4.0;  // reject fixes with sqrt(r^T S^-1 r) above it (<= 0: no gate)
@@ -91,7 +91,7 @@ struct FusionConfig {
   // biased every camera's time offset by about -13 ms in the recorded demo (docs/time-sync.md).
   double min_velocity_interval_s = 0.01;
   // Per camera: the scale on the detector's pixel covariance, estimated from the innovations.
-  PixelNoiseConfig pixel_noise;
+  PixelNoiseParams pixel_noise;
 };
 
 // Per camera, for add_camera_observation.
@@ -123,7 +123,7 @@ class FusionFilter {
  public:
   enum class FixResult { kAccepted, kInitialized, kRejectedOutlier, kRejectedTooOld, kRejectedInvalid };
 
-  explicit FusionFilter(const FusionConfig& config);
+  explicit FusionFilter(const FusionParams& config);
 
   // (Re)initializes the base_link pose in map at time t (covariance of x, y, yaw); clears the history.
   void set_pose(double t, const Pose2D& map_base, const Eigen::Matrix3d& covariance);
@@ -141,7 +141,7 @@ class FusionFilter {
 
   // Registers a calibrated camera (or replaces the one of the same name, keeping its time offset
   // estimate); returns its index for add_camera_observation.
-  int add_camera(const CameraModel& camera, const TimeOffsetConfig& timing = {});
+  int add_camera(const CameraModel& camera, const TimeOffsetParams& timing = {});
   // -1 when unknown.
   int camera_index(const std::string& name) const;
   int num_cameras() const { return static_cast<int>(cameras_.size()); }
@@ -180,7 +180,7 @@ class FusionFilter {
   // map -> odom = map -> base_link (+) (odom -> base_link)^-1, both at the state's time.
   Pose2D map_odom() const;
   const FusionStats& stats() const { return stats_; }
-  const FusionConfig& config() const { return config_; }
+  const FusionParams& config() const { return config_; }
 
  private:
   enum class Kind { kOdometry, kPosition, kYaw, kSetPose, kProjection };
@@ -206,7 +206,7 @@ class FusionFilter {
   };
   struct CameraEntry {
     CameraModel model;
-    TimeOffsetConfig timing;
+    TimeOffsetParams timing;
     StampJitterEstimator jitter;
     PixelNoiseScaleEstimator noise;
     CameraFusionStats stats;
@@ -294,7 +294,7 @@ class FusionFilter {
   // The odometry step re-made with the wheel scales of s; its Jacobian on (s_left, s_right).
   Pose2D scaled_step(const Snapshot& s, const Pose2D& step, Eigen::Matrix<double, 3, 2>* J_scale) const;
 
-  FusionConfig config_;
+  FusionParams config_;
   RobotParams step_noise_robot_;  // config_.robot with the slip the prediction adds per step
   std::vector<CameraEntry> cameras_;
   Innovation last_innovation_;

@@ -54,7 +54,7 @@ PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& ms
 // ~initial_yaw_std_rad, ~min_height_variance_m2, ~yaw_from_motion_baseline_m and
 // ~reinitialize_after_rejections that is set replaces the value in config. Throws
 // std::invalid_argument naming a parameter that is not a number or outside its range.
-void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionConfig& config);
+void read_fusion_params(const ros::NodeHandle& pnh, motion::FusionParams& config);
 
 // A set_pose / initialpose message as the core checks it (motion::check_pose_request).
 motion::PoseRequest to_pose_request(const geometry_msgs::PoseWithCovarianceStamped& msg);

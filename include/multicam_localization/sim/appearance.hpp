@@ -16,7 +16,7 @@
 
 namespace mcl::sim {
 
-struct LabConfig;
+struct LabParams;
 
 enum class AppearancePreset { kClean, kLab };
 AppearancePreset appearance_preset_from_name(const std::string& name);  // "clean" | "lab"; throws std::invalid_argument
@@ -47,7 +47,7 @@ struct Walker {
   bool position(double t, Eigen::Vector2d& p) const;
 };
 
-struct AppearanceConfig {
+struct AppearanceParams {
   AppearancePreset preset = AppearancePreset::kClean;
   // Per camera, drawn from the lab's seed: gain exp(N(0, exposure_gain_sd)), white balance of the
   // blue and red channels exp(N(0, white_balance_sd)) each (green: 1).
@@ -77,7 +77,7 @@ struct AppearanceConfig {
 };
 
 // The preset for `lab` (its cameras, floor, robot and marker colour size and place the objects).
-AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig& lab);
+AppearanceParams appearance_for_preset(AppearancePreset preset, const LabParams& lab);
 
 // The lab preset's parts, by name, for an ablation (which part costs how much): "exposure" (per-camera
 // gains, white balance, drift, auto-exposure), "light" (the switched light and the daylight ramp),
@@ -85,15 +85,15 @@ AppearanceConfig appearance_for_preset(AppearancePreset preset, const LabConfig&
 // "occluders" (the people walking past cameras) and "rolling-shutter".
 const std::vector<std::string>& appearance_part_names();
 // Removes each named part from `a`. Throws std::invalid_argument naming an unknown one and the valid names.
-void remove_appearance_parts(AppearanceConfig& a, const std::vector<std::string>& parts);
+void remove_appearance_parts(AppearanceParams& a, const std::vector<std::string>& parts);
 
 // The room's light level at t (1 at t = 0).
-double light_level(const AppearanceConfig& a, double t);
+double light_level(const AppearanceParams& a, double t);
 // Per-channel (B, G, R) factor the camera applies to the scene's radiance at t: its fixed gain and
 // white balance, its drift, the light level, and its auto-exposure's lagging compensation.
-Eigen::Vector3d camera_gain_bgr(const AppearanceConfig& a, int camera, double t, uint64_t seed);
+Eigen::Vector3d camera_gain_bgr(const AppearanceParams& a, int camera, double t, uint64_t seed);
 // Exposure time of row `row` of a frame exposed at stamp_s.
-inline double row_exposure_time(const AppearanceConfig& a, double stamp_s, double row, int height) {
+inline double row_exposure_time(const AppearanceParams& a, double stamp_s, double row, int height) {
   return stamp_s + (height > 0 ? row / height : 0.0) * a.rolling_shutter_readout_s;
 }
 

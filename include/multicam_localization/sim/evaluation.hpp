@@ -43,7 +43,7 @@ motion::FusionInputs lab_ticks_and_truth(const Lab& lab, const std::vector<doubl
 nlohmann::json number_or_null(double v);
 
 // The marker's colour class for the blob detector, from the lab's marker colour.
-detect::BlobDetectorParams marker_blob_params(const LabConfig& config);
+detect::BlobDetectorParams marker_blob_params(const LabParams& config);
 
 struct CameraSample {
   bool visible = false;                                  // the marker's centre is in the image and unoccluded (truth)

@@ -12,7 +12,7 @@
 
 #include "multicam_localization/camera/camera_info.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
-#include "multicam_localization/sim/lab_config.hpp"
+#include "multicam_localization/sim/lab_params.hpp"
 #include "multicam_localization/sim/robot.hpp"
 
 #include <Eigen/Core>
@@ -56,12 +56,12 @@ class Lab {
  public:
   // Validates the config (std::invalid_argument with the reason) and pre-renders the static scene of
   // every camera (about 0.1-0.3 s per camera).
-  Lab(LabConfig config, uint64_t seed);
+  Lab(LabParams config, uint64_t seed);
   ~Lab();
   Lab(const Lab&) = delete;
   Lab& operator=(const Lab&) = delete;
 
-  const LabConfig& config() const { return config_; }
+  const LabParams& config() const { return config_; }
   uint64_t seed() const { return seed_; }
   int num_cameras() const { return static_cast<int>(config_.cameras.size()); }
 
@@ -123,7 +123,7 @@ class Lab {
   struct Scene;
   const CameraData& cam(int camera) const;
   // One camera's rays, static image and static depth, rendered from scene_.
-  std::unique_ptr<CameraData> render_static_camera(const CameraConfig& cc) const;
+  std::unique_ptr<CameraData> render_static_camera(const LabCamera& cc) const;
   // Rows row_lo..row_hi only (rolling shutter: each band at its own time).
   void draw_robot(const CameraData& c, const RobotState& state, cv::Mat& out, const cv::Mat& depth, int row_lo = 0,
                   int row_hi = std::numeric_limits<int>::max()) const;
@@ -132,7 +132,7 @@ class Lab {
   void draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& depth) const;
   void draw_dynamic(const CameraData& c, double t0, cv::Mat& out) const;
 
-  LabConfig config_;
+  LabParams config_;
   uint64_t seed_;
   DiffDriveRobot robot_;
   std::vector<TagTruth> tags_;

@@ -42,7 +42,7 @@ struct PathSegment {
   double w_radps() const;
 };
 
-struct RobotConfig {
+struct LabRobot {
   // The drive (wheel radius, axle, ticks per revolution, encoder signs) and base_link -> marker: the
   // numbers of config/robot.yaml, in the type the nodes read it into (motion::read_robot_params_file).
   // The sim drives its wheels with them and renders the marker there; the filter's noise model in it
@@ -95,11 +95,11 @@ struct RobotState {
 class DiffDriveRobot {
  public:
   // Throws std::invalid_argument when the config is unusable (non-positive sizes, empty path...).
-  DiffDriveRobot(RobotConfig config, uint64_t seed);
+  DiffDriveRobot(LabRobot config, uint64_t seed);
   DiffDriveRobot(const DiffDriveRobot& other);
   DiffDriveRobot& operator=(const DiffDriveRobot& other);
 
-  const RobotConfig& config() const { return config_; }
+  const LabRobot& config() const { return config_; }
   // Duration of one loop of the scripted path.
   double loop_period_s() const { return loop_period_s_; }
 
@@ -132,7 +132,7 @@ class DiffDriveRobot {
   static RobotState advance(const Piece& piece, double dt, double half_axle, double wheel_radius);
   RobotState scripted_state(double t) const;
 
-  RobotConfig config_;
+  LabRobot config_;
   uint64_t seed_ = 0;
   double loop_period_s_ = 0.0;
   std::vector<Piece> loop_;  // one loop of the script, t0 relative to the loop start

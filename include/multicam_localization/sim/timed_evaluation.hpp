@@ -33,9 +33,9 @@ struct TimedEvaluationOptions {
   bool sphere_correction = true;
   uint64_t timing_seed = 1;
   double slip_variance_m2_per_m = motion::WheelNoise{}.slip_variance_m2_per_m;  // the filter's wheel noise
-  bool estimate_wheel_scale = true;  // FusionConfig::estimate_wheel_scale of both estimators
-  bool adapt_pixel_noise = false;    // PixelNoiseConfig::adapt (the localizer's ~adapt_pixel_noise)
-  double time_offset_hold_s = motion::FusionConfig{}.time_offset_hold_s;  // ~time_offset_hold_s
+  bool estimate_wheel_scale = true;  // FusionParams::estimate_wheel_scale of both estimators
+  bool adapt_pixel_noise = false;    // PixelNoiseParams::adapt (the localizer's ~adapt_pixel_noise)
+  double time_offset_hold_s = motion::FusionParams{}.time_offset_hold_s;  // ~time_offset_hold_s
   // Start both estimators at the true pose (an operator's initialpose); false: from the first
   // camera views and the yaw from the motion, as the localizer starts in a lab.
   bool initialize_from_truth = true;

@@ -16,7 +16,7 @@
 
 namespace mcl::sim {
 
-struct WavedBoardConfig {
+struct WavedBoardParams {
   std::string target = "charuco:7x5:0.1:0.075:DICT_4X4_250";
   double path_radius_m = 1.1;        // the carrier walks an ellipse-like loop around the room centre
   double path_period_s = 40.0;       // one loop
@@ -32,10 +32,10 @@ struct WavedBoardConfig {
 class WavedBoard {
  public:
   // Precomputes every camera's undistorted ray per pixel. Throws std::invalid_argument for a bad target.
-  WavedBoard(const Lab& lab, WavedBoardConfig config = {});
+  WavedBoard(const Lab& lab, WavedBoardParams config = {});
 
   const calib::TargetSpec& target() const { return target_; }
-  const WavedBoardConfig& config() const { return config_; }
+  const WavedBoardParams& config() const { return config_; }
   // Board frame (the target's, calib/rig_target.hpp) in map at time t.
   geometry::Transform T_map_board(double t) const;
   // Draws the board as camera `camera` sees it at time t into its rendered BGR frame.
@@ -43,7 +43,7 @@ class WavedBoard {
 
  private:
   const Lab& lab_;
-  WavedBoardConfig config_;
+  WavedBoardParams config_;
   calib::TargetSpec target_;
   std::vector<cv::Mat> texture_levels_;  // CV_32F, level k at px_per_m / 2^k
   int margin_px_ = 0;

@@ -42,10 +42,10 @@ struct GroundPlane {
 // rectified left view, given where that view is in g: R_g_rect (row-major 3x3) and t_g_rect (m).
 // Throws std::invalid_argument when R is not a rotation.
 GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect);
-// The same from the unrectified left camera's pose in g (R_g_cam, t_g_cam) and its rectifying
-// rotation R_rect_cam (camera_info's R, camera -> rectified): T_g_rect = T_g_camera * R_rect_cam^T.
-GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_cam, const cv::Vec3d& t_g_cam,
-                                          const cv::Matx33d& R_rect_cam);
+// The same from the unrectified left camera's pose in g (R_g_camera, t_g_cam) and its rectifying
+// rotation R_rect_camera (camera_info's R, camera -> rectified): T_g_rect = T_g_camera * R_rect_camera^T.
+GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_cam,
+                                          const cv::Matx33d& R_rect_camera);
 
 struct AvoidanceResult {
   // Row-major from the top-left (0 1 2 / 3 4 5 / 6 7 8), as msg/Avoidance.

@@ -1,4 +1,4 @@
-#include "triangulator_settings.hpp"
+#include "triangulator_params.hpp"
 
 #include "multicam_localization/ros/param_checks.hpp"
 
@@ -6,8 +6,8 @@
 
 namespace mcl::nodelets {
 
-TriangulatorSettings triangulator_settings_from_config(const multicam_localization::TriangulatorConfig& c,
-                                                       const geometry::TriangulationOptions& base) {
+TriangulatorParams triangulator_params_from_config(const multicam_localization::TriangulatorConfig& c,
+                                                   const geometry::TriangulationOptions& base) {
   if (c.subset != "all" && c.subset != "best-pair") {
     throw std::invalid_argument("~subset must be 'all' or 'best-pair', got '" + c.subset + "': previous settings kept");
   }
@@ -16,7 +16,7 @@ TriangulatorSettings triangulator_settings_from_config(const multicam_localizati
   }
   if (c.min_cameras < 2)
     throw std::invalid_argument("~min_cameras must be >= 2 (two rays make a fix): previous settings kept");
-  TriangulatorSettings s;
+  TriangulatorParams s;
   auto& o = s.options;
   o = base;
   o.min_cameras = c.min_cameras;

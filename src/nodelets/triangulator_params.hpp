@@ -6,7 +6,7 @@
 
 namespace mcl::nodelets {
 
-struct TriangulatorSettings {
+struct TriangulatorParams {
   geometry::TriangulationOptions options;
   double fixed_height_variance_m2 = 0;  // fixed_height_sigma_m^2
   double marker_radius_m = 0;
@@ -15,7 +15,7 @@ struct TriangulatorSettings {
 };
 // `base`: the options the config does not set. Throws std::invalid_argument
 // "~subset must be 'all' or 'best-pair', got '<x>': previous settings kept".
-TriangulatorSettings triangulator_settings_from_config(const multicam_localization::TriangulatorConfig& c,
-                                                       const geometry::TriangulationOptions& base);
+TriangulatorParams triangulator_params_from_config(const multicam_localization::TriangulatorConfig& c,
+                                                   const geometry::TriangulationOptions& base);
 
 }  // namespace mcl::nodelets

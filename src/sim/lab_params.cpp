@@ -1,4 +1,4 @@
-#include "multicam_localization/sim/lab_config.hpp"
+#include "multicam_localization/sim/lab_params.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,13 +8,13 @@
 
 namespace mcl::sim {
 
-LabConfig LabConfig::default_lab(int num_cameras) {
+LabParams LabParams::default_lab(int num_cameras) {
   if (num_cameras < 1 || num_cameras > kMaxDefaultCameras) {
     throw std::invalid_argument("the default lab has 1 to " + std::to_string(kMaxDefaultCameras) +
                                 " cameras (4 in the corners, then the middles of the walls), not " +
                                 std::to_string(num_cameras));
   }
-  LabConfig lab;
+  LabParams lab;
   // Room: 6 m x 6 m; the map origin is reference point 1, so the room centre sits at (0.8, 0.65).
   lab.floor_min_m = {-2.2, -2.35};
   lab.floor_size_m = {6.0, 6.0};
@@ -66,7 +66,7 @@ LabConfig LabConfig::default_lab(int num_cameras) {
   const double inset = 0.15;
   for (int i = 0; i < num_cameras; ++i) {
     const Mount& m = mounts[i];
-    CameraConfig cam;
+    LabCamera cam;
     cam.name = "cam" + std::to_string(i + 1);
     cam.width = 1280;
     cam.height = 720;
@@ -92,17 +92,17 @@ LabConfig LabConfig::default_lab(int num_cameras) {
   return lab;
 }
 
-void LabConfig::resolve_timing(uint64_t seed) {
+void LabParams::resolve_timing(uint64_t seed) {
   if (camera_timing.empty()) camera_timing = timing_for_preset(timing, static_cast<int>(cameras.size()), fps, seed);
 }
 
-double LabConfig::path_speed_mps() const {
+double LabParams::path_speed_mps() const {
   double v = 0.0;
   for (const auto& seg : robot.path) v = std::max(v, seg.v_mps());
   return v;
 }
 
-void LabConfig::set_path_speed(double speed_mps) {
+void LabParams::set_path_speed(double speed_mps) {
   if (!(speed_mps > 0.0 && speed_mps <= kMaxPathSpeedMps)) {
     std::ostringstream err;
     err << "path speed must be in (0, " << kMaxPathSpeedMps << "] m/s, got " << speed_mps;
@@ -118,7 +118,7 @@ void LabConfig::set_path_speed(double speed_mps) {
   }
 }
 
-std::string LabConfig::validate() const {
+std::string LabParams::validate() const {
   std::ostringstream err;
   if (!(floor_size_m.x() > 0.0 && floor_size_m.y() > 0.0)) err << "floor_size_m must be positive; ";
   if (!(wall_height_m > 0.0)) err << "wall_height_m must be positive; ";

@@ -1,5 +1,5 @@
 // Everything that defines the simulated lab: floor, calibration targets, cameras, robot, obstacles
-// and rendering options. `LabConfig::default_lab()` is the embedded default (4 cameras 1280x720 in
+// and rendering options. `LabParams::default_lab()` is the embedded default (4 cameras 1280x720 in
 // the corners of a 6 m x 6 m room, 6 orange reference points, a 9x6 checkerboard, 4 tag36h11 tags).
 //
 // Frames: `map` is defined by the reference points (point 1 at the origin, x towards point 2, z up);
@@ -18,7 +18,7 @@
 
 namespace mcl::sim {
 
-struct CameraConfig {
+struct LabCamera {
   std::string name = "cam1";  // also the tf frame prefix: <name>_optical
   int width = 1280;
   int height = 720;
@@ -39,7 +39,7 @@ struct ReferencePoint {
 // y_board = (-sin yaw, cos yaw, 0); corners are numbered row-major: index = r * cols + c. The square
 // whose lower-left (in board coordinates) corner is at (i, j) squares is black when i + j is even
 // (i, j from -1), and a white margin of `margin_m` surrounds the squares.
-struct CheckerboardConfig {
+struct FloorCheckerboard {
   bool enabled = true;
   int cols = 9;  // inner corners along x_board
   int rows = 6;  // inner corners along y_board
@@ -53,7 +53,7 @@ struct CheckerboardConfig {
 // edge of the black square (apriltag_ros' convention); the white border outside it is drawn too.
 // Seen from above, the bitmap reads normally with its top edge towards +y_tag, where
 // x_tag = (cos yaw, sin yaw, 0).
-struct TagConfig {
+struct FloorTag {
   int id = 0;
   Eigen::Vector2d centre_m{0.0, 0.0};
   double yaw_rad = 0.0;
@@ -70,7 +70,7 @@ struct BoxObstacle {
 
 // Forward-looking stereo pair on the robot (rectified, parallel: identical K, baseline along -x of
 // the right camera's optical frame).
-struct StereoConfig {
+struct RobotStereoPair {
   bool enabled = true;
   int width = 640;
   int height = 480;
@@ -81,7 +81,7 @@ struct StereoConfig {
   int supersampling = 2;    // s x s rays per pixel (1: one ray, about 4x cheaper)
 };
 
-struct RenderConfig {
+struct RenderParams {
   double floor_texel_m = 0.002;  // floor texture resolution
   int supersampling = 3;         // static scene: s x s rays per pixel (floor, walls, obstacles)
   int robot_supersampling = 4;   // robot edges: s x s rays per edge pixel
@@ -108,7 +108,7 @@ struct OneCameraStretch {
   }
 };
 
-struct LabConfig {
+struct LabParams {
   // Floor rectangle in map (the room's walls stand on its edges).
   Eigen::Vector2d floor_min_m{-2.2, -2.35};
   Eigen::Vector2d floor_size_m{6.0, 6.0};
@@ -119,13 +119,13 @@ struct LabConfig {
   Eigen::Vector3d reference_point_bgr{0.0, 110.0, 255.0};  // bright orange
   bool draw_reference_numbers = true;                      // the printed numbers next to the discs
 
-  CheckerboardConfig board;
-  std::vector<TagConfig> tags;
+  FloorCheckerboard board;
+  std::vector<FloorTag> tags;
   std::vector<BoxObstacle> obstacles;
-  std::vector<CameraConfig> cameras;
-  RobotConfig robot;
-  StereoConfig stereo;
-  RenderConfig render;
+  std::vector<LabCamera> cameras;
+  LabRobot robot;
+  RobotStereoPair stereo;
+  RenderParams render;
 
   // Camera timing: when each camera exposes, what stamp it sends, when its frames arrive.
   // `camera_timing` holds one CameraTiming per camera; left empty, resolve_timing() (called by the
@@ -137,7 +137,7 @@ struct LabConfig {
 
   // Appearance over time (light, exposure, distractors, occluders, rolling shutter): `clean` here;
   // set_appearance() fills it from a preset for this lab.
-  AppearanceConfig appearance;
+  AppearanceParams appearance;
   void set_appearance(AppearancePreset preset) { appearance = appearance_for_preset(preset, *this); }
 
   // Fills camera_timing from the preset when it is empty (no-op otherwise).
@@ -152,7 +152,7 @@ struct LabConfig {
   // The embedded default lab (see the file comment), with num_cameras cameras: 1-4 in the
   // corners (cam1..cam4, the default), 5-8 also in the middles of the walls. Throws
   // std::invalid_argument outside [1, kMaxDefaultCameras].
-  static LabConfig default_lab(int num_cameras = 4);
+  static LabParams default_lab(int num_cameras = 4);
   static constexpr int kMaxDefaultCameras = 8;
   // Centre of the floor rectangle.
   Eigen::Vector2d floor_centre() const { return floor_min_m + floor_size_m / 2.0; }
