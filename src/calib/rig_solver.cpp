@@ -180,15 +180,55 @@ std::optional<Transform> board_pose(const TargetView& view, const TargetSpec& ta
   return from_rt(r, t);
 }
 
-RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vector<RigView>& input_views,
-                      const TargetSpec& target, const RigSolveOptions& options) {
-  const int n = static_cast<int>(cameras.size());
-  if (n < 2) throw std::invalid_argument("rig calibration needs at least two cameras");
-  const auto object = target.object_points();
-  RigSolution sol;
-  sol.cameras.resize(n);
-  for (int c = 0; c < n; ++c) sol.cameras[c].name = cameras[c].name;
+namespace {
 
+// The solver's working state: what each step reads and fills in, in the order of solve_rig.
+struct RigWork {
+  RigWork(const std::vector<RigCameraInput>& cameras_in, const TargetSpec& target_in, const RigSolveOptions& opts)
+      : cameras(cameras_in),
+        target(target_in),
+        options(opts),
+        object(target_in.object_points()),
+        n(static_cast<int>(cameras_in.size())),
+        usable(cameras_in.size(), true),
+        shared(cameras_in.size(), std::vector<int>(cameras_in.size(), 0)),
+        T_ref_camera(cameras_in.size()),
+        camera_params(cameras_in.size()),
+        intrinsics(cameras_in.size()) {
+    sol.cameras.resize(cameras.size());
+    for (int c = 0; c < n; ++c) sol.cameras[c].name = cameras[c].name;
+  }
+  const std::vector<RigCameraInput>& cameras;
+  const TargetSpec& target;
+  const RigSolveOptions& options;
+  const std::vector<cv::Point3f> object;
+  const int n;
+  RigSolution sol;
+  std::vector<WorkView> views;
+  std::vector<bool> usable;
+  std::map<int, std::vector<int>> by_instant;  // instant -> view indices
+  std::vector<std::vector<int>> shared;        // board instants each pair of cameras shares
+  int ref = -1;
+  std::vector<std::optional<Transform>> T_ref_camera;
+  std::map<int, std::array<double, 6>> board_params;  // T_ref_board per instant
+  std::vector<std::array<double, 6>> camera_params;   // T_ref_camera
+  std::vector<std::array<double, kIntrinsics>> intrinsics;
+  std::vector<double> view_rms_px;
+  double total_sq_px2 = 0;  // squared residuals of the views used, and their corner count
+  int total_corners = 0;
+
+  void fail(int c, const std::string& why) {
+    sol.cameras[c].solved = false;
+    sol.cameras[c].error = why;
+    sol.errors.push_back("camera '" + cameras[c].name + "': " + why);
+  }
+  void drop(int c, const std::string& why) { fail(c, why), usable[c] = false; }
+  bool view_used(const WorkView& w) const { return usable[w.camera] && !w.rejected && board_params.count(w.instant); }
+};
+
+// The views with enough corners; throws on a camera index or corner id outside the inputs.
+std::vector<WorkView> checked_views(const std::vector<RigView>& input_views, int n, const TargetSpec& target,
+                                    int min_corners) {
   std::vector<WorkView> views;
   for (const auto& v : input_views) {
     if (v.camera < 0 || v.camera >= n)
@@ -196,100 +236,90 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     for (int id : v.view.ids)
       if (id < 0 || id >= target.corner_count())
         throw std::invalid_argument("a view has corner id " + std::to_string(id) + " outside the target");
-    if (static_cast<int>(v.view.ids.size()) < options.min_corners) continue;
+    if (static_cast<int>(v.view.ids.size()) < min_corners) continue;
     views.push_back({v.camera, v.instant, v.view, {}, false});
   }
-  auto fail = [&](int c, const std::string& why) {
-    sol.cameras[c].solved = false;
-    sol.cameras[c].error = why;
-    sol.errors.push_back("camera '" + cameras[c].name + "': " + why);
-  };
-  std::vector<bool> usable(n, true);
+  return views;
+}
 
-  // 1. Intrinsics per camera.
-  for (int c = 0; c < n; ++c) {
-    auto& res = sol.cameras[c];
+// Step 1: camera c's intrinsics, given (a supported model) or estimated from its views.
+void camera_intrinsics(RigWork& w, int c) {
+  auto& res = w.sol.cameras[c];
+  if (w.cameras[c].intrinsics) {
+    res.calibration = *w.cameras[c].intrinsics;
+    const auto& model = res.calibration.distortion_model;
+    if (model != "plumb_bob" && model != "rational_polynomial" && !(model == "none" || model.empty()))
+      return w.drop(c, "its camera_info uses distortion model '" + model +
+                           "'; rig calibration supports plumb_bob and rational_polynomial");
+  } else {
     std::vector<int> mine;
-    for (size_t i = 0; i < views.size(); ++i)
-      if (views[i].camera == c) mine.push_back(static_cast<int>(i));
-    if (cameras[c].intrinsics) {
-      res.calibration = *cameras[c].intrinsics;
-      const auto& model = res.calibration.distortion_model;
-      if (model != "plumb_bob" && model != "rational_polynomial" && !(model == "none" || model.empty())) {
-        fail(c, "its camera_info uses distortion model '" + model +
-                    "'; rig calibration supports plumb_bob and rational_polynomial");
-        usable[c] = false;
-        continue;
-      }
-    } else {
-      if (mine.size() < 4) {
-        fail(c, "only " + std::to_string(mine.size()) +
-                    " board views (at least 4 are needed to estimate its intrinsics; give --intrinsics or wave the "
-                    "board in its view)");
-        usable[c] = false;
-        continue;
-      }
-      std::vector<std::vector<cv::Point3f>> obj;
-      std::vector<std::vector<cv::Point2f>> img;
-      const int take = std::min<int>(options.max_intrinsic_views, static_cast<int>(mine.size()));
-      for (int k = 0; k < take; ++k) {
-        const auto& v = views[mine[static_cast<size_t>(k) * mine.size() / take]].view;
-        obj.push_back(view_object_points(v, object));
-        img.push_back(v.pixels);
-      }
-      cv::Mat K, D;
-      std::vector<cv::Mat> rv, tv;
-      try {
-        res.intrinsic_rms_px = cv::calibrateCamera(obj, img, cameras[c].image_size, K, D, rv, tv, cv::CALIB_FIX_K3);
-      } catch (const cv::Exception& e) {
-        fail(c, std::string("intrinsic calibration failed: ") + e.what());
-        usable[c] = false;
-        continue;
-      }
-      res.intrinsics_estimated = true;
-      auto& cal = res.calibration;
-      cal.camera_name = cameras[c].name;
-      cal.width = cameras[c].image_size.width;
-      cal.height = cameras[c].image_size.height;
-      cv::cv2eigen(cv::Matx33d(K), cal.K);
-      cal.distortion_model = "plumb_bob";
-      cal.D.assign(D.ptr<double>(), D.ptr<double>() + 5);
-      cal.set_monocular_projection();
+    for (size_t i = 0; i < w.views.size(); ++i)
+      if (w.views[i].camera == c) mine.push_back(static_cast<int>(i));
+    if (mine.size() < 4)
+      return w.drop(c, "only " + std::to_string(mine.size()) +
+                           " board views (at least 4 are needed to estimate its intrinsics; give --intrinsics or wave "
+                           "the board in its view)");
+    std::vector<std::vector<cv::Point3f>> obj;
+    std::vector<std::vector<cv::Point2f>> img;
+    const int take = std::min<int>(w.options.max_intrinsic_views, static_cast<int>(mine.size()));
+    for (int k = 0; k < take; ++k) {
+      const auto& v = w.views[mine[static_cast<size_t>(k) * mine.size() / take]].view;
+      obj.push_back(view_object_points(v, w.object));
+      img.push_back(v.pixels);
     }
-    if (res.calibration.camera_name.empty()) res.calibration.camera_name = cameras[c].name;
+    cv::Mat K, D;
+    std::vector<cv::Mat> rv, tv;
+    try {
+      res.intrinsic_rms_px = cv::calibrateCamera(obj, img, w.cameras[c].image_size, K, D, rv, tv, cv::CALIB_FIX_K3);
+    } catch (const cv::Exception& e) {
+      return w.drop(c, std::string("intrinsic calibration failed: ") + e.what());
+    }
+    res.intrinsics_estimated = true;
+    auto& cal = res.calibration;
+    cal.camera_name = w.cameras[c].name;
+    cal.width = w.cameras[c].image_size.width;
+    cal.height = w.cameras[c].image_size.height;
+    cv::cv2eigen(cv::Matx33d(K), cal.K);
+    cal.distortion_model = "plumb_bob";
+    cal.D.assign(D.ptr<double>(), D.ptr<double>() + 5);
+    cal.set_monocular_projection();
   }
+  if (res.calibration.camera_name.empty()) res.calibration.camera_name = w.cameras[c].name;
+}
 
-  // 2. Board pose of every view (both orientations for a chessboard).
-  for (auto& v : views) {
-    if (!usable[v.camera]) continue;
-    const auto& cal = sol.cameras[v.camera].calibration;
-    v.T_camera_board[0] = board_pose(v.view, target, cal);
-    if (target.ambiguous_orientation()) v.T_camera_board[1] = board_pose(turned(v.view, target), target, cal);
+// Step 2: the board pose of every view (both orientations for a chessboard); views without one go.
+void pose_boards(RigWork& w) {
+  for (auto& v : w.views) {
+    if (!w.usable[v.camera]) continue;
+    const auto& cal = w.sol.cameras[v.camera].calibration;
+    v.T_camera_board[0] = board_pose(v.view, w.target, cal);
+    if (w.target.ambiguous_orientation()) v.T_camera_board[1] = board_pose(turned(v.view, w.target), w.target, cal);
   }
-  views.erase(std::remove_if(views.begin(), views.end(),
-                             [&](const WorkView& v) { return !usable[v.camera] || !v.T_camera_board[0]; }),
-              views.end());
+  w.views.erase(std::remove_if(w.views.begin(), w.views.end(),
+                               [&](const WorkView& v) { return !w.usable[v.camera] || !v.T_camera_board[0]; }),
+                w.views.end());
+}
 
-  // 3. Camera graph: shared instants per pair.
-  std::map<int, std::vector<int>> by_instant;  // instant -> view indices
-  for (size_t i = 0; i < views.size(); ++i) by_instant[views[i].instant].push_back(static_cast<int>(i));
-  std::vector<std::vector<int>> shared(n, std::vector<int>(n, 0));
-  for (const auto& [instant, vs] : by_instant)
+// Step 3: the camera graph (shared instants per pair) and the reference, the first listed camera of
+// its largest component; cameras outside that component go. Throws when no two cameras are linked.
+void link_cameras(RigWork& w) {
+  const int n = w.n;
+  for (size_t i = 0; i < w.views.size(); ++i) w.by_instant[w.views[i].instant].push_back(static_cast<int>(i));
+  for (const auto& [instant, vs] : w.by_instant)
     for (int a : vs)
       for (int b : vs)
-        if (views[a].camera != views[b].camera) shared[views[a].camera][views[b].camera]++;
-  // Components; the reference is the first listed camera of the largest.
+        if (w.views[a].camera != w.views[b].camera) w.shared[w.views[a].camera][w.views[b].camera]++;
   std::vector<int> component(n, -1);
   int components = 0;
   for (int c = 0; c < n; ++c) {
-    if (component[c] >= 0 || !usable[c]) continue;
+    if (component[c] >= 0 || !w.usable[c]) continue;
     std::vector<int> stack = {c};
     component[c] = components;
     while (!stack.empty()) {
       const int a = stack.back();
       stack.pop_back();
       for (int b = 0; b < n; ++b)
-        if (shared[a][b] > 0 && component[b] < 0) component[b] = components, stack.push_back(b);
+        if (w.shared[a][b] > 0 && component[b] < 0) component[b] = components, stack.push_back(b);
     }
     ++components;
   }
@@ -301,224 +331,233 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
     if (component[c] >= 0 && (ref < 0 || size[component[c]] > size[component[ref]])) ref = c;
   if (ref < 0 || size[component[ref]] < 2) {
     for (int c = 0; c < n; ++c)
-      if (usable[c])
-        fail(c, "shares no board instant with any other camera (wave the board where two cameras see it at once)");
+      if (w.usable[c])
+        w.fail(c, "shares no board instant with any other camera (wave the board where two cameras see it at once)");
     throw std::invalid_argument("no two cameras saw the board at the same instant: " +
-                                (sol.errors.empty() ? std::string("no usable views") : sol.errors.front()));
+                                (w.sol.errors.empty() ? std::string("no usable views") : w.sol.errors.front()));
   }
-  sol.reference = ref;
+  w.ref = w.sol.reference = ref;
   for (int c = 0; c < n; ++c)
-    if (usable[c] && component[c] != component[ref]) {
-      fail(c, "shares no board instant with '" + cameras[ref].name +
-                  "' or any camera linked to it (wave the board where this camera and one of those see it at once)");
-      usable[c] = false;
-    }
+    if (w.usable[c] && component[c] != component[ref])
+      w.drop(c, "shares no board instant with '" + w.cameras[ref].name +
+                    "' or any camera linked to it (wave the board where this camera and one of those see it at once)");
+}
 
-  // 4. Strongest spanning tree from the reference (Prim, most shared instants first); each edge's
-  // relative pose is the consensus of its instants.
-  std::vector<std::optional<Transform>> T_ref_camera(n);
-  T_ref_camera[ref] = Transform::Identity();
-  std::vector<int> order = {ref};
+// Step 4: the strongest spanning tree from the reference (Prim, most shared instants first); each
+// edge's relative pose is the consensus of its instants.
+void chain_cameras(RigWork& w) {
+  w.T_ref_camera[w.ref] = Transform::Identity();
+  std::vector<int> order = {w.ref};
   while (true) {
     int best_a = -1, best_b = -1;
     for (int a : order)
-      for (int b = 0; b < n; ++b)
-        if (usable[b] && !T_ref_camera[b] && shared[a][b] > 0 && (best_a < 0 || shared[a][b] > shared[best_a][best_b]))
+      for (int b = 0; b < w.n; ++b)
+        if (w.usable[b] && !w.T_ref_camera[b] && w.shared[a][b] > 0 &&
+            (best_a < 0 || w.shared[a][b] > w.shared[best_a][best_b]))
           best_a = a, best_b = b;
     if (best_a < 0) break;
     std::vector<Transform> candidates;  // T_a_b
-    for (const auto& [instant, vs] : by_instant)
+    for (const auto& [instant, vs] : w.by_instant)
       for (int va : vs)
         for (int vb : vs)
-          if (views[va].camera == best_a && views[vb].camera == best_b)
-            for (const auto& Tb : views[vb].T_camera_board)
-              if (Tb) candidates.push_back(*views[va].T_camera_board[0] * Tb->inverse());
+          if (w.views[va].camera == best_a && w.views[vb].camera == best_b)
+            for (const auto& Tb : w.views[vb].T_camera_board)
+              if (Tb) candidates.push_back(*w.views[va].T_camera_board[0] * Tb->inverse());
     const auto T_a_b = consensus(candidates, nullptr);
-    T_ref_camera[best_b] = *T_ref_camera[best_a] * *T_a_b;
+    w.T_ref_camera[best_b] = *w.T_ref_camera[best_a] * *T_a_b;
     order.push_back(best_b);
   }
+}
 
-  // 5. Board pose per instant from the view with most corners; every other view of the instant in
-  // the orientation that fits it (a chessboard's corner order may be turned).
-  std::map<int, std::array<double, 6>> board_params;
-  for (auto& [instant, vs] : by_instant) {
+// Step 5: the board pose per instant from the view with most corners; every other view of the
+// instant in the orientation that fits it (a chessboard's corner order may be turned).
+void pose_instants(RigWork& w) {
+  for (auto& [instant, vs] : w.by_instant) {
     int anchor = -1;
     for (int v : vs)
-      if (usable[views[v].camera] && (anchor < 0 || views[v].view.ids.size() > views[anchor].view.ids.size()))
+      if (w.usable[w.views[v].camera] && (anchor < 0 || w.views[v].view.ids.size() > w.views[anchor].view.ids.size()))
         anchor = v;
-    int usable_views = 0;
-    for (int v : vs) usable_views += usable[views[v].camera];
-    if (anchor < 0 || usable_views < 1) continue;
-    const Transform T_ref_board = *T_ref_camera[views[anchor].camera] * *views[anchor].T_camera_board[0];
-    board_params[instant] = to_params(T_ref_board);
+    if (anchor < 0) continue;
+    const Transform T_ref_board = *w.T_ref_camera[w.views[anchor].camera] * *w.views[anchor].T_camera_board[0];
+    w.board_params[instant] = to_params(T_ref_board);
     for (int v : vs) {
-      auto& w = views[v];
-      if (!usable[w.camera] || v == anchor || !target.ambiguous_orientation()) continue;
-      const auto& cal = sol.cameras[w.camera].calibration;
-      const Transform T_camera_board = T_ref_camera[w.camera]->inverse() * T_ref_board;
-      const TargetView other = turned(w.view, target);
-      if (view_rms(other, object, cal, T_camera_board) < view_rms(w.view, object, cal, T_camera_board)) w.view = other;
+      auto& view = w.views[v];
+      if (!w.usable[view.camera] || v == anchor || !w.target.ambiguous_orientation()) continue;
+      const auto& cal = w.sol.cameras[view.camera].calibration;
+      const Transform T_camera_board = w.T_ref_camera[view.camera]->inverse() * T_ref_board;
+      const TargetView other = turned(view.view, w.target);
+      if (view_rms(other, w.object, cal, T_camera_board) < view_rms(view.view, w.object, cal, T_camera_board))
+        view.view = other;
     }
   }
+}
 
-  // 6. Bundle adjustment with outlier view removal.
-  std::vector<std::array<double, 6>> cam_params(n);
-  std::vector<std::array<double, kIntrinsics>> intr(n);
-  for (int c = 0; c < n; ++c)
-    if (usable[c]) cam_params[c] = to_params(*T_ref_camera[c]), intr[c] = to_intrinsics(sol.cameras[c].calibration);
-  ceres::Solver::Summary summary;
-  auto view_used = [&](const WorkView& w) { return usable[w.camera] && !w.rejected && board_params.count(w.instant); };
-  std::vector<double> view_rms_px(views.size(), 0.0);
+// The intrinsic coefficients the camera's model does not have (and plumb_bob's k3, fixed at 0 when
+// estimated): they stay constant when intrinsics are refined.
+std::vector<int> fixed_intrinsics(const camera::CameraCalibration& cal) {
+  std::vector<int> fixed;
+  for (int k = 4 + static_cast<int>(std::min<size_t>(cal.D.size(), 8)); k < kIntrinsics; ++k) fixed.push_back(k);
+  if (cal.distortion_model == "plumb_bob") fixed.push_back(8);
+  std::sort(fixed.begin(), fixed.end());
+  fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
+  return fixed;
+}
+
+// The reprojection of every corner of every used view, with the reference's pose constant and the
+// intrinsics constant or free in their model's coefficients. Returns the cameras in the problem.
+std::vector<int> build_problem(RigWork& w, ceres::Problem& problem, double huber_px) {
+  for (auto& v : w.views) {
+    if (!w.view_used(v)) continue;
+    double* board = w.board_params[v.instant].data();
+    for (size_t i = 0; i < v.view.ids.size(); ++i) {
+      auto* cost = new ceres::AutoDiffCostFunction<Reprojection, 2, 6, 6, kIntrinsics>(
+          new Reprojection(w.object[v.view.ids[i]], v.view.pixels[i]));
+      problem.AddResidualBlock(cost, huber_px > 0 ? new ceres::HuberLoss(huber_px) : nullptr,
+                               w.camera_params[v.camera].data(), board, w.intrinsics[v.camera].data());
+    }
+  }
+  std::vector<int> present;
+  for (int c = 0; c < w.n; ++c) {
+    if (!w.usable[c] || !problem.HasParameterBlock(w.camera_params[c].data())) continue;
+    present.push_back(c);
+    if (c == w.ref) problem.SetParameterBlockConstant(w.camera_params[c].data());
+    if (!w.options.refine_intrinsics) {
+      problem.SetParameterBlockConstant(w.intrinsics[c].data());
+    } else if (const auto fixed = fixed_intrinsics(w.sol.cameras[c].calibration); !fixed.empty()) {
+      problem.SetManifold(w.intrinsics[c].data(), new ceres::SubsetManifold(kIntrinsics, fixed));
+    }
+  }
+  return present;
+}
+
+// Each view's RMS with the current parameters; returns those of the views not rejected.
+std::vector<double> measure_views(RigWork& w) {
+  std::vector<double> used_rms;
+  for (size_t k = 0; k < w.views.size(); ++k) {
+    auto& v = w.views[k];
+    if (!w.usable[v.camera] || !w.board_params.count(v.instant)) continue;
+    camera::CameraCalibration cal = w.sol.cameras[v.camera].calibration;
+    from_intrinsics(w.intrinsics[v.camera], cal);
+    const Transform T_camera_board =
+        from_params(w.camera_params[v.camera].data()).inverse() * from_params(w.board_params[v.instant].data());
+    w.view_rms_px[k] = view_rms(v.view, w.object, cal, T_camera_board);
+    if (!v.rejected) used_rms.push_back(w.view_rms_px[k]);
+  }
+  return used_rms;
+}
+
+// Step 6: bundle adjustment; views far above the median RMS are removed and the adjustment rerun.
+void bundle_adjust(RigWork& w) {
+  for (int c = 0; c < w.n; ++c)
+    if (w.usable[c])
+      w.camera_params[c] = to_params(*w.T_ref_camera[c]), w.intrinsics[c] = to_intrinsics(w.sol.cameras[c].calibration);
+  w.view_rms_px.assign(w.views.size(), 0.0);
   for (int round = 0;; ++round) {
     ceres::Problem problem;
-    for (auto& w : views) {
-      if (!view_used(w)) continue;
-      double* board = board_params[w.instant].data();
-      for (size_t i = 0; i < w.view.ids.size(); ++i) {
-        auto* cost = new ceres::AutoDiffCostFunction<Reprojection, 2, 6, 6, kIntrinsics>(
-            new Reprojection(object[w.view.ids[i]], w.view.pixels[i]));
-        problem.AddResidualBlock(cost, options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px) : nullptr,
-                                 cam_params[w.camera].data(), board, intr[w.camera].data());
-      }
-    }
-    for (int c = 0; c < n; ++c) {
-      if (!usable[c] || !problem.HasParameterBlock(cam_params[c].data())) continue;
-      if (c == ref) problem.SetParameterBlockConstant(cam_params[c].data());
-      if (!options.refine_intrinsics) {
-        problem.SetParameterBlockConstant(intr[c].data());
-      } else {
-        // Only the coefficients of the camera's model move.
-        std::vector<int> fixed;
-        const size_t nd = sol.cameras[c].calibration.D.size();
-        for (int k = 4 + static_cast<int>(std::min<size_t>(nd, 8)); k < kIntrinsics; ++k) fixed.push_back(k);
-        if (sol.cameras[c].calibration.distortion_model == "plumb_bob")
-          fixed.push_back(8);  // k3 as estimated (fixed at 0)
-        std::sort(fixed.begin(), fixed.end());
-        fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
-        if (!fixed.empty()) problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kIntrinsics, fixed));
-      }
-    }
+    build_problem(w, problem, w.options.huber_px);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::SPARSE_SCHUR;
-    so.max_num_iterations = options.max_iterations;
+    so.max_num_iterations = w.options.max_iterations;
     so.num_threads = 2;
+    ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
-    sol.iterations += static_cast<int>(summary.iterations.size());
-
-    // Per-view RMS with the refined parameters.
-    std::vector<double> used_rms;
-    for (size_t k = 0; k < views.size(); ++k) {
-      auto& w = views[k];
-      if (!usable[w.camera] || !board_params.count(w.instant)) continue;
-      camera::CameraCalibration cal = sol.cameras[w.camera].calibration;
-      from_intrinsics(intr[w.camera], cal);
-      const Transform T_camera_board =
-          from_params(cam_params[w.camera].data()).inverse() * from_params(board_params[w.instant].data());
-      view_rms_px[k] = view_rms(w.view, object, cal, T_camera_board);
-      if (!w.rejected) used_rms.push_back(view_rms_px[k]);
-    }
-    if (round >= options.max_rejection_rounds || options.outlier_factor <= 0 || used_rms.empty()) break;
+    w.sol.iterations += static_cast<int>(summary.iterations.size());
+    std::vector<double> used_rms = measure_views(w);
+    if (round >= w.options.max_rejection_rounds || w.options.outlier_factor <= 0 || used_rms.empty()) break;
     std::nth_element(used_rms.begin(), used_rms.begin() + used_rms.size() / 2, used_rms.end());
-    const double limit = std::max(options.outlier_factor * used_rms[used_rms.size() / 2], options.outlier_min_rms_px);
+    const double limit =
+        std::max(w.options.outlier_factor * used_rms[used_rms.size() / 2], w.options.outlier_min_rms_px);
     bool changed = false;
-    for (size_t k = 0; k < views.size(); ++k)
-      if (view_used(views[k]) && view_rms_px[k] > limit) views[k].rejected = changed = true;
+    for (size_t k = 0; k < w.views.size(); ++k)
+      if (w.view_used(w.views[k]) && w.view_rms_px[k] > limit) w.views[k].rejected = changed = true;
     if (!changed) break;
   }
+}
 
-  // 7. Results: per-camera RMS, per-view residuals, pose covariance.
-  double total_sq = 0;
-  int total_n = 0;
+// Step 7: per-camera RMS, per-view residuals and the solved cameras' parameters.
+void collect_results(RigWork& w) {
+  RigSolution& sol = w.sol;
   std::set<int> instants_used;
-  for (size_t k = 0; k < views.size(); ++k) {
-    const auto& w = views[k];
-    if (!usable[w.camera] || !board_params.count(w.instant)) continue;
+  std::vector<int> corners_of(w.n, 0);
+  for (size_t k = 0; k < w.views.size(); ++k) {
+    const auto& v = w.views[k];
+    if (!w.usable[v.camera] || !w.board_params.count(v.instant)) continue;
     sol.view_residuals.push_back(
-        {w.camera, w.instant, static_cast<int>(w.view.ids.size()), view_rms_px[k], w.rejected});
-    auto& res = sol.cameras[w.camera];
-    if (w.rejected) {
+        {v.camera, v.instant, static_cast<int>(v.view.ids.size()), w.view_rms_px[k], v.rejected});
+    auto& res = sol.cameras[v.camera];
+    if (v.rejected) {
       res.rejected_views++;
       continue;
     }
     res.views++;
-    const double sq = view_rms_px[k] * view_rms_px[k] * w.view.ids.size();
+    const double sq = w.view_rms_px[k] * w.view_rms_px[k] * v.view.ids.size();
     res.rms_px += sq;  // sum of squares for now
-    total_sq += sq;
-    total_n += static_cast<int>(w.view.ids.size());
-    instants_used.insert(w.instant);
+    w.total_sq_px2 += sq;
+    w.total_corners += static_cast<int>(v.view.ids.size());
+    corners_of[v.camera] += static_cast<int>(v.view.ids.size());
+    instants_used.insert(v.instant);
   }
-  std::vector<int> corners_of(n, 0);
-  for (const auto& w : views)
-    if (view_used(w)) corners_of[w.camera] += static_cast<int>(w.view.ids.size());
-  for (int c = 0; c < n; ++c) {
+  for (int c = 0; c < w.n; ++c) {
     auto& res = sol.cameras[c];
-    if (!usable[c]) {
+    if (!w.usable[c]) {
       res.rms_px = 0;
       continue;
     }
     res.solved = true;
     res.rms_px = corners_of[c] ? std::sqrt(res.rms_px / corners_of[c]) : 0.0;
-    from_intrinsics(intr[c], res.calibration);
-    res.T_ref_camera = from_params(cam_params[c].data());
+    from_intrinsics(w.intrinsics[c], res.calibration);
+    res.T_ref_camera = from_params(w.camera_params[c].data());
   }
-  sol.rms_px = total_n ? std::sqrt(total_sq / total_n) : 0.0;
+  sol.rms_px = w.total_corners ? std::sqrt(w.total_sq_px2 / w.total_corners) : 0.0;
   sol.instants = static_cast<int>(instants_used.size());
+}
 
-  // Covariance of every camera pose (the reference is fixed: zero), scaled by the residual variance.
-  {
-    ceres::Problem problem;
-    for (auto& w : views) {
-      if (!view_used(w)) continue;
-      for (size_t i = 0; i < w.view.ids.size(); ++i)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Reprojection, 2, 6, 6, kIntrinsics>(
-                                     new Reprojection(object[w.view.ids[i]], w.view.pixels[i])),
-                                 nullptr, cam_params[w.camera].data(), board_params[w.instant].data(),
-                                 intr[w.camera].data());
-    }
-    std::vector<std::pair<const double*, const double*>> blocks;
-    for (int c = 0; c < n; ++c) {
-      if (!usable[c] || !problem.HasParameterBlock(cam_params[c].data())) continue;
-      // Refined intrinsics stay free so that their uncertainty reaches the pose's; fixed ones
-      // (given or estimated beforehand) count as exact. Only the model's coefficients are free.
-      if (!options.refine_intrinsics) {
-        problem.SetParameterBlockConstant(intr[c].data());
-      } else {
-        std::vector<int> fixed;
-        for (int k = 4 + static_cast<int>(std::min<size_t>(sol.cameras[c].calibration.D.size(), 8)); k < kIntrinsics;
-             ++k)
-          fixed.push_back(k);
-        if (sol.cameras[c].calibration.distortion_model == "plumb_bob" &&
-            std::find(fixed.begin(), fixed.end(), 8) == fixed.end())
-          fixed.push_back(8);
-        std::sort(fixed.begin(), fixed.end());
-        if (!fixed.empty()) problem.SetManifold(intr[c].data(), new ceres::SubsetManifold(kIntrinsics, fixed));
-      }
-      if (c == ref)
-        problem.SetParameterBlockConstant(cam_params[c].data());
-      else
-        blocks.emplace_back(cam_params[c].data(), cam_params[c].data());
-    }
-    const int dof = 2 * total_n - 6 * (static_cast<int>(blocks.size()) + static_cast<int>(board_params.size()));
-    const double variance = dof > 0 ? total_sq / dof : 1.0;  // per residual component (px^2)
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.num_threads = 2;
-    ceres::Covariance covariance(co);
-    if (!blocks.empty() && covariance.Compute(blocks, &problem)) {
-      for (int c = 0; c < n; ++c) {
-        if (!usable[c] || c == ref) continue;
-        double cov[36];
-        if (!covariance.GetCovarianceBlock(cam_params[c].data(), cam_params[c].data(), cov)) continue;
-        for (int i = 0; i < 3; ++i) {
-          sol.cameras[c].rotation_sd_deg[i] = std::sqrt(std::max(0.0, cov[i * 6 + i] * variance)) * 180.0 / M_PI;
-          sol.cameras[c].translation_sd_m[i] = std::sqrt(std::max(0.0, cov[(3 + i) * 6 + 3 + i] * variance));
-        }
-      }
-    } else if (!blocks.empty()) {
-      sol.errors.push_back("the camera pose covariance could not be computed (a degenerate set of views)");
+// The covariance of every camera pose (the reference is fixed: zero), scaled by the residual
+// variance. Refined intrinsics stay free so that their uncertainty reaches the pose's; fixed ones
+// (given or estimated beforehand) count as exact.
+void pose_covariances(RigWork& w) {
+  ceres::Problem problem;
+  std::vector<std::pair<const double*, const double*>> blocks;
+  for (int c : build_problem(w, problem, 0.0))
+    if (c != w.ref) blocks.emplace_back(w.camera_params[c].data(), w.camera_params[c].data());
+  const int dof = 2 * w.total_corners - 6 * (static_cast<int>(blocks.size()) + static_cast<int>(w.board_params.size()));
+  const double variance = dof > 0 ? w.total_sq_px2 / dof : 1.0;  // per residual component (px^2)
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  co.num_threads = 2;
+  ceres::Covariance covariance(co);
+  if (blocks.empty()) return;
+  if (!covariance.Compute(blocks, &problem)) {
+    w.sol.errors.push_back("the camera pose covariance could not be computed (a degenerate set of views)");
+    return;
+  }
+  for (int c = 0; c < w.n; ++c) {
+    if (!w.usable[c] || c == w.ref) continue;
+    double cov[36];
+    if (!covariance.GetCovarianceBlock(w.camera_params[c].data(), w.camera_params[c].data(), cov)) continue;
+    for (int i = 0; i < 3; ++i) {
+      w.sol.cameras[c].rotation_sd_deg[i] = std::sqrt(std::max(0.0, cov[i * 6 + i] * variance)) * 180.0 / M_PI;
+      w.sol.cameras[c].translation_sd_m[i] = std::sqrt(std::max(0.0, cov[(3 + i) * 6 + 3 + i] * variance));
     }
   }
-  return sol;
+}
+
+}  // namespace
+
+RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vector<RigView>& input_views,
+                      const TargetSpec& target, const RigSolveOptions& options) {
+  if (cameras.size() < 2) throw std::invalid_argument("rig calibration needs at least two cameras");
+  RigWork work(cameras, target, options);
+  work.views = checked_views(input_views, work.n, target, options.min_corners);
+  for (int c = 0; c < work.n; ++c) camera_intrinsics(work, c);
+  pose_boards(work);
+  link_cameras(work);
+  chain_cameras(work);
+  pose_instants(work);
+  bundle_adjust(work);
+  collect_results(work);
+  pose_covariances(work);
+  return work.sol;
 }
 
 }  // namespace mcl::calib
