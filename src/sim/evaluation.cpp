@@ -165,51 +165,69 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
   return results;
 }
 
-nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResult>& frames,
-                                    const EvaluationOptions& options) {
-  const int n = lab.num_cameras();
-  const auto views = true_views(lab);
-  // Per camera: the empirical pixel error of the centroids used (mean and covariance about it).
-  std::vector<Eigen::Vector2d> mean(n, Eigen::Vector2d::Zero());
-  std::vector<Eigen::Matrix2d> cov(n, Eigen::Matrix2d::Zero());
-  std::vector<int> count(n, 0), visible(n, 0);
-  std::vector<double> raw_offset_sq;
+namespace {
+
+// Per camera: the empirical pixel error of the centroids used (mean and covariance about it).
+struct CameraPixelErrors {
+  std::vector<Eigen::Vector2d> mean;
+  std::vector<Eigen::Matrix2d> cov;
+  std::vector<int> detected, visible;
+  std::vector<double> sphere_offset_sq_px2;  // the uncorrected centroid offsets, every detection
+};
+
+CameraPixelErrors camera_pixel_errors(const std::vector<FrameResult>& frames, int n) {
+  CameraPixelErrors e{std::vector<Eigen::Vector2d>(n, Eigen::Vector2d::Zero()),
+                      std::vector<Eigen::Matrix2d>(n, Eigen::Matrix2d::Zero()),
+                      std::vector<int>(n, 0),
+                      std::vector<int>(n, 0),
+                      {}};
   for (const auto& f : frames)
     for (int c = 0; c < n; ++c) {
-      visible[c] += f.cameras[c].visible ? 1 : 0;
+      e.visible[c] += f.cameras[c].visible ? 1 : 0;
       if (!f.cameras[c].detected) continue;
-      mean[c] += f.cameras[c].pixel - f.cameras[c].true_pixel;
-      ++count[c];
-      raw_offset_sq.push_back(f.cameras[c].sphere_offset_px.squaredNorm());
+      e.mean[c] += f.cameras[c].pixel - f.cameras[c].true_pixel;
+      ++e.detected[c];
+      e.sphere_offset_sq_px2.push_back(f.cameras[c].sphere_offset_px.squaredNorm());
     }
   for (int c = 0; c < n; ++c) {
-    if (count[c] > 0) mean[c] /= count[c];
+    if (e.detected[c] > 0) e.mean[c] /= e.detected[c];
     for (const auto& f : frames)
       if (f.cameras[c].detected) {
-        const Eigen::Vector2d e = f.cameras[c].pixel - f.cameras[c].true_pixel - mean[c];
-        cov[c] += e * e.transpose();
+        const Eigen::Vector2d d = f.cameras[c].pixel - f.cameras[c].true_pixel - e.mean[c];
+        e.cov[c] += d * d.transpose();
       }
-    if (count[c] > 1) cov[c] /= (count[c] - 1);
+    if (e.detected[c] > 1) e.cov[c] /= (e.detected[c] - 1);
   }
+  return e;
+}
 
+// Squared errors of every variant of the fix against the truth, over the frames.
+struct FixErrors {
   std::vector<double> sq, sq_xy, sq_z, sq_uncorrected, sq_fixed_xy, sq_pair, sq_dlt, crlb_trace, pred_trace, nees;
-  std::vector<double> sq_no_bias_crlb;
+  std::vector<std::vector<double>> sq_pairs;  // per fixed pair (a, b), a < b, in that order
   double max_err = 0, time_us = 0, used = 0;
   long rejected = 0;
   int fixes = 0;
-  std::vector<std::vector<double>> sq_pairs(n * (n - 1) / 2);
+};
+
+FixErrors fix_errors(const Lab& lab, const std::vector<FrameResult>& frames, const CameraPixelErrors& pixel,
+                     const EvaluationOptions& options) {
+  const int n = lab.num_cameras();
+  const auto views = true_views(lab);
+  FixErrors e;
+  e.sq_pairs.resize(n * (n - 1) / 2);
   for (const auto& f : frames) {
     if (f.fix.ok) {
-      const Eigen::Vector3d e = f.fix.position_map - f.truth_m;
-      sq.push_back(e.squaredNorm());
-      sq_xy.push_back(e.head<2>().squaredNorm());
-      sq_z.push_back(e.z() * e.z());
-      max_err = std::max(max_err, e.norm());
-      pred_trace.push_back(f.fix.covariance_m2.trace());
-      nees.push_back(e.dot(f.fix.covariance_m2.inverse() * e));
-      used += f.fix.used_cameras.size();
-      rejected += static_cast<long>(f.fix.rejected_cameras.size());
-      ++fixes;
+      const Eigen::Vector3d d = f.fix.position_map - f.truth_m;
+      e.sq.push_back(d.squaredNorm());
+      e.sq_xy.push_back(d.head<2>().squaredNorm());
+      e.sq_z.push_back(d.z() * d.z());
+      e.max_err = std::max(e.max_err, d.norm());
+      e.pred_trace.push_back(f.fix.covariance_m2.trace());
+      e.nees.push_back(d.dot(f.fix.covariance_m2.inverse() * d));
+      e.used += f.fix.used_cameras.size();
+      e.rejected += static_cast<long>(f.fix.rejected_cameras.size());
+      ++e.fixes;
       // The bound for this frame: the cameras that detected the marker, with their empirical
       // pixel noise, at the true point.
       std::vector<geometry::PixelObservation> obs;
@@ -218,80 +236,98 @@ nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResul
           geometry::PixelObservation o;
           o.camera = c;
           o.pixel = f.cameras[c].true_pixel;
-          o.covariance_px2 = cov[c];
+          o.covariance_px2 = pixel.cov[c];
           obs.push_back(o);
         }
       if (const auto C = geometry::predicted_covariance(views, obs, f.truth_m, options.triangulation))
-        crlb_trace.push_back(C->trace());
+        e.crlb_trace.push_back(C->trace());
     }
-    time_us += f.fix_time_us;
-    if (f.fix_uncorrected.ok) sq_uncorrected.push_back((f.fix_uncorrected.position_map - f.truth_m).squaredNorm());
+    e.time_us += f.fix_time_us;
+    if (f.fix_uncorrected.ok) e.sq_uncorrected.push_back((f.fix_uncorrected.position_map - f.truth_m).squaredNorm());
     if (f.fix_fixed_height.ok)
-      sq_fixed_xy.push_back((f.fix_fixed_height.position_map - f.truth_m).head<2>().squaredNorm());
-    if (f.fix_best_pair.ok) sq_pair.push_back((f.fix_best_pair.position_map - f.truth_m).squaredNorm());
-    if (f.fix_all_dlt) sq_dlt.push_back((*f.fix_all_dlt - f.truth_m).squaredNorm());
+      e.sq_fixed_xy.push_back((f.fix_fixed_height.position_map - f.truth_m).head<2>().squaredNorm());
+    if (f.fix_best_pair.ok) e.sq_pair.push_back((f.fix_best_pair.position_map - f.truth_m).squaredNorm());
+    if (f.fix_all_dlt) e.sq_dlt.push_back((*f.fix_all_dlt - f.truth_m).squaredNorm());
     for (size_t p = 0; p < f.pair_dlt.size(); ++p)
-      if (f.pair_dlt[p]) sq_pairs[p].push_back((*f.pair_dlt[p] - f.truth_m).squaredNorm());
+      if (f.pair_dlt[p]) e.sq_pairs[p].push_back((*f.pair_dlt[p] - f.truth_m).squaredNorm());
   }
+  return e;
+}
 
-  // The source report's best pair: the fixed pair with the lowest error, chosen with the ground
-  // truth (which a deployed system does not have).
+// Every fixed pair's DLT error, and the source report's best pair: the fixed pair with the lowest
+// error, chosen with the ground truth (which a deployed system does not have).
+nlohmann::json pair_comparison(const Lab& lab, const FixErrors& e, size_t frames, nlohmann::json* oracle_best_pair) {
+  const int n = lab.num_cameras();
   nlohmann::json pairs = nlohmann::json::array();
   double best_pair_rms = std::nan("");
   nlohmann::json best_pair_names;
   size_t p = 0;
   for (int a = 0; a < n; ++a)
     for (int b = a + 1; b < n; ++b, ++p) {
-      const double r = rms(sq_pairs[p]);
+      const double r = rms(e.sq_pairs[p]);
       const nlohmann::json names = {lab.camera_name(a), lab.camera_name(b)};
-      pairs.push_back({{"cameras", names}, {"fixes", sq_pairs[p].size()}, {"rms_m", number_or_null(r)}});
+      pairs.push_back({{"cameras", names}, {"fixes", e.sq_pairs[p].size()}, {"rms_m", number_or_null(r)}});
       // Only pairs that fix (nearly) every frame the pipeline fixes are candidates.
-      if (std::isfinite(r) && sq_pairs[p].size() + frames.size() / 20 >= static_cast<size_t>(fixes) &&
+      if (std::isfinite(r) && e.sq_pairs[p].size() + frames / 20 >= static_cast<size_t>(e.fixes) &&
           !(r >= best_pair_rms)) {
         best_pair_rms = r;
         best_pair_names = names;
       }
     }
+  *oracle_best_pair = {{"cameras", best_pair_names}, {"rms_m", number_or_null(best_pair_rms)}};
+  return pairs;
+}
+
+}  // namespace
+
+nlohmann::json summarize_evaluation(const Lab& lab, const std::vector<FrameResult>& frames,
+                                    const EvaluationOptions& options) {
+  const int n = lab.num_cameras();
+  const CameraPixelErrors pixel = camera_pixel_errors(frames, n);
+  const FixErrors e = fix_errors(lab, frames, pixel, options);
+  nlohmann::json oracle_best_pair;
+  const nlohmann::json pairs = pair_comparison(lab, e, frames.size(), &oracle_best_pair);
 
   nlohmann::json cams = nlohmann::json::array();
   for (int c = 0; c < n; ++c)
     cams.push_back({{"name", lab.camera_name(c)},
-                    {"visible_frames", visible[c]},
-                    {"detected_frames", count[c]},
-                    {"pixel_bias_px", {mean[c].x(), mean[c].y()}},
-                    {"pixel_sigma_px", {std::sqrt(cov[c](0, 0)), std::sqrt(cov[c](1, 1))}}});
+                    {"visible_frames", pixel.visible[c]},
+                    {"detected_frames", pixel.detected[c]},
+                    {"pixel_bias_px", {pixel.mean[c].x(), pixel.mean[c].y()}},
+                    {"pixel_sigma_px", {std::sqrt(pixel.cov[c](0, 0)), std::sqrt(pixel.cov[c](1, 1))}}});
 
-  const double rms_m = rms(sq);
-  const double crlb_rms_m = rms(crlb_trace);
+  const double rms_m = rms(e.sq);
+  const double crlb_rms_m = rms(e.crlb_trace);
   nlohmann::json out = {
-      {"ok", fixes > 0},
+      {"ok", e.fixes > 0},
       {"frames", frames.size()},
-      {"fixes", fixes},
+      {"fixes", e.fixes},
       {"seed", lab.seed()},
       {"jpeg_quality", lab.config().render.jpeg_quality},
       {"rms_m", number_or_null(rms_m)},
       {"crlb_rms_m", number_or_null(crlb_rms_m)},
       {"ratio", number_or_null(rms_m / crlb_rms_m)},
-      {"max_m", max_err},
-      {"xy_rms_m", number_or_null(rms(sq_xy))},
-      {"z_rms_m", number_or_null(rms(sq_z))},
-      {"us_per_fix", frames.empty() ? 0.0 : time_us / frames.size()},
-      {"predicted_rms_m", number_or_null(rms(pred_trace))},
-      {"mean_nees", nees.empty() ? nlohmann::json(nullptr)
-                                 : nlohmann::json(std::accumulate(nees.begin(), nees.end(), 0.0) / nees.size())},
-      {"mean_cameras_used", fixes ? used / fixes : 0.0},
-      {"rejected_observations", rejected},
+      {"max_m", e.max_err},
+      {"xy_rms_m", number_or_null(rms(e.sq_xy))},
+      {"z_rms_m", number_or_null(rms(e.sq_z))},
+      {"us_per_fix", frames.empty() ? 0.0 : e.time_us / frames.size()},
+      {"predicted_rms_m", number_or_null(rms(e.pred_trace))},
+      {"mean_nees", e.nees.empty()
+                        ? nlohmann::json(nullptr)
+                        : nlohmann::json(std::accumulate(e.nees.begin(), e.nees.end(), 0.0) / e.nees.size())},
+      {"mean_cameras_used", e.fixes ? e.used / e.fixes : 0.0},
+      {"rejected_observations", e.rejected},
       {"sphere_correction",
        {{"enabled", options.sphere_correction},
-        {"offset_rms_px", number_or_null(rms(raw_offset_sq))},
-        {"rms_m_uncorrected", number_or_null(rms(sq_uncorrected))}}},
+        {"offset_rms_px", number_or_null(rms(pixel.sphere_offset_sq_px2))},
+        {"rms_m_uncorrected", number_or_null(rms(e.sq_uncorrected))}}},
       {"fixed_height",
-       {{"height_m", lab.config().robot.marker_height_m()}, {"xy_rms_m", number_or_null(rms(sq_fixed_xy))}}},
+       {{"height_m", lab.config().robot.marker_height_m()}, {"xy_rms_m", number_or_null(rms(e.sq_fixed_xy))}}},
       {"comparison",
        {{"subset_choice_rms_m", number_or_null(rms_m)},
-        {"all_cameras_dlt_rms_m", number_or_null(rms(sq_dlt))},
-        {"best_predicted_pair_rms_m", number_or_null(rms(sq_pair))},
-        {"oracle_best_pair", {{"cameras", best_pair_names}, {"rms_m", number_or_null(best_pair_rms)}}},
+        {"all_cameras_dlt_rms_m", number_or_null(rms(e.sq_dlt))},
+        {"best_predicted_pair_rms_m", number_or_null(rms(e.sq_pair))},
+        {"oracle_best_pair", oracle_best_pair},
         {"pairs_dlt", pairs}}},
       {"cameras", cams}};
   return out;

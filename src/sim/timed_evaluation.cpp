@@ -120,27 +120,28 @@ std::vector<TimedFrame> observe_timed(const Lab& lab, const std::vector<CameraTi
   return frames;
 }
 
-nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
-                              const std::vector<TimedFrame>& frames, const TimedEvaluationOptions& options,
-                              std::vector<motion::EvaluatedSample>* track) {
-  const int n = lab.num_cameras();
-  const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
-  WheelTickTiming tick_timing;
-  tick_timing.rate_hz = options.tick_rate_hz;
-  tick_timing.stall_probability = options.tick_stall_probability;
-  const motion::FusionInputs run = lab_ticks_and_truth(lab, wheel_tick_times(tick_timing, t0, t1, options.timing_seed));
-  motion::FusionParams config;
-  config.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
-  config.estimate_wheel_scale = options.estimate_wheel_scale;
-  config.pixel_noise.adapt = options.adapt_pixel_noise;
-  config.time_offset_hold_s = options.time_offset_hold_s;
-  config.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
-  config.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
+namespace {
 
-  motion::FusionInputs per_camera;
-  per_camera.ticks = run.ticks;
-  per_camera.truth = run.truth;
-  for (int c = 0; c < n; ++c) {
+// The filter as the evaluation's options configure it, on the lab's robot.
+motion::FusionParams evaluated_fusion_params(const Lab& lab, const TimedEvaluationOptions& options) {
+  motion::FusionParams params;
+  params.robot = robot_params_of(lab, options.slip_variance_m2_per_m);
+  params.estimate_wheel_scale = options.estimate_wheel_scale;
+  params.pixel_noise.adapt = options.adapt_pixel_noise;
+  params.time_offset_hold_s = options.time_offset_hold_s;
+  params.robot.noise.random_slip_variance_m2_per_m = options.random_slip_variance_m2_per_m;
+  params.robot.noise.scale_random_walk_per_sqrt_m = options.scale_random_walk_per_sqrt_m;
+  return params;
+}
+
+// Every camera (the estimator's poses and saved offsets where given) and every detected frame
+// that arrived within the run, as the localizer receives them.
+motion::FusionInputs per_camera_inputs(const Lab& lab, const motion::FusionInputs& run,
+                                       const std::vector<TimedFrame>& frames, const TimedEvaluationOptions& options) {
+  motion::FusionInputs inputs;
+  inputs.ticks = run.ticks;
+  inputs.truth = run.truth;
+  for (int c = 0; c < lab.num_cameras(); ++c) {
     motion::CameraSetup setup;
     setup.model.name = lab.camera_name(c);
     setup.model.camera = lab.calibration(c).pinhole();
@@ -151,29 +152,23 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
     // As the localizer starts from its ~time_offsets_file (a file written just now: no drift since).
     if (saved != options.estimator_time_offsets.end())
       setup.timing = motion::warm_started(setup.timing, saved->second, 0.0);
-    per_camera.cameras.push_back(setup);
+    inputs.cameras.push_back(setup);
   }
+  const double t1 = options.start_s + options.duration_s;
   for (const auto& f : frames) {
     if (!f.detected || f.arrival_s > t1) continue;
     motion::CameraObservationRecord record{f.camera, f.stamp_s, f.arrival_s, f.pixel, f.covariance_px2, f.candidates};
     if (!options.rolling_shutter_compensation)
       for (auto& c : record.candidates) c.exposure_offset_s = 0.0;
-    per_camera.observations.push_back(record);
+    inputs.observations.push_back(record);
   }
-  motion::EvaluationOptions eval;
-  eval.initialize_from_truth = options.initialize_from_truth;
-  eval.keep_trajectory = track != nullptr;
-  const motion::FusionEvaluation ev = motion::evaluate_fusion(config, per_camera, eval);
-  if (track) *track = ev.trajectory;
-  eval.keep_trajectory = false;
+  return inputs;
+}
 
-  double vision_rms = NAN;
-  motion::FusionInputs former;
-  former.ticks = run.ticks;
-  former.truth = run.truth;
-  former.fixes = grouped_fixes(lab, frames, options, &vision_rms);
-  const motion::FusionEvaluation ev_former = motion::evaluate_fusion(config, former, eval);
-
+// The run's figures and the options behind them.
+nlohmann::json run_json(const Lab& lab, const TimedEvaluationOptions& options, const motion::FusionParams& params,
+                        const motion::FusionEvaluation& ev, double vision_rms, size_t former_fixes,
+                        const motion::FusionEvaluation& ev_former) {
   nlohmann::json j;
   j["duration_s"] = options.duration_s;
   j["appearance"] = name_of(lab.config().appearance.preset);
@@ -185,8 +180,8 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["filter_time_offset_hold_s"] = options.time_offset_hold_s;
   j["tick_stall_probability"] = options.tick_stall_probability;
   if (options.estimate_wheel_scale) {
-    j["filter_random_slip_variance_m2_per_m"] = config.robot.noise.random_slip_variance();
-    j["filter_scale_random_walk_per_sqrt_m"] = config.robot.noise.scale_random_walk_per_sqrt_m;
+    j["filter_random_slip_variance_m2_per_m"] = params.robot.noise.random_slip_variance();
+    j["filter_scale_random_walk_per_sqrt_m"] = params.robot.noise.scale_random_walk_per_sqrt_m;
     j["wheel_scale_errors"] = {{"left", ev.wheel_scale_errors.x()},
                                {"right", ev.wheel_scale_errors.y()},
                                {"left_std", ev.wheel_scale_std.x()},
@@ -202,57 +197,97 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["fused_to_vision"] = number_or_null(ev.fused_rms_m / vision_rms);
   j["former_pipeline"] = {{"what", "approximate-time triangulation (window " + std::to_string(options.sync_window_s) +
                                        " s) then fusion of the fixes"},
-                          {"fixes", former.fixes.size()},
+                          {"fixes", former_fixes},
                           {"vision_rms_m", number_or_null(vision_rms)},
                           {"fused_rms_m", number_or_null(ev_former.fused_rms_m)},
                           {"fused_max_m", number_or_null(ev_former.fused_max_m)},
                           {"nees_per_dof", number_or_null(ev_former.nees_mean / 3.0)}};
+  return j;
+}
+
+// Camera c's frames, detections and time offset (estimate against the truth: the mean of its
+// frames' stamp - exposure once the offset has settled).
+nlohmann::json camera_json(int c, const std::vector<TimedFrame>& frames, const motion::CameraEvaluation& est,
+                           const CameraTiming& timing, const TimedEvaluationOptions& options) {
+  int received = 0, detected = 0, settled = 0, camera_stamped = 0, false_positives = 0, visible = 0;
+  double offset_sum = 0.0;
+  for (const auto& f : frames) {
+    if (f.camera != c) continue;
+    ++received;
+    detected += f.detected ? 1 : 0;
+    false_positives += f.false_positive ? 1 : 0;
+    visible += f.marker_visible ? 1 : 0;
+    camera_stamped += f.camera_stamp ? 1 : 0;
+    if (f.exposure_s >= options.start_s + options.offset_settle_s) {
+      offset_sum += f.stamp_s - f.exposure_s;
+      ++settled;
+    }
+  }
+  const double truth_s = settled ? offset_sum / settled : NAN;
+  nlohmann::json cj;
+  cj["name"] = est.name;
+  cj["frames_received"] = received;
+  cj["frames_detected"] = detected;
+  cj["observation_rate_hz"] = detected / options.duration_s;
+  // Detections that are not the marker (distractors, occluders): the gating layer must reject them.
+  cj["frames_marker_visible"] = visible;
+  cj["false_positives"] = false_positives;
+  cj["false_positive_rate"] = number_or_null(detected ? static_cast<double>(false_positives) / detected : NAN);
+  cj["stamps"] = camera_stamped * 2 > received ? "camera clock (X-Timestamp)" : "receipt time";
+  cj["time_offset_ms"] = est.time_offset_s * 1e3;
+  cj["time_offset_std_ms"] = est.time_offset_std_s * 1e3;
+  cj["stamp_jitter_ms"] = est.jitter_s * 1e3;
+  cj["pixel_noise_scale"] = est.pixel_noise_scale;
+  cj["time_offset_truth_ms"] = number_or_null(truth_s * 1e3);
+  cj["time_offset_error_ms"] = number_or_null((est.time_offset_s - truth_s) * 1e3);
+  cj["accepted"] = est.stats.accepted;
+  cj["rejected_outlier"] = est.stats.rejected_outlier;
+  cj["timing"] = {{"phase_s", timing.phase_s},
+                  {"latency_mean_s", timing.latency_mean_s},
+                  {"latency_jitter_s", timing.latency_jitter_s},
+                  {"sends_timestamp", timing.sends_timestamp},
+                  {"stamp_offset_s", timing.stamp_offset_s},
+                  {"drop_probability", timing.drop_probability}};
+  return cj;
+}
+
+}  // namespace
+
+nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
+                              const std::vector<TimedFrame>& frames, const TimedEvaluationOptions& options,
+                              std::vector<motion::EvaluatedSample>* track) {
+  const double t0 = options.start_s, t1 = options.start_s + options.duration_s;
+  WheelTickTiming tick_timing;
+  tick_timing.rate_hz = options.tick_rate_hz;
+  tick_timing.stall_probability = options.tick_stall_probability;
+  const motion::FusionInputs run = lab_ticks_and_truth(lab, wheel_tick_times(tick_timing, t0, t1, options.timing_seed));
+  const motion::FusionParams params = evaluated_fusion_params(lab, options);
+
+  motion::EvaluationOptions eval;
+  eval.initialize_from_truth = options.initialize_from_truth;
+  eval.keep_trajectory = track != nullptr;
+  const motion::FusionEvaluation ev =
+      motion::evaluate_fusion(params, per_camera_inputs(lab, run, frames, options), eval);
+  if (track) *track = ev.trajectory;
+  eval.keep_trajectory = false;
+
+  // The former path on the same frames: approximate-time triangulation, then fusion of the fixes.
+  double vision_rms = NAN;
+  motion::FusionInputs former;
+  former.ticks = run.ticks;
+  former.truth = run.truth;
+  former.fixes = grouped_fixes(lab, frames, options, &vision_rms);
+  const motion::FusionEvaluation ev_former = motion::evaluate_fusion(params, former, eval);
+
+  nlohmann::json j = run_json(lab, options, params, ev, vision_rms, former.fixes.size(), ev_former);
   nlohmann::json cams = nlohmann::json::array();
   nlohmann::json offsets_ms = nlohmann::json::object(), offset_errors_ms = nlohmann::json::object();
-  for (int c = 0; c < n; ++c) {
-    int received = 0, detected = 0, settled = 0, camera_stamped = 0, false_positives = 0, visible = 0;
-    double offset_sum = 0.0;
-    for (const auto& f : frames) {
-      if (f.camera != c) continue;
-      ++received;
-      detected += f.detected ? 1 : 0;
-      false_positives += f.false_positive ? 1 : 0;
-      visible += f.marker_visible ? 1 : 0;
-      camera_stamped += f.camera_stamp ? 1 : 0;
-      if (f.exposure_s >= t0 + options.offset_settle_s) {
-        offset_sum += f.stamp_s - f.exposure_s;
-        ++settled;
-      }
-    }
-    const double truth_s = settled ? offset_sum / settled : NAN;
+  for (int c = 0; c < lab.num_cameras(); ++c) {
     const auto& est = ev.cameras.at(static_cast<size_t>(c));
-    nlohmann::json cj;
-    cj["name"] = est.name;
-    cj["frames_received"] = received;
-    cj["frames_detected"] = detected;
-    cj["observation_rate_hz"] = detected / options.duration_s;
-    // Detections that are not the marker (distractors, occluders): the gating layer must reject them.
-    cj["frames_marker_visible"] = visible;
-    cj["false_positives"] = false_positives;
-    cj["false_positive_rate"] = number_or_null(detected ? static_cast<double>(false_positives) / detected : NAN);
-    cj["stamps"] = camera_stamped * 2 > received ? "camera clock (X-Timestamp)" : "receipt time";
-    cj["time_offset_ms"] = est.time_offset_s * 1e3;
-    cj["time_offset_std_ms"] = est.time_offset_std_s * 1e3;
-    cj["stamp_jitter_ms"] = est.jitter_s * 1e3;
-    cj["pixel_noise_scale"] = est.pixel_noise_scale;
-    cj["time_offset_truth_ms"] = number_or_null(truth_s * 1e3);
-    cj["time_offset_error_ms"] = number_or_null((est.time_offset_s - truth_s) * 1e3);
-    cj["accepted"] = est.stats.accepted;
-    cj["rejected_outlier"] = est.stats.rejected_outlier;
-    cj["timing"] = {{"phase_s", timing[c].phase_s},
-                    {"latency_mean_s", timing[c].latency_mean_s},
-                    {"latency_jitter_s", timing[c].latency_jitter_s},
-                    {"sends_timestamp", timing[c].sends_timestamp},
-                    {"stamp_offset_s", timing[c].stamp_offset_s},
-                    {"drop_probability", timing[c].drop_probability}};
-    offsets_ms[est.name] = est.time_offset_s * 1e3;
-    offset_errors_ms[est.name] = number_or_null((est.time_offset_s - truth_s) * 1e3);
-    cams.push_back(cj);
+    nlohmann::json cj = camera_json(c, frames, est, timing[c], options);
+    offsets_ms[est.name] = cj["time_offset_ms"];
+    offset_errors_ms[est.name] = cj["time_offset_error_ms"];
+    cams.push_back(std::move(cj));
   }
   j["cameras"] = cams;
   j["camera_time_offsets_ms"] = offsets_ms;
