@@ -1,5 +1,7 @@
 #include "multicam_localization/calib/bundle_adjustment.hpp"
 
+#include "intrinsic_block.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
@@ -10,9 +12,7 @@ namespace mcl::calib {
 
 namespace {
 
-// Intrinsics block: fx fy cx cy k1 k2 p1 p2 k3 k4 k5 k6 (OpenCV order, rational model terms zero
-// for plumb_bob).
-constexpr int kIntrinsics = 12;
+constexpr int kIntrinsics = detail::kIntrinsicBlockSize;
 
 struct ReprojectionResidual {
   // Residuals in pixels divided by the observation's sigma (whitened).
@@ -25,14 +25,10 @@ struct ReprojectionResidual {
     p[0] += pose[3];
     p[1] += pose[4];
     p[2] += pose[5];
-    const T x = p[0] / p[2], y = p[1] / p[2];
-    const T r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
-    const T radial =
-        (T(1) + intr[4] * r2 + intr[5] * r4 + intr[8] * r6) / (T(1) + intr[9] * r2 + intr[10] * r4 + intr[11] * r6);
-    const T xd = x * radial + T(2) * intr[6] * x * y + intr[7] * (r2 + T(2) * x * x);
-    const T yd = y * radial + intr[6] * (r2 + T(2) * y * y) + T(2) * intr[7] * x * y;
-    r[0] = (intr[0] * xd + intr[2] - T(px_.x())) * T(inv_sigma_);
-    r[1] = (intr[1] * yd + intr[3] - T(px_.y())) * T(inv_sigma_);
+    T pixel[2];
+    detail::project_normalized(intr, p[0] / p[2], p[1] / p[2], pixel);
+    r[0] = (pixel[0] - T(px_.x())) * T(inv_sigma_);
+    r[1] = (pixel[1] - T(px_.y())) * T(inv_sigma_);
     return true;
   }
   Eigen::Vector2d px_;
@@ -52,13 +48,17 @@ geometry::Transform pose_from_block(const std::array<double, 6>& b) {
   return geometry::make_transform(R, Eigen::Vector3d(b[3], b[4], b[5]));
 }
 
-}  // namespace
+// Observations per camera and per point (distinct cameras); throws when an observation is out of
+// range or invalid, a free point is seen by fewer than two cameras, no fixed point is observed, or a
+// camera has fewer than 4 observations.
+struct ObservationCounts {
+  std::vector<int> per_camera, per_point;
+};
 
-BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<BaPoint>& points,
-                        const std::vector<BaObservation>& observations, const BaOptions& options) {
+ObservationCounts checked_counts(const std::vector<BaCamera>& cameras, const std::vector<BaPoint>& points,
+                                 const std::vector<BaObservation>& observations) {
   const int nc = static_cast<int>(cameras.size()), np = static_cast<int>(points.size());
-  if (nc == 0) throw std::invalid_argument("joint refinement needs at least one camera");
-  std::vector<int> per_camera(nc, 0), per_point(np, 0);
+  ObservationCounts counts{std::vector<int>(nc, 0), std::vector<int>(np, 0)};
   std::vector<std::vector<bool>> seen(np, std::vector<bool>(nc, false));
   for (const auto& o : observations) {
     if (o.camera < 0 || o.camera >= nc || o.point < 0 || o.point >= np) {
@@ -69,16 +69,16 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
     if (!(o.sigma_px > 0.0) || !std::isfinite(o.sigma_px)) {
       throw std::invalid_argument("joint refinement: observation sigma_px must be positive and finite");
     }
-    ++per_camera[o.camera];
-    if (!seen[o.point][o.camera]) ++per_point[o.point];
+    ++counts.per_camera[o.camera];
+    if (!seen[o.point][o.camera]) ++counts.per_point[o.point];
     seen[o.point][o.camera] = true;
   }
   bool any_fixed = false;
   for (int j = 0; j < np; ++j) {
-    if (points[j].fixed && per_point[j] > 0) any_fixed = true;
-    if (!points[j].fixed && per_point[j] < 2) {
+    if (points[j].fixed && counts.per_point[j] > 0) any_fixed = true;
+    if (!points[j].fixed && counts.per_point[j] < 2) {
       throw std::invalid_argument("joint refinement: free point " + std::to_string(j) + " is seen by " +
-                                  std::to_string(per_point[j]) + " camera(s); a shared target needs at least 2");
+                                  std::to_string(counts.per_point[j]) + " camera(s); a shared target needs at least 2");
     }
   }
   if (!any_fixed) {
@@ -87,67 +87,79 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
         " the surveyed reference points fixed");
   }
   for (int i = 0; i < nc; ++i) {
-    if (per_camera[i] < 4) {
+    if (counts.per_camera[i] < 4) {
       throw std::invalid_argument("joint refinement: camera '" + cameras[i].name + "' has " +
-                                  std::to_string(per_camera[i]) + " observations; it needs at least 4");
+                                  std::to_string(counts.per_camera[i]) + " observations; it needs at least 4");
     }
   }
+  return counts;
+}
 
-  std::vector<std::array<double, 6>> poses(nc);
-  std::vector<std::array<double, kIntrinsics>> intr(nc);
-  for (int i = 0; i < nc; ++i) {
-    const auto& c = cameras[i].calibration;
-    if (c.distortion_model == "equidistant") {
-      throw std::invalid_argument("joint refinement supports pinhole cameras only (camera '" + cameras[i].name + "')");
+// The problem's parameters: one pose and one intrinsic block per camera, the points.
+struct BaBlocks {
+  std::vector<std::array<double, 6>> poses;
+  std::vector<std::array<double, kIntrinsics>> intrinsics;
+  std::vector<Eigen::Vector3d> points;
+
+  // Unweighted RMS reprojection error per camera.
+  std::vector<double> rms_per_camera(const std::vector<BaObservation>& observations,
+                                     const std::vector<int>& per_camera) const {
+    std::vector<double> sq(poses.size(), 0.0);
+    for (const auto& o : observations) {
+      double r[2];
+      ReprojectionResidual(o.pixel)(poses[o.camera].data(), intrinsics[o.camera].data(), points[o.point].data(), r);
+      sq[o.camera] += r[0] * r[0] + r[1] * r[1];
     }
-    poses[i] = pose_block(cameras[i].T_camera_map);
-    intr[i].fill(0.0);
-    intr[i][0] = c.K(0, 0);
-    intr[i][1] = c.K(1, 1);
-    intr[i][2] = c.K(0, 2);
-    intr[i][3] = c.K(1, 2);
-    // D is k1 k2 p1 p2 [k3 [k4 k5 k6]]: same order as the block from index 4.
-    for (size_t k = 0; k < c.D.size() && k < 8; ++k) intr[i][4 + k] = c.D[k];
+    std::vector<double> out(poses.size());
+    for (size_t i = 0; i < poses.size(); ++i) out[i] = std::sqrt(sq[i] / per_camera[i]);
+    return out;
   }
-  std::vector<Eigen::Vector3d> pts(np);
-  for (int j = 0; j < np; ++j) pts[j] = points[j].position_map;
+};
+
+BaBlocks initial_blocks(const std::vector<BaCamera>& cameras, const std::vector<BaPoint>& points) {
+  BaBlocks b;
+  for (const auto& camera : cameras) {
+    if (camera.calibration.distortion_model == "equidistant") {
+      throw std::invalid_argument("joint refinement supports pinhole cameras only (camera '" + camera.name + "')");
+    }
+    b.poses.push_back(pose_block(camera.T_camera_map));
+    b.intrinsics.push_back(detail::intrinsic_block(camera.calibration));
+  }
+  for (const auto& point : points) b.points.push_back(point.position_map);
+  return b;
+}
+
+}  // namespace
+
+BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<BaPoint>& points,
+                        const std::vector<BaObservation>& observations, const BaOptions& options) {
+  if (cameras.empty()) throw std::invalid_argument("joint refinement needs at least one camera");
+  const ObservationCounts counts = checked_counts(cameras, points, observations);
+  BaBlocks b = initial_blocks(cameras, points);
 
   ceres::Problem problem;
-  std::vector<ceres::ResidualBlockId> blocks;
   for (const auto& o : observations) {
     auto* cost = new ceres::AutoDiffCostFunction<ReprojectionResidual, 2, 6, kIntrinsics, 3>(
         new ReprojectionResidual(o.pixel, o.sigma_px));
     // The loss turns linear at huber_px pixels whatever the observation's sigma.
     ceres::LossFunction* loss = options.huber_px > 0 ? new ceres::HuberLoss(options.huber_px / o.sigma_px) : nullptr;
-    blocks.push_back(
-        problem.AddResidualBlock(cost, loss, poses[o.camera].data(), intr[o.camera].data(), pts[o.point].data()));
+    problem.AddResidualBlock(cost, loss, b.poses[o.camera].data(), b.intrinsics[o.camera].data(),
+                             b.points[o.point].data());
   }
-  for (int j = 0; j < np; ++j) {
-    if (per_point[j] > 0 && points[j].fixed) problem.SetParameterBlockConstant(pts[j].data());
+  for (size_t j = 0; j < points.size(); ++j) {
+    if (counts.per_point[j] > 0 && points[j].fixed) problem.SetParameterBlockConstant(b.points[j].data());
   }
-  for (int i = 0; i < nc; ++i) {
+  for (auto& intrinsics : b.intrinsics) {
     if (!options.refine_intrinsics) {
-      problem.SetParameterBlockConstant(intr[i].data());
+      problem.SetParameterBlockConstant(intrinsics.data());
     } else {
       // fx fy cx cy k1 k2 free; tangential and higher-order terms held.
-      problem.SetManifold(intr[i].data(), new ceres::SubsetManifold(kIntrinsics, {6, 7, 8, 9, 10, 11}));
+      problem.SetManifold(intrinsics.data(), new ceres::SubsetManifold(kIntrinsics, {6, 7, 8, 9, 10, 11}));
     }
   }
 
-  const auto rms_per_camera = [&]() {
-    std::vector<double> sq(nc, 0.0);
-    for (const auto& o : observations) {
-      double r[2];
-      ReprojectionResidual(o.pixel)(poses[o.camera].data(), intr[o.camera].data(), pts[o.point].data(), r);
-      sq[o.camera] += r[0] * r[0] + r[1] * r[1];
-    }
-    std::vector<double> out(nc);
-    for (int i = 0; i < nc; ++i) out[i] = std::sqrt(sq[i] / per_camera[i]);
-    return out;
-  };
-
   BaResult result;
-  result.camera_rms_before_px = rms_per_camera();
+  result.camera_rms_before_px = b.rms_per_camera(observations, counts.per_camera);
   ceres::Solver::Options opt;
   opt.max_num_iterations = options.max_iterations;
   opt.linear_solver_type = ceres::DENSE_SCHUR;
@@ -160,22 +172,18 @@ BaResult refine_jointly(const std::vector<BaCamera>& cameras, const std::vector<
   }
   result.iterations = static_cast<int>(summary.iterations.size());
   result.report = summary.BriefReport();
-  result.camera_rms_px = rms_per_camera();
+  result.camera_rms_px = b.rms_per_camera(observations, counts.per_camera);
   double sq = 0;
-  for (int i = 0; i < nc; ++i) sq += result.camera_rms_px[i] * result.camera_rms_px[i] * per_camera[i];
+  for (size_t i = 0; i < cameras.size(); ++i)
+    sq += result.camera_rms_px[i] * result.camera_rms_px[i] * counts.per_camera[i];
   result.rms_px = std::sqrt(sq / observations.size());
   result.cameras = cameras;
-  for (int i = 0; i < nc; ++i) {
-    result.cameras[i].T_camera_map = pose_from_block(poses[i]);
-    auto& c = result.cameras[i].calibration;
-    c.K(0, 0) = intr[i][0];
-    c.K(1, 1) = intr[i][1];
-    c.K(0, 2) = intr[i][2];
-    c.K(1, 2) = intr[i][3];
-    for (size_t k = 0; k < c.D.size() && k < 8; ++k) c.D[k] = intr[i][4 + k];
-    if (options.refine_intrinsics) c.set_monocular_projection();
+  for (size_t i = 0; i < cameras.size(); ++i) {
+    result.cameras[i].T_camera_map = pose_from_block(b.poses[i]);
+    detail::set_from_intrinsic_block(b.intrinsics[i], result.cameras[i].calibration);
+    if (options.refine_intrinsics) result.cameras[i].calibration.set_monocular_projection();
   }
-  result.points_map = pts;
+  result.points_map = b.points;
   return result;
 }
 

@@ -1,5 +1,7 @@
 #include "multicam_localization/calib/rig_solver.hpp"
 
+#include "intrinsic_block.hpp"
+
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
@@ -20,7 +22,7 @@ namespace mcl::calib {
 namespace {
 
 using geometry::Transform;
-constexpr int kIntrinsics = 12;  // fx fy cx cy k1 k2 p1 p2 k3 k4 k5 k6 (OpenCV's order)
+constexpr int kIntrinsics = detail::kIntrinsicBlockSize;
 
 cv::Matx33d cv_K(const camera::CameraCalibration& c) {
   cv::Matx33d K;
@@ -78,27 +80,18 @@ struct Reprojection {
     const T inverse[3] = {-cam[0], -cam[1], -cam[2]};
     T p[3];
     ceres::AngleAxisRotatePoint(inverse, d, p);
-    const T x = p[0] / p[2], y = p[1] / p[2];
-    const T r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
-    const T radial = (T(1) + k[4] * r2 + k[5] * r4 + k[8] * r6) / (T(1) + k[9] * r2 + k[10] * r4 + k[11] * r6);
-    const T xd = x * radial + T(2) * k[6] * x * y + k[7] * (r2 + T(2) * x * x);
-    const T yd = y * radial + k[6] * (r2 + T(2) * y * y) + T(2) * k[7] * x * y;
-    residual[0] = k[0] * xd + k[2] - T(u);
-    residual[1] = k[1] * yd + k[3] - T(v);
+    T pixel[2];
+    detail::project_normalized(k, p[0] / p[2], p[1] / p[2], pixel);
+    residual[0] = pixel[0] - T(u);
+    residual[1] = pixel[1] - T(v);
     return true;
   }
   double X, Y, Z, u, v;
 };
 
-std::array<double, kIntrinsics> to_intrinsics(const camera::CameraCalibration& c) {
-  std::array<double, kIntrinsics> k{};
-  k[0] = c.K(0, 0), k[1] = c.K(1, 1), k[2] = c.K(0, 2), k[3] = c.K(1, 2);
-  for (size_t i = 0; i < c.D.size() && i < 8; ++i) k[4 + i] = c.D[i];
-  return k;
-}
+std::array<double, kIntrinsics> to_intrinsics(const camera::CameraCalibration& c) { return detail::intrinsic_block(c); }
 void from_intrinsics(const std::array<double, kIntrinsics>& k, camera::CameraCalibration& c) {
-  c.K(0, 0) = k[0], c.K(1, 1) = k[1], c.K(0, 2) = k[2], c.K(1, 2) = k[3];
-  for (size_t i = 0; i < c.D.size() && i < 8; ++i) c.D[i] = k[4 + i];
+  detail::set_from_intrinsic_block(k, c);
   c.set_monocular_projection();
 }
 
