@@ -553,4 +553,19 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
   return work.sol;
 }
 
+geometry::RigCamera rig_camera_in_map(const RigCameraResult& camera, const Transform& T_map_ref,
+                                      const std::string& frame_id) {
+  geometry::RigCamera rc;
+  rc.calibration = camera.calibration;
+  rc.frame_id = frame_id;
+  rc.view.name = camera.name;
+  rc.view.camera = camera.calibration.pinhole();
+  rc.view.T_map_camera = T_map_ref * camera.T_ref_camera;
+  const Eigen::Matrix3d R = T_map_ref.linear();
+  const Eigen::Vector3d rotation_sd_rad = camera.rotation_sd_deg * M_PI / 180.0;
+  rc.view.pose_covariance.block<3, 3>(0, 0) = R * camera.translation_sd_m.cwiseAbs2().asDiagonal() * R.transpose();
+  rc.view.pose_covariance.block<3, 3>(3, 3) = R * rotation_sd_rad.cwiseAbs2().asDiagonal() * R.transpose();
+  return rc;
+}
+
 }  // namespace mcl::calib

@@ -101,23 +101,7 @@ bool RigCalibrationService::fail(multicam_localization::CalibrateRig::Response& 
 
 bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Request& req,
                                        multicam_localization::CalibrateRig::Response& res) {
-  if (req.command == "start") {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (collector_) return fail(res, "already collecting: call with 'stop' to solve or 'cancel'");
-    collector_ =
-        std::make_unique<calib::RigCollector>(calib::TargetSpec::parse(opt_.target), opt_.cameras, opt_.sync_window_s);
-    started_ = ros::Time::now();
-    std::fill(last_searched_.begin(), last_searched_.end(), ros::Time());
-    image_subs_.clear();
-    for (size_t i = 0; i < opt_.cameras.size(); ++i)
-      image_subs_.push_back(nh_.subscribe<sensor_msgs::Image>(
-          opt_.cameras[i] + "/image_raw", 10, [this, i](const sensor_msgs::ImageConstPtr& m) { on_image(i, m); }));
-    res.success = true;
-    res.message = "collecting board views (" + opt_.target + ") from " + std::to_string(opt_.cameras.size()) +
-                  " cameras: wave the board where cameras see it together, then call 'stop'";
-    ROS_INFO("extrinsic_calibrator: rig: %s", res.message.c_str());
-    return true;
-  }
+  if (req.command == "start") return start(res);
   if (req.command == "cancel") {
     std::lock_guard<std::mutex> lock(mutex_);
     collector_.reset();
@@ -126,22 +110,67 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     res.message = "cancelled; nothing published or saved";
     return true;
   }
-  if (req.command != "stop") return fail(res, "unknown command '" + req.command + "': use start, stop or cancel");
+  if (req.command == "stop") return stop(res);
+  return fail(res, "unknown command '" + req.command + "': use start, stop or cancel");
+}
 
+bool RigCalibrationService::start(multicam_localization::CalibrateRig::Response& res) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (collector_) return fail(res, "already collecting: call with 'stop' to solve or 'cancel'");
+  collector_ =
+      std::make_unique<calib::RigCollector>(calib::TargetSpec::parse(opt_.target), opt_.cameras, opt_.sync_window_s);
+  started_ = ros::Time::now();
+  std::fill(last_searched_.begin(), last_searched_.end(), ros::Time());
+  image_subs_.clear();
+  for (size_t i = 0; i < opt_.cameras.size(); ++i)
+    image_subs_.push_back(nh_.subscribe<sensor_msgs::Image>(
+        opt_.cameras[i] + "/image_raw", 10, [this, i](const sensor_msgs::ImageConstPtr& m) { on_image(i, m); }));
+  res.success = true;
+  res.message = "collecting board views (" + opt_.target + ") from " + std::to_string(opt_.cameras.size()) +
+                " cameras: wave the board where cameras see it together, then call 'stop'";
+  ROS_INFO("extrinsic_calibrator: rig: %s", res.message.c_str());
+  return true;
+}
+
+// T_map_ref from the anchor camera's latest image (its pose from the reference points and tags);
+// throws saying what is missing.
+geometry::Transform RigCalibrationService::anchor_transform(const calib::RigSolution& sol,
+                                                            const sensor_msgs::ImageConstPtr& anchor_image) const {
+  int anchor_index = -1;
+  for (size_t i = 0; i < opt_.cameras.size(); ++i)
+    if (opt_.cameras[i] == opt_.anchor_camera) anchor_index = static_cast<int>(i);
+  if (anchor_index < 0 || !sol.cameras[anchor_index].solved)
+    throw std::invalid_argument("anchor camera '" + opt_.anchor_camera +
+                                "' was not solved: set ~rig_anchor_camera to a solved one");
+  if (!anchor_image) throw std::invalid_argument("no image from the anchor camera '" + opt_.anchor_camera + "'");
+  try {
+    auto inputs = opt_.inputs;
+    inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
+    const cv::Mat bgr = cv_bridge::toCvShare(anchor_image, "bgr8")->image;
+    const auto a = calib::solve_camera_from_image("all", bgr, sol.cameras[anchor_index].calibration, inputs);
+    return a.pose.T_camera_map.inverse() * sol.cameras[anchor_index].T_ref_camera.inverse();
+  } catch (const std::exception& e) {
+    throw std::runtime_error("anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() +
+                             " (nothing published or saved)");
+  }
+}
+
+bool RigCalibrationService::stop(multicam_localization::CalibrateRig::Response& res) {
   std::unique_ptr<calib::RigCollector> collector;
   std::vector<std::optional<camera::CameraCalibration>> intrinsics;
+  std::vector<sensor_msgs::CameraInfoConstPtr> infos;
   sensor_msgs::ImageConstPtr anchor_image;
-  sensor_msgs::CameraInfoConstPtr anchor_info;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!collector_) return fail(res, "not collecting: call with 'start' first");
     collector = std::move(collector_);
     image_subs_.clear();
+    infos = infos_;
     for (size_t i = 0; i < opt_.cameras.size(); ++i) {
       intrinsics.push_back(infos_[i]
                                ? std::optional<camera::CameraCalibration>(ros_glue::from_camera_info_msg(*infos_[i]))
                                : std::nullopt);
-      if (opt_.cameras[i] == opt_.anchor_camera) anchor_image = latest_[i], anchor_info = infos_[i];
+      if (opt_.cameras[i] == opt_.anchor_camera) anchor_image = latest_[i];
     }
   }
   calib::RigSolveOptions so;
@@ -153,23 +182,11 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
     return fail(res, std::string("rig calibration failed: ") + e.what() + " (nothing published or saved)");
   }
   geometry::Transform T_map_ref = geometry::Transform::Identity();
-  int anchor_index = -1;
-  for (size_t i = 0; i < opt_.cameras.size(); ++i)
-    if (opt_.cameras[i] == opt_.anchor_camera) anchor_index = static_cast<int>(i);
   if (opt_.anchor) {
-    if (anchor_index < 0 || !sol.cameras[anchor_index].solved)
-      return fail(res,
-                  "anchor camera '" + opt_.anchor_camera + "' was not solved: set ~rig_anchor_camera to a solved one");
-    if (!anchor_image) return fail(res, "no image from the anchor camera '" + opt_.anchor_camera + "'");
     try {
-      auto inputs = opt_.inputs;
-      inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
-      const cv::Mat bgr = cv_bridge::toCvShare(anchor_image, "bgr8")->image;
-      const auto a = calib::solve_camera_from_image("all", bgr, sol.cameras[anchor_index].calibration, inputs);
-      T_map_ref = a.pose.T_camera_map.inverse() * sol.cameras[anchor_index].T_ref_camera.inverse();
+      T_map_ref = anchor_transform(sol, anchor_image);
     } catch (const std::exception& e) {
-      return fail(res, "anchoring to map with " + opt_.anchor_camera + "'s image: " + e.what() +
-                           " (nothing published or saved)");
+      return fail(res, e.what());
     }
   }
   std::vector<geometry::RigCamera> rig;
@@ -177,17 +194,9 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
   for (size_t i = 0; i < sol.cameras.size(); ++i) {
     const auto& r = sol.cameras[i];
     if (!r.solved) continue;
-    geometry::RigCamera rc;
-    rc.calibration = r.calibration;
-    rc.frame_id = (infos_[i] && !infos_[i]->header.frame_id.empty()) ? infos_[i]->header.frame_id : r.name + "_optical";
-    rc.view.name = r.name;
-    rc.view.camera = r.calibration.pinhole();
-    rc.view.T_map_camera = T_map_ref * r.T_ref_camera;
-    const Eigen::Matrix3d R = T_map_ref.linear();
-    rc.view.pose_covariance.block<3, 3>(0, 0) = R * r.translation_sd_m.cwiseAbs2().asDiagonal() * R.transpose();
-    const Eigen::Vector3d rot = r.rotation_sd_deg * M_PI / 180.0;
-    rc.view.pose_covariance.block<3, 3>(3, 3) = R * rot.cwiseAbs2().asDiagonal() * R.transpose();
-    rig.push_back(rc);
+    const std::string frame_id =
+        (infos[i] && !infos[i]->header.frame_id.empty()) ? infos[i]->header.frame_id : r.name + "_optical";
+    rig.push_back(calib::rig_camera_in_map(r, T_map_ref, frame_id));
     report.push_back(
         {r.name, r.rms_px, r.views, "rig:" + opt_.target + (opt_.anchor ? "+anchor" : ""), r.translation_sd_m.norm()});
     res.camera_names.push_back(r.name);
@@ -199,8 +208,7 @@ bool RigCalibrationService::on_service(multicam_localization::CalibrateRig::Requ
   } catch (const std::exception& e) {
     return fail(res, "cannot save " + opt_.extrinsics_file + ": " + e.what());
   }
-  const ros::Time now = ros::Time::now();
-  res.transforms = to_map_transforms(rig, now);
+  res.transforms = to_map_transforms(rig, ros::Time::now());
   broadcaster_.sendTransform(res.transforms);
   res.errors = sol.errors;
   res.rms_px = sol.rms_px;

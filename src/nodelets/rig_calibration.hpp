@@ -45,6 +45,10 @@ class RigCalibrationService {
  private:
   bool on_service(multicam_localization::CalibrateRig::Request& req,
                   multicam_localization::CalibrateRig::Response& res);
+  bool start(multicam_localization::CalibrateRig::Response& res);
+  bool stop(multicam_localization::CalibrateRig::Response& res);  // solve, anchor, save and publish
+  geometry::Transform anchor_transform(const calib::RigSolution& sol,
+                                       const sensor_msgs::ImageConstPtr& anchor_image) const;
   bool fail(multicam_localization::CalibrateRig::Response& res, const std::string& message);
   void on_image(size_t camera, const sensor_msgs::ImageConstPtr& msg);
   void publish_progress();

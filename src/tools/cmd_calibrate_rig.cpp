@@ -222,16 +222,7 @@ nlohmann::json write_rig_files(const calib::RigSolution& sol, const calib::Targe
     const std::string info_path = (std::filesystem::path(out_dir) / (r.name + ".yaml")).string();
     mcl::camera::write_camera_info_file(info_path, r.calibration);
     files.push_back(info_path);
-    mcl::geometry::RigCamera rc;
-    rc.calibration = r.calibration;
-    rc.frame_id = r.name + "_optical";
-    rc.view.name = r.name;
-    rc.view.camera = r.calibration.pinhole();
-    rc.view.T_map_camera = T_map_ref * r.T_ref_camera;
-    const Eigen::Matrix3d R = T_map_ref.linear();
-    const Eigen::Vector3d rot_sd_rad = r.rotation_sd_deg * M_PI / 180.0;
-    rc.view.pose_covariance.block<3, 3>(0, 0) = R * r.translation_sd_m.cwiseAbs2().asDiagonal() * R.transpose();
-    rc.view.pose_covariance.block<3, 3>(3, 3) = R * rot_sd_rad.cwiseAbs2().asDiagonal() * R.transpose();
+    const mcl::geometry::RigCamera rc = calib::rig_camera_in_map(r, T_map_ref, r.name + "_optical");
     rig.push_back(rc);
     report.push_back({r.name, r.rms_px, r.views, "rig:" + target.to_string() + (anchored ? "+anchor" : ""),
                       r.translation_sd_m.norm()});

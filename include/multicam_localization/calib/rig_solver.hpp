@@ -8,6 +8,7 @@
 
 #include "multicam_localization/calib/rig_target.hpp"
 #include "multicam_localization/camera/camera_info.hpp"
+#include "multicam_localization/geometry/camera_rig.hpp"
 #include "multicam_localization/geometry/rigid_transform.hpp"
 
 #include <Eigen/Core>
@@ -86,6 +87,12 @@ RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vec
 
 // Pose of the board in the camera from one view by PnP (IPPE for a planar target, then iterative
 // refinement); nullopt when it fails or the view has fewer than 4 corners.
+/// A solved camera placed in map, p_map = T_map_ref p_ref, as the extrinsics file and the
+/// triangulator take it: its calibration, T_map_camera, and its pose covariance (translation, then
+/// rotation) rotated from the reference frame into map.
+geometry::RigCamera rig_camera_in_map(const RigCameraResult& camera, const geometry::Transform& T_map_ref,
+                                      const std::string& frame_id);
+
 std::optional<geometry::Transform> board_pose(const TargetView& view, const TargetSpec& target,
                                               const camera::CameraCalibration& calibration);
 
