@@ -1,7 +1,9 @@
 // Colour classes learned from a region around the sim's marker (lab appearance) against the
 // rendered truth, the classes file round trip, and the per-camera tracker: back within 1 s of a
 // light step that the learned class alone does not survive, and bounded so that no input moves it
-// onto another hue.
+// onto another hue; and ColourFeedback, the tracker as a detector node runs it, driven by the
+// gating layer's per-frame answers.
+#include "multicam_localization/detect/colour_feedback.hpp"
 #include "multicam_localization/detect/colour_model.hpp"
 #include "multicam_localization/sim/lab.hpp"
 
@@ -180,6 +182,80 @@ TEST(ColourModel, TrackerRecoversWithinOneSecondOfALightStepTheLearnedClassDoesN
   EXPECT_LT(fixed_found_after_step, 0.2 * fixed_frames_after) << "the step must defeat the learned class";
   ASSERT_GE(first_found_after_step, 0.0);
   EXPECT_LE(first_found_after_step, 1.0);
+}
+
+// The node's loop at half resolution (blob_detector's default): the detector runs with the
+// feedback's current class, remembers the frame, and the "gate" answers with the blob within 3 px
+// of the marker's true projection (what the localizer accepts) or with none. No truth reaches the
+// tracker except through that answer.
+TEST(ColourFeedback, TheGatesAnswersBringTheClassBackWithinOneSecondOfALightStep) {
+  const sim::Lab& lab = step_lab();
+  const auto& a = lab.config().appearance;
+  const int cam0 = best_camera(lab, 1.0);
+  ASSERT_GE(cam0, 0);
+  const Eigen::Vector2d uv0 = *lab.project(cam0, lab.marker_position(1.0));
+  const auto learned = mcl::detect::learn_colour_class(
+      jpeg_frame(lab, cam0, 1.0), cv::Rect(static_cast<int>(uv0.x()) - 40, static_cast<int>(uv0.y()) - 40, 81, 81), {},
+      "head", 1);
+  mcl::detect::ColourFeedback feedback(learned.colour);
+  mcl::detect::BlobDetectorParams bp;
+  bp.half_resolution = true;
+  double first_found_after_step = -1;
+  int changes = 0;
+  for (double t = 2.0; t < 5.0; t += 0.1) {
+    const int cam = best_camera(lab, t);
+    if (cam < 0) continue;
+    const cv::Mat full = jpeg_frame(lab, cam, t);
+    cv::Mat half;
+    cv::resize(full, half, cv::Size(full.cols / 2, full.rows / 2), 0, 0, cv::INTER_AREA);
+    bp.classes = {feedback.current()};
+    const auto found = mcl::detect::BlobDetector(bp).detect_reduced(half, 2, full.size());
+    feedback.remember(t, half, 2, found);
+    const Eigen::Vector2d uv = *lab.project(cam, lab.marker_position(t));
+    std::optional<Eigen::Vector2d> accepted;
+    for (const auto& o : found.observations)
+      if ((o.pixel - uv).norm() < 3.0) accepted = o.pixel;
+    changes += feedback.answer(t, accepted) ? 1 : 0;
+    if (t < a.light_step_s)
+      EXPECT_TRUE(accepted) << "t " << t << ": before the step the learned class finds the marker";
+    else if (accepted && first_found_after_step < 0)
+      first_found_after_step = t - a.light_step_s;
+  }
+  std::printf("feedback: back %.1f s after the light step; %d class changes; val_min %d -> %d; answers %lu/%lu/%lu\n",
+              first_found_after_step, changes, learned.colour.val_min, feedback.current().val_min,
+              static_cast<unsigned long>(feedback.counts().accepted),
+              static_cast<unsigned long>(feedback.counts().missed),
+              static_cast<unsigned long>(feedback.counts().unmatched));
+  ASSERT_GE(first_found_after_step, 0.0);
+  EXPECT_LE(first_found_after_step, 1.0);
+  EXPECT_LT(feedback.current().val_min, learned.colour.val_min) << "the floor followed the darker room";
+  EXPECT_EQ(feedback.counts().unmatched, 0u);
+}
+
+TEST(ColourFeedback, AnswersForFramesItDoesNotHoldChangeNothing) {
+  ColourClass learned;
+  learned.class_name = "head";
+  learned.hue_min = 50, learned.hue_max = 70, learned.sat_min = 100, learned.val_min = 120;
+  mcl::detect::ColourFeedback feedback(learned, {}, 2);
+  cv::Mat image(100, 100, CV_8UC3, cv::Scalar(0, 200, 0));
+  mcl::detect::ObservationSet found;
+  mcl::detect::Observation o;
+  o.class_name = "head";
+  o.pixel = Eigen::Vector2d(50, 50);
+  found.observations = {o};
+  for (double t : {1.0, 2.0, 3.0}) feedback.remember(t, image, 1, found);
+  // Frame 1.0 was forgotten (two kept); an unknown stamp; a pixel near no remembered blob.
+  EXPECT_FALSE(feedback.answer(1.0, std::nullopt));
+  EXPECT_FALSE(feedback.answer(2.5, std::nullopt));
+  EXPECT_FALSE(feedback.answer(2.0, Eigen::Vector2d(10, 10)));
+  EXPECT_EQ(feedback.counts().unmatched, 3u);
+  EXPECT_EQ(feedback.current().val_min, learned.val_min);
+  // Each frame takes one answer: the second for 3.0 finds nothing.
+  feedback.answer(3.0, Eigen::Vector2d(50, 50));
+  EXPECT_EQ(feedback.counts().accepted, 1u);
+  EXPECT_FALSE(feedback.answer(3.0, Eigen::Vector2d(50, 50)));
+  EXPECT_EQ(feedback.counts().unmatched, 4u);
+  EXPECT_THROW(mcl::detect::ColourFeedback(learned, {}, 0), std::invalid_argument);
 }
 
 TEST(ColourModel, TrackerStaysWithinItsBoundsWhateverItIsFed) {
