@@ -33,6 +33,7 @@
   <arg name="fusion" default="true" doc="start wheel_odometry + localizer"/>
   <arg name="half_resolution" default="true"/>
   <arg name="camera_nodelets" default="false" doc="each camera's ingest and detector as nodelets in one manager (zero-copy JPEG hand-off)"/>
+  <arg name="track_class" default="" doc="blob_detector ~track_class: the marker's colour class follows the light through the localizer's answers (e.g. head; '': fixed classes)"/>
   <!-- Machines: everything runs on localhost unless camera_host is set. -->
   <arg name="camera_host" default="localhost"/>
   <arg name="camera_host_user" default="$(optenv USER root)" doc="login on camera_host (needed only when camera_host is set)"/>
@@ -50,6 +51,7 @@
     <arg name="host_user" value="$(arg camera_host_user)"/> <arg name="host_env_loader" value="$(arg camera_host_env_loader)"/>
     <arg name="ingest" value="$(arg ingest)"/> <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/> <arg name="nodelet" value="$(arg camera_nodelets)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
 
   <!-- base_link -> marker from robot.yaml (marker_height_m, marker_offset_x_m / _y_m). -->

@@ -11,6 +11,7 @@
   <arg name="half_resolution" default="true"/>
   <arg name="nodelet" default="false"/>
   <arg name="respawn" default="true" doc="restart the camera node (and with nodelets every part) when it dies"/>
+  <arg name="track_class" default="" doc="blob_detector ~track_class: this colour class follows the light through the localizer's marker_accepted answers ('': fixed classes)"/>
   <group ns="$(arg camera)">
     <node if="$(arg nodelet)" machine="$(arg machine)" pkg="nodelet" type="nodelet" name="camera_manager"
           args="manager" output="screen" respawn="$(arg respawn)"/>
@@ -24,6 +25,7 @@
       <rosparam command="load" file="$(find multicam_localization)/config/blob_classes.yaml"/>
       <param name="compressed" value="$(arg half_resolution)"/>
       <param name="half_resolution" value="$(arg half_resolution)"/>
+      <param name="track_class" value="$(arg track_class)"/>
     </node>
   </group>
 </launch>

@@ -12,6 +12,7 @@
   <arg name="detect" default="true"/>
   <arg name="half_resolution" default="true"/>
   <arg name="nodelet" default="false" doc="each camera's ingest and detector as nodelets in one manager"/>
+  <arg name="track_class" default=""/>
   <arg name="entry" value="$(eval (arg('camera_names').split() + [''])[0])"/>
   <arg name="rest" value="$(eval ' '.join(arg('camera_names').split()[1:]))"/>
   <arg name="camera" value="$(eval entry.split('@')[0])"/>
@@ -26,6 +27,7 @@
     <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg nodelet)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
   <include if="$(eval rest != '')" file="$(find multicam_localization)/launch/lab_cameras.launch">
     <arg name="camera_names" value="$(arg rest)"/>
@@ -36,5 +38,6 @@
     <arg name="detect" value="$(arg detect)"/>
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg nodelet)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
 </launch>

@@ -7,6 +7,7 @@
   <arg name="half_resolution" default="true"/>
   <arg name="nodelet" default="false"/>
   <arg name="rolling_shutter_readout_s" default="0.0" doc="the camera's row readout time (s): each blob is stamped with its row's exposure"/>
+  <arg name="track_class" default=""/>
   <group ns="$(arg camera)">
     <param name="mjpeg_camera/url" value="http://127.0.0.1:$(arg port)/?action=stream"/>
     <param name="mjpeg_camera/camera_name" value="$(arg camera)"/>
@@ -21,5 +22,6 @@
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg nodelet)"/>
     <arg name="respawn" value="false"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
 </launch>

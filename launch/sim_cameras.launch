@@ -6,6 +6,7 @@
   <arg name="half_resolution" default="true"/>
   <arg name="nodelet" default="false" doc="each camera's ingest and detector as nodelets in one manager"/>
   <arg name="rolling_shutter_readout_s" default="0.0"/>
+  <arg name="track_class" default=""/>
   <arg name="first" value="$(eval (arg('camera_names').split() + [''])[0])"/>
   <arg name="rest" value="$(eval ' '.join(arg('camera_names').split()[1:]))"/>
   <include if="$(eval first != '')" file="$(find multicam_localization)/launch/sim_camera.launch">
@@ -14,6 +15,7 @@
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg nodelet)"/>
     <arg name="rolling_shutter_readout_s" value="$(arg rolling_shutter_readout_s)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
   <include if="$(eval rest != '')" file="$(find multicam_localization)/launch/sim_cameras.launch">
     <arg name="camera_names" value="$(arg rest)"/>
@@ -21,5 +23,6 @@
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg nodelet)"/>
     <arg name="rolling_shutter_readout_s" value="$(arg rolling_shutter_readout_s)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
 </launch>

@@ -32,6 +32,8 @@
   <!-- The lab preset's cameras read their rows out over 30 ms (mcl::sim lab preset, a Pi camera):
        the detectors stamp each observation with its row's exposure, as on a real rolling-shutter camera. -->
   <arg name="rolling_shutter_readout_s" default="$(eval 0.03 if appearance == 'lab' else 0.0)" doc="the detectors' rolling_shutter_readout_s (s)"/>
+  <!-- The lab preset switches a light: the marker's class follows it through the localizer's answers. -->
+  <arg name="track_class" default="$(eval 'head' if appearance == 'lab' else '')" doc="the blob detectors' ~track_class ('': fixed classes)"/>
   <arg name="speed_mps" default="0.16" doc="top speed of the robot's scripted loop, (0, 1] m/s"/>
   <arg name="estimate_wheel_scale" default="true" doc="the localizer estimates each wheel's scale error"/>
   <arg name="blind_all_but" default="" doc="one-camera stretch: only this camera sees the robot from blind_from_s to blind_until_s"/>
@@ -64,6 +66,7 @@
     <arg name="half_resolution" value="$(arg half_resolution)"/>
     <arg name="nodelet" value="$(arg camera_nodelets)"/>
     <arg name="rolling_shutter_readout_s" value="$(arg rolling_shutter_readout_s)"/>
+    <arg name="track_class" value="$(arg track_class)"/>
   </include>
 
   <!-- base_link -> marker: the head the cameras see (config/robot.yaml marker_height_m). -->

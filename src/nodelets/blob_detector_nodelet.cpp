@@ -1,9 +1,12 @@
-// blob_detector nodelet: colour blobs (mcl::detect::BlobDetector) on image_raw -> blobs.
+// blob_detector nodelet: colour blobs (mcl::detect::BlobDetector) on image_raw -> blobs. With
+// ~track_class, that class follows the light through the localizer's answers on marker_accepted
+// (mcl::detect::ColourFeedback).
 #include "detector_nodelet.hpp"
 
 #include "multicam_localization/BlobDetectorConfig.h"
 #include "multicam_localization/LearnColour.h"
 #include "multicam_localization/detect/blob_detector.hpp"
+#include "multicam_localization/detect/colour_feedback.hpp"
 #include "multicam_localization/detect/colour_model.hpp"
 #include "multicam_localization/ros/detect_params.hpp"
 
@@ -28,6 +31,75 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
     serve_reconfigure(pnh, p, [this](Config& c) { return reconfigured_params(c); });
     pnh.param<std::string>("classes_file", classes_file_, "");
     learn_srv_ = pnh.advertiseService("learn_colour", &BlobDetectorNodelet::on_learn_colour, this);
+    pnh.param<std::string>("track_class", track_class_, "");
+    if (!track_class_.empty()) {
+      if (tracked_index(p) < 0) {
+        std::string names;
+        for (const auto& c : p.classes) names += (names.empty() ? "" : ", ") + c.class_name;
+        throw std::invalid_argument("~track_class '" + track_class_ + "' names no class in ~classes (" + names + ")");
+      }
+      feedback_ = std::make_unique<detect::ColourFeedback>(p.classes[tracked_index(p)]);
+      answer_sub_ = nh.subscribe("marker_accepted", 20, &BlobDetectorNodelet::on_answer, this);
+    }
+  }
+
+  int tracked_index(const detect::BlobDetectorParams& p) const {
+    for (size_t i = 0; i < p.classes.size(); ++i)
+      if (p.classes[i].class_name == track_class_) return static_cast<int>(i);
+    return -1;
+  }
+
+  // A configured change of the tracked class (reconfigure, ~learn_colour) restarts its tracking
+  // from the new class. Called with mutex_ held.
+  void restart_tracking(const detect::BlobDetectorParams& p) {
+    const int i = tracked_index(p);
+    if (!feedback_ || i < 0) return;
+    std::lock_guard<std::mutex> lock(feedback_mutex_);
+    feedback_ = std::make_unique<detect::ColourFeedback>(p.classes[i]);
+  }
+
+  void on_answer(const multicam_localization::ObservationsConstPtr& msg) {
+    std::optional<Eigen::Vector2d> accepted;
+    for (const auto& o : msg->observations)
+      if (o.class_name == track_class_) accepted = Eigen::Vector2d(o.x_px, o.y_px);
+    {
+      std::lock_guard<std::mutex> lock(feedback_mutex_);
+      if (!feedback_->answer(msg->header.stamp.toSec(), accepted)) return;
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    detect::BlobDetectorParams p = detector_->params();
+    const int i = tracked_index(p);
+    if (i < 0) return;
+    {
+      std::lock_guard<std::mutex> feedback_lock(feedback_mutex_);
+      p.classes[i] = feedback_->current();
+    }
+    try {
+      detector_ = std::make_unique<detect::BlobDetector>(p);
+    } catch (const std::exception& e) {  // the tracker keeps the class valid; kept for safety
+      NODELET_WARN_THROTTLE(10.0, "%s: tracked class refused: %s", getName().c_str(), e.what());
+    }
+  }
+
+  void published(const detect::ObservationSet& set, const std_msgs::Header& header) override {
+    if (!feedback_) return;
+    std::lock_guard<std::mutex> lock(feedback_mutex_);
+    if (!pending_image_.empty()) feedback_->remember(header.stamp.toSec(), pending_image_, pending_factor_, set);
+    pending_image_.release();
+  }
+
+  void add_diagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat) const override {
+    if (!feedback_) return;
+    std::lock_guard<std::mutex> lock(feedback_mutex_);
+    const auto& c = feedback_->current();
+    stat.add("tracked_class", track_class_);
+    stat.add("tracked_hue", std::to_string(c.hue_min) + ".." + std::to_string(c.hue_max));
+    stat.add("tracked_sat_min", c.sat_min);
+    stat.add("tracked_val_min", c.val_min);
+    stat.add("tracked_val_min_learned", feedback_->learned().val_min);
+    stat.add("answers_accepted", feedback_->counts().accepted);
+    stat.add("answers_missed", feedback_->counts().missed);
+    stat.add("answers_unmatched", feedback_->counts().unmatched);
   }
 
   bool on_learn_colour(multicam_localization::LearnColour::Request& req,
@@ -70,6 +142,7 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
       auto detector = std::make_unique<detect::BlobDetector>(p);  // validates before anything changes
       if (!path.empty()) detect::write_colour_classes_file(path, p.classes);
       detector_ = std::move(detector);
+      if (req.class_name == track_class_) restart_tracking(p);
       const auto& c = learned.colour;
       res.message = "class " + c.class_name + (replaced ? " replaced" : " added") + ": hue " +
                     std::to_string(c.hue_min) + ".." + std::to_string(c.hue_max) +
@@ -95,8 +168,11 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
       class_index_ = c.class_index;
       first_ = false;
     } else {
+      const bool edited = cls.hue_min != c.hue_min || cls.hue_max != c.hue_max || cls.sat_min != c.sat_min ||
+                          cls.sat_max != c.sat_max || cls.val_min != c.val_min || cls.val_max != c.val_max;
       cls.hue_min = c.hue_min, cls.hue_max = c.hue_max, cls.sat_min = c.sat_min, cls.sat_max = c.sat_max;
       cls.val_min = c.val_min, cls.val_max = c.val_max;
+      if (edited && cls.class_name == track_class_) restart_tracking(p);
     }
     p.z = c.z;
     p.circularity_min = c.circularity_min;
@@ -121,6 +197,12 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
         last_copy_ = now;
       }
     }
+    if (feedback_) {
+      // Kept until published() hands it, with the frame's stamp, to the feedback (which crops it).
+      std::lock_guard<std::mutex> lock(feedback_mutex_);
+      pending_image_ = image;
+      pending_factor_ = factor;
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     if (factor != 1) return detector_->detect_reduced(image, factor, full);
     return detector_->detect(image);
@@ -140,6 +222,12 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
   std::mutex last_mutex_;
   cv::Mat last_image_;
   std::chrono::steady_clock::time_point last_copy_;
+  std::string track_class_;
+  mutable std::mutex feedback_mutex_;  // taken after mutex_ when both are held
+  std::unique_ptr<detect::ColourFeedback> feedback_;
+  ros::Subscriber answer_sub_;
+  cv::Mat pending_image_;
+  int pending_factor_ = 1;
 };
 
 }  // namespace mcl::nodelets

@@ -42,6 +42,8 @@ class DetectorNodelet : public nodelet::Nodelet {
   virtual int decode_scale() const { return 1; }
   // Called after each Observations message went out (e.g. to broadcast tag poses).
   virtual void published(const detect::ObservationSet&, const std_msgs::Header&) {}
+  // Detector-specific values for the node's diagnostics status.
+  virtual void add_diagnostics(diagnostic_updater::DiagnosticStatusWrapper&) const {}
 
   std::string camera_name_;
   std::string frame_id_;
@@ -191,6 +193,7 @@ class DetectorNodelet : public nodelet::Nodelet {
     stat.add("processing_ms_mean", frames_ ? total_ms_ / frames_ : 0.0);
     stat.add("processing_ms_max", max_ms_);
     stat.add("last_error", last_error_);
+    add_diagnostics(stat);
   }
 
   bool compressed_ = false;

@@ -27,6 +27,7 @@ LocalizerCameraOptions read_localizer_camera_options(const ros::NodeHandle& pnh)
   pnh.param("default_pixel_sigma_px", o.default_pixel_sigma_px, o.default_pixel_sigma_px);
   pnh.param("time_offset_std_s", o.time_offset_std_s, o.time_offset_std_s);
   pnh.param("save_time_offsets", o.save_time_offsets, o.save_time_offsets);
+  pnh.param("publish_accepted", o.publish_accepted, o.publish_accepted);
   o.time_offsets_s =
       ros_glue::read_time_offset_params(pnh, &o.time_offsets_file, &o.saved_time_offsets, &o.saved_age_s);
   if (!(o.marker_radius_m >= 0.0 && o.marker_radius_m < 1.0))
@@ -53,6 +54,8 @@ LocalizerCameras::LocalizerCameras(ros::NodeHandle& nh, const LocalizerCameraOpt
     camera->observations_sub = nh.subscribe<multicam_localization::Observations>(
         name + "/" + options_.observations_topic, 20,
         [this, c](const multicam_localization::ObservationsConstPtr& msg) { on_observations(*c, *msg); });
+    if (options_.publish_accepted)
+      camera->accepted_pub = nh.advertise<multicam_localization::Observations>(name + "/marker_accepted", 10);
     cameras_.push_back(std::move(camera));
   }
   if (!options_.time_offsets_file.empty() && options_.save_time_offsets && enabled())
@@ -114,8 +117,10 @@ void LocalizerCameras::on_observations(Camera& camera, const multicam_localizati
   // The candidate of the class nearest the prediction (before initialization: the largest), by the
   // rule the offline evaluation uses too.
   std::vector<motion::MarkerCandidate> candidates;
+  std::vector<const multicam_localization::Observation*> sources;
   for (const auto& o : msg.observations) {
     if (!options_.class_name.empty() && o.class_name != options_.class_name) continue;
+    sources.push_back(&o);
     motion::MarkerCandidate c;
     c.pixel_px = Eigen::Vector2d(o.x_px, o.y_px);
     c.cov_px2 << o.covariance_px2[0], o.covariance_px2[1], o.covariance_px2[2], o.covariance_px2[3];
@@ -130,6 +135,7 @@ void LocalizerCameras::on_observations(Camera& camera, const multicam_localizati
   const int picked = motion::pick_marker_candidate(filter_.predicted_pixel(camera.index), candidates);
   if (picked < 0) {
     ++camera.without_marker;
+    answer(camera, msg, nullptr);
     return;
   }
   const motion::MarkerCandidate& best = candidates[static_cast<size_t>(picked)];
@@ -138,8 +144,24 @@ void LocalizerCameras::on_observations(Camera& camera, const multicam_localizati
   const auto result = filter_.add_camera_observation(camera.index, stamp, best.pixel_px, best.cov_px2);
   if (result == motion::FusionFilter::FixResult::kAccepted || result == motion::FusionFilter::FixResult::kInitialized) {
     accepted_times_.push_back(ros::WallTime::now().toSec());
+    answer(camera, msg, sources[static_cast<size_t>(picked)]);
     if (on_accepted_) on_accepted_();
-  }
+  } else if (result == motion::FusionFilter::FixResult::kRejectedOutlier) {
+    answer(camera, msg, nullptr);
+  }  // too old or invalid: the frame says nothing about the marker's colour
+}
+
+void LocalizerCameras::answer(Camera& camera, const multicam_localization::Observations& frame,
+                              const multicam_localization::Observation* accepted) {
+  if (!camera.accepted_pub || camera.accepted_pub.getNumSubscribers() == 0) return;
+  auto out = boost::make_shared<multicam_localization::Observations>();
+  out->header = frame.header;  // the frame's exact stamp: the detector matches its answer by it
+  out->camera_name = frame.camera_name;
+  out->image_width = frame.image_width;
+  out->image_height = frame.image_height;
+  out->detector = frame.detector;
+  if (accepted) out->observations.push_back(*accepted);
+  camera.accepted_pub.publish(out);
 }
 
 double LocalizerCameras::accepted_rate_hz(double now) {

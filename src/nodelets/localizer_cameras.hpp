@@ -37,6 +37,9 @@ struct LocalizerCameraOptions {
   double saved_age_s = -1.0;      // < 0: unknown (the saved std then says nothing)
   std::string time_offsets_file;  // "" = do not save; written atomically every 10 s and at exit
   bool save_time_offsets = true;  // false: time_offsets_file is only read (a replay from a lab's file)
+  // Answer each camera's frames on <camera>/marker_accepted (the blob taken as the marker, or none),
+  // which a blob_detector with ~track_class follows the light with.
+  bool publish_accepted = true;
 };
 
 // Reads the options above from the private namespace; throws std::invalid_argument naming the
@@ -59,6 +62,7 @@ class LocalizerCameras {
   struct Camera {
     std::string name;
     ros::Subscriber info_sub, observations_sub;
+    ros::Publisher accepted_pub;
     sensor_msgs::CameraInfo info;
     bool has_info = false;
     bool has_tf = false;
@@ -69,6 +73,10 @@ class LocalizerCameras {
   };
   void on_observations(Camera& camera, const multicam_localization::Observations& msg);
   bool refresh_model(Camera& camera, const std::string& frame_id);
+  // The answer to a frame: `accepted` (the marker as the filter took it) or none (no candidate of
+  // the class, or the gate rejected it).
+  void answer(Camera& camera, const multicam_localization::Observations& frame,
+              const multicam_localization::Observation* accepted);
 
   LocalizerCameraOptions options_;
   motion::FusionFilter& filter_;

@@ -200,6 +200,74 @@ TEST(DetectNodes, LearnColourServiceLearnsAClassAndUsesIt) {
   std::filesystem::remove(file + ".bak");
 }
 
+// blob_detector with ~track_class head, answered as the localizer answers on marker_accepted: a
+// head disc darker than the class's value floor (value 30 < 40, as after a light went off) is not
+// found; the answers "no marker" lower the floor (ColourTracker::missed) until the disc comes out
+// at its true centre; answers naming it then keep it. A node without ~track_class (cam1) never
+// finds it.
+TEST(DetectNodes, TrackedClassFollowsTheLightThroughTheLocalizersAnswers) {
+  ros::NodeHandle nh;
+  Inbox blobs6, blobs1;
+  auto s6 = nh.subscribe("/cam6/blobs", 10, &Inbox::cb, &blobs6);
+  auto s1 = nh.subscribe("/cam1/blobs", 10, &Inbox::cb, &blobs1);
+  auto raw6 = nh.advertise<sensor_msgs::Image>("/cam6/image_raw", 2);
+  auto raw1 = nh.advertise<sensor_msgs::Image>("/cam1/image_raw", 2);
+  auto answers = nh.advertise<multicam_localization::Observations>("/cam6/marker_accepted", 10);
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(20, 20, 20));
+  const double hx = 320.3, hy = 240.6;
+  render::paint_disc(img, hx, hy, 15, cv::Vec3b(0, 30, 0));  // hue 60, saturation 255, value 30
+  const ros::WallTime wait_for = ros::WallTime::now() + ros::WallDuration(20.0);
+  while (ros::ok() && (answers.getNumSubscribers() == 0 || raw6.getNumSubscribers() == 0) &&
+         ros::WallTime::now() < wait_for)
+    ros::Duration(0.1).sleep();
+  ASSERT_GT(answers.getNumSubscribers(), 0u) << "blob_detector with ~track_class subscribes to marker_accepted";
+  auto head_in = [](const multicam_localization::Observations& m) -> const multicam_localization::Observation* {
+    for (const auto& o : m.observations)
+      if (o.class_name == "head") return &o;
+    return nullptr;
+  };
+  int frames_without = 0, frames_with = 0;
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(40.0);
+  for (int k = 0; ros::ok() && ros::WallTime::now() < deadline && frames_with < 3; ++k) {
+    std_msgs::Header h;
+    h.stamp = ros::Time(1700000200, 1000 + k);
+    h.frame_id = "cam6_optical";
+    const size_t before6 = blobs6.size(), before1 = blobs1.size();
+    raw6.publish(cv_bridge::CvImage(h, "bgr8", img).toImageMsg());
+    raw1.publish(cv_bridge::CvImage(h, "bgr8", img).toImageMsg());
+    const ros::WallTime frame_deadline = ros::WallTime::now() + ros::WallDuration(5.0);
+    while (ros::ok() && (blobs6.size() == before6 || blobs1.size() == before1) && ros::WallTime::now() < frame_deadline)
+      ros::Duration(0.01).sleep();
+    ASSERT_GT(blobs6.size(), before6);
+    multicam_localization::Observations frame, answer;
+    {
+      std::lock_guard<std::mutex> l(blobs6.m);
+      frame = blobs6.msgs.back();
+    }
+    {
+      std::lock_guard<std::mutex> l(blobs1.m);
+      EXPECT_EQ(head_in(blobs1.msgs.back()), nullptr) << "frame " << k << ": the fixed class finds the dark head";
+    }
+    ASSERT_EQ(frame.header.stamp, h.stamp);
+    answer.header = frame.header;
+    answer.camera_name = frame.camera_name;
+    if (const auto* head = head_in(frame)) {
+      EXPECT_NEAR(head->x_px, hx, 0.5);
+      EXPECT_NEAR(head->y_px, hy, 0.5);
+      answer.observations.push_back(*head);
+      ++frames_with;
+    } else {
+      EXPECT_EQ(frames_with, 0) << "once found, the answers naming it keep it";
+      ++frames_without;
+    }
+    answers.publish(answer);
+    ros::Duration(0.05).sleep();  // the answer reaches the node before the next frame
+  }
+  EXPECT_GE(frames_without, 2) << "the value floor 40 hides a value-30 disc at first";
+  EXPECT_LE(frames_without, 6) << "two misses lower the floor x0.6 (40 -> 24)";
+  EXPECT_EQ(frames_with, 3);
+}
+
 // The three detector nodes of detectors.launch on the simulated lab's camera 1 stream (JPEG q10, as
 // mjpeg_camera passes it through; the blob node on the 1/2 decode), checked against the sim's truth:
 // every reference disc and nothing else in `blobs`, all 54 board corners in `corners`, the tags with

@@ -149,6 +149,20 @@ class LabLaunchGraph(unittest.TestCase):
                     float(config.params["/%s/blob_detector/rolling_shutter_readout_s" % camera].value), readout,
                     msg=camera)
 
+    def test_the_lab_appearance_tracks_the_markers_class(self):
+        # The lab preset switches a light: each blob detector's head class follows it through the
+        # localizer's answers, which the localizer publishes (publish_accepted defaults on). The
+        # clean lab and lab.launch keep fixed classes unless asked.
+        for args, tracked in (((), ""), (("appearance:=lab",), "head"), (("track_class:=orange",), "orange")):
+            config = load("sim_lab.launch", *args)
+            for camera in ("cam1", "cam2", "cam3", "cam4"):
+                self.assertEqual(config.params["/%s/blob_detector/track_class" % camera].value, tracked,
+                                 msg="%s %s" % (camera, args))
+        lab = load("lab.launch", "camera_names:=cam1 cam2", "track_class:=head")
+        for camera in ("cam1", "cam2"):
+            self.assertEqual(lab.params["/%s/blob_detector/track_class" % camera].value, "head")
+        self.assertEqual(load("lab.launch", "camera_names:=cam1").params["/cam1/blob_detector/track_class"].value, "")
+
     def test_localization_as_nodelets_in_one_manager(self):
         config = load("localization.launch", "manager:=central", "start_manager:=true")
         nodes = {n.name: n for n in config.nodes}
