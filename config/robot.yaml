@@ -11,5 +11,5 @@ marker_radius_m: 0.06         # the head is a sphere: the triangulator corrects 
 # estimated as a state from this prior and random walk, and the random slip left beside it.
 slip_variance_m2_per_m: 1.0e-5              # (3.2 mm)^2 per metre per wheel
 wheel_scale_std: 0.005                      # prior sd of each wheel's scale error
-wheel_scale_random_walk_per_sqrt_m: 0.001   # how fast a scale changes with the path
+wheel_scale_random_walk_per_sqrt_m: 0.002   # how fast a scale changes with the path (per sqrt(m))
 random_slip_variance_m2_per_m: 1.0e-6       # the slip the scales do not explain

@@ -24,8 +24,11 @@ struct WheelNoise {
   bool include_quantization = true;
   // Prior standard deviation of each wheel's scale error (travelled / measured - 1).
   double scale_std = 0.005;
-  // How fast the scale error changes with the path (floor, load): its sd grows by this per sqrt(m).
-  double scale_random_walk_per_sqrt_m = 0.001;
+  // How fast the scale error changes with the path (floor, load, turns): its sd grows by this per
+  // sqrt(m). 0.002: a scale that steps by ~0.3 % between stretches of ~1 m of different driving
+  // (docs/motion.md#wheel-scale); 0.001 was too stiff to follow such steps where one camera alone
+  // cannot see the error along its ray.
+  double scale_random_walk_per_sqrt_m = 0.002;
   // What slip is left once the scales are estimated, m^2 per metre per wheel; unset: all of
   // slip_variance_m2_per_m (a robot whose error is only random slip).
   std::optional<double> random_slip_variance_m2_per_m;
