@@ -3,10 +3,10 @@
 // takes camera poses from tf (map -> <camera>_optical), synchronizes by stamp, triangulates with the
 // core (mcl::geometry), publishes position, pose and, with tf base_link -> marker, base_pose.
 #include "body_nodelet.hpp"
+#include "multicam_localization/detect/fix_health.hpp"
 #include "multicam_localization/detect/observation_fix.hpp"
 #include "multicam_localization/detect/observation_synchronizer.hpp"
 #include "multicam_localization/geometry/camera_rig.hpp"
-#include "multicam_localization/geometry/fix_health.hpp"
 #include "multicam_localization/geometry/marker_offset.hpp"
 #include "multicam_localization/ros/conversions.hpp"
 #include "multicam_localization/ros/param_checks.hpp"
@@ -162,7 +162,7 @@ class Triangulator {
       ++failed_;
       if (result.off_height) ++off_height_;
       if (!result.rejected_cameras.empty()) asynchrony_.add_disagreement();
-      last_error_ = geometry::no_fix_reason(without_info, without_tf, map_frame_, result.error);
+      last_error_ = detect::no_fix_reason(without_info, without_tf, map_frame_, result.error);
       ROS_DEBUG_STREAM_THROTTLE(5, last_error_);
       return;
     }
@@ -196,7 +196,7 @@ class Triangulator {
   }
 
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
-    using Level = geometry::FixHealth::Level;
+    using Level = detect::FixHealth::Level;
     const auto r = health_->report(ros::Time::now().toSec(), fixes_, groups_, last_error_);
     stat.summary(r.level == Level::kOk     ? diagnostic_msgs::DiagnosticStatus::OK
                  : r.level == Level::kWarn ? diagnostic_msgs::DiagnosticStatus::WARN
@@ -244,8 +244,8 @@ class Triangulator {
   std::vector<std::string> info_error_;  // why camera i's last camera_info was refused
   long groups_ = 0, fixes_ = 0, failed_ = 0, unconfigured_ = 0, bad_camera_info_ = 0, off_height_ = 0;
   size_t last_used_ = 0;
-  std::optional<geometry::FixHealth> health_;  // silent cameras, fix rate, diagnostics summary
-  geometry::AsynchronyMonitor asynchrony_;     // fixes of frames not taken together
+  std::optional<detect::FixHealth> health_;  // silent cameras, fix rate, diagnostics summary
+  detect::AsynchronyMonitor asynchrony_;     // fixes of frames not taken together
   std::map<std::string, long> rejected_;
   std::string last_error_ = "none";
 };

@@ -1,10 +1,10 @@
 // The triangulator's health summary: silent cameras, the fix rate per report window, and which
 // message its diagnostics show.
-#include "multicam_localization/geometry/fix_health.hpp"
+#include "multicam_localization/detect/fix_health.hpp"
 
 #include <gtest/gtest.h>
 
-using mcl::geometry::FixHealth;
+using mcl::detect::FixHealth;
 
 TEST(FixHealth, SilentCamerasRateAndSummary) {
   FixHealth h({"cam1", "cam2", "cam3"}, 2.0, 100.0);
@@ -43,7 +43,7 @@ TEST(FixHealth, SilentCamerasRateAndSummary) {
 
 // The real cause first: missing tf (not calibrated) and missing camera_info, then the fix's error.
 TEST(FixHealth, NoFixReasonNamesMissingTfAndCameraInfo) {
-  using mcl::geometry::no_fix_reason;
+  using mcl::detect::no_fix_reason;
   EXPECT_EQ(no_fix_reason({}, {}, "map", "not enough cameras see the target"),
             "no fix: not enough cameras see the target");
   const std::string tf = no_fix_reason({}, {"cam1_optical", "cam2_optical"}, "map", "fewer than 2 cameras");
@@ -60,11 +60,11 @@ TEST(FixHealth, NoFixReasonNamesMissingTfAndCameraInfo) {
 TEST(AsynchronyMonitor, Chi2QuantileMatchesTable) {
   const std::vector<std::pair<int, double>> table{{1, 10.828}, {2, 13.816}, {3, 16.266},
                                                   {5, 20.515}, {9, 27.877}, {10, 29.588}};
-  for (const auto& [dof, q] : table) EXPECT_NEAR(mcl::geometry::chi2_quantile_999(dof), q, 0.001) << dof;
+  for (const auto& [dof, q] : table) EXPECT_NEAR(mcl::detect::chi2_quantile_999(dof), q, 0.001) << dof;
 }
 
 TEST(AsynchronyMonitor, WarnsOnStampSpreadOrInconsistentRays) {
-  mcl::geometry::AsynchronyMonitor m({0.05, 0.2, 10});
+  mcl::detect::AsynchronyMonitor m({0.05, 0.2, 10});
   EXPECT_EQ(m.warning(), "");
   // Simultaneous frames with chi2 at its expectation (2n - 3 = 5 for 4 cameras): quiet.
   for (int k = 0; k < 10; ++k) m.add({1.0, 1.01, 1.0, 1.02}, false, 5.0, 0);

@@ -1,4 +1,5 @@
-// The triangulator's health, ROS-free: which cameras went quiet, the fix rate between two reports,
+// The triangulator's health over its observation streams (beside the synchronizer that groups
+// them), ROS-free: which cameras went quiet, the fix rate between two reports,
 // and the one-line summary its diagnostics show. Times in seconds on one clock (ROS time in the
 // node); a last-seen time of 0 means never.
 #pragma once
@@ -6,7 +7,7 @@
 #include <string>
 #include <vector>
 
-namespace mcl::geometry {
+namespace mcl::detect {
 
 class FixHealth {
  public:
@@ -44,9 +45,9 @@ class FixHealth {
 std::string no_fix_reason(const std::vector<std::string>& without_info, const std::vector<std::string>& without_tf,
                           const std::string& map_frame, const std::string& fix_error);
 
-}  // namespace mcl::geometry
+}  // namespace mcl::detect
 
-namespace mcl::geometry {
+namespace mcl::detect {
 
 // Whether the fixes combine frames that were not taken at the same time. Two signs, counted over
 // the last `window_fixes` fixes tried (fixes, and failed fixes whose cameras disagreed):
@@ -93,4 +94,4 @@ class AsynchronyMonitor {
 // function).
 double chi2_quantile_999(int dof);
 
-}  // namespace mcl::geometry
+}  // namespace mcl::detect

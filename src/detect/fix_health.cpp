@@ -1,8 +1,8 @@
-#include "multicam_localization/geometry/fix_health.hpp"
+#include "multicam_localization/detect/fix_health.hpp"
 
 #include <utility>
 
-namespace mcl::geometry {
+namespace mcl::detect {
 
 FixHealth::FixHealth(std::vector<std::string> cameras, double silent_after_s, double now_s)
     : cameras_(std::move(cameras)),
@@ -70,13 +70,13 @@ std::string no_fix_reason(const std::vector<std::string>& without_info, const st
   return out + "; so: " + fix_error;
 }
 
-}  // namespace mcl::geometry
+}  // namespace mcl::detect
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 
-namespace mcl::geometry {
+namespace mcl::detect {
 
 namespace {
 // P(X > x) for chi-square with dof degrees of freedom, exactly: Q(x; 1) = erfc(sqrt(x / 2)),
@@ -155,4 +155,4 @@ std::string AsynchronyMonitor::warning() const {
   return "";
 }
 
-}  // namespace mcl::geometry
+}  // namespace mcl::detect
