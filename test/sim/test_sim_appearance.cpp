@@ -9,6 +9,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <regex>
+#include <string>
 
 namespace {
 
@@ -341,4 +345,21 @@ TEST(SimAppearance, PartsCanBeRemovedOneByOne) {
     EXPECT_NE(std::string(e.what()).find("'jacket'"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("occluders"), std::string::npos) << e.what();
   }
+}
+
+// sim_lab.launch gives the blob detectors the lab preset's readout as a literal (roslaunch cannot
+// ask the core); this ties the two, so changing the preset without the launch file fails here.
+TEST(SimAppearance, SimLabLaunchGivesTheDetectorsTheLabPresetsReadout) {
+  std::ifstream in(std::string(MCL_SOURCE_DIR) + "/launch/sim_lab.launch");
+  ASSERT_TRUE(in.good());
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::regex arg(
+      R"re(name="rolling_shutter_readout_s" default="\$\(eval ([0-9.]+) if appearance == 'lab' else 0\.0\)")re");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, arg)) << "sim_lab.launch's rolling_shutter_readout_s argument changed form";
+  LabParams lab = LabParams::default_lab();
+  lab.set_appearance(AppearancePreset::kLab);
+  EXPECT_DOUBLE_EQ(std::stod(m[1].str()), lab.appearance.rolling_shutter_readout_s);
+  lab.set_appearance(AppearancePreset::kClean);
+  EXPECT_EQ(lab.appearance.rolling_shutter_readout_s, 0.0) << "the launch file's else branch";
 }
