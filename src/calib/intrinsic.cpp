@@ -171,11 +171,10 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-}  // namespace
-
-IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
-                                     const BoardSpec& board, const IntrinsicOptions& options,
-                                     const std::string& camera_name) {
+// The views' checks: enough of them, each with every corner of the board, all finite. Returns the
+// minimum view count; throws std::invalid_argument saying what to do.
+int checked_view_count(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size, const BoardSpec& board,
+                       const IntrinsicOptions& options) {
   board.check();
   if (image_size.width <= 0 || image_size.height <= 0) throw std::invalid_argument("image size must be positive");
   const int min_views = std::max(options.min_views, options.fisheye ? 3 : 2);
@@ -196,12 +195,17 @@ IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>
       }
     }
   }
+  return min_views;
+}
 
+// calibrateCamera over the views, then again without the views far above the median RMS (at most
+// max_rejection_rounds times, never below min_views). Fills the result's view bookkeeping.
+Pass calibrate_with_rejection(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
+                              const BoardSpec& board, const IntrinsicOptions& options, int min_views,
+                              IntrinsicResult& result) {
   const auto object_one = board_object_points(board);
   std::vector<int> used(views.size());
   std::iota(used.begin(), used.end(), 0);
-  IntrinsicResult result;
-  result.flags = options.opencv_flags();
   Pass pass;
   for (int round = 0;; ++round) {
     std::vector<std::vector<cv::Point3f>> object(used.size(), object_one);
@@ -227,14 +231,49 @@ IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>
     used = keep;
   }
   std::sort(result.rejected_views.begin(), result.rejected_views.end());
+  result.used_views = used;
+  return pass;
+}
 
+// The coverage, focal-length and outlier warnings of a result.
+void add_warnings(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size, const BoardSpec& board,
+                  const IntrinsicOptions& options, IntrinsicResult& result) {
+  std::vector<ViewParams> params;
+  for (int i : result.used_views) params.push_back(view_params(views[i], board, image_size));
+  result.coverage = coverage_of(params);
+  if (!result.coverage.good_enough()) {
+    std::ostringstream w;
+    w.precision(2);
+    w << "coverage below camera_calibration's target (x " << result.coverage.x << ", y " << result.coverage.y
+      << ", size " << result.coverage.size << ", skew " << result.coverage.skew
+      << "; 1.0 = enough): add views near the image edges, closer, and tilted";
+    result.warnings.push_back(w.str());
+  }
+  const auto& c = result.calibration;
+  result.focal_check = check_focal_length(c.K(0, 0), c.width, options.focal_length_mm, options.sensor_width_mm,
+                                          options.focal_tolerance_fraction);
+  if (result.focal_check.checked && !result.focal_check.ok) result.warnings.push_back(result.focal_check.message);
+  if (!result.rejected_views.empty()) {
+    result.warnings.push_back(std::to_string(result.rejected_views.size()) +
+                              " view(s) rejected as outliers (blurred or mis-detected boards)");
+  }
+}
+
+}  // namespace
+
+IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& views, cv::Size image_size,
+                                     const BoardSpec& board, const IntrinsicOptions& options,
+                                     const std::string& camera_name) {
+  const int min_views = checked_view_count(views, image_size, board, options);
+  IntrinsicResult result;
+  result.flags = options.opencv_flags();
+  const Pass pass = calibrate_with_rejection(views, image_size, board, options, min_views, result);
   if (!std::isfinite(pass.rms) || !cv::checkRange(pass.K) || !cv::checkRange(pass.D)) {
     throw std::runtime_error(
         "calibration returned non-finite values: the views are degenerate (all boards parallel?);"
         " tilt the board and cover the image");
   }
   result.rms_px = pass.rms;
-  result.used_views = used;
   result.per_view_rms_px = pass.per_view;
   result.rvecs = pass.rvecs;
   result.tvecs = pass.tvecs;
@@ -252,25 +291,7 @@ IntrinsicResult calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>
   c.distortion_model = options.fisheye ? "equidistant" : (options.rational_model ? "rational_polynomial" : "plumb_bob");
   c.R.setIdentity();
   c.set_monocular_projection();
-
-  std::vector<ViewParams> params;
-  for (int i : used) params.push_back(view_params(views[i], board, image_size));
-  result.coverage = coverage_of(params);
-  if (!result.coverage.good_enough()) {
-    std::ostringstream w;
-    w.precision(2);
-    w << "coverage below camera_calibration's target (x " << result.coverage.x << ", y " << result.coverage.y
-      << ", size " << result.coverage.size << ", skew " << result.coverage.skew
-      << "; 1.0 = enough): add views near the image edges, closer, and tilted";
-    result.warnings.push_back(w.str());
-  }
-  result.focal_check = check_focal_length(c.K(0, 0), c.width, options.focal_length_mm, options.sensor_width_mm,
-                                          options.focal_tolerance_fraction);
-  if (result.focal_check.checked && !result.focal_check.ok) result.warnings.push_back(result.focal_check.message);
-  if (!result.rejected_views.empty()) {
-    result.warnings.push_back(std::to_string(result.rejected_views.size()) +
-                              " view(s) rejected as outliers (blurred or mis-detected boards)");
-  }
+  add_warnings(views, image_size, board, options, result);
   return result;
 }
 

@@ -19,7 +19,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct CameraFrame {
   Eigen::Matrix3d R_camera_map;
-  Eigen::Vector3d t_cam_map;
+  Eigen::Vector3d t_camera_map;
 };
 
 CameraFrame camera_frame(const CameraView& view) {
@@ -38,7 +38,7 @@ bool dlt_rows(const CameraView& view, const PixelObservation& o, Eigen::Matrix<d
   if (!xy) return false;
   const CameraFrame f = camera_frame(view);
   Eigen::Matrix<double, 3, 4> P;
-  P << f.R_camera_map, f.t_cam_map;
+  P << f.R_camera_map, f.t_camera_map;
   rows.row(0) = xy->x() * P.row(2) - P.row(0);
   rows.row(1) = xy->y() * P.row(2) - P.row(1);
   for (int r = 0; r < 2; ++r) {
@@ -53,7 +53,7 @@ bool dlt_rows(const CameraView& view, const PixelObservation& o, Eigen::Matrix<d
 bool residual_and_jacobian(const CameraView& view, const PixelObservation& o, const Eigen::Vector3d& X,
                            Eigen::Vector2d& r, Eigen::Matrix<double, 2, 3>& J) {
   const CameraFrame f = camera_frame(view);
-  const Eigen::Vector3d p = f.R_camera_map * X + f.t_cam_map;
+  const Eigen::Vector3d p = f.R_camera_map * X + f.t_camera_map;
   if (!(p.z() > 1e-9)) return false;
   const auto uv = view.camera.project(p);
   if (!uv) return false;
@@ -186,7 +186,7 @@ Eigen::Matrix2d effective_covariance_px2(const CameraView& view, const PixelObse
   }
   if (options.use_pose_covariance && !view.pose_covariance.isZero(0.0)) {
     const CameraFrame f = camera_frame(view);
-    const Eigen::Vector3d p = f.R_camera_map * X + f.t_cam_map;
+    const Eigen::Vector3d p = f.R_camera_map * X + f.t_camera_map;
     if (p.z() > 1e-9) {
       // p_camera = R'^T (X - c') with c' = c + dc, R' = Exp(dtheta) R:
       // d p_camera / d dc = -R^T, d p_camera / d dtheta = R^T [X - c]_x.
@@ -208,7 +208,7 @@ Eigen::Matrix3d fisher_information(const std::vector<CameraView>& views,
   for (const auto& o : observations) {
     if (!valid_index(views, o)) continue;
     const CameraFrame f = camera_frame(views[o.camera]);
-    const Eigen::Vector3d p = f.R_camera_map * X + f.t_cam_map;
+    const Eigen::Vector3d p = f.R_camera_map * X + f.t_camera_map;
     if (!(p.z() > 1e-9)) continue;
     const Eigen::Matrix<double, 2, 3> J = views[o.camera].camera.project_jacobian(p) * f.R_camera_map;
     const auto W = safe_inverse2(effective_covariance_px2(views[o.camera], o, X, options));
@@ -233,7 +233,7 @@ std::optional<Eigen::Matrix3d> cramer_rao_bound(const std::vector<CameraView>& v
   std::vector<PixelObservation> seen;
   for (size_t i = 0; i < views.size(); ++i) {
     const CameraFrame f = camera_frame(views[i]);
-    const Eigen::Vector3d p = f.R_camera_map * X + f.t_cam_map;
+    const Eigen::Vector3d p = f.R_camera_map * X + f.t_camera_map;
     if (!(p.z() > 1e-9)) continue;
     const auto uv = views[i].camera.project(p);
     if (!uv || !views[i].camera.in_image(*uv)) continue;

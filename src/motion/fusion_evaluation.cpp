@@ -31,30 +31,82 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const std::vector<T
   return evaluate_fusion(config, inputs, options);
 }
 
-FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
-                                 const EvaluationOptions& options) {
-  const auto& ticks = inputs.ticks;
-  const auto& truth = inputs.truth;
-  const auto& fixes_in = inputs.fixes;
-  if (ticks.empty()) throw std::invalid_argument("evaluate_fusion: no wheel ticks");
-  if (truth.empty()) throw std::invalid_argument("evaluate_fusion: no ground truth");
-  for (size_t i = 1; i < ticks.size(); ++i)
-    if (ticks[i].t < ticks[i - 1].t) throw std::invalid_argument("evaluate_fusion: ticks must be sorted by time");
-  for (size_t i = 1; i < truth.size(); ++i)
-    if (truth[i].t < truth[i - 1].t) throw std::invalid_argument("evaluate_fusion: truth must be sorted by time");
-  std::vector<FixRecord> fixes = fixes_in;
-  for (auto& f : fixes)
+namespace {
+
+// The fixes and camera observations in arrival order (the order a node receives them); throws on
+// unsorted ticks or truth, or an observation of a camera not given.
+struct ArrivalOrder {
+  std::vector<FixRecord> fixes;
+  std::vector<CameraObservationRecord> observations;
+};
+
+ArrivalOrder checked_arrivals(const FusionInputs& inputs) {
+  if (inputs.ticks.empty()) throw std::invalid_argument("evaluate_fusion: no wheel ticks");
+  if (inputs.truth.empty()) throw std::invalid_argument("evaluate_fusion: no ground truth");
+  for (size_t i = 1; i < inputs.ticks.size(); ++i)
+    if (inputs.ticks[i].t < inputs.ticks[i - 1].t)
+      throw std::invalid_argument("evaluate_fusion: ticks must be sorted by time");
+  for (size_t i = 1; i < inputs.truth.size(); ++i)
+    if (inputs.truth[i].t < inputs.truth[i - 1].t)
+      throw std::invalid_argument("evaluate_fusion: truth must be sorted by time");
+  ArrivalOrder a{inputs.fixes, inputs.observations};
+  for (auto& f : a.fixes)
     if (!std::isfinite(f.arrival_t)) f.arrival_t = f.t;
-  std::stable_sort(fixes.begin(), fixes.end(),
-                   [](const FixRecord& a, const FixRecord& b) { return a.arrival_t < b.arrival_t; });
-  std::vector<CameraObservationRecord> observations = inputs.observations;
-  for (const auto& ob : observations)
+  std::stable_sort(a.fixes.begin(), a.fixes.end(),
+                   [](const FixRecord& x, const FixRecord& y) { return x.arrival_t < y.arrival_t; });
+  for (const auto& ob : a.observations)
     if (ob.camera < 0 || ob.camera >= static_cast<int>(inputs.cameras.size()))
       throw std::invalid_argument("evaluate_fusion: an observation names camera " + std::to_string(ob.camera) +
                                   ", beyond the " + std::to_string(inputs.cameras.size()) + " cameras given");
   std::stable_sort(
-      observations.begin(), observations.end(),
-      [](const CameraObservationRecord& a, const CameraObservationRecord& b) { return a.arrival_s < b.arrival_s; });
+      a.observations.begin(), a.observations.end(),
+      [](const CameraObservationRecord& x, const CameraObservationRecord& y) { return x.arrival_s < y.arrival_s; });
+  return a;
+}
+
+// A camera observation as the localizer hands it over: the candidate nearest the prediction, at
+// its row's exposure.
+void add_observation(FusionFilter& filter, const CameraObservationRecord& ob) {
+  if (ob.candidates.empty()) {
+    filter.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
+    return;
+  }
+  const auto& c = ob.candidates[pick_marker_candidate(filter.predicted_pixel(ob.camera), ob.candidates)];
+  filter.add_camera_observation(ob.camera, ob.stamp_s + c.exposure_offset_s, c.pixel_px, c.cov_px2);
+}
+
+// Squared errors and NEES summed over the samples, turned into the evaluation's figures.
+struct ErrorSums {
+  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0, nees_xy = 0.0, nees_yaw = 0.0;
+  int vision_n = 0, nees_n = 0;
+
+  void add_nees(const Eigen::Vector3d& e, const Eigen::Matrix3d& P) {
+    nees += e.dot(P.ldlt().solve(e));
+    nees_xy += e.head<2>().dot(P.topLeftCorner<2, 2>().ldlt().solve(e.head<2>()));
+    nees_yaw += e[2] * e[2] / P(2, 2);
+    ++nees_n;
+  }
+  void finish(FusionEvaluation& ev) const {
+    if (ev.samples > 0) {
+      ev.fused_rms_m = std::sqrt(fused2 / ev.samples);
+      ev.odometry_rms_m = std::sqrt(odom2 / ev.samples);
+    }
+    ev.vision_rms_m = vision_n > 0 ? std::sqrt(vision2 / vision_n) : NAN;
+    ev.nees_mean = nees_n > 0 ? nees / nees_n : NAN;
+    ev.nees_position_mean = nees_n > 0 ? nees_xy / nees_n : NAN;
+    ev.nees_yaw_mean = nees_n > 0 ? nees_yaw / nees_n : NAN;
+  }
+};
+
+}  // namespace
+
+FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
+                                 const EvaluationOptions& options) {
+  const auto& ticks = inputs.ticks;
+  const auto& truth = inputs.truth;
+  const ArrivalOrder arrivals = checked_arrivals(inputs);
+  const auto& fixes = arrivals.fixes;
+  const auto& observations = arrivals.observations;
 
   FusionFilter filter(config);
   for (const auto& c : inputs.cameras) filter.add_camera(c.model, c.timing);
@@ -68,19 +120,11 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs&
             .asDiagonal());
   const Eigen::Vector3d& o = config.robot.marker_offset_m;
   FusionEvaluation ev;
-  double fused2 = 0.0, odom2 = 0.0, vision2 = 0.0, nees = 0.0, nees_xy = 0.0, nees_yaw = 0.0;
-  int vision_n = 0, nees_n = 0;
+  ErrorSums sums;
   size_t next_fix = 0, next_observation = 0;
   for (const auto& tk : ticks) {
-    while (next_observation < observations.size() && observations[next_observation].arrival_s <= tk.t) {
-      const CameraObservationRecord& ob = observations[next_observation++];
-      if (ob.candidates.empty()) {
-        filter.add_camera_observation(ob.camera, ob.stamp_s, ob.pixel_px, ob.cov_px2);
-      } else {
-        const auto& c = ob.candidates[pick_marker_candidate(filter.predicted_pixel(ob.camera), ob.candidates)];
-        filter.add_camera_observation(ob.camera, ob.stamp_s + c.exposure_offset_s, c.pixel_px, c.cov_px2);
-      }
-    }
+    while (next_observation < observations.size() && observations[next_observation].arrival_s <= tk.t)
+      add_observation(filter, observations[next_observation++]);
     while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t) {
       const FixRecord& f = fixes[next_fix++];
       filter.add_position_fix(f.t, f.p_m, f.cov_m2);
@@ -88,8 +132,8 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs&
       const Eigen::Vector2d marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
                                    tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
       if (f.p_m.allFinite()) {
-        vision2 += (f.p_m.head<2>() - marker).squaredNorm();
-        ++vision_n;
+        sums.vision2 += (f.p_m.head<2>() - marker).squaredNorm();
+        ++sums.vision_n;
       }
     }
     odom.update(tk.t, tk.left, tk.right);
@@ -99,29 +143,17 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs&
     const Pose2D est = filter.map_base();
     const Pose2D dead = compose(start, odom.pose());
     const Eigen::Vector3d e(tr.x - est.x, tr.y - est.y, wrap_angle(tr.yaw - est.yaw));
-    fused2 += e.head<2>().squaredNorm();
+    sums.fused2 += e.head<2>().squaredNorm();
     ev.fused_max_m = std::max(ev.fused_max_m, e.head<2>().norm());
     const double od2 = std::pow(dead.x - tr.x, 2) + std::pow(dead.y - tr.y, 2);
-    odom2 += od2;
+    sums.odom2 += od2;
     ev.odometry_final_m = std::sqrt(od2);
     ++ev.samples;
     const Eigen::Matrix3d P = filter.pose_covariance();
-    if (tk.t - ticks.front().t >= options.nees_skip_s) {
-      nees += e.dot(P.ldlt().solve(e));
-      nees_xy += e.head<2>().dot(P.topLeftCorner<2, 2>().ldlt().solve(e.head<2>()));
-      nees_yaw += e[2] * e[2] / P(2, 2);
-      ++nees_n;
-    }
+    if (tk.t - ticks.front().t >= options.nees_skip_s) sums.add_nees(e, P);
     if (options.keep_trajectory) ev.trajectory.push_back({tk.t, tr, est, dead, P});
   }
-  if (ev.samples > 0) {
-    ev.fused_rms_m = std::sqrt(fused2 / ev.samples);
-    ev.odometry_rms_m = std::sqrt(odom2 / ev.samples);
-  }
-  ev.vision_rms_m = vision_n > 0 ? std::sqrt(vision2 / vision_n) : NAN;
-  ev.nees_mean = nees_n > 0 ? nees / nees_n : NAN;
-  ev.nees_position_mean = nees_n > 0 ? nees_xy / nees_n : NAN;
-  ev.nees_yaw_mean = nees_n > 0 ? nees_yaw / nees_n : NAN;
+  sums.finish(ev);
   ev.stats = filter.stats();
   ev.wheel_scale_errors = filter.wheel_scale_errors();
   ev.wheel_scale_std = filter.wheel_scale_covariance().diagonal().cwiseSqrt();

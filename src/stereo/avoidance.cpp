@@ -11,13 +11,17 @@
 namespace mcl::stereo {
 
 std::string AvoidanceParams::validate() const {
-  if (!(threat_distance_m > 0)) return "threat_distance_m must be positive";
-  if (!(occupancy_threshold >= 0 && occupancy_threshold <= 1)) return "occupancy_threshold must be in [0, 1]";
-  if (!(min_valid_fraction >= 0 && min_valid_fraction <= 1)) return "min_valid_fraction must be in [0, 1]";
-  if (!(switch_margin >= 0 && switch_margin <= 1)) return "switch_margin must be in [0, 1]";
-  if (!(nearest_percentile >= 0 && nearest_percentile < 1)) return "nearest_percentile must be in [0, 1)";
-  if (!std::isfinite(min_obstacle_height_m)) return "min_obstacle_height_m must be finite";
-  return "";
+  std::string problems;
+  auto check = [&](bool ok, const char* what) {
+    if (!ok) problems += (problems.empty() ? "" : "; ") + std::string(what);
+  };
+  check(threat_distance_m > 0, "threat_distance_m must be positive");
+  check(occupancy_threshold >= 0 && occupancy_threshold <= 1, "occupancy_threshold must be in [0, 1]");
+  check(min_valid_fraction >= 0 && min_valid_fraction <= 1, "min_valid_fraction must be in [0, 1]");
+  check(switch_margin >= 0 && switch_margin <= 1, "switch_margin must be in [0, 1]");
+  check(nearest_percentile >= 0 && nearest_percentile < 1, "nearest_percentile must be in [0, 1)");
+  check(std::isfinite(min_obstacle_height_m), "min_obstacle_height_m must be finite");
+  return problems;
 }
 
 GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect) {
@@ -32,9 +36,9 @@ GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d&
   return g;
 }
 
-GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_cam,
+GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_camera,
                                           const cv::Matx33d& R_rect_camera) {
-  return ground_plane_from_pose(R_g_camera * R_rect_camera.t(), t_g_cam);
+  return ground_plane_from_pose(R_g_camera * R_rect_camera.t(), t_g_camera);
 }
 
 cv::Rect grid_cell(const cv::Rect& area, int index) {

@@ -14,6 +14,7 @@
 
 #include <sys/wait.h>
 #include <unistd.h>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -510,4 +511,19 @@ TEST(GroundPlane, FromCameraPoseAndRectifyingRotation) {
   EXPECT_NEAR(g.height_m(p_rect), 0.0, 1e-12);
   EXPECT_NEAR(g.height_m(cv::Vec3d(0, 0, 0)), 0.4, 1e-12);  // the camera itself
   EXPECT_THROW(mcl::stereo::ground_plane_from_camera_pose(2.0 * R_g_camera, t, R_rect_camera), std::invalid_argument);
+}
+
+// validate() as docs/conventions.md says: every problem, "; "-separated, each naming its field.
+TEST(AvoidanceParamsChecks, ValidateNamesEveryProblem) {
+  ms::AvoidanceParams ok;
+  EXPECT_EQ(ok.validate(), "");
+  ms::AvoidanceParams bad;
+  bad.threat_distance_m = 0.0;
+  bad.switch_margin = 2.0;
+  bad.min_obstacle_height_m = std::nan("");
+  const std::string problems = bad.validate();
+  EXPECT_NE(problems.find("threat_distance_m"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("switch_margin"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("min_obstacle_height_m"), std::string::npos) << problems;
+  EXPECT_EQ(std::count(problems.begin(), problems.end(), ';'), 2) << problems;
 }

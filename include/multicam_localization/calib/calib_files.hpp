@@ -39,6 +39,9 @@ struct ReferencePoints {
   // Position of the point with this id; throws std::invalid_argument when absent.
   const Eigen::Vector3d& point(int id) const;
 };
+/// Parses reference_points.yaml text, or reads and parses the file (format above). Throws
+/// std::invalid_argument for bad content (fewer than 3 points, both or neither of points and distances)
+/// and std::runtime_error when the YAML does not parse or the file cannot be opened.
 ReferencePoints parse_reference_points_yaml(const std::string& yaml_text);
 ReferencePoints read_reference_points_file(const std::string& path);
 
@@ -63,6 +66,8 @@ struct ReferenceFitReport {
   double rms_m = 0.0;
   double max_m = 0.0;
 };
+/// The text of config/extrinsics.yaml: the camera rig file, then calibration_report (left out when
+/// `report` is empty) and reference_fit.
 std::string extrinsics_to_yaml(const std::vector<geometry::RigCamera>& rig, const std::vector<ExtrinsicReport>& report,
                                const ReferenceFitReport& fit = {});
 // Atomic (temp, fsync, rename), the previous file kept as <path>.bak.
@@ -79,6 +84,8 @@ struct Association {
   PnpResult pose;
   double second_best_rms_px = 0.0;
 };
+/// The numbering described above. Also throws std::invalid_argument for fewer than 4 points or more
+/// than 8 points / 10 blobs. `pose` is the refined PnP under the best assignment.
 Association associate_reference_points(const std::vector<Eigen::Vector3d>& points_map,
                                        const std::vector<Eigen::Vector2d>& blobs,
                                        const camera::CameraCalibration& calib, double max_rms_px = 3.0);

@@ -41,6 +41,7 @@ struct PnpResult {
   Eigen::Matrix<double, 6, 6> map_pose_covariance = Eigen::Matrix<double, 6, 6>::Zero();
   std::string method;  // what produced the start ("sqpnp", "ippe", ...)
 
+  /// The inverse pose: p_map = T_map_camera * p_camera.
   geometry::Transform T_map_camera() const { return geometry::invert(T_camera_map); }
   // Seed 001 eq. 12: C = -R^T t.
   Eigen::Vector3d camera_centre() const;

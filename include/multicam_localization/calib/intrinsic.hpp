@@ -45,9 +45,13 @@ struct ViewParams {
 };
 struct Coverage {
   double x = 0, y = 0, size = 0, skew = 0;
+  /// True when every axis reaches camera_calibration's required range (all four at 1).
   bool good_enough() const { return x >= 1.0 && y >= 1.0 && size >= 1.0 && skew >= 1.0; }
 };
+/// One view's (x, y, size, skew) from its corners. Throws std::invalid_argument when their count is
+/// not board.corner_count().
 ViewParams view_params(const std::vector<cv::Point2f>& corners, const BoardSpec& board, cv::Size image_size);
+/// Coverage of a set of views (all 0 for none).
 Coverage coverage_of(const std::vector<ViewParams>& views);
 // camera_calibration's duplicate test: the L1 distance of the view's params to every stored view
 // must exceed min_distance (0.2 there).

@@ -65,6 +65,7 @@ struct TagPose {
   double size_m = 0.0;  // edge of the black square
   geometry::Transform T_map_tag = geometry::Transform::Identity();
 };
+/// The tag's corners p[0..3] in map (metres). Throws std::invalid_argument unless size_m > 0.
 std::vector<Eigen::Vector3d> tag_corners_map(const TagPose& tag);
 
 }  // namespace mcl::calib

@@ -14,6 +14,9 @@ namespace mcl::calib {
 
 class RigCollector {
  public:
+  /// Collects views of `target` from `cameras` (add_frame's `camera` indexes them); frames within
+  /// sync_window_s (s) are one instant. Throws std::invalid_argument for fewer than 2 cameras or a
+  /// window <= 0.
   RigCollector(TargetSpec target, std::vector<std::string> cameras, double sync_window_s);
 
   // Detects the board in one frame of camera `camera` (8-bit grey or BGR) stamped stamp_s.
@@ -25,6 +28,7 @@ class RigCollector {
     std::vector<double> coverage;                     // fraction of 4x4 image cells a view's corners reached
     std::vector<std::pair<std::string, int>> linked;  // "camA-camB", instants seen by both
   };
+  /// What has been collected so far: per camera its views and coverage, and the linked camera pairs.
   Progress progress() const;
 
   // Matches the views by stamp (window) and solves; intrinsics[k] for camera k (nullopt: estimated).

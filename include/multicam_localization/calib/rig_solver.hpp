@@ -85,14 +85,14 @@ struct RigSolution {
 RigSolution solve_rig(const std::vector<RigCameraInput>& cameras, const std::vector<RigView>& views,
                       const TargetSpec& target, const RigSolveOptions& options = {});
 
-// Pose of the board in the camera from one view by PnP (IPPE for a planar target, then iterative
-// refinement); nullopt when it fails or the view has fewer than 4 corners.
 /// A solved camera placed in map, p_map = T_map_ref p_ref, as the extrinsics file and the
 /// triangulator take it: its calibration, T_map_camera, and its pose covariance (translation, then
 /// rotation) rotated from the reference frame into map.
 geometry::RigCamera rig_camera_in_map(const RigCameraResult& camera, const geometry::Transform& T_map_ref,
                                       const std::string& frame_id);
 
+/// T_camera_board (p_camera = T_camera_board * p_board) from one view: IPPE, then LM refinement;
+/// nullopt when it fails, the view has fewer than 4 corners or the board lands behind the camera.
 std::optional<geometry::Transform> board_pose(const TargetView& view, const TargetSpec& target,
                                               const camera::CameraCalibration& calibration);
 

@@ -20,6 +20,7 @@ struct SourceFrame {
 
 class FrameSource {
  public:
+  /// Virtual: a source is deleted through its FrameSource pointer (open_frame_source).
   virtual ~FrameSource() = default;
   // False at the end. A frame that cannot be decoded is skipped (and counted).
   virtual bool next(SourceFrame& frame) = 0;
@@ -56,6 +57,8 @@ struct SyncSpec {
 
 // camera name -> frame index -> time (s). Throws std::runtime_error "<where>: line N: <why>".
 using FrameTimes = std::map<std::string, std::map<int, double>>;
+/// Parses the times CSV: rows "camera,frame,time_s", one header line allowed, blank and # lines skipped;
+/// `where` names the source in errors. Also throws when there is no row or a frame is listed twice.
 FrameTimes parse_frame_times_csv(const std::string& text, const std::string& where = "frame times");
 
 // One camera's frames by (index, stamp). Returns, per camera and frame, its instant (-1: unmatched).
@@ -64,6 +67,8 @@ struct FrameKey {
   int index = 0;
   double stamp_s = 0.0;
 };
+/// Each camera's instant per frame under `sync`. Throws std::invalid_argument when cameras and frames
+/// differ in size, a camera has no rows in `times`, or (window mode) a frame has no stamp.
 std::vector<std::vector<int>> match_frames(const std::vector<std::string>& cameras,
                                            const std::vector<std::vector<FrameKey>>& frames, const SyncSpec& sync,
                                            const FrameTimes& times = {});

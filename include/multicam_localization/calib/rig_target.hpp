@@ -53,6 +53,7 @@ struct TargetSpec {
 struct TargetView {
   std::vector<int> ids;
   std::vector<cv::Point2f> pixels;
+  /// True when nothing was detected (no corners).
   bool empty() const { return ids.empty(); }
 };
 

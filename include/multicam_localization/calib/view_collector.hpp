@@ -23,17 +23,20 @@ struct CollectorOptions {
 };
 
 enum class FrameVerdict { kAdded, kNoBoard, kBlurred, kDuplicate, kFull, kWrongSize };
+/// The verdict's name: "added", "no_board", "blurred", "duplicate", "full" or "wrong_size".
 const char* name_of(FrameVerdict v);
 
 struct CollectorProgress {
   int frames = 0, added = 0, no_board = 0, blurred = 0, duplicates = 0, wrong_size = 0;
   Coverage coverage;
   double rms_estimate_px = std::nan("");  // NaN until estimate_after_views views
+  /// The number of views kept (= added).
   int views() const { return added; }
 };
 
 class ViewCollector {
  public:
+  /// Collects views of `board`, calibrating with `options`. Throws std::invalid_argument for a bad board.
   ViewCollector(BoardSpec board, IntrinsicOptions options, CollectorOptions collector = {});
 
   // Detects the board (fast check on a downscaled copy) and decides. 8-bit grey or BGR.
@@ -41,8 +44,11 @@ class ViewCollector {
   // Same decision for corners found elsewhere; sharpness < 0 = not measured.
   FrameVerdict add_corners(const std::vector<cv::Point2f>& corners, cv::Size image_size, double sharpness = -1.0);
 
+  /// Frame counts by verdict, the kept views' coverage and the RMS estimate.
   const CollectorProgress& progress() const { return progress_; }
+  /// The corners of every kept view, in the order added.
   const std::vector<std::vector<cv::Point2f>>& views() const { return views_; }
+  /// Size of the kept views' images; empty until a view is kept.
   cv::Size image_size() const { return size_; }
   // Calibrates from the stored views (throws like calibrate_intrinsics).
   IntrinsicResult calibrate(const std::string& camera_name) const;

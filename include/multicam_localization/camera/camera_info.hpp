@@ -41,6 +41,8 @@ CameraCalibration read_camera_info_file(const std::string& path);
 // ("camera_matrix fx = -3: must be > 0").
 std::string check_calibration_to_save(const CameraCalibration& calib, double principal_point_margin = 0.1);
 
+/// camera_info YAML text of calib (what parse_camera_info_yaml reads), doubles to 17 significant digits;
+/// an empty camera_name is written as "camera". Does not validate.
 std::string camera_info_to_yaml(const CameraCalibration& calib);
 // Atomic write (temp file, fsync, rename), the previous file kept as <path>.bak. Refuses
 // (std::runtime_error) what validate() refuses; callers taking a calibration from outside (the

@@ -34,13 +34,21 @@ struct Distortion {
 
 class PinholeCamera {
  public:
+  /// Identity K, no distortion, a 0 x 0 image.
   PinholeCamera() = default;
+  /// K in pixels, image size width x height in pixels.
+  /// @throws std::invalid_argument when K is not [fx s cx; 0 fy cy; 0 0 1] with fx, fy > 0 and finite entries,
+  /// or when width or height is negative.
   PinholeCamera(const Eigen::Matrix3d& K, const Distortion& distortion, int width, int height);
 
+  /// The camera matrix (pixels).
   const Eigen::Matrix3d& K() const { return K_; }
+  /// The distortion model and coefficients.
   const Distortion& distortion() const { return distortion_; }
+  /// Image size in pixels.
   int width() const { return width_; }
   int height() const { return height_; }
+  /// Focal lengths and principal point from K, in pixels.
   double fx() const { return K_(0, 0); }
   double fy() const { return K_(1, 1); }
   double cx() const { return K_(0, 2); }
@@ -63,6 +71,8 @@ class PinholeCamera {
   // Pixel -> unit ray in the camera frame.
   std::optional<Eigen::Vector3d> unproject(const Eigen::Vector2d& pixel) const;
 
+  /// Whether pixel lies in the image shrunk by margin_px on each side; pixel centres are at integer
+  /// coordinates, so the whole image is [-0.5, width - 0.5] x [-0.5, height - 0.5] (bounds included).
   bool in_image(const Eigen::Vector2d& pixel, double margin_px = 0.0) const;
 
  private:

@@ -42,6 +42,7 @@ struct AprilTagParams {
   double small_tag_max_area_fraction = 0.5;
 };
 
+/// The family names AprilTagParams::family accepts, in the order listed there.
 std::vector<std::string> apriltag_families();
 
 // The second pass's regions (full-resolution pixel boxes, merged where they overlap) for an 8-bit
@@ -70,6 +71,7 @@ class AprilTagDetector {
   // Safe to call from several threads (calls are serialized: libapriltag's detector is stateful).
   ObservationSet detect(const cv::Mat& image) const;
 
+  /// The parameters the detector was built with.
   const AprilTagParams& params() const { return params_; }
 
   // What the last detect() did: regions of the second pass, their pixel share of the image,
@@ -82,6 +84,7 @@ class AprilTagDetector {
     size_t added_tags = 0;
     size_t refined_tags = 0;
   };
+  /// What the last detect() did (see PassStats); thread-safe.
   PassStats last_pass_stats() const;
 
  private:

@@ -94,6 +94,7 @@ class BlobDetector {
   // f*i + (f-1)/2 in full-resolution coordinates. full_size is the original image size.
   ObservationSet detect_reduced(const cv::Mat& reduced_bgr, int factor, cv::Size full_size) const;
 
+  /// The parameters the detector was built with.
   const BlobDetectorParams& params() const { return params_; }
 
  private:

@@ -34,6 +34,8 @@ struct CheckerboardParams {
   double corner_variance_px2 = 0.01;
 };
 
+/// Throws std::invalid_argument naming the bad field: cols or rows < 2, a negative size or variance,
+/// subpix_epsilon_px <= 0.
 void validate(const CheckerboardParams& params);
 
 class CheckerboardDetector {
@@ -46,6 +48,7 @@ class CheckerboardDetector {
   // Throws std::invalid_argument for an empty or unsupported image.
   ObservationSet detect(const cv::Mat& image) const;
 
+  /// The parameters the detector was built with.
   const CheckerboardParams& params() const { return params_; }
 
  private:

@@ -28,6 +28,7 @@ struct ColourFeedbackCounts {
 class ColourFeedback {
  public:
   /// @param learned the class as configured (ColourTracker's bounds are around it)
+  /// @param params the tracker's rate and bounds (ColourTrackerParams)
   /// @param frames_kept how many recent frames wait for their answer (the oldest is forgotten)
   /// @throws std::invalid_argument for bad tracker params or frames_kept < 1
   explicit ColourFeedback(ColourClass learned, ColourTrackerParams params = {}, int frames_kept = 16);
@@ -40,8 +41,11 @@ class ColourFeedback {
   /// resolution), or none when it took no blob of the class. Returns true when the class changed.
   bool answer(double stamp_s, const std::optional<Eigen::Vector2d>& accepted_px);
 
+  /// The tracked class as it is now.
   const ColourClass& current() const { return tracker_.current(); }
+  /// The class as configured.
   const ColourClass& learned() const { return tracker_.learned(); }
+  /// What became of the answers so far.
   const ColourFeedbackCounts& counts() const { return counts_; }
 
  private:

@@ -70,11 +70,15 @@ class ColourTracker {
   // A frame in which no blob of this class was accepted (marker unseen or rejected).
   void missed();
 
+  /// The class with the bounds tracked so far.
   const ColourClass& current() const { return current_; }
+  /// The learned class the bounds stay around.
   const ColourClass& learned() const { return learned_; }
+  /// Centre of the current hue window (OpenCV hue, 0..179, wrapping).
   int hue_centre() const;
 
  private:
+  /// Holds the hue offset and the floors inside the limits around the learned class and updates current_.
   void clamp_to_limits();
   ColourClass learned_, current_;
   ColourTrackerParams params_;

@@ -19,6 +19,8 @@ class FixHealth {
     std::string silent;    // silent_cameras() ("" = every camera reports)
   };
 
+  /// Watches `cameras` (observed()'s `camera` indexes them): silent after silent_after_s without
+  /// observations; the first report window starts at now_s.
   FixHealth(std::vector<std::string> cameras, double silent_after_s, double now_s);
   // Observations from camera arrived at now_s.
   void observed(size_t camera, double now_s);
@@ -65,8 +67,11 @@ class AsynchronyMonitor {
     double warn_fraction = 0.2;
     int window_fixes = 50;
   };
+  /// Monitors with these thresholds.
   explicit AsynchronyMonitor(Options options) : options_(options) {}
+  /// Monitors with the default Options.
   AsynchronyMonitor() : AsynchronyMonitor(Options{}) {}
+  /// New thresholds; a changed window_fixes restarts the window at the next fix.
   void set_options(const Options& options) { options_ = options; }
   // One fix: the stamps of the frames it used, their number, its chi2, the cameras rejected.
   void add(const std::vector<double>& used_stamps_s, bool fixed_height, double chi2, int rejected_cameras);
@@ -83,6 +88,7 @@ class AsynchronyMonitor {
   struct Sign {
     bool spread = false, inconsistent = false;
   };
+  /// Records one fix's signs in the totals and the window (cleared when window_fixes changed).
   void push(const Sign& s);
   std::vector<Sign> window_;  // ring buffer of the last window_fixes fixes
   size_t next_ = 0, filled_ = 0;

@@ -16,6 +16,7 @@ namespace mcl::detect {
 struct TargetSelector {
   std::string class_name;
   std::optional<int> label;
+  /// Whether `o` has the selected class_name and label (an empty or unset one matches any).
   bool matches(const Observation& o) const;
 };
 

@@ -40,7 +40,11 @@ class ObservationSynchronizer {
     double max_gap_s = 0.25;     // longest interval to interpolate over (2.5 frames at 10 fps)
     double max_match_px = 80.0;  // farthest an observation moves between a camera's two frames
   };
+  /// Groups `cameras` cameras (indices 0..cameras-1); window_s and max_delay_s as above (s). Throws
+  /// std::invalid_argument for cameras < 1 or a negative window_s or max_delay_s.
   ObservationSynchronizer(int cameras, double window_s, double max_delay_s);
+  /// Replaces the motion compensation settings. Throws std::invalid_argument unless tolerance_s >= 0,
+  /// max_gap_s > 0 and max_match_px > 0.
   void set_compensation(const Compensation& compensation);
   // Camera `camera`'s stamps are its exposures + offset_s (0 until set).
   void set_time_offset(int camera, double offset_s);
@@ -58,6 +62,8 @@ class ObservationSynchronizer {
   long uncompensated_count() const { return uncompensated_; }
 
  private:
+  /// Releases the earliest pending group when it is complete or timed out, or in any case with `force`;
+  /// nullopt otherwise or when nothing is pending.
   std::optional<Group> next_group(bool force);
   // `set` (camera c, later than t_s) moved to t_s from the camera's previous frame; nullopt when it cannot be.
   std::optional<ObservationSet> compensated(int camera, const ObservationSet& set, double t_s) const;

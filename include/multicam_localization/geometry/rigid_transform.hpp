@@ -9,7 +9,9 @@ namespace mcl::geometry {
 
 using Transform = Eigen::Isometry3d;
 
+/// The rigid transform with rotation R and translation t: p_a = R * p_b + t.
 Transform make_transform(const Eigen::Matrix3d& R, const Eigen::Vector3d& t);
+/// T_a_c = T_a_b * T_b_c.
 Transform compose(const Transform& T_a_b, const Transform& T_b_c);
 // Exact inverse of a rigid transform: [R^T | -R^T t].
 Transform invert(const Transform& T_a_b);
@@ -23,9 +25,11 @@ void angle_axis_from_rotation(const Eigen::Matrix3d& R, Eigen::Vector3d& axis, d
 Eigen::Matrix3d rotation_from_rodrigues(const Eigen::Vector3d& rvec);
 Eigen::Vector3d rodrigues_from_rotation(const Eigen::Matrix3d& R);
 
+/// Rotations by angle_rad about the x, y and z axes (right-handed).
 Eigen::Matrix3d rotation_x(double angle_rad);
 Eigen::Matrix3d rotation_y(double angle_rad);
 Eigen::Matrix3d rotation_z(double angle_rad);
+/// The cross-product matrix: skew(v) * w = v x w.
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 
 // Pose T_map_optical of a camera at `eye` looking at `target` (optical frame: z forward, x right,

@@ -32,8 +32,11 @@ FrameStamp choose_stamp(std::optional<double> server_stamp_s, double receipt_s, 
 // passes every third frame instead of drifting.
 class RateLimiter {
  public:
+  /// rate_hz <= 0 (the default): every frame passes.
   explicit RateLimiter(double rate_hz = 0) : rate_hz_(rate_hz) {}
+  /// Changes the limit (Hz; <= 0: none), keeping the slot already scheduled.
   void set_rate(double rate_hz) { rate_hz_ = rate_hz; }
+  /// Whether the frame arriving at now_s (s) passes; after a gap of more than a period the phase restarts.
   bool accept(double now_s);
 
  private:
@@ -44,12 +47,17 @@ class RateLimiter {
 // Events (with a size) in the last window_s seconds: rate() in events/s, size_rate() in units/s.
 class RateMeter {
  public:
+  /// Measures over the last window_s seconds.
   explicit RateMeter(double window_s = 2.0) : window_s_(window_s) {}
+  /// Records an event at now_s (s) with its size (e.g. bytes).
   void add(double now_s, double size = 0);
+  /// Events per second in the window ending at now_s (count / window_s).
   double rate(double now_s);
+  /// Summed sizes per second in the window ending at now_s.
   double size_rate(double now_s);
 
  private:
+  /// Drops the events older than now_s - window_s.
   void expire(double now_s);
   double window_s_;
   std::deque<std::pair<double, double>> events_;
@@ -60,6 +68,7 @@ class RateMeter {
 // minute stays a count in diagnostics, a burst of them turns the status to WARN.
 class DropRate {
  public:
+  /// window_s: how far back (s) fraction() looks.
   explicit DropRate(double window_s = 10.0) : window_s_(window_s) {}
   // Cumulative totals since start: parts seen (delivered + dropped) and dropped.
   void update(double now_s, uint64_t parts, uint64_t dropped);

@@ -46,12 +46,16 @@ class JpegDecoder {
   ~JpegDecoder();
   JpegDecoder(JpegDecoder&& other) noexcept;
   JpegDecoder& operator=(JpegDecoder&& other) noexcept;
+  /// Not copyable: each decoder owns its TurboJPEG handle.
   JpegDecoder(const JpegDecoder&) = delete;
   JpegDecoder& operator=(const JpegDecoder&) = delete;
 
   // Parses the headers only (no IDCT). Throws JpegError on data that is not a JPEG.
   JpegHeader read_header(const uint8_t* data, size_t size);
 
+  /// Decodes to a new CV_8UC3 BGR or CV_8UC1 image (options.format), scaled by 1/options.scale_denominator.
+  /// @throws JpegError for data it cannot decode (and for a warning when options.strict)
+  /// @throws std::invalid_argument for a scale_denominator other than 1, 2, 4 or 8
   cv::Mat decode(const uint8_t* data, size_t size, const DecodeOptions& options = {});
   cv::Mat decode(const std::vector<uint8_t>& jpeg, const DecodeOptions& options = {}) {
     return decode(jpeg.data(), jpeg.size(), options);
@@ -67,6 +71,7 @@ class JpegDecoder {
   static cv::Size scaled_size(int width, int height, int scale_denominator);
 
  private:
+  /// Swaps in a fresh TurboJPEG handle (one that saw an error or a warning keeps bad state).
   void replace_handle();
   // The error for the handle's last failure, after which the handle is replaced.
   JpegError fail(const std::string& what);
@@ -78,6 +83,7 @@ class JpegDecoder {
 
 class JpegEncoder {
  public:
+  /// Creates the TurboJPEG compressor; throws std::runtime_error when it cannot. Not copyable.
   JpegEncoder();
   ~JpegEncoder();
   JpegEncoder(const JpegEncoder&) = delete;

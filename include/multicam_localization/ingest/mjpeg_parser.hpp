@@ -47,6 +47,7 @@ struct MjpegParserStats {
   uint64_t garbage_bytes = 0;              // non-whitespace bytes outside any part
   uint64_t delimiters = 0;                 // boundary delimiters seen (0: the stream has no frame boundary)
 
+  /// Parts dropped for any cause: oversize + malformed + Content-Length mismatches + missing EOI.
   uint64_t dropped_parts() const {
     return oversize_parts + malformed_parts + content_length_mismatches + missing_eoi_parts;
   }
@@ -65,12 +66,14 @@ class MjpegParser {
   // Throws std::invalid_argument when the type is not multipart/*.
   static std::string boundary_from_content_type(const std::string& content_type);
 
+  /// Appends a chunk of the stream and delivers every part it completes, to on_frame or in the returned vector.
   void feed(const uint8_t* data, size_t size, const FrameCallback& on_frame);
   std::vector<MjpegFrame> feed(const uint8_t* data, size_t size);
 
   // Forget any partial part (after a reconnect); statistics are kept.
   void reset();
 
+  /// Counts since construction (reset() keeps them).
   const MjpegParserStats& stats() const { return stats_; }
   // The delimiter searched for ("--" + boundary without its own leading "--"); "" until learnt.
   const std::string& delimiter() const { return delimiter_; }
@@ -78,15 +81,24 @@ class MjpegParser {
 
  private:
   enum class State { kSeekBoundary, kBoundaryLine, kHeaders, kBody, kLearnBoundary };
+  /// Steps the state machine until it needs more bytes, delivering completed parts to on_frame.
   void run(const FrameCallback& on_frame);
+  /// One step in the state named (seek a delimiter, learn the boundary, delimiter line, headers, body):
+  /// true when it moved on, false when it needs more bytes.
   bool step_seek();
   bool step_learn();
   bool step_boundary_line();
   bool step_headers();
   bool step_body(const FrameCallback& on_frame);
+  /// Index in buffer_ of the first delimiter at or after from; npos (size_t(-1)) when there is none.
   size_t find_delimiter(size_t from) const;
+  /// Moves pos_ to new_pos; with count_garbage, counts the skipped non-whitespace bytes as garbage (unless
+  /// discarding an oversize part).
   void skip_to(size_t new_pos, bool count_garbage);
+  /// Delivers buffer_[begin, end) as part_'s body when it passes the checks, else counts the drop by cause.
+  /// trim_whitespace: strip leading CR/LF and the trailing whitespace and dashes before a delimiter.
   void finish_part(size_t begin, size_t end, bool trim_whitespace, const FrameCallback& on_frame);
+  /// Erases the consumed bytes once they are half the buffer or 1 MiB, shifting the offsets.
   void compact();
 
   std::string delimiter_;
@@ -98,9 +110,8 @@ class MjpegParser {
   size_t body_begin_ = 0;  // start of the current part's body
   size_t scan_ = 0;        // where the next delimiter search resumes
   size_t header_bytes_ = 0;
-  bool discarding_ = false;
-  bool in_long_line_ = false;  // learning the boundary inside a line longer than a delimiter line  // skipping an
-                               // oversize part: its bytes are not garbage
+  bool discarding_ = false;    // skipping an oversize part: its bytes are not garbage
+  bool in_long_line_ = false;  // learning the boundary inside a line longer than a delimiter line
   MjpegFrame part_;
 };
 

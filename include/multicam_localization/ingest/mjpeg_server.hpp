@@ -65,6 +65,7 @@ class MjpegServer {
   void stop();
   bool running() const;
 
+  /// A snapshot of the counters (thread-safe).
   MjpegServerStats stats() const;
 
  private:

@@ -66,7 +66,9 @@ class MjpegStreamClient {
   void start();  // starts the background thread (idempotent)
   void stop();   // interrupts any transfer or backoff wait and joins; idempotent, fast (< ~100 ms)
 
+  /// A snapshot of the counters, parser stats summed over connections (thread-safe).
   StreamClientStats stats() const;
+  /// The options as given to the constructor.
   const StreamClientOptions& options() const;
 
   // The URL with any user:password@ replaced by "***@": the only form of a URL we ever print.

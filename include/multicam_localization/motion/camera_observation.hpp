@@ -58,6 +58,7 @@ struct SingleViewFix {
   Eigen::Vector3d p_map = Eigen::Vector3d::Zero();
   Eigen::Matrix3d cov_m2 = Eigen::Matrix3d::Zero();
 };
+/// The marker point at height_m (m, map z) seen at `pixel`, and its covariance (m^2); see SingleViewFix.
 std::optional<SingleViewFix> marker_from_single_view(const CameraModel& camera, const Eigen::Vector2d& pixel,
                                                      const Eigen::Matrix2d& covariance_px2, double height_m,
                                                      double height_variance_m2 = 1e-4);
@@ -85,8 +86,12 @@ struct TimeOffsetParams {
 // state's uncertainty explain.
 class StampJitterEstimator {
  public:
+  /// Starts the jitter at config.initial_jitter_s.
+  /// @throws std::invalid_argument when config.validate() finds a problem.
   explicit StampJitterEstimator(const TimeOffsetParams& config = {});
+  /// The estimated stamp jitter (s, a standard deviation), clamped to [0, max_jitter_s].
   double jitter_s() const;
+  /// The number of samples taken (updates that returned true).
   int samples() const { return samples_; }
   // The covariance the jitter adds to an observation with image velocity u.
   Eigen::Matrix2d pixel_covariance(const Eigen::Vector2d& u_px_per_s) const;
@@ -121,8 +126,11 @@ struct PixelNoiseParams {
 
 class PixelNoiseScaleEstimator {
  public:
+  /// Starts at k = 1. @throws std::invalid_argument when config.validate() finds a problem.
   explicit PixelNoiseScaleEstimator(const PixelNoiseParams& config = {});
+  /// The current k (variance ratio) in [min_scale, max_scale]; 1 while adapt is false.
   double scale() const { return scale_; }
+  /// The number of samples taken (updates that returned true).
   int samples() const { return samples_; }
   // Innovation r, the state's share of its covariance (H P H^T), the detector's covariance and the
   // marker's image velocity u. Returns false when a value is not finite (nothing changes then).
@@ -145,6 +153,7 @@ namespace mcl::motion {
 struct SavedTimeOffset {
   double time_offset_s = 0.0, std_s = 0.0, jitter_s = 0.0;
 };
+/// The offsets as the YAML above (with a header comment), as parse_time_offsets_yaml reads it.
 std::string time_offsets_to_yaml(const std::map<std::string, SavedTimeOffset>& offsets);
 // Throws std::invalid_argument naming the camera and key on a malformed or non-finite entry.
 std::map<std::string, SavedTimeOffset> parse_time_offsets_yaml(const std::string& text);

@@ -67,11 +67,14 @@ class DiffDriveOdometry {
   // glitch or reset (not integrated).
   explicit DiffDriveOdometry(const RobotParams& params, int velocity_window = 5, double max_wheel_speed_mps = 5.0);
 
+  /// Integrates the counters read at stamp_s (s); the Status says what became of the sample.
   Status update(double stamp_s, int32_t left_raw, int32_t right_raw);
   // Sets the pose (covariance zero) and forgets the counter baseline.
   void reset(const Pose2D& pose = Pose2D{});
 
+  /// The integrated pose of base_link in odom.
   const Pose2D& pose() const { return pose_; }
+  /// The pose's covariance (3x3, of x, y, yaw).
   const Eigen::Matrix3d& covariance() const { return covariance_; }
   // Averaged over the velocity window (body frame: forward speed, yaw rate).
   double linear_velocity_mps() const { return v_; }

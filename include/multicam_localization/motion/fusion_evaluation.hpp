@@ -91,6 +91,9 @@ struct FusionInputs {
   std::vector<CameraObservationRecord> observations;  // any order (played by arrival)
   std::vector<TruthRecord> truth;                     // sorted by time
 };
+/// Plays `inputs` through a FusionFilter (fixes and observations by arrival, before the tick they precede)
+/// and scores it against the truth. @throws std::invalid_argument on empty or unsorted ticks or truth, or an
+/// observation of a camera not in inputs.cameras.
 FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
                                  const EvaluationOptions& options = {});
 

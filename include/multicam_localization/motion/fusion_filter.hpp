@@ -123,6 +123,8 @@ class FusionFilter {
  public:
   enum class FixResult { kAccepted, kInitialized, kRejectedOutlier, kRejectedTooOld, kRejectedInvalid };
 
+  /// An uninitialized filter without cameras.
+  /// @throws std::invalid_argument naming what in config is out of range.
   explicit FusionFilter(const FusionParams& config);
 
   // (Re)initializes the base_link pose in map at time t (covariance of x, y, yaw); clears the history.
@@ -165,6 +167,7 @@ class FusionFilter {
   // Returns true when it did.
   bool check_clock(double now_s);
 
+  /// True while the filter has a state: from the first fix or set_pose until a reset.
   bool initialized() const { return !history_.empty(); }
   // The wheels' scale errors (s_left, s_right: travelled / measured - 1) and their covariance.
   Eigen::Vector2d wheel_scale_errors() const;
@@ -227,6 +230,8 @@ class FusionFilter {
     Snapshot after;
   };
 
+  /// Applies m to s: an odometry step, or the prediction to m.t and the gated update. next_index: the history
+  /// entry after m (its odometry interpolates the prediction). Fills *innovation when given.
   FixResult apply(const Measurement& m, Snapshot& s, size_t next_index, Innovation* innovation = nullptr) const;
   // A snapshot at t sized for every camera, pose zero, the offsets (and their covariance) carried
   // over from the newest state, or the cameras' start values.
@@ -281,6 +286,7 @@ class FusionFilter {
     Eigen::Vector2d translation;  // map = R(yaw) odom + translation
     size_t inliers;
   };
+  /// The fit above over `samples`; nullopt when too few inliers remain or the solve fails.
   static std::optional<YawFit> fit_map_odom_yaw(const std::vector<YawSample>& samples);
   // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
   // marker's motion since the previous one taken as noise of its length in an unknown direction

@@ -32,6 +32,8 @@ struct WheelNoise {
   // What slip is left once the scales are estimated, m^2 per metre per wheel; unset: all of
   // slip_variance_m2_per_m (a robot whose error is only random slip).
   std::optional<double> random_slip_variance_m2_per_m;
+  /// The random part of the slip (m^2 per metre per wheel): random_slip_variance_m2_per_m, or all of
+  /// slip_variance_m2_per_m when unset.
   double random_slip_variance() const { return random_slip_variance_m2_per_m.value_or(slip_variance_m2_per_m); }
 };
 
@@ -45,6 +47,7 @@ struct RobotParams {
   Eigen::Vector3d marker_offset_m{0.0, 0.0, 1.65};
   WheelNoise noise;
 
+  /// Wheel travel per encoder tick (m): 2 pi wheel_radius_m / ticks_per_rev.
   double metres_per_tick() const;
   std::string validate() const;  // "" when valid; else every problem, "; "-separated, naming the value
 };

@@ -27,6 +27,8 @@ geometry_msgs::Pose to_pose_msg(const motion::Pose2D& pose);
 void to_covariance6(const Eigen::Matrix3d& cov, boost::array<double, 36>& out);
 Eigen::Matrix3d from_covariance6_xyyaw(const boost::array<double, 36>& in);
 
+/// nav_msgs/Odometry of `pose` in `frame` (child_frame_id `child`) with pose_cov as to_covariance6 spreads it,
+/// and the twist (v_mps forward, w_radps yaw rate) in the child frame with variances var_v and var_w.
 nav_msgs::Odometry to_odometry_msg(const ros::Time& stamp, const std::string& frame, const std::string& child,
                                    const motion::Pose2D& pose, const Eigen::Matrix3d& pose_cov, double v_mps,
                                    double w_radps, double var_v, double var_w);
@@ -47,6 +49,8 @@ struct PositionFix {
   double yaw_rad = 0.0;
   double yaw_var_rad2 = 0.0;
 };
+/// The fix a triangulator's message carries; has_yaw when its yaw variance is in (0, kMaxUsableYawVariance)
+/// and its quaternion is not zero.
 PositionFix from_pose_fix_msg(const geometry_msgs::PoseWithCovarianceStamped& msg);
 
 // The localizer's filter settings: each of ~history_length_s, ~mahalanobis_threshold,

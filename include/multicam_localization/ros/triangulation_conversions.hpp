@@ -11,6 +11,7 @@
 
 namespace mcl::ros_glue {
 
+/// p (m) as a PointStamped in frame_id at stamp.
 geometry_msgs::PointStamped to_point_msg(const Eigen::Vector3d& p, const ros::Time& stamp, const std::string& frame_id);
 // covariance_m2 goes into the position block; a zero z variance (fixed height) is replaced by
 // fixed_height_variance_m2 so the matrix stays positive definite for consumers that invert it. The

@@ -31,6 +31,7 @@ struct Cylinder {
   Eigen::Vector3d bgr{90.0, 90.0, 95.0};
   Eigen::Vector3d band_bgr{0.0, 0.0, 0.0};
   double band_lo_m = 0.0, band_hi_m = 0.0;  // band_hi_m <= band_lo_m: no band
+  /// The colour (BGR) at height z (m above the floor): band_bgr in [band_lo_m, band_hi_m), else bgr.
   Eigen::Vector3d colour_at(double z) const { return z >= band_lo_m && z < band_hi_m ? band_bgr : bgr; }
 };
 
@@ -72,6 +73,7 @@ struct AppearanceParams {
   // Rolling shutter: row v of a frame stamped (exposed) at t is exposed at t + v / height x readout.
   double rolling_shutter_readout_s = 0.0;
 
+  /// False for the clean preset (none of the effects above).
   bool enabled() const { return preset != AppearancePreset::kClean; }
   std::string validate() const;  // empty when usable
 };

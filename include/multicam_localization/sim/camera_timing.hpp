@@ -77,6 +77,7 @@ struct FrameEvent {
   double arrival_s = 0.0;                // when the host receives it
   bool dropped = false;                  // lost in transport (never arrives)
 
+  /// Arrival after the true exposure (s).
   double latency_s() const { return arrival_s - exposure_s; }
 };
 
@@ -108,6 +109,7 @@ class ExposureClock {
   int64_t skip_before(double t_s);
 
  private:
+  /// Sets next_ to the earliest next exposure over the cameras (ties: the lowest camera index).
   void find_next();
   std::vector<CameraTiming> timing_;
   uint64_t seed_;

@@ -6,6 +6,7 @@ namespace mcl::sim {
 
 class CommandWatchdog {
  public:
+  /// A watchdog that stops the robot more than timeout_s (s) after the last command.
   explicit CommandWatchdog(double timeout_s) : timeout_s_(timeout_s) {}
   // A command arrived at t.
   void commanded(double t) {

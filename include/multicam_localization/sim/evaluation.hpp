@@ -68,6 +68,8 @@ struct FrameResult {
   double fix_time_us = 0.0;  // the pipeline's triangulate() call
 };
 
+/// Renders, detects and triangulates options.frames frames, options.frame_period_s apart from
+/// options.start_s, each with its truth. @throws std::invalid_argument when options.frames <= 0.
 std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions& options);
 
 // Summary JSON: frames, fixes, rms_m, crlb_rms_m, ratio, max_m, us_per_fix and the comparisons

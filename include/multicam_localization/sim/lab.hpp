@@ -61,8 +61,11 @@ class Lab {
   Lab(const Lab&) = delete;
   Lab& operator=(const Lab&) = delete;
 
+  /// The configuration, with camera_timing resolved at construction.
   const LabParams& config() const { return config_; }
+  /// The seed every random draw of the lab derives from.
   uint64_t seed() const { return seed_; }
+  /// The lab's camera count.
   int num_cameras() const { return static_cast<int>(config_.cameras.size()); }
 
   // ---- ground truth: cameras
@@ -121,6 +124,7 @@ class Lab {
  private:
   struct CameraData;
   struct Scene;
+  /// Camera `camera`'s rays and static scene. @throws std::out_of_range for an index outside the cameras.
   const CameraData& cam(int camera) const;
   // One camera's rays, static image and static depth, rendered from scene_.
   std::unique_ptr<CameraData> render_static_camera(const LabCamera& cc) const;

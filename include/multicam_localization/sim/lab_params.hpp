@@ -101,6 +101,7 @@ struct OneCameraStretch {
   std::string camera;    // the camera that keeps seeing the robot
   double start_s = 0.0;  // [start_s, end_s) in sim time
   double end_s = 0.0;
+  /// True when a camera is named (the stretch is on).
   bool enabled() const { return !camera.empty(); }
   // True when `other` (a camera name) is blinded at time t.
   bool blinds(const std::string& other, double t) const {
@@ -138,6 +139,7 @@ struct LabParams {
   // Appearance over time (light, exposure, distractors, occluders, rolling shutter): `clean` here;
   // set_appearance() fills it from a preset for this lab.
   AppearanceParams appearance;
+  /// Sets `appearance` from the preset, sized for this lab (appearance_for_preset).
   void set_appearance(AppearancePreset preset) { appearance = appearance_for_preset(preset, *this); }
 
   // Fills camera_timing from the preset when it is empty (no-op otherwise).

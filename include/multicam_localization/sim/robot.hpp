@@ -33,9 +33,11 @@ struct PathSegment {
   double speed_mps = 0.0;       // Straight, Arc: forward speed (> 0)
   double yaw_rate_radps = 0.0;  // Turn: |yaw rate| (> 0)
 
+  /// A straight line, an arc or a turn on the spot, with the fields above.
   static PathSegment straight(double length_m, double speed_mps);
   static PathSegment arc(double radius_m, double angle_rad, double speed_mps);
   static PathSegment turn(double angle_rad, double yaw_rate_radps);
+  /// Time to drive the segment (s).
   double duration_s() const;
   // Forward speed and yaw rate during the segment.
   double v_mps() const;
@@ -99,6 +101,7 @@ class DiffDriveRobot {
   DiffDriveRobot(const DiffDriveRobot& other);
   DiffDriveRobot& operator=(const DiffDriveRobot& other);
 
+  /// The robot's configuration as given.
   const LabRobot& config() const { return config_; }
   // Duration of one loop of the scripted path.
   double loop_period_s() const { return loop_period_s_; }
@@ -129,7 +132,9 @@ class DiffDriveRobot {
     double slip_left = 1.0, slip_right = 1.0;
     RobotState start;
   };
+  /// The state dt (s) into `piece`: its start moved along the exact arc of its (v, w), wheels with its slip.
   static RobotState advance(const Piece& piece, double dt, double half_axle, double wheel_radius);
+  /// The state of the looped script at t (s), ignoring velocity commands.
   RobotState scripted_state(double t) const;
 
   LabRobot config_;

@@ -34,7 +34,9 @@ class WavedBoard {
   // Precomputes every camera's undistorted ray per pixel. Throws std::invalid_argument for a bad target.
   WavedBoard(const Lab& lab, WavedBoardParams config = {});
 
+  /// The board's target, parsed from config().target.
   const calib::TargetSpec& target() const { return target_; }
+  /// The parameters as given.
   const WavedBoardParams& config() const { return config_; }
   // Board frame (the target's, calib/rig_target.hpp) in map at time t.
   geometry::Transform T_map_board(double t) const;

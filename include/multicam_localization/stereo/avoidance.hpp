@@ -28,6 +28,7 @@ struct AvoidanceParams {
   // high above it is floor: valid (seen free) but never an obstacle. A forward camera sees the
   // floor nearer than any useful threat distance in its lower cells.
   double min_obstacle_height_m = 0.05;
+  /// "" when valid; else every problem ("; "-separated), each naming the field and its range.
   std::string validate() const;
 };
 
@@ -36,15 +37,16 @@ struct AvoidanceParams {
 struct GroundPlane {
   cv::Vec3d normal{0.0, -1.0, 0.0};
   double offset_m = 0.0;
+  /// The height (m) above the plane of p (left rectified optical frame, m).
   double height_m(const cv::Vec3d& p) const { return normal.dot(p) + offset_m; }
 };
 // The plane z = 0 of a frame g (base_link on the floor, REP-105's base_footprint) seen from the
 // rectified left view, given where that view is in g: R_g_rect (row-major 3x3) and t_g_rect (m).
 // Throws std::invalid_argument when R is not a rotation.
 GroundPlane ground_plane_from_pose(const cv::Matx33d& R_g_rect, const cv::Vec3d& t_g_rect);
-// The same from the unrectified left camera's pose in g (R_g_camera, t_g_cam) and its rectifying
+// The same from the unrectified left camera's pose in g (R_g_camera, t_g_camera) and its rectifying
 // rotation R_rect_camera (camera_info's R, camera -> rectified): T_g_rect = T_g_camera * R_rect_camera^T.
-GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_cam,
+GroundPlane ground_plane_from_camera_pose(const cv::Matx33d& R_g_camera, const cv::Vec3d& t_g_camera,
                                           const cv::Matx33d& R_rect_camera);
 
 struct AvoidanceResult {

@@ -14,6 +14,7 @@
 namespace mcl::stereo {
 
 enum class MatchMethod { kBm, kSgbm, kSgbm3way, kHh, kHh4 };
+/// The method's name as match_method_from_name reads it: "bm", "sgbm", "sgbm3way", "hh", "hh4".
 std::string name_of(MatchMethod method);
 // "bm", "sgbm", "sgbm3way" (or "3way"), "hh", "hh4". Throws std::invalid_argument listing them.
 MatchMethod match_method_from_name(const std::string& name);
@@ -25,6 +26,7 @@ enum class MatchScale {
                // left-right confidence) at half resolution: 1/8 of its cost, same accuracy class
   kHalf,       // both at half resolution (the source's choice: fastest, loses fine structures)
 };
+/// The scale's name as match_scale_from_name reads it: "full", "half_right", "half".
 std::string name_of(MatchScale scale);
 MatchScale match_scale_from_name(const std::string& name);  // "full", "half_right", "half"
 
@@ -101,6 +103,7 @@ class DisparityMatcher {
   const DisparityResult& compute(const cv::Mat& left, const cv::Mat& right);
 
  private:
+  /// Makes the matchers and the WLS filter from params_ (at half resolution where params_.scale says so).
   void build();
   MatcherParams params_;
   cv::Ptr<cv::StereoMatcher> left_matcher_;
@@ -123,6 +126,8 @@ struct BadPixelStats {
   double mean_abs_error_px = 0;  // over the valid ones
   long evaluated = 0;
 };
+/// The statistics above over roi (empty: the whole image); a non-finite disparity counts as invalid.
+/// @throws std::invalid_argument unless both are CV_32F of the same size.
 BadPixelStats bad_pixel_stats(const cv::Mat& disparity, const cv::Mat& ground_truth, cv::Rect roi = cv::Rect());
 
 }  // namespace mcl::stereo
