@@ -89,7 +89,8 @@
     <param name="class_name" value="head"/>
     <!-- One frame period: every camera's frame joins the group, moved to its instant (motion_compensation). -->
     <param name="window_s" value="0.1"/>
-    <param name="marker_radius_m" value="0.06" doc="the sim's head is a 6 cm sphere: its image centroid is corrected to the centre"/>
+    <!-- marker_radius_m (the sphere correction) from robot.yaml, the sim's robot too. -->
+    <rosparam command="load" file="$(arg robot_config)"/>
   </node>
 
   <!-- The localizer uses every camera's blobs at their own stamps (the cameras run free); the
@@ -98,7 +99,6 @@
     <arg name="robot_config" value="$(arg robot_config)"/>
     <arg name="fixes" value="pose"/>
     <arg name="cameras" value="$(arg camera_list)"/>
-    <arg name="marker_radius_m" value="0.06"/>
     <arg name="time_offsets_file" value="$(arg time_offsets_file)"/>
     <arg name="estimate_wheel_scale" value="$(arg estimate_wheel_scale)"/>
   </include>

@@ -21,6 +21,8 @@ std::string RobotParams::validate() const {
   if (!(axle_length_m > 0.0) || !std::isfinite(axle_length_m))
     problems.push_back("axle_length_m must be a positive number of metres, got " + std::to_string(axle_length_m));
   if (!marker_offset_m.allFinite()) problems.push_back("marker offset must be finite");
+  if (!(marker_radius_m >= 0.0 && marker_radius_m < 1.0))
+    problems.push_back("marker_radius_m must be in [0, 1) m, got " + std::to_string(marker_radius_m));
   if (!(noise.slip_variance_m2_per_m >= 0.0) || !std::isfinite(noise.slip_variance_m2_per_m))
     problems.push_back("slip_variance_m2_per_m must be >= 0, got " + std::to_string(noise.slip_variance_m2_per_m));
   const auto non_negative = [](double v) { return v >= 0.0 && std::isfinite(v); };
@@ -58,6 +60,7 @@ RobotParams read_robot_params_file(const std::string& path) {
     p.marker_offset_m.z() = need("marker_height_m").as<double>();
     if (root["marker_offset_x_m"]) p.marker_offset_m.x() = root["marker_offset_x_m"].as<double>();
     if (root["marker_offset_y_m"]) p.marker_offset_m.y() = root["marker_offset_y_m"].as<double>();
+    if (root["marker_radius_m"]) p.marker_radius_m = root["marker_radius_m"].as<double>();
     if (root["slip_variance_m2_per_m"]) p.noise.slip_variance_m2_per_m = root["slip_variance_m2_per_m"].as<double>();
     if (root["wheel_scale_std"]) p.noise.scale_std = root["wheel_scale_std"].as<double>();
     if (root["wheel_scale_random_walk_per_sqrt_m"])

@@ -90,7 +90,7 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
   ingest::JpegDecoder decoder;
   detect::TargetSelector selector;
   selector.class_name = "marker";
-  const double radius = lab.config().robot.marker_radius_m;
+  const double radius = lab.config().robot.marker_radius_m();
   geometry::TriangulationOptions fixed = options.triangulation;
   fixed.fixed_height_m = lab.config().robot.marker_height_m();  // robot on the flat floor
   geometry::TriangulationOptions pair = options.triangulation;

@@ -717,7 +717,7 @@ RobotGeometry robot_geometry(const LabRobot& rcfg, const RenderParams& render, c
   g.hb = rcfg.base_height_m;
   g.rm = rcfg.mast_radius_m;
   g.zc = rcfg.marker_height_m();
-  g.rs = rcfg.marker_radius_m;
+  g.rs = rcfg.marker_radius_m();
   g.base_bgr = rcfg.base_bgr;
   g.top_bgr = rcfg.base_bgr * 1.3;
   g.mast_bgr = rcfg.mast_bgr;

@@ -88,6 +88,7 @@ LabParams LabParams::default_lab(int num_cameras) {
   lab.robot.start = {c.x(), c.y() - 1.25, 0.0};
   // A real floor: each wheel slips a little differently per path segment, and the counters jitter.
   lab.robot.wheel_slip_sigma = 0.003;
+  lab.robot.drive.marker_radius_m = 0.06;  // a 12 cm ball, as config/robot.yaml
   lab.robot.tick_noise = 2;
   return lab;
 }

@@ -125,7 +125,7 @@ DiffDriveRobot::DiffDriveRobot(LabRobot config, uint64_t seed) : config_(std::mo
     throw std::invalid_argument(
         "robot: the simulated robot's mast stands on base_link's origin: marker_offset_x_m and marker_offset_y_m "
         "must be 0");
-  if (!(c.marker_radius_m > 0.0) || !(c.marker_height_m() > c.base_height_m)) {
+  if (!(c.marker_radius_m() > 0.0) || !(c.marker_height_m() > c.base_height_m)) {
     throw std::invalid_argument("robot: marker_radius_m must be positive and marker_height_m above base_height_m");
   }
   if (c.wheel_slip_sigma < 0.0 || c.tick_noise < 0)

@@ -28,7 +28,7 @@ std::vector<motion::FixRecord> grouped_fixes(const Lab& lab, const std::vector<T
     views.push_back({lab.camera_name(c), lab.calibration(c).pinhole(), lab.T_map_camera(c)});
   detect::TargetSelector selector;
   selector.class_name = "marker";
-  const double radius = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
+  const double radius = options.sphere_correction ? lab.config().robot.marker_radius_m() : 0.0;
   std::vector<motion::FixRecord> fixes;
   double sq = 0.0;
   size_t i = 0;
@@ -147,7 +147,7 @@ motion::FusionInputs per_camera_inputs(const Lab& lab, const motion::FusionInput
     setup.model.camera = lab.calibration(c).pinhole();
     const auto pose = options.estimator_camera_poses.find(lab.camera_name(c));
     setup.model.T_map_camera = pose != options.estimator_camera_poses.end() ? pose->second : lab.T_map_camera(c);
-    setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m : 0.0;
+    setup.model.marker_radius_m = options.sphere_correction ? lab.config().robot.marker_radius_m() : 0.0;
     const auto saved = options.estimator_time_offsets.find(lab.camera_name(c));
     // As the localizer starts from its ~time_offsets_file (a file written just now: no drift since).
     if (saved != options.estimator_time_offsets.end())

@@ -80,7 +80,7 @@ nlohmann::json static_truth_json(const Lab& lab) {
             {"invert_left", r.drive.invert_left},
             {"invert_right", r.drive.invert_right},
             {"marker_height_m", r.marker_height_m()},
-            {"marker_radius_m", r.marker_radius_m},
+            {"marker_radius_m", r.marker_radius_m()},
             {"loop_period_s", lab.robot().loop_period_s()}}}};
 }
 

@@ -72,7 +72,7 @@ TEST(ColourModel, LearnsTheMarkerFromARoiAndRejectsTheRoom) {
   // Truth: the marker's disc (radius from the sphere's distance), its inner 70 % (the rim is
   // blended with the background by JPEG).
   const double dist = (lab.T_map_camera(cam).inverse() * lab.marker_position(t)).z();
-  const double r_px = lab.calibration(cam).K(0, 0) * lab.config().robot.marker_radius_m / dist;
+  const double r_px = lab.calibration(cam).K(0, 0) * lab.config().robot.marker_radius_m() / dist;
   cv::Mat disc = cv::Mat::zeros(img.size(), CV_8U);
   cv::circle(disc, cv::Point(static_cast<int>(std::lround(uv.x())), static_cast<int>(std::lround(uv.y()))),
              static_cast<int>(0.7 * r_px), 255, -1);

@@ -112,8 +112,8 @@ TEST(SimDetection, ReferencePointsAndRobotHead) {
       if (lab.marker_visible(cam, t, 20)) {
         const Eigen::Vector3d m = lab.marker_position(t);
         const Eigen::Vector3d c = T_camera_map * m;
-        const Eigen::Vector2d offset =
-            geometry::sphere_centroid_offset_px(lab.calibration(cam).pinhole(), c, lab.config().robot.marker_radius_m);
+        const Eigen::Vector2d offset = geometry::sphere_centroid_offset_px(lab.calibration(cam).pinhole(), c,
+                                                                           lab.config().robot.marker_radius_m());
         head_truth.push_back(*lab.project(cam, m) + offset);
         const double b = offset.norm();
         sphere_bias_sum += b, sphere_bias_max = std::max(sphere_bias_max, b), ++n_sphere;
@@ -178,7 +178,7 @@ TEST(SimDetection, HeadCentroidIsUnbiasedOnTheShadedSphereAtJpegQ10) {
       if (!lab.marker_visible(cam, t, 20)) continue;
       const Eigen::Vector3d c = T_camera_map * lab.marker_position(t);
       const Eigen::Vector2d truth =
-          *pinhole.project(c) + geometry::sphere_centroid_offset_px(pinhole, c, lab.config().robot.marker_radius_m);
+          *pinhole.project(c) + geometry::sphere_centroid_offset_px(pinhole, c, lab.config().robot.marker_radius_m());
       const cv::Mat img = decode(lab.render_jpeg(cam, t));
       auto nearest = [&](const detect::ObservationSet& set) -> std::optional<Eigen::Vector2d> {
         for (const auto& p : pixels_of(set, 1))

@@ -11,6 +11,8 @@ import sys
 import tempfile
 import unittest
 
+import yaml
+
 import roslaunch.config
 import roslaunch.xmlloader
 import rospkg
@@ -162,6 +164,17 @@ class LabLaunchGraph(unittest.TestCase):
         for camera in ("cam1", "cam2"):
             self.assertEqual(lab.params["/%s/blob_detector/track_class" % camera].value, "head")
         self.assertEqual(load("lab.launch", "camera_names:=cam1").params["/cam1/blob_detector/track_class"].value, "")
+
+    def test_the_sims_marker_radius_comes_from_robot_yaml(self):
+        # One description of the robot: the triangulator's and the localizer's sphere correction
+        # take robot.yaml's marker_radius_m in the sim as in the lab (the sim renders that ball).
+        with open(os.path.join(PACKAGE_DIR, "config", "robot.yaml")) as f:
+            radius = yaml.safe_load(f)["marker_radius_m"]
+        for launch in ("sim_lab.launch", "lab.launch"):
+            config = load(launch)
+            for node in ("triangulator", "localizer"):
+                self.assertAlmostEqual(float(config.params["/%s/marker_radius_m" % node].value), radius,
+                                       msg="%s %s" % (launch, node))
 
     def test_localization_as_nodelets_in_one_manager(self):
         config = load("localization.launch", "manager:=central", "start_manager:=true")

@@ -238,7 +238,7 @@ TEST(SimRender, MarkerSphereIsItsTrueProjectedConic) {
   cfg.render.diffuse = 0.0;
   cfg.render.supersampling = 1;
   const Lab lab(cfg, 7);
-  const double rs = lab.config().robot.marker_radius_m;
+  const double rs = lab.config().robot.marker_radius_m();
   int checked = 0;
   for (double t : {0.0, 11.0, 23.5, 37.0, 50.0}) {
     for (int c = 0; c < lab.num_cameras(); ++c) {

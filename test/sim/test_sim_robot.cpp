@@ -173,6 +173,8 @@ TEST(SimRobot, TheLabRobotIsConfigRobotYaml) {
   EXPECT_EQ(lab.invert_left, file.invert_left);
   EXPECT_EQ(lab.invert_right, file.invert_right);
   EXPECT_EQ(lab.marker_offset_m, file.marker_offset_m);
+  EXPECT_EQ(lab.marker_radius_m, file.marker_radius_m);
+  EXPECT_EQ(lab.marker_radius_m, 0.06);
   EXPECT_EQ(lab_params.robot.marker_height_m(), file.marker_offset_m.z());
   // A marker off base_link's origin is refused: the rendered mast stands there.
   LabRobot off = test_robot();

@@ -45,6 +45,9 @@ struct RobotParams {
   bool invert_right = true;  // the lab robot's right encoder counts backwards going forward
   // base_link -> marker (the coloured head the cameras see), in base_link.
   Eigen::Vector3d marker_offset_m{0.0, 0.0, 1.65};
+  // The marker is a sphere of this radius (its image centroid lies off the projected centre, which
+  // the triangulator and the localizer correct); 0: a flat marker.
+  double marker_radius_m = 0.0;
   WheelNoise noise;
 
   /// Wheel travel per encoder tick (m): 2 pi wheel_radius_m / ticks_per_rev.
@@ -53,7 +56,7 @@ struct RobotParams {
 };
 
 // Reads robot.yaml: ticks_per_rev, wheel_radius_m, axle_length_m, invert_left, invert_right,
-// marker_height_m, optional marker_offset_x_m / marker_offset_y_m, optional
+// marker_height_m, optional marker_offset_x_m / marker_offset_y_m / marker_radius_m, optional
 // slip_variance_m2_per_m, wheel_scale_std, wheel_scale_random_walk_per_sqrt_m,
 // random_slip_variance_m2_per_m. Missing optional keys keep the defaults above; a missing required key or
 // an invalid value throws std::runtime_error naming the file and the key.

@@ -65,8 +65,8 @@ struct LabRobot {
 
   // The marker: a coloured sphere on a mast, centre at drive.marker_offset_m in base_link.
   double marker_height_m() const { return drive.marker_offset_m.z(); }
-  double marker_radius_m = 0.06;
-  Eigen::Vector3d marker_bgr{40.0, 200.0, 40.0};  // bright green (orange is the reference points')
+  double marker_radius_m() const { return drive.marker_radius_m; }  // robot.yaml's marker_radius_m
+  Eigen::Vector3d marker_bgr{40.0, 200.0, 40.0};                    // bright green (orange is the reference points')
   // Body for rendering and occlusion (base_link at the floor under the axle centre).
   double base_length_m = 0.30;
   double base_width_m = 0.28;
