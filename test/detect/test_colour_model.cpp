@@ -55,6 +55,17 @@ int best_camera(const sim::Lab& lab, double t) {
   return best;
 }
 
+// The head class learned at 1 s (before the step) from an 81 px box around the marker in the camera
+// that sees it best; an empty class when no camera sees it.
+mcl::detect::LearnedColour learned_before_the_step(const sim::Lab& lab) {
+  const int cam0 = best_camera(lab, 1.0);
+  if (cam0 < 0) return {};
+  const Eigen::Vector2d uv0 = *lab.project(cam0, lab.marker_position(1.0));
+  return mcl::detect::learn_colour_class(
+      jpeg_frame(lab, cam0, 1.0), cv::Rect(static_cast<int>(uv0.x()) - 40, static_cast<int>(uv0.y()) - 40, 81, 81), {},
+      "head", 1);
+}
+
 }  // namespace
 
 TEST(ColourModel, LearnsTheMarkerFromARoiAndRejectsTheRoom) {
@@ -129,13 +140,8 @@ TEST(ColourModel, ClassesFileRoundTripIsAtomicWithBackup) {
 TEST(ColourModel, TrackerRecoversWithinOneSecondOfALightStepTheLearnedClassDoesNotSurvive) {
   const sim::Lab& lab = step_lab();
   const auto& a = lab.config().appearance;
-  // Learn at 1 s (before the step).
-  const int cam0 = best_camera(lab, 1.0);
-  ASSERT_GE(cam0, 0);
-  const Eigen::Vector2d uv0 = *lab.project(cam0, lab.marker_position(1.0));
-  const auto learned = mcl::detect::learn_colour_class(
-      jpeg_frame(lab, cam0, 1.0), cv::Rect(static_cast<int>(uv0.x()) - 40, static_cast<int>(uv0.y()) - 40, 81, 81), {},
-      "head", 1);
+  const auto learned = learned_before_the_step(lab);
+  ASSERT_FALSE(learned.colour.class_name.empty());
   mcl::detect::BlobDetectorParams bp;
   ColourTracker tracker(learned.colour);
   // 10 fps from 2 s to 5 s: a frame counts as found when a blob of the class lies within 3 px of
@@ -191,12 +197,8 @@ TEST(ColourModel, TrackerRecoversWithinOneSecondOfALightStepTheLearnedClassDoesN
 TEST(ColourFeedback, TheGatesAnswersBringTheClassBackWithinOneSecondOfALightStep) {
   const sim::Lab& lab = step_lab();
   const auto& a = lab.config().appearance;
-  const int cam0 = best_camera(lab, 1.0);
-  ASSERT_GE(cam0, 0);
-  const Eigen::Vector2d uv0 = *lab.project(cam0, lab.marker_position(1.0));
-  const auto learned = mcl::detect::learn_colour_class(
-      jpeg_frame(lab, cam0, 1.0), cv::Rect(static_cast<int>(uv0.x()) - 40, static_cast<int>(uv0.y()) - 40, 81, 81), {},
-      "head", 1);
+  const auto learned = learned_before_the_step(lab);
+  ASSERT_FALSE(learned.colour.class_name.empty());
   mcl::detect::ColourFeedback feedback(learned.colour);
   mcl::detect::BlobDetectorParams bp;
   bp.half_resolution = true;
