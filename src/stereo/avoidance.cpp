@@ -72,67 +72,74 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
   area &= image;
   if (area.width < 3 || area.height < 3)
     throw std::invalid_argument("avoidance grid: the grid area is smaller than 3x3 pixels");
-
   AvoidanceResult r;
   r.threat_distance_m = params_.threat_distance_m;
+  for (int i = 0; i < 9; ++i) {
+    r.cells[i] = grid_cell(area, i);
+    measure_cell(disparity, i, r);
+  }
+  choose_cell(r);
+  return r;
+}
+
+void AvoidanceGrid::measure_cell(const cv::Mat& disparity, int i, AvoidanceResult& r) {
   // Compare in disparity space: no division per pixel.
   const double offset = geometry_.disparity_offset_px();
   const float threat_disparity = static_cast<float>(geometry_.disparity_px(params_.threat_distance_m));
   const double fb = geometry_.fx * geometry_.baseline_m;
-  for (int i = 0; i < 9; ++i) {
-    const cv::Rect cell = grid_cell(area, i);
-    r.cells[i] = cell;
-    long valid = 0, near = 0, ground = 0;
-    // Disparities in 1/16 px bins (SGBM's own resolution) up to kMaxBin; larger ones share the last bin.
-    constexpr int kMaxBin = 16 * 512;
-    histogram_.assign(kMaxBin + 1, 0);
-    for (int y = cell.y; y < cell.y + cell.height; ++y) {
-      const float* d = disparity.ptr<float>(y);
-      // Height above the floor of pixel (x, y) at depth Z: Z * (n . ray(x, y)) + offset, with
-      // n . ray linear in x: row_a + row_b * x.
-      const double row_a = ground_ ? ground_->normal[1] * (y - geometry_.cy) / geometry_.fy + ground_->normal[2] -
-                                         ground_->normal[0] * geometry_.cx / geometry_.fx
-                                   : 0.0;
-      const double row_b = ground_ ? ground_->normal[0] / geometry_.fx : 0.0;
-      for (int x = cell.x; x < cell.x + cell.width; ++x) {
-        const float v = d[x];
-        if (!std::isfinite(v)) continue;  // NaN / inf: no measurement
-        ++valid;
-        if (ground_ && v > offset) {
-          const double z = fb / (v - offset);
-          if (z * (row_a + row_b * x) + ground_->offset_m < params_.min_obstacle_height_m) {
-            ++ground;
-            continue;
-          }
-        }
-        near += v > threat_disparity;
-        const int bin = v <= 0 ? 0 : std::min(kMaxBin, static_cast<int>(v * 16.0f));
-        ++histogram_[bin];
-      }
-    }
-    float max_d = -std::numeric_limits<float>::infinity();
-    if (valid) {
-      // Walk down from the largest disparity until the allowed share of near outliers is used up.
-      const long allowed = static_cast<long>(params_.nearest_percentile * valid);
-      long seen = 0;
-      for (int bin = kMaxBin; bin >= 0; --bin) {
-        seen += histogram_[bin];
-        if (seen > allowed) {
-          max_d = bin / 16.0f;
-          break;
+  const cv::Rect cell = r.cells[i];
+  long valid = 0, near = 0, ground = 0;
+  // Disparities in 1/16 px bins (SGBM's own resolution) up to kMaxBin; larger ones share the last bin.
+  constexpr int kMaxBin = 16 * 512;
+  histogram_.assign(kMaxBin + 1, 0);
+  for (int y = cell.y; y < cell.y + cell.height; ++y) {
+    const float* d = disparity.ptr<float>(y);
+    // Height above the floor of pixel (x, y) at depth Z: Z * (n . ray(x, y)) + offset, with
+    // n . ray linear in x: row_a + row_b * x.
+    const double row_a = ground_ ? ground_->normal[1] * (y - geometry_.cy) / geometry_.fy + ground_->normal[2] -
+                                       ground_->normal[0] * geometry_.cx / geometry_.fx
+                                 : 0.0;
+    const double row_b = ground_ ? ground_->normal[0] / geometry_.fx : 0.0;
+    for (int x = cell.x; x < cell.x + cell.width; ++x) {
+      const float v = d[x];
+      if (!std::isfinite(v)) continue;  // NaN / inf: no measurement
+      ++valid;
+      if (ground_ && v > offset) {
+        const double z = fb / (v - offset);
+        if (z * (row_a + row_b * x) + ground_->offset_m < params_.min_obstacle_height_m) {
+          ++ground;
+          continue;
         }
       }
+      near += v > threat_disparity;
+      const int bin = v <= 0 ? 0 : std::min(kMaxBin, static_cast<int>(v * 16.0f));
+      ++histogram_[bin];
     }
-    const long total = static_cast<long>(cell.area());
-    r.valid_fraction[i] = static_cast<float>(valid) / static_cast<float>(total);
-    r.occupancy[i] = valid ? static_cast<float>(near) / static_cast<float>(valid) : 0.0f;
-    r.ground_fraction[i] = valid ? static_cast<float>(ground) / static_cast<float>(valid) : 0.0f;
-    r.nearest_m[i] =
-        valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d)) : std::numeric_limits<float>::infinity();
-    if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold)
-      r.threat = true;
   }
+  float max_d = -std::numeric_limits<float>::infinity();
+  if (valid) {
+    // Walk down from the largest disparity until the allowed share of near outliers is used up.
+    const long allowed = static_cast<long>(params_.nearest_percentile * valid);
+    long seen = 0;
+    for (int bin = kMaxBin; bin >= 0; --bin) {
+      seen += histogram_[bin];
+      if (seen > allowed) {
+        max_d = bin / 16.0f;
+        break;
+      }
+    }
+  }
+  const long total = static_cast<long>(cell.area());
+  r.valid_fraction[i] = static_cast<float>(valid) / static_cast<float>(total);
+  r.occupancy[i] = valid ? static_cast<float>(near) / static_cast<float>(valid) : 0.0f;
+  r.ground_fraction[i] = valid ? static_cast<float>(ground) / static_cast<float>(valid) : 0.0f;
+  r.nearest_m[i] =
+      valid && max_d > offset ? static_cast<float>(geometry_.depth_m(max_d)) : std::numeric_limits<float>::infinity();
+  if (r.valid_fraction[i] >= params_.min_valid_fraction && r.occupancy[i] > params_.occupancy_threshold)
+    r.threat = true;
+}
 
+void AvoidanceGrid::choose_cell(AvoidanceResult& r) {
   // Least occupied known cell; ties go to the cell nearest the centre (the smallest manoeuvre).
   auto known = [&](int i) { return r.valid_fraction[i] >= params_.min_valid_fraction; };
   auto centre_distance = [](int i) { return std::abs(i % 3 - 1) + std::abs(i / 3 - 1); };
@@ -158,7 +165,6 @@ AvoidanceResult AvoidanceGrid::update(const cv::Mat& disparity, cv::Rect area) {
   // Centre of the pixel rectangle [x0, x1) in pixel-centre coordinates.
   r.yaw_rad = yaw_to_pixel(geometry_, c.x + (c.width - 1) / 2.0);
   r.pitch_rad = pitch_to_pixel(geometry_, c.y + (c.height - 1) / 2.0);
-  return r;
 }
 
 cv::Mat draw_avoidance(const cv::Mat& disparity, const AvoidanceResult& result, float max_disparity_px) {

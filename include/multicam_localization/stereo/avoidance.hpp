@@ -99,6 +99,12 @@ class AvoidanceGrid {
   int previous_cell_ = -1;
   std::optional<GroundPlane> ground_;
   std::vector<int> histogram_;  // disparity histogram of one cell, 1/16 px bins
+
+  /// Cell i's valid, ground and near shares and its nearest depth into r; flags a threat.
+  void measure_cell(const cv::Mat& disparity, int i, AvoidanceResult& r);
+  /// The least occupied known cell (ties: nearest the centre; the previous one unless another is
+  /// better by switch_margin), and the heading to it.
+  void choose_cell(AvoidanceResult& r);
 };
 
 }  // namespace mcl::stereo
