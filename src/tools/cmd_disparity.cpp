@@ -16,12 +16,10 @@ namespace {
 
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
-int run_disparity(const mcl::tools::ParsedArgs& args) {
-  const auto& pos = args.positional();
-  if (pos.size() != 2) throw mcl::tools::UsageError("expects two images: LEFT RIGHT");
-  const std::string out_path = args.require("out");
-  // The defaults are MatcherParams{}'s, the stereo_avoidance node's (cfg/StereoAvoidance.cfg):
-  // 3WAY at half resolution with WLS, so the tool measures the pipeline the node runs.
+// The matcher's parameters from the options; MatcherParams{}'s defaults are the stereo_avoidance
+// node's (cfg/StereoAvoidance.cfg): 3WAY at half resolution with WLS, so the tool measures the
+// pipeline the node runs.
+mcl::stereo::MatcherParams matcher_params(const mcl::tools::ParsedArgs& args) {
   mcl::stereo::MatcherParams p;
   if (args.flag("wls") && args.flag("no-wls")) throw mcl::tools::UsageError("--wls and --no-wls: pick one");
   if (args.flag("no-wls")) p.wls = false;
@@ -38,6 +36,34 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   p.wls_lambda = args.get_double("lambda", p.wls_lambda);
   p.wls_sigma = args.get_double("sigma", p.wls_sigma);
   if (const std::string why = p.validate(); !why.empty()) throw mcl::tools::UsageError(why);
+  return p;
+}
+
+// The avoidance grid on the disparity, as the node runs it (threat distance from the options).
+nlohmann::json avoidance_json(const mcl::tools::ParsedArgs& args, const mcl::stereo::Rectifier& rectifier,
+                              const mcl::stereo::DisparityResult& result) {
+  mcl::stereo::AvoidanceParams ap;
+  ap.threat_distance_m = args.get_double("threat-distance", ap.threat_distance_m);
+  if (const std::string why = ap.validate(); !why.empty()) throw mcl::tools::UsageError(why);
+  mcl::stereo::AvoidanceGrid grid(rectifier.geometry(), ap);
+  const auto a = grid.update(result.disparity, result.valid_roi);
+  nlohmann::json nearest = nlohmann::json::array();
+  for (float v : a.nearest_m) nearest.push_back(finite_or_null(v));
+  return {{"threat", a.threat},
+          {"threat_distance_m", a.threat_distance_m},
+          {"chosen_cell", a.chosen_cell},
+          {"yaw_rad", a.yaw_rad},
+          {"pitch_rad", a.pitch_rad},
+          {"occupancy", a.occupancy},
+          {"valid_fraction", a.valid_fraction},
+          {"nearest_m", nearest}};
+}
+
+int run_disparity(const mcl::tools::ParsedArgs& args) {
+  const auto& pos = args.positional();
+  if (pos.size() != 2) throw mcl::tools::UsageError("expects two images: LEFT RIGHT");
+  const std::string out_path = args.require("out");
+  const mcl::stereo::MatcherParams p = matcher_params(args);
 
   const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED),
                 right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
@@ -92,21 +118,7 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
                            {"evaluated", s.evaluated}};
   }
   if (args.has("calib")) {
-    mcl::stereo::AvoidanceParams ap;
-    ap.threat_distance_m = args.get_double("threat-distance", ap.threat_distance_m);
-    if (const std::string why = ap.validate(); !why.empty()) throw mcl::tools::UsageError(why);
-    mcl::stereo::AvoidanceGrid grid(rectifier.geometry(), ap);
-    const auto a = grid.update(result.disparity, result.valid_roi);
-    nlohmann::json nearest = nlohmann::json::array();
-    for (float v : a.nearest_m) nearest.push_back(finite_or_null(v));
-    out["avoidance"] = {{"threat", a.threat},
-                        {"threat_distance_m", a.threat_distance_m},
-                        {"chosen_cell", a.chosen_cell},
-                        {"yaw_rad", a.yaw_rad},
-                        {"pitch_rad", a.pitch_rad},
-                        {"occupancy", a.occupancy},
-                        {"valid_fraction", a.valid_fraction},
-                        {"nearest_m", nearest}};
+    out["avoidance"] = avoidance_json(args, rectifier, result);
   } else {
     out["avoidance"] = nullptr;
     out["avoidance_note"] = "needs --calib (depths come from the rectified focal length and baseline)";
