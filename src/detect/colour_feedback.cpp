@@ -48,24 +48,24 @@ bool ColourFeedback::answer(double stamp_s, const std::optional<Eigen::Vector2d>
     return false;
   }
   const ColourClass before = tracker_.current();
+  const Frame f = std::move(*frame);
+  frames_.erase(frame);  // one answer per frame
   if (!accepted_px) {
     tracker_.missed();
     ++counts_.missed;
-  } else {
-    const Crop* crop = nullptr;
-    for (const auto& c : frame->crops)
-      if ((c.pixel_full - *accepted_px).norm() < kMatchDistanceFullPx) crop = &c;
-    if (!crop) {
-      ++counts_.unmatched;
-      frames_.erase(frame);
-      return false;
-    }
-    const cv::Point local(static_cast<int>(std::lround(accepted_px->x() / frame->factor)) - crop->top_left.x,
-                          static_cast<int>(std::lround(accepted_px->y() / frame->factor)) - crop->top_left.y);
-    tracker_.accepted(blob_pixels(crop->bgr, tracker_.current(), local, std::max(crop->bgr.cols, crop->bgr.rows)));
-    ++counts_.accepted;
+    return !same_class(before, tracker_.current());
   }
-  frames_.erase(frame);  // one answer per frame
+  const auto crop = std::find_if(f.crops.rbegin(), f.crops.rend(), [&](const Crop& c) {
+    return (c.pixel_full - *accepted_px).norm() < kMatchDistanceFullPx;
+  });
+  if (crop == f.crops.rend()) {
+    ++counts_.unmatched;
+    return false;
+  }
+  const cv::Point local(static_cast<int>(std::lround(accepted_px->x() / f.factor)) - crop->top_left.x,
+                        static_cast<int>(std::lround(accepted_px->y() / f.factor)) - crop->top_left.y);
+  tracker_.accepted(blob_pixels(crop->bgr, tracker_.current(), local, std::max(crop->bgr.cols, crop->bgr.rows)));
+  ++counts_.accepted;
   return !same_class(before, tracker_.current());
 }
 

@@ -51,7 +51,7 @@ class AprilTagDetectorNodelet : public ReconfigurableDetectorNodelet<detect::Apr
     }
   }
 
-  void published(const detect::ObservationSet& set, const std_msgs::Header& header) override {
+  void published(const detect::ObservationSet& set, const std_msgs::Header& header, const cv::Mat&, int) override {
     std::optional<camera::PinholeCamera> camera;
     {
       std::lock_guard<std::mutex> lock(mutex_);

@@ -81,11 +81,11 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
     }
   }
 
-  void published(const detect::ObservationSet& set, const std_msgs::Header& header) override {
+  void published(const detect::ObservationSet& set, const std_msgs::Header& header, const cv::Mat& image,
+                 int factor) override {
     if (!feedback_) return;
     std::lock_guard<std::mutex> lock(feedback_mutex_);
-    if (!pending_image_.empty()) feedback_->remember(header.stamp.toSec(), pending_image_, pending_factor_, set);
-    pending_image_.release();
+    feedback_->remember(header.stamp.toSec(), image, factor, set);
   }
 
   void add_diagnostics(diagnostic_updater::DiagnosticStatusWrapper& stat) const override {
@@ -197,12 +197,6 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
         last_copy_ = now;
       }
     }
-    if (feedback_) {
-      // Kept until published() hands it, with the frame's stamp, to the feedback (which crops it).
-      std::lock_guard<std::mutex> lock(feedback_mutex_);
-      pending_image_ = image;
-      pending_factor_ = factor;
-    }
     std::lock_guard<std::mutex> lock(mutex_);
     if (factor != 1) return detector_->detect_reduced(image, factor, full);
     return detector_->detect(image);
@@ -226,8 +220,6 @@ class BlobDetectorNodelet : public ReconfigurableDetectorNodelet<detect::BlobDet
   mutable std::mutex feedback_mutex_;  // taken after mutex_ when both are held
   std::unique_ptr<detect::ColourFeedback> feedback_;
   ros::Subscriber answer_sub_;
-  cv::Mat pending_image_;
-  int pending_factor_ = 1;
 };
 
 }  // namespace mcl::nodelets

@@ -40,8 +40,10 @@ class DetectorNodelet : public nodelet::Nodelet {
   virtual std::string wanted_encoding() const { return sensor_msgs::image_encodings::BGR8; }
   // Scale denominator for the JPEG decode of image_raw/compressed (1, 2, 4, 8).
   virtual int decode_scale() const { return 1; }
-  // Called after each Observations message went out (e.g. to broadcast tag poses).
-  virtual void published(const detect::ObservationSet&, const std_msgs::Header&) {}
+  // Called after each Observations message went out (e.g. to broadcast tag poses), with the image
+  // run() saw (reduced by factor; it may share the message's buffer: copy what is kept).
+  virtual void published(const detect::ObservationSet&, const std_msgs::Header&, const cv::Mat& /*image*/,
+                         int /*factor*/) {}
   // Detector-specific values for the node's diagnostics status.
   virtual void add_diagnostics(diagnostic_updater::DiagnosticStatusWrapper&) const {}
 
@@ -141,7 +143,7 @@ class DetectorNodelet : public nodelet::Nodelet {
     auto msg = boost::make_shared<multicam_localization::Observations>(ros_glue::to_observations_msg(set));
     msg->header.stamp = header.stamp;  // exact, not through a double
     pub_.publish(msg);
-    published(set, header);
+    published(set, header, image, factor);
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       ++frames_;
