@@ -114,27 +114,24 @@ struct PnpPoints {
   std::vector<cv::Point2d> img;
 };
 
-// RANSAC (options.ransac) picks the inliers; the chosen OpenCV solver (auto: IPPE for coplanar
-// points, else SQPnP) gives the best of its candidates, refined by LM when asked. Sets
-// result.method and fills points with the inliers.
-void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOptions& options, int rank, PnpResult& result,
-                      std::vector<int>& inliers, PnpPoints& points, cv::Mat& rvec, cv::Mat& tvec) {
-  if (options.ransac) {
-    std::vector<int> ransac_inliers;
-    if (!cv::solvePnPRansac(all.obj, all.img, cam.K, cam.D, rvec, tvec, false, options.ransac_iterations,
-                            static_cast<float>(options.ransac_threshold_px), options.ransac_confidence, ransac_inliers,
-                            cv::SOLVEPNP_EPNP) ||
-        ransac_inliers.size() < 4) {
-      throw std::runtime_error("PnP RANSAC found no consensus of 4 or more points within " +
-                               std::to_string(options.ransac_threshold_px) +
-                               " px: check the point numbering and the camera intrinsics");
-    }
-    inliers = ransac_inliers;
+// RANSAC's consensus replaces `inliers`; throws when it has fewer than 4 points.
+void select_ransac_inliers(const PnpPoints& all, const CvCamera& cam, const PnpOptions& options,
+                           std::vector<int>& inliers, cv::Mat& rvec, cv::Mat& tvec) {
+  std::vector<int> consensus;
+  if (!cv::solvePnPRansac(all.obj, all.img, cam.K, cam.D, rvec, tvec, false, options.ransac_iterations,
+                          static_cast<float>(options.ransac_threshold_px), options.ransac_confidence, consensus,
+                          cv::SOLVEPNP_EPNP) ||
+      consensus.size() < 4) {
+    throw std::runtime_error("PnP RANSAC found no consensus of 4 or more points within " +
+                             std::to_string(options.ransac_threshold_px) +
+                             " px: check the point numbering and the camera intrinsics");
   }
-  for (int i : inliers) {
-    points.obj.push_back(all.obj[i]);
-    points.img.push_back(all.img[i]);
-  }
+  inliers = consensus;
+}
+
+// The OpenCV solver flag for options.method (auto: IPPE for coplanar points, else SQPnP); sets
+// result.method to its name.
+int pnp_solver_flag(const PnpOptions& options, int rank, PnpResult& result) {
   PnpMethod method = options.method;
   if (method == PnpMethod::kAuto) method = rank == 1 ? PnpMethod::kIppe : PnpMethod::kSqpnp;
   if (method == PnpMethod::kIppe && rank != 1) {
@@ -160,7 +157,12 @@ void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOption
       break;
   }
   if (options.ransac) result.method = "ransac+" + result.method;
-  // solvePnPGeneric returns every candidate (IPPE gives two for planar targets): keep the best.
+  return flag;
+}
+
+// solvePnPGeneric returns every candidate (IPPE gives two for planar targets): keeps the best in
+// rvec, tvec.
+void best_pnp_candidate(const PnpPoints& points, const CvCamera& cam, int flag, cv::Mat& rvec, cv::Mat& tvec) {
   std::vector<cv::Mat> rvecs, tvecs;
   cv::Mat errs;
   // ITERATIVE alone starts from a DLT that needs many points: start it from EPnP (the seed's
@@ -175,6 +177,20 @@ void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOption
   }
   rvec = rvecs[best];
   tvec = tvecs[best];
+}
+
+// RANSAC (options.ransac) picks the inliers; the chosen OpenCV solver (auto: IPPE for coplanar
+// points, else SQPnP) gives the best of its candidates, refined by LM when asked. Sets
+// result.method and fills points with the inliers.
+void initial_pnp_pose(const PnpPoints& all, const CvCamera& cam, const PnpOptions& options, int rank, PnpResult& result,
+                      std::vector<int>& inliers, PnpPoints& points, cv::Mat& rvec, cv::Mat& tvec) {
+  if (options.ransac) select_ransac_inliers(all, cam, options, inliers, rvec, tvec);
+  for (int i : inliers) {
+    points.obj.push_back(all.obj[i]);
+    points.img.push_back(all.img[i]);
+  }
+  const int flag = pnp_solver_flag(options, rank, result);
+  best_pnp_candidate(points, cam, flag, rvec, tvec);
   if (flag == cv::SOLVEPNP_ITERATIVE)
     cv::solvePnP(points.obj, points.img, cam.K, cam.D, rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
   if (options.refine_lm) {

@@ -105,6 +105,57 @@ CameraSolution solve_points(const cv::Mat& bgr, const camera::CameraCalibration&
   return out;
 }
 
+// How far (RMS, px) `pose` puts reference points 1, 2, 3 from their nearest blobs.
+double rms_to_nearest_blobs_px(const camera::PinholeCamera& cam, const PnpResult& pose,
+                               const std::vector<Eigen::Vector3d>& p123, const std::vector<Eigen::Vector2d>& blobs) {
+  double ss = 0;
+  for (const auto& p : p123) {
+    const auto uv = cam.project(pose.T_camera_map * p);
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& b : blobs) {
+      if (uv) nearest = std::min(nearest, (b - *uv).norm());
+    }
+    ss += nearest * nearest;
+  }
+  return std::sqrt(ss / 3.0);
+}
+
+// The best of the grid's numberings (its pixels and pose), and the runner-up's RMS to tell an
+// ambiguous board.
+struct BoardNumbering {
+  double best_rms_px = std::numeric_limits<double>::infinity();
+  double second_rms_px = std::numeric_limits<double>::infinity();
+  std::vector<Eigen::Vector2d> pixels;
+  PnpResult pose;
+};
+
+// Each symmetry of the detected grid numbers the board differently, and each gives an equally
+// good board-only PnP (the board rotated 180 degrees is seen from the opposite side of the room):
+// the right one is the one whose pose puts points 1, 2, 3 on blobs.
+BoardNumbering number_board_by_blobs(const std::vector<cv::Point2f>& corners, const BoardSpec& board,
+                                     const std::vector<Eigen::Vector3d>& map_points,
+                                     const std::vector<Eigen::Vector3d>& p123,
+                                     const std::vector<Eigen::Vector2d>& blobs, const camera::CameraCalibration& calib,
+                                     const PnpOptions& pnp) {
+  BoardNumbering n;
+  const auto cam = calib.pinhole();
+  for (const auto& px : board_grid_symmetries(corners, board.cols, board.rows, board)) {
+    PnpResult pose;
+    try {
+      pose = solve_pnp(map_points, px, calib, pnp);
+    } catch (const std::exception&) {
+      continue;
+    }
+    const double rms = rms_to_nearest_blobs_px(cam, pose, p123, blobs);
+    if (rms < n.best_rms_px) {
+      n.second_rms_px = n.best_rms_px, n.best_rms_px = rms, n.pixels = px, n.pose = pose;
+    } else {
+      n.second_rms_px = std::min(n.second_rms_px, rms);
+    }
+  }
+  return n;
+}
+
 CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& calib, const ExtrinsicInputs& in) {
   if (!in.reference.has_board) {
     throw std::invalid_argument("method board needs a 'board' section in the reference points file");
@@ -125,47 +176,20 @@ CameraSolution solve_board(const cv::Mat& bgr, const camera::CameraCalibration& 
   const auto map_points =
       floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
   const std::vector<Eigen::Vector3d> p123{in.reference.point(1), in.reference.point(2), in.reference.point(3)};
-  // Each symmetry of the detected grid numbers the board differently, and each gives an equally
-  // good board-only PnP (the board rotated 180 degrees is seen from the opposite side of the room):
-  // the right one is the one whose pose puts points 1, 2, 3 on blobs.
-  double best = std::numeric_limits<double>::infinity(), second = best;
-  std::vector<Eigen::Vector2d> best_px;
-  const auto cam = calib.pinhole();
-  for (const auto& px : board_grid_symmetries(*corners, fb.board.cols, fb.board.rows, fb.board)) {
-    PnpResult pose;
-    try {
-      pose = solve_pnp(map_points, px, calib, in.pnp);
-    } catch (const std::exception&) {
-      continue;
-    }
-    double ss = 0;
-    for (const auto& p : p123) {
-      const auto uv = cam.project(pose.T_camera_map * p);
-      double nearest = std::numeric_limits<double>::infinity();
-      for (const auto& b : blobs) {
-        if (uv) nearest = std::min(nearest, (b - *uv).norm());
-      }
-      ss += nearest * nearest;
-    }
-    const double rms = std::sqrt(ss / 3.0);
-    if (rms < best) {
-      second = best, best = rms, best_px = px, out.pose = pose;
-    } else {
-      second = std::min(second, rms);
-    }
-  }
-  if (best_px.empty() || !(best <= in.max_numbering_rms_px)) {
+  const BoardNumbering numbering = number_board_by_blobs(*corners, fb.board, map_points, p123, blobs, calib, in.pnp);
+  if (numbering.pixels.empty() || !(numbering.best_rms_px <= in.max_numbering_rms_px)) {
     throw std::runtime_error("no numbering of the board puts reference points 1, 2, 3 on blobs (best " +
-                             std::to_string(best) +
+                             std::to_string(numbering.best_rms_px) +
                              " px): check the board section (size, first_corner_offset_m)"
                              " and that points 1, 2, 3 are visible");
   }
-  if (!(second > 2.0 * best)) {
+  if (!(numbering.second_rms_px > 2.0 * numbering.best_rms_px)) {
     throw std::runtime_error(
         "the board's numbering is ambiguous (two orientations put points 1, 2, 3 on blobs):"
         " place the points so they are not symmetric about the board");
   }
-  for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], best_px[i], in.board_corner_sigma_px);
+  out.pose = numbering.pose;
+  for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], numbering.pixels[i], in.board_corner_sigma_px);
   out.board_corners_used = static_cast<int>(map_points.size());
   return out;
 }
@@ -186,6 +210,88 @@ CameraSolution solve_tags(const cv::Mat& bgr, const camera::CameraCalibration& c
   return out;
 }
 
+// The first pose (from the tags) numbers every visible blob: each reference point takes the
+// nearest blob to where the pose projects it.
+void add_points_by_pose(const Blobs& blobs, const camera::CameraCalibration& calib, const ExtrinsicInputs& in,
+                        const geometry::Transform& T_camera_map, CameraSolution& out) {
+  const auto cam = calib.pinhole();
+  const double gate_px = 2.0 * in.max_numbering_rms_px;
+  std::vector<int> owner(blobs.px.size(), -1);
+  std::vector<int> blob_of_point(in.reference.points_map.size(), -1);
+  for (size_t i = 0; i < in.reference.points_map.size(); ++i) {
+    const auto uv = cam.project(T_camera_map * in.reference.points_map[i]);
+    if (!uv) continue;
+    double best = gate_px;
+    for (size_t b = 0; b < blobs.px.size(); ++b) {
+      const double d = (blobs.px[b] - *uv).norm();
+      if (d < best) best = d, blob_of_point[i] = static_cast<int>(b);
+    }
+  }
+  for (size_t i = 0; i < blob_of_point.size(); ++i) {
+    if (blob_of_point[i] < 0) continue;
+    // A blob claimed by two points is ambiguous: use neither.
+    if (std::count(blob_of_point.begin(), blob_of_point.end(), blob_of_point[i]) > 1) continue;
+    add(out, in.reference.points_map[i], blobs.px[blob_of_point[i]], blobs.sigma_px[blob_of_point[i]]);
+    ++out.reference_points_used;
+  }
+}
+
+// Without tags every reference point must be seen, numbered by PnP consistency; returns the pose
+// that numbered them.
+geometry::Transform add_points_by_association(const Blobs& blobs, const camera::CameraCalibration& calib,
+                                              const ExtrinsicInputs& in, CameraSolution& out) {
+  const auto assoc = associate_reference_points(in.reference.points_map, blobs.px, calib, in.max_numbering_rms_px);
+  for (size_t i = 0; i < assoc.blob_of_point.size(); ++i) {
+    add(out, in.reference.points_map[i], blobs.px[assoc.blob_of_point[i]], blobs.sigma_px[assoc.blob_of_point[i]]);
+  }
+  out.reference_points_used = static_cast<int>(assoc.blob_of_point.size());
+  return assoc.pose.T_camera_map;
+}
+
+// Search where the first pose puts the board (its outer squares and margin included); empty (the
+// whole image) when part of the board does not project.
+cv::Rect predicted_board_roi(const std::vector<Eigen::Vector3d>& map_points, const BoardSpec& board,
+                             const camera::CameraCalibration& calib, const geometry::Transform& T_camera_map) {
+  const auto cam = calib.pinhole();
+  std::vector<cv::Point2f> predicted;
+  for (const auto& p : map_points) {
+    if (const auto uv = cam.project(T_camera_map * p)) predicted.emplace_back(uv->x(), uv->y());
+  }
+  cv::Rect roi;
+  if (predicted.size() == map_points.size()) {
+    const cv::Rect box = cv::boundingRect(predicted);
+    const int margin = 20 + std::max(box.width / board.cols, box.height / board.rows) * 2;
+    roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);
+  }
+  return roi;
+}
+
+// The floor board's corners numbered by the first pose; a board not found or not where it is
+// configured is a note.
+void add_board_by_pose(const cv::Mat& bgr, const camera::CameraCalibration& calib, const ExtrinsicInputs& in,
+                       const geometry::Transform& T_camera_map, CameraSolution& out) {
+  const auto& fb = in.reference.board;
+  const auto map_points =
+      floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
+  const cv::Rect roi = predicted_board_roi(map_points, fb.board, calib, T_camera_map);
+  const auto corners = find_floor_board(bgr, fb.board, roi);
+  if (!corners) {
+    out.notes.push_back("no " + board_name(fb.board) + " board found");
+    return;
+  }
+  double rms = 0;
+  if (const auto px =
+          number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_camera_map, &rms)) {
+    for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], (*px)[i], in.board_corner_sigma_px);
+    out.board_corners_used = static_cast<int>(map_points.size());
+  } else {
+    out.notes.push_back("the " + board_name(fb.board) +
+                        " board was found but does not match its configured place"
+                        " (first pose predicts it " +
+                        std::to_string(rms) + " px away): check the board section");
+  }
+}
+
 CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& calib, const ExtrinsicInputs& in) {
   CameraSolution out;
   const auto blobs = find_blobs(bgr, in);
@@ -195,67 +301,12 @@ CameraSolution solve_all(const cv::Mat& bgr, const camera::CameraCalibration& ca
   if (out.tag_corners_used > 0) {
     // The tags give a first pose without any numbering; it numbers every visible blob.
     T_camera_map = solve_pnp(out.points_map, out.pixels, calib, in.pnp).T_camera_map;
-    const auto cam = calib.pinhole();
-    const double gate_px = 2.0 * in.max_numbering_rms_px;
-    std::vector<int> owner(blobs.px.size(), -1);
-    std::vector<int> blob_of_point(in.reference.points_map.size(), -1);
-    for (size_t i = 0; i < in.reference.points_map.size(); ++i) {
-      const auto uv = cam.project(T_camera_map * in.reference.points_map[i]);
-      if (!uv) continue;
-      double best = gate_px;
-      for (size_t b = 0; b < blobs.px.size(); ++b) {
-        const double d = (blobs.px[b] - *uv).norm();
-        if (d < best) best = d, blob_of_point[i] = static_cast<int>(b);
-      }
-    }
-    for (size_t i = 0; i < blob_of_point.size(); ++i) {
-      if (blob_of_point[i] < 0) continue;
-      // A blob claimed by two points is ambiguous: use neither.
-      if (std::count(blob_of_point.begin(), blob_of_point.end(), blob_of_point[i]) > 1) continue;
-      add(out, in.reference.points_map[i], blobs.px[blob_of_point[i]], blobs.sigma_px[blob_of_point[i]]);
-      ++out.reference_points_used;
-    }
+    add_points_by_pose(blobs, calib, in, T_camera_map, out);
   } else {
     if (!in.reference.tags.empty()) out.notes.push_back("none of the configured tags is visible");
-    const auto assoc = associate_reference_points(in.reference.points_map, blobs.px, calib, in.max_numbering_rms_px);
-    for (size_t i = 0; i < assoc.blob_of_point.size(); ++i) {
-      add(out, in.reference.points_map[i], blobs.px[assoc.blob_of_point[i]], blobs.sigma_px[assoc.blob_of_point[i]]);
-    }
-    out.reference_points_used = static_cast<int>(assoc.blob_of_point.size());
-    T_camera_map = assoc.pose.T_camera_map;
+    T_camera_map = add_points_by_association(blobs, calib, in, out);
   }
-  if (in.reference.has_board) {
-    const auto& fb = in.reference.board;
-    const auto map_points =
-        floor_board_points_map(fb, in.reference.point(1), in.reference.point(2), in.reference.point(3));
-    // Search where the first pose puts the board (its outer squares and margin included).
-    const auto cam = calib.pinhole();
-    std::vector<cv::Point2f> predicted;
-    for (const auto& p : map_points) {
-      if (const auto uv = cam.project(T_camera_map * p)) predicted.emplace_back(uv->x(), uv->y());
-    }
-    cv::Rect roi;
-    if (predicted.size() == map_points.size()) {
-      const cv::Rect box = cv::boundingRect(predicted);
-      const int margin = 20 + std::max(box.width / fb.board.cols, box.height / fb.board.rows) * 2;
-      roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin);
-    }
-    if (const auto corners = find_floor_board(bgr, fb.board, roi)) {
-      double rms = 0;
-      if (const auto px =
-              number_board_by_pose(*corners, fb.board.cols, fb.board.rows, fb, map_points, calib, T_camera_map, &rms)) {
-        for (size_t i = 0; i < map_points.size(); ++i) add(out, map_points[i], (*px)[i], in.board_corner_sigma_px);
-        out.board_corners_used = static_cast<int>(map_points.size());
-      } else {
-        out.notes.push_back("the " + board_name(fb.board) +
-                            " board was found but does not match its configured place"
-                            " (first pose predicts it " +
-                            std::to_string(rms) + " px away): check the board section");
-      }
-    } else {
-      out.notes.push_back("no " + board_name(fb.board) + " board found");
-    }
-  }
+  if (in.reference.has_board) add_board_by_pose(bgr, calib, in, T_camera_map, out);
   out.pose = solve_pnp(out.points_map, out.pixels, calib, in.pnp, out.sigmas_px);
   return out;
 }

@@ -17,32 +17,36 @@ HandEyeMethod hand_eye_method_from_name(const std::string& name) {
   throw std::invalid_argument("unknown hand-eye method '" + name + "': use tsai, park, horaud, andreff or daniilidis");
 }
 
-HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_gripper,
-                                 const std::vector<geometry::Transform>& T_camera_target, HandEyeMethod method) {
-  if (T_base_gripper.size() != T_camera_target.size()) {
-    throw std::invalid_argument("hand-eye: " + std::to_string(T_base_gripper.size()) + " gripper poses but " +
-                                std::to_string(T_camera_target.size()) + " target poses");
-  }
-  const size_t n = T_base_gripper.size();
-  if (n < 3) {
-    throw std::invalid_argument("hand-eye needs at least 3 stations (2 motions), got " + std::to_string(n));
-  }
-  std::vector<cv::Mat> Rg, tg, Rt, tt;
-  for (size_t i = 0; i < n; ++i) {
+namespace {
+
+// The stations as cv::calibrateHandEye takes them: rotations and translations apart.
+struct OpenCvStations {
+  std::vector<cv::Mat> R_base_gripper, t_base_gripper, R_camera_target, t_camera_target;
+};
+
+OpenCvStations opencv_stations(const std::vector<geometry::Transform>& T_base_gripper,
+                               const std::vector<geometry::Transform>& T_camera_target) {
+  OpenCvStations s;
+  for (size_t i = 0; i < T_base_gripper.size(); ++i) {
     if (!T_base_gripper[i].matrix().allFinite() || !T_camera_target[i].matrix().allFinite()) {
       throw std::invalid_argument("hand-eye: station " + std::to_string(i) + " has a non-finite pose");
     }
     cv::Mat m;
     cv::eigen2cv(Eigen::Matrix3d(T_base_gripper[i].linear()), m);
-    Rg.push_back(m.clone());
+    s.R_base_gripper.push_back(m.clone());
     cv::eigen2cv(Eigen::Vector3d(T_base_gripper[i].translation()), m);
-    tg.push_back(m.clone());
+    s.t_base_gripper.push_back(m.clone());
     cv::eigen2cv(Eigen::Matrix3d(T_camera_target[i].linear()), m);
-    Rt.push_back(m.clone());
+    s.R_camera_target.push_back(m.clone());
     cv::eigen2cv(Eigen::Vector3d(T_camera_target[i].translation()), m);
-    tt.push_back(m.clone());
+    s.t_camera_target.push_back(m.clone());
   }
-  // Rotation axes of the gripper motions must not all be parallel, or X is not determined.
+  return s;
+}
+
+// Rotation axes of the gripper motions must not all be parallel, or X is not determined.
+void check_rotation_axes_spread(const std::vector<geometry::Transform>& T_base_gripper) {
+  const size_t n = T_base_gripper.size();
   bool spread = false;
   Eigen::Vector3d first_axis = Eigen::Vector3d::Zero();
   for (size_t i = 0; i + 1 < n && !spread; ++i) {
@@ -59,9 +63,13 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
         "hand-eye: the gripper motions rotate about parallel axes (degenerate): rotate about"
         " at least two different axes");
   }
+}
+
+geometry::Transform solve_opencv_hand_eye(const OpenCvStations& s, HandEyeMethod method) {
   cv::Mat R, t;
   try {
-    cv::calibrateHandEye(Rg, tg, Rt, tt, R, t, static_cast<cv::HandEyeCalibrationMethod>(method));
+    cv::calibrateHandEye(s.R_base_gripper, s.t_base_gripper, s.R_camera_target, s.t_camera_target, R, t,
+                         static_cast<cv::HandEyeCalibrationMethod>(method));
   } catch (const cv::Exception& e) {
     throw std::runtime_error(std::string("hand-eye failed in OpenCV: ") + e.what());
   }
@@ -70,9 +78,13 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
   cv::cv2eigen(R, Re);
   cv::cv2eigen(t, te);
   if (!Re.allFinite() || !te.allFinite()) throw std::runtime_error("hand-eye returned a non-finite result");
-  HandEyeResult result;
-  result.T_gripper_camera = geometry::make_transform(geometry::nearest_rotation(Re), te);
-  // A = G_i^-1 G_j (gripper motion), B = C_i C_j^-1 (camera motion): A X = X B.
+  return geometry::make_transform(geometry::nearest_rotation(Re), te);
+}
+
+// A = G_i^-1 G_j (gripper motion), B = C_i C_j^-1 (camera motion): A X = X B.
+void set_consistency_rms(const std::vector<geometry::Transform>& T_base_gripper,
+                         const std::vector<geometry::Transform>& T_camera_target, HandEyeResult& result) {
+  const size_t n = T_base_gripper.size();
   double sr = 0, st = 0;
   int pairs = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -88,6 +100,25 @@ HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_
   }
   result.rms_rotation_rad = std::sqrt(sr / pairs);
   result.rms_translation_m = std::sqrt(st / pairs);
+}
+
+}  // namespace
+
+HandEyeResult calibrate_hand_eye(const std::vector<geometry::Transform>& T_base_gripper,
+                                 const std::vector<geometry::Transform>& T_camera_target, HandEyeMethod method) {
+  if (T_base_gripper.size() != T_camera_target.size()) {
+    throw std::invalid_argument("hand-eye: " + std::to_string(T_base_gripper.size()) + " gripper poses but " +
+                                std::to_string(T_camera_target.size()) + " target poses");
+  }
+  const size_t n = T_base_gripper.size();
+  if (n < 3) {
+    throw std::invalid_argument("hand-eye needs at least 3 stations (2 motions), got " + std::to_string(n));
+  }
+  const OpenCvStations stations = opencv_stations(T_base_gripper, T_camera_target);
+  check_rotation_axes_spread(T_base_gripper);
+  HandEyeResult result;
+  result.T_gripper_camera = solve_opencv_hand_eye(stations, method);
+  set_consistency_rms(T_base_gripper, T_camera_target, result);
   return result;
 }
 

@@ -41,10 +41,9 @@ void align_2d(std::vector<Eigen::Vector2d>& p, double scale) {
       " the line through points 1 and 2");
 }
 
-}  // namespace
+double height_m(const std::vector<double>& heights_m, int i) { return heights_m.empty() ? 0.0 : heights_m[i]; }
 
-ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m,
-                                              const std::vector<double>& heights_m) {
+void check_distance_matrix_shape(const Eigen::MatrixXd& distances_m, const std::vector<double>& heights_m) {
   const int n = static_cast<int>(distances_m.rows());
   if (n < 3 || distances_m.cols() != n) {
     throw std::invalid_argument("distance matrix must be square with at least 3 points, got " +
@@ -54,9 +53,19 @@ ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m
     throw std::invalid_argument("got " + std::to_string(heights_m.size()) + " heights for " + std::to_string(n) +
                                 " points: give one height per point or none");
   }
-  const auto z = [&](int i) { return heights_m.empty() ? 0.0 : heights_m[i]; };
-  Eigen::MatrixXd H2(n, n);  // squared horizontal distances
-  double scale = 0;
+}
+
+// The measured distances projected on the floor, squared, after checking each entry; scale_m is
+// the largest distance (the collinearity test's length scale).
+struct HorizontalDistances {
+  Eigen::MatrixXd squared_m2;
+  double scale_m = 0;
+};
+
+HorizontalDistances horizontal_distances(const Eigen::MatrixXd& distances_m, const std::vector<double>& heights_m) {
+  const int n = static_cast<int>(distances_m.rows());
+  HorizontalDistances h;
+  h.squared_m2.resize(n, n);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) {
       const double d = distances_m(i, j);
@@ -73,13 +82,18 @@ ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m
         throw std::invalid_argument("points " + std::to_string(i + 1) + " and " + std::to_string(j + 1) +
                                     " coincide (distance 0)");
       }
-      const double dz = z(i) - z(j);
+      const double dz = height_m(heights_m, i) - height_m(heights_m, j);
       const double davg = 0.5 * (d + distances_m(j, i));
-      H2(i, j) = std::max(0.0, davg * davg - dz * dz);
-      scale = std::max(scale, d);
+      h.squared_m2(i, j) = std::max(0.0, davg * davg - dz * dz);
+      h.scale_m = std::max(h.scale_m, d);
     }
   }
-  // Classical MDS: B = -1/2 J H2 J, coordinates from the two largest eigenpairs.
+  return h;
+}
+
+// Classical MDS: B = -1/2 J H2 J, coordinates from the two largest eigenpairs.
+std::vector<Eigen::Vector2d> classical_mds_2d(const Eigen::MatrixXd& H2) {
+  const int n = static_cast<int>(H2.rows());
   const Eigen::MatrixXd J = Eigen::MatrixXd::Identity(n, n) - Eigen::MatrixXd::Constant(n, n, 1.0 / n);
   const Eigen::MatrixXd B = -0.5 * J * H2 * J;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(B);
@@ -89,32 +103,37 @@ ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m
     p[i] = Eigen::Vector2d(eig.eigenvectors()(i, n - 1) * std::sqrt(std::max(0.0, ev[n - 1])),
                            eig.eigenvectors()(i, n - 2) * std::sqrt(std::max(0.0, ev[n - 2])));
   }
-  align_2d(p, scale);
+  return p;
+}
 
-  // Least-squares refinement of the horizontal distances (MDS is exact only for exact data).
-  if (n > 3) {
-    ceres::Problem problem;
-    for (int i = 0; i < n; ++i) problem.AddParameterBlock(p[i].data(), 2);
-    for (int i = 0; i < n; ++i) {
-      for (int j = i + 1; j < n; ++j) {
-        problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<DistanceResidual, 1, 2, 2>(new DistanceResidual(std::sqrt(H2(i, j)))),
-            nullptr, p[i].data(), p[j].data());
-      }
+// Least-squares refinement of the horizontal distances (MDS is exact only for exact data).
+void refine_horizontal_distances(const Eigen::MatrixXd& H2, std::vector<Eigen::Vector2d>& p) {
+  const int n = static_cast<int>(p.size());
+  ceres::Problem problem;
+  for (int i = 0; i < n; ++i) problem.AddParameterBlock(p[i].data(), 2);
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<DistanceResidual, 1, 2, 2>(new DistanceResidual(std::sqrt(H2(i, j)))),
+          nullptr, p[i].data(), p[j].data());
     }
-    problem.SetParameterBlockConstant(p[0].data());  // gauge: point 1 at the origin
-    ceres::Solver::Options opt;
-    opt.max_num_iterations = 100;
-    opt.function_tolerance = 1e-14;
-    opt.parameter_tolerance = 1e-14;
-    ceres::Solver::Summary summary;
-    ceres::Solve(opt, &problem, &summary);
-    align_2d(p, scale);
   }
+  problem.SetParameterBlockConstant(p[0].data());  // gauge: point 1 at the origin
+  ceres::Solver::Options opt;
+  opt.max_num_iterations = 100;
+  opt.function_tolerance = 1e-14;
+  opt.parameter_tolerance = 1e-14;
+  ceres::Solver::Summary summary;
+  ceres::Solve(opt, &problem, &summary);
+}
 
+// The 3D points and how well they reproduce every measured distance.
+ReferenceFrameFit fit_from_floor_points(const Eigen::MatrixXd& distances_m, const std::vector<double>& heights_m,
+                                        const std::vector<Eigen::Vector2d>& p) {
+  const int n = static_cast<int>(p.size());
   ReferenceFrameFit fit;
   double sq = 0;
-  for (int i = 0; i < n; ++i) fit.points.emplace_back(p[i].x(), p[i].y(), z(i));
+  for (int i = 0; i < n; ++i) fit.points.emplace_back(p[i].x(), p[i].y(), height_m(heights_m, i));
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       const double r = distances_m(i, j) - (fit.points[i] - fit.points[j]).norm();
@@ -125,6 +144,21 @@ ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m
   }
   fit.rms_residual_m = std::sqrt(sq / fit.pair_residuals_m.size());
   return fit;
+}
+
+}  // namespace
+
+ReferenceFrameFit points_from_distance_matrix(const Eigen::MatrixXd& distances_m,
+                                              const std::vector<double>& heights_m) {
+  check_distance_matrix_shape(distances_m, heights_m);
+  const HorizontalDistances h = horizontal_distances(distances_m, heights_m);
+  std::vector<Eigen::Vector2d> p = classical_mds_2d(h.squared_m2);
+  align_2d(p, h.scale_m);
+  if (p.size() > 3) {
+    refine_horizontal_distances(h.squared_m2, p);
+    align_2d(p, h.scale_m);
+  }
+  return fit_from_floor_points(distances_m, heights_m, p);
 }
 
 geometry::Transform frame_from_three_points(const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,

@@ -223,6 +223,67 @@ std::optional<EdgeRefinement> refine_centroid_on_edge(const cv::Mat& bgr, const 
   return EdgeRefinement{*c};
 }
 
+// Mean and standard deviation of one component's hue (shifted, see shifted_hue) and saturation.
+struct ComponentSpread {
+  double mean_h, mean_s, sd_h, sd_s;
+};
+
+// `labels` and `hsv_box` are the component's bounding box, k its label.
+ComponentSpread component_spread(const cv::Mat& labels, const cv::Mat& hsv_box, int k, const ColourClass& cls) {
+  double sum_h = 0, sum_s = 0, sum_hh = 0, sum_ss = 0;
+  long count = 0;
+  for (int y = 0; y < hsv_box.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < hsv_box.cols; ++x) {
+      if (l[x] != k) continue;
+      const double h = shifted_hue(px[x][0], cls), s = px[x][1];
+      sum_h += h, sum_s += s, sum_hh += h * h, sum_ss += s * s;
+      ++count;
+    }
+  }
+  ComponentSpread spread;
+  spread.mean_h = sum_h / count;
+  spread.mean_s = sum_s / count;
+  // A floor of one quantization level keeps a perfectly uniform blob from rejecting itself.
+  spread.sd_h = std::max(1.0, std::sqrt(std::max(0.0, sum_hh / count - spread.mean_h * spread.mean_h)));
+  spread.sd_s = std::max(1.0, std::sqrt(std::max(0.0, sum_ss / count - spread.mean_s * spread.mean_s)));
+  return spread;
+}
+
+// The component's pixels within p.z standard deviations of its mean hue and saturation (all of
+// them when p.z <= 0), as a mask of its bounding box.
+cv::Mat refined_component_mask(const cv::Mat& labels, const cv::Mat& hsv_box, int k, const ColourClass& cls,
+                               const BlobDetectorParams& p) {
+  const ComponentSpread spread = component_spread(labels, hsv_box, k, cls);
+  cv::Mat refined = cv::Mat::zeros(hsv_box.size(), CV_8U);
+  for (int y = 0; y < hsv_box.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
+    uchar* r = refined.ptr<uchar>(y);
+    for (int x = 0; x < hsv_box.cols; ++x) {
+      if (l[x] != k) continue;
+      const bool keep = p.z <= 0 || (std::abs(shifted_hue(px[x][0], cls) - spread.mean_h) <= p.z * spread.sd_h &&
+                                     std::abs(px[x][1] - spread.mean_s) <= p.z * spread.sd_s);
+      r[x] = keep ? 255 : 0;
+    }
+  }
+  return refined;
+}
+
+// The centroid `start` (px in `bgr`) refined on the blob's edge twice, the second time from the
+// first refined centroid; `refined` says whether either pass succeeded.
+Eigen::Vector2d edge_refined_centroid(const cv::Mat& bgr, const cv::Mat& filled, cv::Point filled_tl,
+                                      const Eigen::Vector2d& start, double edge_band, bool& refined) {
+  Eigen::Vector2d c = start;
+  for (int it = 0; it < 2; ++it)
+    if (const auto r = refine_centroid_on_edge(bgr, filled, filled_tl, c, edge_band)) {
+      c = r->centroid;
+      refined = true;
+    }
+  return c;
+}
+
 // Detects the blobs of one class in `hsv` (a working image, possibly a ROI of a reduced image).
 // Areas and sigmas are in working-image pixels.
 void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls, const BlobDetectorParams& p,
@@ -238,39 +299,9 @@ void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls
     if (p.reject_truncated &&
         (box.x == 0 || box.y == 0 || box.x + box.width == rough.cols || box.y + box.height == rough.rows))
       continue;  // cut off by the border: a biased centroid
-    const cv::Mat lab = labels(box);
-    const cv::Mat hsv_box = hsv(box);
-    cv::Mat refined = cv::Mat::zeros(box.size(), CV_8U);
-    // Statistics of the component's hue (shifted, see shifted_hue) and saturation.
-    double sum_h = 0, sum_s = 0, sum_hh = 0, sum_ss = 0;
-    long count = 0;
-    for (int y = 0; y < box.height; ++y) {
-      const int* l = lab.ptr<int>(y);
-      const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < box.width; ++x) {
-        if (l[x] != k) continue;
-        const double h = shifted_hue(px[x][0], cls), s = px[x][1];
-        sum_h += h, sum_s += s, sum_hh += h * h, sum_ss += s * s;
-        ++count;
-      }
-    }
-    const double mean_h = sum_h / count, mean_s = sum_s / count;
-    // A floor of one quantization level keeps a perfectly uniform blob from rejecting itself.
-    const double sd_h = std::max(1.0, std::sqrt(std::max(0.0, sum_hh / count - mean_h * mean_h)));
-    const double sd_s = std::max(1.0, std::sqrt(std::max(0.0, sum_ss / count - mean_s * mean_s)));
-    for (int y = 0; y < box.height; ++y) {
-      const int* l = lab.ptr<int>(y);
-      const cv::Vec3b* px = hsv_box.ptr<cv::Vec3b>(y);
-      uchar* r = refined.ptr<uchar>(y);
-      for (int x = 0; x < box.width; ++x) {
-        if (l[x] != k) continue;
-        const bool keep = p.z <= 0 || (std::abs(shifted_hue(px[x][0], cls) - mean_h) <= p.z * sd_h &&
-                                       std::abs(px[x][1] - mean_s) <= p.z * sd_s);
-        r[x] = keep ? 255 : 0;
-      }
-    }
+    cv::Mat refined_mask = refined_component_mask(labels(box), hsv(box), k, cls, p);
     std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(refined, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    cv::findContours(refined_mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
     for (size_t c = 0; c < contours.size(); ++c) {
       const cv::Rect cbox = cv::boundingRect(contours[c]);
       // Filled contour: holes (a specular highlight the refinement removed) count as blob.
@@ -289,14 +320,9 @@ void detect_class(const cv::Mat& bgr, const cv::Mat& hsv, const ColourClass& cls
       b.centroid = centroid;
       bool refined = false;
       if (p.edge_refinement) {
-        // Twice: the second time the rays start from the refined centroid.
-        Eigen::Vector2d c = centroid + Eigen::Vector2d(box.x, box.y);
-        for (int it = 0; it < 2; ++it)
-          if (const auto r = refine_centroid_on_edge(bgr, filled, cbox.tl() + box.tl(), c, edge_band)) {
-            c = r->centroid;
-            refined = true;
-          }
-        b.centroid = c - Eigen::Vector2d(box.x, box.y);
+        const Eigen::Vector2d c_region = edge_refined_centroid(
+            bgr, filled, cbox.tl() + box.tl(), centroid + Eigen::Vector2d(box.x, box.y), edge_band, refined);
+        b.centroid = c_region - Eigen::Vector2d(box.x, box.y);
       }
       b.centroid += Eigen::Vector2d(box.x + offset.x, box.y + offset.y);
       // The unmixed edge has no pixel quantization (sub-pixel by construction): only the noise term.

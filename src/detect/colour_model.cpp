@@ -47,6 +47,98 @@ size_t count_in_class(const cv::Mat& hsv, const ColourClass& c) {
   return n;
 }
 
+// The ROI's pixels saturated and bright enough to carry a hue, with their circular hue histogram
+// (each pixel spread over +-2 hue units with weights 1 2 3 2 1, so its peak is a smoothed one).
+struct SaturatedPixels {
+  std::vector<cv::Vec3b> pixels;
+  std::vector<double> hue_histogram = std::vector<double>(180, 0.0);
+};
+
+SaturatedPixels saturated_pixels(const cv::Mat& hsv, const cv::Rect& roi, const LearnColourOptions& o) {
+  SaturatedPixels out;
+  for (int y = roi.y; y < roi.y + roi.height; ++y)
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
+      if (p[1] < o.min_saturation || p[2] < o.min_value) continue;
+      out.pixels.push_back(p);
+      for (int d = -2; d <= 2; ++d) out.hue_histogram[static_cast<size_t>(wrap_hue(p[0] + d))] += 3 - std::abs(d);
+    }
+  if (out.pixels.size() < 30)
+    throw std::invalid_argument(
+        "learn colour: the ROI holds no saturated colour (" + std::to_string(out.pixels.size()) +
+        " pixels with saturation >= " + std::to_string(o.min_saturation) + "): draw it around the marker");
+  return out;
+}
+
+// The saturated pixels within 20 hue units of the dominant hue: hue as an offset from it (dh),
+// saturation (s) and value (v).
+struct PeakSample {
+  int peak = 0;
+  std::vector<int> dh, s, v;
+};
+
+PeakSample sample_around_peak(const SaturatedPixels& sat) {
+  PeakSample out;
+  const auto& hist = sat.hue_histogram;
+  out.peak = static_cast<int>(std::max_element(hist.begin(), hist.end()) - hist.begin());
+  for (const auto& p : sat.pixels) {
+    const int d = hue_diff(p[0], out.peak);
+    if (std::abs(d) > 20) continue;
+    out.dh.push_back(d);
+    out.s.push_back(p[1]);
+    out.v.push_back(p[2]);
+  }
+  return out;
+}
+
+// The class's hue range from offsets lo..hi around the peak hue.
+void set_hue_range(ColourClass& c, int peak, int lo, int hi) {
+  c.hue_min = wrap_hue(peak + lo);
+  c.hue_max = wrap_hue(peak + hi);
+}
+
+// The fraction of the sample's pixels that the class accepts.
+double sample_recall(const PeakSample& sample, const ColourClass& c) {
+  size_t k = 0;
+  for (size_t i = 0; i < sample.dh.size(); ++i)
+    k += in_class(cv::Vec3b(static_cast<uchar>(wrap_hue(sample.peak + sample.dh[i])), static_cast<uchar>(sample.s[i]),
+                            static_cast<uchar>(sample.v[i])),
+                  c);
+  return sample.dh.empty() ? 0.0 : static_cast<double>(k) / sample.dh.size();
+}
+
+size_t negative_count(const std::vector<cv::Mat>& negatives_hsv, const ColourClass& c) {
+  size_t k = 0;
+  for (const auto& n : negatives_hsv) k += count_in_class(n, c);
+  return k;
+}
+
+// Tightens c (saturation floor up to the sample's 25th percentile, hue margins lo..hi in) while
+// too many negative pixels pass and the sample keeps >= 90 % of its pixels. Returns how many
+// negative pixels the final class passes.
+size_t tighten_against_negatives(const PeakSample& sample, const std::vector<cv::Mat>& negatives_hsv,
+                                 size_t negatives_total, const LearnColourOptions& o, int lo, int hi, ColourClass& c) {
+  size_t neg = negative_count(negatives_hsv, c);
+  const int sat_cap = static_cast<int>(percentile(sample.s, 0.25));
+  for (int step = 0;
+       negatives_total > 0 && static_cast<double>(neg) / negatives_total > o.max_negative_fraction && step < 40;
+       ++step) {
+    ColourClass before = c;
+    if (step % 2 == 0 && c.sat_min + 5 <= sat_cap)
+      c.sat_min += 5;
+    else if (hi - lo > 6) {
+      ++lo, --hi;
+      set_hue_range(c, sample.peak, lo, hi);
+    }
+    if (sample_recall(sample, c) < 0.9) {
+      c = before;
+      break;
+    }
+    neg = negative_count(negatives_hsv, c);
+  }
+  return neg;
+}
+
 }  // namespace
 
 LearnedColour learn_colour_class(const cv::Mat& bgr, const cv::Rect& roi, const std::vector<cv::Mat>& negatives,
@@ -55,81 +147,25 @@ LearnedColour learn_colour_class(const cv::Mat& bgr, const cv::Rect& roi, const 
   if (roi.area() <= 0 || (roi & cv::Rect(0, 0, bgr.cols, bgr.rows)) != roi)
     throw std::invalid_argument("learn colour: the ROI must lie inside the " + std::to_string(bgr.cols) + "x" +
                                 std::to_string(bgr.rows) + " image");
-  // The dominant hue of the ROI's saturated pixels (smoothed circular histogram).
-  std::vector<cv::Vec3b> sat;
-  std::vector<double> hist(180, 0.0);
-  for (int y = roi.y; y < roi.y + roi.height; ++y)
-    for (int x = roi.x; x < roi.x + roi.width; ++x) {
-      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
-      if (p[1] < o.min_saturation || p[2] < o.min_value) continue;
-      sat.push_back(p);
-      for (int d = -2; d <= 2; ++d) hist[static_cast<size_t>(wrap_hue(p[0] + d))] += 3 - std::abs(d);
-    }
-  if (sat.size() < 30)
-    throw std::invalid_argument("learn colour: the ROI holds no saturated colour (" + std::to_string(sat.size()) +
-                                " pixels with saturation >= " + std::to_string(o.min_saturation) +
-                                "): draw it around the marker");
-  const int peak = static_cast<int>(std::max_element(hist.begin(), hist.end()) - hist.begin());
-  std::vector<int> dh, s, v;
-  for (const auto& p : sat) {
-    const int d = hue_diff(p[0], peak);
-    if (std::abs(d) > 20) continue;
-    dh.push_back(d);
-    s.push_back(p[1]);
-    v.push_back(p[2]);
-  }
+  const PeakSample sample = sample_around_peak(saturated_pixels(hsv, roi, o));
   LearnedColour out;
-  out.sample_pixels = dh.size();
+  out.sample_pixels = sample.dh.size();
   ColourClass& c = out.colour;
   c.class_name = class_name;
   c.label = label;
-  int lo = static_cast<int>(percentile(dh, 0.02)) - o.hue_margin,
-      hi = static_cast<int>(percentile(dh, 0.98)) + o.hue_margin;
-  c.sat_min = std::max(20, static_cast<int>(percentile(s, 0.05) * o.sat_floor_factor));
-  c.val_min = std::max(20, static_cast<int>(percentile(v, 0.05) * o.value_floor_factor));
-  auto set_hue = [&] {
-    c.hue_min = wrap_hue(peak + lo);
-    c.hue_max = wrap_hue(peak + hi);
-  };
-  set_hue();
-  // Negatives: tighten (saturation floor up to the sample's 25th percentile, hue margins in) while
-  // too many of their pixels pass and the sample keeps >= 90 % of its pixels.
+  const int lo = static_cast<int>(percentile(sample.dh, 0.02)) - o.hue_margin,
+            hi = static_cast<int>(percentile(sample.dh, 0.98)) + o.hue_margin;
+  c.sat_min = std::max(20, static_cast<int>(percentile(sample.s, 0.05) * o.sat_floor_factor));
+  c.val_min = std::max(20, static_cast<int>(percentile(sample.v, 0.05) * o.value_floor_factor));
+  set_hue_range(c, sample.peak, lo, hi);
   std::vector<cv::Mat> neg_hsv;
   size_t neg_total = 0;
   for (const auto& n : negatives) {
     neg_hsv.push_back(to_hsv(n));
     neg_total += n.total();
   }
-  auto sample_recall = [&] {
-    size_t k = 0;
-    for (size_t i = 0; i < dh.size(); ++i)
-      k += in_class(
-          cv::Vec3b(static_cast<uchar>(wrap_hue(peak + dh[i])), static_cast<uchar>(s[i]), static_cast<uchar>(v[i])), c);
-    return dh.empty() ? 0.0 : static_cast<double>(k) / dh.size();
-  };
-  auto negative_count = [&] {
-    size_t k = 0;
-    for (const auto& n : neg_hsv) k += count_in_class(n, c);
-    return k;
-  };
-  size_t neg = negative_count();
-  const int sat_cap = static_cast<int>(percentile(s, 0.25));
-  for (int step = 0; neg_total > 0 && static_cast<double>(neg) / neg_total > o.max_negative_fraction && step < 40;
-       ++step) {
-    ColourClass before = c;
-    if (step % 2 == 0 && c.sat_min + 5 <= sat_cap)
-      c.sat_min += 5;
-    else if (hi - lo > 6) {
-      ++lo, --hi;
-      set_hue();
-    }
-    if (sample_recall() < 0.9) {
-      c = before;
-      break;
-    }
-    neg = negative_count();
-  }
-  out.sample_recall = sample_recall();
+  const size_t neg = tighten_against_negatives(sample, neg_hsv, neg_total, o, lo, hi, c);
+  out.sample_recall = sample_recall(sample, c);
   out.negative_pixels = neg;
   out.negative_fraction = neg_total ? static_cast<double>(neg) / neg_total : 0.0;
   if (neg_total > 0 && out.negative_fraction > o.max_negative_fraction) {

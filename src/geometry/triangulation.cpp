@@ -247,15 +247,15 @@ std::optional<Eigen::Matrix3d> cramer_rao_bound(const std::vector<CameraView>& v
   return predicted_covariance(views, seen, X, options);
 }
 
-TriangulationResult refine_point(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
-                                 const Eigen::Vector3d& initial, const TriangulationOptions& options) {
-  const int n = unknowns(options);
-  Eigen::Vector3d X = initial;
-  if (options.fixed_height_m) X.z() = *options.fixed_height_m;
+namespace {
 
-  // Weights at the initial point: the pose term varies slowly with X, and fixing W keeps the
-  // cost a plain weighted least-squares problem that LM decreases monotonically.
-  std::vector<Eigen::Matrix2d> W(obs.size());
+// Weights (inverse pixel covariances) of the observations at X, in `W`; a failure when an
+// observation names no configured camera or its covariance is not positive definite.
+std::optional<TriangulationResult> observation_weights(const std::vector<CameraView>& views,
+                                                       const std::vector<PixelObservation>& obs,
+                                                       const Eigen::Vector3d& X, const TriangulationOptions& options,
+                                                       std::vector<Eigen::Matrix2d>& W) {
+  W.resize(obs.size());
   for (size_t i = 0; i < obs.size(); ++i) {
     if (!valid_index(views, obs[i]))
       return failure("observation refers to camera " + std::to_string(obs[i].camera) + " but only " +
@@ -265,64 +265,90 @@ TriangulationResult refine_point(const std::vector<CameraView>& views, const std
       return failure("observation covariance of camera " + std::to_string(obs[i].camera) + " is not positive definite");
     W[i] = *w;
   }
+  return std::nullopt;
+}
 
-  auto evaluate = [&](const Eigen::Vector3d& P, Eigen::Matrix3d* H, Eigen::Vector3d* g) {
-    double cost = 0;
+// The weighted least-squares problem refine_point minimises, its weights held fixed.
+struct WeightedReprojection {
+  const std::vector<CameraView>& views;
+  const std::vector<PixelObservation>& obs;
+  const std::vector<Eigen::Matrix2d>& W;
+
+  // Sum of r^T W r at P, with the Gauss-Newton information H and gradient g when asked for;
+  // infinity when P is behind a camera.
+  double cost(const Eigen::Vector3d& P, Eigen::Matrix3d* H, Eigen::Vector3d* g) const {
+    double total = 0;
     if (H) H->setZero();
     if (g) g->setZero();
     for (size_t i = 0; i < obs.size(); ++i) {
       Eigen::Vector2d r;
       Eigen::Matrix<double, 2, 3> J;
       if (!residual_and_jacobian(views[obs[i].camera], obs[i], P, r, J)) return kInf;
-      cost += r.dot(W[i] * r);
+      total += r.dot(W[i] * r);
       if (H) H->noalias() += J.transpose() * W[i] * J;
       if (g) g->noalias() += J.transpose() * W[i] * r;
     }
-    return cost;
-  };
+    return total;
+  }
+};
 
+// The damped Gauss-Newton step over the n free unknowns; nullopt when the damped system is singular.
+std::optional<Eigen::Vector3d> damped_step(const Eigen::Matrix3d& H, const Eigen::Vector3d& g, double lambda, int n) {
+  Eigen::Vector3d step = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d A = H;
+  A.diagonal() *= (1.0 + lambda);
+  if (n == 2) {
+    const Eigen::Matrix2d A2 = A.topLeftCorner<2, 2>();
+    if (!(A2.determinant() > 0)) return std::nullopt;
+    step.head<2>() = A2.inverse() * g.head<2>();
+  } else {
+    Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
+    if (ldlt.info() != Eigen::Success) return std::nullopt;
+    step = ldlt.solve(g);
+  }
+  return step;
+}
+
+// The iterate of refine_point's minimisation with its cost, information and gradient.
+struct LevenbergMarquardtState {
+  Eigen::Vector3d X;
   Eigen::Matrix3d H;
   Eigen::Vector3d g;
-  double cost = evaluate(X, &H, &g);
-  if (!std::isfinite(cost)) return failure("the initial estimate is behind a camera that sees the target");
+  double cost = 0;
   double lambda = 1e-4;
   int iterations = 0;
   bool converged = false;
-  while (!converged && iterations < options.max_iterations) {
-    ++iterations;
-    bool improved = false;
-    for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
-      Eigen::Vector3d step = Eigen::Vector3d::Zero();
-      Eigen::Matrix3d A = H;
-      A.diagonal() *= (1.0 + lambda);
-      if (n == 2) {
-        const Eigen::Matrix2d A2 = A.topLeftCorner<2, 2>();
-        if (!(A2.determinant() > 0)) break;
-        step.head<2>() = A2.inverse() * g.head<2>();
-      } else {
-        Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-        if (ldlt.info() != Eigen::Success) break;
-        step = ldlt.solve(g);
-      }
-      const Eigen::Vector3d X_new = X + step;
-      Eigen::Matrix3d H_new;
-      Eigen::Vector3d g_new;
-      const double cost_new = evaluate(X_new, &H_new, &g_new);
-      if (cost_new <= cost) {
-        converged = step.norm() < 1e-10 || cost - cost_new < 1e-12 * (1.0 + cost);
-        X = X_new;
-        H = H_new;
-        g = g_new;
-        cost = cost_new;
-        lambda = std::max(lambda * 0.1, 1e-9);
-        improved = true;
-      } else {
-        lambda *= 10.0;
-      }
-    }
-    if (!improved) break;
-  }
+};
 
+// One iteration: raise the damping (at most 8 tries) until a step does not increase the cost, then
+// take it. False when no step was taken.
+bool levenberg_marquardt_iteration(const WeightedReprojection& problem, int n, LevenbergMarquardtState& s) {
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    const auto step = damped_step(s.H, s.g, s.lambda, n);
+    if (!step) return false;
+    const Eigen::Vector3d X_new = s.X + *step;
+    Eigen::Matrix3d H_new;
+    Eigen::Vector3d g_new;
+    const double cost_new = problem.cost(X_new, &H_new, &g_new);
+    if (cost_new <= s.cost) {
+      s.converged = step->norm() < 1e-10 || s.cost - cost_new < 1e-12 * (1.0 + s.cost);
+      s.X = X_new;
+      s.H = H_new;
+      s.g = g_new;
+      s.cost = cost_new;
+      s.lambda = std::max(s.lambda * 0.1, 1e-9);
+      return true;
+    }
+    s.lambda *= 10.0;
+  }
+  return false;
+}
+
+// The result at the refined point X: its predicted covariance, and each observation's residual.
+TriangulationResult refined_result(const WeightedReprojection& problem, const Eigen::Vector3d& X, int iterations,
+                                   const TriangulationOptions& options) {
+  const auto& views = problem.views;
+  const auto& obs = problem.obs;
   TriangulationResult res;
   const auto C = predicted_covariance(views, obs, X, options);
   if (!C) return failure("the cameras used do not determine the point (rays nearly parallel or too few cameras)");
@@ -337,9 +363,33 @@ TriangulationResult refine_point(const std::vector<CameraView>& views, const std
     residual_and_jacobian(views[obs[i].camera], obs[i], X, r, J);
     res.used_cameras.push_back(obs[i].camera);
     res.residuals_px.push_back(r.norm());
-    res.chi2 += r.dot(W[i] * r);
+    res.chi2 += r.dot(problem.W[i] * r);
   }
   return res;
+}
+
+}  // namespace
+
+TriangulationResult refine_point(const std::vector<CameraView>& views, const std::vector<PixelObservation>& obs,
+                                 const Eigen::Vector3d& initial, const TriangulationOptions& options) {
+  const int n = unknowns(options);
+  LevenbergMarquardtState s;
+  s.X = initial;
+  if (options.fixed_height_m) s.X.z() = *options.fixed_height_m;
+
+  // Weights at the initial point: the pose term varies slowly with X, and fixing W keeps the
+  // cost a plain weighted least-squares problem that LM decreases monotonically.
+  std::vector<Eigen::Matrix2d> W;
+  if (auto failed = observation_weights(views, obs, s.X, options, W)) return std::move(*failed);
+  const WeightedReprojection problem{views, obs, W};
+
+  s.cost = problem.cost(s.X, &s.H, &s.g);
+  if (!std::isfinite(s.cost)) return failure("the initial estimate is behind a camera that sees the target");
+  while (!s.converged && s.iterations < options.max_iterations) {
+    ++s.iterations;
+    if (!levenberg_marquardt_iteration(problem, n, s)) break;
+  }
+  return refined_result(problem, s.X, s.iterations, options);
 }
 
 bool at_expected_height(const TriangulationOptions& options, const Eigen::Vector3d& point_map) {

@@ -58,6 +58,26 @@ std::optional<double> parse_seconds(const std::string& text) {
   return value;
 }
 
+// A "Name: value" header line into the part (the fields the parser reads, and the list of all);
+// a line without a colon is not a header and is ignored.
+void record_header(const std::string& line, MjpegFrame& part) {
+  const size_t colon = line.find(':');
+  if (colon == std::string::npos) return;
+  const std::string name = trim(line.substr(0, colon));
+  const std::string value = trim(line.substr(colon + 1));
+  const std::string key = lower(name);
+  if (key == "content-type") {
+    part.content_type = value;
+  } else if (key == "content-length") {
+    part.content_length = parse_size(value);  // unparsable: treated as absent
+  } else if (key == "x-timestamp") {
+    part.timestamp_s = parse_seconds(value);
+  } else if (key == "x-timestamp-monotonic") {
+    part.timestamp_monotonic_s = parse_seconds(value);
+  }
+  part.headers.emplace_back(name, value);
+}
+
 }  // namespace
 
 MjpegParserStats& MjpegParserStats::operator+=(const MjpegParserStats& other) {
@@ -270,32 +290,22 @@ bool MjpegParser::step_headers() {
       state_ = State::kBoundaryLine;
       return true;
     }
-    const size_t colon = line.find(':');
-    if (colon == std::string::npos) continue;  // not a header line: ignore it
-    const std::string name = trim(line.substr(0, colon));
-    const std::string value = trim(line.substr(colon + 1));
-    const std::string key = lower(name);
-    if (key == "content-type") {
-      part_.content_type = value;
-    } else if (key == "content-length") {
-      part_.content_length = parse_size(value);  // unparsable: treated as absent
-    } else if (key == "x-timestamp") {
-      part_.timestamp_s = parse_seconds(value);
-    } else if (key == "x-timestamp-monotonic") {
-      part_.timestamp_monotonic_s = parse_seconds(value);
-    }
-    part_.headers.emplace_back(name, value);
+    record_header(line, part_);
   }
+  begin_body();
+  return true;
+}
+
+void MjpegParser::begin_body() {
   // Body starts at pos_.
   if (part_.content_length && *part_.content_length > options_.max_frame_bytes) {
     ++stats_.oversize_parts;
     discarding_ = true;
     state_ = State::kSeekBoundary;
-    return true;
+    return;
   }
   body_begin_ = scan_ = pos_;
   state_ = State::kBody;
-  return true;
 }
 
 bool MjpegParser::step_body(const FrameCallback& on_frame) {

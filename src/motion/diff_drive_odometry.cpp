@@ -136,6 +136,12 @@ DiffDriveOdometry::Status DiffDriveOdometry::update(double stamp_s, int32_t left
 
   const double ds = 0.5 * (dl + dr);
   const double dth = (dr - dl) / params_.axle_length_m;
+  integrate_step(dl, dr, ds, dth);
+  update_velocities(dt, dl, dr, ds, dth);
+  return Status::kUpdated;
+}
+
+void DiffDriveOdometry::integrate_step(double dl, double dr, double ds, double dth) {
   Eigen::Matrix3d F;
   arc_jacobians(pose_, ds, dth, &F, nullptr);
   // The step covariance is in the start frame; rotate it into odom.
@@ -148,8 +154,11 @@ DiffDriveOdometry::Status DiffDriveOdometry::update(double stamp_s, int32_t left
   last_dl_ = dl;
   last_dr_ = dr;
   distance_m_ += std::abs(ds);
+}
 
+void DiffDriveOdometry::update_velocities(double dt, double dl, double dr, double ds, double dth) {
   // Velocities: travel over the window divided by its duration.
+  const double m = params_.metres_per_tick();
   const double L = params_.axle_length_m;
   const double k = params_.noise.slip_variance_m2_per_m;
   const double q = params_.noise.include_quantization ? m * m / 12.0 : 0.0;
@@ -170,7 +179,6 @@ DiffDriveOdometry::Status DiffDriveOdometry::update(double stamp_s, int32_t left
     v_var_ = VS / (T * T);
     w_var_ = VTH / (T * T);
   }
-  return Status::kUpdated;
 }
 
 }  // namespace mcl::motion

@@ -98,6 +98,32 @@ struct ErrorSums {
   }
 };
 
+// A position fix handed to the filter, and its horizontal error against the truth's marker
+// (non-finite fixes are handed over but not scored).
+void add_fix_and_score_vision(FusionFilter& filter, const FixRecord& f, const std::vector<TruthRecord>& truth,
+                              const Eigen::Vector3d& marker_offset_m, ErrorSums& sums) {
+  const Eigen::Vector3d& o = marker_offset_m;
+  filter.add_position_fix(f.t, f.p_m, f.cov_m2);
+  const Pose2D tr = interpolate_truth(truth, f.t);
+  const Eigen::Vector2d marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
+                               tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
+  if (f.p_m.allFinite()) {
+    sums.vision2 += (f.p_m.head<2>() - marker).squaredNorm();
+    ++sums.vision_n;
+  }
+}
+
+// The filter's own figures at the end of the run: its statistics, wheel scales and cameras.
+void record_filter_figures(const FusionFilter& filter, FusionEvaluation& ev) {
+  ev.stats = filter.stats();
+  ev.wheel_scale_errors = filter.wheel_scale_errors();
+  ev.wheel_scale_std = filter.wheel_scale_covariance().diagonal().cwiseSqrt();
+  for (int c = 0; c < filter.num_cameras(); ++c) {
+    ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c),
+                          filter.time_offset_std_s(c), filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});
+  }
+}
+
 }  // namespace
 
 FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs& inputs,
@@ -125,17 +151,8 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs&
   for (const auto& tk : ticks) {
     while (next_observation < observations.size() && observations[next_observation].arrival_s <= tk.t)
       add_observation(filter, observations[next_observation++]);
-    while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t) {
-      const FixRecord& f = fixes[next_fix++];
-      filter.add_position_fix(f.t, f.p_m, f.cov_m2);
-      const Pose2D tr = interpolate_truth(truth, f.t);
-      const Eigen::Vector2d marker(tr.x + std::cos(tr.yaw) * o.x() - std::sin(tr.yaw) * o.y(),
-                                   tr.y + std::sin(tr.yaw) * o.x() + std::cos(tr.yaw) * o.y());
-      if (f.p_m.allFinite()) {
-        sums.vision2 += (f.p_m.head<2>() - marker).squaredNorm();
-        ++sums.vision_n;
-      }
-    }
+    while (next_fix < fixes.size() && fixes[next_fix].arrival_t <= tk.t)
+      add_fix_and_score_vision(filter, fixes[next_fix++], truth, o, sums);
     odom.update(tk.t, tk.left, tk.right);
     filter.add_odometry(tk.t, odom.pose());
     if (!filter.initialized()) continue;
@@ -154,13 +171,7 @@ FusionEvaluation evaluate_fusion(const FusionParams& config, const FusionInputs&
     if (options.keep_trajectory) ev.trajectory.push_back({tk.t, tr, est, dead, P});
   }
   sums.finish(ev);
-  ev.stats = filter.stats();
-  ev.wheel_scale_errors = filter.wheel_scale_errors();
-  ev.wheel_scale_std = filter.wheel_scale_covariance().diagonal().cwiseSqrt();
-  for (int c = 0; c < filter.num_cameras(); ++c) {
-    ev.cameras.push_back({filter.camera(c).name, filter.camera_stats(c), filter.time_offset_s(c),
-                          filter.time_offset_std_s(c), filter.stamp_jitter_s(c), filter.pixel_noise_scale(c)});
-  }
+  record_filter_figures(filter, ev);
   return ev;
 }
 

@@ -122,19 +122,7 @@ std::optional<FusionFilter::YawFit> FusionFilter::fit_map_odom_yaw(const std::ve
   YawFit fit{0.0, 0.0, Eigen::Vector2d::Zero(), samples.size()};
   // Start: the closed form of the unweighted fit (centred point sets), then Gauss-Newton on
   // (yaw, translation) with each fix's full covariance (a single view is poor along its ray).
-  Eigen::Vector2d mean_map = Eigen::Vector2d::Zero(), mean_odom = Eigen::Vector2d::Zero();
-  for (const YawSample& y : samples) {
-    mean_map += y.map_marker / static_cast<double>(samples.size());
-    mean_odom += y.odom_marker / static_cast<double>(samples.size());
-  }
-  double sin_sum = 0.0, cos_sum = 0.0;
-  for (const YawSample& y : samples) {
-    const Eigen::Vector2d o = y.odom_marker - mean_odom, m = y.map_marker - mean_map;
-    sin_sum += o.x() * m.y() - o.y() * m.x();
-    cos_sum += o.dot(m);
-  }
-  fit.map_odom_yaw = std::atan2(sin_sum, cos_sum);
-  fit.translation = mean_map - Eigen::Rotation2Dd(fit.map_odom_yaw) * mean_odom;
+  closed_form_yaw_fit(samples, fit);
   for (int round = 0; round < 10; ++round) {
     Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
     for (int iteration = 0; iteration < 5; ++iteration) {
@@ -158,23 +146,45 @@ std::optional<FusionFilter::YawFit> FusionFilter::fit_map_odom_yaw(const std::ve
     }
     fit.variance_rad2 = H.inverse()(0, 0);
     // The worst fix beyond chi-square(2) 99.9 %: dropped, and fitted again.
-    double worst = 13.8;
-    size_t worst_i = samples.size();
-    const Eigen::Rotation2Dd R(fit.map_odom_yaw);
-    for (size_t i = 0; i < samples.size(); ++i) {
-      if (!used[i]) continue;
-      const Eigen::Vector2d r = samples[i].map_marker - R * samples[i].odom_marker - fit.translation;
-      if (const double d2 = r.dot(W[i] * r); d2 > worst) {
-        worst = d2;
-        worst_i = i;
-      }
-    }
+    const size_t worst_i = worst_yaw_outlier(samples, W, used, fit);
     if (worst_i == samples.size()) break;
     used[worst_i] = 0;
     --fit.inliers;
   }
   if (fit.inliers < 3 || 2 * fit.inliers < samples.size() || !std::isfinite(fit.variance_rad2)) return std::nullopt;
   return fit;
+}
+
+void FusionFilter::closed_form_yaw_fit(const std::vector<YawSample>& samples, YawFit& fit) {
+  Eigen::Vector2d mean_map = Eigen::Vector2d::Zero(), mean_odom = Eigen::Vector2d::Zero();
+  for (const YawSample& y : samples) {
+    mean_map += y.map_marker / static_cast<double>(samples.size());
+    mean_odom += y.odom_marker / static_cast<double>(samples.size());
+  }
+  double sin_sum = 0.0, cos_sum = 0.0;
+  for (const YawSample& y : samples) {
+    const Eigen::Vector2d o = y.odom_marker - mean_odom, m = y.map_marker - mean_map;
+    sin_sum += o.x() * m.y() - o.y() * m.x();
+    cos_sum += o.dot(m);
+  }
+  fit.map_odom_yaw = std::atan2(sin_sum, cos_sum);
+  fit.translation = mean_map - Eigen::Rotation2Dd(fit.map_odom_yaw) * mean_odom;
+}
+
+size_t FusionFilter::worst_yaw_outlier(const std::vector<YawSample>& samples, const std::vector<Eigen::Matrix2d>& W,
+                                       const std::vector<char>& used, const YawFit& fit) {
+  double worst = 13.8;
+  size_t worst_i = samples.size();
+  const Eigen::Rotation2Dd R(fit.map_odom_yaw);
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (!used[i]) continue;
+    const Eigen::Vector2d r = samples[i].map_marker - R * samples[i].odom_marker - fit.translation;
+    if (const double d2 = r.dot(W[i] * r); d2 > worst) {
+      worst = d2;
+      worst_i = i;
+    }
+  }
+  return worst_i;
 }
 
 void FusionFilter::try_yaw_from_motion(const Measurement& fix) {
@@ -355,50 +365,11 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
   Measurement m{Kind::kPosition, t, Pose2D{}, p, 0.5 * (R + R.transpose()), use_z};
   FixResult result;
   if (!initialized()) {
-    restart_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
-                     odometry_samples());
-    yaw_from_motion_pending_ = true;
-    yaw_samples_.clear();
-    start_track_.reset();
-    track_start_fix(m);
-    try_yaw_from_motion(m);
-    result = FixResult::kInitialized;
+    result = start_from_first_fix(m);
   } else if (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0) {
-    // Yaw still unknown: an EKF update with a wrong yaw would make that yaw confident and steer
-    // the odometry off. Until the motion gives the yaw, each fix, combined with the fixes before it
-    // (track_start_fix: a single view is poor along its ray), re-seeds the position (the yaw kept is
-    // the guess plus the odometry's rotation; no update has touched it) and the odometry only
-    // bridges the gaps between fixes.
-    const uint64_t before = stats_.yaw_initializations;
-    try_yaw_from_motion(m);  // from the raw fixes: from the track's, the shared offset ended 13 ms off (replay)
-    if (stats_.yaw_initializations != before) {
-      result = FixResult::kInitialized;
-    } else {
-      if (const auto tracked = track_start_fix(m)) {
-        const double yaw = history_.back().after.x[2];
-        restart_from_fix(*tracked, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
-        result = FixResult::kAccepted;
-      } else {
-        result = FixResult::kRejectedOutlier;
-      }
-    }
+    result = reseed_while_yaw_unknown(m);
   } else {
-    result = insert(m);
-    if (result == FixResult::kAccepted) consecutive_rejections_ = 0;
-    if (result == FixResult::kRejectedOutlier && config_.reinitialize_after_rejections > 0 &&
-        ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
-      // Every recent fix disagrees with the state: the state is what is wrong (a first fix through a
-      // stale calibration, a robot carried away). Restart from the fix, keeping what yaw we know.
-      const Snapshot& newest = history_.back().after;
-      const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
-      restart_from_fix(m, newest.x[2], var_yaw, odometry_samples());
-      yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
-      start_track_.reset();
-      ++stats_.reinitializations;
-      stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
-                            " fixes in a row failed the gate: position re-initialized from the newest fix";
-      result = FixResult::kInitialized;
-    }
+    result = insert_gated_fix(m);
   }
   switch (result) {
     case FixResult::kAccepted:
@@ -417,6 +388,57 @@ FusionFilter::FixResult FusionFilter::add_position_fix(double t, const Eigen::Ve
       break;
   }
   return result;
+}
+
+FusionFilter::FixResult FusionFilter::start_from_first_fix(const Measurement& m) {
+  restart_from_fix(m, config_.initial_yaw_rad, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad,
+                   odometry_samples());
+  yaw_from_motion_pending_ = true;
+  yaw_samples_.clear();
+  start_track_.reset();
+  track_start_fix(m);
+  try_yaw_from_motion(m);
+  return FixResult::kInitialized;
+}
+
+FusionFilter::FixResult FusionFilter::reseed_while_yaw_unknown(const Measurement& m) {
+  // Yaw still unknown: an EKF update with a wrong yaw would make that yaw confident and steer
+  // the odometry off. Until the motion gives the yaw, each fix, combined with the fixes before it
+  // (track_start_fix: a single view is poor along its ray), re-seeds the position (the yaw kept is
+  // the guess plus the odometry's rotation; no update has touched it) and the odometry only
+  // bridges the gaps between fixes.
+  const uint64_t before = stats_.yaw_initializations;
+  try_yaw_from_motion(m);  // from the raw fixes: from the track's, the shared offset ended 13 ms off (replay)
+  if (stats_.yaw_initializations != before) return FixResult::kInitialized;
+  const auto tracked = track_start_fix(m);
+  if (!tracked) return FixResult::kRejectedOutlier;
+  const double yaw = history_.back().after.x[2];
+  restart_from_fix(*tracked, yaw, config_.initial_yaw_std_rad * config_.initial_yaw_std_rad, odometry_samples());
+  return FixResult::kAccepted;
+}
+
+FusionFilter::FixResult FusionFilter::insert_gated_fix(const Measurement& m) {
+  const FixResult result = insert(m);
+  if (result == FixResult::kAccepted) consecutive_rejections_ = 0;
+  if (result == FixResult::kRejectedOutlier && config_.reinitialize_after_rejections > 0 &&
+      ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
+    // Every recent fix disagrees with the state: the state is what is wrong (a first fix through a
+    // stale calibration, a robot carried away). Restart from the fix, keeping what yaw we know.
+    restart_keeping_yaw_estimate(m);
+    stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
+                          " fixes in a row failed the gate: position re-initialized from the newest fix";
+    return FixResult::kInitialized;
+  }
+  return result;
+}
+
+void FusionFilter::restart_keeping_yaw_estimate(const Measurement& fix) {
+  const Snapshot& newest = history_.back().after;
+  const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
+  restart_from_fix(fix, newest.x[2], var_yaw, odometry_samples());
+  yaw_from_motion_pending_ = true;  // the yaw may be what was wrong
+  start_track_.reset();
+  ++stats_.reinitializations;
 }
 
 FusionFilter::FixResult FusionFilter::add_yaw_fix(double t, double yaw, double var) {
@@ -568,20 +590,8 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
   }
   const double offset_s = time_offset_s(index);
   const double t = stamp_s - offset_s;  // the exposure instant, as far as we know it
-  if (!initialized() || (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0)) {
-    // Start-up rules work on position fixes: give them this view's ray at the marker's height.
-    const auto fix = single_view_fix(index, t, pixel, covariance_px2);
-    if (!fix) {
-      ++camera.stats.rejected_invalid;
-      return FixResult::kRejectedInvalid;
-    }
-    const FixResult result = add_position_fix(t, fix->z, fix->R, false);
-    if (result == FixResult::kAccepted || result == FixResult::kInitialized) ++camera.stats.accepted;
-    if (result == FixResult::kRejectedOutlier) ++camera.stats.rejected_outlier;
-    if (result == FixResult::kRejectedTooOld) ++camera.stats.rejected_too_old;
-    if (result == FixResult::kRejectedInvalid) ++camera.stats.rejected_invalid;
-    return result;
-  }
+  if (!initialized() || (yaw_from_motion_pending_ && config_.yaw_from_motion_baseline_m > 0.0))
+    return add_single_view_fix(index, t, pixel, covariance_px2);
   Measurement m{Kind::kProjection,       t,     Pose2D{}, Eigen::Vector3d(pixel.x(), pixel.y(), 0.0),
                 Eigen::Matrix3d::Zero(), false, index,    offset_s};
   m.R.topLeftCorner<2, 2>() = 0.5 * (covariance_px2 + covariance_px2.transpose());
@@ -600,20 +610,9 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
     case FixResult::kRejectedOutlier:
       ++camera.stats.rejected_outlier;
       if (config_.reinitialize_after_rejections > 0 &&
-          ++consecutive_rejections_ >= config_.reinitialize_after_rejections) {
-        if (const auto fix = single_view_fix(index, t, pixel, covariance_px2)) {
-          const Snapshot& newest = history_.back().after;
-          const double var_yaw = std::max(newest.P(2, 2), config_.initial_yaw_std_rad * config_.initial_yaw_std_rad);
-          restart_from_fix(*fix, newest.x[2], var_yaw, odometry_samples());
-          yaw_from_motion_pending_ = true;
-          start_track_.reset();
-          ++stats_.reinitializations;
-          stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
-                                " camera observations in a row failed the gate: position re-initialized from camera '" +
-                                camera.model.name + "'";
-          result = FixResult::kInitialized;
-        }
-      }
+          ++consecutive_rejections_ >= config_.reinitialize_after_rejections &&
+          restart_from_view(index, t, pixel, covariance_px2))
+        result = FixResult::kInitialized;
       break;
     case FixResult::kRejectedTooOld:
       ++camera.stats.rejected_too_old;
@@ -628,6 +627,34 @@ FusionFilter::FixResult FusionFilter::add_camera_observation(int index, double s
       break;
   }
   return result;
+}
+
+FusionFilter::FixResult FusionFilter::add_single_view_fix(int index, double t, const Eigen::Vector2d& pixel,
+                                                          const Eigen::Matrix2d& covariance_px2) {
+  CameraEntry& camera = cameras_[static_cast<size_t>(index)];
+  // Start-up rules work on position fixes: give them this view's ray at the marker's height.
+  const auto fix = single_view_fix(index, t, pixel, covariance_px2);
+  if (!fix) {
+    ++camera.stats.rejected_invalid;
+    return FixResult::kRejectedInvalid;
+  }
+  const FixResult result = add_position_fix(t, fix->z, fix->R, false);
+  if (result == FixResult::kAccepted || result == FixResult::kInitialized) ++camera.stats.accepted;
+  if (result == FixResult::kRejectedOutlier) ++camera.stats.rejected_outlier;
+  if (result == FixResult::kRejectedTooOld) ++camera.stats.rejected_too_old;
+  if (result == FixResult::kRejectedInvalid) ++camera.stats.rejected_invalid;
+  return result;
+}
+
+bool FusionFilter::restart_from_view(int index, double t, const Eigen::Vector2d& pixel,
+                                     const Eigen::Matrix2d& covariance_px2) {
+  const auto fix = single_view_fix(index, t, pixel, covariance_px2);
+  if (!fix) return false;
+  restart_keeping_yaw_estimate(*fix);
+  stats_.last_warning = std::to_string(config_.reinitialize_after_rejections) +
+                        " camera observations in a row failed the gate: position re-initialized from camera '" +
+                        cameras_[static_cast<size_t>(index)].model.name + "'";
+  return true;
 }
 
 double FusionFilter::time() const {

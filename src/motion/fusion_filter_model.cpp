@@ -111,24 +111,7 @@ void FusionFilter::predict_to(Snapshot& s, double t, size_t next_index) const {
 
 FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, size_t next_index,
                                             Innovation* innovation) const {
-  if (m.kind == Kind::kOdometry) {
-    if (!s.last_odom) {
-      // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
-      s.last_odom = m;
-      s.velocity_ref = m;
-      s.odom_ref = m.odom;
-      s.t = std::max(s.t, m.t);
-      return FixResult::kAccepted;
-    }
-    apply_step(s, relative(s.odom_ref, m.odom), 0.0);
-    if (!s.velocity_ref || s.velocity_ref->t > m.t) s.velocity_ref = s.last_odom;
-    if (measure_velocity(s, *s.velocity_ref, m)) s.velocity_ref = m;
-    s.last_odom = m;
-    s.odom_ref = m.odom;
-    if (m.t > s.t) diffuse_offsets(s, m.t - s.t);
-    s.t = std::max(s.t, m.t);
-    return FixResult::kAccepted;
-  }
+  if (m.kind == Kind::kOdometry) return apply_odometry(m, s);
   predict_to(s, m.t, next_index);
   if (m.kind == Kind::kSetPose) {
     s.x.head<3>() << m.odom.x, m.odom.y, wrap_angle(m.odom.yaw);
@@ -151,16 +134,46 @@ FusionFilter::FixResult FusionFilter::apply(const Measurement& m, Snapshot& s, s
     r[0] = wrap_angle(m.z[0] - s.x[2]);
     R(0, 0) = m.R(0, 0);
   } else {
-    const Eigen::Vector3d& o = config_.robot.marker_offset_m;
-    const double c = std::cos(s.x[2]), sn = std::sin(s.x[2]);
-    const Eigen::Vector3d h(s.x[0] + c * o.x() - sn * o.y(), s.x[1] + sn * o.x() + c * o.y(), o.z());
-    H(0, 0) = 1.0;
-    H(1, 1) = 1.0;
-    H(0, 2) = -sn * o.x() - c * o.y();
-    H(1, 2) = c * o.x() - sn * o.y();
-    r = (m.z - h).head(n);
-    R = m.R.topLeftCorner(n, n);
+    linearize_position(m, s, n, H, r, R);
   }
+  return gated_update(m, s, H, r, R, seen);
+}
+
+FusionFilter::FixResult FusionFilter::apply_odometry(const Measurement& m, Snapshot& s) const {
+  if (!s.last_odom) {
+    // Initialized (fix or set_pose) before any odometry: this sample is the reference, not a step.
+    s.last_odom = m;
+    s.velocity_ref = m;
+    s.odom_ref = m.odom;
+    s.t = std::max(s.t, m.t);
+    return FixResult::kAccepted;
+  }
+  apply_step(s, relative(s.odom_ref, m.odom), 0.0);
+  if (!s.velocity_ref || s.velocity_ref->t > m.t) s.velocity_ref = s.last_odom;
+  if (measure_velocity(s, *s.velocity_ref, m)) s.velocity_ref = m;
+  s.last_odom = m;
+  s.odom_ref = m.odom;
+  if (m.t > s.t) diffuse_offsets(s, m.t - s.t);
+  s.t = std::max(s.t, m.t);
+  return FixResult::kAccepted;
+}
+
+void FusionFilter::linearize_position(const Measurement& m, const Snapshot& s, int n, Eigen::MatrixXd& H,
+                                      Eigen::VectorXd& r, Eigen::MatrixXd& R) const {
+  const Eigen::Vector3d& o = config_.robot.marker_offset_m;
+  const double c = std::cos(s.x[2]), sn = std::sin(s.x[2]);
+  const Eigen::Vector3d h(s.x[0] + c * o.x() - sn * o.y(), s.x[1] + sn * o.x() + c * o.y(), o.z());
+  H(0, 0) = 1.0;
+  H(1, 1) = 1.0;
+  H(0, 2) = -sn * o.x() - c * o.y();
+  H(1, 2) = c * o.x() - sn * o.y();
+  r = (m.z - h).head(n);
+  R = m.R.topLeftCorner(n, n);
+}
+
+FusionFilter::FixResult FusionFilter::gated_update(const Measurement& m, Snapshot& s, const Eigen::MatrixXd& H,
+                                                   const Eigen::VectorXd& r, const Eigen::MatrixXd& R,
+                                                   Innovation& seen) const {
   const Eigen::MatrixXd S = H * s.P * H.transpose() + R;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
   const double d2 = r.dot(ldlt.solve(r));

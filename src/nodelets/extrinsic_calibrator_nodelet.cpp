@@ -89,19 +89,10 @@ class ExtrinsicCalibrator {
     return true;
   }
 
-  bool on_calibrate(multicam_localization::CalibrateExtrinsics::Request& req,
-                    multicam_localization::CalibrateExtrinsics::Response& res) {
-    const std::string method = req.method.empty() ? opt_.method : req.method;
-    auto inputs = opt_.inputs;
-    try {
-      inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
-    } catch (const std::exception& e) {
-      return fail(res, e.what());
-    }
-    const auto chosen = calib::select_cameras(opt_.cameras, req.cameras);
-    if (!chosen) return fail(res, "unknown camera requested: configured are the ones in ~cameras");
-    calib::RigCalibration cal;
-    for (size_t i : *chosen) {
+  // Solves each chosen camera from its newest image into cal: "" or what was wrong, naming the camera.
+  std::string solve_chosen_cameras(const std::vector<size_t>& chosen, const std::string& method,
+                                   const calib::ExtrinsicInputs& inputs, calib::RigCalibration& cal) {
+    for (size_t i : chosen) {
       sensor_msgs::ImageConstPtr image;
       sensor_msgs::CameraInfoConstPtr info;
       {
@@ -110,8 +101,8 @@ class ExtrinsicCalibrator {
         info = cameras_[i].info;
       }
       const std::string& name = opt_.cameras[i];
-      if (!image) return fail(res, "no image yet from " + name + "/image_raw: is the camera streaming?");
-      if (!info) return fail(res, "no camera_info yet from " + name + "/camera_info: calibrate its intrinsics first");
+      if (!image) return "no image yet from " + name + "/image_raw: is the camera streaming?";
+      if (!info) return "no camera_info yet from " + name + "/camera_info: calibrate its intrinsics first";
       try {
         const auto calib = ros_glue::from_camera_info_msg(*info);
         const cv::Mat bgr = cv_bridge::toCvShare(image, "bgr8")->image;
@@ -124,9 +115,26 @@ class ExtrinsicCalibrator {
         for (const auto& note : sol.notes) ROS_WARN("extrinsic_calibrator: %s: %s", name.c_str(), note.c_str());
         cal.add(name, info->header.frame_id.empty() ? name + "_optical" : info->header.frame_id, calib, std::move(sol));
       } catch (const std::exception& e) {
-        return fail(res, name + ": " + e.what());
+        return name + ": " + e.what();
       }
     }
+    return "";
+  }
+
+  bool on_calibrate(multicam_localization::CalibrateExtrinsics::Request& req,
+                    multicam_localization::CalibrateExtrinsics::Response& res) {
+    const std::string method = req.method.empty() ? opt_.method : req.method;
+    auto inputs = opt_.inputs;
+    try {
+      inputs.reference = calib::read_reference_and_tags(opt_.reference_file, opt_.tags_file);
+    } catch (const std::exception& e) {
+      return fail(res, e.what());
+    }
+    const auto chosen = calib::select_cameras(opt_.cameras, req.cameras);
+    if (!chosen) return fail(res, "unknown camera requested: configured are the ones in ~cameras");
+    calib::RigCalibration cal;
+    if (const std::string problem = solve_chosen_cameras(*chosen, method, inputs, cal); !problem.empty())
+      return fail(res, problem);
     cal.reference_fit = {inputs.reference.from_distances, inputs.reference.fit_rms_m, inputs.reference.fit_max_m};
     if (cal.reference_fit.from_distances) {
       ROS_INFO("extrinsic_calibrator: distance matrix fit %.1f mm RMS, largest residual %.1f mm",

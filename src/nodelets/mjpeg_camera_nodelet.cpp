@@ -43,6 +43,14 @@ class MjpegCamera {
   void on_status(const std::string& message, bool is_error);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   void read_credentials(ingest::StreamClientOptions& options);  // throws std::runtime_error
+  /// The ~ parameters into options and members; throws std::invalid_argument naming a refused one.
+  void read_params(ingest::StreamClientOptions& options, std::string& camera_info_url, double& rate_limit_hz);
+  /// The dynamic_reconfigure server for rate_limit_hz, latency_s and fast_decode.
+  void start_reconfigure_server();
+  /// The image, compressed and camera_info topics, and the camera_info store behind set_camera_info.
+  void advertise(const std::string& camera_info_url);
+  /// The stream client, started; on a refused ~url only logged and left for diagnostics to report.
+  void start_streaming(const ingest::StreamClientOptions& options);
 
   ros::NodeHandle nh_, pnh_;
   std::string camera_name_, frame_id_;
@@ -80,12 +88,25 @@ double steady_now_s() {
 MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh)
     : nh_(nh), pnh_(pnh), updater_(nh, pnh, pnh.getNamespace()) {
   ingest::StreamClientOptions options;
+  std::string camera_info_url;
+  double rate_limit_hz = 0;
+  read_params(options, camera_info_url, rate_limit_hz);
+  stall_timeout_s_ = options.stall_timeout_s;
+  limiter_.set_rate(rate_limit_hz);
+  start_reconfigure_server();
+  advertise(camera_info_url);
+  updater_.setHardwareID(camera_name_);
+  updater_.add(camera_name_ + " stream", this, &MjpegCamera::diagnose);
+  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
+  start_streaming(options);
+}
+
+void MjpegCamera::read_params(ingest::StreamClientOptions& options, std::string& camera_info_url,
+                              double& rate_limit_hz) {
   pnh_.param<std::string>("url", options.url, "");
   pnh_.param<std::string>("camera_name", camera_name_, "camera");
   pnh_.param<std::string>("frame_id", frame_id_, camera_name_ + "_optical");
-  std::string camera_info_url;
   pnh_.param<std::string>("camera_info_url", camera_info_url, "");
-  double rate_limit_hz = 0;
   try {
     // Every numeric parameter is checked: a bad one is refused by name with its range, and the
     // node does not stream rather than run with a value nobody asked for.
@@ -106,8 +127,9 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh)
   } catch (const std::exception& e) {
     throw std::invalid_argument(std::string("bad parameters: ") + e.what());
   }
-  stall_timeout_s_ = options.stall_timeout_s;
-  limiter_.set_rate(rate_limit_hz);
+}
+
+void MjpegCamera::start_reconfigure_server() {
   // rate_limit_hz, latency_s, fast_decode may change while streaming (cfg/MjpegCamera.cfg, whose
   // ranges dynamic_reconfigure enforces); the server starts from the ~ parameters checked above.
   reconfigure_ = std::make_unique<dynamic_reconfigure::Server<multicam_localization::MjpegCameraConfig>>(pnh_);
@@ -125,7 +147,9 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh)
     latency_s_ = config.latency_s;
     decode_options_.fast_dct = decode_options_.fast_upsample = config.fast_decode;
   });
+}
 
+void MjpegCamera::advertise(const std::string& camera_info_url) {
   // CompressedImage published directly under the name image_transport's "compressed" plugin uses
   // (the plugins are not packaged on Debian): subscribers with image_transport compressed, rqt and
   // rosbag see the usual topic, and the camera's bytes are never decoded or re-encoded.
@@ -140,11 +164,9 @@ MjpegCamera::MjpegCamera(ros::NodeHandle nh, ros::NodeHandle pnh)
                     "' does not load: uncalibrated camera_info (calibrate the"
                     " intrinsics, whose first save writes that file, or fix the URL)";
   }
+}
 
-  updater_.setHardwareID(camera_name_);
-  updater_.add(camera_name_ + " stream", this, &MjpegCamera::diagnose);
-  diagnostics_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
-
+void MjpegCamera::start_streaming(const ingest::StreamClientOptions& options) {
   try {
     client_ = std::make_unique<ingest::MjpegStreamClient>(
         options, [this](ingest::MjpegFrame&& f, const ingest::FrameTiming& t) { on_frame(std::move(f), t); },

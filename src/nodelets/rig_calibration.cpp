@@ -155,6 +155,36 @@ geometry::Transform RigCalibrationService::anchor_transform(const calib::RigSolu
   }
 }
 
+void RigCalibrationService::add_solved_cameras(const calib::RigSolution& sol, const geometry::Transform& T_map_ref,
+                                               const std::vector<sensor_msgs::CameraInfoConstPtr>& infos,
+                                               std::vector<geometry::RigCamera>& rig,
+                                               std::vector<calib::ExtrinsicReport>& report,
+                                               multicam_localization::CalibrateRig::Response& res) const {
+  for (size_t i = 0; i < sol.cameras.size(); ++i) {
+    const auto& r = sol.cameras[i];
+    if (!r.solved) continue;
+    const std::string frame_id =
+        (infos[i] && !infos[i]->header.frame_id.empty()) ? infos[i]->header.frame_id : r.name + "_optical";
+    rig.push_back(calib::rig_camera_in_map(r, T_map_ref, frame_id));
+    report.push_back(
+        {r.name, r.rms_px, r.views, "rig:" + opt_.target + (opt_.anchor ? "+anchor" : ""), r.translation_sd_m.norm()});
+    res.camera_names.push_back(r.name);
+    res.camera_views.push_back(r.views);
+    res.camera_rms_px.push_back(r.rms_px);
+  }
+}
+
+std::string RigCalibrationService::solved_message(const calib::RigSolution& sol, size_t calibrated) const {
+  std::ostringstream m;
+  m << "calibrated " << calibrated << " of " << sol.cameras.size() << " cameras from " << sol.instants
+    << " board instants, RMS " << sol.rms_px << " px"
+    << (opt_.anchor ? ", anchored by " + opt_.anchor_camera
+                    : ", not anchored (map = " + opt_.cameras[sol.reference] + "'s optical frame)")
+    << "; saved " << opt_.extrinsics_file;
+  for (const auto& e : sol.errors) m << "; ERROR " << e;
+  return m.str();
+}
+
 bool RigCalibrationService::stop(multicam_localization::CalibrateRig::Response& res) {
   std::unique_ptr<calib::RigCollector> collector;
   std::vector<std::optional<camera::CameraCalibration>> intrinsics;
@@ -191,18 +221,7 @@ bool RigCalibrationService::stop(multicam_localization::CalibrateRig::Response& 
   }
   std::vector<geometry::RigCamera> rig;
   std::vector<calib::ExtrinsicReport> report;
-  for (size_t i = 0; i < sol.cameras.size(); ++i) {
-    const auto& r = sol.cameras[i];
-    if (!r.solved) continue;
-    const std::string frame_id =
-        (infos[i] && !infos[i]->header.frame_id.empty()) ? infos[i]->header.frame_id : r.name + "_optical";
-    rig.push_back(calib::rig_camera_in_map(r, T_map_ref, frame_id));
-    report.push_back(
-        {r.name, r.rms_px, r.views, "rig:" + opt_.target + (opt_.anchor ? "+anchor" : ""), r.translation_sd_m.norm()});
-    res.camera_names.push_back(r.name);
-    res.camera_views.push_back(r.views);
-    res.camera_rms_px.push_back(r.rms_px);
-  }
+  add_solved_cameras(sol, T_map_ref, infos, rig, report, res);
   try {
     calib::write_extrinsics_file(opt_.extrinsics_file, rig, report);
   } catch (const std::exception& e) {
@@ -213,14 +232,7 @@ bool RigCalibrationService::stop(multicam_localization::CalibrateRig::Response& 
   res.errors = sol.errors;
   res.rms_px = sol.rms_px;
   res.success = true;
-  std::ostringstream m;
-  m << "calibrated " << rig.size() << " of " << sol.cameras.size() << " cameras from " << sol.instants
-    << " board instants, RMS " << sol.rms_px << " px"
-    << (opt_.anchor ? ", anchored by " + opt_.anchor_camera
-                    : ", not anchored (map = " + opt_.cameras[sol.reference] + "'s optical frame)")
-    << "; saved " << opt_.extrinsics_file;
-  for (const auto& e : sol.errors) m << "; ERROR " << e;
-  res.message = m.str();
+  res.message = solved_message(sol, rig.size());
   ROS_INFO("extrinsic_calibrator: rig: %s", res.message.c_str());
   return true;
 }

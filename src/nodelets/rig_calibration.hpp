@@ -49,6 +49,13 @@ class RigCalibrationService {
   bool stop(multicam_localization::CalibrateRig::Response& res);  // solve, anchor, save and publish
   geometry::Transform anchor_transform(const calib::RigSolution& sol,
                                        const sensor_msgs::ImageConstPtr& anchor_image) const;
+  /// The solved cameras as map-frame rig entries and report rows; their names, views and RMS into res.
+  void add_solved_cameras(const calib::RigSolution& sol, const geometry::Transform& T_map_ref,
+                          const std::vector<sensor_msgs::CameraInfoConstPtr>& infos,
+                          std::vector<geometry::RigCamera>& rig, std::vector<calib::ExtrinsicReport>& report,
+                          multicam_localization::CalibrateRig::Response& res) const;
+  /// The service's answer after a save: what was calibrated, how well, how anchored, and the errors.
+  std::string solved_message(const calib::RigSolution& sol, size_t calibrated) const;
   bool fail(multicam_localization::CalibrateRig::Response& res, const std::string& message);
   void on_image(size_t camera, const sensor_msgs::ImageConstPtr& msg);
   void publish_progress();

@@ -7,15 +7,17 @@
 
 namespace mcl::nodelets {
 
-SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
-  SimLabOptions o;
+namespace {
+
+// The default lab with ~num_cameras cameras and the robot of ~robot_config.
+sim::LabParams default_lab_from_params(const ros::NodeHandle& pnh) {
+  sim::LabParams cfg;
   // The camera count first: everything per camera (timing, appearance) follows the list.
   try {
-    o.lab = sim::LabParams::default_lab(pnh.param("num_cameras", 4));
+    cfg = sim::LabParams::default_lab(pnh.param("num_cameras", 4));
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("~num_cameras: ") + e.what());
   }
-  auto& cfg = o.lab;
   // The robot's drive and marker offset from robot.yaml, the file wheel_odometry and the localizer
   // read: one set of numbers for the simulated robot and its estimators.
   if (const std::string robot_config = pnh.param<std::string>("robot_config", ""); !robot_config.empty()) {
@@ -25,7 +27,13 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
       throw std::invalid_argument(std::string("~robot_config: ") + e.what());
     }
   }
-  const int seed = pnh.param("seed", 1);
+  return cfg;
+}
+
+// The rest of the lab: frame rate and timing, path speed, blinding, rendering, wheel noise,
+// distortion, appearance and the stereo pair.
+void read_lab_params(const ros::NodeHandle& pnh, SimLabOptions& o) {
+  auto& cfg = o.lab;
   o.fps = pnh.param("fps", o.fps);
   if (!(o.fps >= 1.0 && o.fps <= 30.0))
     throw std::invalid_argument("~fps must be in [1, 30], got " + std::to_string(o.fps));
@@ -63,27 +71,41 @@ SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("~appearance: ") + e.what());
   }
+  cfg.stereo.enabled = pnh.param("stereo", true);
+  cfg.stereo.supersampling = pnh.param("stereo_supersampling", 1);
+}
+
+// The node's own options: frames, rates, seed, ports, files and the camera dropped for tests.
+void read_node_params(const ros::NodeHandle& pnh, SimLabOptions& o) {
   o.map_frame = pnh.param<std::string>("map_frame", o.map_frame);
   o.base_frame = pnh.param<std::string>("base_frame", o.base_frame);
   o.cmd_vel_timeout_s = pnh.param("cmd_vel_timeout_s", o.cmd_vel_timeout_s);
   o.tick_rate_hz = pnh.param("tick_rate_hz", o.tick_rate_hz);
   if (!(o.tick_rate_hz > 0.0 && o.tick_rate_hz <= 1000.0))
     throw std::invalid_argument("~tick_rate_hz must be in (0, 1000]");
+  const int seed = pnh.param("seed", 1);
   if (seed < 0) throw std::invalid_argument("~seed must be >= 0");
   o.seed = static_cast<uint64_t>(seed);
-  cfg.stereo.enabled = pnh.param("stereo", true);
-  cfg.stereo.supersampling = pnh.param("stereo_supersampling", 1);
   o.base_port = pnh.param("base_port", o.base_port);
   o.camera_info_dir = pnh.param<std::string>("camera_info_dir", "");
   o.truth_prefix = pnh.param<std::string>("truth_prefix", o.truth_prefix);
   // A camera that goes offline mid-run (its server closes, as an unplugged IP camera): for tests.
   const std::string drop = pnh.param<std::string>("drop_camera", "");
   o.drop_after_s = pnh.param("drop_after_s", o.drop_after_s);
-  for (size_t i = 0; i < cfg.cameras.size(); ++i)
-    if (cfg.cameras[i].name == drop) o.drop_camera = static_cast<int>(i);
+  for (size_t i = 0; i < o.lab.cameras.size(); ++i)
+    if (o.lab.cameras[i].name == drop) o.drop_camera = static_cast<int>(i);
   if (!drop.empty() && o.drop_camera < 0)
     throw std::invalid_argument("~drop_camera '" + drop + "' is not a camera of the lab");
-  const std::string problem = cfg.validate();
+}
+
+}  // namespace
+
+SimLabOptions sim_lab_options_from_params(const ros::NodeHandle& pnh) {
+  SimLabOptions o;
+  o.lab = default_lab_from_params(pnh);
+  read_lab_params(pnh, o);
+  read_node_params(pnh, o);
+  const std::string problem = o.lab.validate();
   if (!problem.empty())
     throw std::invalid_argument("sim_lab parameters (~blind_all_but, ~blind_from_s, ~blind_until_s, ...): " + problem);
   return o;

@@ -79,6 +79,77 @@ void remove_appearance_parts(AppearanceParams& a, const std::vector<std::string>
   if (has("rolling-shutter")) a.rolling_shutter_readout_s = 0.0;
 }
 
+namespace {
+
+// Static objects of the marker's colour near the walls: a waste bin and a tall tube on a shelf,
+// the tube's top at the marker's height.
+std::vector<Cylinder> marker_coloured_distractors(const LabParams& lab) {
+  const Eigen::Vector3d marker = lab.robot.marker_bgr;
+  const Eigen::Vector2d c = lab.floor_centre();
+  const Eigen::Vector2d half = lab.floor_size_m / 2.0;
+  Cylinder bin;
+  bin.centre_m = c + Eigen::Vector2d(half.x() - 0.35, 0.6);
+  bin.radius_m = 0.15;
+  bin.height_m = 0.45;
+  bin.bgr = marker;
+  Cylinder tube;
+  tube.centre_m = c + Eigen::Vector2d(-0.7, half.y() - 0.25);
+  tube.radius_m = 0.05;
+  tube.height_m = lab.robot.marker_height_m() + 0.05;
+  tube.bgr = Eigen::Vector3d(120, 120, 125);
+  tube.band_bgr = marker;
+  tube.band_lo_m = lab.robot.marker_height_m() - 0.10;
+  tube.band_hi_m = lab.robot.marker_height_m() + 0.05;
+  return {bin, tube};
+}
+
+// A person in a jacket of the marker's colour walking across the room, through the robot's loop.
+Walker marker_coloured_person(const LabParams& lab) {
+  const Eigen::Vector3d marker = lab.robot.marker_bgr;
+  const Eigen::Vector2d c = lab.floor_centre();
+  const Eigen::Vector2d half = lab.floor_size_m / 2.0;
+  Walker person;
+  person.body.radius_m = 0.20;
+  person.body.height_m = 1.75;
+  person.body.bgr = Eigen::Vector3d(70, 60, 60);
+  person.body.band_bgr = marker;
+  person.body.band_lo_m = 0.95;
+  person.body.band_hi_m = 1.50;
+  person.from_m = c + Eigen::Vector2d(-half.x() + 0.6, -0.3);
+  person.to_m = c + Eigen::Vector2d(half.x() - 0.6, 0.4);
+  person.speed_mps = 0.8;
+  person.start_s = 0.0;
+  return person;
+}
+
+// People walking past two cameras, one pass each, 2 m in front of it: between it and the robot's
+// loop, where a 1.85 m person hides a marker at 1.65 m from a camera 2 m up.
+std::vector<Walker> camera_occluders(const LabParams& lab) {
+  std::vector<Walker> walkers;
+  const size_t n_cam = lab.cameras.size();
+  for (size_t k = 0; k < n_cam && k < 2; ++k) {
+    const auto& cam = lab.cameras[k * 2 % n_cam];
+    Eigen::Vector2d pos(cam.position_m.x(), cam.position_m.y());
+    Eigen::Vector2d towards = (Eigen::Vector2d(cam.look_at_m.x(), cam.look_at_m.y()) - pos).normalized();
+    const Eigen::Vector2d across(-towards.y(), towards.x());
+    Walker w;
+    w.occluder = true;
+    w.body.radius_m = 0.25;  // shoulders
+    w.body.height_m = 1.85;
+    w.body.bgr = Eigen::Vector3d(60 + 30 * k, 55, 50);
+    const Eigen::Vector2d mid = pos + 2.0 * towards;
+    w.from_m = mid - 2.0 * across;
+    w.to_m = mid + 2.0 * across;
+    w.speed_mps = 0.4;  // strolling, looking at the robot
+    w.start_s = 8.0 + 25.0 * k;
+    w.back_and_forth = false;
+    walkers.push_back(w);
+  }
+  return walkers;
+}
+
+}  // namespace
+
 AppearanceParams appearance_for_preset(AppearancePreset preset, const LabParams& lab) {
   AppearanceParams a;
   a.preset = preset;
@@ -99,59 +170,9 @@ AppearanceParams appearance_for_preset(AppearancePreset preset, const LabParams&
   a.specular = 0.5;
   a.shininess = 30.0;
   a.rolling_shutter_readout_s = 0.030;
-  const Eigen::Vector3d marker = lab.robot.marker_bgr;
-  const Eigen::Vector2d c = lab.floor_centre();
-  const Eigen::Vector2d half = lab.floor_size_m / 2.0;
-  // Static objects of the marker's colour near the walls: a waste bin and a tall tube on a shelf,
-  // the tube's top at the marker's height.
-  Cylinder bin;
-  bin.centre_m = c + Eigen::Vector2d(half.x() - 0.35, 0.6);
-  bin.radius_m = 0.15;
-  bin.height_m = 0.45;
-  bin.bgr = marker;
-  Cylinder tube;
-  tube.centre_m = c + Eigen::Vector2d(-0.7, half.y() - 0.25);
-  tube.radius_m = 0.05;
-  tube.height_m = lab.robot.marker_height_m() + 0.05;
-  tube.bgr = Eigen::Vector3d(120, 120, 125);
-  tube.band_bgr = marker;
-  tube.band_lo_m = lab.robot.marker_height_m() - 0.10;
-  tube.band_hi_m = lab.robot.marker_height_m() + 0.05;
-  a.distractors = {bin, tube};
-  // A person in a jacket of the marker's colour walking across the room, through the robot's loop.
-  Walker person;
-  person.body.radius_m = 0.20;
-  person.body.height_m = 1.75;
-  person.body.bgr = Eigen::Vector3d(70, 60, 60);
-  person.body.band_bgr = marker;
-  person.body.band_lo_m = 0.95;
-  person.body.band_hi_m = 1.50;
-  person.from_m = c + Eigen::Vector2d(-half.x() + 0.6, -0.3);
-  person.to_m = c + Eigen::Vector2d(half.x() - 0.6, 0.4);
-  person.speed_mps = 0.8;
-  person.start_s = 0.0;
-  a.walkers.push_back(person);
-  // People walking past two cameras, one pass each, 2 m in front of it: between it and the robot's
-  // loop, where a 1.85 m person hides a marker at 1.65 m from a camera 2 m up.
-  const size_t n_cam = lab.cameras.size();
-  for (size_t k = 0; k < n_cam && k < 2; ++k) {
-    const auto& cam = lab.cameras[k * 2 % n_cam];
-    Eigen::Vector2d pos(cam.position_m.x(), cam.position_m.y());
-    Eigen::Vector2d towards = (Eigen::Vector2d(cam.look_at_m.x(), cam.look_at_m.y()) - pos).normalized();
-    const Eigen::Vector2d across(-towards.y(), towards.x());
-    Walker w;
-    w.occluder = true;
-    w.body.radius_m = 0.25;  // shoulders
-    w.body.height_m = 1.85;
-    w.body.bgr = Eigen::Vector3d(60 + 30 * k, 55, 50);
-    const Eigen::Vector2d mid = pos + 2.0 * towards;
-    w.from_m = mid - 2.0 * across;
-    w.to_m = mid + 2.0 * across;
-    w.speed_mps = 0.4;  // strolling, looking at the robot
-    w.start_s = 8.0 + 25.0 * k;
-    w.back_and_forth = false;
-    a.walkers.push_back(w);
-  }
+  a.distractors = marker_coloured_distractors(lab);
+  a.walkers.push_back(marker_coloured_person(lab));
+  for (const Walker& w : camera_occluders(lab)) a.walkers.push_back(w);
   return a;
 }
 

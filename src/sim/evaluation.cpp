@@ -82,70 +82,88 @@ detect::BlobDetectorParams marker_blob_params(const LabParams& config) {
   return params;
 }
 
-std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions& options) {
-  if (options.frames <= 0) throw std::invalid_argument("evaluation needs frames > 0");
-  const auto views = true_views(lab);
-  const int n = lab.num_cameras();
-  const detect::BlobDetector detector(marker_blob_params(lab.config()));
-  ingest::JpegDecoder decoder;
-  detect::TargetSelector selector;
-  selector.class_name = "marker";
-  const double radius = lab.config().robot.marker_radius_m();
-  geometry::TriangulationOptions fixed = options.triangulation;
-  fixed.fixed_height_m = lab.config().robot.marker_height_m();  // robot on the flat floor
-  geometry::TriangulationOptions pair = options.triangulation;
-  pair.subset = geometry::SubsetPolicy::kBestPredictedPair;
+namespace {
 
-  std::vector<FrameResult> results;
-  for (int k = 0; k < options.frames; ++k) {
+// What every frame of an evaluation shares (the true views, the detector, the fix variants), and
+// the steps of one frame: render and detect per camera, the fixes, the plain DLT comparisons.
+class FrameEvaluator {
+ public:
+  FrameEvaluator(const Lab& lab, const EvaluationOptions& options)
+      : lab_(lab),
+        options_(options),
+        views_(true_views(lab)),
+        n_(lab.num_cameras()),
+        detector_(marker_blob_params(lab.config())),
+        radius_(lab.config().robot.marker_radius_m()) {
+    selector_.class_name = "marker";
+    fixed_ = options.triangulation;
+    fixed_.fixed_height_m = lab.config().robot.marker_height_m();  // robot on the flat floor
+    pair_ = options.triangulation;
+    pair_.subset = geometry::SubsetPolicy::kBestPredictedPair;
+  }
+
+  FrameResult evaluate(double t_s) {
     FrameResult f;
-    f.t_s = options.start_s + k * options.frame_period_s;
-    f.truth_m = lab.marker_position(f.t_s);
-    f.cameras.resize(n);
-    std::vector<std::optional<detect::ObservationSet>> sets(n);
-    for (int c = 0; c < n; ++c) {
-      CameraSample& s = f.cameras[c];
-      s.visible = lab.marker_visible(c, f.t_s);
-      const Eigen::Vector3d p_camera = geometry::invert(views[c].T_map_camera) * f.truth_m;
-      if (const auto uv = views[c].camera.project(p_camera)) s.true_pixel = *uv;
-      s.sphere_offset_px = geometry::sphere_centroid_offset_px(views[c].camera, p_camera, radius);
-      const cv::Mat image = decoder.decode(lab.render_jpeg(c, f.t_s));
-      detect::ObservationSet set = detector.detect(image);
-      set.camera_name = views[c].name;
-      set.stamp_s = f.t_s;
-      // For the per-camera statistics only: the candidate nearest the truth.
-      double best = 1e300;
-      for (const auto& o : set.observations) {
-        if (!selector.matches(o)) continue;
-        const double d = (o.pixel - s.true_pixel - s.sphere_offset_px).norm();
-        if (d < best) {
-          best = d;
-          s.detected = true;
-          s.pixel = o.pixel;
-          s.covariance_px2 = o.covariance_px2;
-        }
+    f.t_s = t_s;
+    f.truth_m = lab_.marker_position(f.t_s);
+    f.cameras.resize(n_);
+    std::vector<std::optional<detect::ObservationSet>> sets(n_);
+    for (int c = 0; c < n_; ++c) sets[c] = sample_camera(c, f.t_s, f.truth_m, f.cameras[c]);
+    add_fixes(sets, f);
+    add_dlt_fixes(sets, f);
+    return f;
+  }
+
+ private:
+  // Camera c's truth at t_s and its detections in the rendered frame (into s: the candidate nearest
+  // the truth).
+  detect::ObservationSet sample_camera(int c, double t_s, const Eigen::Vector3d& truth_m, CameraSample& s) {
+    s.visible = lab_.marker_visible(c, t_s);
+    const Eigen::Vector3d p_camera = geometry::invert(views_[c].T_map_camera) * truth_m;
+    if (const auto uv = views_[c].camera.project(p_camera)) s.true_pixel = *uv;
+    s.sphere_offset_px = geometry::sphere_centroid_offset_px(views_[c].camera, p_camera, radius_);
+    const cv::Mat image = decoder_.decode(lab_.render_jpeg(c, t_s));
+    detect::ObservationSet set = detector_.detect(image);
+    set.camera_name = views_[c].name;
+    set.stamp_s = t_s;
+    // For the per-camera statistics only: the candidate nearest the truth.
+    double best = 1e300;
+    for (const auto& o : set.observations) {
+      if (!selector_.matches(o)) continue;
+      const double d = (o.pixel - s.true_pixel - s.sphere_offset_px).norm();
+      if (d < best) {
+        best = d;
+        s.detected = true;
+        s.pixel = o.pixel;
+        s.covariance_px2 = o.covariance_px2;
       }
-      sets[c] = set;
     }
+    return set;
+  }
 
+  // The pipeline's fix (timed) and its variants; the per-camera pixels get the sphere correction.
+  void add_fixes(const std::vector<std::optional<detect::ObservationSet>>& sets, FrameResult& f) const {
     const auto t0 = std::chrono::steady_clock::now();
-    const double r = options.sphere_correction ? radius : 0.0;
-    f.fix =
-        detect::fix_sphere_from_observation_sets(views, sets, selector, options.triangulation, r, &f.fix_uncorrected);
+    const double r = options_.sphere_correction ? radius_ : 0.0;
+    f.fix = detect::fix_sphere_from_observation_sets(views_, sets, selector_, options_.triangulation, r,
+                                                     &f.fix_uncorrected);
     f.fix_time_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-    for (int c = 0; c < n; ++c)
-      if (f.cameras[c].detected && options.sphere_correction && f.fix_uncorrected.ok)
+    for (int c = 0; c < n_; ++c)
+      if (f.cameras[c].detected && options_.sphere_correction && f.fix_uncorrected.ok)
         f.cameras[c].pixel -= geometry::sphere_centroid_offset_px(
-            views[c].camera, geometry::invert(views[c].T_map_camera) * f.fix_uncorrected.position_map, radius);
-    f.fix_fixed_height = detect::fix_sphere_from_observation_sets(views, sets, selector, fixed, r);
-    f.fix_best_pair = detect::fix_sphere_from_observation_sets(views, sets, selector, pair, r);
+            views_[c].camera, geometry::invert(views_[c].T_map_camera) * f.fix_uncorrected.position_map, radius_);
+    f.fix_fixed_height = detect::fix_sphere_from_observation_sets(views_, sets, selector_, fixed_, r);
+    f.fix_best_pair = detect::fix_sphere_from_observation_sets(views_, sets, selector_, pair_, r);
+  }
 
-    // The source report's method: linear DLT on the raw centroids (first blob of the class).
-    std::vector<geometry::PixelObservation> raw(n);
-    std::vector<bool> has(n, false);
-    for (int c = 0; c < n; ++c) {
+  // The source report's method: linear DLT on the raw centroids (first blob of the class), over
+  // every detection and over every camera pair.
+  void add_dlt_fixes(const std::vector<std::optional<detect::ObservationSet>>& sets, FrameResult& f) const {
+    std::vector<geometry::PixelObservation> raw(n_);
+    std::vector<bool> has(n_, false);
+    for (int c = 0; c < n_; ++c) {
       for (const auto& o : sets[c]->observations) {
-        if (!selector.matches(o)) continue;
+        if (!selector_.matches(o)) continue;
         raw[c].camera = c;
         raw[c].pixel = o.pixel;
         has[c] = true;
@@ -153,15 +171,35 @@ std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions&
       }
     }
     std::vector<geometry::PixelObservation> all;
-    for (int c = 0; c < n; ++c)
+    for (int c = 0; c < n_; ++c)
       if (has[c]) all.push_back(raw[c]);
-    if (all.size() >= 2) f.fix_all_dlt = geometry::triangulate_dlt(views, all);
-    for (int a = 0; a < n; ++a)
-      for (int b = a + 1; b < n; ++b)
-        f.pair_dlt.push_back(has[a] && has[b] ? geometry::triangulate_dlt(views, {raw[a], raw[b]})
+    if (all.size() >= 2) f.fix_all_dlt = geometry::triangulate_dlt(views_, all);
+    for (int a = 0; a < n_; ++a)
+      for (int b = a + 1; b < n_; ++b)
+        f.pair_dlt.push_back(has[a] && has[b] ? geometry::triangulate_dlt(views_, {raw[a], raw[b]})
                                               : std::optional<Eigen::Vector3d>());
-    results.push_back(std::move(f));
   }
+
+  const Lab& lab_;
+  const EvaluationOptions& options_;
+  const std::vector<geometry::CameraView> views_;
+  const int n_;
+  const detect::BlobDetector detector_;
+  ingest::JpegDecoder decoder_;
+  detect::TargetSelector selector_;
+  const double radius_;                   // the marker's, m
+  geometry::TriangulationOptions fixed_;  // the pipeline at the known marker height
+  geometry::TriangulationOptions pair_;   // the pipeline on the best predicted pair only
+};
+
+}  // namespace
+
+std::vector<FrameResult> run_evaluation(const Lab& lab, const EvaluationOptions& options) {
+  if (options.frames <= 0) throw std::invalid_argument("evaluation needs frames > 0");
+  FrameEvaluator evaluator(lab, options);
+  std::vector<FrameResult> results;
+  for (int k = 0; k < options.frames; ++k)
+    results.push_back(evaluator.evaluate(options.start_s + k * options.frame_period_s));
   return results;
 }
 

@@ -142,6 +142,12 @@ struct Lab::Scene {
   // Colour and ray parameter (p = o + s d) of the first static surface along the ray.
   void shade(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d& bgr, double& s) const {
     s = kInf;
+    shade_objects(o, d, bgr, s);
+    shade_room(o, d, bgr, s);
+  }
+
+  // The boxes and cylinders standing in the room: where one is hit nearer than s, its colour and s.
+  void shade_objects(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d& bgr, double& s) const {
     for (const auto& b : boxes) {
       const Eigen::Vector3d ob = b.T_box_map * o;
       const Eigen::Vector3d db = b.T_box_map.linear() * d;
@@ -166,6 +172,10 @@ struct Lab::Scene {
         bgr = c.colour_at(z) * (ambient + diffuse * std::max(0.0, n.dot(light)));
       }
     }
+  }
+
+  // The floor, walls and ceiling: where the ray leaves the room, if nearer than s, its colour and s.
+  void shade_room(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d& bgr, double& s) const {
     if (d.z() < 0.0) {
       const double sf = -o.z() / d.z();
       const double x = o.x() + sf * d.x(), y = o.y() + sf * d.y();
@@ -961,16 +971,66 @@ std::vector<FrameEvent> Lab::frame_schedule(double t0_s, double t1_s) const {
 }
 
 // ------------------------------------------------------------------------------------------ stereo
-StereoFrame Lab::render_stereo(double t, bool with_depth) const {
-  const auto& st = config_.stereo;
-  if (!st.enabled) throw std::logic_error("sim lab: render_stereo needs config.stereo.enabled");
-  StereoFrame f;
+namespace {
+
+// The pair's shared rectified calibration: square pixels, principal point in the image centre, no
+// distortion.
+camera::CameraCalibration stereo_calibration(const RobotStereoPair& st) {
   camera::CameraCalibration calib;
   calib.width = st.width;
   calib.height = st.height;
   calib.K << st.fx, 0.0, (st.width - 1) / 2.0, 0.0, st.fx, (st.height - 1) / 2.0, 0.0, 0.0, 1.0;
   calib.D = std::vector<double>(5, 0.0);
   calib.set_monocular_projection();
+  return calib;
+}
+
+}  // namespace
+
+void Lab::render_stereo_view(const camera::CameraCalibration& calib, const geometry::Transform& T_map_opt, cv::Mat& img,
+                             cv::Mat* depth) const {
+  const auto& st = config_.stereo;
+  const Scene& sc = *scene_;
+  const int ss = st.supersampling;
+  img.create(st.height, st.width, CV_8UC3);
+  const Eigen::Matrix3d R = T_map_opt.linear();
+  const Eigen::Vector3d o = T_map_opt.translation();
+  const double cx = calib.K(0, 2), cy = calib.K(1, 2);
+  cv::parallel_for_(cv::Range(0, st.height), [&](const cv::Range& range) {
+    for (int v = range.start; v < range.end; ++v) {
+      cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
+      float* drow = depth ? depth->ptr<float>(v) : nullptr;
+      for (int u = 0; u < st.width; ++u) {
+        // ss x ss rays on a regular sub-pixel grid; with ss = 1 the one ray is the pixel centre's.
+        Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+        double centre_depth = 0.0;
+        for (int k = 0; k < ss * ss; ++k) {
+          const double du = (k % ss + 0.5) / ss - 0.5, dv = (k / ss + 0.5) / ss - 0.5;
+          Eigen::Vector3d col;
+          double s;
+          sc.shade(o, R * Eigen::Vector3d((u + du - cx) / st.fx, (v + dv - cy) / st.fx, 1.0), col, s);
+          acc += col;
+          centre_depth = s;
+        }
+        row[u] = to_bgr8(acc / static_cast<double>(ss * ss));
+        if (drow && ss == 1) {
+          drow[u] = static_cast<float>(centre_depth);
+        } else if (drow) {
+          Eigen::Vector3d col;
+          double s;
+          sc.shade(o, R * Eigen::Vector3d((u - cx) / st.fx, (v - cy) / st.fx, 1.0), col, s);
+          drow[u] = static_cast<float>(s);
+        }
+      }
+    }
+  });
+}
+
+StereoFrame Lab::render_stereo(double t, bool with_depth) const {
+  const auto& st = config_.stereo;
+  if (!st.enabled) throw std::logic_error("sim lab: render_stereo needs config.stereo.enabled");
+  StereoFrame f;
+  const camera::CameraCalibration calib = stereo_calibration(st);
   f.left = calib;
   f.left.camera_name = "stereo_left";
   f.right = calib;
@@ -987,44 +1047,8 @@ StereoFrame Lab::render_stereo(double t, bool with_depth) const {
       geometry::make_transform(Eigen::Matrix3d::Identity(), Eigen::Vector3d(st.baseline_m, 0, 0));
   const Eigen::Isometry3d T_map_right = f.T_map_left_optical * T_left_right;
   if (with_depth) f.left_depth_m.create(st.height, st.width, CV_32F);
-  const Scene& sc = *scene_;
-  const int ss = st.supersampling;
-  auto render_one = [&](const Eigen::Isometry3d& T_map_opt, cv::Mat& img, cv::Mat* depth) {
-    img.create(st.height, st.width, CV_8UC3);
-    const Eigen::Matrix3d R = T_map_opt.linear();
-    const Eigen::Vector3d o = T_map_opt.translation();
-    const double cx = calib.K(0, 2), cy = calib.K(1, 2);
-    cv::parallel_for_(cv::Range(0, st.height), [&](const cv::Range& range) {
-      for (int v = range.start; v < range.end; ++v) {
-        cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
-        float* drow = depth ? depth->ptr<float>(v) : nullptr;
-        for (int u = 0; u < st.width; ++u) {
-          // ss x ss rays on a regular sub-pixel grid; with ss = 1 the one ray is the pixel centre's.
-          Eigen::Vector3d acc = Eigen::Vector3d::Zero();
-          double centre_depth = 0.0;
-          for (int k = 0; k < ss * ss; ++k) {
-            const double du = (k % ss + 0.5) / ss - 0.5, dv = (k / ss + 0.5) / ss - 0.5;
-            Eigen::Vector3d col;
-            double s;
-            sc.shade(o, R * Eigen::Vector3d((u + du - cx) / st.fx, (v + dv - cy) / st.fx, 1.0), col, s);
-            acc += col;
-            centre_depth = s;
-          }
-          row[u] = to_bgr8(acc / static_cast<double>(ss * ss));
-          if (drow && ss == 1) {
-            drow[u] = static_cast<float>(centre_depth);
-          } else if (drow) {
-            Eigen::Vector3d col;
-            double s;
-            sc.shade(o, R * Eigen::Vector3d((u - cx) / st.fx, (v - cy) / st.fx, 1.0), col, s);
-            drow[u] = static_cast<float>(s);
-          }
-        }
-      }
-    });
-  };
-  render_one(f.T_map_left_optical, f.left_bgr, with_depth ? &f.left_depth_m : nullptr);
-  render_one(T_map_right, f.right_bgr, nullptr);
+  render_stereo_view(calib, f.T_map_left_optical, f.left_bgr, with_depth ? &f.left_depth_m : nullptr);
+  render_stereo_view(calib, T_map_right, f.right_bgr, nullptr);
   if (config_.render.noise_sigma > 0.0) {
     const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));
     for (int k = 0; k < 2; ++k) {

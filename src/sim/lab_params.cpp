@@ -8,26 +8,22 @@
 
 namespace mcl::sim {
 
-LabParams LabParams::default_lab(int num_cameras) {
-  if (num_cameras < 1 || num_cameras > kMaxDefaultCameras) {
-    throw std::invalid_argument("the default lab has 1 to " + std::to_string(kMaxDefaultCameras) +
-                                " cameras (4 in the corners, then the middles of the walls), not " +
-                                std::to_string(num_cameras));
-  }
-  LabParams lab;
-  // Room: 6 m x 6 m; the map origin is reference point 1, so the room centre sits at (0.8, 0.65).
-  lab.floor_min_m = {-2.2, -2.35};
-  lab.floor_size_m = {6.0, 6.0};
-  const Eigen::Vector2d c = lab.floor_centre();
+namespace {
 
-  // Six numbered points around the board, irregular so the numbering is unambiguous.
+// Six numbered points around the board, irregular so the numbering is unambiguous.
+std::vector<ReferencePoint> default_reference_points(const Eigen::Vector2d& c) {
+  std::vector<ReferencePoint> points;
   const std::vector<Eigen::Vector2d> around = {{-0.8, -0.65}, {0.8, -0.65}, {0.95, 0.15},
                                                {0.5, 0.75},   {-0.55, 0.7}, {-0.95, 0.05}};
   for (size_t i = 0; i < around.size(); ++i) {
     const Eigen::Vector2d p = c + around[i];
-    lab.reference_points.push_back({static_cast<int>(i + 1), Eigen::Vector3d(p.x(), p.y(), 0.0)});
+    points.push_back({static_cast<int>(i + 1), Eigen::Vector3d(p.x(), p.y(), 0.0)});
   }
+  return points;
+}
 
+// The floor's calibration targets around the room centre c: the checkerboard and four tags.
+void set_default_floor_targets(LabParams& lab, const Eigen::Vector2d& c) {
   // 9x6 inner corners, 10 cm squares (1.0 m x 0.7 m of squares), centred in the room.
   lab.board.cols = 9;
   lab.board.rows = 6;
@@ -39,57 +35,80 @@ LabParams LabParams::default_lab(int num_cameras) {
               {1, c + Eigen::Vector2d(0.0, 0.62), 0.0, 0.16},
               {2, c + Eigen::Vector2d(1.2, -0.3), M_PI / 2.0, 0.16},
               {3, c + Eigen::Vector2d(-1.2, 0.35), -M_PI / 2.0, 0.16}};
+}
 
+// Cameras in the room corners, about 2 m high, looking at the centre; each a bit different
+// (intrinsics, distortion, height, aim, roll), as real mounts are. A lab with more than four adds
+// them in the middles of the walls (bottom, top, left, right), so the first four never move. Those
+// are 1.6 m nearer the robot's loop: wide lenses (fx ~850 px, 74 x 46 degrees) aimed a little
+// higher see both the floor targets in the centre and the marker across the room.
+struct Mount {
+  double sx, sy, height, fx, fy, cx, cy, k1, k2, p1, p2, k3, aim_dx, aim_dy, roll_deg, aim_z;
+};
+const Mount kDefaultMounts[LabParams::kMaxDefaultCameras] = {
+    {-1, -1, 2.00, 1255.0, 1253.2, 641.3, 358.2, -0.112, 0.085, 0.0006, -0.0004, -0.010, 0.05, -0.03, 1.2, 0.6},
+    {+1, -1, 2.05, 1249.6, 1251.0, 637.8, 362.4, -0.124, 0.102, -0.0003, 0.0005, -0.020, -0.04, 0.02, -0.8, 0.6},
+    {+1, +1, 1.95, 1261.9, 1259.7, 643.0, 356.9, -0.105, 0.071, 0.0004, 0.0002, 0.000, 0.03, 0.05, 0.5, 0.6},
+    {-1, +1, 2.10, 1252.4, 1250.8, 635.6, 361.1, -0.118, 0.093, -0.0005, -0.0003, -0.015, -0.02, -0.04, -1.5, 0.6},
+    {0, -1, 2.02, 852.3, 851.1, 639.5, 359.8, -0.198, 0.046, 0.0002, -0.0006, -0.004, 0.04, 0.02, 0.9, 0.7},
+    {0, +1, 2.08, 848.7, 847.9, 642.2, 361.7, -0.205, 0.052, -0.0004, 0.0003, -0.006, -0.03, -0.02, -1.1, 0.7},
+    {-1, 0, 1.98, 855.1, 853.6, 636.9, 357.6, -0.192, 0.041, 0.0005, 0.0001, -0.003, 0.02, 0.04, 0.7, 0.7},
+    {+1, 0, 2.04, 850.8, 850.2, 640.4, 363.0, -0.201, 0.049, -0.0002, -0.0005, -0.005, -0.05, -0.01, -0.6, 0.62}};
+
+// Default camera i (cam<i + 1>) on its mount, in a room of floor_size_m around the centre c.
+LabCamera default_camera(int i, const Eigen::Vector2d& c, const Eigen::Vector2d& floor_size_m) {
+  const double inset = 0.15;
+  const Mount& m = kDefaultMounts[i];
+  LabCamera cam;
+  cam.name = "cam" + std::to_string(i + 1);
+  cam.width = 1280;
+  cam.height = 720;
+  cam.fx = m.fx;
+  cam.fy = m.fy;
+  cam.cx = m.cx;
+  cam.cy = m.cy;
+  cam.D = {m.k1, m.k2, m.p1, m.p2, m.k3};
+  cam.position_m = {c.x() + m.sx * (floor_size_m.x() / 2.0 - inset), c.y() + m.sy * (floor_size_m.y() / 2.0 - inset),
+                    m.height};
+  cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, m.aim_z};
+  cam.roll_rad = m.roll_deg * M_PI / 180.0;
+  return cam;
+}
+
+// The default robot around the room centre c.
+void set_default_robot(LabRobot& robot, const Eigen::Vector2d& c) {
+  // A rounded-square loop of half-width 1.25 m around the centre (outside the reference points),
+  // ~60 s per lap, starting mid-way along the bottom side heading +x.
+  robot.path = rounded_square_path(1.25, 0.6, 0.16, 0.13);
+  robot.start = {c.x(), c.y() - 1.25, 0.0};
+  // A real floor: each wheel slips a little differently per path segment, and the counters jitter.
+  robot.wheel_slip_sigma = 0.003;
+  robot.drive.marker_radius_m = 0.06;  // a 12 cm ball, as config/robot.yaml
+  robot.tick_noise = 2;
+}
+
+}  // namespace
+
+LabParams LabParams::default_lab(int num_cameras) {
+  if (num_cameras < 1 || num_cameras > kMaxDefaultCameras) {
+    throw std::invalid_argument("the default lab has 1 to " + std::to_string(kMaxDefaultCameras) +
+                                " cameras (4 in the corners, then the middles of the walls), not " +
+                                std::to_string(num_cameras));
+  }
+  LabParams lab;
+  // Room: 6 m x 6 m; the map origin is reference point 1, so the room centre sits at (0.8, 0.65).
+  lab.floor_min_m = {-2.2, -2.35};
+  lab.floor_size_m = {6.0, 6.0};
+  const Eigen::Vector2d c = lab.floor_centre();
+  lab.reference_points = default_reference_points(c);
+  set_default_floor_targets(lab, c);
   // Boxes near the walls, outside the robot's loop and out of the calibration area; the first stands
   // ahead of the robot on its first straight (for the stereo pair).
   lab.obstacles = {{c + Eigen::Vector2d(2.35, -1.1), 0.2, {0.45, 0.45, 0.55}, {60.0, 110.0, 160.0}},
                    {c + Eigen::Vector2d(-1.0, 2.4), 0.0, {0.8, 0.35, 0.75}, {140.0, 100.0, 70.0}},
                    {c + Eigen::Vector2d(-2.4, -1.5), -0.3, {0.4, 0.6, 0.45}, {105.0, 125.0, 105.0}}};
-
-  // Cameras in the room corners, about 2 m high, looking at the centre; each a bit different
-  // (intrinsics, distortion, height, aim, roll), as real mounts are. A lab with more than four adds
-  // them in the middles of the walls (bottom, top, left, right), so the first four never move. Those
-  // are 1.6 m nearer the robot's loop: wide lenses (fx ~850 px, 74 x 46 degrees) aimed a little
-  // higher see both the floor targets in the centre and the marker across the room.
-  struct Mount {
-    double sx, sy, height, fx, fy, cx, cy, k1, k2, p1, p2, k3, aim_dx, aim_dy, roll_deg, aim_z;
-  };
-  const Mount mounts[kMaxDefaultCameras] = {
-      {-1, -1, 2.00, 1255.0, 1253.2, 641.3, 358.2, -0.112, 0.085, 0.0006, -0.0004, -0.010, 0.05, -0.03, 1.2, 0.6},
-      {+1, -1, 2.05, 1249.6, 1251.0, 637.8, 362.4, -0.124, 0.102, -0.0003, 0.0005, -0.020, -0.04, 0.02, -0.8, 0.6},
-      {+1, +1, 1.95, 1261.9, 1259.7, 643.0, 356.9, -0.105, 0.071, 0.0004, 0.0002, 0.000, 0.03, 0.05, 0.5, 0.6},
-      {-1, +1, 2.10, 1252.4, 1250.8, 635.6, 361.1, -0.118, 0.093, -0.0005, -0.0003, -0.015, -0.02, -0.04, -1.5, 0.6},
-      {0, -1, 2.02, 852.3, 851.1, 639.5, 359.8, -0.198, 0.046, 0.0002, -0.0006, -0.004, 0.04, 0.02, 0.9, 0.7},
-      {0, +1, 2.08, 848.7, 847.9, 642.2, 361.7, -0.205, 0.052, -0.0004, 0.0003, -0.006, -0.03, -0.02, -1.1, 0.7},
-      {-1, 0, 1.98, 855.1, 853.6, 636.9, 357.6, -0.192, 0.041, 0.0005, 0.0001, -0.003, 0.02, 0.04, 0.7, 0.7},
-      {+1, 0, 2.04, 850.8, 850.2, 640.4, 363.0, -0.201, 0.049, -0.0002, -0.0005, -0.005, -0.05, -0.01, -0.6, 0.62}};
-  const double inset = 0.15;
-  for (int i = 0; i < num_cameras; ++i) {
-    const Mount& m = mounts[i];
-    LabCamera cam;
-    cam.name = "cam" + std::to_string(i + 1);
-    cam.width = 1280;
-    cam.height = 720;
-    cam.fx = m.fx;
-    cam.fy = m.fy;
-    cam.cx = m.cx;
-    cam.cy = m.cy;
-    cam.D = {m.k1, m.k2, m.p1, m.p2, m.k3};
-    cam.position_m = {c.x() + m.sx * (lab.floor_size_m.x() / 2.0 - inset),
-                      c.y() + m.sy * (lab.floor_size_m.y() / 2.0 - inset), m.height};
-    cam.look_at_m = {c.x() + m.aim_dx, c.y() + m.aim_dy, m.aim_z};
-    cam.roll_rad = m.roll_deg * M_PI / 180.0;
-    lab.cameras.push_back(cam);
-  }
-
-  // Robot: a rounded-square loop of half-width 1.25 m around the centre (outside the reference
-  // points), ~60 s per lap, starting mid-way along the bottom side heading +x.
-  lab.robot.path = rounded_square_path(1.25, 0.6, 0.16, 0.13);
-  lab.robot.start = {c.x(), c.y() - 1.25, 0.0};
-  // A real floor: each wheel slips a little differently per path segment, and the counters jitter.
-  lab.robot.wheel_slip_sigma = 0.003;
-  lab.robot.drive.marker_radius_m = 0.06;  // a 12 cm ball, as config/robot.yaml
-  lab.robot.tick_noise = 2;
+  for (int i = 0; i < num_cameras; ++i) lab.cameras.push_back(default_camera(i, c, lab.floor_size_m));
+  set_default_robot(lab.robot, c);
   return lab;
 }
 
@@ -119,6 +138,7 @@ void LabParams::set_path_speed(double speed_mps) {
   }
 }
 
+// Kept long: a flat list of field checks, in the order their messages appear.
 std::string LabParams::validate() const {
   std::ostringstream err;
   if (!(floor_size_m.x() > 0.0 && floor_size_m.y() > 0.0)) err << "floor_size_m must be positive; ";

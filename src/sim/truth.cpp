@@ -6,20 +6,8 @@ namespace {
 
 nlohmann::json vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-}  // namespace
-
-nlohmann::json transform_json(const Eigen::Isometry3d& T) {
-  const Eigen::Quaterniond q(T.linear());
-  nlohmann::json m = nlohmann::json::array();
-  const Eigen::Matrix4d M = T.matrix();
-  for (int r = 0; r < 4; ++r) {
-    for (int c = 0; c < 4; ++c) m.push_back(M(r, c));
-  }
-  return {{"translation", vec(T.translation())}, {"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}}, {"matrix", m}};
-}
-
-nlohmann::json static_truth_json(const Lab& lab) {
-  const LabParams& cfg = lab.config();
+// Every camera: its calibration and T_map_camera.
+nlohmann::json cameras_json(const Lab& lab) {
   nlohmann::json cams = nlohmann::json::array();
   for (int i = 0; i < lab.num_cameras(); ++i) {
     const auto& cal = lab.calibration(i);
@@ -36,10 +24,11 @@ nlohmann::json static_truth_json(const Lab& lab) {
                     {"D", cal.D},
                     {"T_map_camera", transform_json(lab.T_map_camera(i))}});
   }
-  nlohmann::json refs = nlohmann::json::array();
-  for (const auto& p : lab.reference_points()) refs.push_back({{"id", p.id}, {"position_m", vec(p.position_m)}});
-  nlohmann::json corners = nlohmann::json::array();
-  for (const auto& c : lab.board_corners()) corners.push_back(vec(c));
+  return cams;
+}
+
+// Every floor tag: its size, centre, corners and T_map_tag.
+nlohmann::json tags_json(const Lab& lab) {
   nlohmann::json tags = nlohmann::json::array();
   for (const auto& t : lab.tags()) {
     nlohmann::json tc = nlohmann::json::array();
@@ -51,6 +40,29 @@ nlohmann::json static_truth_json(const Lab& lab) {
                     {"corners_m", tc},
                     {"T_map_tag", transform_json(t.T_map_tag)}});
   }
+  return tags;
+}
+
+}  // namespace
+
+nlohmann::json transform_json(const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.linear());
+  nlohmann::json m = nlohmann::json::array();
+  const Eigen::Matrix4d M = T.matrix();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) m.push_back(M(r, c));
+  }
+  return {{"translation", vec(T.translation())}, {"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}}, {"matrix", m}};
+}
+
+nlohmann::json static_truth_json(const Lab& lab) {
+  const LabParams& cfg = lab.config();
+  const nlohmann::json cams = cameras_json(lab);
+  nlohmann::json refs = nlohmann::json::array();
+  for (const auto& p : lab.reference_points()) refs.push_back({{"id", p.id}, {"position_m", vec(p.position_m)}});
+  nlohmann::json corners = nlohmann::json::array();
+  for (const auto& c : lab.board_corners()) corners.push_back(vec(c));
+  const nlohmann::json tags = tags_json(lab);
   nlohmann::json boxes = nlohmann::json::array();
   for (const auto& b : cfg.obstacles) {
     boxes.push_back(

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 namespace mcl::sim {
 namespace {
@@ -20,6 +21,140 @@ float sample(const cv::Mat& tex, double x, double y) {
   const float* r0 = tex.ptr<float>(iy);
   const float* r1 = tex.ptr<float>(iy + 1);
   return (1 - fy) * ((1 - fx) * r0[ix] + fx * r0[ix + 1]) + fy * ((1 - fx) * r1[ix] + fx * r1[ix + 1]);
+}
+
+// texture_m is affine in board coordinates: texture point = A * (x, y) + o (metres on the print).
+struct TextureAffine {
+  Eigen::Matrix2d A;
+  Eigen::Vector2d o;
+};
+
+TextureAffine texture_affine(const calib::TargetSpec& target) {
+  const auto o = target.texture_m({0, 0, 0}), ex = target.texture_m({1, 0, 0}), ey = target.texture_m({0, 1, 0});
+  TextureAffine affine;
+  affine.A = (Eigen::Matrix2d() << ex.x - o.x, ey.x - o.x, ex.y - o.y, ey.y - o.y).finished();
+  affine.o = Eigen::Vector2d(o.x, o.y);
+  return affine;
+}
+
+// Bounds of projected points, in pixels.
+struct ImageExtent {
+  double u0, v0, u1, v1;
+};
+
+// Where the texture's outer rectangle (print and margin) lands in the image; empty when a corner is
+// behind or within 10 cm of the camera, or outside what it projects: then the board is not drawn.
+std::optional<ImageExtent> board_image_extent(const Lab& lab, int camera, const geometry::Transform& T_map_camera,
+                                              const geometry::Transform& T_camera_board, const TextureAffine& affine,
+                                              const cv::Size2d& size, double margin_m) {
+  // The inverse of the affine texture_m takes the rectangle's corners to board coordinates.
+  const Eigen::Matrix2d Ainv = affine.A.inverse();
+  double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector2d tex((k & 1) ? size.width + margin_m : -margin_m,
+                              (k & 2) ? size.height + margin_m : -margin_m);
+    const Eigen::Vector2d b = Ainv * (tex - affine.o);
+    const Eigen::Vector3d p_camera = T_camera_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
+    if (p_camera.z() < 0.1) return std::nullopt;
+    const auto uv = lab.project(camera, T_map_camera * p_camera);
+    if (!uv) return std::nullopt;
+    u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
+  }
+  return ImageExtent{u0, v0, u1, v1};
+}
+
+// The coarsest texture level that still has a texel per ray (image_px_per_m * supersampling per metre).
+int texture_level(size_t num_levels, double px_per_m, double image_px_per_m, int supersampling) {
+  int level = 0;
+  while (level + 1 < static_cast<int>(num_levels) && px_per_m / (1 << (level + 1)) >= image_px_per_m * supersampling)
+    ++level;
+  return level;
+}
+
+// Pixel rows and columns drawn, inclusive.
+struct PixelBox {
+  int u0, v0, u1, v1;
+};
+
+// What drawing the board into one camera's frame needs, fixed for the frame.
+struct BoardRaster {
+  int width = 0, height = 0;         // image size, px
+  const cv::Mat* rays = nullptr;     // CV_32FC2 undistorted (x, y) per pixel centre
+  const cv::Mat* depth = nullptr;    // static scene z-depth (CV_32F, m): the board hides behind it
+  const cv::Mat* texture = nullptr;  // the texture level sampled
+  double texture_scale = 1.0;        // that level's texels per full-resolution texel
+  Eigen::Vector3d n;                 // board plane in the camera frame: n . p = d
+  double d = 0.0;
+  bool front = true;  // the camera sees the printed side
+  Eigen::Matrix3d R_board_camera;
+  Eigen::Vector3d t_board_camera;
+  TextureAffine affine;
+  int margin_px = 0;
+  double px_per_m = 0.0;
+  int supersampling = 1;          // S x S rays per pixel
+  double ink = 0.0, paper = 0.0;  // grey levels
+  double noise_sigma = 0.0;
+  uint64_t seed = 0;
+  int camera = 0;
+  uint64_t t_us = 0;  // frame time, microseconds (the noise's index)
+};
+
+// The board's grey summed over pixel (u, v)'s rays that hit it in front of the static scene;
+// `hits` counts those rays.
+double board_samples(const BoardRaster& r, int u, int v, int& hits) {
+  double acc = 0;
+  hits = 0;
+  const int S = r.supersampling;
+  const cv::Mat& rays = *r.rays;
+  const float zs = r.depth->at<float>(v, u);
+  for (int j = 0; j < S; ++j)
+    for (int i = 0; i < S; ++i) {
+      const double su = u + (i + 0.5) / S - 0.5, sv = v + (j + 0.5) / S - 0.5;
+      // Bilinear ray between pixel centres.
+      const double cu = std::clamp(su, 0.0, r.width - 1.001), cv_ = std::clamp(sv, 0.0, r.height - 1.001);
+      const int iu = static_cast<int>(cu), iv = static_cast<int>(cv_);
+      const double fu = cu - iu, fv = cv_ - iv;
+      const cv::Vec2f r00 = rays.at<cv::Vec2f>(iv, iu), r01 = rays.at<cv::Vec2f>(iv, iu + 1);
+      const cv::Vec2f r10 = rays.at<cv::Vec2f>(iv + 1, iu), r11 = rays.at<cv::Vec2f>(iv + 1, iu + 1);
+      const double x = (1 - fv) * ((1 - fu) * r00[0] + fu * r01[0]) + fv * ((1 - fu) * r10[0] + fu * r11[0]);
+      const double y = (1 - fv) * ((1 - fu) * r00[1] + fu * r01[1]) + fv * ((1 - fu) * r10[1] + fu * r11[1]);
+      const Eigen::Vector3d ray(x, y, 1.0);
+      const double denom = r.n.dot(ray);
+      if (std::abs(denom) < 1e-12) continue;
+      const double s = r.d / denom;  // z-depth of the hit
+      if (s <= 0 || s >= zs) continue;
+      const Eigen::Vector3d b = r.R_board_camera * (s * ray) + r.t_board_camera;
+      const Eigen::Vector2d texm = r.affine.A * Eigen::Vector2d(b.x(), b.y()) + r.affine.o;
+      const double tx = ((r.margin_px + texm.x() * r.px_per_m - 0.5) + 0.5) * r.texture_scale - 0.5;
+      const double ty = ((r.margin_px + texm.y() * r.px_per_m - 0.5) + 0.5) * r.texture_scale - 0.5;
+      const float value = sample(*r.texture, tx, ty);
+      if (value < 0) continue;
+      acc += r.front ? r.ink + (r.paper - r.ink) * value : 0.6 * r.paper;
+      ++hits;
+    }
+  return acc;
+}
+
+// Blends the board over the pixels of `box` it covers, by the share of rays that hit it, plus noise.
+void raster_board(const BoardRaster& r, const PixelBox& box, cv::Mat& bgr) {
+  const int S = r.supersampling;
+  const double noise = r.noise_sigma;
+  for (int v = box.v0; v <= box.v1; ++v) {
+    cv::Vec3b* row = bgr.ptr<cv::Vec3b>(v);
+    for (int u = box.u0; u <= box.u1; ++u) {
+      int hits = 0;
+      const double acc = board_samples(r, u, v, hits);
+      if (!hits) continue;
+      const int total = S * S;
+      cv::Vec3b& p = row[u];
+      const double n_add = noise > 0
+                               ? noise * detail::gaussian(r.seed, 0x77u ^ static_cast<uint64_t>(r.camera), r.t_us,
+                                                          static_cast<uint64_t>(v) * 4096u + static_cast<uint64_t>(u))
+                               : 0.0;
+      for (int ch = 0; ch < 3; ++ch)
+        p[ch] = cv::saturate_cast<uchar>((acc + (total - hits) * p[ch]) / total + n_add * hits / total);
+    }
+  }
 }
 
 }  // namespace
@@ -94,90 +229,42 @@ void WavedBoard::draw(int camera, double t, cv::Mat& bgr) const {
   const geometry::Transform T_camera_board = T_map_camera.inverse() * T_map_board(t);
   const cv::Size2d size = target_.board_size_m();
   const double ppm = config_.px_per_m;
-  // The texture's outer rectangle in board coordinates (inverse of the affine texture_m).
-  const auto o = target_.texture_m({0, 0, 0}), ex = target_.texture_m({1, 0, 0}), ey = target_.texture_m({0, 1, 0});
-  const Eigen::Matrix2d A = (Eigen::Matrix2d() << ex.x - o.x, ey.x - o.x, ex.y - o.y, ey.y - o.y).finished();
-  const Eigen::Matrix2d Ainv = A.inverse();
-  const double margin_m = margin_px_ / ppm;
-  double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
-  for (int k = 0; k < 4; ++k) {
-    const Eigen::Vector2d tex((k & 1) ? size.width + margin_m : -margin_m,
-                              (k & 2) ? size.height + margin_m : -margin_m);
-    const Eigen::Vector2d b = Ainv * (tex - Eigen::Vector2d(o.x, o.y));
-    const Eigen::Vector3d p_camera = T_camera_board * Eigen::Vector3d(b.x(), b.y(), 0.0);
-    if (p_camera.z() < 0.1) return;  // a board this close to or behind the camera: not drawn
-    const auto uv = lab_.project(camera, T_map_camera * p_camera);
-    if (!uv) return;
-    u0 = std::min(u0, uv->x()), u1 = std::max(u1, uv->x()), v0 = std::min(v0, uv->y()), v1 = std::max(v1, uv->y());
-  }
-  const int bu0 = std::max(0, static_cast<int>(std::floor(u0)) - 3),
-            bv0 = std::max(0, static_cast<int>(std::floor(v0)) - 3);
-  const int bu1 = std::min(cal.width - 1, static_cast<int>(std::ceil(u1)) + 3),
-            bv1 = std::min(cal.height - 1, static_cast<int>(std::ceil(v1)) + 3);
-  if (bu0 > bu1 || bv0 > bv1) return;
+  const TextureAffine affine = texture_affine(target_);
+  const auto extent = board_image_extent(lab_, camera, T_map_camera, T_camera_board, affine, size, margin_px_ / ppm);
+  if (!extent) return;
+  const auto [u0, v0, u1, v1] = *extent;
+  const PixelBox box{std::max(0, static_cast<int>(std::floor(u0)) - 3),
+                     std::max(0, static_cast<int>(std::floor(v0)) - 3),
+                     std::min(cal.width - 1, static_cast<int>(std::ceil(u1)) + 3),
+                     std::min(cal.height - 1, static_cast<int>(std::ceil(v1)) + 3)};
+  if (box.u0 > box.u1 || box.v0 > box.v1) return;
+  BoardRaster r;
+  r.width = cal.width, r.height = cal.height;
   // Plane in the camera frame: n . p = d.
-  const Eigen::Vector3d n = T_camera_board.linear().col(2);
-  const double d = n.dot(T_camera_board.translation());
+  r.n = T_camera_board.linear().col(2);
+  r.d = r.n.dot(T_camera_board.translation());
   const bool printed_side_z_in = target_.kind != calib::TargetKind::aprilgrid;
   // The camera (origin) on the printed side: for z into the board the origin is at -z (d > 0).
-  const bool front = printed_side_z_in ? d > 0 : d < 0;
+  r.front = printed_side_z_in ? r.d > 0 : r.d < 0;
   // Texture level: about one texel per sample.
   const double image_px_per_m = std::hypot(u1 - u0, v1 - v0) / std::hypot(size.width, size.height);
-  int level = 0;
-  while (level + 1 < static_cast<int>(texture_levels_.size()) &&
-         ppm / (1 << (level + 1)) >= image_px_per_m * config_.supersampling)
-    ++level;
-  const cv::Mat& tex = texture_levels_[level];
-  const double scale = 1.0 / (1 << level);
-  const Eigen::Matrix3d R_bc = T_camera_board.linear().transpose();
-  const Eigen::Vector3d t_bc = -R_bc * T_camera_board.translation();
-  const cv::Mat& depth = lab_.static_depth(camera);
-  const cv::Mat& rays = rays_[camera];
-  const int S = config_.supersampling;
-  const double noise = lab_.config().render.noise_sigma;
-  const uint64_t t_us = static_cast<uint64_t>(std::llround(t * 1e6));
-  for (int v = bv0; v <= bv1; ++v) {
-    cv::Vec3b* row = bgr.ptr<cv::Vec3b>(v);
-    for (int u = bu0; u <= bu1; ++u) {
-      double acc = 0;
-      int hits = 0;
-      const float zs = depth.at<float>(v, u);
-      for (int j = 0; j < S; ++j)
-        for (int i = 0; i < S; ++i) {
-          const double su = u + (i + 0.5) / S - 0.5, sv = v + (j + 0.5) / S - 0.5;
-          // Bilinear ray between pixel centres.
-          const double cu = std::clamp(su, 0.0, cal.width - 1.001), cv_ = std::clamp(sv, 0.0, cal.height - 1.001);
-          const int iu = static_cast<int>(cu), iv = static_cast<int>(cv_);
-          const double fu = cu - iu, fv = cv_ - iv;
-          const cv::Vec2f r00 = rays.at<cv::Vec2f>(iv, iu), r01 = rays.at<cv::Vec2f>(iv, iu + 1);
-          const cv::Vec2f r10 = rays.at<cv::Vec2f>(iv + 1, iu), r11 = rays.at<cv::Vec2f>(iv + 1, iu + 1);
-          const double x = (1 - fv) * ((1 - fu) * r00[0] + fu * r01[0]) + fv * ((1 - fu) * r10[0] + fu * r11[0]);
-          const double y = (1 - fv) * ((1 - fu) * r00[1] + fu * r01[1]) + fv * ((1 - fu) * r10[1] + fu * r11[1]);
-          const Eigen::Vector3d ray(x, y, 1.0);
-          const double denom = n.dot(ray);
-          if (std::abs(denom) < 1e-12) continue;
-          const double s = d / denom;  // z-depth of the hit
-          if (s <= 0 || s >= zs) continue;
-          const Eigen::Vector3d b = R_bc * (s * ray) + t_bc;
-          const Eigen::Vector2d texm = A * Eigen::Vector2d(b.x(), b.y()) + Eigen::Vector2d(o.x, o.y);
-          const double tx = ((margin_px_ + texm.x() * ppm - 0.5) + 0.5) * scale - 0.5;
-          const double ty = ((margin_px_ + texm.y() * ppm - 0.5) + 0.5) * scale - 0.5;
-          const float value = sample(tex, tx, ty);
-          if (value < 0) continue;
-          acc += front ? config_.ink + (config_.paper - config_.ink) * value : 0.6 * config_.paper;
-          ++hits;
-        }
-      if (!hits) continue;
-      const int total = S * S;
-      cv::Vec3b& p = row[u];
-      const double n_add = noise > 0
-                               ? noise * detail::gaussian(lab_.seed(), 0x77u ^ static_cast<uint64_t>(camera), t_us,
-                                                          static_cast<uint64_t>(v) * 4096u + static_cast<uint64_t>(u))
-                               : 0.0;
-      for (int ch = 0; ch < 3; ++ch)
-        p[ch] = cv::saturate_cast<uchar>((acc + (total - hits) * p[ch]) / total + n_add * hits / total);
-    }
-  }
+  const int level = texture_level(texture_levels_.size(), ppm, image_px_per_m, config_.supersampling);
+  r.texture = &texture_levels_[level];
+  r.texture_scale = 1.0 / (1 << level);
+  r.R_board_camera = T_camera_board.linear().transpose();
+  r.t_board_camera = -r.R_board_camera * T_camera_board.translation();
+  r.affine = affine;
+  r.margin_px = margin_px_;
+  r.px_per_m = ppm;
+  r.depth = &lab_.static_depth(camera);
+  r.rays = &rays_[camera];
+  r.supersampling = config_.supersampling;
+  r.ink = config_.ink, r.paper = config_.paper;
+  r.noise_sigma = lab_.config().render.noise_sigma;
+  r.seed = lab_.seed();
+  r.camera = camera;
+  r.t_us = static_cast<uint64_t>(std::llround(t * 1e6));
+  raster_board(r, box, bgr);
 }
 
 }  // namespace mcl::sim

@@ -82,6 +82,23 @@ cv::Rect matcher_roi(cv::Size size, int min_disparity, int num_disparities, int 
   return cv::Rect(x0, y0, x1 - x0, y1 - y0);
 }
 
+// Throws std::invalid_argument unless left and right are 8-bit grey images of one size wide
+// enough for p's disparity range.
+void check_stereo_pair(const cv::Mat& left, const cv::Mat& right, const MatcherParams& p) {
+  if (left.empty() || right.empty() || left.size() != right.size()) {
+    throw std::invalid_argument("disparity: left and right images must be non-empty and of the same size");
+  }
+  if (left.type() != CV_8UC1 || right.type() != CV_8UC1) {
+    throw std::invalid_argument("disparity: images must be 8-bit grey (rectify them first)");
+  }
+  const cv::Size size = left.size();
+  if (size.width <= p.min_disparity + p.num_disparities + p.block_size) {
+    throw std::invalid_argument("disparity: image width " + std::to_string(size.width) +
+                                " px leaves nothing to match with num_disparities " +
+                                std::to_string(p.num_disparities));
+  }
+}
+
 }  // namespace
 
 std::string name_of(MatchMethod method) {
@@ -191,21 +208,32 @@ void DisparityMatcher::build() {
 }
 
 const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::Mat& right) {
-  if (left.empty() || right.empty() || left.size() != right.size()) {
-    throw std::invalid_argument("disparity: left and right images must be non-empty and of the same size");
-  }
-  if (left.type() != CV_8UC1 || right.type() != CV_8UC1) {
-    throw std::invalid_argument("disparity: images must be 8-bit grey (rectify them first)");
-  }
+  check_stereo_pair(left, right, params_);
   const auto& p = params_;
   const cv::Size size = left.size();
-  if (size.width <= p.min_disparity + p.num_disparities + p.block_size) {
-    throw std::invalid_argument("disparity: image width " + std::to_string(size.width) +
-                                " px leaves nothing to match with num_disparities " +
-                                std::to_string(p.num_disparities));
-  }
   StageTimes times;
   const auto t_start = Clock::now();
+  match_views(left, right, times);
+  const cv::Rect roi = matcher_roi(size, p.min_disparity, p.num_disparities, p.block_size);
+  const cv::Mat& fixed = full_resolution_disparity(left, roi, times);
+  const auto t_conv = Clock::now();
+  to_float(fixed, p.min_disparity, roi, result_.disparity);
+  if (p.wls) {
+    const cv::Mat conf = wls_->getConfidenceMap();
+    conf.convertTo(result_.confidence, CV_32F, 1.0 / 255.0);
+  } else {
+    result_.confidence.release();
+  }
+  times.convert_ms = ms_since(t_conv);
+  times.total_ms = ms_since(t_start);
+  result_.valid_roi = roi;
+  result_.times = times;
+  return result_;
+}
+
+void DisparityMatcher::match_views(const cv::Mat& left, const cv::Mat& right, StageTimes& times) {
+  const auto& p = params_;
+  const cv::Size size = left.size();
   const bool need_half = p.scale == MatchScale::kHalf || (p.wls && p.scale == MatchScale::kHalfRight);
   if (need_half) {
     const auto t0 = Clock::now();
@@ -241,17 +269,20 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
     else
       run_right();
   }
+}
 
-  const cv::Rect roi = matcher_roi(size, p.min_disparity, p.num_disparities, p.block_size);
+const cv::Mat& DisparityMatcher::full_resolution_disparity(const cv::Mat& left, cv::Rect roi, StageTimes& times) {
+  const auto& p = params_;
+  const cv::Size size = left.size();
   const cv::Mat* fixed = &left_raw_;
-  if (half_left) {
+  if (p.scale == MatchScale::kHalf) {
     upscale_disparity(left_raw_, size, left_up_);
     fixed = &left_up_;
   }
   if (p.wls) {
     const auto t0 = Clock::now();
     const cv::Mat* right_fixed = &right_raw_;
-    if (right_half) {
+    if (p.scale != MatchScale::kFull) {
       upscale_disparity(right_raw_, size, right_up_);
       right_fixed = &right_up_;
     }
@@ -259,19 +290,7 @@ const DisparityResult& DisparityMatcher::compute(const cv::Mat& left, const cv::
     fixed = &filtered_;
     times.wls_ms = ms_since(t0);
   }
-  const auto t_conv = Clock::now();
-  to_float(*fixed, p.min_disparity, roi, result_.disparity);
-  if (p.wls) {
-    const cv::Mat conf = wls_->getConfidenceMap();
-    conf.convertTo(result_.confidence, CV_32F, 1.0 / 255.0);
-  } else {
-    result_.confidence.release();
-  }
-  times.convert_ms = ms_since(t_conv);
-  times.total_ms = ms_since(t_start);
-  result_.valid_roi = roi;
-  result_.times = times;
-  return result_;
+  return *fixed;
 }
 
 cv::Mat opencv_disparity(const MatcherParams& params, const cv::Mat& left, const cv::Mat& right) {

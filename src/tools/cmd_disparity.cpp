@@ -59,23 +59,75 @@ nlohmann::json avoidance_json(const mcl::tools::ParsedArgs& args, const mcl::ste
           {"nearest_m", nearest}};
 }
 
+// Both images of the pair, read before either is checked.
+std::pair<cv::Mat, cv::Mat> read_image_pair(const std::vector<std::string>& pos) {
+  const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED),
+                right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
+  if (left_raw.empty()) throw std::runtime_error("cannot read left image '" + pos[0] + "'");
+  if (right_raw.empty()) throw std::runtime_error("cannot read right image '" + pos[1] + "'");
+  if (left_raw.size() != right_raw.size()) throw std::runtime_error("left and right images differ in size");
+  return {left_raw, right_raw};
+}
+
+// Without a calibration the pair is taken as rectified, with a nominal geometry for the grid.
+mcl::stereo::StereoCalibration calibration_or_nominal(const mcl::tools::ParsedArgs& args, const cv::Mat& left_raw) {
+  return args.has("calib")
+             ? mcl::stereo::read_stereo_calibration_file(args.get("calib"))
+             : mcl::stereo::rectified_pair_calibration(left_raw.cols, left_raw.rows, 1.0, (left_raw.cols - 1) / 2.0,
+                                                       (left_raw.rows - 1) / 2.0, 1.0, (left_raw.cols - 1) / 2.0);
+}
+
+double valid_fraction(const cv::Mat& disparity) {
+  long valid = 0;
+  for (int y = 0; y < disparity.rows; ++y)
+    for (int x = 0; x < disparity.cols; ++x) valid += std::isfinite(disparity.at<float>(y, x));
+  return static_cast<double>(valid) / disparity.total();
+}
+
+// Bad-pixel rates against the ground truth, right of the columns no disparity can reach.
+nlohmann::json ground_truth_json(const std::string& path, const mcl::stereo::MatcherParams& p, const cv::Mat& disparity,
+                                 const cv::Size& image_size) {
+  const auto s =
+      mcl::stereo::bad_pixel_stats(disparity, mcl::stereo::read_ground_truth_disparity(path),
+                                   cv::Rect(p.min_disparity + p.num_disparities, 0,
+                                            image_size.width - p.min_disparity - p.num_disparities, image_size.height));
+  return {{"bad1", s.bad1},
+          {"bad2", s.bad2},
+          {"density", s.density},
+          {"mean_abs_error_px", s.mean_abs_error_px},
+          {"evaluated", s.evaluated}};
+}
+
+// What ran, on what, and how long each step took.
+nlohmann::json run_json(const std::string& out_path, const cv::Mat& left, const mcl::stereo::MatcherParams& p,
+                        bool remapped, double rectify_ms, const mcl::stereo::DisparityResult& result) {
+  return {{"out", out_path},
+          {"width", left.cols},
+          {"height", left.rows},
+          {"method", mcl::stereo::name_of(p.method)},
+          {"scale", mcl::stereo::name_of(p.scale)},
+          {"wls", p.wls},
+          {"min_disparity", p.min_disparity},
+          {"num_disparities", p.num_disparities},
+          {"block_size", p.block_size},
+          {"remapped", remapped},
+          {"time_ms",
+           {{"rectify", rectify_ms},
+            {"left", result.times.left_ms},
+            {"right", result.times.right_ms},
+            {"wls", result.times.wls_ms},
+            {"disparity_total", result.times.total_ms},
+            {"total", rectify_ms + result.times.total_ms}}}};
+}
+
 int run_disparity(const mcl::tools::ParsedArgs& args) {
   const auto& pos = args.positional();
   if (pos.size() != 2) throw mcl::tools::UsageError("expects two images: LEFT RIGHT");
   const std::string out_path = args.require("out");
   const mcl::stereo::MatcherParams p = matcher_params(args);
 
-  const cv::Mat left_raw = cv::imread(pos[0], cv::IMREAD_UNCHANGED),
-                right_raw = cv::imread(pos[1], cv::IMREAD_UNCHANGED);
-  if (left_raw.empty()) throw std::runtime_error("cannot read left image '" + pos[0] + "'");
-  if (right_raw.empty()) throw std::runtime_error("cannot read right image '" + pos[1] + "'");
-  if (left_raw.size() != right_raw.size()) throw std::runtime_error("left and right images differ in size");
-  // Without a calibration the pair is taken as rectified, with a nominal geometry for the grid.
-  mcl::stereo::StereoCalibration calib =
-      args.has("calib")
-          ? mcl::stereo::read_stereo_calibration_file(args.get("calib"))
-          : mcl::stereo::rectified_pair_calibration(left_raw.cols, left_raw.rows, 1.0, (left_raw.cols - 1) / 2.0,
-                                                    (left_raw.rows - 1) / 2.0, 1.0, (left_raw.cols - 1) / 2.0);
+  const auto [left_raw, right_raw] = read_image_pair(pos);
+  mcl::stereo::StereoCalibration calib = calibration_or_nominal(args, left_raw);
   mcl::stereo::Rectifier rectifier(calib);
   mcl::stereo::DisparityMatcher matcher(p);
   cv::Mat left, right;
@@ -86,36 +138,10 @@ int run_disparity(const mcl::tools::ParsedArgs& args) {
   const double rectify_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
   mcl::stereo::write_pfm(out_path, result.disparity);
 
-  nlohmann::json out = {{"out", out_path},
-                        {"width", left.cols},
-                        {"height", left.rows},
-                        {"method", mcl::stereo::name_of(p.method)},
-                        {"scale", mcl::stereo::name_of(p.scale)},
-                        {"wls", p.wls},
-                        {"min_disparity", p.min_disparity},
-                        {"num_disparities", p.num_disparities},
-                        {"block_size", p.block_size},
-                        {"remapped", !rectifier.is_identity()},
-                        {"time_ms",
-                         {{"rectify", rectify_ms},
-                          {"left", result.times.left_ms},
-                          {"right", result.times.right_ms},
-                          {"wls", result.times.wls_ms},
-                          {"disparity_total", result.times.total_ms},
-                          {"total", rectify_ms + result.times.total_ms}}}};
-  long valid = 0;
-  for (int y = 0; y < result.disparity.rows; ++y)
-    for (int x = 0; x < result.disparity.cols; ++x) valid += std::isfinite(result.disparity.at<float>(y, x));
-  out["valid_fraction"] = static_cast<double>(valid) / result.disparity.total();
+  nlohmann::json out = run_json(out_path, left, p, !rectifier.is_identity(), rectify_ms, result);
+  out["valid_fraction"] = valid_fraction(result.disparity);
   if (args.has("ground-truth")) {
-    const auto s = mcl::stereo::bad_pixel_stats(
-        result.disparity, mcl::stereo::read_ground_truth_disparity(args.get("ground-truth")),
-        cv::Rect(p.min_disparity + p.num_disparities, 0, left.cols - p.min_disparity - p.num_disparities, left.rows));
-    out["ground_truth"] = {{"bad1", s.bad1},
-                           {"bad2", s.bad2},
-                           {"density", s.density},
-                           {"mean_abs_error_px", s.mean_abs_error_px},
-                           {"evaluated", s.evaluated}};
+    out["ground_truth"] = ground_truth_json(args.get("ground-truth"), p, result.disparity, left.size());
   }
   if (args.has("calib")) {
     out["avoidance"] = avoidance_json(args, rectifier, result);

@@ -157,6 +157,7 @@ int run_evaluate(const mcl::tools::ParsedArgs& args) {
   return run_synchronized(args, lab, options);
 }
 
+// Kept long: the command's option table, one entry per option; splitting it would only scatter the list.
 MCLOC_COMMAND(
     {"evaluate", "localization error of the simulated default lab vs truth and the Cramer-Rao bound (no ROS)",
      std::string("[--frames N] [--seed S] [--jpeg-quality Q] [--no-sphere-correction] [--write-cameras cams.yaml] "

@@ -29,17 +29,16 @@ nlohmann::json names(const std::vector<RigCamera>& rig, const std::vector<int>& 
   return out;
 }
 
-int run_triangulate(const mcl::tools::ParsedArgs& args) {
-  const auto rig = read_camera_rig_file(args.require("cameras"));
-  const auto views = views_of(rig);
-  // The observations file: --observations OBS.json or positional (mcloc triangulate --json OBS.json).
+// The observations file: --observations OBS.json or positional (mcloc triangulate --json OBS.json).
+std::string observations_path(const mcl::tools::ParsedArgs& args) {
   std::string obs_path = args.get("observations", "");
   if (obs_path.empty() && !args.positional().empty()) obs_path = args.positional().front();
   if (obs_path.empty())
     throw mcl::tools::UsageError("give the observations file: --observations OBS.json (or as argument)");
-  const nlohmann::json input = mcl::tools::read_json_file(obs_path);
-  const nlohmann::json& list = input.is_array() ? input : nlohmann::json::array({input});
+  return obs_path;
+}
 
+TriangulationOptions triangulation_options(const mcl::tools::ParsedArgs& args) {
   TriangulationOptions options;
   if (args.has("fixed-height")) options.fixed_height_m = args.get_double("fixed-height", 0.0);
   options.default_pixel_sigma_px = args.get_double("sigma-px", options.default_pixel_sigma_px);
@@ -49,13 +48,12 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
   options.subset = subset_policy(args.get("subset", "all"));
   options.max_cameras = static_cast<int>(args.get_int("max-cameras", 0));
   if (!(options.default_pixel_sigma_px > 0)) throw mcl::tools::UsageError("--sigma-px must be > 0");
-  TargetSelector selector;
-  selector.class_name = args.get("class", "");
-  if (args.has("label")) selector.label = static_cast<int>(args.get_int("label", 0));
-  const double window_s = args.get_double("window-s", 0.03);
+  return options;
+}
 
-  ObservationSynchronizer sync(static_cast<int>(rig.size()), window_s, window_s);
-  nlohmann::json unknown = nlohmann::json::array();
+// The sets of the file (one set or an array of them), in time order.
+std::vector<mcl::detect::ObservationSet> read_observation_sets(const nlohmann::json& input) {
+  const nlohmann::json& list = input.is_array() ? input : nlohmann::json::array({input});
   std::vector<mcl::detect::ObservationSet> sets;
   for (size_t i = 0; i < list.size(); ++i) {
     mcl::detect::ObservationSet s;
@@ -67,6 +65,44 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
     sets.push_back(s);
   }
   std::stable_sort(sets.begin(), sets.end(), [](const auto& a, const auto& b) { return a.stamp_s < b.stamp_s; });
+  return sets;
+}
+
+nlohmann::json fix_json(const std::vector<RigCamera>& rig, const ObservationSynchronizer::Group& group,
+                        const TriangulationResult& r) {
+  nlohmann::json f = {{"stamp_s", group.stamp_s},
+                      {"ok", r.ok},
+                      {"missing_cameras", group.missing},
+                      {"rejected_cameras", names(rig, r.rejected_cameras)}};
+  if (r.ok) {
+    f["position_m"] = {r.position_map.x(), r.position_map.y(), r.position_map.z()};
+    f["covariance_m2"] = nlohmann::json::array();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) f["covariance_m2"].push_back(r.covariance_m2(i, j));
+    f["sigma_m"] = {std::sqrt(r.covariance_m2(0, 0)), std::sqrt(r.covariance_m2(1, 1)),
+                    std::sqrt(r.covariance_m2(2, 2))};
+    f["used_cameras"] = names(rig, r.used_cameras);
+    f["residuals_px"] = r.residuals_px;
+    f["chi2"] = r.chi2;
+  } else {
+    f["error"] = r.error;
+  }
+  return f;
+}
+
+int run_triangulate(const mcl::tools::ParsedArgs& args) {
+  const auto rig = read_camera_rig_file(args.require("cameras"));
+  const auto views = views_of(rig);
+  const nlohmann::json input = mcl::tools::read_json_file(observations_path(args));
+  const TriangulationOptions options = triangulation_options(args);
+  TargetSelector selector;
+  selector.class_name = args.get("class", "");
+  if (args.has("label")) selector.label = static_cast<int>(args.get_int("label", 0));
+  const double window_s = args.get_double("window-s", 0.03);
+
+  ObservationSynchronizer sync(static_cast<int>(rig.size()), window_s, window_s);
+  nlohmann::json unknown = nlohmann::json::array();
+  const std::vector<mcl::detect::ObservationSet> sets = read_observation_sets(input);
   for (const auto& s : sets) {
     const int cam = find_camera(rig, s);
     if (cam < 0) {
@@ -80,25 +116,8 @@ int run_triangulate(const mcl::tools::ParsedArgs& args) {
   int ok = 0;
   for (const auto& group : sync.flush()) {
     const TriangulationResult r = fix_from_observation_sets(views, group.sets, selector, options);
-    nlohmann::json f = {{"stamp_s", group.stamp_s},
-                        {"ok", r.ok},
-                        {"missing_cameras", group.missing},
-                        {"rejected_cameras", names(rig, r.rejected_cameras)}};
-    if (r.ok) {
-      ++ok;
-      f["position_m"] = {r.position_map.x(), r.position_map.y(), r.position_map.z()};
-      f["covariance_m2"] = nlohmann::json::array();
-      for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) f["covariance_m2"].push_back(r.covariance_m2(i, j));
-      f["sigma_m"] = {std::sqrt(r.covariance_m2(0, 0)), std::sqrt(r.covariance_m2(1, 1)),
-                      std::sqrt(r.covariance_m2(2, 2))};
-      f["used_cameras"] = names(rig, r.used_cameras);
-      f["residuals_px"] = r.residuals_px;
-      f["chi2"] = r.chi2;
-    } else {
-      f["error"] = r.error;
-    }
-    fixes.push_back(f);
+    if (r.ok) ++ok;
+    fixes.push_back(fix_json(rig, group, r));
   }
   mcl::tools::emit(args, {{"ok", true},
                           {"cameras", rig.size()},

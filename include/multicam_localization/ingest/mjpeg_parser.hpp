@@ -90,6 +90,8 @@ class MjpegParser {
   bool step_boundary_line();
   bool step_headers();
   bool step_body(const FrameCallback& on_frame);
+  /// After a part's headers (pos_ at its body): drops a part announced above max_frame_bytes, else enters kBody.
+  void begin_body();
   /// Index in buffer_ of the first delimiter at or after from; npos (size_t(-1)) when there is none.
   size_t find_delimiter(size_t from) const;
   /// Moves pos_ to new_pos; with count_garbage, counts the skipped non-whitespace bytes as garbage (unless

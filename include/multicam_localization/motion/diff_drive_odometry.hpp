@@ -90,6 +90,10 @@ class DiffDriveOdometry {
   const RobotParams& params() const { return params_; }
 
  private:
+  /// Moves the pose and its covariance along the arc (ds m, dth rad) of the wheel travels dl, dr (m).
+  void integrate_step(double dl_m, double dr_m, double ds_m, double dth_rad);
+  /// Adds the step (dt s) to the velocity window and re-estimates (v, w) and their variances over it.
+  void update_velocities(double dt_s, double dl_m, double dr_m, double ds_m, double dth_rad);
   RobotParams params_;
   int velocity_window_;
   double max_wheel_speed_mps_;

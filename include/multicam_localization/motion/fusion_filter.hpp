@@ -233,6 +233,14 @@ class FusionFilter {
   /// Applies m to s: an odometry step, or the prediction to m.t and the gated update. next_index: the history
   /// entry after m (its odometry interpolates the prediction). Fills *innovation when given.
   FixResult apply(const Measurement& m, Snapshot& s, size_t next_index, Innovation* innovation = nullptr) const;
+  /// An odometry sample applied to s: the step from s's odometry reference, (v, w), the offsets' random walk.
+  FixResult apply_odometry(const Measurement& m, Snapshot& s) const;
+  /// The position fix's H, residual and covariance at snapshot s (n = 3 with the height, else 2 rows).
+  void linearize_position(const Measurement& m, const Snapshot& s, int n, Eigen::MatrixXd& H, Eigen::VectorXd& r,
+                          Eigen::MatrixXd& R) const;
+  /// The Mahalanobis gate (into seen.mahalanobis), then the Kalman update of s in Joseph form.
+  FixResult gated_update(const Measurement& m, Snapshot& s, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
+                         const Eigen::MatrixXd& R, Innovation& seen) const;
   // A snapshot at t sized for every camera, pose zero, the offsets (and their covariance) carried
   // over from the newest state, or the cameras' start values.
   Snapshot fresh_snapshot(double t) const;
@@ -246,6 +254,19 @@ class FusionFilter {
   // is not in front of the camera.
   bool linearize_projection(const Measurement& m, const Snapshot& s, Eigen::MatrixXd& H, Eigen::VectorXd& r,
                             Eigen::MatrixXd& R, Innovation& innovation) const;
+  /// add_position_fix's first fix: the filter starts from it with the configured yaw guess.
+  FixResult start_from_first_fix(const Measurement& m);
+  /// add_position_fix while the yaw is unknown: the yaw from the motion, or the position re-seeded from the track.
+  FixResult reseed_while_yaw_unknown(const Measurement& m);
+  /// add_position_fix's gated update; reinitialize_after_rejections outliers in a row restart from the fix.
+  FixResult insert_gated_fix(const Measurement& m);
+  /// Restarts from the fix with the newest yaw (its variance at least the initial one), the yaw to be re-learnt.
+  void restart_keeping_yaw_estimate(const Measurement& fix);
+  /// A camera observation while starting (or the yaw is unknown): as its single-view position fix.
+  FixResult add_single_view_fix(int index, double t, const Eigen::Vector2d& pixel,
+                                const Eigen::Matrix2d& covariance_px2);
+  /// After too many gated-out observations: restarts from this view's single-view fix; false when it has none.
+  bool restart_from_view(int index, double t, const Eigen::Vector2d& pixel, const Eigen::Matrix2d& covariance_px2);
   // A camera observation as a marker position fix from its single view (start-up, re-seeding).
   std::optional<Measurement> single_view_fix(int camera, double t, const Eigen::Vector2d& pixel,
                                              const Eigen::Matrix2d& covariance_px2) const;
@@ -288,6 +309,11 @@ class FusionFilter {
   };
   /// The fit above over `samples`; nullopt when too few inliers remain or the solve fails.
   static std::optional<YawFit> fit_map_odom_yaw(const std::vector<YawSample>& samples);
+  /// The unweighted closed-form fit (centred point sets) into fit's yaw and translation: the Gauss-Newton start.
+  static void closed_form_yaw_fit(const std::vector<YawSample>& samples, YawFit& fit);
+  /// The used sample farthest beyond chi-square(2) 99.9 % from fit (weights W); samples.size() when none is.
+  static size_t worst_yaw_outlier(const std::vector<YawSample>& samples, const std::vector<Eigen::Matrix2d>& W,
+                                  const std::vector<char>& used, const YawFit& fit);
   // While the yaw is unknown: the fix combined with the fixes before it (start_track_), the
   // marker's motion since the previous one taken as noise of its length in an unknown direction
   // (the odometry knows how far the marker went, not where to in the map). A fix the track cannot

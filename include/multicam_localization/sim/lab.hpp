@@ -135,6 +135,9 @@ class Lab {
   // row 0 is exposed at t0 (later rows later with a rolling shutter).
   void draw_walkers(const CameraData& c, double t0, cv::Mat& out, cv::Mat& depth) const;
   void draw_dynamic(const CameraData& c, double t0, cv::Mat& out) const;
+  /// One view of the robot's stereo pair (optical frame T_map_opt) into img, its z-depth into *depth unless null.
+  void render_stereo_view(const camera::CameraCalibration& calib, const geometry::Transform& T_map_opt, cv::Mat& img,
+                          cv::Mat* depth) const;
 
   LabParams config_;
   uint64_t seed_;

@@ -105,6 +105,10 @@ class DisparityMatcher {
  private:
   /// Makes the matchers and the WLS filter from params_ (at half resolution where params_.scale says so).
   void build();
+  /// Runs the left matcher (and the right one, for WLS) at the scale params_ say; fills their stage times.
+  void match_views(const cv::Mat& left, const cv::Mat& right, StageTimes& times);
+  /// The left view's 16-bit (1/16 px) disparity at full resolution, WLS-filtered when params_.wls.
+  const cv::Mat& full_resolution_disparity(const cv::Mat& left, cv::Rect roi, StageTimes& times);
   MatcherParams params_;
   cv::Ptr<cv::StereoMatcher> left_matcher_;
   cv::Ptr<cv::StereoMatcher> right_matcher_;
