@@ -205,6 +205,18 @@ if(CATKIN_ENABLE_TESTING)
       add_rostest(${rostest_file})
     endif()
   endforeach()
+  # Even under make -jN (catkin_make's default is one job per core) the rostests run one at a time,
+  # after the gtests: their nodes run on wall-clock time, and two of them side by side, or a gtest
+  # beside one, would change the timing they check. The gtests run in parallel.
+  foreach(prefix run_tests _run_tests)
+    set(previous_run ${prefix}_${PROJECT_NAME}_gtest)
+    foreach(rostest_file ${MCL_ROSTESTS})
+      get_filename_component(rostest_file_name ${rostest_file} NAME)
+      set(run ${prefix}_${PROJECT_NAME}_rostest_test_rostest_${rostest_file_name})
+      add_dependencies(${run} ${previous_run})
+      set(previous_run ${run})
+    endforeach()
+  endforeach()
 endif()
 
 # ---------------------------------------------------------------- install

@@ -50,8 +50,9 @@ record-demo: build
 test: build
 	@rm -rf $(WS)/build/test_results
 	@$(CATKIN_MAKE) tests
-	@# run_tests exits 0 even when tests fail: the summary below decides.
-	@$(SETUP) && cd $(WS) && catkin_make -j1 run_tests > $(WS)/run_tests.log 2>&1 || true
+	@# run_tests exits 0 even when tests fail: the summary below decides. The gtests run $(JOBS) at a
+	@# time, the rostests one by one after them (CMakeLists.txt orders them).
+	@$(SETUP) && cd $(WS) && catkin_make -j$(JOBS) run_tests > $(WS)/run_tests.log 2>&1 || true
 	@$(SETUP) && scripts/test-summary $(WS)/build/test_results $(WS)/run_tests.log
 	@$(MAKE) --no-print-directory lint
 	@# Fuzz smoke run: each libFuzzer target for FUZZ_SMOKE_SECONDS on its seed corpus (a crash or a

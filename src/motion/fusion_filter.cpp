@@ -241,13 +241,19 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
   }
   StartTrack here{fix.t, fix.z.head<2>(), marker_xy(*odom), fix.R.topLeftCorner<2, 2>(), beyond_m, speed_mps};
   if (start_track_) {
-    const double moved_m = (here.odom_marker - start_track_->odom_marker).norm() + beyond_m + start_track_->beyond_m;
+    // The marker's step since the track's last fix: the odometry's, turned into map by the yaw the
+    // fixes so far give, when they give it; its direction error (and the motion beyond the odometry)
+    // is the noise. Without a yaw only the step's length is known, and the track lags the robot.
+    const Eigen::Vector2d odom_step = here.odom_marker - start_track_->odom_marker;
+    const StartStep step = start_track_step(odom_step, fix);
+    const double moved_m = odom_step.norm() * step.direction_sd + beyond_m + start_track_->beyond_m;
     const Eigen::Matrix2d P = start_track_->covariance_m2 + moved_m * moved_m * Eigen::Matrix2d::Identity();
     const Eigen::Matrix2d S = P + here.covariance_m2;
-    const Eigen::Vector2d r = here.map_marker - start_track_->map_marker;
+    const Eigen::Vector2d predicted = start_track_->map_marker + step.map_m;
+    const Eigen::Vector2d r = here.map_marker - predicted;
     if (r.dot(S.ldlt().solve(r)) <= 13.8) {
       const Eigen::Matrix2d K = P * S.inverse();
-      here.map_marker = start_track_->map_marker + K * r;
+      here.map_marker = predicted + K * r;
       const Eigen::Matrix2d cov = (Eigen::Matrix2d::Identity() - K) * P;
       here.covariance_m2 = 0.5 * (cov + cov.transpose());
     } else {
@@ -264,6 +270,21 @@ std::optional<FusionFilter::Measurement> FusionFilter::track_start_fix(const Mea
   out.R.block<2, 1>(0, 2).setZero();
   out.R.block<1, 2>(2, 0).setZero();
   return out;
+}
+
+FusionFilter::StartStep FusionFilter::start_track_step(const Eigen::Vector2d& odom_step, const Measurement& fix) const {
+  // Up to about 17 degrees the step turned by the provisional yaw beats not moving the track at all.
+  constexpr double kMaxYawVarianceRad2 = 0.09;
+  StartStep step{Eigen::Vector2d::Zero(), 1.0};
+  if (odom_step.norm() < 1e-4 || yaw_samples_.size() < 4) return step;
+  // The fixes before this one: the fix itself must not predict itself.
+  std::vector<YawSample> before = yaw_samples_;
+  if (before.back().t == fix.t && before.back().map_marker == fix.z.head<2>()) before.pop_back();
+  const std::optional<YawFit> yaw = fit_map_odom_yaw(before);
+  if (!yaw || !(yaw->variance_rad2 < kMaxYawVarianceRad2)) return step;
+  step.map_m = Eigen::Rotation2Dd(yaw->map_odom_yaw) * odom_step;
+  step.direction_sd = std::sqrt(yaw->variance_rad2);
+  return step;
 }
 
 void FusionFilter::restart_from_fix(const Measurement& fix, double yaw, double var_yaw,

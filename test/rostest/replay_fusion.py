@@ -30,6 +30,8 @@ class ReplayFusion(unittest.TestCase):
         offset_tolerance_ms = rospy.get_param("~offset_tolerance_ms", 15.0)
         shared_tolerance_ms = rospy.get_param("~shared_tolerance_ms", 12.0)
         rms_bound_m = rospy.get_param("~rms_after_25s_bound_m", 0.003)
+        # The nodes run on the bag's clock and stamps, so a faster replay feeds them the same data.
+        rate = rospy.get_param("~rate", 1.0)
         truth_ms, ground = read_truth(bag)
         topics = ["/wheel_ticks", "/tf_static"]
         with rosbag.Bag(bag) as b:
@@ -51,7 +53,7 @@ class ReplayFusion(unittest.TestCase):
         rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
         rospy.Subscriber("/localizer/pose", PoseWithCovarianceStamped, on_pose)
         time.sleep(3.0)  # wall time: the nodes subscribe; the clock starts with the bag
-        rc = subprocess.call(["rosbag", "play", "--clock", "--quiet", bag, "--topics"] + topics)
+        rc = subprocess.call(["rosbag", "play", "--clock", "--quiet", "--rate=%g" % rate, bag, "--topics"] + topics)
         self.assertEqual(rc, 0, "rosbag play failed")
         time.sleep(3.0)  # the localizer's diagnostics run on wall time: one more round
         errors = {}

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <iostream>
 #include <map>
 #include <string>
@@ -72,10 +73,12 @@ TEST(McLocEvaluate, FreeRunningStartFromCalibratedCamerasKeepsTheSharedOffset) {
       "evaluate --fusion --timing free-running --appearance clean --speed-mps 0.16 "
       "--frames 450 --start-from-cameras --camera-poses " MCL_SOURCE_DIR
       "/test/data/sim_lab_calibrated_rig.yaml --json";
+  // The two runs are independent processes: run them side by side.
+  auto free_run = std::async(std::launch::async, [&common] { return run_mcloc(common + " --time-offset-hold-s 0"); });
   const auto [held_code, held_out] = run_mcloc(common);
+  const auto [free_code, free_out] = free_run.get();
   ASSERT_EQ(held_code, 0) << held_out;
   const auto held = nlohmann::json::parse(held_out);
-  const auto [free_code, free_out] = run_mcloc(common + " --time-offset-hold-s 0");
   ASSERT_EQ(free_code, 0) << free_out;
   const auto free = nlohmann::json::parse(free_out);
   EXPECT_EQ(held.at("filter_time_offset_hold_s").get<double>(), 5.0);

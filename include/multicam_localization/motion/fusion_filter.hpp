@@ -350,6 +350,12 @@ class FusionFilter {
     int rejections = 0;  // views dropped in a row since
   };
   std::optional<StartTrack> start_track_;
+  struct StartStep {
+    Eigen::Vector2d map_m;  // the marker's step in map
+    double direction_sd;    // its direction's standard deviation (rad; 1: the direction is unknown)
+  };
+  /// The marker's step in map for an odometry step, from the yaw fitted to the fixes before `fix`.
+  StartStep start_track_step(const Eigen::Vector2d& odom_step, const Measurement& fix) const;
   std::optional<double> last_clock_;
   std::optional<double> newest_odom_t_;
 };
