@@ -89,7 +89,6 @@ struct Reprojection {
   double X, Y, Z, u, v;
 };
 
-std::array<double, kIntrinsics> to_intrinsics(const camera::CameraCalibration& c) { return detail::intrinsic_block(c); }
 void from_intrinsics(const std::array<double, kIntrinsics>& k, camera::CameraCalibration& c) {
   detail::set_from_intrinsic_block(k, c);
   c.set_monocular_projection();
@@ -443,7 +442,8 @@ std::vector<double> measure_views(RigWork& w) {
 void bundle_adjust(RigWork& w) {
   for (int c = 0; c < w.n; ++c)
     if (w.usable[c])
-      w.camera_params[c] = to_params(*w.T_ref_camera[c]), w.intrinsics[c] = to_intrinsics(w.sol.cameras[c].calibration);
+      w.camera_params[c] = to_params(*w.T_ref_camera[c]),
+      w.intrinsics[c] = detail::intrinsic_block(w.sol.cameras[c].calibration);
   w.view_rms_px.assign(w.views.size(), 0.0);
   for (int round = 0;; ++round) {
     ceres::Problem problem;

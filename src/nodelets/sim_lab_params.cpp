@@ -2,7 +2,9 @@
 
 #include "multicam_localization/motion/robot_params.hpp"
 #include "multicam_localization/ros/conversions.hpp"
+#include "robot_config_param.hpp"
 
+#include <optional>
 #include <stdexcept>
 
 namespace mcl::nodelets {
@@ -20,12 +22,10 @@ sim::LabParams default_lab_from_params(const ros::NodeHandle& pnh) {
   }
   // The robot's drive and marker offset from robot.yaml, the file wheel_odometry and the localizer
   // read: one set of numbers for the simulated robot and its estimators.
-  if (const std::string robot_config = pnh.param<std::string>("robot_config", ""); !robot_config.empty()) {
-    try {
-      cfg.robot.drive = motion::read_robot_params_file(robot_config);
-    } catch (const std::exception& e) {
-      throw std::invalid_argument(std::string("~robot_config: ") + e.what());
-    }
+  try {
+    if (std::optional<motion::RobotParams> robot = optional_robot_params_from_param(pnh)) cfg.robot.drive = *robot;
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(std::string("~robot_config: ") + e.what());
   }
   return cfg;
 }

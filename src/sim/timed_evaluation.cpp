@@ -7,6 +7,7 @@
 #include "multicam_localization/sim/evaluation.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -251,6 +252,47 @@ nlohmann::json camera_json(int c, const std::vector<TimedFrame>& frames, const m
   return cj;
 }
 
+// Around the room's light step (the lab appearance's switched light), per camera: of its frames that
+// show the marker (truth), how many gave a detection of it in the second before the step, the second
+// after it and the second after that; then the fused error over the second after the step. Null
+// when the run does not span the second before the step and the two after it.
+nlohmann::json light_step_json(const Lab& lab, const std::vector<TimedFrame>& frames,
+                               const motion::FusionEvaluation& ev, const TimedEvaluationOptions& options) {
+  const AppearanceParams& a = lab.config().appearance;
+  const double step_s = a.light_step_s;
+  if (!(step_s - 1.0 >= options.start_s) || step_s + 2.0 > options.start_s + options.duration_s) return nullptr;
+  nlohmann::json cameras = nlohmann::json::object();
+  for (int c = 0; c < lab.num_cameras(); ++c) {
+    std::array<int, 3> visible{}, found{};  // [-1, 0), [0, 1), [1, 2) s from the step
+    for (const TimedFrame& f : frames) {
+      const double since_s = f.exposure_s - step_s;
+      if (f.camera != c || !f.marker_visible || since_s < -1.0 || since_s >= 2.0) continue;
+      const size_t bin = since_s < 0.0 ? 0 : since_s < 1.0 ? 1 : 2;
+      ++visible[bin];
+      found[bin] += f.detected && !f.false_positive ? 1 : 0;
+    }
+    nlohmann::json cj;
+    const char* names[] = {"before", "first_second_after", "second_second_after"};
+    for (size_t bin = 0; bin < 3; ++bin)
+      cj[names[bin]] = {{"frames_showing_marker", visible[bin]}, {"detected", found[bin]}};
+    cameras[ev.cameras.at(static_cast<size_t>(c)).name] = cj;
+  }
+  double sq_m2 = 0.0, max_m = 0.0;
+  int n = 0;
+  for (const motion::EvaluatedSample& e : ev.trajectory) {
+    if (e.t < step_s || e.t >= step_s + 1.0) continue;
+    const double err_m = std::hypot(e.fused.x - e.truth.x, e.fused.y - e.truth.y);
+    sq_m2 += err_m * err_m;
+    max_m = std::max(max_m, err_m);
+    ++n;
+  }
+  return {{"at_s", step_s},
+          {"factor", a.light_step_factor},
+          {"cameras", cameras},
+          {"fused_rms_m_in_1s_after", number_or_null(n ? std::sqrt(sq_m2 / n) : NAN)},
+          {"fused_max_m_in_1s_after", number_or_null(n ? max_m : NAN)}};
+}
+
 }  // namespace
 
 nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& timing,
@@ -265,7 +307,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
 
   motion::EvaluationOptions eval;
   eval.initialize_from_truth = options.initialize_from_truth;
-  eval.keep_trajectory = track != nullptr;
+  eval.keep_trajectory = true;  // for the light step's figures, and the caller's track
   const motion::FusionEvaluation ev =
       motion::evaluate_fusion(params, per_camera_inputs(lab, run, frames, options), eval);
   if (track) *track = ev.trajectory;
@@ -292,6 +334,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
   j["cameras"] = cams;
   j["camera_time_offsets_ms"] = offsets_ms;
   j["camera_time_offset_errors_ms"] = offset_errors_ms;
+  j["light_step"] = light_step_json(lab, frames, ev, options);
   return j;
 }
 

@@ -140,3 +140,38 @@ TEST(McLocEvaluate, WarmStartFromSavedOffsets) {
   EXPECT_NE(bad_code, 0);
   EXPECT_NE(bad_out.find("/nonexistent/offsets.yaml"), std::string::npos) << bad_out;
 }
+
+// The lab appearance's light step (x0.6 at 20 s, the auto-exposure taking 70 % of it back within
+// ~3 s) in a run from 18 to 23 s. evaluate's detector keeps its fixed classes (the nodes' tracked
+// class, blob_detector ~track_class, is tested in test_detect): over all cameras it finds the marker
+// in more of the frames that show it (truth) in the second second after the step than in the first,
+// and the fused track rides through: its RMS over the second after the step stays within twice the
+// run's. Without the light part of the appearance there is no step to report.
+TEST(McLocEvaluate, TheFusedTrackRidesThroughTheLightStep) {
+  const std::string common = "evaluate --fusion --timing free-running --start-s 18 --frames 50 --json";
+  const auto [code, out] = run_mcloc(common);
+  ASSERT_EQ(code, 0) << out;
+  const auto j = nlohmann::json::parse(out);
+  ASSERT_TRUE(j.at("light_step").is_object()) << j.dump();
+  const auto& step = j.at("light_step");
+  EXPECT_EQ(step.at("at_s").get<double>(), 20.0);
+  EXPECT_EQ(step.at("factor").get<double>(), 0.6);
+  int first = 0, second = 0, showing = 0;
+  for (const auto& [name, c] : step.at("cameras").items()) {
+    for (const char* bin : {"before", "first_second_after", "second_second_after"})
+      EXPECT_LE(c.at(bin).at("detected").get<int>(), c.at(bin).at("frames_showing_marker").get<int>()) << name;
+    first += c.at("first_second_after").at("detected").get<int>();
+    second += c.at("second_second_after").at("detected").get<int>();
+    showing += c.at("second_second_after").at("frames_showing_marker").get<int>();
+  }
+  EXPECT_GT(showing, 20);  // the marker is in view of several cameras
+  EXPECT_GE(second, first);
+  const double after_rms = step.at("fused_rms_m_in_1s_after"), run_rms = j.at("fused_rms_m");
+  EXPECT_LT(after_rms, 2.0 * run_rms);
+  std::cout << "light step: detections " << first << " then " << second << " of " << showing
+            << " frames showing the marker; fused " << after_rms * 1e3 << " mm RMS in the second after (run "
+            << run_rms * 1e3 << " mm)" << std::endl;
+  const auto [steady_code, steady_out] = run_mcloc(common + " --appearance-without light");
+  ASSERT_EQ(steady_code, 0) << steady_out;
+  EXPECT_TRUE(nlohmann::json::parse(steady_out).at("light_step").is_null());
+}
