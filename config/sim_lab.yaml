@@ -10,11 +10,11 @@ fps: 10.0               # MJPEG frame rate per camera (1..30), as in the lab
 # The true values are published as ~<camera>/timing/*, each frame's exposure on ~<camera>/frame_truth.
 timing: free-running
 # Appearance (mcl::sim::AppearanceParams, docs/lab-appearance.md):
-#   clean: one steady light, identical cameras, global shutter (the lab as it rendered before);
+#   clean: one steady light, identical cameras, global shutter (the rostests' lab);
 #   lab: per-camera exposure and white balance with auto-exposure drift, a light switched off at
 #     20 s, daylight ramp, specular marker, objects and a walking person in the marker's colour,
 #     people walking past cam1 and cam3, 30 ms rolling shutter.
-appearance: lab         # sim_lab.launch appearance:= sets it (and the detectors' rolling-shutter readout to match)
+appearance: clean       # sim_lab.launch appearance:= sets it (and the detectors' rolling-shutter readout to match)
 speed_mps: 0.16         # top speed of the scripted loop, (0, 1] m/s (arcs scale with it: same path, faster)
 # One-camera stretch: from blind_from_s to blind_until_s (sim time) every camera but blind_all_but
 # renders the room without the robot, so only that camera sees it ("" = off).

@@ -4,7 +4,7 @@
      wheel_odometry + localizer -> tf map -> cameras, map -> odom -> base_link -> marker;
      the robot's forward stereo pair -> stereo_avoidance; demo_report writes demo-report/.
      roslaunch multicam_localization sim_lab.launch [duration_s:=60] [report_dir:=...] [rviz:=true]
-       [timing:=free-running|synchronized] [appearance:=lab|clean] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26]
+       [timing:=free-running|synchronized] [appearance:=clean|lab] [speed_mps:=0.16] [blind_all_but:=cam1 blind_from_s:=20 blind_until_s:=26]
        [num_cameras:=6] -->
 <launch>
   <arg name="duration_s" default="60" doc="simulated seconds before the report is written and the demo ends"/>
@@ -28,7 +28,7 @@
   <arg name="drop_camera" default="" doc="this camera goes offline at drop_after_s (tests: localization with the others)"/>
   <arg name="drop_after_s" default="0"/>
   <arg name="timing" default="free-running" doc="camera timing: free-running (own clocks, latency, drops) or synchronized (exact stamps)"/>
-  <arg name="appearance" default="lab" doc="lab: exposure, light step, distractors, people, rolling shutter (docs/lab-appearance.md); clean: one steady light, identical global-shutter cameras"/>
+  <arg name="appearance" default="clean" doc="clean: one steady light, identical global-shutter cameras; lab: exposure, light step, distractors, people, rolling shutter (docs/lab-appearance.md)"/>
   <!-- The lab preset's cameras read their rows out over 30 ms (mcl::sim lab preset, a Pi camera):
        the detectors stamp each observation with its row's exposure, as on a real rolling-shutter camera. -->
   <arg name="rolling_shutter_readout_s" default="$(eval 0.03 if appearance == 'lab' else 0.0)" doc="the detectors' rolling_shutter_readout_s (s)"/>

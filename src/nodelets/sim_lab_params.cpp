@@ -67,7 +67,7 @@ void read_lab_params(const ros::NodeHandle& pnh, SimLabOptions& o) {
   // Appearance: clean (steady light, identical cameras) or lab (light, exposure, distractors,
   // occluders, rolling shutter).
   try {
-    cfg.set_appearance(sim::appearance_preset_from_name(pnh.param<std::string>("appearance", "lab")));
+    cfg.set_appearance(sim::appearance_preset_from_name(pnh.param<std::string>("appearance", "clean")));
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("~appearance: ") + e.what());
   }

@@ -141,9 +141,9 @@ class LabLaunchGraph(unittest.TestCase):
             "multicam_localization_sim_extrinsics.yaml"))
 
     def test_the_lab_appearance_gives_the_detectors_the_rolling_shutter(self):
-        # The lab preset (the default) reads its cameras out over 30 ms: every blob detector stamps
-        # rows with it; the clean lab is global-shutter.
-        for args, appearance, readout in (((), "lab", 0.03), (("appearance:=clean",), "clean", 0.0)):
+        # The lab preset's cameras read out over 30 ms: every blob detector stamps rows with it;
+        # the clean lab is global-shutter.
+        for args, appearance, readout in (((), "clean", 0.0), (("appearance:=lab",), "lab", 0.03)):
             config = load("sim_lab.launch", *args)
             self.assertEqual(config.params["/sim_lab/appearance"].value, appearance)
             for camera in ("cam1", "cam2", "cam3", "cam4"):
@@ -152,10 +152,10 @@ class LabLaunchGraph(unittest.TestCase):
                     msg=camera)
 
     def test_the_lab_appearance_tracks_the_markers_class(self):
-        # The lab preset (the default) switches a light: each blob detector's head class follows it
-        # through the localizer's answers, which the localizer publishes (publish_accepted defaults
-        # on). The clean lab and lab.launch keep fixed classes unless asked.
-        for args, tracked in (((), "head"), (("appearance:=clean",), ""), (("track_class:=orange",), "orange")):
+        # The lab preset switches a light: each blob detector's head class follows it through the
+        # localizer's answers, which the localizer publishes (publish_accepted defaults on). The
+        # clean lab and lab.launch keep fixed classes unless asked.
+        for args, tracked in (((), ""), (("appearance:=lab",), "head"), (("track_class:=orange",), "orange")):
             config = load("sim_lab.launch", *args)
             for camera in ("cam1", "cam2", "cam3", "cam4"):
                 self.assertEqual(config.params["/%s/blob_detector/track_class" % camera].value, tracked,
