@@ -216,7 +216,6 @@ void add_points_by_pose(const Blobs& blobs, const camera::CameraCalibration& cal
                         const geometry::Transform& T_camera_map, CameraSolution& out) {
   const auto cam = calib.pinhole();
   const double gate_px = 2.0 * in.max_numbering_rms_px;
-  std::vector<int> owner(blobs.px.size(), -1);
   std::vector<int> blob_of_point(in.reference.points_map.size(), -1);
   for (size_t i = 0; i < in.reference.points_map.size(); ++i) {
     const auto uv = cam.project(T_camera_map * in.reference.points_map[i]);

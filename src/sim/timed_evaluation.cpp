@@ -256,11 +256,16 @@ nlohmann::json camera_json(int c, const std::vector<TimedFrame>& frames, const m
 // show the marker (truth), how many gave a detection of it in the second before the step, the second
 // after it and the second after that; then the fused error over the second after the step. Null
 // when the run does not span the second before the step and the two after it.
+bool run_spans_light_step(const Lab& lab, const TimedEvaluationOptions& options) {
+  const double step_s = lab.config().appearance.light_step_s;
+  return step_s - 1.0 >= options.start_s && step_s + 2.0 <= options.start_s + options.duration_s;
+}
+
 nlohmann::json light_step_json(const Lab& lab, const std::vector<TimedFrame>& frames,
                                const motion::FusionEvaluation& ev, const TimedEvaluationOptions& options) {
+  if (!run_spans_light_step(lab, options)) return nullptr;
   const AppearanceParams& a = lab.config().appearance;
   const double step_s = a.light_step_s;
-  if (!(step_s - 1.0 >= options.start_s) || step_s + 2.0 > options.start_s + options.duration_s) return nullptr;
   nlohmann::json cameras = nlohmann::json::object();
   for (int c = 0; c < lab.num_cameras(); ++c) {
     std::array<int, 3> visible{}, found{};  // [-1, 0), [0, 1), [1, 2) s from the step
@@ -307,7 +312,7 @@ nlohmann::json evaluate_timed(const Lab& lab, const std::vector<CameraTiming>& t
 
   motion::EvaluationOptions eval;
   eval.initialize_from_truth = options.initialize_from_truth;
-  eval.keep_trajectory = true;  // for the light step's figures, and the caller's track
+  eval.keep_trajectory = track != nullptr || run_spans_light_step(lab, options);  // the step's fused error
   const motion::FusionEvaluation ev =
       motion::evaluate_fusion(params, per_camera_inputs(lab, run, frames, options), eval);
   if (track) *track = ev.trajectory;
